@@ -1,0 +1,786 @@
+"""A* global planner on a costmap: a compiled search kernel and nav2-style ``create_plan``.
+
+The kernel (numba, cached on disk) searches a flat array of per-cell traversal factors:
+``factor[i] < 0`` marks a blocked cell, otherwise stepping *into* cell ``i`` costs
+``step * factor[i]`` with ``step`` 1 (orthogonal) or sqrt(2) (diagonal). With the Smac 2D
+cost model (Nav2 ``smac_planner_2d``) the factor is ``1 + cost_travel_multiplier * cost / 252``;
+a multiplier of 0 gives plain geometric A*. Since every factor is >= 1, the octile heuristic
+(``(sqrt(2) - 1) * min(dx, dy) + max(dx, dy)``) is admissible and weight 1.0 returns optimal
+paths; weight ``w`` bounds the cost by ``w`` times the optimum.
+
+Open list: an indexed binary heap with decrease-key, ordered by ``f`` then by ``h`` (prefer
+nodes nearer the goal), so ties break the same way on every run.
+
+Example::
+
+    plan = create_plan(costmap, Pose2D(0.5, 0.5, 0.0), Pose2D(4.0, 3.0, 0.0))
+    plan.path        # (N, 2) metres
+    plan.length      # metres
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.astar_heap import heap_pop, sift_up
+from planner.astar_heap import heuristic as _heuristic
+from planner.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap
+from planner.errors import (
+    GoalOccupied,
+    GoalOutsideMapBounds,
+    NoValidPathCouldBeFound,
+    PlannerCancelled,
+    PlannerTimedOut,
+    StartOccupied,
+    StartOutsideMapBounds,
+)
+from planner.grid import GridGeometry
+from planner.jps import fill_jumps, jps_run, jump_tables
+
+Heuristic = Literal["octile", "euclidean", "manhattan"]
+_HEURISTICS: dict[str, int] = {"octile": 0, "euclidean": 1, "manhattan": 2}
+
+SQRT2 = math.sqrt(2.0)
+
+#: Jump Point Search keeps 8 int32 jump tables per cell (32 B/cell); above this size the
+#: plain A* kernel runs instead.
+JPS_MAX_CELLS = 4_000_000
+
+# Kernel status codes.
+FOUND = 0
+EXHAUSTED = 1
+BUDGET = 2
+
+# Indices into the kernel's small state vector.
+_HEAP_SIZE = 0
+_EXPANSIONS = 1
+_ORDER_LEN = 2
+
+
+# --------------------------------------------------------------------------------------------
+# Compiled kernel
+# --------------------------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def _search_init(
+    start: int,
+    goal: int,
+    width: int,
+    kind: int,
+    weight: float,
+    state: NDArray[np.uint8],
+    g: NDArray[np.float64],
+    parent: NDArray[np.int32],
+    heap_node: NDArray[np.int32],
+    heap_f: NDArray[np.float64],
+    heap_h: NDArray[np.float64],
+    pos: NDArray[np.int32],
+    scalars: NDArray[np.int64],
+) -> None:
+    state[:] = 0
+    g[start] = 0.0
+    parent[start] = -1
+    h = _heuristic(start % width, start // width, goal % width, goal // width, kind, weight)
+    heap_node[0] = start
+    heap_f[0] = h
+    heap_h[0] = h
+    pos[start] = 0
+    state[start] = 1
+    scalars[_HEAP_SIZE] = 1
+    scalars[_EXPANSIONS] = 0
+    scalars[_ORDER_LEN] = 0
+
+
+@nb.njit(cache=True)
+def _search_run(
+    factor: NDArray[np.float64],
+    width: int,
+    height: int,
+    goal: int,
+    eight: bool,
+    corner_cutting: bool,
+    kind: int,
+    weight: float,
+    budget: int,
+    state: NDArray[np.uint8],
+    g: NDArray[np.float64],
+    parent: NDArray[np.int32],
+    heap_node: NDArray[np.int32],
+    heap_f: NDArray[np.float64],
+    heap_h: NDArray[np.float64],
+    pos: NDArray[np.int32],
+    scalars: NDArray[np.int64],
+    order: NDArray[np.int32],
+) -> int:
+    record = order.shape[0] > 0
+    gx = goal % width
+    gy = goal // width
+    size = scalars[_HEAP_SIZE]
+    done = 0
+    status = EXHAUSTED
+    # Neighbours: E, N, W, S, then NE, NW, SW, SE. Diagonal k (4..7) is flanked by the
+    # orthogonal neighbours k - 4 and (k - 3) % 4.
+    ndx = np.array([1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
+    ndy = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
+    nstep = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
+    nfac = np.empty(8, dtype=np.float64)
+    nn = 8 if eight else 4
+    while size > 0:
+        if done >= budget:
+            status = BUDGET
+            break
+        cur, size = heap_pop(size, heap_node, heap_f, heap_h, pos)
+        state[cur] = 2
+        done += 1
+        if record:
+            order[scalars[_ORDER_LEN]] = cur
+            scalars[_ORDER_LEN] += 1
+        if cur == goal:
+            status = FOUND
+            break
+        cx = cur % width
+        cy = cur // width
+        gc = g[cur]
+        for k in range(nn):
+            nx = cx + ndx[k]
+            ny = cy + ndy[k]
+            if nx < 0 or ny < 0 or nx >= width or ny >= height:
+                nfac[k] = -1.0
+                continue
+            nb_ = ny * width + nx
+            fac = factor[nb_]
+            nfac[k] = fac
+            if fac < 0.0:
+                continue
+            if k >= 4 and not corner_cutting:
+                if nfac[k - 4] < 0.0 or nfac[(k - 3) % 4] < 0.0:
+                    continue
+            s = state[nb_]
+            if s == 2:
+                continue
+            ng = gc + nstep[k] * fac
+            if s == 0:
+                g[nb_] = ng
+                parent[nb_] = cur
+                h = _heuristic(nx, ny, gx, gy, kind, weight)
+                state[nb_] = 1
+                heap_node[size] = nb_
+                heap_f[size] = ng + h
+                heap_h[size] = h
+                sift_up(size, heap_node, heap_f, heap_h, pos)
+                size += 1
+            elif ng < g[nb_]:
+                g[nb_] = ng
+                parent[nb_] = cur
+                i = pos[nb_]
+                heap_f[i] = ng + heap_h[i]
+                sift_up(i, heap_node, heap_f, heap_h, pos)
+    scalars[_HEAP_SIZE] = size
+    scalars[_EXPANSIONS] += done
+    return status
+
+
+@nb.njit(cache=True)
+def _reconstruct(parent: NDArray[np.int32], goal: int) -> NDArray[np.int64]:
+    n = 0
+    cur = goal
+    while cur != -1:
+        n += 1
+        cur = parent[cur]
+    out = np.empty(n, dtype=np.int64)
+    cur = goal
+    for i in range(n - 1, -1, -1):
+        out[i] = cur
+        cur = parent[cur]
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _cell_peak(c: int, peak: int, blocked: int, allow_unknown: bool) -> int:
+    if c == NO_INFORMATION:
+        return peak if allow_unknown else 256
+    if c >= blocked:
+        return 256
+    return c if c > peak else peak
+
+
+@nb.njit(cache=True)
+def _line_max_cost(
+    cost: NDArray[np.uint8],
+    width: int,
+    x0: int,
+    y0: int,
+    x1: int,
+    y1: int,
+    blocked: int,
+    allow_unknown: bool,
+) -> int:
+    """Peak cost of the cells a segment between two cell centres touches (256 if blocked).
+
+    Supercover traversal: every cell the segment passes through counts; where it passes
+    exactly through a cell corner, both side cells count too (conservative).
+    """
+    dx = abs(x1 - x0)
+    dy = abs(y1 - y0)
+    sx = 1 if x1 > x0 else -1
+    sy = 1 if y1 > y0 else -1
+    x = x0
+    y = y0
+    err = dx - dy
+    dx2 = 2 * dx
+    dy2 = 2 * dy
+    peak = _cell_peak(int(cost[y * width + x]), 0, blocked, allow_unknown)
+    while peak < 256 and (x != x1 or y != y1):
+        if err > 0:
+            x += sx
+            err -= dy2
+        elif err < 0:
+            y += sy
+            err += dx2
+        else:
+            peak = _cell_peak(int(cost[y * width + x + sx]), peak, blocked, allow_unknown)
+            peak = _cell_peak(int(cost[(y + sy) * width + x]), peak, blocked, allow_unknown)
+            x += sx
+            y += sy
+            err += dx2 - dy2
+        peak = _cell_peak(int(cost[y * width + x]), peak, blocked, allow_unknown)
+    return peak
+
+
+@nb.njit(cache=True)
+def _shortcut(
+    cost: NDArray[np.uint8],
+    width: int,
+    xs: NDArray[np.int64],
+    ys: NDArray[np.int64],
+    blocked: int,
+    allow_unknown: bool,
+) -> NDArray[np.int64]:
+    """Greedy line-of-sight simplification; returns the kept indices into the path."""
+    n = xs.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    # Running peak cost of the original path between the anchor and a candidate.
+    m = 0
+    keep[m] = 0
+    m += 1
+    anchor = 0
+    while anchor < n - 1:
+        best = anchor + 1
+        seg_peak = int(cost[ys[anchor] * width + xs[anchor]])
+        if seg_peak == NO_INFORMATION:
+            seg_peak = 0
+        for j in range(anchor + 1, n):
+            cj = int(cost[ys[j] * width + xs[j]])
+            if cj != NO_INFORMATION and cj > seg_peak:
+                seg_peak = cj
+            if j == anchor + 1:
+                continue
+            peak = _line_max_cost(
+                cost, width, xs[anchor], ys[anchor], xs[j], ys[j], blocked, allow_unknown
+            )
+            if peak <= seg_peak:
+                best = j
+        keep[m] = best
+        m += 1
+        anchor = best
+    return keep[:m]
+
+
+# --------------------------------------------------------------------------------------------
+# Python API
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Options of :func:`create_plan` (mirrors the ``global_planner`` parameter section).
+
+    Attributes:
+        connectivity: 4 or 8 neighbours.
+        weight: heuristic weight; 1.0 is optimal, the seed uses 1.1.
+        heuristic: ``"octile"``, ``"euclidean"`` or ``"manhattan"``.
+        allow_corner_cutting: allow a diagonal step past a blocked orthogonal neighbour.
+        cost_travel_multiplier: Smac 2D cost penalty; 0 gives plain geometric A*.
+        lethal_cost: cells with cost >= this are not traversable (253 keeps the robot's centre
+            out of the inscribed zone).
+        allow_unknown: traverse unknown (255) cells, at the cost of a 252 cell.
+        goal_tolerance: metres; if the goal cell is blocked, plan to the nearest traversable
+            cell within this distance (as NavFn does).
+        start_tolerance: metres; if the start cell is blocked but not lethal (the robot stands
+            in the inscribed zone), start from the nearest traversable cell within it.
+        simplify: line-of-sight shortcut that never enters blocked cells nor raises the peak
+            cost of the stretch it replaces.
+        max_expansions: give up after this many expansions (0 = no limit).
+        timeout: seconds of wall time (0 = no limit).
+        record_expansions: keep the expansion order (for the studio's animation).
+    """
+
+    connectivity: int = 8
+    weight: float = 1.1
+    heuristic: Heuristic = "octile"
+    allow_corner_cutting: bool = False
+    cost_travel_multiplier: float = 2.0
+    lethal_cost: int = INSCRIBED_INFLATED_OBSTACLE
+    allow_unknown: bool = False
+    goal_tolerance: float = 0.25
+    start_tolerance: float = 0.3
+    simplify: bool = False
+    max_expansions: int = 0
+    timeout: float = 0.0
+    record_expansions: bool = False
+
+    def __post_init__(self) -> None:
+        if self.connectivity not in (4, 8):
+            raise ValueError(f"connectivity must be 4 or 8, got {self.connectivity!r}")
+        if not (math.isfinite(self.weight) and self.weight >= 1.0):
+            raise ValueError(f"weight must be a finite number >= 1.0, got {self.weight!r}")
+        if self.heuristic not in _HEURISTICS:
+            raise ValueError(
+                f"heuristic must be one of {sorted(_HEURISTICS)}, got {self.heuristic!r}"
+            )
+        if not (math.isfinite(self.cost_travel_multiplier) and self.cost_travel_multiplier >= 0):
+            raise ValueError(
+                f"cost_travel_multiplier must be >= 0, got {self.cost_travel_multiplier!r}"
+            )
+        if not 1 <= self.lethal_cost <= LETHAL_OBSTACLE + 1:
+            raise ValueError(f"lethal_cost must be in 1..255, got {self.lethal_cost!r}")
+        for name in ("goal_tolerance", "start_tolerance", "timeout"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if self.max_expansions < 0:
+            raise ValueError(f"max_expansions must be >= 0, got {self.max_expansions!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A global plan.
+
+    Attributes:
+        path: (N, 2) float64 world metres, from the start pose to the goal (cell centres in
+            between; the first and last points are the exact start and goal positions).
+        cells: (M, 2) int64 grid cells ``(ix, iy)`` of the search path, start to goal.
+        cost: accumulated search cost in metres (geometric length weighted by the cost
+            factors).
+        length: geometric length of ``path`` in metres.
+        expansions: number of expanded cells.
+        planning_time: wall seconds the search took.
+        expanded: (K, 2) int64 expanded cells in expansion order, or None.
+        goal_adjusted: True when the goal cell was blocked and a nearby cell was used.
+    """
+
+    path: NDArray[np.float64]
+    cells: NDArray[np.int64]
+    cost: float
+    length: float
+    expansions: int
+    planning_time: float
+    expanded: NDArray[np.int64] | None = None
+    goal_adjusted: bool = False
+
+    def to_csv(self) -> str:
+        """The world path as CSV text with a header ``x,y``."""
+        rows = ["x,y"] + [f"{x:.6f},{y:.6f}" for x, y in self.path]
+        return "\n".join(rows) + "\n"
+
+    def to_dict(self) -> dict[str, object]:
+        """A JSON-ready summary including the path."""
+        return {
+            "length": self.length,
+            "cost": self.cost,
+            "expansions": self.expansions,
+            "planning_time": self.planning_time,
+            "goal_adjusted": self.goal_adjusted,
+            "path": self.path.tolist(),
+        }
+
+
+def traversal_factor(
+    cost: NDArray[np.uint8],
+    *,
+    cost_travel_multiplier: float,
+    lethal_cost: int,
+    allow_unknown: bool,
+) -> NDArray[np.float64]:
+    """Per-cell step multiplier (flat, C order): -1 blocked, else ``1 + m * cost / 252``."""
+    c = cost.astype(np.float64).ravel()
+    fac = 1.0 + cost_travel_multiplier * np.minimum(c, 252.0) / 252.0
+    blocked = cost.ravel() >= lethal_cost
+    unknown = cost.ravel() == NO_INFORMATION
+    if allow_unknown:
+        blocked &= ~unknown
+    else:
+        blocked |= unknown
+    fac[blocked] = -1.0
+    return fac
+
+
+class GridSearch:
+    """Reusable A* over a traversal-factor array (workspace kept between queries).
+
+    Args:
+        factor: (H*W,) float64 from :func:`traversal_factor` (or any array with -1 = blocked
+            and factors >= 1 elsewhere).
+        width, height: grid size in cells.
+    """
+
+    def __init__(self, factor: NDArray[np.float64], *, width: int, height: int) -> None:
+        n = width * height
+        if factor.shape != (n,):
+            raise ValueError(f"factor must have shape ({n},), got {factor.shape}")
+        self.factor = np.ascontiguousarray(factor, dtype=np.float64)
+        self.width = width
+        self.height = height
+        free = self.factor[self.factor >= 0]
+        #: The common factor of every traversable cell when they are all equal (then Jump
+        #: Point Search applies), else None.
+        self.uniform_factor: float | None = (
+            float(free[0]) if free.size and bool(np.all(free == free[0])) else None
+        )
+        self._jump_table: NDArray[np.int32] | None = None
+        self._state = np.zeros(n, dtype=np.uint8)
+        self._g = np.empty(n, dtype=np.float64)
+        self._parent = np.empty(n, dtype=np.int32)
+        self._heap_node = np.empty(n, dtype=np.int32)
+        self._heap_f = np.empty(n, dtype=np.float64)
+        self._heap_h = np.empty(n, dtype=np.float64)
+        self._pos = np.empty(n, dtype=np.int32)
+        self._scalars = np.zeros(3, dtype=np.int64)
+        self._no_order = np.empty(0, dtype=np.int32)
+
+    def search(
+        self,
+        start: int,
+        goal: int,
+        *,
+        connectivity: int = 8,
+        allow_corner_cutting: bool = False,
+        heuristic: Heuristic = "octile",
+        weight: float = 1.0,
+        max_expansions: int = 0,
+        timeout: float = 0.0,
+        cancel: Callable[[], bool] | None = None,
+        record_expansions: bool = False,
+        use_jps: bool = True,
+    ) -> tuple[NDArray[np.int64] | None, float, int, NDArray[np.int32] | None]:
+        """Search from flat cell ``start`` to flat cell ``goal``.
+
+        With ``use_jps`` (default) and a uniform-cost grid searched 8-connected without
+        corner cutting, Jump Point Search runs instead of plain A*: the same optimal costs,
+        far fewer expansions (``expansions`` then counts jump points).
+
+        Returns:
+            ``(cells, cost, expansions, order)``: flat cell indices of the path (None if the
+            goal is unreachable), its cost in cells, the expansion count and the expansion
+            order (None unless recorded).
+
+        Raises:
+            PlannerTimedOut: the expansion or time limit was hit.
+            PlannerCancelled: ``cancel()`` returned True.
+        """
+        kind = _HEURISTICS[heuristic]
+        order = (
+            np.empty(self.width * self.height, dtype=np.int32)
+            if record_expansions
+            else self._no_order
+        )
+        _search_init(
+            start,
+            goal,
+            self.width,
+            kind,
+            weight,
+            self._state,
+            self._g,
+            self._parent,
+            self._heap_node,
+            self._heap_f,
+            self._heap_h,
+            self._pos,
+            self._scalars,
+        )
+        chunked = cancel is not None or timeout > 0
+        limit = max_expansions if max_expansions > 0 else 2**62
+        chunk = 65536 if chunked else limit
+        t0 = time.perf_counter()
+        jps = (
+            use_jps
+            and self.uniform_factor is not None
+            and self.width * self.height <= JPS_MAX_CELLS
+            and connectivity == 8
+            and not allow_corner_cutting
+        )
+        while True:
+            budget = min(chunk, limit - int(self._scalars[_EXPANSIONS]))
+            if jps:
+                if self._jump_table is None:
+                    self._jump_table = jump_tables(self.factor, self.width, self.height)
+                status = jps_run(
+                    self.factor,
+                    self._jump_table,
+                    self.width,
+                    self.height,
+                    goal,
+                    float(self.uniform_factor or 1.0),
+                    kind,
+                    weight,
+                    budget,
+                    self._state,
+                    self._g,
+                    self._parent,
+                    self._heap_node,
+                    self._heap_f,
+                    self._heap_h,
+                    self._pos,
+                    self._scalars,
+                    order,
+                )
+            else:
+                status = _search_run(
+                    self.factor,
+                    self.width,
+                    self.height,
+                    goal,
+                    connectivity == 8,
+                    allow_corner_cutting,
+                    kind,
+                    weight,
+                    budget,
+                    self._state,
+                    self._g,
+                    self._parent,
+                    self._heap_node,
+                    self._heap_f,
+                    self._heap_h,
+                    self._pos,
+                    self._scalars,
+                    order,
+                )
+            expansions = int(self._scalars[_EXPANSIONS])
+            if status != BUDGET:
+                break
+            if expansions >= limit:
+                raise PlannerTimedOut(f"A* hit max_expansions={max_expansions}")
+            if cancel is not None and cancel():
+                raise PlannerCancelled(f"A* cancelled after {expansions} expansions")
+            if timeout > 0 and time.perf_counter() - t0 > timeout:
+                raise PlannerTimedOut(f"A* exceeded its timeout of {timeout:g} s")
+        rec = order[: int(self._scalars[_ORDER_LEN])].copy() if record_expansions else None
+        if status == EXHAUSTED:
+            return None, math.inf, expansions, rec
+        cells = _reconstruct(self._parent, goal)
+        if jps:
+            cells = fill_jumps(cells, self.width)
+        return cells, float(self._g[goal]), expansions, rec
+
+
+def _nearest_traversable(
+    factor: NDArray[np.float64], geometry: GridGeometry, xy: NDArray[np.float64], radius: float
+) -> tuple[int, int] | None:
+    """Nearest traversable cell to a world point within ``radius`` metres (ties: lowest index)."""
+    res = geometry.resolution
+    r = int(math.ceil(radius / res)) + 1
+    cx, cy = geometry.world_to_grid(xy)
+    x0, x1 = max(0, int(cx) - r), min(geometry.width - 1, int(cx) + r)
+    y0, y1 = max(0, int(cy) - r), min(geometry.height - 1, int(cy) + r)
+    if x0 > x1 or y0 > y1:
+        return None
+    ys, xs = np.mgrid[y0 : y1 + 1, x0 : x1 + 1]
+    centres = geometry.grid_to_world(xs, ys)
+    d = np.hypot(centres[..., 0] - xy[0], centres[..., 1] - xy[1])
+    ok = (factor.reshape(geometry.height, geometry.width)[y0 : y1 + 1, x0 : x1 + 1] >= 0) & (
+        d <= radius
+    )
+    if not ok.any():
+        return None
+    d = np.where(ok, d, np.inf)
+    k = int(np.argmin(d))  # first minimum in C order = lowest flat index
+    return int(xs.ravel()[k]), int(ys.ravel()[k])
+
+
+class GlobalPlanner:
+    """A* on one costmap, with the traversal factors and the search workspace cached.
+
+    Build one per costmap (and options affecting factors); call :meth:`create_plan` many
+    times (the studio does so on every goal drag).
+    """
+
+    def __init__(self, costmap: Costmap, options: PlannerOptions | None = None) -> None:
+        self.costmap = costmap
+        self.options = options or PlannerOptions()
+        self._factor = traversal_factor(
+            costmap.cost,
+            cost_travel_multiplier=self.options.cost_travel_multiplier,
+            lethal_cost=self.options.lethal_cost,
+            allow_unknown=self.options.allow_unknown,
+        )
+        geo = costmap.geometry
+        self._search = GridSearch(self._factor, width=geo.width, height=geo.height)
+
+    def with_options(self, options: PlannerOptions) -> GlobalPlanner:
+        """A planner with other options; reuses the factor array when the cost model is equal."""
+        o = self.options
+        if (o.cost_travel_multiplier, o.lethal_cost, o.allow_unknown) == (
+            options.cost_travel_multiplier,
+            options.lethal_cost,
+            options.allow_unknown,
+        ):
+            new = object.__new__(GlobalPlanner)
+            new.costmap = self.costmap
+            new.options = options
+            new._factor = self._factor
+            new._search = self._search
+            return new
+        return GlobalPlanner(self.costmap, options)
+
+    def is_traversable(self, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """True where world points (..., 2) lie in traversable cells."""
+        geo = self.costmap.geometry
+        ix, iy = geo.world_to_grid(xy)
+        inside = geo.in_bounds(ix, iy)
+        out = np.zeros(np.shape(ix), dtype=bool)
+        flat = iy[inside] * geo.width + ix[inside]
+        out[inside] = self._factor[flat] >= 0
+        return out
+
+    def create_plan(
+        self,
+        start: tuple[float, float] | NDArray[np.float64] | object,
+        goal: tuple[float, float] | NDArray[np.float64] | object,
+        *,
+        cancel: Callable[[], bool] | None = None,
+    ) -> Plan:
+        """Plan from ``start`` to ``goal`` (poses with ``.x``/``.y`` or (x, y) in metres).
+
+        Raises:
+            StartOutsideMapBounds, GoalOutsideMapBounds, StartOccupied, GoalOccupied,
+            NoValidPathCouldBeFound, PlannerTimedOut, PlannerCancelled.
+        """
+        t0 = time.perf_counter()
+        o = self.options
+        geo = self.costmap.geometry
+        cost = self.costmap.cost
+        sxy = _as_xy(start)
+        gxy = _as_xy(goal)
+        if not np.all(np.isfinite(sxy)):
+            raise StartOutsideMapBounds(f"start {tuple(sxy)} is not a finite position")
+        if not np.all(np.isfinite(gxy)):
+            raise GoalOutsideMapBounds(f"goal {tuple(gxy)} is not a finite position")
+        if not geo.contains_world(sxy):
+            raise StartOutsideMapBounds(
+                f"start ({sxy[0]:.3f}, {sxy[1]:.3f}) is outside the map "
+                f"[{geo.origin_x:.2f}, {geo.origin_x + geo.size_m[0]:.2f}] x "
+                f"[{geo.origin_y:.2f}, {geo.origin_y + geo.size_m[1]:.2f}] m"
+            )
+        if not geo.contains_world(gxy):
+            raise GoalOutsideMapBounds(
+                f"goal ({gxy[0]:.3f}, {gxy[1]:.3f}) is outside the map "
+                f"[{geo.origin_x:.2f}, {geo.origin_x + geo.size_m[0]:.2f}] x "
+                f"[{geo.origin_y:.2f}, {geo.origin_y + geo.size_m[1]:.2f}] m"
+            )
+        six, siy = (int(v) for v in geo.world_to_grid(sxy))
+        gix, giy = (int(v) for v in geo.world_to_grid(gxy))
+        w = geo.width
+        if self._factor[siy * w + six] < 0:
+            c = int(cost[siy, six])
+            near = None
+            if c < LETHAL_OBSTACLE and o.start_tolerance > 0:
+                near = _nearest_traversable(self._factor, geo, sxy, o.start_tolerance)
+            if near is None:
+                raise StartOccupied(
+                    f"start ({sxy[0]:.3f}, {sxy[1]:.3f}) is in an occupied cell "
+                    f"(cost {c}{', lethal' if c == LETHAL_OBSTACLE else ''})"
+                )
+            six, siy = near
+        goal_adjusted = False
+        if self._factor[giy * w + gix] < 0:
+            c = int(cost[giy, gix])
+            near = (
+                _nearest_traversable(self._factor, geo, gxy, o.goal_tolerance)
+                if o.goal_tolerance > 0
+                else None
+            )
+            if near is None:
+                raise GoalOccupied(
+                    f"goal ({gxy[0]:.3f}, {gxy[1]:.3f}) is in an occupied cell (cost {c}) "
+                    f"and no free cell lies within goal_tolerance={o.goal_tolerance:g} m"
+                )
+            gix, giy = near
+            goal_adjusted = True
+        flat, g_cells, expansions, order = self._search.search(
+            siy * w + six,
+            giy * w + gix,
+            connectivity=o.connectivity,
+            allow_corner_cutting=o.allow_corner_cutting,
+            heuristic=o.heuristic,
+            weight=o.weight,
+            max_expansions=o.max_expansions,
+            timeout=o.timeout,
+            cancel=cancel,
+            record_expansions=o.record_expansions,
+        )
+        if flat is None:
+            raise NoValidPathCouldBeFound(
+                f"no valid path from ({sxy[0]:.3f}, {sxy[1]:.3f}) to "
+                f"({gxy[0]:.3f}, {gxy[1]:.3f}) after {expansions} expansions"
+            )
+        xs = flat % w
+        ys = flat // w
+        if o.simplify and len(flat) > 2:
+            keep = _shortcut(
+                np.ascontiguousarray(cost).ravel(), w, xs, ys, o.lethal_cost, o.allow_unknown
+            )
+            pxs, pys = xs[keep], ys[keep]
+        else:
+            pxs, pys = xs, ys
+        pts = geo.grid_to_world(pxs, pys)
+        end = gxy if not goal_adjusted else pts[-1]
+        path = (
+            np.vstack([sxy[None, :], pts[1:-1], end[None, :]])
+            if len(pts) > 1
+            else np.vstack([sxy[None, :], end[None, :]])
+        )
+        length = float(np.sum(np.hypot(*np.diff(path, axis=0).T))) if len(path) > 1 else 0.0
+        expanded = None
+        if order is not None:
+            expanded = np.stack([order % w, order // w], axis=1).astype(np.int64)
+        return Plan(
+            path=path,
+            cells=np.stack([xs, ys], axis=1).astype(np.int64),
+            cost=g_cells * geo.resolution,
+            length=length,
+            expansions=expansions,
+            planning_time=time.perf_counter() - t0,
+            expanded=expanded,
+            goal_adjusted=goal_adjusted,
+        )
+
+
+def _as_xy(p: object) -> NDArray[np.float64]:
+    if hasattr(p, "x") and hasattr(p, "y"):
+        return np.array([float(p.x), float(p.y)], dtype=np.float64)
+    arr = np.asarray(p, dtype=np.float64).ravel()
+    if arr.shape[0] < 2:
+        raise ValueError(f"a position needs x and y, got {p!r}")
+    return arr[:2].copy()
+
+
+def create_plan(
+    costmap: Costmap,
+    start: object,
+    goal: object,
+    *,
+    options: PlannerOptions | None = None,
+    cancel: Callable[[], bool] | None = None,
+) -> Plan:
+    """Plan once on ``costmap`` (nav2_core ``createPlan``); see :class:`GlobalPlanner`."""
+    return GlobalPlanner(costmap, options).create_plan(start, goal, cancel=cancel)

@@ -1,0 +1,248 @@
+"""Differential-drive (unicycle) kinematics: poses, twists, command limits, exact integration.
+
+Units are SI throughout: metres, seconds, radians, m/s, rad/s, m/s^2, rad/s^2. Angles are
+wrapped to ``(-pi, pi]``.
+
+Example::
+
+    robot = DiffDriveRobot(Pose2D(0.0, 0.0, 0.0))
+    for _ in range(100):
+        robot.step(Twist2D(v=0.2, w=0.5), dt=0.05)
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+from typing import overload
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.errors import ParameterError
+
+_TWO_PI = 2.0 * math.pi
+#: Below this |w| (rad/s) a step is integrated as a straight line.
+STRAIGHT_W_EPS = 1e-9
+
+
+@overload
+def wrap_angle(a: float) -> float: ...
+
+
+@overload
+def wrap_angle(a: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+
+def wrap_angle(a: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
+    """Wrap angles (radians) to ``(-pi, pi]``.
+
+    Args:
+        a: a float or an array of any shape (radians).
+
+    Returns:
+        A float for a scalar input (Python or NumPy scalar), otherwise a float64 array of the
+        same shape. ``pi`` stays ``pi`` and ``-pi`` becomes ``pi``.
+    """
+    if np.ndim(a) == 0:
+        x = float(a)
+        if not math.isfinite(x):
+            return math.nan
+        r = math.pi - (math.pi - x) % _TWO_PI
+        return r + _TWO_PI if r <= -math.pi else r
+    arr = np.asarray(a, dtype=np.float64)
+    out = np.pi - np.mod(np.pi - arr, _TWO_PI)
+    return np.where(out <= -np.pi, out + _TWO_PI, out)
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """A planar pose: position ``(x, y)`` in metres and heading ``theta`` in radians."""
+
+    x: float
+    y: float
+    theta: float
+
+    def as_array(self) -> NDArray[np.float64]:
+        """The pose as a (3,) float64 array ``[x, y, theta]``."""
+        return np.array([self.x, self.y, self.theta], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Twist2D:
+    """A body-frame velocity command: forward speed ``v`` (m/s) and yaw rate ``w`` (rad/s)."""
+
+    v: float = 0.0
+    w: float = 0.0
+
+
+@dataclass(frozen=True)
+class RobotLimits:
+    """Footprint and dynamic limits of a differential-drive robot.
+
+    Defaults follow a TurtleBot3 Burger: footprint radius 0.105 m, top speed 0.22 m/s,
+    top yaw rate 2.84 rad/s (the Burger's published maxima); a small reverse speed
+    (``min_v = -0.1`` m/s) is allowed for recoveries such as backing up. The acceleration
+    limits (2.5 m/s^2 linear, 3.2 rad/s^2 angular) are the values used by the TurtleBot3
+    navigation configurations.
+
+    Attributes:
+        radius: circumscribed footprint radius, m (> 0).
+        max_v: largest forward speed, m/s (>= 0).
+        min_v: smallest (most negative) speed, m/s (<= 0; 0 forbids reversing).
+        max_w: largest yaw-rate magnitude, rad/s (>= 0).
+        max_accel_v: largest increase of ``v`` per second, m/s^2 (> 0).
+        max_decel_v: largest decrease of ``v`` per second, m/s^2 (> 0, given as a magnitude).
+        max_accel_w: largest change of ``w`` per second in either direction, rad/s^2 (> 0).
+    """
+
+    radius: float = 0.105
+    max_v: float = 0.22
+    min_v: float = -0.1
+    max_w: float = 2.84
+    max_accel_v: float = 2.5
+    max_decel_v: float = 2.5
+    max_accel_w: float = 3.2
+
+    def __post_init__(self) -> None:
+        for name in (
+            "radius",
+            "max_v",
+            "min_v",
+            "max_w",
+            "max_accel_v",
+            "max_decel_v",
+            "max_accel_w",
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, numbers.Real) or not math.isfinite(value):
+                raise ParameterError(f"RobotLimits.{name} must be a finite number, got {value!r}")
+        if self.radius <= 0:
+            raise ParameterError(f"RobotLimits.radius must be > 0, got {self.radius!r}")
+        if self.max_v < 0:
+            raise ParameterError(f"RobotLimits.max_v must be >= 0, got {self.max_v!r}")
+        if self.min_v > 0:
+            raise ParameterError(f"RobotLimits.min_v must be <= 0, got {self.min_v!r}")
+        if self.max_w < 0:
+            raise ParameterError(f"RobotLimits.max_w must be >= 0, got {self.max_w!r}")
+        for name in ("max_accel_v", "max_decel_v", "max_accel_w"):
+            if getattr(self, name) <= 0:
+                raise ParameterError(f"RobotLimits.{name} must be > 0, got {getattr(self, name)!r}")
+
+
+def _finite_or_zero(x: float) -> float:
+    x = float(x)
+    return x if math.isfinite(x) else 0.0
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+def limit_command(cmd: Twist2D, prev: Twist2D, limits: RobotLimits, dt: float) -> Twist2D:
+    """Clamp a command to the robot's velocity and rate limits.
+
+    ``v`` is first clamped to ``[min_v, max_v]``, then to the rate window
+    ``[v_prev - max_decel_v*dt, v_prev + max_accel_v*dt]``; ``w`` to ``[-max_w, max_w]`` and
+    ``[w_prev - max_accel_w*dt, w_prev + max_accel_w*dt]``. The velocity limits are applied
+    once more at the end, so they win over the rate limits if ``prev`` itself was out of range
+    (for example after the limits were tightened).
+
+    Non-finite components (NaN, +-inf) of ``cmd`` or ``prev`` are treated as 0.
+
+    Args:
+        cmd: the requested twist (m/s, rad/s).
+        prev: the twist currently applied (m/s, rad/s).
+        limits: the robot's limits.
+        dt: time since ``prev`` was applied, s (finite, >= 0).
+
+    Returns:
+        The twist the robot can actually execute.
+
+    Raises:
+        ValueError: if ``dt`` is negative or not finite.
+    """
+    dt = float(dt)
+    if not math.isfinite(dt) or dt < 0:
+        raise ValueError(f"dt must be a finite number >= 0, got {dt!r}")
+    v_prev = _finite_or_zero(prev.v)
+    w_prev = _finite_or_zero(prev.w)
+    v = _clamp(_finite_or_zero(cmd.v), limits.min_v, limits.max_v)
+    w = _clamp(_finite_or_zero(cmd.w), -limits.max_w, limits.max_w)
+    v = _clamp(v, v_prev - limits.max_decel_v * dt, v_prev + limits.max_accel_v * dt)
+    w = _clamp(w, w_prev - limits.max_accel_w * dt, w_prev + limits.max_accel_w * dt)
+    v = _clamp(v, limits.min_v, limits.max_v)
+    w = _clamp(w, -limits.max_w, limits.max_w)
+    return Twist2D(v=v, w=w)
+
+
+def integrate(pose: Pose2D, twist: Twist2D, dt: float) -> Pose2D:
+    """Advance a pose by a constant twist for ``dt`` seconds along the exact arc.
+
+    For ``|w| < 1e-9`` rad/s the motion is a straight line; otherwise the closed-form arc
+    ``x += v/w (sin(th + w dt) - sin th)``, ``y -= v/w (cos(th + w dt) - cos th)``. It is
+    evaluated in the algebraically identical form
+    ``x += v dt sinc(w dt / 2) cos(th + w dt / 2)`` (and ``sin`` for ``y``), which does not
+    lose precision when ``w`` is small. Because the arc is exact, the result does not depend on
+    how a constant-twist interval is split into steps.
+
+    Args:
+        pose: start pose (m, m, rad).
+        twist: body-frame twist (m/s, rad/s).
+        dt: duration, s.
+
+    Returns:
+        The new pose with ``theta`` wrapped to ``(-pi, pi]``.
+    """
+    v = float(twist.v)
+    w = float(twist.w)
+    dt = float(dt)
+    th = float(pose.theta)
+    if abs(w) < STRAIGHT_W_EPS:
+        dx = v * dt * math.cos(th)
+        dy = v * dt * math.sin(th)
+        th_new = th + w * dt
+    else:
+        half = 0.5 * w * dt
+        k = v * dt * (math.sin(half) / half) if half != 0.0 else v * dt
+        mid = th + half
+        dx = k * math.cos(mid)
+        dy = k * math.sin(mid)
+        th_new = th + w * dt
+    return Pose2D(pose.x + dx, pose.y + dy, wrap_angle(th_new))
+
+
+class DiffDriveRobot:
+    """A simulated differential-drive robot with mutable state.
+
+    Attributes:
+        pose: current pose (m, m, rad).
+        twist: twist applied during the last step (m/s, rad/s).
+        limits: the robot's limits.
+    """
+
+    def __init__(
+        self,
+        pose: Pose2D | None = None,
+        *,
+        limits: RobotLimits | None = None,
+        twist: Twist2D | None = None,
+    ) -> None:
+        self.limits: RobotLimits = limits if limits is not None else RobotLimits()
+        self.pose: Pose2D = pose if pose is not None else Pose2D(0.0, 0.0, 0.0)
+        self.twist: Twist2D = twist if twist is not None else Twist2D()
+
+    def step(self, cmd: Twist2D, dt: float) -> Pose2D:
+        """Apply ``cmd`` (after :func:`limit_command`) for ``dt`` seconds; return the new pose."""
+        self.twist = limit_command(cmd, self.twist, self.limits, dt)
+        self.pose = integrate(self.pose, self.twist, dt)
+        return self.pose
+
+    def reset(self, pose: Pose2D, *, twist: Twist2D | None = None) -> None:
+        """Teleport to ``pose`` and set the twist (default: at rest)."""
+        self.pose = pose
+        self.twist = twist if twist is not None else Twist2D()
+
+    def __repr__(self) -> str:
+        return f"DiffDriveRobot(pose={self.pose!r}, twist={self.twist!r})"
