@@ -1,0 +1,109 @@
+"""Artificial potential field forces, vectorised (the studio draws whole force fields with them).
+
+Formulas (``rho`` distance from the robot centre to an obstacle point, ``rho0`` influence
+distance, ``rho_g`` distance to the goal):
+
+* attraction, quadratic then conic (Choset et al., *Principles of Robot Motion*, 4.1):
+  ``F = k_att (q_t - q)`` within ``d*`` of the target, ``k_att d* unit(q_t - q)`` beyond;
+* repulsion, Khatib (1986): ``F = eta (1/rho - 1/rho0) / rho^2 unit(q - p)`` for
+  ``rho <= rho0``, summed over every laser point, each weighted by its beam's share of the
+  full circle (``angle_increment / 2 pi``) so the field does not depend on the beam count;
+* goal factors against GNRON (goal non-reachable with obstacles nearby):
+  ``exp``: ``rep * (1 - exp(-alpha rho_g^2))`` (bounded engineering variant);
+  ``ge_cui``: Ge & Cui (2000), ``U_rep' = U_rep rho_g^n``, so
+  ``F1 = eta (1/rho - 1/rho0) rho_g^n / rho^2`` away from the obstacle and
+  ``F2 = (n/2) eta (1/rho - 1/rho0)^2 rho_g^(n-1)`` towards the goal.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+GoalFactor = Literal["off", "exp", "ge_cui"]
+
+#: Distances are floored at this (m) so a point on the robot centre cannot divide by zero.
+MIN_RHO = 1e-3
+
+
+def attractive_force(
+    q: ArrayLike, target: ArrayLike, *, k_att: float, conic_distance: float
+) -> NDArray[np.float64]:
+    """Attraction at positions ``q`` (..., 2) towards ``target`` (2,), metres -> force (..., 2)."""
+    p = np.asarray(q, dtype=np.float64)
+    d = np.asarray(target, dtype=np.float64) - p
+    dist = np.hypot(d[..., 0], d[..., 1])[..., None]
+    scale = np.where(dist > conic_distance, conic_distance / np.maximum(dist, 1e-12), 1.0)
+    return np.asarray(k_att * d * scale, dtype=np.float64)
+
+
+def repulsive_force(
+    q: ArrayLike,
+    points: ArrayLike,
+    *,
+    eta: float,
+    rho0: float,
+    weights: ArrayLike | None = None,
+    goal: ArrayLike | None = None,
+    goal_factor: GoalFactor = "off",
+    alpha_goal: float = 4.0,
+    ge_cui_n: float = 2.0,
+) -> NDArray[np.float64]:
+    """Summed Khatib repulsion at positions ``q`` (..., 2) from obstacle ``points`` (M, 2).
+
+    Args:
+        q: robot positions, metres (..., 2).
+        points: obstacle points in the same (world) frame, metres (M, 2).
+        eta: repulsive gain.
+        rho0: influence distance, metres; points farther away exert nothing.
+        weights: (M,) per-point weights (default 1).
+        goal: goal position (2,) for the goal factors.
+        goal_factor: ``"off"``, ``"exp"`` or ``"ge_cui"`` (see the module doc).
+
+    Returns:
+        (..., 2) forces.
+    """
+    qq = np.asarray(q, dtype=np.float64)
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    out_shape = qq.shape
+    qf = qq.reshape(-1, 2)
+    if pts.shape[0] == 0 or eta == 0.0:
+        return np.zeros(out_shape, dtype=np.float64)
+    w = np.ones(pts.shape[0]) if weights is None else np.asarray(weights, dtype=np.float64)
+    diff = qf[:, None, :] - pts[None, :, :]  # (Q, M, 2) obstacle -> robot
+    rho = np.maximum(np.hypot(diff[..., 0], diff[..., 1]), MIN_RHO)
+    inside = rho <= rho0
+    inv = np.where(inside, 1.0 / rho - 1.0 / rho0, 0.0)
+    mag = eta * inv / rho**2 * w[None, :]
+    unit = diff / rho[..., None]
+    f1 = np.sum(mag[..., None] * unit, axis=1)  # (Q, 2)
+    if goal is None or goal_factor == "off":
+        return f1.reshape(out_shape)
+    g = np.asarray(goal, dtype=np.float64)
+    to_goal = g[None, :] - qf
+    rho_g = np.hypot(to_goal[:, 0], to_goal[:, 1])
+    if goal_factor == "exp":
+        factor = 1.0 - np.exp(-alpha_goal * rho_g**2)
+        return (f1 * factor[:, None]).reshape(out_shape)
+    if goal_factor == "ge_cui":
+        n = ge_cui_n
+        f_rep1 = f1 * (rho_g**n)[:, None]
+        u_g = to_goal / np.maximum(rho_g, 1e-12)[:, None]
+        f2_mag = 0.5 * n * eta * np.sum(inv**2 * w[None, :], axis=1) * rho_g ** (n - 1.0)
+        return (f_rep1 + f2_mag[:, None] * u_g).reshape(out_shape)
+    raise ValueError(f"goal_factor must be 'off', 'exp' or 'ge_cui', got {goal_factor!r}")
+
+
+def clip_norm(f: ArrayLike, max_norm: float) -> NDArray[np.float64]:
+    """Scale vectors (..., 2) down so that no norm exceeds ``max_norm``."""
+    v = np.asarray(f, dtype=np.float64)
+    n = np.hypot(v[..., 0], v[..., 1])[..., None]
+    return np.asarray(np.where(n > max_norm, v * (max_norm / np.maximum(n, 1e-12)), v))
+
+
+def beam_weights(angle_increment: float, count: int) -> NDArray[np.float64]:
+    """Each beam's share of the full circle, so summed forces do not scale with beam count."""
+    return np.full(count, abs(angle_increment) / (2.0 * math.pi))

@@ -1,0 +1,362 @@
+"""The APF local controller ("the guard"): forces -> (v, w) for a differential drive.
+
+``ApfController.compute_velocity_commands`` (nav2_core::Controller shape) does, per step:
+
+1. lookahead: the point ``lookahead`` metres along the A* path past the robot's progress
+   index (the index only moves forward; fix 1). With ``follow_path`` off it attracts straight
+   to the goal: pure APF;
+2. forces: conic-quadratic attraction to that point, Khatib repulsion from every laser point
+   within ``rho0`` (world frame), scaled near the goal by the GNRON factor (fix 2), clipped;
+3. command: heading error of the total force, rotate in place above
+   ``rotate_in_place_angle``, else ``v = max_speed cos(e)`` scaled by the force; ``w`` from a
+   heading PID with anti-windup (fix 4; off = bang-bang steering);
+4. a first-order low-pass on ``(v, w)`` (fix 4);
+5. inside ``final_approach_radius`` of the goal: a direct servo onto the goal (fix 2).
+
+Goal and progress checkers follow Nav2's SimpleGoalChecker / SimpleProgressChecker; the
+stuck detector (slow and without progress for ``stuck_time``) asks the simulator to replan.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.apf import attractive_force, beam_weights, clip_norm, repulsive_force
+from planner.lidar import LaserScan
+from planner.params import LocalPlannerParams, RobotParams
+from planner.robot import Pose2D, Twist2D, wrap_angle
+
+
+@dataclass(frozen=True)
+class Forces:
+    """Force components at the robot (world frame, (2,) each)."""
+
+    attractive: NDArray[np.float64]
+    repulsive: NDArray[np.float64]
+    total: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Command:
+    """One control output: the twist, the forces behind it and what the controller did."""
+
+    twist: Twist2D
+    forces: Forces
+    lookahead_point: NDArray[np.float64]
+    mode: str  # "apf", "rotate", "final_approach", "align_yaw", "idle"
+    heading_error: float
+
+
+class PathTracker:
+    """Progress along a path and the lookahead point; the progress index only moves forward."""
+
+    def __init__(self, path: NDArray[np.float64]) -> None:
+        p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        if p.shape[0] == 0:
+            raise ValueError("path must have at least one point")
+        if p.shape[0] == 1:
+            p = np.vstack([p, p])
+        self.path = p
+        seg = np.hypot(*np.diff(p, axis=0).T)
+        self.s = np.concatenate([[0.0], np.cumsum(seg)])  # arc length at each vertex
+        self.length = float(self.s[-1])
+        self.progress_s = 0.0
+
+    def update(self, xy: NDArray[np.float64], *, window: float) -> float:
+        """Project ``xy`` on the path within ``window`` metres ahead of the progress; returns
+        the new progress (arc length, never decreasing)."""
+        p = self.path
+        a = p[:-1]
+        b = p[1:]
+        ab = b - a
+        l2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
+        t = np.clip(np.einsum("ij,ij->i", xy[None, :] - a, ab) / l2, 0.0, 1.0)
+        proj = a + t[:, None] * ab
+        d = np.hypot(*(proj - xy[None, :]).T)
+        s_proj = self.s[:-1] + t * np.sqrt(l2)
+        ok = (s_proj >= self.progress_s - 1e-9) & (s_proj <= self.progress_s + window)
+        if ok.any():
+            k = int(np.argmin(np.where(ok, d, np.inf)))
+            self.progress_s = max(self.progress_s, float(s_proj[k]))
+        return self.progress_s
+
+    def point_at(self, s: float) -> NDArray[np.float64]:
+        """Point at arc length ``s`` (clamped to the path)."""
+        s = min(max(s, 0.0), self.length)
+        k = int(np.searchsorted(self.s, s, side="right")) - 1
+        k = min(max(k, 0), len(self.s) - 2)
+        seg = self.s[k + 1] - self.s[k]
+        t = 0.0 if seg <= 0 else (s - self.s[k]) / seg
+        return np.asarray(self.path[k] + t * (self.path[k + 1] - self.path[k]))
+
+    def remaining(self, horizon: float) -> NDArray[np.float64]:
+        """Path points from the progress point up to ``horizon`` metres ahead (K, 2)."""
+        s0 = self.progress_s
+        s1 = min(self.length, s0 + horizon)
+        inner = self.path[(self.s > s0) & (self.s < s1)]
+        return np.vstack([self.point_at(s0)[None, :], inner, self.point_at(s1)[None, :]])
+
+
+class HeadingPid:
+    """PID on the wrapped heading error, with output clamp and anti-windup."""
+
+    def __init__(self, kp: float, ki: float, kd: float, limit: float) -> None:
+        self.kp, self.ki, self.kd, self.limit = kp, ki, kd, limit
+        self.integral = 0.0
+        self.prev: float | None = None
+
+    def reset(self) -> None:
+        self.integral = 0.0
+        self.prev = None
+
+    def __call__(self, e: float, dt: float) -> float:
+        de = 0.0 if self.prev is None or dt <= 0 else wrap_angle(e - self.prev) / dt
+        self.prev = e
+        out = self.kp * e + self.ki * self.integral + self.kd * de
+        if abs(out) < self.limit:  # anti-windup: integrate only while not saturated
+            self.integral += e * dt
+        return float(min(max(out, -self.limit), self.limit))
+
+
+class GoalChecker:
+    """Nav2 SimpleGoalChecker (stateful): xy within tolerance, then yaw if the goal has one."""
+
+    def __init__(self, xy_goal_tolerance: float, yaw_goal_tolerance: float) -> None:
+        self.xy_tol = xy_goal_tolerance
+        self.yaw_tol = yaw_goal_tolerance
+        self.xy_reached = False
+
+    def reset(self) -> None:
+        self.xy_reached = False
+
+    def is_goal_reached(
+        self, pose: Pose2D, goal: NDArray[np.float64], goal_yaw: float | None
+    ) -> bool:
+        if not self.xy_reached:
+            if math.hypot(goal[0] - pose.x, goal[1] - pose.y) > self.xy_tol:
+                return False
+            self.xy_reached = True
+        if goal_yaw is None:
+            return True
+        return abs(wrap_angle(goal_yaw - pose.theta)) <= self.yaw_tol
+
+
+class ProgressChecker:
+    """Nav2 SimpleProgressChecker: fail if the robot stays within ``radius`` for ``allowance``."""
+
+    def __init__(self, required_movement_radius: float, movement_time_allowance: float) -> None:
+        self.radius = required_movement_radius
+        self.allowance = movement_time_allowance
+        self.anchor: tuple[float, float, float] | None = None
+
+    def reset(self) -> None:
+        self.anchor = None
+
+    def check(self, pose: Pose2D, t: float) -> bool:
+        """True while progress is fine."""
+        if (
+            self.anchor is None
+            or math.hypot(pose.x - self.anchor[0], pose.y - self.anchor[1]) > self.radius
+        ):
+            self.anchor = (pose.x, pose.y, t)
+            return True
+        return t - self.anchor[2] <= self.allowance
+
+
+class StuckDetector:
+    """Stuck = mean speed below ``stuck_speed`` and less than ``stuck_progress`` metres moved
+    over the last ``stuck_time`` seconds (fix 1). Resets after each detection."""
+
+    def __init__(self, stuck_speed: float, stuck_time: float, stuck_progress: float) -> None:
+        self.speed = stuck_speed
+        self.window = stuck_time
+        self.progress = stuck_progress
+        self.hist: deque[tuple[float, float, float, float]] = deque()
+
+    def reset(self) -> None:
+        self.hist.clear()
+
+    def update(self, t: float, pose: Pose2D, v: float) -> bool:
+        self.hist.append((t, pose.x, pose.y, abs(v)))
+        while self.hist and t - self.hist[0][0] > self.window + 1e-9:
+            self.hist.popleft()
+        if t - self.hist[0][0] < self.window - 1e-9:
+            return False
+        moved = math.hypot(pose.x - self.hist[0][1], pose.y - self.hist[0][2])
+        mean_v = sum(h[3] for h in self.hist) / len(self.hist)
+        if mean_v < self.speed and moved < self.progress:
+            self.hist.clear()
+            return True
+        return False
+
+
+class ApfController:
+    """The local planner. Parameters are swapped live with :meth:`set_params`.
+
+    Example::
+
+        ctrl = ApfController(params.local_planner, params.robot)
+        ctrl.set_plan(plan.path, goal=(4.0, 2.0))
+        cmd = ctrl.compute_velocity_commands(pose, twist, scan, dt=0.05)
+    """
+
+    def __init__(self, local: LocalPlannerParams, robot: RobotParams) -> None:
+        self.local = local
+        self.robot = robot
+        self.pid = HeadingPid(local.heading_kp, local.heading_ki, local.heading_kd, robot.max_w)
+        self.tracker: PathTracker | None = None
+        self.goal: NDArray[np.float64] | None = None
+        self.goal_yaw: float | None = None
+        self.prev = Twist2D()
+        self.lookahead_gain = 1.0
+        self.gain_until = -math.inf
+
+    def set_params(self, local: LocalPlannerParams, robot: RobotParams) -> None:
+        """Apply new parameters from the next step on (filter and PID state are kept)."""
+        self.local = local
+        self.robot = robot
+        self.pid.kp, self.pid.ki, self.pid.kd = local.heading_kp, local.heading_ki, local.heading_kd
+        self.pid.limit = robot.max_w
+
+    def set_plan(
+        self,
+        path: NDArray[np.float64],
+        *,
+        goal: NDArray[np.float64] | tuple[float, float],
+        goal_yaw: float | None = None,
+    ) -> None:
+        """Follow a new global path (N, 2) towards ``goal`` (2,)."""
+        self.tracker = PathTracker(path)
+        self.goal = np.asarray(goal, dtype=np.float64)[:2].copy()
+        self.goal_yaw = goal_yaw
+
+    def set_goal(
+        self, goal: NDArray[np.float64] | tuple[float, float], goal_yaw: float | None
+    ) -> None:
+        """Change the goal without a path (pure APF mode uses only this)."""
+        self.goal = np.asarray(goal, dtype=np.float64)[:2].copy()
+        self.goal_yaw = goal_yaw
+
+    def reset(self) -> None:
+        self.pid.reset()
+        self.prev = Twist2D()
+        self.tracker = None
+        self.lookahead_gain = 1.0
+        self.gain_until = -math.inf
+
+    def boost_lookahead(self, t_now: float, duration: float, gain: float) -> None:
+        """Escape aid after a stuck event: look further ahead along the path for a while."""
+        self.lookahead_gain = gain
+        self.gain_until = t_now + duration
+
+    def lookahead_point(self, pose: Pose2D, t_now: float = 0.0) -> NDArray[np.float64]:
+        """The attraction target for the current pose."""
+        assert self.goal is not None
+        lp = self.local
+        if not lp.follow_path or self.tracker is None:
+            return self.goal
+        gain = self.lookahead_gain if t_now < self.gain_until else 1.0
+        xy = np.array([pose.x, pose.y])
+        s = self.tracker.update(xy, window=max(1.0, 3.0 * lp.lookahead * gain))
+        return self.tracker.point_at(s + lp.lookahead * gain)
+
+    def forces_at(
+        self,
+        xy: NDArray[np.float64],
+        target: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+        weights: NDArray[np.float64],
+    ) -> Forces:
+        """Force components at position(s) ``xy`` (..., 2) for a target and obstacle points."""
+        lp = self.local
+        att = attractive_force(xy, target, k_att=lp.att_gain, conic_distance=lp.att_conic_distance)
+        rep = repulsive_force(
+            xy,
+            obstacles,
+            eta=lp.rep_gain,
+            rho0=lp.rho0,
+            weights=weights,
+            goal=self.goal,
+            goal_factor=lp.goal_factor,  # type: ignore[arg-type]
+            alpha_goal=lp.alpha_goal,
+            ge_cui_n=lp.ge_cui_n,
+        )
+        total = clip_norm(att + rep, lp.max_force)
+        return Forces(np.asarray(att), np.asarray(rep), np.asarray(total))
+
+    def compute_velocity_commands(
+        self,
+        pose: Pose2D,
+        velocity: Twist2D,
+        scan: LaserScan | None,
+        *,
+        dt: float,
+        t_now: float = 0.0,
+        goal_reached_xy: bool = False,
+        obstacle_points: NDArray[np.float64] | None = None,
+    ) -> Command:
+        """One control step. ``scan`` may be None (no repulsion). ``obstacle_points`` (M, 2)
+        overrides the scan's world points (used by the studio's field view)."""
+        lp = self.local
+        if self.goal is None:
+            z = np.zeros(2)
+            return Command(Twist2D(), Forces(z, z, z), np.array([pose.x, pose.y]), "idle", 0.0)
+        xy = np.array([pose.x, pose.y])
+        d_goal = float(np.hypot(*(self.goal - xy)))
+        if obstacle_points is None and scan is not None:
+            obstacle_points = scan.points_world(pose)
+            weights = beam_weights(scan.angle_increment, obstacle_points.shape[0])
+        else:
+            obstacle_points = np.zeros((0, 2)) if obstacle_points is None else obstacle_points
+            weights = beam_weights(2 * math.pi / 360, obstacle_points.shape[0])
+        target = self.lookahead_point(pose, t_now)
+        forces = self.forces_at(xy, target, obstacle_points, weights)
+        max_v = min(lp.max_speed, self.robot.max_v)
+        mode = "apf"
+        if goal_reached_xy and self.goal_yaw is not None:
+            e = float(wrap_angle(self.goal_yaw - pose.theta))
+            v_t, w_t, mode = 0.0, self._steer(e, dt), "align_yaw"
+        elif lp.final_approach_radius > 0 and d_goal <= lp.final_approach_radius:
+            mode = "final_approach"
+            heading = math.atan2(self.goal[1] - pose.y, self.goal[0] - pose.x)
+            e = float(wrap_angle(heading - pose.theta))
+            w_t = self._steer(e, dt)
+            v_t = (
+                0.0 if abs(e) > lp.rotate_in_place_angle else min(max_v, 1.0 * d_goal) * math.cos(e)
+            )
+        else:
+            f = forces.total
+            fn = float(np.hypot(f[0], f[1]))
+            if fn < 1e-9:
+                e, v_t, w_t = 0.0, 0.0, 0.0
+            else:
+                e = float(wrap_angle(math.atan2(f[1], f[0]) - pose.theta))
+                w_t = self._steer(e, dt)
+                if abs(e) > lp.rotate_in_place_angle:
+                    v_t, mode = 0.0, "rotate"
+                else:
+                    nominal = max(lp.att_gain * lp.lookahead, 1e-6)
+                    v_t = max_v * max(0.0, math.cos(e)) * min(1.0, fn / nominal)
+        if lp.use_lowpass:
+            a = lp.alpha
+            v_out = a * v_t + (1.0 - a) * self.prev.v
+            w_out = a * w_t + (1.0 - a) * self.prev.w
+        else:
+            v_out, w_out = v_t, w_t
+        twist = Twist2D(float(v_out), float(w_out))
+        self.prev = twist
+        return Command(twist, forces, target, mode, e)
+
+    def _steer(self, e: float, dt: float) -> float:
+        lim = self.robot.max_w
+        if self.local.use_pid:
+            return self.pid(e, dt)
+        # Without the PID: bang-bang steering at full rate, the naive zig-zag maker.
+        if abs(e) < 1e-3:
+            return 0.0
+        return math.copysign(lim, e)
