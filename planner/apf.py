@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -107,3 +108,58 @@ def clip_norm(f: ArrayLike, max_norm: float) -> NDArray[np.float64]:
 def beam_weights(angle_increment: float, count: int) -> NDArray[np.float64]:
     """Each beam's share of the full circle, so summed forces do not scale with beam count."""
     return np.full(count, abs(angle_increment) / (2.0 * math.pi))
+
+
+@nb.njit(cache=True)
+def _repulsion_sums(
+    qx: float, qy: float, pts: NDArray[np.float64], w: NDArray[np.float64], rho0: float
+) -> tuple[float, float, float]:
+    fx = 0.0
+    fy = 0.0
+    s2 = 0.0
+    for i in range(pts.shape[0]):
+        ddx = qx - pts[i, 0]
+        ddy = qy - pts[i, 1]
+        rho = max(math.sqrt(ddx * ddx + ddy * ddy), MIN_RHO)
+        if rho > rho0:
+            continue
+        inv = 1.0 / rho - 1.0 / rho0
+        mag = inv / (rho * rho) * w[i]
+        fx += mag * ddx / rho
+        fy += mag * ddy / rho
+        s2 += inv * inv * w[i]
+    return fx, fy, s2
+
+
+def repulsive_force_at(
+    q: ArrayLike,
+    points: NDArray[np.float64],
+    *,
+    eta: float,
+    rho0: float,
+    weights: NDArray[np.float64],
+    goal: ArrayLike | None = None,
+    goal_factor: GoalFactor = "off",
+    alpha_goal: float = 4.0,
+    ge_cui_n: float = 2.0,
+) -> NDArray[np.float64]:
+    """:func:`repulsive_force` at one position (2,), compiled: the controller's hot path."""
+    qq = np.asarray(q, dtype=np.float64)
+    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    if pts.shape[0] == 0 or eta == 0.0:
+        return np.zeros(2)
+    fx, fy, s2 = _repulsion_sums(
+        float(qq[0]), float(qq[1]), pts, np.ascontiguousarray(weights, dtype=np.float64), rho0
+    )
+    f1 = np.array([eta * fx, eta * fy])
+    if goal is None or goal_factor == "off":
+        return f1
+    g = np.asarray(goal, dtype=np.float64)
+    rho_g = math.hypot(g[0] - qq[0], g[1] - qq[1])
+    if goal_factor == "exp":
+        return np.asarray(f1 * (1.0 - math.exp(-alpha_goal * rho_g**2)))
+    if goal_factor == "ge_cui":
+        n = ge_cui_n
+        u = (g - qq) / max(rho_g, 1e-12)
+        return np.asarray(f1 * rho_g**n + 0.5 * n * eta * s2 * rho_g ** (n - 1.0) * u)
+    raise ValueError(f"goal_factor must be 'off', 'exp' or 'ge_cui', got {goal_factor!r}")

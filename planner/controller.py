@@ -23,10 +23,17 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.apf import attractive_force, beam_weights, clip_norm, repulsive_force
+from planner.apf import (
+    attractive_force,
+    beam_weights,
+    clip_norm,
+    repulsive_force,
+    repulsive_force_at,
+)
 from planner.lidar import LaserScan
 from planner.params import LocalPlannerParams, RobotParams
 from planner.robot import Pose2D, Twist2D, wrap_angle
@@ -52,11 +59,85 @@ class Command:
     heading_error: float
 
 
+@nb.njit(cache=True)
+def _project_progress(
+    path: NDArray[np.float64],
+    s: NDArray[np.float64],
+    progress: float,
+    window: float,
+    x: float,
+    y: float,
+) -> float:
+    """Arc length of the nearest point to (x, y) on the path within [progress, progress +
+    window], or ``progress`` if no segment lies there."""
+    best_d = math.inf
+    best_s = progress
+    for k in range(path.shape[0] - 1):
+        if s[k + 1] < progress - 1e-9:
+            continue
+        if s[k] > progress + window:
+            break
+        ax = path[k, 0]
+        ay = path[k, 1]
+        bx = path[k + 1, 0] - ax
+        by = path[k + 1, 1] - ay
+        l2 = max(bx * bx + by * by, 1e-18)
+        t = min(max(((x - ax) * bx + (y - ay) * by) / l2, 0.0), 1.0)
+        sp = s[k] + t * math.sqrt(l2)
+        if sp < progress - 1e-9 or sp > progress + window:
+            # Clamp onto the allowed interval of this segment.
+            sp = min(max(sp, progress), progress + window)
+            seg = s[k + 1] - s[k]
+            t = 0.0 if seg <= 0 else min(max((sp - s[k]) / seg, 0.0), 1.0)
+        dx = x - (ax + t * bx)
+        dy = y - (ay + t * by)
+        d = dx * dx + dy * dy
+        if d < best_d:
+            best_d = d
+            best_s = s[k] + t * (s[k + 1] - s[k])
+    return max(progress, best_s)
+
+
+@nb.njit(cache=True)
+def _point_at(path: NDArray[np.float64], s: NDArray[np.float64], at: float) -> tuple[float, float]:
+    n = s.shape[0]
+    at = min(max(at, 0.0), s[n - 1])
+    k = min(max(np.searchsorted(s, at, side="right") - 1, 0), n - 2)
+    seg = s[k + 1] - s[k]
+    t = 0.0 if seg <= 0 else (at - s[k]) / seg
+    return (
+        path[k, 0] + t * (path[k + 1, 0] - path[k, 0]),
+        path[k, 1] + t * (path[k + 1, 1] - path[k, 1]),
+    )
+
+
+@nb.njit(cache=True)
+def _slice_path(
+    path: NDArray[np.float64], s: NDArray[np.float64], s0: float, s1: float
+) -> NDArray[np.float64]:
+    """The path between arc lengths s0 and s1 as a polyline (K, 2)."""
+    n = s.shape[0]
+    out = np.empty((n + 2, 2), dtype=np.float64)
+    x, y = _point_at(path, s, s0)
+    out[0, 0] = x
+    out[0, 1] = y
+    m = 1
+    for k in range(n):
+        if s0 < s[k] < s1:
+            out[m, 0] = path[k, 0]
+            out[m, 1] = path[k, 1]
+            m += 1
+    x, y = _point_at(path, s, s1)
+    out[m, 0] = x
+    out[m, 1] = y
+    return out[: m + 1].copy()
+
+
 class PathTracker:
-    """Progress along a path and the lookahead point; the progress index only moves forward."""
+    """Progress along a path and the lookahead point; the progress only moves forward."""
 
     def __init__(self, path: NDArray[np.float64]) -> None:
-        p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
         if p.shape[0] == 0:
             raise ValueError("path must have at least one point")
         if p.shape[0] == 1:
@@ -67,39 +148,28 @@ class PathTracker:
         self.length = float(self.s[-1])
         self.progress_s = 0.0
 
-    def update(self, xy: NDArray[np.float64], *, window: float) -> float:
+    def update(self, xy: NDArray[np.float64] | tuple[float, float], *, window: float) -> float:
         """Project ``xy`` on the path within ``window`` metres ahead of the progress; returns
         the new progress (arc length, never decreasing)."""
-        p = self.path
-        a = p[:-1]
-        b = p[1:]
-        ab = b - a
-        l2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
-        t = np.clip(np.einsum("ij,ij->i", xy[None, :] - a, ab) / l2, 0.0, 1.0)
-        proj = a + t[:, None] * ab
-        d = np.hypot(*(proj - xy[None, :]).T)
-        s_proj = self.s[:-1] + t * np.sqrt(l2)
-        ok = (s_proj >= self.progress_s - 1e-9) & (s_proj <= self.progress_s + window)
-        if ok.any():
-            k = int(np.argmin(np.where(ok, d, np.inf)))
-            self.progress_s = max(self.progress_s, float(s_proj[k]))
+        self.progress_s = float(
+            _project_progress(
+                self.path, self.s, self.progress_s, window, float(xy[0]), float(xy[1])
+            )
+        )
         return self.progress_s
 
     def point_at(self, s: float) -> NDArray[np.float64]:
-        """Point at arc length ``s`` (clamped to the path)."""
-        s = min(max(s, 0.0), self.length)
-        k = int(np.searchsorted(self.s, s, side="right")) - 1
-        k = min(max(k, 0), len(self.s) - 2)
-        seg = self.s[k + 1] - self.s[k]
-        t = 0.0 if seg <= 0 else (s - self.s[k]) / seg
-        return np.asarray(self.path[k] + t * (self.path[k + 1] - self.path[k]))
+        """Point at arc length ``s`` (clamped to the path), (2,)."""
+        x, y = _point_at(self.path, self.s, float(s))
+        return np.array([x, y])
 
     def remaining(self, horizon: float) -> NDArray[np.float64]:
-        """Path points from the progress point up to ``horizon`` metres ahead (K, 2)."""
+        """The path from the progress point up to ``horizon`` metres ahead (K, 2)."""
         s0 = self.progress_s
-        s1 = min(self.length, s0 + horizon)
-        inner = self.path[(self.s > s0) & (self.s < s1)]
-        return np.vstack([self.point_at(s0)[None, :], inner, self.point_at(s1)[None, :]])
+        out: NDArray[np.float64] = _slice_path(
+            self.path, self.s, s0, min(self.length, s0 + horizon)
+        )
+        return out
 
 
 class HeadingPid:
@@ -261,8 +331,7 @@ class ApfController:
         if not lp.follow_path or self.tracker is None:
             return self.goal
         gain = self.lookahead_gain if t_now < self.gain_until else 1.0
-        xy = np.array([pose.x, pose.y])
-        s = self.tracker.update(xy, window=max(1.0, 3.0 * lp.lookahead * gain))
+        s = self.tracker.update((pose.x, pose.y), window=max(1.0, 3.0 * lp.lookahead * gain))
         return self.tracker.point_at(s + lp.lookahead * gain)
 
     def forces_at(
@@ -275,7 +344,8 @@ class ApfController:
         """Force components at position(s) ``xy`` (..., 2) for a target and obstacle points."""
         lp = self.local
         att = attractive_force(xy, target, k_att=lp.att_gain, conic_distance=lp.att_conic_distance)
-        rep = repulsive_force(
+        rep_fn = repulsive_force_at if np.shape(xy) == (2,) else repulsive_force
+        rep = rep_fn(
             xy,
             obstacles,
             eta=lp.rep_gain,
@@ -299,23 +369,35 @@ class ApfController:
         t_now: float = 0.0,
         goal_reached_xy: bool = False,
         obstacle_points: NDArray[np.float64] | None = None,
+        beam_increment: float | None = None,
     ) -> Command:
-        """One control step. ``scan`` may be None (no repulsion). ``obstacle_points`` (M, 2)
-        overrides the scan's world points (used by the studio's field view)."""
+        """One control step.
+
+        Args:
+            pose, velocity: the robot's state (metres, radians, m/s, rad/s).
+            scan: the latest laser scan (None: no repulsion).
+            dt: control period, s.
+            t_now: simulated time, s (for the escape lookahead boost).
+            goal_reached_xy: the goal checker's position test passed (then align the yaw).
+            obstacle_points: (M, 2) world obstacle points that replace the scan's hits
+                (the simulator passes the hits it already computed).
+            beam_increment: angular spacing of ``obstacle_points`` (rad), for the weights.
+        """
         lp = self.local
         if self.goal is None:
             z = np.zeros(2)
             return Command(Twist2D(), Forces(z, z, z), np.array([pose.x, pose.y]), "idle", 0.0)
         xy = np.array([pose.x, pose.y])
-        d_goal = float(np.hypot(*(self.goal - xy)))
+        d_goal = math.hypot(self.goal[0] - pose.x, self.goal[1] - pose.y)
         if obstacle_points is None and scan is not None:
             obstacle_points = scan.points_world(pose)
             weights = beam_weights(scan.angle_increment, obstacle_points.shape[0])
         else:
             obstacle_points = np.zeros((0, 2)) if obstacle_points is None else obstacle_points
-            weights = beam_weights(2 * math.pi / 360, obstacle_points.shape[0])
+            inc = beam_increment if beam_increment is not None else 2 * math.pi / 360
+            weights = beam_weights(inc, obstacle_points.shape[0])
         target = self.lookahead_point(pose, t_now)
-        forces = self.forces_at(xy, target, obstacle_points, weights)
+        forces = self._forces_here(xy, target, obstacle_points, weights)
         max_v = min(lp.max_speed, self.robot.max_v)
         mode = "apf"
         if goal_reached_xy and self.goal_yaw is not None:
@@ -351,6 +433,37 @@ class ApfController:
         twist = Twist2D(float(v_out), float(w_out))
         self.prev = twist
         return Command(twist, forces, target, mode, e)
+
+    def _forces_here(
+        self,
+        xy: NDArray[np.float64],
+        target: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+        weights: NDArray[np.float64],
+    ) -> Forces:
+        """:meth:`forces_at` for the robot's own position, in scalar arithmetic (hot path)."""
+        lp = self.local
+        dx = float(target[0] - xy[0])
+        dy = float(target[1] - xy[1])
+        dist = math.hypot(dx, dy)
+        k = lp.att_gain * (lp.att_conic_distance / dist if dist > lp.att_conic_distance else 1.0)
+        att = np.array([k * dx, k * dy])
+        rep = repulsive_force_at(
+            xy,
+            obstacles,
+            eta=lp.rep_gain,
+            rho0=lp.rho0,
+            weights=weights,
+            goal=self.goal,
+            goal_factor=lp.goal_factor,  # type: ignore[arg-type]
+            alpha_goal=lp.alpha_goal,
+            ge_cui_n=lp.ge_cui_n,
+        )
+        tot = att + rep
+        n = math.hypot(tot[0], tot[1])
+        if n > lp.max_force:
+            tot = tot * (lp.max_force / n)
+        return Forces(att, rep, tot)
 
     def _steer(self, e: float, dt: float) -> float:
         lim = self.robot.max_w

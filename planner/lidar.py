@@ -17,6 +17,7 @@ Example::
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -24,6 +25,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from planner.edt import distance_to_features
 from planner.errors import ParameterError
 from planner.grid import GridGeometry
 from planner.robot import Pose2D
@@ -88,12 +90,41 @@ class LaserScan:
                 :attr:`LaserConfig.offset_x` the scan was simulated with; 0 when ``pose`` is
                 the sensor's own pose).
         """
-        mask = self.points_mask()
-        r = self.ranges[mask]
-        a = pose.theta + self.angles()[mask]
         sx = pose.x + offset_x * math.cos(pose.theta)
         sy = pose.y + offset_x * math.sin(pose.theta)
-        return np.stack([sx + r * np.cos(a), sy + r * np.sin(a)], axis=-1)
+        out: NDArray[np.float64] = _hits_world(
+            self.ranges,
+            float(self.angle_min + pose.theta),
+            float(self.angle_increment),
+            float(self.range_min),
+            float(self.range_max),
+            sx,
+            sy,
+        )
+        return out
+
+
+@njit(cache=True)
+def _hits_world(
+    ranges: NDArray[np.float64],
+    a0: float,
+    inc: float,
+    rmin: float,
+    rmax: float,
+    sx: float,
+    sy: float,
+) -> NDArray[np.float64]:
+    n = ranges.shape[0]
+    out = np.empty((n, 2), dtype=np.float64)
+    m = 0
+    for i in range(n):
+        r = ranges[i]
+        if math.isfinite(r) and r >= rmin and r < rmax:
+            a = a0 + i * inc
+            out[m, 0] = sx + r * math.cos(a)
+            out[m, 1] = sy + r * math.sin(a)
+            m += 1
+    return out[:m].copy()
 
 
 @dataclass(frozen=True)
@@ -167,11 +198,27 @@ class LaserConfig:
         return self.angle_min + np.arange(self.num_beams, dtype=np.float64) * self.angle_increment
 
 
+#: Sphere-tracing safety margin in cells: a point's cell centre is at least ``d`` from every
+#: occupied cell centre, so the point is at least ``d - sqrt(2)`` from every occupied square.
+_SKIP_MARGIN = 1.5
+
+
 @njit(cache=True)
 def _cast_one(
-    occ: NDArray[np.bool_], gx: float, gy: float, dx: float, dy: float, rmax: float
+    occ: NDArray[np.bool_],
+    dist: NDArray[np.float32],
+    gx: float,
+    gy: float,
+    dx: float,
+    dy: float,
+    rmax: float,
 ) -> float:
-    """Distance (grid units) to the first occupied cell along one ray, or inf."""
+    """Distance (grid units) to the first occupied cell along one ray, or inf.
+
+    ``dist`` is either empty or (H, W): each cell centre's distance in cells to the nearest
+    occupied cell centre. With it, the ray first jumps through open space by that distance
+    minus a safety margin (sphere tracing), which never skips a cell the ray touches, and
+    then walks the last cells exactly; the result is identical to the plain walk."""
     h, w = occ.shape
     if not (math.isfinite(dx) and math.isfinite(dy)):
         return math.nan
@@ -198,6 +245,16 @@ def _cast_one(
         return math.inf
     if t0 > t1 or t0 > rmax:
         return math.inf
+    if dist.shape[0] == h and dist.shape[1] == w:
+        while True:
+            cx = min(max(int(math.floor(gx + t0 * dx)), 0), w - 1)
+            cy = min(max(int(math.floor(gy + t0 * dy)), 0), h - 1)
+            skip = dist[cy, cx] - _SKIP_MARGIN
+            if skip < 1.0:
+                break
+            t0 += skip
+            if t0 > rmax or t0 >= t1:
+                return math.inf
     # First cell: the origin's cell, or the cell where the ray enters the map.
     ix = min(max(int(math.floor(gx + t0 * dx)), 0), w - 1)
     iy = min(max(int(math.floor(gy + t0 * dy)), 0), h - 1)
@@ -252,6 +309,7 @@ def _cast_one(
 @njit(cache=True)
 def _cast_rays_kernel(
     occ: NDArray[np.bool_],
+    dist: NDArray[np.float32],
     gx: float,
     gy: float,
     angles: NDArray[np.float64],
@@ -261,7 +319,7 @@ def _cast_rays_kernel(
     n = angles.shape[0]
     out = np.empty(n, dtype=np.float64)
     for i in range(n):
-        t = _cast_one(occ, gx, gy, math.cos(angles[i]), math.sin(angles[i]), rmax_cells)
+        t = _cast_one(occ, dist, gx, gy, math.cos(angles[i]), math.sin(angles[i]), rmax_cells)
         out[i] = t * resolution
     return out
 
@@ -275,14 +333,30 @@ def _as_origin(origin_xy: ArrayLike) -> tuple[float, float]:
     return float(o[0]), float(o[1])
 
 
+_NO_FIELD = np.zeros((0, 0), dtype=np.float32)
+
+
+def skip_field(occupied: NDArray[np.bool_]) -> NDArray[np.float32]:
+    """(H, W) float32 distance in cells from each cell centre to the nearest occupied centre
+    (``inf``-free: capped at H + W), the acceleration field for :func:`cast_rays`."""
+    occ = np.asarray(occupied, dtype=bool)
+    d = distance_to_features(occ, resolution=1.0)
+    return np.minimum(d, float(occ.shape[0] + occ.shape[1])).astype(np.float32)
+
+
 def cast_rays(
     occupied: NDArray[np.bool_],
     geometry: GridGeometry,
     origin_xy: ArrayLike,
     angles_world: ArrayLike,
     range_max: float,
+    *,
+    distance_cells: NDArray[np.float32] | None = None,
 ) -> NDArray[np.float64]:
     """Cast rays through an occupancy grid with an exact cell traversal.
+
+    ``distance_cells`` (optional, (H, W) float32 from :func:`skip_field`) lets rays jump
+    through open space; the ranges are the same, several times faster in open maps.
 
     Args:
         occupied: (H, W) bool, True = blocks the beam; ``occupied[iy, ix]``, row 0 at origin.
@@ -311,7 +385,10 @@ def cast_rays(
     res = float(geometry.resolution)
     gx = (ox - geometry.origin_x) / res
     gy = (oy - geometry.origin_y) / res
-    out: NDArray[np.float64] = _cast_rays_kernel(occ, gx, gy, ang, rmax / res, res)
+    dist = _NO_FIELD if distance_cells is None else distance_cells
+    if dist.shape[0] and dist.shape != occ.shape:
+        raise ValueError(f"distance_cells has shape {dist.shape}, expected {occ.shape}")
+    out: NDArray[np.float64] = _cast_rays_kernel(occ, dist, gx, gy, ang, rmax / res, res)
     return out
 
 
@@ -410,6 +487,13 @@ def _finish_ranges(
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _relative_angles(config: LaserConfig) -> NDArray[np.float64]:
+    a = config.angles()
+    a.setflags(write=False)
+    return a
+
+
 def simulate_scan(
     occupied: NDArray[np.bool_],
     geometry: GridGeometry,
@@ -420,6 +504,7 @@ def simulate_scan(
     obstacles_r: ArrayLike | None = None,
     rng: np.random.Generator | None = None,
     stamp: float = 0.0,
+    distance_cells: NDArray[np.float32] | None = None,
 ) -> LaserScan:
     """Simulate one scan of the static grid plus moving discs.
 
@@ -447,13 +532,37 @@ def simulate_scan(
     ct = math.cos(pose.theta)
     st = math.sin(pose.theta)
     origin = (pose.x + config.offset_x * ct, pose.y + config.offset_x * st)
-    rel = config.angles()
-    ang = pose.theta + rel
-    ranges = cast_rays(occupied, geometry, origin, ang, config.range_max)
+    if not (math.isfinite(origin[0]) and math.isfinite(origin[1])):
+        raise ValueError(f"pose must be finite, got {pose}")
+    ang = pose.theta + _relative_angles(config)
+    occ = occupied
+    if occ.dtype != np.bool_ or not occ.flags.c_contiguous:
+        occ = np.ascontiguousarray(occ, dtype=np.bool_)
+    if occ.shape != (geometry.height, geometry.width):
+        raise ValueError(
+            f"occupied has shape {occ.shape}, geometry expects "
+            f"({geometry.height}, {geometry.width})"
+        )
+    dist = _NO_FIELD if distance_cells is None else distance_cells
+    if dist.shape[0] and dist.shape != occ.shape:
+        raise ValueError(f"distance_cells has shape {dist.shape}, expected {occ.shape}")
+    res = float(geometry.resolution)
+    ranges = _cast_rays_kernel(
+        occ,
+        dist,
+        (origin[0] - geometry.origin_x) / res,
+        (origin[1] - geometry.origin_y) / res,
+        ang,
+        float(config.range_max) / res,
+        res,
+    )
     if obstacles_xy is not None:
         if obstacles_r is None:
             raise ValueError("obstacles_r is required when obstacles_xy is given")
-        ranges = np.minimum(ranges, ray_disc_intersections(origin, ang, obstacles_xy, obstacles_r))
+        if np.size(obstacles_r):
+            ranges = np.minimum(
+                ranges, ray_disc_intersections(origin, ang, obstacles_xy, obstacles_r)
+            )
     elif obstacles_r is not None:
         raise ValueError("obstacles_xy is required when obstacles_r is given")
     noise = rng.standard_normal(config.num_beams) if rng is not None else _NO_NOISE

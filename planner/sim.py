@@ -8,7 +8,7 @@ Example::
 
     sim = Simulator(grid, start=Pose2D(0.5, 0.5, 0.0), goal=(4.0, 3.0), params=default_params())
     while not sim.done:
-        snap = sim.step()
+        sim.step()
     print(snap.status, sim.metrics())
 """
 
@@ -25,8 +25,9 @@ from planner.controller import ApfController, Forces, GoalChecker, ProgressCheck
 from planner.costmap import Costmap, inflate
 from planner.edt import distance_to_features
 from planner.errors import HybridPlannerError, PlannerError
+from planner.geometry import any_point_near_polyline, distance_to_cells
 from planner.grid import OccupancyGrid
-from planner.lidar import LaserConfig, LaserScan, simulate_scan
+from planner.lidar import LaserConfig, LaserScan, simulate_scan, skip_field
 from planner.metrics import RunMetrics, compute_metrics
 from planner.obstacles import DynamicObstacles, DynamicObstacleSpec
 from planner.params import Params, changed_sections, validate
@@ -198,6 +199,7 @@ class Simulator:
         self.goal, self.goal_yaw = _split_goal(goal)
         self._occupied = grid.data >= params.costmap.lethal_threshold
         self._truth = distance_to_features(self._occupied, resolution=grid.resolution)
+        self._skip = skip_field(self._occupied)
         self._costmap_version = 0
         self._rebuild_costmap()
         self.reset()
@@ -253,7 +255,7 @@ class Simulator:
         self.log.append(
             (0.0, self.start.x, self.start.y, self.start.theta, 0.0, 0.0, self._clearance)
         )
-        self._snapshot = self._make_snapshot()
+        self._snapshot: Snapshot | None = None
 
     def set_params(self, params: Params) -> set[str]:
         """Apply new parameters mid-run; recompute only what they affect. Returns the changed
@@ -268,6 +270,7 @@ class Simulator:
             if old.costmap.lethal_threshold != params.costmap.lethal_threshold:
                 self._occupied = self.grid.data >= params.costmap.lethal_threshold
                 self._truth = distance_to_features(self._occupied, resolution=self.grid.resolution)
+                self._skip = skip_field(self._occupied)
             self._rebuild_costmap()
             self._request_replan("params")
         elif "global_planner" in changed:
@@ -293,7 +296,7 @@ class Simulator:
         self._event("params", ",".join(sorted(changed)))
         if self.status == "timeout" and self.t < params.simulation.time_limit:
             self.status = "running"
-        self._snapshot = self._make_snapshot()
+        self._snapshot = None
         return changed
 
     def set_goal(self, goal: tuple[float, ...] | NDArray[np.float64]) -> None:
@@ -309,7 +312,7 @@ class Simulator:
             self.status = "running" if self.plan is not None else "planning"
         self._event("goal_changed", "", f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f})")
         self._request_replan("goal_changed", force=True)
-        self._snapshot = self._make_snapshot()
+        self._snapshot = None
 
     def set_start(self, start: Pose2D) -> None:
         """Move the start and restart the run."""
@@ -318,7 +321,7 @@ class Simulator:
 
     def set_obstacles(self, obstacles: DynamicObstacles) -> None:
         self.obstacles = obstacles
-        self._snapshot = self._make_snapshot()
+        self._snapshot = None
 
     # ---------------------------------------------------------------- queries
 
@@ -328,6 +331,9 @@ class Simulator:
 
     @property
     def snapshot(self) -> Snapshot:
+        """The state after the last step (built on demand, then cached until the next step)."""
+        if self._snapshot is None:
+            self._snapshot = self._make_snapshot()
         return self._snapshot
 
     def clearance_at(self, xy: NDArray[np.float64]) -> float:
@@ -363,16 +369,15 @@ class Simulator:
             n += 1
         return self.metrics()
 
-    def step(self) -> Snapshot:
-        """Advance one control period ``dt``."""
+    def step(self) -> None:
+        """Advance one control period ``dt`` (read the result from :attr:`snapshot`)."""
         if self.done:
-            return self._snapshot
+            return
+        self._snapshot = None
         try:
             self._step()
         except HybridPlannerError as exc:
             self._set_status("error", str(exc))
-        self._snapshot = self._make_snapshot()
-        return self._snapshot
 
     def _step(self) -> None:
         p = self.params
@@ -388,6 +393,7 @@ class Simulator:
             obstacles_r=self.obstacles.radii,
             rng=self.rng,
             stamp=self.t,
+            distance_cells=self._skip,
         )
         hits = self.scan.points_world(pose)
         # ---- plan
@@ -403,6 +409,8 @@ class Simulator:
             pose,
             self.robot.twist,
             self.scan,
+            obstacle_points=hits,
+            beam_increment=self.scan.angle_increment,
             dt=dt,
             t_now=self.t,
             goal_reached_xy=reached_xy,
@@ -481,11 +489,13 @@ class Simulator:
         if tracker is None or hits.shape[0] == 0:
             return False
         ahead = tracker.remaining(self.params.global_planner.blocked_path_horizon)
-        # Densify so that a hit between two sparse (simplified) vertices is caught.
-        ahead = _densify(ahead, self.grid.resolution)
-        r = self.params.robot.robot_radius
-        d2 = np.sum((ahead[:, None, :] - hits[None, :, :]) ** 2, axis=2)
-        return bool(np.any(d2 <= r * r))
+        return bool(
+            any_point_near_polyline(
+                np.ascontiguousarray(hits),
+                np.ascontiguousarray(ahead),
+                self.params.robot.robot_radius,
+            )
+        )
 
     def _replan(self, reason: str, *, hits: NDArray[np.float64] | None) -> None:
         pose = self.robot.pose
@@ -581,18 +591,6 @@ def _split_goal(
     return g[:2].copy(), (float(g[2]) if g.shape[0] == 3 else None)
 
 
-def _densify(pts: NDArray[np.float64], step: float) -> NDArray[np.float64]:
-    if pts.shape[0] < 2:
-        return pts
-    seg = np.hypot(*np.diff(pts, axis=0).T)
-    n = np.maximum(1, np.ceil(seg / step).astype(int))
-    out = [pts[:1]]
-    for i in range(len(seg)):
-        t = (np.arange(1, n[i] + 1) / n[i])[:, None]
-        out.append(pts[i] + t * (pts[i + 1] - pts[i]))
-    return np.vstack(out)
-
-
 def _exact_distance_to_cells(
     occupied: NDArray[np.bool_],
     grid: OccupancyGrid,
@@ -606,21 +604,13 @@ def _exact_distance_to_cells(
     res = geo.resolution
     fx = (xy[0] - geo.origin_x) / res
     fy = (xy[1] - geo.origin_y) / res
-    r = int(math.ceil(window / res)) + 1
     cx, cy = int(math.floor(fx)), int(math.floor(fy))
-    x0, x1 = max(0, cx - r), min(geo.width, cx + r + 1)
-    y0, y1 = max(0, cy - r), min(geo.height, cy + r + 1)
     if not (0 <= cx < geo.width and 0 <= cy < geo.height):
         return 0.0  # outside the map counts as touching a wall
-    if x0 < x1 and y0 < y1:
-        sub = occupied[y0:y1, x0:x1]
-        if sub.any():
-            iy, ix = np.nonzero(sub)
-            dx = np.maximum(np.abs(fx - (ix + x0 + 0.5)) - 0.5, 0.0)
-            dy = np.maximum(np.abs(fy - (iy + y0 + 0.5)) - 0.5, 0.0)
-            d = float(np.min(np.hypot(dx, dy))) * res
-            if d <= window:
-                return d
+    r = int(math.ceil(window / res)) + 1
+    d = float(distance_to_cells(occupied, fx, fy, r)) * res
+    if d <= window:
+        return d
     return max(window, float(truth[cy, cx]) - res)
 
 

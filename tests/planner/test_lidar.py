@@ -10,12 +10,14 @@ from numpy.typing import NDArray
 
 from planner.grid import GridGeometry
 from planner.lidar import (
+    _NO_FIELD,
     LaserConfig,
     LaserScan,
     _cast_one,
     cast_rays,
     ray_disc_intersections,
     simulate_scan,
+    skip_field,
 )
 from planner.robot import Pose2D
 
@@ -216,9 +218,9 @@ def test_exact_corner_tie_counts_touching_cells() -> None:
     for cell in [(1, 0), (0, 1)]:
         occ = np.zeros((4, 4), dtype=bool)
         occ[cell[1], cell[0]] = True
-        assert _cast_one(occ, 0.5, 0.5, d, d, 100.0) == pytest.approx(math.sqrt(0.5))
+        assert _cast_one(occ, _NO_FIELD, 0.5, 0.5, d, d, 100.0) == pytest.approx(math.sqrt(0.5))
     occ = np.zeros((4, 4), dtype=bool)
-    assert _cast_one(occ, 0.5, 0.5, d, d, 100.0) == math.inf
+    assert _cast_one(occ, _NO_FIELD, 0.5, 0.5, d, d, 100.0) == math.inf
 
 
 def test_cast_rays_input_validation() -> None:
@@ -474,3 +476,35 @@ def test_cast_rays_matches_ray_march_on_random_grids() -> None:
             assert lower <= d <= upper, (a, d, lower, upper)
             finite += math.isfinite(d) and d > 0
     assert finite > 300  # the comparison is not vacuous
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    density=st.sampled_from([0.0, 0.002, 0.02, 0.1, 0.3]),
+    h=st.integers(3, 90),
+    w=st.integers(3, 90),
+)
+def test_skip_field_gives_identical_ranges(seed: int, density: float, h: int, w: int) -> None:
+    """Sphere tracing over the distance field must never change a range."""
+    rng = np.random.default_rng(seed)
+    occ = rng.random((h, w)) < density
+    geo = GridGeometry(w, h, 0.05, -0.3, 0.7)
+    origin = (
+        geo.origin_x + rng.uniform(-0.2, w * 0.05 + 0.2),
+        geo.origin_y + rng.uniform(-0.2, h * 0.05 + 0.2),
+    )
+    ang = rng.uniform(-np.pi, np.pi, 64)
+    plain = cast_rays(occ, geo, origin, ang, 3.5)
+    fast = cast_rays(occ, geo, origin, ang, 3.5, distance_cells=skip_field(occ))
+    assert np.array_equal(np.isinf(plain), np.isinf(fast))
+    assert np.allclose(plain, fast, rtol=0.0, atol=1e-9)  # inf == inf for allclose
+
+
+def test_skip_field_shape_is_checked() -> None:
+    occ = np.zeros((10, 12), dtype=bool)
+    geo = GridGeometry(12, 10, 0.05)
+    with pytest.raises(ValueError, match="distance_cells"):
+        cast_rays(
+            occ, geo, (0.2, 0.2), np.zeros(3), 3.5, distance_cells=np.zeros((3, 3), np.float32)
+        )

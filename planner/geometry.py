@@ -1,0 +1,75 @@
+"""Small compiled geometry queries used on every simulation step."""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+
+@nb.njit(cache=True)
+def any_point_near_polyline(
+    points: NDArray[np.float64], poly: NDArray[np.float64], radius: float
+) -> bool:
+    """True if any of ``points`` (M, 2) lies within ``radius`` of the polyline (K, 2)."""
+    r2 = radius * radius
+    k = poly.shape[0]
+    if k == 0:
+        return False
+    # Bounding box of the polyline grown by the radius: most points fail this cheap test.
+    x0 = x1 = poly[0, 0]
+    y0 = y1 = poly[0, 1]
+    for j in range(1, k):
+        x0 = min(x0, poly[j, 0])
+        x1 = max(x1, poly[j, 0])
+        y0 = min(y0, poly[j, 1])
+        y1 = max(y1, poly[j, 1])
+    x0 -= radius
+    x1 += radius
+    y0 -= radius
+    y1 += radius
+    for i in range(points.shape[0]):
+        px = points[i, 0]
+        py = points[i, 1]
+        if px < x0 or px > x1 or py < y0 or py > y1:
+            continue
+        if k == 1:
+            if (px - poly[0, 0]) ** 2 + (py - poly[0, 1]) ** 2 <= r2:
+                return True
+            continue
+        for j in range(k - 1):
+            ax = poly[j, 0]
+            ay = poly[j, 1]
+            bx = poly[j + 1, 0] - ax
+            by = poly[j + 1, 1] - ay
+            l2 = bx * bx + by * by
+            t = 0.0 if l2 <= 0.0 else ((px - ax) * bx + (py - ay) * by) / l2
+            t = min(max(t, 0.0), 1.0)
+            dx = px - (ax + t * bx)
+            dy = py - (ay + t * by)
+            if dx * dx + dy * dy <= r2:
+                return True
+    return False
+
+
+@nb.njit(cache=True)
+def distance_to_cells(occupied: NDArray[np.bool_], fx: float, fy: float, r: int) -> float:
+    """Exact distance (cells) from continuous grid point (fx, fy) to the nearest occupied cell
+    square within ``r`` cells (``inf`` if none there)."""
+    h, w = occupied.shape
+    cx = int(math.floor(fx))
+    cy = int(math.floor(fy))
+    best = math.inf
+    for iy in range(max(0, cy - r), min(h, cy + r + 1)):
+        ddy = max(abs(fy - (iy + 0.5)) - 0.5, 0.0)
+        if ddy >= best:
+            continue
+        for ix in range(max(0, cx - r), min(w, cx + r + 1)):
+            if occupied[iy, ix]:
+                ddx = max(abs(fx - (ix + 0.5)) - 0.5, 0.0)
+                d = math.sqrt(ddx * ddx + ddy * ddy)
+                if d < best:
+                    best = d
+    return best
