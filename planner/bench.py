@@ -219,12 +219,11 @@ def random_queries(free: NDArray[np.bool_], n: int, seed: int = 0) -> list[Astar
         return []
     labels, count = ndi.label(free)
     flat = labels.ravel()
-    sizes = np.bincount(flat, minlength=count + 1)
-    sizes[0] = 0
+    sizes = np.bincount(flat, minlength=count + 1)  # sizes[0]: blocked cells
     candidates = np.flatnonzero((flat > 0) & (sizes[flat] >= 2))
     if candidates.size == 0:
         raise ValueError("the map has no two connected free cells to plan between")
-    order = np.argsort(flat, kind="stable")
+    order = np.argsort(flat, kind="stable")  # cells grouped by label, flat order within
     starts = np.concatenate([[0], np.cumsum(sizes)])
     width = free.shape[1]
     rng = np.random.default_rng(seed)
@@ -582,7 +581,7 @@ def run_networkx(free: NDArray[np.bool_], queries: Sequence[AstarQuery]) -> list
                 heuristic=octile,
                 weight="weight",
             )
-        except nx.NetworkXNoPath:
+        except (nx.NetworkXNoPath, nx.NodeNotFound):  # unreachable, or a blocked end cell
             path = None
         paths.append(path)
         return None
@@ -668,11 +667,12 @@ def run_bench(
             {"queries": N, "map": description,
              "results": {name: {"queries", "median_ms", "mean_ms", "exact", "max_rel_error",
                                 "no_path", "ratio_vs_ours"}},
-             "skipped": {name: reason}}
+             "skipped": {name: reason}}   # not installed, or raised an exception
 
         ``exact`` counts lengths accepted by :func:`length_matches` against the optimal length
         (our own length when none is known); ``max_rel_error`` is the largest
-        ``|length - reference| / reference`` (None if no path was found); ``no_path`` counts
+        ``|length - reference| / reference`` (absolute for a zero reference; None if no path was
+        found); ``no_path`` counts
         queries the peer found no path for although one exists; ``ratio_vs_ours`` is the
         peer's median time over our median time on the same queries. Our entry (and the
         no-JPS one) also has ``mean_expansions`` and ``expansions_per_second``.
@@ -691,7 +691,9 @@ def run_bench(
 
     ours_exp: list[int] = []
     ours = run_ours(free, queries, expansions=ours_exp)
-    references = [q.optimal if q.optimal is not None else r[0] for q, r in zip(queries, ours)]
+    references = [
+        q.optimal if q.optimal is not None else r[0] for q, r in zip(queries, ours, strict=True)
+    ]
     precisions = [q.precision for q in queries]
     our_times = [s for _, s in ours]
 
@@ -726,7 +728,11 @@ def run_bench(
         if name == OURS_NO_JPS:
             res = run_ours(free, sub, use_jps=False, expansions=counts)
         else:
-            res = _RUNNERS[name](free, sub)
+            try:
+                res = _RUNNERS[name](free, sub)
+            except Exception as exc:  # a third-party peer broke: report it, keep the others
+                skipped[name] = f"failed: {type(exc).__name__}: {exc}"
+                continue
         entry = _summary(res, sub, [references[i] for i in idx], [precisions[i] for i in idx])
         entry["ratio_vs_ours"] = ratio([s for _, s in res], idx)
         if name == OURS_NO_JPS:

@@ -96,8 +96,7 @@ def cost_from_distance(
     return np.asarray(out, dtype=np.uint8)
 
 
-@nb.njit(cache=True, parallel=True)
-def _inflate_kernel(
+def _inflate_kernel_py(
     dist: NDArray[np.float64],
     unknown: NDArray[np.bool_],
     keep_unknown: bool,
@@ -121,6 +120,25 @@ def _inflate_kernel(
             if keep_unknown and unknown[y, x] and c < INSCRIBED_INFLATED_OBSTACLE:
                 c = NO_INFORMATION
             out[y, x] = c
+    return out
+
+
+_inflate_serial = nb.njit(cache=True)(_inflate_kernel_py)
+_inflate_parallel = nb.njit(cache=True, parallel=True)(_inflate_kernel_py)
+
+
+def _inflate_kernel(
+    dist: NDArray[np.float64],
+    unknown: NDArray[np.bool_],
+    keep_unknown: bool,
+    inscribed: float,
+    inflation: float,
+    k: float,
+) -> NDArray[np.uint8]:
+    from planner.edt import PARALLEL_MIN_CELLS
+
+    kernel = _inflate_parallel if dist.size >= PARALLEL_MIN_CELLS else _inflate_serial
+    out: NDArray[np.uint8] = kernel(dist, unknown, keep_unknown, inscribed, inflation, k)
     return out
 
 

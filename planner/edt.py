@@ -66,8 +66,7 @@ def _dt_1d(
         d[q] = (q - p) * (q - p) + f[p]
 
 
-@nb.njit(cache=True, parallel=True)
-def _edt(feature: NDArray[np.bool_], scale: float) -> NDArray[np.float64]:
+def _edt_py(feature: NDArray[np.bool_], scale: float) -> NDArray[np.float64]:
     h, w = feature.shape
     big = h + w + 1
     # Pass 1: distance to the nearest feature in the same column, by two sweeps over rows so
@@ -109,6 +108,15 @@ def _edt(feature: NDArray[np.bool_], scale: float) -> NDArray[np.float64]:
     return out
 
 
+# Two compilations of the same kernel: the serial one avoids the ~0.5 s start-up of numba's
+# parallel runtime on the small maps the CLI and the studio open first.
+_edt_serial = nb.njit(cache=True)(_edt_py)
+_edt_parallel = nb.njit(cache=True, parallel=True)(_edt_py)
+
+#: Maps with more cells than this use the parallel kernel.
+PARALLEL_MIN_CELLS = 1_000_000
+
+
 def distance_to_features(
     feature: NDArray[np.bool_], *, resolution: float = 1.0
 ) -> NDArray[np.float64]:
@@ -127,4 +135,6 @@ def distance_to_features(
         raise ValueError(f"feature must be 2-D, got shape {feat.shape}")
     if not feat.any():
         return np.full(feat.shape, np.inf)
-    return _edt(feat, float(resolution))
+    kernel = _edt_parallel if feat.size >= PARALLEL_MIN_CELLS else _edt_serial
+    out: NDArray[np.float64] = kernel(feat, float(resolution))
+    return out

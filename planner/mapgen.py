@@ -160,3 +160,32 @@ def build_maps() -> dict[str, OccupancyGrid]:
         "corridor": _corridor(),
         "dynamic_corridor": _dynamic_corridor(),
     }
+
+
+def tiled_house(nx: int = 4, ny: int = 4) -> OccupancyGrid:
+    """A large map for benchmarks: ``nx`` x ``ny`` copies of the house side by side (40 x 32 m
+    for 4 x 4, 800 x 640 cells), with 1.0 m passages cut through each shared outer wall.
+
+    The start of :data:`SUGGESTED_POSES` ``house`` in the first tile and its goal in the last
+    tile make a long route through many rooms and passages.
+    """
+    house = _house()
+    th, tw = house.data.shape
+    data = np.tile(house.data, (ny, nx))
+    res = house.resolution
+    half = int(round(0.5 / res))
+    depth = int(round(0.6 / res))  # through unknown band + wall + furniture margin
+    for j in range(ny):
+        for i in range(nx):
+            x0, y0 = i * tw, j * th
+            if i + 1 < nx:  # passage east, through the middle of the kitchen/living wall side
+                cy = y0 + int(round(3.7 / res))
+                data[cy - half : cy + half, x0 + tw - depth : x0 + tw + depth] = OCC_FREE
+            if j + 1 < ny:  # passage north, in the bedroom/kitchen column
+                cx = x0 + int(round(3.3 / res))
+                data[y0 + th - depth : y0 + th + depth, cx - half : cx + half] = OCC_FREE
+                # the kitchen counter of the tile above would block the passage: cut through it
+                data[y0 + th : y0 + th + int(round(1.0 / res)), cx - half : cx + half] = OCC_FREE
+    return OccupancyGrid(
+        data, resolution=res, origin=house.origin, source=f"mapgen:tiled_house_{nx}x{ny}"
+    )

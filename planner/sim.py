@@ -475,7 +475,9 @@ class Simulator:
         if self.pending_replan is not None:
             if self.pending_replan in ("goal_changed", "params") or since >= gp.min_replan_interval:
                 reason = self.pending_replan
-        elif gp.planner_frequency > 0 and since >= 1.0 / gp.planner_frequency:
+        elif gp.planner_frequency > 0 and since >= max(
+            1.0 / gp.planner_frequency, gp.min_replan_interval
+        ):
             reason = "periodic"
         elif gp.replan_on_block and since >= gp.min_replan_interval and self._path_blocked(hits):
             reason = "blocked"

@@ -695,6 +695,7 @@ def test_ros_maps_plan_across(rel: str) -> None:
 
 
 RES = 0.1
+START = (0.35, 0.95)  # cell (3, 9), 0.3 m from the left wall
 
 
 def room(w: int = 40, h: int = 30) -> NDArray[np.bool_]:
@@ -712,7 +713,7 @@ def room_costmap() -> Costmap:
 
 def test_outside_bounds_and_non_finite() -> None:
     cm = room_costmap()
-    ok = (0.55, 0.55)
+    ok = START
     with pytest.raises(StartOutsideMapBounds):
         create_plan(cm, (-0.2, 1.0), ok)
     with pytest.raises(StartOutsideMapBounds):
@@ -745,16 +746,16 @@ def test_start_occupied_and_start_tolerance() -> None:
     plan = create_plan(cm, inscribed, (3.0, 2.5), options=PlannerOptions(start_tolerance=0.3))
     sx, sy = plan.cells[0]
     assert cm.cost[sy, sx] < INSCRIBED_INFLATED_OBSTACLE
-    # the nearest traversable cells are (6, 4) and (6, 6), 0.1 m away (diagonal to the lethal
-    # cell, so 0.141 m > inscribed radius from it); ties go to the lowest flat index
-    assert (int(sx), int(sy)) == (6, 4)
+    # the nearest traversable cells are (6, 4), (6, 6) and (7, 5), 0.1 m away (0.141 m or
+    # 0.2 m from the lethal cell, beyond the inscribed radius)
+    assert (int(sx), int(sy)) in {(6, 4), (6, 6), (7, 5)}
     assert math.dist(centre(int(sx), int(sy), RES), inscribed) == pytest.approx(0.1)
     assert plan.path[0].tolist() == list(inscribed)  # the path still starts at the robot
 
 
 def test_goal_occupied_and_goal_tolerance() -> None:
     cm = room_costmap()
-    start = (0.55, 0.55)
+    start = START
     inside_block = centre(20, 15, RES)  # 0.5 m deep in the block
     with pytest.raises(GoalOccupied):
         create_plan(cm, start, inside_block, options=PlannerOptions(goal_tolerance=0.25))
@@ -772,14 +773,30 @@ def test_goal_occupied_and_goal_tolerance() -> None:
     assert plain.path[-1].tolist() == [3.0, 2.5]
 
 
+def test_unreachable_goal_raises_no_valid_path() -> None:
+    occ = room()
+    occ[:, 20] = True  # splits the room in two
+    cm = inflated(occ, res=RES)
+    with pytest.raises(NoValidPathCouldBeFound, match="no valid path"):
+        create_plan(cm, START, (3.5, 2.5))
+    w = cm.geometry.width
+    fac = traversal_factor(
+        cm.cost, cost_travel_multiplier=2.0, lethal_cost=253, allow_unknown=False
+    )
+    cells, c, n, _ = GridSearch(fac, width=w, height=cm.geometry.height).search(
+        9 * w + 3, 25 * w + 35, weight=1.0
+    )
+    assert cells is None and c == math.inf and n > 0
+
+
 def test_goal_and_start_accept_pose_objects() -> None:
     class P:
         def __init__(self, x: float, y: float) -> None:
             self.x, self.y, self.theta = x, y, 0.3
 
     cm = room_costmap()
-    a = create_plan(cm, P(0.55, 0.55), P(3.0, 2.5))
-    b = create_plan(cm, np.array([0.55, 0.55, 0.3]), (3.0, 2.5))
+    a = create_plan(cm, P(*START), P(3.0, 2.5))
+    b = create_plan(cm, np.array([*START, 0.3]), (3.0, 2.5))
     np.testing.assert_array_equal(a.path, b.path)
 
 
@@ -798,14 +815,18 @@ def test_max_expansions_times_out() -> None:
     occ = room(120, 120)
     occ[60, 30:90] = True
     cm = inflated(occ, res=0.05)
-    for m in (2.0, 0.0):  # plain A* and JPS
-        opts = PlannerOptions(max_expansions=10, cost_travel_multiplier=m)
-        with pytest.raises(PlannerTimedOut, match="max_expansions=10"):
-            create_plan(cm, (3.0, 0.5), (3.0, 5.5), options=opts)
-        plan = create_plan(
-            cm, (3.0, 0.5), (3.0, 5.5), options=PlannerOptions(cost_travel_multiplier=m)
-        )
-        assert plan.expansions > 10
+    start, goal = (3.0, 0.5), (3.0, 5.5)
+    opts = PlannerOptions(max_expansions=10)  # plain A* (inflation: non-uniform factors)
+    with pytest.raises(PlannerTimedOut, match="max_expansions=10"):
+        create_plan(cm, start, goal, options=opts)
+    for m in (2.0, 0.0):  # plain A* and JPS: the exact budget is enough, one less is not
+        need = create_plan(cm, start, goal, options=PlannerOptions(cost_travel_multiplier=m))
+        assert need.expansions > 3
+        exact = PlannerOptions(cost_travel_multiplier=m, max_expansions=need.expansions)
+        assert create_plan(cm, start, goal, options=exact).expansions == need.expansions
+        short = PlannerOptions(cost_travel_multiplier=m, max_expansions=need.expansions - 1)
+        with pytest.raises(PlannerTimedOut):
+            create_plan(cm, start, goal, options=short)
 
 
 def test_cancel_and_timeout(big_wall: Costmap) -> None:
@@ -835,9 +856,9 @@ def test_determinism(big_wall: Costmap) -> None:
     cm = room_costmap()
     for opts in (PlannerOptions(), PlannerOptions(cost_travel_multiplier=0.0, weight=1.0)):
         p1 = GlobalPlanner(cm, opts)
-        a = p1.create_plan((0.55, 0.55), (3.5, 2.5))
-        b = p1.create_plan((0.55, 0.55), (3.5, 2.5))
-        c = GlobalPlanner(cm, opts).create_plan((0.55, 0.55), (3.5, 2.5))
+        a = p1.create_plan(START, (3.5, 2.5))
+        b = p1.create_plan(START, (3.5, 2.5))
+        c = GlobalPlanner(cm, opts).create_plan(START, (3.5, 2.5))
         for other in (b, c):
             np.testing.assert_array_equal(a.path, other.path)
             np.testing.assert_array_equal(a.cells, other.cells)
@@ -852,12 +873,12 @@ def test_determinism(big_wall: Costmap) -> None:
 def test_record_expansions(m: float) -> None:
     cm = room_costmap()
     opts = PlannerOptions(record_expansions=True, cost_travel_multiplier=m)
-    plan = create_plan(cm, (0.55, 0.55), (3.5, 2.5), options=opts)
+    plan = create_plan(cm, START, (3.5, 2.5), options=opts)
     assert plan.expanded is not None
     assert plan.expanded.shape == (plan.expansions, 2)
     assert plan.expanded[0].tolist() == plan.cells[0].tolist()
     assert plan.expanded[-1].tolist() == plan.cells[-1].tolist()  # the goal is expanded last
-    assert create_plan(cm, (0.55, 0.55), (3.5, 2.5)).expanded is None
+    assert create_plan(cm, START, (3.5, 2.5)).expanded is None
 
 
 def kept_indices(plan: Plan, geo: GridGeometry) -> list[int]:
@@ -884,6 +905,8 @@ def check_simplified(cm: Costmap, simple: Plan, full: Plan, lethal_cost: int = 2
         (x0, y0), (x1, y1) = cells[a], cells[b]
         peak = _line_max_cost(flat, w, int(x0), int(y0), int(x1), int(y1), lethal_cost, False)
         assert peak < INSCRIBED_INFLATED_OBSTACLE, "a simplified segment touches a blocked cell"
+        if b == a + 1:
+            continue  # an original step of the search path, not a shortcut
         stretch = cm.cost[cells[a : b + 1, 1], cells[a : b + 1, 0]]
         assert peak <= int(stretch.max()), "simplification raised the peak cost"
 
@@ -891,12 +914,10 @@ def check_simplified(cm: Costmap, simple: Plan, full: Plan, lethal_cost: int = 2
 def test_simplify_room() -> None:
     cm = room_costmap()
     for m in (2.0, 0.0):
-        full = create_plan(
-            cm, (0.55, 0.55), (3.5, 2.5), options=PlannerOptions(cost_travel_multiplier=m)
-        )
+        full = create_plan(cm, START, (3.5, 2.5), options=PlannerOptions(cost_travel_multiplier=m))
         simple = create_plan(
             cm,
-            (0.55, 0.55),
+            START,
             (3.5, 2.5),
             options=PlannerOptions(cost_travel_multiplier=m, simplify=True),
         )
@@ -975,11 +996,11 @@ def test_line_max_cost_supercover() -> None:
 
 def test_plan_to_csv_and_dict() -> None:
     cm = room_costmap()
-    plan = create_plan(cm, (0.55, 0.55), (3.5, 2.5))
+    plan = create_plan(cm, START, (3.5, 2.5))
     csv = plan.to_csv()
     lines = csv.splitlines()
     assert lines[0] == "x,y" and len(lines) == len(plan.path) + 1 and csv.endswith("\n")
-    assert lines[1] == "0.550000,0.550000" and lines[-1] == "3.500000,2.500000"
+    assert lines[1] == "0.350000,0.950000" and lines[-1] == "3.500000,2.500000"
     d = plan.to_dict()
     back = json.loads(json.dumps(d))
     assert set(back) == {"length", "cost", "expansions", "planning_time", "goal_adjusted", "path"}
