@@ -19,6 +19,7 @@ stuck detector (slow and without progress for ``stuck_time``) asks the simulator
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -145,6 +146,7 @@ class PathTracker:
         self.path = p
         seg = np.hypot(*np.diff(p, axis=0).T)
         self.s = np.concatenate([[0.0], np.cumsum(seg)])  # arc length at each vertex
+        self.s_list = self.s.tolist()
         self.length = float(self.s[-1])
         self.progress_s = 0.0
 
@@ -247,20 +249,23 @@ class StuckDetector:
         self.window = stuck_time
         self.progress = stuck_progress
         self.hist: deque[tuple[float, float, float, float]] = deque()
+        self._speed_sum = 0.0
 
     def reset(self) -> None:
         self.hist.clear()
+        self._speed_sum = 0.0
 
     def update(self, t: float, pose: Pose2D, v: float) -> bool:
         self.hist.append((t, pose.x, pose.y, abs(v)))
+        self._speed_sum += abs(v)
         while self.hist and t - self.hist[0][0] > self.window + 1e-9:
-            self.hist.popleft()
+            self._speed_sum -= self.hist.popleft()[3]
         if t - self.hist[0][0] < self.window - 1e-9:
             return False
         moved = math.hypot(pose.x - self.hist[0][1], pose.y - self.hist[0][2])
-        mean_v = sum(h[3] for h in self.hist) / len(self.hist)
+        mean_v = self._speed_sum / len(self.hist)
         if mean_v < self.speed and moved < self.progress:
-            self.hist.clear()
+            self.reset()
             return True
         return False
 
@@ -280,9 +285,15 @@ class ApfController:
         self.robot = robot
         self.pid = HeadingPid(local.heading_kp, local.heading_ki, local.heading_kd, robot.max_w)
         self.tracker: PathTracker | None = None
+        self.path_clearance: NDArray[np.float64] | None = None
+        self._near_min: list[float] = []
         self.goal: NDArray[np.float64] | None = None
         self.goal_yaw: float | None = None
         self.prev = Twist2D()
+        self._f_filt: NDArray[np.float64] | None = None
+        self._gain_now = 1.0  # escape boost in force this step (lookahead and conic pull)
+        self._rep_scale_now = 1.0
+        self.escape_rep_scale = 1.0
         self.lookahead_gain = 1.0
         self.gain_until = -math.inf
 
@@ -299,9 +310,23 @@ class ApfController:
         *,
         goal: NDArray[np.float64] | tuple[float, float],
         goal_yaw: float | None = None,
+        clearance: NDArray[np.float64] | None = None,
     ) -> None:
-        """Follow a new global path (N, 2) towards ``goal`` (2,)."""
+        """Follow a new global path (N, 2) towards ``goal`` (2,).
+
+        ``clearance`` (N,) optionally gives the static clearance (m) the planner left at each
+        path point; with ``adaptive_rho0`` the repulsion range shrinks to it in passages
+        narrower than ``2 rho0`` (the walls the path was planned between do not hold the
+        robot back; anything closer than planned still repels)."""
         self.tracker = PathTracker(path)
+        self.path_clearance = (
+            None if clearance is None else np.ascontiguousarray(clearance, dtype=np.float64)
+        )
+        if self.path_clearance is not None:
+            # Smallest clearance within two vertices of each vertex, as a list for fast lookup.
+            c = np.pad(self.path_clearance, 2, mode="edge")
+            win = np.lib.stride_tricks.sliding_window_view(c, 5)
+            self._near_min = [float(v) for v in win.min(axis=1)]
         self.goal = np.asarray(goal, dtype=np.float64)[:2].copy()
         self.goal_yaw = goal_yaw
 
@@ -315,13 +340,19 @@ class ApfController:
     def reset(self) -> None:
         self.pid.reset()
         self.prev = Twist2D()
+        self._f_filt = None
         self.tracker = None
         self.lookahead_gain = 1.0
         self.gain_until = -math.inf
 
-    def boost_lookahead(self, t_now: float, duration: float, gain: float) -> None:
-        """Escape aid after a stuck event: look further ahead along the path for a while."""
+    def boost_lookahead(
+        self, t_now: float, duration: float, gain: float, rep_scale: float = 1.0
+    ) -> None:
+        """Escape aid after a stuck event: for ``duration`` seconds look ``gain`` times further
+        along the path (and pull as much harder), with the repulsion scaled by ``rep_scale``
+        so the path planned on the inflated costmap leads the robot out."""
         self.lookahead_gain = gain
+        self.escape_rep_scale = rep_scale
         self.gain_until = t_now + duration
 
     def lookahead_point(self, pose: Pose2D, t_now: float = 0.0) -> NDArray[np.float64]:
@@ -330,7 +361,10 @@ class ApfController:
         lp = self.local
         if not lp.follow_path or self.tracker is None:
             return self.goal
-        gain = self.lookahead_gain if t_now < self.gain_until else 1.0
+        escaping = t_now < self.gain_until
+        gain = self.lookahead_gain if escaping else 1.0
+        self._gain_now = gain
+        self._rep_scale_now = self.escape_rep_scale if escaping else 1.0
         s = self.tracker.update((pose.x, pose.y), window=max(1.0, 3.0 * lp.lookahead * gain))
         return self.tracker.point_at(s + lp.lookahead * gain)
 
@@ -413,6 +447,15 @@ class ApfController:
             )
         else:
             f = forces.total
+            if lp.use_lowpass:
+                # Fix 4 also filters the force the heading follows: near obstacles the Khatib
+                # field changes steeply with position and laser noise, and an unfiltered
+                # heading target flips from side to side.
+                if self._f_filt is None:
+                    self._f_filt = f.copy()
+                else:
+                    self._f_filt = lp.alpha * f + (1.0 - lp.alpha) * self._f_filt
+                f = self._f_filt
             fn = float(np.hypot(f[0], f[1]))
             if fn < 1e-9:
                 e, v_t, w_t = 0.0, 0.0, 0.0
@@ -434,6 +477,16 @@ class ApfController:
         self.prev = twist
         return Command(twist, forces, target, mode, e)
 
+    def effective_rho0(self) -> float:
+        """``rho0``, or the planned clearance at the progress point when that is smaller
+        (``adaptive_rho0``; never below the robot radius plus 2 cm)."""
+        lp = self.local
+        if not lp.adaptive_rho0 or self.tracker is None or self.path_clearance is None:
+            return lp.rho0
+        tr = self.tracker
+        k = min(max(bisect.bisect_right(tr.s_list, tr.progress_s) - 1, 0), len(self._near_min) - 1)
+        return min(lp.rho0, max(self._near_min[k], self.robot.robot_radius + 0.02))
+
     def _forces_here(
         self,
         xy: NDArray[np.float64],
@@ -446,19 +499,21 @@ class ApfController:
         dx = float(target[0] - xy[0])
         dy = float(target[1] - xy[1])
         dist = math.hypot(dx, dy)
-        k = lp.att_gain * (lp.att_conic_distance / dist if dist > lp.att_conic_distance else 1.0)
+        conic = lp.att_conic_distance * self._gain_now
+        k = lp.att_gain * (conic / dist if dist > conic else 1.0)
         att = np.array([k * dx, k * dy])
         rep = repulsive_force_at(
             xy,
             obstacles,
             eta=lp.rep_gain,
-            rho0=lp.rho0,
+            rho0=self.effective_rho0(),
             weights=weights,
             goal=self.goal,
             goal_factor=lp.goal_factor,  # type: ignore[arg-type]
             alpha_goal=lp.alpha_goal,
             ge_cui_n=lp.ge_cui_n,
         )
+        rep = rep * self._rep_scale_now
         tot = att + rep
         n = math.hypot(tot[0], tot[1])
         if n > lp.max_force:

@@ -262,6 +262,9 @@ class LocalPlannerParams:
         max=2.0,
         step=0.01,
     )
+    adaptive_rho0: bool = param(
+        True, doc="in passages narrower than 2 rho0, shrink rho0 to the planned clearance"
+    )
     follow_path: bool = param(
         True, doc="attract to the path's lookahead point (fix 1); off = pure APF to the goal"
     )
@@ -380,6 +383,24 @@ class RecoveryParams:
         min=1.0,
         max=10.0,
         step=0.1,
+    )
+    escape_rep_scale: float = param(
+        0.3,
+        doc="... and scale the repulsion by this, so the planned path leads the way out",
+        min=0.0,
+        max=1.0,
+        step=0.05,
+    )
+    mark_traps: bool = param(
+        True, doc="on a stuck event, mark the path just ahead as a virtual obstacle and replan"
+    )
+    trap_radius: float = param(
+        0.25,
+        doc="radius of each virtual obstacle marked at a trap",
+        unit="m",
+        min=0.05,
+        max=2.0,
+        step=0.05,
     )
     required_movement_radius: float = param(
         0.5, doc="progress checker: move this far ...", unit="m", min=0.01, max=5.0, step=0.05
@@ -599,11 +620,15 @@ def check_value(info: ParamInfo, value: Any) -> list[str]:
     if spec.choices is not None and value not in spec.choices:
         errs.append(f"{where} must be one of {list(spec.choices)}, got {value!r}")
         return errs
+    if spec.kind is bool and not isinstance(value, bool):
+        return [f"{where} must be true or false, got {value!r}"]
     if spec.kind in (int, float):
         if isinstance(value, bool) or not isinstance(value, int | float):
             return [f"{where} must be a number, got {value!r}"]
         if not math.isfinite(value):
             return [f"{where} must be a finite number, got {value!r}"]
+        if spec.kind is int and value != int(value):
+            return [f"{where} must be an integer, got {value!r}"]
         unit = f" {spec.unit}" if spec.unit else ""
         if spec.min is not None and value < spec.min:
             errs.append(f"{where} = {value:g}{unit} is below its minimum {spec.min:g}{unit}")
@@ -700,12 +725,22 @@ def _by_node() -> dict[str, dict[str, ParamInfo]]:
 _NODE_KEYS = _by_node()
 
 
+def _as_kind(info: ParamInfo, value: Any) -> Any:
+    kind = info.spec.kind
+    if kind is float and isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    if kind is int and isinstance(value, float) and value == int(value):
+        return int(value)
+    return value
+
+
 def to_nested(params: Params, *, layout: Layout = "ros1") -> dict[str, Any]:
     """The parameters as the nested mapping a robot loads (see the module doc)."""
     out: dict[str, Any] = {}
     for node, keys in _NODE_KEYS.items():
         body = {name: get_value(params, info.path) for name, info in keys.items()}
-        body = {k: (float(v) if isinstance(v, float) else v) for k, v in body.items()}
+        # Write by the declared type: floats always with a decimal point, ints as ints.
+        body = {k: _as_kind(keys[k], v) for k, v in body.items()}
         out[node] = {"ros__parameters": body} if layout == "ros2" else body
     return out
 

@@ -45,7 +45,7 @@ def wrap_angle(a: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
         A float for a scalar input (Python or NumPy scalar), otherwise a float64 array of the
         same shape. ``pi`` stays ``pi`` and ``-pi`` becomes ``pi``.
     """
-    if np.ndim(a) == 0:
+    if isinstance(a, float | int) or np.ndim(a) == 0:
         x = float(a)
         if not math.isfinite(x):
             return math.nan

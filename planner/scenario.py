@@ -280,12 +280,15 @@ def scenario_for_map(map_path: str | os.PathLike[str], *, params: Params | None 
     )
     from scipy import ndimage
 
-    free = cm.cost == 0
-    labels, n = ndimage.label(free, structure=np.ones((3, 3)))
+    # Candidates: cells in the largest region the planner can traverse, with some clearance.
+    passable = cm.cost < 253
+    labels, n = ndimage.label(passable, structure=np.ones((3, 3)))
     if n == 0:
         raise ScenarioError(f"{p}: the map has no free space for a robot of this size")
     biggest = int(np.argmax(np.bincount(labels.ravel())[1:])) + 1
-    iy, ix = np.nonzero(labels == biggest)
+    region = labels == biggest
+    roomy = region & (cm.distance >= prm.robot.robot_radius + 0.3)
+    iy, ix = np.nonzero(roomy if roomy.any() else region)
     score = ix + iy
     a, b = int(np.argmin(score)), int(np.argmax(score))
     sxy = loaded.grid.grid_to_world(ix[a], iy[a])

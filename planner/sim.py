@@ -240,6 +240,9 @@ class Simulator:
         self.collisions = 0
         self.last_replan_t = -math.inf
         self.pending_replan: str | None = None
+        #: (x, y, radius) discs marked as obstacles where the robot got stuck (cleared on a
+        #: new goal or reset).
+        self.virtual_obstacles: list[tuple[float, float, float]] = []
         self.no_progress_reported = False
         self.log = _Log()
         self.distance = 0.0
@@ -308,6 +311,7 @@ class Simulator:
         self.reached_t = None
         self.stuck_events = 0
         self.stuck.reset()
+        self.virtual_obstacles.clear()
         if self.status in ("reached", "stuck", "no_path", "timeout"):
             self.status = "running" if self.plan is not None else "planning"
         self._event("goal_changed", "", f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f})")
@@ -448,8 +452,23 @@ class Simulator:
             if self.stuck_events >= rp.max_stuck_replans:
                 self._set_status("stuck", f"gave up after {self.stuck_events} stuck events")
                 return
-            self.controller.boost_lookahead(self.t, rp.stuck_time, rp.escape_lookahead_gain)
+            self.controller.boost_lookahead(
+                self.t, rp.stuck_time, rp.escape_lookahead_gain, rp.escape_rep_scale
+            )
             self._event("escape", "lookahead", f"lookahead x{rp.escape_lookahead_gain:g}")
+            if rp.mark_traps and self.controller.tracker is not None:
+                # The stretch of path just ahead is where the field holds the robot back
+                # (a local minimum, or a passage too narrow for the field): make it a virtual
+                # obstacle so that A* looks for another way.
+                tr = self.controller.tracker
+                s0 = tr.progress_s + 0.5 * rp.trap_radius
+                ahead = [tr.point_at(s0 + k * rp.trap_radius) for k in range(2)]
+                self.virtual_obstacles.extend(
+                    (float(q[0]), float(q[1]), rp.trap_radius) for q in ahead
+                )
+                self._event(
+                    "escape", "trap", f"marked a trap at ({ahead[0][0]:.2f}, {ahead[0][1]:.2f})"
+                )
             self._request_replan("stuck")
         if not self.progress_checker.check(new, self.t):
             if not self.no_progress_reported:
@@ -502,11 +521,20 @@ class Simulator:
     def _replan(self, reason: str, *, hits: NDArray[np.float64] | None) -> None:
         pose = self.robot.pose
         planner = self.planner
-        if hits is not None and hits.shape[0]:
+        if (hits is not None and hits.shape[0]) or self.virtual_obstacles:
             planner = self._planner_with_observations(hits)
         self.last_replan_t = self.t
         try:
-            plan = planner.create_plan(pose, self.goal)
+            try:
+                plan = planner.create_plan(pose, self.goal)
+            except PlannerError:
+                if not self.virtual_obstacles:
+                    raise
+                # The marked traps close every way: forget them and plan on what is seen.
+                self.virtual_obstacles.clear()
+                self._event("escape", "traps_cleared", "no path around the marked traps")
+                planner = self._planner_with_observations(hits)
+                plan = planner.create_plan(pose, self.goal)
         except PlannerError as exc:
             if self.plan is None:
                 self._set_status("no_path", f"{type(exc).__name__}: {exc}")
@@ -519,7 +547,15 @@ class Simulator:
         if self.initial_plan_length is None:
             self.initial_plan_length = plan.length
         if self.params.local_planner.follow_path:
-            self.controller.set_plan(plan.path, goal=self.goal, goal_yaw=self.goal_yaw)
+            # Static clearance along the path, as a laser on the path would measure it (cell
+            # boundaries sit half a cell nearer than the centre distances).
+            ix, iy = self.grid.world_to_grid(plan.path)
+            ix = np.clip(ix, 0, self.grid.width - 1)
+            iy = np.clip(iy, 0, self.grid.height - 1)
+            clearance = self._truth[iy, ix] - 0.5 * self.grid.resolution
+            self.controller.set_plan(
+                plan.path, goal=self.goal, goal_yaw=self.goal_yaw, clearance=clearance
+            )
         if first or reason == "initial":
             self._event("plan", reason, f"path {plan.length:.2f} m, {plan.expansions} expansions")
         else:
@@ -528,12 +564,24 @@ class Simulator:
         if self.status in ("planning",) or (self.status == "no_path"):
             self._set_status("running", "")
 
-    def _planner_with_observations(self, hits: NDArray[np.float64]) -> GlobalPlanner:
-        """A planner on the static map plus the currently seen laser points (obstacle layer)."""
-        ix, iy = self.grid.world_to_grid(hits)
-        ok = self.grid.geometry.in_bounds(ix, iy)
+    def _planner_with_observations(self, hits: NDArray[np.float64] | None) -> GlobalPlanner:
+        """A planner on the static map plus the currently seen laser points (obstacle layer)
+        and the virtual obstacles marked at traps."""
         data = self.grid.data.copy()
-        data[iy[ok], ix[ok]] = 100
+        if hits is not None and hits.shape[0]:
+            ix, iy = self.grid.world_to_grid(hits)
+            ok = self.grid.geometry.in_bounds(ix, iy)
+            data[iy[ok], ix[ok]] = 100
+        geo = self.grid.geometry
+        for vx, vy, vr in self.virtual_obstacles:
+            r = int(np.ceil(vr / geo.resolution))
+            cx, cy = (int(v) for v in geo.world_to_grid(np.array([vx, vy])))
+            ys, xs = np.mgrid[cy - r : cy + r + 1, cx - r : cx + r + 1]
+            centres = geo.grid_to_world(xs, ys)
+            inside = (np.hypot(centres[..., 0] - vx, centres[..., 1] - vy) <= vr) & geo.in_bounds(
+                xs, ys
+            )
+            data[ys[inside], xs[inside]] = 100
         # Never mark the robot's own cell (noise next to it must not trap the start).
         rx, ry = self.grid.world_to_grid(np.array([self.robot.pose.x, self.robot.pose.y]))
         if self.grid.geometry.in_bounds(rx, ry):
