@@ -93,7 +93,11 @@ def repulsive_force(
         n = ge_cui_n
         f_rep1 = f1 * (rho_g**n)[:, None]
         u_g = to_goal / np.maximum(rho_g, 1e-12)[:, None]
-        f2_mag = 0.5 * n * eta * np.sum(inv**2 * w[None, :], axis=1) * rho_g ** (n - 1.0)
+        # At the goal the direction is undefined and F2 is taken as 0 (rho_g^(n-1) would
+        # divide by zero for n < 1).
+        at_goal = rho_g <= 0.0
+        g_pow = np.where(at_goal, 0.0, np.maximum(rho_g, 1e-300) ** (n - 1.0))
+        f2_mag = 0.5 * n * eta * np.sum(inv**2 * w[None, :], axis=1) * g_pow
         return (f_rep1 + f2_mag[:, None] * u_g).reshape(out_shape)
     raise ValueError(f"goal_factor must be 'off', 'exp' or 'ge_cui', got {goal_factor!r}")
 
@@ -160,6 +164,8 @@ def repulsive_force_at(
         return np.asarray(f1 * (1.0 - math.exp(-alpha_goal * rho_g**2)))
     if goal_factor == "ge_cui":
         n = ge_cui_n
-        u = (g - qq) / max(rho_g, 1e-12)
+        if rho_g <= 0.0:  # at the goal: both terms vanish (see repulsive_force)
+            return np.zeros(2)
+        u = (g - qq) / rho_g
         return np.asarray(f1 * rho_g**n + 0.5 * n * eta * s2 * rho_g ** (n - 1.0) * u)
     raise ValueError(f"goal_factor must be 'off', 'exp' or 'ge_cui', got {goal_factor!r}")

@@ -212,8 +212,11 @@ def cmd_params(args: argparse.Namespace) -> int:
 def cmd_bench_astar(args: argparse.Namespace) -> int:
     from planner.bench import format_table, load_bench_problem, run_bench
 
+    scen = args.scen
+    if scen is None and str(args.map).endswith(".map") and Path(f"{args.map}.scen").is_file():
+        scen = f"{args.map}.scen"
     problem = load_bench_problem(
-        args.map, args.scen, limit=args.limit, n_random=args.random, seed=args.seed
+        args.map, scen, limit=args.limit, n_random=args.random, seed=args.seed
     )
     peers = args.peers
     if peers is not None and len(peers) == 0:

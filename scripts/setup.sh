@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Create .venv (if needed) and install the project with the given extras.
+#   bash scripts/setup.sh            # runtime only
+#   bash scripts/setup.sh dev,bench  # plus test tools and benchmark peers
+set -euo pipefail
+cd "$(dirname "$0")/.."
+extras="${1:-}"
+PY="${PYTHON:-python3}"
+if [ ! -x .venv/bin/python ]; then
+    "$PY" -m venv .venv
+    .venv/bin/python -m pip install --quiet --upgrade pip
+fi
+spec="."
+[ -n "$extras" ] && spec=".[${extras}]"
+# Skip the install when nothing changed since the last one (pyproject.toml + extras).
+stamp=".venv/.installed-$(echo "$extras" | tr ',' '-')"
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+    .venv/bin/python -m pip install --quiet -e "$spec"
+    touch "$stamp"
+fi

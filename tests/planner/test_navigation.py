@@ -1,0 +1,147 @@
+"""The seed's fixes, each shown on and off on the same scenario and seed, and the hybrid stack
+on every bundled scenario and on real ROS maps."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from planner.params import with_values
+from planner.scenario import load_scenario, scenario_for_map
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIOS = ROOT / "maps" / "scenarios"
+ROSMAPS = ROOT.parent / "shared" / "bench-data" / "rosmaps"
+
+
+def run(name: str, **overrides: object):
+    sc = load_scenario(SCENARIOS / f"{name}.yaml")
+    params = with_values(sc.params, overrides) if overrides else sc.params
+    sim = sc.make_simulator(params=params)
+    return sim.run(), sim
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.yaml")))
+def test_every_bundled_scenario_reaches_its_goal(name: str) -> None:
+    m, sim = run(name)
+    assert m.status == "reached", sim.message
+    assert m.collisions == 0
+    assert m.min_clearance > 0.0
+
+
+def test_fix1_pure_apf_is_trapped_by_the_u_but_the_hybrid_goes_round() -> None:
+    hybrid, _ = run("u_trap")
+    pure, sim = run("u_trap", **{"local_planner.follow_path": False})
+    assert hybrid.status == "reached"
+    assert pure.status in ("stuck", "timeout"), sim.message
+    assert pure.stuck_events >= 1
+    # Trapped inside the U: the pure APF robot never gets past the back bar (x = 5.2 m).
+    assert sim.snapshot.trajectory[:, 0].max() < 5.2
+
+
+def test_fix2_goal_next_to_a_wall_needs_the_goal_factor() -> None:
+    off = {
+        "local_planner.goal_factor": "off",
+        "local_planner.final_approach_radius": 0.0,
+        "local_planner.adaptive_rho0": False,
+    }
+    without, sim = run("wall_goal", **off)
+    with_fix, _ = run("wall_goal", **{"local_planner.adaptive_rho0": False})
+    assert without.status != "reached", "the wall's repulsion should hold the robot back"
+    goal = sim.snapshot.goal
+    closest = min(
+        ((x - goal[0]) ** 2 + (y - goal[1]) ** 2) ** 0.5 for x, y in sim.snapshot.trajectory
+    )
+    assert closest > 0.1  # never within xy_goal_tolerance
+    assert with_fix.status == "reached"
+
+
+@pytest.mark.parametrize("factor", ["exp", "ge_cui"])
+def test_fix2_each_goal_factor_alone_reaches_the_goal(factor: str) -> None:
+    m, sim = run(
+        "wall_goal",
+        **{
+            "local_planner.goal_factor": factor,
+            "local_planner.final_approach_radius": 0.0,
+            "local_planner.adaptive_rho0": False,
+        },
+    )
+    assert m.status == "reached", sim.message
+
+
+def test_fix3_inflation_keeps_clearance_above_the_robot_radius() -> None:
+    inflated, _ = run("house")
+    raw, sim = run("house", **{"costmap.enabled": False})
+    radius = sim.params.robot.robot_radius
+    assert inflated.status == "reached"
+    assert inflated.min_clearance > radius
+    assert raw.min_clearance < inflated.min_clearance
+    assert raw.status != "reached" or raw.min_clearance < radius
+
+
+def test_fix4_lowpass_and_pid_reduce_oscillation() -> None:
+    smooth, _ = run("corridor")
+    jerky, _ = run(
+        "corridor", **{"local_planner.use_lowpass": False, "local_planner.use_pid": False}
+    )
+    assert smooth.status == "reached"
+    assert jerky.oscillation > 5 * max(smooth.oscillation, 0.1)
+    assert jerky.mean_abs_dw > 5 * smooth.mean_abs_dw
+
+
+def test_fix5_throttling_bounds_the_replans() -> None:
+    storm, _ = run(
+        "dynamic_corridor",
+        **{"global_planner.planner_frequency": 10.0, "global_planner.min_replan_interval": 0.0},
+    )
+    throttled, sim = run("dynamic_corridor", **{"global_planner.planner_frequency": 10.0})
+    interval = sim.params.global_planner.min_replan_interval
+    assert throttled.status == "reached"
+    assert throttled.replans <= throttled.sim_time / interval + 2
+    assert storm.replans > 5 * throttled.replans
+
+
+def test_fix5_default_replans_only_when_blocked() -> None:
+    m, sim = run("dynamic_corridor")
+    reasons = {e.reason for e in sim.events if e.kind == "replan"}
+    assert m.status == "reached"
+    assert m.replans >= 1  # the crossing obstacle does block the path
+    assert reasons <= {"blocked", "stuck"}
+    static, _ = run("corridor")
+    assert static.replans == 0  # nothing blocks a static corridor: no replans at all
+
+
+def test_adaptive_rho0_lets_the_robot_through_narrow_passages() -> None:
+    if not (ROSMAPS / "lse_arena").is_dir():
+        pytest.skip("shared bench-data not present")
+    sc = scenario_for_map(ROSMAPS / "turtlebot3_world" / "map.yaml")
+    p = replace(sc.params, simulation=replace(sc.params.simulation, time_limit=120.0))
+    on = sc.make_simulator(params=p).run()
+    off = sc.make_simulator(params=with_values(p, {"local_planner.adaptive_rho0": False})).run()
+    assert on.status == "reached"
+    assert off.status != "reached" or off.time_to_goal > on.time_to_goal
+
+
+ROS_MAPS = [
+    "turtlebot3_world/map.yaml",
+    "turtlebot3_world/tb3_sandbox.yaml",
+    "depot/depot.yaml",
+    "lse_arena/lse_arena.yaml",
+]
+
+
+@pytest.mark.parametrize("rel", ROS_MAPS)
+def test_hybrid_stack_crosses_real_ros_maps(rel: str) -> None:
+    path = ROSMAPS / rel
+    if not path.is_file():
+        pytest.skip("shared bench-data not present")
+    sc = scenario_for_map(path)
+    dist = ((sc.start.x - sc.goal[0]) ** 2 + (sc.start.y - sc.goal[1]) ** 2) ** 0.5
+    assert dist > 3.0  # start and goal far apart
+    p = replace(sc.params, simulation=replace(sc.params.simulation, time_limit=400.0))
+    sim = sc.make_simulator(params=p)
+    m = sim.run()
+    assert m.status == "reached", sim.message
+    assert m.collisions == 0 and m.min_clearance > 0.0
