@@ -166,6 +166,6 @@ def repulsive_force_at(
         n = ge_cui_n
         if rho_g <= 0.0:  # at the goal: both terms vanish (see repulsive_force)
             return np.zeros(2)
-        u = (g - qq) / rho_g
+        u = (g - qq) / max(rho_g, 1e-12)
         return np.asarray(f1 * rho_g**n + 0.5 * n * eta * s2 * rho_g ** (n - 1.0) * u)
     raise ValueError(f"goal_factor must be 'off', 'exp' or 'ge_cui', got {goal_factor!r}")

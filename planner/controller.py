@@ -375,21 +375,25 @@ class ApfController:
         obstacles: NDArray[np.float64],
         weights: NDArray[np.float64],
     ) -> Forces:
-        """Force components at position(s) ``xy`` (..., 2) for a target and obstacle points."""
+        """Force components at position(s) ``xy`` (..., 2) for a target and obstacle points,
+        exactly as the controller applies them this step (effective rho0, escape boosts); the
+        studio draws force fields with it."""
         lp = self.local
-        att = attractive_force(xy, target, k_att=lp.att_gain, conic_distance=lp.att_conic_distance)
-        rep_fn = repulsive_force_at if np.shape(xy) == (2,) else repulsive_force
-        rep = rep_fn(
+        att = attractive_force(
+            xy, target, k_att=lp.att_gain, conic_distance=lp.att_conic_distance * self._gain_now
+        )
+        rep = repulsive_force(
             xy,
             obstacles,
             eta=lp.rep_gain,
-            rho0=lp.rho0,
+            rho0=self.effective_rho0(),
             weights=weights,
             goal=self.goal,
             goal_factor=lp.goal_factor,  # type: ignore[arg-type]
             alpha_goal=lp.alpha_goal,
             ge_cui_n=lp.ge_cui_n,
         )
+        rep = rep * self._rep_scale_now
         total = clip_norm(att + rep, lp.max_force)
         return Forces(np.asarray(att), np.asarray(rep), np.asarray(total))
 

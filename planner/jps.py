@@ -115,14 +115,15 @@ def _diag_dir(dx: int, dy: int) -> int:
 
 @nb.njit(cache=True)
 def jump_tables(factor: NDArray[np.float64], w: int, h: int) -> NDArray[np.int32]:
-    """All jump distances, (8, H*W) int32: rows 0-3 straight (E, W, N, S), 4-7 diagonal
-    (NE, NW, SW, SE), same sign convention as :func:`straight_jump_table`.
+    """All jump distances, (H*W, 8) int32, cell-major so that one expansion reads one cache
+    line: columns 0-3 straight (E, W, N, S), 4-7 diagonal (NE, NW, SW, SE), same sign
+    convention as :func:`straight_jump_table`.
 
     A diagonal step is valid when the target and both orthogonal neighbours are free; a
     diagonal cell is a jump point when a straight jump along either component finds one.
     """
-    table = np.zeros((8, w * h), dtype=np.int32)
-    table[:4] = straight_jump_table(factor, w, h)
+    table = np.zeros((w * h, 8), dtype=np.int32)
+    table[:, :4] = straight_jump_table(factor, w, h).T
     for d in range(4):
         dx = _DIAG[d][0]
         dy = _DIAG[d][1]
@@ -140,14 +141,14 @@ def jump_tables(factor: NDArray[np.float64], w: int, h: int) -> NDArray[np.int32
                     and _free(factor, w, h, x + dx, y)
                     and _free(factor, w, h, x, y + dy)
                 ):
-                    table[4 + d, i] = 0
+                    table[i, 4 + d] = 0
                     continue
                 n = i + dx + dy * w
-                if table[sx, n] > 0 or table[sy, n] > 0:
-                    table[4 + d, i] = 1
+                if table[n, sx] > 0 or table[n, sy] > 0:
+                    table[i, 4 + d] = 1
                 else:
-                    v = table[4 + d, n]
-                    table[4 + d, i] = v + 1 if v > 0 else v - 1
+                    v = table[n, 4 + d]
+                    table[i, 4 + d] = v + 1 if v > 0 else v - 1
     return table
 
 
@@ -159,7 +160,7 @@ def _jump(table: NDArray[np.int32], w: int, cur: int, dx: int, dy: int, goal: in
     gx = goal % w
     gy = goal // w
     if dx == 0 or dy == 0:
-        v = table[_straight_dir(dx, dy), cur]
+        v = table[cur, _straight_dir(dx, dy)]
         reach = v if v > 0 else -v
         if dx != 0:
             if gy == cy and 0 < (gx - cx) * dx <= reach:
@@ -167,7 +168,7 @@ def _jump(table: NDArray[np.int32], w: int, cur: int, dx: int, dy: int, goal: in
         elif gx == cx and 0 < (gy - cy) * dy <= reach:
             return goal
         return cur + v * (dx + dy * w) if v > 0 else -1
-    dd = table[4 + _diag_dir(dx, dy), cur]
+    dd = table[cur, 4 + _diag_dir(dx, dy)]
     reach = dd if dd > 0 else -dd
     ax = (gx - cx) * dx
     ay = (gy - cy) * dy
@@ -180,11 +181,11 @@ def _jump(table: NDArray[np.int32], w: int, cur: int, dx: int, dy: int, goal: in
             if t == goal:
                 return goal
             if ty == gy:
-                v = table[_straight_dir(dx, 0), t]
+                v = table[t, _straight_dir(dx, 0)]
                 if (gx - tx) * dx <= (v if v > 0 else -v):
                     return t
             else:
-                v = table[_straight_dir(0, dy), t]
+                v = table[t, _straight_dir(0, dy)]
                 if (gy - ty) * dy <= (v if v > 0 else -v):
                     return t
     return cur + dd * (dx + dy * w) if dd > 0 else -1

@@ -225,9 +225,14 @@ class SimRunner:
             if not fut.set_running_or_notify_cancel():
                 continue
             try:
-                fut.set_result(fn(self._sim))
+                result = fn(self._sim)
             except Exception as exc:
+                self._publish()
                 fut.set_exception(exc)
+                continue
+            # Publish first, so a caller woken by the future reads the new state.
+            self._publish()
+            fut.set_result(result)
         self._publish()
 
     def _loop(self) -> None:

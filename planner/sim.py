@@ -24,7 +24,7 @@ from planner.astar import GlobalPlanner, Plan, PlannerOptions
 from planner.controller import ApfController, Forces, GoalChecker, ProgressChecker, StuckDetector
 from planner.costmap import Costmap, inflate
 from planner.edt import distance_to_features
-from planner.errors import HybridPlannerError, PlannerError
+from planner.errors import HybridPlannerError, PlannerError, StartOutsideMapBounds
 from planner.geometry import any_point_near_polyline, distance_to_cells
 from planner.grid import OccupancyGrid
 from planner.lidar import LaserConfig, LaserScan, simulate_scan, skip_field
@@ -195,7 +195,7 @@ class Simulator:
         self.obstacles = (
             obstacles if isinstance(obstacles, DynamicObstacles) else DynamicObstacles(obstacles)
         )
-        self.start = start
+        self.start = _check_start(grid, start)
         self.goal, self.goal_yaw = _split_goal(goal)
         self._occupied = grid.data >= params.costmap.lethal_threshold
         self._truth = distance_to_features(self._occupied, resolution=grid.resolution)
@@ -319,8 +319,8 @@ class Simulator:
         self._snapshot = None
 
     def set_start(self, start: Pose2D) -> None:
-        """Move the start and restart the run."""
-        self.start = start
+        """Move the start and restart the run (raises :class:`StartOutsideMapBounds`)."""
+        self.start = _check_start(self.grid, start)
         self.reset()
 
     def set_obstacles(self, obstacles: DynamicObstacles) -> None:
@@ -630,6 +630,17 @@ class Simulator:
             costmap_version=self._costmap_version,
             mode=self._last_cmd_mode,
         )
+
+
+def _check_start(grid: OccupancyGrid, start: Pose2D) -> Pose2D:
+    xy = (start.x, start.y, start.theta)
+    if not all(math.isfinite(v) for v in xy) or not bool(
+        grid.geometry.contains_world(np.array(xy[:2]))
+    ):
+        raise StartOutsideMapBounds(
+            f"start ({start.x:g}, {start.y:g}) is outside the map or not a finite pose"
+        )
+    return start
 
 
 def _split_goal(

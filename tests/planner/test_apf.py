@@ -320,10 +320,10 @@ def test_compiled_single_point_equals_vectorised(
     assert vec.shape == one.shape == (2,)
     assert np.all(np.isfinite(vec)) and np.all(np.isfinite(one))
     # scale of the terms that are summed (cancellation can leave a tiny total)
-    scale = sum(
-        float(np.hypot(*repulsive_force(q, p[None, :], weights=wi[None], **kw)))  # type: ignore[arg-type]
-        for p, wi in zip(pts, w, strict=True)
-    )
+    scale = 0.0
+    for p, wi in zip(pts, w, strict=True):
+        f_i = repulsive_force(q, p[None, :], weights=wi[None], **kw)  # type: ignore[arg-type]
+        scale += float(np.hypot(f_i[0], f_i[1]))
     np.testing.assert_allclose(one, vec, rtol=1e-9, atol=1e-9 * scale + 1e-12)
 
 

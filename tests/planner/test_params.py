@@ -14,8 +14,9 @@ from hypothesis import strategies as st
 from planner.errors import ParameterError
 from planner.params import (
     NODES,
-    Params,
+    Layout,
     ParamInfo,
+    Params,
     changed_sections,
     coerce_value,
     default_params,
@@ -59,7 +60,7 @@ def test_iter_params_covers_every_dataclass_field() -> None:
     expected = {
         f"{sec.name}.{f.name}"
         for sec in dataclasses.fields(Params)
-        for f in dataclasses.fields(sec.default_factory())  # type: ignore[misc]
+        for f in dataclasses.fields(getattr(Params(), sec.name))
     }
     assert {i.path for i in INFOS} == expected
     assert len(INFOS) == len(expected)  # no duplicates
@@ -249,8 +250,9 @@ def test_float_field_set_with_an_int_stores_a_float() -> None:
 
 def test_floats_always_have_a_decimal_point() -> None:
     p = with_values(Params(), {"global_planner.weight": 1, "local_planner.att_gain": 2})
-    for layout in ("ros1", "ros2"):
-        text = to_yaml(p, layout=layout)  # type: ignore[arg-type]
+    layouts: tuple[Layout, ...] = ("ros1", "ros2")
+    for layout in layouts:
+        text = to_yaml(p, layout=layout)
         lines = [ln.strip() for ln in text.splitlines()]
         assert "weight: 1.0" in lines
         assert "att_gain: 2.0" in lines
@@ -348,18 +350,22 @@ def test_yaml_round_trip(values: dict[str, Any], layout: str) -> None:
     assert back == p
     for info in INFOS:
         got = get_value(back, info.path)
-        assert type(got) is info.spec.kind, info.path
-        if info.spec.kind is float:
+        kind = type(got)
+        assert kind is info.spec.kind, info.path  # ints stay ints, floats stay floats
+        if kind is float:  # and keeps the sign of -0.0
             assert math.copysign(1.0, got) == math.copysign(1.0, get_value(p, info.path))
     # every float is written with a decimal point (or an exponent with one)
+    node = ""
     for ln in text.splitlines():
+        if not ln.startswith(" "):
+            node = ln.rstrip(":")
+            continue
         key, _, raw = ln.strip().partition(": ")
-        if key and raw and param_info_by_key(key).spec.kind is float:
+        if raw and BY_NODE_KEY[(node, key)].spec.kind is float:
             assert "." in raw, ln
 
 
-def param_info_by_key(key: str) -> ParamInfo:
-    return next(i for i in INFOS if i.name == key)
+BY_NODE_KEY = {(i.node, i.name): i for i in INFOS}
 
 
 def test_from_yaml_applies_over_base_and_accepts_partial_files() -> None:

@@ -1,0 +1,230 @@
+"""Tests for planner.cli: the plan / run / params / bench sim subcommands and their errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from planner.cli import main
+from planner.params import Params, from_yaml, with_value
+
+ROOT = Path(__file__).resolve().parents[2]
+WALL_GOAL = "maps/scenarios/wall_goal.yaml"
+RUN_KEYS = {
+    "status",
+    "time_to_goal",
+    "distance",
+    "path_length",
+    "min_clearance",
+    "replans",
+    "stuck_events",
+    "collisions",
+}
+
+
+@pytest.fixture(autouse=True)
+def _in_repo(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Relative paths as in the README (``maps/house.yaml``)."""
+    monkeypatch.chdir(ROOT)
+
+
+def one_error_line(err: str) -> str:
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: ")
+    assert "Traceback" not in err
+    return lines[0]
+
+
+# -------------------------------------------------------------------------------------- plan
+
+
+def test_plan_writes_json_and_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    js, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
+    argv = ["plan", "maps/house.yaml", "--start", "-3.8,-0.4", "--goal", "3.3,-1.8"]
+    rc = main([*argv, "--json", str(js), "--csv", str(csv)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "length" in out and "expansions" in out
+    data = json.loads(js.read_text())
+    assert data["length"] > 7.1  # at least the straight-line distance
+    path = data["path"]
+    assert len(path) >= 2
+    assert path[0] == pytest.approx([-3.8, -0.4])
+    assert path[-1] == pytest.approx([3.3, -1.8])
+    assert data["start"] == [-3.8, -0.4] and data["goal"] == [3.3, -1.8]
+    lines = csv.read_text().splitlines()
+    assert lines[0].replace(" ", "") == "x,y"
+    rows = [tuple(float(v) for v in ln.split(",")) for ln in lines[1:] if ln]
+    assert len(rows) == len(path)
+    assert rows[0] == pytest.approx((-3.8, -0.4))
+    assert f"length     {data['length']:.3f} m" in out
+
+
+def test_plan_goal_outside_the_map(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["plan", "maps/house.yaml", "--start", "-3.8,-0.4", "--goal", "30,-1.8"])
+    assert rc == 2
+    captured = capsys.readouterr()
+    line = one_error_line(captured.err)
+    assert "goal" in line and "outside the map" in line and "30.000" in line
+
+
+def test_plan_missing_map(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["plan", "maps/nope.yaml", "--start", "0,0", "--goal", "1,1"])
+    assert rc == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "nope.yaml" in line
+
+
+def test_plan_goal_in_a_wall(capsys: pytest.CaptureFixture[str]) -> None:
+    # the house's outer wall at the bottom-left corner
+    rc = main(["plan", "maps/house.yaml", "--start", "-3.8,-0.4", "--goal", "-4.95,-3.95"])
+    assert rc == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "goal" in line and "occupied" in line
+
+
+def test_plan_with_a_set(tmp_path: Path) -> None:
+    js = tmp_path / "p.json"
+    argv = ["plan", "maps/house.yaml", "--start", "-3.8,-0.4", "--goal", "3.3,-1.8"]
+    assert main([*argv, "--set", "global_planner.weight=1.0", "--json", str(js)]) == 0
+    assert json.loads(js.read_text())["length"] > 7.1
+
+
+# --------------------------------------------------------------------------------------- run
+
+
+def test_run_writes_the_metrics(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    js = tmp_path / "run.json"
+    rc = main(["run", WALL_GOAL, "--json", str(js)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "run 1/1 seed 0: reached" in out
+    data = json.loads(js.read_text())
+    assert RUN_KEYS <= set(data)
+    assert data["status"] == "reached"
+    assert data["scenario"] == "wall_goal"
+    assert data["time_to_goal"] > 0 and data["distance"] > 4.0
+    assert data["path_length"] > 4.0 and data["min_clearance"] > 0
+    assert data["collisions"] == 0
+    assert len(data["runs"]) == 1 and data["runs"][0]["status"] == "reached"
+    assert "aggregate" not in data
+
+
+def test_run_repeat_adds_the_aggregate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    js = tmp_path / "run.json"
+    rc = main(["run", WALL_GOAL, "--repeat", "2", "--json", str(js)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "seed 0" in out and "seed 1" in out and "aggregate over 2 runs" in out
+    data = json.loads(js.read_text())
+    assert RUN_KEYS <= set(data)
+    assert len(data["runs"]) == 2
+    agg = data["aggregate"]
+    assert agg["runs"] == 2 and agg["success_rate"] == 1.0
+    assert agg["time_to_goal_mean"] > 0
+    assert agg["statuses"] == {"reached": 2}
+
+
+def test_run_failure_exit_code(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    js = tmp_path / "run.json"
+    rc = main(["run", WALL_GOAL, "--set", "simulation.time_limit=1", "--json", str(js)])
+    assert rc == 1
+    data = json.loads(js.read_text())
+    assert data["status"] == "timeout" and data["time_to_goal"] is None
+    assert "timeout" in capsys.readouterr().out
+
+
+def test_run_on_a_bare_map() -> None:
+    assert main(["run", "maps/wall_goal.yaml", "--set", "simulation.time_limit=2"]) in (0, 1)
+
+
+def test_run_unknown_set_key(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["run", WALL_GOAL, "--set", "local_planner.att_gian=2"])
+    assert rc == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "did you mean" in line and "'local_planner.att_gain'" in line
+
+
+def test_run_bad_set_syntax_and_value(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", WALL_GOAL, "--set", "local_planner.att_gain"]) == 2
+    assert "section.key=value" in one_error_line(capsys.readouterr().err)
+    assert main(["run", WALL_GOAL, "--set", "local_planner.att_gain=lots"]) == 2
+    assert "local_planner.att_gain" in one_error_line(capsys.readouterr().err)
+
+
+def test_run_repeat_must_be_positive(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", WALL_GOAL, "--repeat", "0"]) == 2
+    one_error_line(capsys.readouterr().err)
+
+
+def test_run_bad_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("map: ../maps/house.yaml\nstart: [0, 0]\ngaol: [1, 1]\n")
+    assert main(["run", str(bad)]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "did you mean 'goal'" in line
+
+
+# ------------------------------------------------------------------------------------ params
+
+
+@pytest.mark.parametrize("layout", ["ros1", "ros2"])
+def test_params_output_parses(layout: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["params", "--layout", layout]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("# Hybrid Planner Studio parameters")
+    if layout == "ros2":
+        assert "ros__parameters:" in out
+    assert from_yaml(out) == Params()
+
+
+def test_params_with_set_and_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["params", "--layout", "ros2", "--set", "local_planner.att_gain=2"]) == 0
+    out = capsys.readouterr().out
+    assert "att_gain: 2.0" in out
+    expected = with_value(Params(), "local_planner.att_gain", 2.0)
+    assert from_yaml(out) == expected
+    f = tmp_path / "in.yaml"
+    f.write_text(out)
+    dest = tmp_path / "out.yaml"
+    assert main(["params", str(f), "--set", "robot.max_w=2.0", "--out", str(dest)]) == 0
+    assert from_yaml(dest.read_text()) == with_value(expected, "robot.max_w", 2.0)
+
+
+def test_params_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "bad.yaml"
+    f.write_text("apf_local:\n  att_gian: 1.0\n")
+    assert main(["params", str(f)]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "bad.yaml" in line and "did you mean 'att_gain'" in line
+    f.write_text("apf_local: [1, 2\n")
+    assert main(["params", str(f)]) == 2
+    assert "not valid YAML" in one_error_line(capsys.readouterr().err)
+
+
+def test_params_table(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["params", "--table"]) == 0
+    out = capsys.readouterr().out
+    assert "`local_planner.att_gain`" in out and out.startswith("| parameter |")
+
+
+# ------------------------------------------------------------------------------------- bench
+
+
+def test_bench_sim(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    js = tmp_path / "bench.json"
+    rc = main(["bench", "sim", WALL_GOAL, "--no-large", "--repeat", "1", "--json", str(js)])
+    assert rc == 0
+    data = json.loads(js.read_text())
+    assert data["steps_per_second"] > 0
+    assert data["real_time_factor"] > 0
+    assert data["control_hz"] == pytest.approx(20.0)
+    assert len(data["results"]) == 1
+    r = data["results"][0]
+    assert r["name"] == "wall_goal" and r["status"] == "reached"
+    assert r["steps_per_second"] == pytest.approx(data["steps_per_second"])
+    assert r["real_time_factor"] == pytest.approx(r["sim_time"] / r["wall_time"])
+    assert "steps/s" in capsys.readouterr().out
