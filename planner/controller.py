@@ -382,18 +382,7 @@ class ApfController:
         att = attractive_force(
             xy, target, k_att=lp.att_gain, conic_distance=lp.att_conic_distance * self._gain_now
         )
-        rep = repulsive_force(
-            xy,
-            obstacles,
-            eta=lp.rep_gain,
-            rho0=self.effective_rho0(),
-            weights=weights,
-            goal=self.goal,
-            goal_factor=lp.goal_factor,  # type: ignore[arg-type]
-            alpha_goal=lp.alpha_goal,
-            ge_cui_n=lp.ge_cui_n,
-        )
-        rep = rep * self._rep_scale_now
+        rep = self._repulsion(xy, obstacles, weights)
         total = clip_norm(att + rep, lp.max_force)
         return Forces(np.asarray(att), np.asarray(rep), np.asarray(total))
 
@@ -491,6 +480,26 @@ class ApfController:
         k = min(max(bisect.bisect_right(tr.s_list, tr.progress_s) - 1, 0), len(self._near_min) - 1)
         return min(lp.rho0, max(self._near_min[k], self.robot.robot_radius + 0.02))
 
+    def _repulsion(
+        self, xy: NDArray[np.float64], obstacles: NDArray[np.float64], weights: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Repulsion at ``xy`` ((2,) compiled, or (..., 2) vectorised) as applied this step:
+        effective rho0, GNRON goal factor, escape damping."""
+        lp = self.local
+        fn = repulsive_force_at if np.shape(xy) == (2,) else repulsive_force
+        rep = fn(
+            xy,
+            obstacles,
+            eta=lp.rep_gain,
+            rho0=self.effective_rho0(),
+            weights=weights,
+            goal=self.goal,
+            goal_factor=lp.goal_factor,  # type: ignore[arg-type]
+            alpha_goal=lp.alpha_goal,
+            ge_cui_n=lp.ge_cui_n,
+        )
+        return np.asarray(rep * self._rep_scale_now)
+
     def _forces_here(
         self,
         xy: NDArray[np.float64],
@@ -506,18 +515,7 @@ class ApfController:
         conic = lp.att_conic_distance * self._gain_now
         k = lp.att_gain * (conic / dist if dist > conic else 1.0)
         att = np.array([k * dx, k * dy])
-        rep = repulsive_force_at(
-            xy,
-            obstacles,
-            eta=lp.rep_gain,
-            rho0=self.effective_rho0(),
-            weights=weights,
-            goal=self.goal,
-            goal_factor=lp.goal_factor,  # type: ignore[arg-type]
-            alpha_goal=lp.alpha_goal,
-            ge_cui_n=lp.ge_cui_n,
-        )
-        rep = rep * self._rep_scale_now
+        rep = self._repulsion(xy, obstacles, weights)
         tot = att + rep
         n = math.hypot(tot[0], tot[1])
         if n > lp.max_force:

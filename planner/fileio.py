@@ -34,3 +34,18 @@ def write_bytes_atomic(target: str | os.PathLike[str], data: bytes) -> Path:
 def write_text_atomic(target: str | os.PathLike[str], text: str) -> Path:
     """Write UTF-8 ``text`` to ``target`` atomically; returns the resolved path."""
     return write_bytes_atomic(target, text.encode("utf-8"))
+
+
+def load_yaml(text: str | bytes, *, source: str, error: type[Exception]) -> object:
+    """``yaml.safe_load`` that raises ``error("<source>: not valid YAML at line N")`` instead
+    of a yaml traceback."""
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise error(f"{source}: not valid YAML{where}") from None
+    except (RecursionError, ValueError) as exc:
+        raise error(f"{source}: cannot parse YAML ({exc})") from None

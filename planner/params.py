@@ -32,6 +32,7 @@ from typing import Any, Literal
 import yaml
 
 from planner.errors import ParameterError
+from planner.fileio import load_yaml
 
 Layout = Literal["ros1", "ros2"]
 
@@ -828,12 +829,7 @@ def from_nested(data: Any, *, base: Params | None = None, source: str = "<yaml>"
 
 def from_yaml(text: str | bytes, *, base: Params | None = None, source: str = "<yaml>") -> Params:
     """Load parameter YAML in either layout; clear errors for bad YAML or keys."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ParameterError(f"{source}: not valid YAML{where}") from None
+    data = load_yaml(text, source=source, error=ParameterError)
     return from_nested(data, base=base, source=source)
 
 

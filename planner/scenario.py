@@ -33,7 +33,7 @@ from typing import Any
 import yaml
 
 from planner.errors import MapLoadError, ParameterError, ScenarioError
-from planner.fileio import write_text_atomic
+from planner.fileio import load_yaml, write_text_atomic
 from planner.maps import LoadedMap, load_map_yaml
 from planner.obstacles import DynamicObstacleSpec
 from planner.params import Params, from_nested, to_nested, validate
@@ -248,12 +248,7 @@ def load_scenario(path: str | os.PathLike[str], *, base_params: Params | None = 
         raise ScenarioError(f"{source}: no such scenario file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{source}: cannot read the file ({exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(f"{source}: not valid YAML{where}") from None
+    data = load_yaml(text, source=source, error=ScenarioError)
     sc = parse_scenario(data, source=source, base_dir=p.resolve().parent, base_params=base_params)
     return replace(sc, path=p.resolve())
 

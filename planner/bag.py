@@ -1,0 +1,711 @@
+"""Record simulator runs to rosbags and analyse bags (``hybrid-planner bag analyze``).
+
+Uses the pure-Python ``rosbags`` library, imported lazily inside functions so that
+``planner`` imports fast and without it. Three formats, chosen by the output name or
+``storage``: a ``.bag`` file is ROS 1 (bag format 2.0, Noetic message definitions); any other
+name is a ROS 2 bag directory (metadata version 8, Humble message definitions) with ``mcap``
+(default) or ``sqlite3`` storage.
+
+Topics (frames after REP 105: ``map`` -> ``odom`` -> ``base_link`` -> ``base_scan``):
+
+=============== ======================== ==================================================
+topic           type                     written
+=============== ======================== ==================================================
+``/scan``       sensor_msgs/LaserScan    each step, stamped when the scan was taken (the
+                                         start of the step), frame ``base_scan``
+``/global_path`` nav_msgs/Path           once per plan (when ``plan_version`` changes),
+                                         frame ``map``, stamped when it was planned
+``/goal``       geometry_msgs/PoseStamped at the start and on each goal change, frame ``map``
+``/cmd_vel``    geometry_msgs/Twist      each step (the velocity the robot drives)
+``/odom``       nav_msgs/Odometry        each step: ``odom`` -> ``base_link`` pose and the
+                                         body-frame twist
+``/tf``         tf2_msgs/TFMessage       each step: ``map`` -> ``odom`` (identity: the
+                                         simulator has no drift) and ``odom`` -> ``base_link``
+``/tf_static``  tf2_msgs/TFMessage       once, latched (ROS 1 ``latching=1``, ROS 2
+                                         transient-local QoS): ``base_link`` -> ``base_scan``
+=============== ======================== ==================================================
+
+Time: simulated time ``t`` is written as ``EPOCH_NS + t`` (``t = 0`` is 2023-11-14 22:13:20
+UTC), so stamps are positive and the same for the same run; every header stamp equals the
+message's bag (receive) time, and bag times never decrease.
+
+A recording is made in a hidden staging folder beside the output and renamed into place by
+:meth:`BagRecorder.close`; a recording that fails or is aborted leaves nothing at the output
+path. An existing output is only replaced with ``overwrite=True``.
+
+Example::
+
+    sim = load_scenario("maps/scenarios/house.yaml").make_simulator()
+    metrics = record_run(sim, "runs/house")                  # ROS 2 bag, mcap storage
+    print(analyze_bag("runs/house").to_dict())
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import sys
+import tempfile
+import threading
+import weakref
+from collections.abc import Callable
+from pathlib import Path
+from types import TracebackType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from planner.errors import HybridPlannerError
+
+if TYPE_CHECKING:
+    from planner.bag_analysis import BagAnalysis
+    from planner.metrics import RunMetrics
+    from planner.sim import Simulator, Snapshot
+
+
+class BagError(HybridPlannerError, ValueError):
+    """A bag could not be written or read (the message names the file and the problem)."""
+
+
+#: Simulated ``t = 0`` in bag time (ns since the Unix epoch).
+EPOCH_NS = 1_700_000_000 * 1_000_000_000
+
+FRAME_MAP = "map"
+FRAME_ODOM = "odom"
+FRAME_BASE = "base_link"
+FRAME_SCAN = "base_scan"
+
+#: Topic -> message type (ROS 2 spelling; the ROS 1 writer stores ``pkg/Name``).
+TOPICS: dict[str, str] = {
+    "/scan": "sensor_msgs/msg/LaserScan",
+    "/global_path": "nav_msgs/msg/Path",
+    "/goal": "geometry_msgs/msg/PoseStamped",
+    "/cmd_vel": "geometry_msgs/msg/Twist",
+    "/odom": "nav_msgs/msg/Odometry",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+}
+STORAGES = ("mcap", "sqlite3", "ros1")
+#: The ROS 1 caller id written into each connection header.
+CALLERID = "/hybrid_planner"
+_ROS1_TFMESSAGE = "geometry_msgs/TransformStamped[] transforms\n"
+
+
+def storage_for(path: str | os.PathLike[str], storage: str | None = None) -> str:
+    """The storage for an output ``path``: ``ros1`` for ``*.bag``, else ``storage`` or
+    ``mcap``. Raises :class:`BagError` for a contradiction (``x.bag`` with ``sqlite3``)."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if storage is not None and storage not in STORAGES:
+        raise BagError(f"{p}: unknown bag storage {storage!r} (choose from {', '.join(STORAGES)})")
+    if suffix == ".bag":
+        if storage not in (None, "ros1"):
+            raise BagError(
+                f"{p}: a .bag name means a ROS 1 bag, but storage {storage!r} was asked for; "
+                "give a directory name (no .bag) for a ROS 2 bag"
+            )
+        return "ros1"
+    if suffix in (".mcap", ".db3") and storage != "ros1":
+        raise BagError(
+            f"{p}: a ROS 2 bag is a directory; give its name without {suffix} "
+            f"(storage {suffix[1:] if suffix == '.mcap' else 'sqlite3'} is chosen with storage=)"
+        )
+    return storage or "mcap"
+
+
+def _yaw_quaternion(theta: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation by ``theta`` about +z."""
+    return (0.0, 0.0, math.sin(0.5 * theta), math.cos(0.5 * theta))
+
+
+def _stamp_ns(t: float) -> int:
+    return EPOCH_NS + int(round(t * 1e9))
+
+
+class _Backend:
+    """One open rosbags writer plus the message classes of its typestore."""
+
+    def __init__(self, staged: Path, storage: str) -> None:
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+        self.ros1 = storage == "ros1"
+        self.writer: Any
+        if self.ros1:
+            from rosbags.rosbag1 import Writer as Writer1
+
+            ts = get_typestore(Stores.ROS1_NOETIC)
+            if "tf2_msgs/msg/TFMessage" not in ts.types:
+                ts.register(get_types_from_msg(_ROS1_TFMESSAGE, "tf2_msgs/msg/TFMessage"))
+            self.writer = Writer1(staged)
+        else:
+            from rosbags.rosbag2 import StoragePlugin
+            from rosbags.rosbag2 import Writer as Writer2
+
+            ts = get_typestore(Stores.ROS2_HUMBLE)
+            plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+            self.writer = Writer2(staged, version=8, storage_plugin=plugin)
+        self.ts = ts
+        self.T = ts.types
+        self.seq: dict[str, int] = dict.fromkeys(TOPICS, 0)
+        self.writer.open()
+        self.conns: dict[str, Any] = {}
+        for topic, msgtype in TOPICS.items():
+            latched = topic == "/tf_static"
+            if self.ros1:
+                self.conns[topic] = self.writer.add_connection(
+                    topic,
+                    msgtype,
+                    typestore=ts,
+                    callerid=CALLERID,
+                    latching=1 if latched else None,
+                )
+            else:
+                self.conns[topic] = self.writer.add_connection(
+                    topic, msgtype, typestore=ts, offered_qos_profiles=[_qos(latched)]
+                )
+
+    # ------------------------------------------------------------------ message building
+
+    def time(self, ns: int) -> Any:
+        return self.T["builtin_interfaces/msg/Time"](
+            sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+        )
+
+    def header(self, ns: int, frame: str, topic: str | None = None) -> Any:
+        Header = self.T["std_msgs/msg/Header"]
+        if self.ros1:
+            seq = 0
+            if topic is not None:
+                seq = self.seq[topic]
+                self.seq[topic] += 1
+            return Header(seq=seq, stamp=self.time(ns), frame_id=frame)
+        return Header(stamp=self.time(ns), frame_id=frame)
+
+    def vector3(self, x: float, y: float, z: float) -> Any:
+        return self.T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
+
+    def quaternion(self, theta: float) -> Any:
+        qx, qy, qz, qw = _yaw_quaternion(theta)
+        return self.T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw)
+
+    def pose(self, x: float, y: float, theta: float) -> Any:
+        point = self.T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0)
+        return self.T["geometry_msgs/msg/Pose"](position=point, orientation=self.quaternion(theta))
+
+    def pose_stamped(
+        self, ns: int, frame: str, x: float, y: float, theta: float, topic: str | None = None
+    ) -> Any:
+        return self.T["geometry_msgs/msg/PoseStamped"](
+            header=self.header(ns, frame, topic), pose=self.pose(x, y, theta)
+        )
+
+    def twist(self, v: float, w: float) -> Any:
+        return self.T["geometry_msgs/msg/Twist"](
+            linear=self.vector3(v, 0.0, 0.0), angular=self.vector3(0.0, 0.0, w)
+        )
+
+    def transform(
+        self, ns: int, parent: str, child: str, x: float, y: float, z: float, theta: float
+    ) -> Any:
+        tf = self.T["geometry_msgs/msg/Transform"](
+            translation=self.vector3(x, y, z), rotation=self.quaternion(theta)
+        )
+        return self.T["geometry_msgs/msg/TransformStamped"](
+            header=self.header(ns, parent), child_frame_id=child, transform=tf
+        )
+
+    def tf_message(self, transforms: list[Any]) -> Any:
+        return self.T["tf2_msgs/msg/TFMessage"](transforms=transforms)
+
+    # ------------------------------------------------------------------ writing
+
+    def write(self, topic: str, ns: int, msg: Any) -> None:
+        msgtype = TOPICS[topic]
+        if self.ros1:
+            data = self.ts.serialize_ros1(msg, msgtype)
+        else:
+            data = self.ts.serialize_cdr(msg, msgtype)
+        self.writer.write(self.conns[topic], ns, data)
+
+    def close(self) -> None:
+        self.writer.close()
+
+    def abort(self) -> None:
+        self.writer.abort()
+
+
+def _qos(latched: bool) -> Any:
+    """The offered QoS of a topic: reliable, keep-last; transient-local for ``/tf_static``."""
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    zero = QosTime(0, 0)
+    return Qos(
+        history=QosHistory.KEEP_LAST,
+        depth=1 if latched else 10,
+        reliability=QosReliability.RELIABLE,
+        durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+        deadline=zero,
+        lifespan=zero,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=zero,
+        avoid_ros_namespace_conventions=False,
+    )
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        try:
+            path.unlink()
+        except FileNotFoundError:
+            pass
+
+
+def _fsync_tree(path: Path) -> None:
+    files = [path] if path.is_file() else [p for p in path.rglob("*") if p.is_file()]
+    for f in files:
+        fd = os.open(f, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+class BagRecorder:
+    """Writes simulator snapshots to a bag.
+
+    Call :meth:`record` after each step (and once before the first step to record the start
+    at ``t = 0``); it writes what is new since the last call: a scan with a new stamp, a path
+    with a new ``plan_version``, a goal with a new value, and odometry / TF / ``cmd_vel`` for
+    a new step. Snapshots that repeat a step (a paused run) add nothing; a run that jumps
+    back in time (a reset) continues 1 ms after the last message so bag time keeps
+    increasing. Thread-safe.
+
+    Args:
+        path: the output: ``*.bag`` for ROS 1, otherwise a ROS 2 bag directory.
+        storage: ``"mcap"`` (default for ROS 2), ``"sqlite3"`` or ``"ros1"``; None infers it
+            from ``path``.
+        overwrite: replace an existing ``path`` (otherwise :class:`BagError`).
+        laser_offset_x: forward offset of the laser from ``base_link`` (m) for
+            ``/tf_static``.
+
+    Raises:
+        BagError: ``path`` exists (without ``overwrite``), the storage contradicts the name,
+            ``rosbags`` is not installed, or the bag cannot be written.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        storage: str | None = None,
+        overwrite: bool = False,
+        laser_offset_x: float = 0.0,
+    ) -> None:
+        self.path = Path(path).absolute()
+        self.storage = storage_for(self.path, storage)
+        self.overwrite = bool(overwrite)
+        self.laser_offset_x = float(laser_offset_x)
+        if self.path.exists() and not self.overwrite:
+            raise BagError(f"{self.path}: already exists; pass overwrite=True to replace it")
+        self._lock = threading.RLock()
+        self._state = "open"
+        self.counts: dict[str, int] = dict.fromkeys(TOPICS, 0)
+        self._last_ns: int | None = None
+        self._offset_ns = 0
+        self._last_step: tuple[int, float] | None = None
+        self._last_scan_stamp: float | None = None
+        self._last_plan_version: int | None = None
+        self._last_goal: tuple[float, float, float | None] | None = None
+        self._static_written = False
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._staging = Path(
+                tempfile.mkdtemp(
+                    prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent
+                )
+            )
+        except OSError as exc:
+            raise BagError(f"{self.path}: cannot create the bag here: {exc}") from exc
+        self._cleanup_at_exit = weakref.finalize(self, shutil.rmtree, str(self._staging), True)
+        self._staged = self._staging / self.path.name
+        try:
+            self._backend = _Backend(self._staged, self.storage)
+        except ImportError as exc:
+            self._cleanup()
+            raise BagError(
+                f"{self.path}: recording bags needs the rosbags package "
+                f"(pip install rosbags): {exc}"
+            ) from exc
+        except Exception as exc:
+            self._cleanup()
+            raise BagError(f"{self.path}: cannot open the bag for writing: {exc}") from exc
+
+    # ------------------------------------------------------------------ public API
+
+    @property
+    def closed(self) -> bool:
+        return self._state != "open"
+
+    def record(self, snapshot: Snapshot) -> None:
+        """Write what ``snapshot`` adds to the bag (see the class docs)."""
+        with self._lock:
+            if self._state != "open":
+                raise BagError(f"{self.path}: the recorder is {self._state}")
+            try:
+                self._record(snapshot)
+            except Exception as exc:
+                self._abort_locked()
+                raise BagError(
+                    f"{self.path}: recording failed: {type(exc).__name__}: {exc}"
+                ) from exc
+
+    def close(self) -> Path:
+        """Finish the bag and move it to :attr:`path` (idempotent). Returns the path."""
+        with self._lock:
+            if self._state == "closed":
+                return self.path
+            if self._state != "open":
+                raise BagError(f"{self.path}: the recording was aborted; no bag was written")
+            try:
+                self._backend.close()
+                _fsync_tree(self._staged)
+                self._publish()
+            except BagError:
+                self._abort_locked()
+                raise
+            except Exception as exc:
+                self._abort_locked()
+                raise BagError(f"{self.path}: could not finish the bag: {exc}") from exc
+            self._state = "closed"
+            self._cleanup()
+            return self.path
+
+    def abort(self) -> None:
+        """Drop the recording: nothing is written to :attr:`path` (idempotent)."""
+        with self._lock:
+            if self._state == "open":
+                self._abort_locked()
+
+    def __enter__(self) -> BagRecorder:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+    # ------------------------------------------------------------------ internals
+
+    def _abort_locked(self) -> None:
+        try:
+            self._backend.abort()
+        except Exception:  # noqa: BLE001 - best effort: the staging folder goes anyway
+            pass
+        self._state = "aborted"
+        self._cleanup()
+
+    def _cleanup(self) -> None:
+        shutil.rmtree(self._staging, ignore_errors=True)
+
+    def _publish(self) -> None:
+        target = self.path
+        if target.exists() or target.is_symlink():
+            if not self.overwrite:
+                raise BagError(f"{target}: already exists; pass overwrite=True to replace it")
+            old = self._staging / ".replaced"
+            os.rename(target, old)
+            try:
+                os.rename(self._staged, target)
+            except BaseException:
+                os.rename(old, target)
+                raise
+            _remove(old)
+        else:
+            os.rename(self._staged, target)
+
+    def _ns(self, t: float) -> int:
+        """Bag time of simulated time ``t``, never before the last message written."""
+        ns = _stamp_ns(t) + self._offset_ns
+        if self._last_ns is not None and ns < self._last_ns:
+            ns = self._last_ns
+        return ns
+
+    def _write(self, topic: str, ns: int, msg: Any) -> None:
+        self._backend.write(topic, ns, msg)
+        self.counts[topic] += 1
+        self._last_ns = ns
+
+    def _record(self, s: Snapshot) -> None:
+        b = self._backend
+        step_key = (int(s.step), float(s.t))
+        if self._last_step is not None and (
+            s.step < self._last_step[0] or s.t < self._last_step[1]
+        ):
+            # The run was reset: continue 1 ms after the last message, forget what was seen.
+            t_first = s.scan.stamp if s.scan is not None else s.t
+            assert self._last_ns is not None
+            self._offset_ns = self._last_ns + 1_000_000 - _stamp_ns(t_first)
+            self._last_step = None
+            self._last_scan_stamp = None
+            self._last_plan_version = None
+        new_step = self._last_step != step_key
+        scan = s.scan
+        new_scan = scan is not None and (
+            self._last_scan_stamp is None or scan.stamp > self._last_scan_stamp
+        )
+        # Plans and goals take effect at the start of the step (when its scan was taken).
+        t_start = scan.stamp if (scan is not None and new_scan) else s.t
+        ns_start = self._ns(t_start)
+        if not self._static_written:
+            tf = b.transform(ns_start, FRAME_BASE, FRAME_SCAN, self.laser_offset_x, 0.0, 0.0, 0.0)
+            self._write("/tf_static", ns_start, b.tf_message([tf]))
+            self._static_written = True
+        if scan is not None and new_scan:
+            self._write("/scan", ns_start, self._scan_msg(ns_start, scan, s.t - scan.stamp))
+            self._last_scan_stamp = scan.stamp
+        goal = (float(s.goal[0]), float(s.goal[1]), s.goal_yaw)
+        if goal != self._last_goal:
+            yaw = goal[2] if goal[2] is not None else 0.0
+            msg = b.pose_stamped(ns_start, FRAME_MAP, goal[0], goal[1], yaw, "/goal")
+            self._write("/goal", ns_start, msg)
+            self._last_goal = goal
+        if s.plan_version != self._last_plan_version and s.plan_version > 0 and len(s.path):
+            self._write("/global_path", ns_start, self._path_msg(ns_start, s.path, s.goal_yaw))
+            self._last_plan_version = s.plan_version
+        if new_step:
+            ns = self._ns(s.t)
+            p, tw = s.pose, s.twist
+            self._write("/cmd_vel", ns, b.twist(tw.v, tw.w))
+            self._write("/odom", ns, self._odom_msg(ns, p.x, p.y, p.theta, tw.v, tw.w))
+            tfs = [
+                b.transform(ns, FRAME_MAP, FRAME_ODOM, 0.0, 0.0, 0.0, 0.0),
+                b.transform(ns, FRAME_ODOM, FRAME_BASE, p.x, p.y, 0.0, p.theta),
+            ]
+            self._write("/tf", ns, b.tf_message(tfs))
+            self._last_step = step_key
+
+    def _scan_msg(self, ns: int, scan: Any, period: float) -> Any:
+        b = self._backend
+        return b.T["sensor_msgs/msg/LaserScan"](
+            header=b.header(ns, scan.frame_id or FRAME_SCAN, "/scan"),
+            angle_min=float(scan.angle_min),
+            angle_max=float(scan.angle_max),
+            angle_increment=float(scan.angle_increment),
+            time_increment=0.0,
+            scan_time=float(period) if period > 0 else 0.0,
+            range_min=float(scan.range_min),
+            range_max=float(scan.range_max),
+            ranges=np.asarray(scan.ranges, dtype=np.float32),
+            intensities=np.zeros(0, dtype=np.float32),
+        )
+
+    def _path_msg(self, ns: int, path: np.ndarray, goal_yaw: float | None) -> Any:
+        b = self._backend
+        xy = np.asarray(path, dtype=np.float64)
+        d = np.diff(xy, axis=0)
+        yaws = np.arctan2(d[:, 1], d[:, 0]) if len(d) else np.zeros(0)
+        last = goal_yaw if goal_yaw is not None else (float(yaws[-1]) if len(yaws) else 0.0)
+        yaws = np.append(yaws, last)
+        poses = [
+            b.pose_stamped(ns, FRAME_MAP, x, y, th) for (x, y), th in zip(xy, yaws, strict=True)
+        ]
+        Path_ = b.T["nav_msgs/msg/Path"]
+        return Path_(header=b.header(ns, FRAME_MAP, "/global_path"), poses=poses)
+
+    def _odom_msg(self, ns: int, x: float, y: float, theta: float, v: float, w: float) -> Any:
+        b = self._backend
+        T = b.T
+        cov = np.zeros(36, dtype=np.float64)
+        return T["nav_msgs/msg/Odometry"](
+            header=b.header(ns, FRAME_ODOM, "/odom"),
+            child_frame_id=FRAME_BASE,
+            pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                pose=b.pose(x, y, theta), covariance=cov
+            ),
+            twist=T["geometry_msgs/msg/TwistWithCovariance"](
+                twist=b.twist(v, w), covariance=cov.copy()
+            ),
+        )
+
+
+def record_run(
+    sim: Simulator,
+    path: str | os.PathLike[str],
+    *,
+    storage: str | None = None,
+    overwrite: bool = False,
+    max_steps: int | None = None,
+    on_step: Callable[[Snapshot], None] | None = None,
+) -> RunMetrics:
+    """Step ``sim`` to a terminal status (or ``max_steps``) while recording it to ``path``;
+    returns ``sim.metrics()``. The start (``t = 0``, or wherever ``sim`` stands) is recorded
+    first. On any failure (or Ctrl-C) no bag is left at ``path``."""
+    offset = float(getattr(getattr(sim, "laser", None), "offset_x", 0.0) or 0.0)
+    with BagRecorder(path, storage=storage, overwrite=overwrite, laser_offset_x=offset) as rec:
+        rec.record(sim.snapshot)
+        n = 0
+        while not sim.done and (max_steps is None or n < max_steps):
+            sim.step()
+            snap = sim.snapshot
+            rec.record(snap)
+            if on_step is not None:
+                on_step(snap)
+            n += 1
+    return sim.metrics()
+
+
+# ---------------------------------------------------------------------------------- analysis
+
+
+def analyze_bag(path: str | os.PathLike[str], **topics: str) -> BagAnalysis:
+    """The seed's metrics from any bag with ``/odom`` (and ideally ``/global_path``,
+    ``/scan``, ``/goal``); see :func:`planner.bag_analysis.analyze_bag`."""
+    from planner.bag_analysis import analyze_bag as _analyze
+
+    return _analyze(path, **topics)
+
+
+# ---------------------------------------------------------------------------------- CLI
+
+
+def add_record_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--bag OUT``, ``--bag-storage`` and ``--bag-overwrite`` to a command (``run``);
+    pass :func:`record_options` of the parsed args to :func:`record_run`."""
+    parser.add_argument(
+        "--bag",
+        metavar="OUT",
+        help="record the run to a rosbag: OUT.bag for ROS 1, otherwise a ROS 2 bag directory",
+    )
+    parser.add_argument(
+        "--bag-storage",
+        choices=("mcap", "sqlite3"),
+        default=None,
+        help="ROS 2 bag storage (default mcap)",
+    )
+    parser.add_argument(
+        "--bag-overwrite", action="store_true", help="replace an existing bag at OUT"
+    )
+
+
+def record_options(args: argparse.Namespace) -> dict[str, Any]:
+    """Keyword arguments for :func:`record_run` from :func:`add_record_arguments`' options."""
+    return {
+        "storage": getattr(args, "bag_storage", None),
+        "overwrite": bool(getattr(args, "bag_overwrite", False)),
+    }
+
+
+def add_cli(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``bag`` (with ``bag analyze``) on the ``hybrid-planner`` subparsers."""
+    b = subparsers.add_parser("bag", help="rosbag tools (analyze a recorded or real-robot bag)")
+    bsub = b.add_subparsers(dest="bag_command", required=True)
+    a = bsub.add_parser(
+        "analyze",
+        aliases=["analyse"],
+        help="path points, driven distance, time to goal, min obstacle distance, replans "
+        "and a trajectory PNG from a ROS 1 or ROS 2 bag",
+    )
+    a.add_argument("bag", help="ROS 1 .bag file, ROS 2 bag directory (or its .mcap / .db3 file)")
+    a.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
+    a.add_argument(
+        "--png",
+        metavar="OUT",
+        help="trajectory image (default: BAG's stem + _trajectory.png beside a .bag file, "
+        "in the current folder for a bag directory)",
+    )
+    a.add_argument("--no-png", action="store_true", help="do not draw the trajectory image")
+    for name, default in (
+        ("odom", "/odom"),
+        ("path", "/global_path"),
+        ("scan", "/scan"),
+        ("goal", "/goal"),
+    ):
+        a.add_argument(
+            f"--{name}-topic", default=default, metavar="TOPIC", help=f"default {default}"
+        )
+    a.set_defaults(func=cmd_bag_analyze)
+    return b
+
+
+def default_png_path(bag: str | os.PathLike[str]) -> Path:
+    """``BAG``'s stem + ``_trajectory.png``: beside a bag file, in the cwd for a directory."""
+    p = Path(bag)
+    if p.is_dir():
+        name = p.resolve().name or "bag"
+        return Path.cwd() / f"{name}_trajectory.png"
+    return p.with_name(f"{p.stem}_trajectory.png")
+
+
+def cmd_bag_analyze(args: argparse.Namespace) -> int:
+    """``hybrid-planner bag analyze``: print the metrics; 0 on success, 2 on an error."""
+    try:
+        return _cmd_bag_analyze(args)
+    except HybridPlannerError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _cmd_bag_analyze(args: argparse.Namespace) -> int:
+    import json
+
+    from planner.bag_analysis import format_report, render_trajectory_png
+    from planner.fileio import write_text_atomic
+
+    analysis = analyze_bag(
+        args.bag,
+        odom_topic=args.odom_topic,
+        path_topic=args.path_topic,
+        scan_topic=args.scan_topic,
+        goal_topic=args.goal_topic,
+    )
+    png: Path | None = None
+    if not args.no_png:
+        png = Path(args.png) if args.png else default_png_path(args.bag)
+        try:
+            render_trajectory_png(analysis, png)
+        except OSError as exc:
+            raise BagError(f"{png}: cannot write the trajectory image: {exc}") from exc
+    print(format_report(analysis, png=png))
+    if args.json:
+        data = analysis.to_dict()
+        data["trajectory_png"] = str(png) if png is not None else None
+        try:
+            write_text_atomic(args.json, json.dumps(data, indent=2, allow_nan=False) + "\n")
+        except OSError as exc:
+            raise BagError(f"{args.json}: cannot write the JSON: {exc}") from exc
+        print(f"{'json':<22} {args.json}")
+    return 0
+
+
+__all__ = [
+    "BagError",
+    "BagRecorder",
+    "CALLERID",
+    "EPOCH_NS",
+    "TOPICS",
+    "add_cli",
+    "add_record_arguments",
+    "analyze_bag",
+    "cmd_bag_analyze",
+    "default_png_path",
+    "record_options",
+    "record_run",
+    "storage_for",
+]
