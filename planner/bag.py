@@ -107,7 +107,9 @@ def storage_for(path: str | os.PathLike[str], storage: str | None = None) -> str
                 "give a directory name (no .bag) for a ROS 2 bag"
             )
         return "ros1"
-    if suffix in (".mcap", ".db3") and storage != "ros1":
+    if storage == "ros1":
+        raise BagError(f"{p}: a ROS 1 bag needs a name ending in .bag")
+    if suffix in (".mcap", ".db3"):
         raise BagError(
             f"{p}: a ROS 2 bag is a directory; give its name without {suffix} "
             f"(storage {suffix[1:] if suffix == '.mcap' else 'sqlite3'} is chosen with storage=)"
@@ -151,6 +153,14 @@ class _Backend:
         self.seq: dict[str, int] = dict.fromkeys(TOPICS, 0)
         self.writer.open()
         self.conns: dict[str, Any] = {}
+        try:
+            self._add_connections()
+        except BaseException:
+            self.writer.abort()
+            raise
+
+    def _add_connections(self) -> None:
+        ts = self.ts
         for topic, msgtype in TOPICS.items():
             latched = topic == "/tf_static"
             if self.ros1:
@@ -416,7 +426,7 @@ class BagRecorder:
     def _abort_locked(self) -> None:
         try:
             self._backend.abort()
-        except Exception:  # noqa: BLE001 - best effort: the staging folder goes anyway
+        except Exception:  # best effort: the staging folder goes anyway
             pass
         self._state = "aborted"
         self._cleanup()

@@ -26,6 +26,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,7 @@ _PATH = "nav_msgs/msg/Path"
 _SCAN = "sensor_msgs/msg/LaserScan"
 _GOAL = "geometry_msgs/msg/PoseStamped"
 _TF = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
+_MAP = "nav_msgs/msg/OccupancyGrid"
 _ROS1_MAGIC = b"#ROSBAG V2.0\n"
 
 
@@ -82,6 +84,10 @@ class BagAnalysis:
     paths: tuple[NDArray[np.float64], ...] = field(repr=False)
     goal_xy: tuple[float, float] | None = None
     topic_names: dict[str, str] = field(default_factory=dict)
+    #: The last ``/map`` (nav_msgs/OccupancyGrid) if the bag has one: (H, W) int8 cells
+    #: (row 0 at the origin), ``(origin_x, origin_y, resolution)``; drawn under the paths.
+    map_data: NDArray[np.int8] | None = field(default=None, repr=False)
+    map_geometry: tuple[float, float, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON of ``bag analyze --json``."""
@@ -104,11 +110,20 @@ class BagAnalysis:
 
 
 def _describe(exc: BaseException) -> str:
-    text = str(exc).strip() or type(exc).__name__
+    text = " ".join(str(exc).split()) or type(exc).__name__
     return text if len(text) < 300 else text[:300] + "..."
 
 
-def _check_bag_path(p: Path) -> None:
+def _head(p: Path) -> bytes:
+    try:
+        with p.open("rb") as fh:
+            return fh.read(len(_ROS1_MAGIC))
+    except OSError as exc:
+        raise BagError(f"{p}: cannot read: {_describe(exc)}") from exc
+
+
+def _check_bag_path(p: Path) -> bool:
+    """Raise :class:`BagError` unless ``p`` can be a bag; True for a ROS 1 bag file."""
     if not p.exists():
         raise BagError(f"{p}: no such bag (file or directory)")
     if p.is_dir():
@@ -119,33 +134,23 @@ def _check_bag_path(p: Path) -> None:
                 f"{p}: not a ROS 2 bag: the directory has no metadata.yaml{hint}; "
                 "give the bag directory, a .bag file, or a .mcap / .db3 file"
             )
-        return
+        return False
     suffix = p.suffix.lower()
-    if suffix not in (".bag", ".mcap", ".db3"):
-        try:
-            with p.open("rb") as fh:
-                head = fh.read(len(_ROS1_MAGIC))
-        except OSError as exc:
-            raise BagError(f"{p}: cannot read: {_describe(exc)}") from exc
-        hint = "; it looks like a ROS 1 bag: name it *.bag" if head == _ROS1_MAGIC else ""
-        raise BagError(
-            f"{p}: not a bag: expected a .bag file, a ROS 2 bag directory or a .mcap / .db3 "
-            f"file{hint}"
-        )
+    if suffix in (".mcap", ".db3"):
+        return False
+    if _head(p) == _ROS1_MAGIC:
+        return True
     if suffix == ".bag":
-        try:
-            with p.open("rb") as fh:
-                head = fh.read(len(_ROS1_MAGIC))
-        except OSError as exc:
-            raise BagError(f"{p}: cannot read: {_describe(exc)}") from exc
-        if head != _ROS1_MAGIC:
-            raise BagError(f"{p}: not a ROS 1 bag (no '#ROSBAG V2.0' header)")
+        raise BagError(f"{p}: not a ROS 1 bag (no '#ROSBAG V2.0' header)")
+    raise BagError(
+        f"{p}: not a bag: expected a ROS 1 .bag file, a ROS 2 bag directory or a .mcap / .db3 file"
+    )
 
 
 class _Bag:
     """An open AnyReader with a deserializer that falls back to the Humble definitions."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, read_path: Path) -> None:
         try:
             from rosbags.highlevel import AnyReader
             from rosbags.typesys import Stores, get_typestore
@@ -156,15 +161,15 @@ class _Bag:
         self.path = path
         self.fallback = get_typestore(Stores.ROS2_HUMBLE)
         try:
-            self.reader = AnyReader([path], default_typestore=self.fallback)
+            self.reader = AnyReader([read_path], default_typestore=self.fallback)
             self.reader.open()
-        except Exception as exc:  # noqa: BLE001 - any failure here means a bad bag
+        except Exception as exc:  # any failure here means a bad bag
             raise BagError(f"{path}: not a readable bag: {_describe(exc)}") from exc
 
     def close(self) -> None:
         try:
             self.reader.close()
-        except Exception:  # noqa: BLE001 - closing a broken reader must not hide its error
+        except Exception:  # closing a broken reader must not hide its error
             pass
 
     @property
@@ -173,12 +178,12 @@ class _Bag:
             return "ROS 1"
         p = self.path
         if p.is_file():
-            return "ROS 2 (" + ("mcap" if p.suffix.lower() == ".mcap" else "sqlite3") + ")"
+            return "ROS 2 " + ("mcap" if p.suffix.lower() == ".mcap" else "sqlite3")
         names = [x.suffix for x in p.iterdir()]
-        if any(s in (".mcap",) for s in names):
-            return "ROS 2 (mcap)"
-        if any(s in (".db3",) for s in names):
-            return "ROS 2 (sqlite3)"
+        if ".mcap" in names:
+            return "ROS 2 mcap"
+        if ".db3" in names:
+            return "ROS 2 sqlite3"
         return "ROS 2"
 
     def deserialize(self, raw: bytes, msgtype: str) -> Any:
@@ -196,7 +201,7 @@ class _Bag:
                 yield conn, int(ns), self.deserialize(raw, conn.msgtype)
         except BagError:
             raise
-        except Exception as exc:  # noqa: BLE001 - a truncated or corrupt file
+        except Exception as exc:  # a truncated or corrupt file
             where = f" (reading {conn.topic})" if conn is not None else ""
             raise BagError(f"{self.path}: corrupt bag{where}: {_describe(exc)}") from exc
 
@@ -213,26 +218,42 @@ def analyze_bag(
     scan_topic: str = "/scan",
     goal_topic: str = "/goal",
     tf_topic: str = "/tf",
+    map_topic: str = "/map",
 ) -> BagAnalysis:
     """Analyse the bag at ``path`` (see the module docs). Raises :class:`BagError`."""
     p = Path(path)
-    _check_bag_path(p)
-    bag = _Bag(p)
-    try:
-        return _analyze(bag, odom_topic, path_topic, scan_topic, goal_topic, tf_topic)
-    finally:
-        bag.close()
+    ros1 = _check_bag_path(p)
+    with tempfile.TemporaryDirectory(prefix="hp-bag-") as tmp:
+        read_path = p
+        if ros1 and p.suffix != ".bag":
+            # rosbags tells ROS 1 bags by their name: read another name through a link.
+            read_path = Path(tmp) / "bag.bag"
+            read_path.symlink_to(p.resolve())
+        bag = _Bag(p, read_path)
+        try:
+            return _analyze(
+                bag, odom_topic, path_topic, scan_topic, goal_topic, tf_topic, map_topic
+            )
+        finally:
+            bag.close()
 
 
 def _analyze(
-    bag: _Bag, odom_topic: str, path_topic: str, scan_topic: str, goal_topic: str, tf_topic: str
+    bag: _Bag,
+    odom_topic: str,
+    path_topic: str,
+    scan_topic: str,
+    goal_topic: str,
+    tf_topic: str,
+    map_topic: str,
 ) -> BagAnalysis:
     reader = bag.reader
     try:
         start_ns = int(reader.start_time) if reader.message_count else 0
-        duration = max(0, int(reader.duration)) / 1e9 if reader.message_count else 0.0
+        # Rounded to us: ROS 2 readers report one nanosecond more than the span.
+        duration = round(max(0, int(reader.duration)) / 1e9, 6) if reader.message_count else 0.0
         conns = list(reader.connections)
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:  # any failure here means an unreadable bag
         raise BagError(f"{bag.path}: not a readable bag: {_describe(exc)}") from exc
     topics: dict[str, tuple[str, int]] = {}
     for c in conns:
@@ -283,7 +304,10 @@ def _analyze(
     goal: tuple[float, float] | None = None
     scans = 0
     min_range = math.inf
-    all_conns = [c for cs in use.values() for c in cs]
+    map_conns = [c for c in conns if c.topic == map_topic and normalize_msgtype(c.msgtype) == _MAP]
+    map_data: NDArray[np.int8] | None = None
+    map_geometry: tuple[float, float, float] | None = None
+    all_conns = [c for cs in use.values() for c in cs] + map_conns
     for conn, ns, msg in bag.messages(all_conns):
         topic = conn.topic
         if topic == odom_topic:
@@ -310,6 +334,13 @@ def _analyze(
             path_frame = frame or path_frame
         elif topic == goal_topic:
             goal = (float(msg.pose.position.x), float(msg.pose.position.y))
+        elif topic == map_topic:
+            info = msg.info
+            cells = np.asarray(msg.data, dtype=np.int8)
+            if info.width * info.height == cells.size and cells.size and info.resolution > 0:
+                map_data = cells.reshape(int(info.height), int(info.width))
+                o = info.origin.position
+                map_geometry = (float(o.x), float(o.y), float(info.resolution))
     if not odom_ns:
         raise BagError(f"{bag.path}: {odom_topic} has no messages: nothing to analyse")
 
@@ -363,6 +394,8 @@ def _analyze(
             "scan": scan_topic,
             "goal": goal_topic,
         },
+        map_data=map_data,
+        map_geometry=map_geometry,
     )
 
 
@@ -457,6 +490,42 @@ def _font(size: int) -> Any:
         return ImageFont.load_default()
 
 
+def _draw_map(
+    img: Any,
+    cells: NDArray[np.int8],
+    geometry: tuple[float, float, float],
+    box: tuple[float, float, float, float],
+    px: Any,
+) -> None:
+    """Paste an occupancy grid (occupied dark, unknown light grey, free untouched) into
+    ``box`` of ``img``, where ``px`` maps world metres to image pixels."""
+    from PIL import Image
+
+    ox, oy, res = geometry
+    h = cells.shape[0]
+    grey = np.full(cells.shape, 255, dtype=np.uint8)
+    grey[cells < 0] = 236
+    occ = cells >= 50
+    grey[occ] = 95
+    grey[(cells > 0) & ~occ] = 215
+    alpha = np.where(grey < 255, 255, 0).astype(np.uint8)
+    src = Image.fromarray(np.dstack([grey, grey, grey, alpha])[::-1].copy(), "RGBA")
+    # Image pixel (u, v) -> map pixel (col, row of the flipped grid), an affine map.
+    (u0, v0), (u1, _) = px(ox, oy + h * res), px(ox + res, oy + h * res)
+    k = (u1 - u0) or 1.0  # image pixels per cell
+    x0, y0, x1, y1 = (int(round(v)) for v in box)
+    size = (max(1, x1 - x0), max(1, y1 - y0))
+    data = (1.0 / k, 0.0, (x0 - u0) / k, 0.0, 1.0 / k, (y0 - v0) / k)
+    tile = src.transform(size, Image.Transform.AFFINE, data, resample=Image.Resampling.NEAREST)
+    img.paste(tile.convert("RGB"), (x0, y0), tile)
+
+
+def _path_legend(n: int) -> str:
+    if n <= 1:
+        return "global path" if n else "global path (none)"
+    return f"global path (last of {n}; earlier ones light)"
+
+
 def _metres(v: float) -> str:
     return f"{v:g} m" if v >= 1 else f"{v * 100:g} cm"
 
@@ -464,8 +533,9 @@ def _metres(v: float) -> str:
 def render_trajectory_png(
     a: BagAnalysis, out: str | os.PathLike[str], *, max_size: tuple[int, int] = (1000, 800)
 ) -> Path:
-    """Draw the paths (blue; the last one bold), the odometry trajectory (orange), start,
-    end and goal markers, a metre grid and a scale bar; written atomically to ``out``."""
+    """Draw the paths (blue; earlier plans light and thin, the last one wide), the odometry
+    trajectory (orange, thinner, on top), start, end and goal markers, a ``/map`` if the bag
+    has one, a metre grid and a scale bar; written atomically to ``out``."""
     from PIL import Image, ImageDraw
 
     from planner.fileio import write_bytes_atomic
@@ -537,6 +607,9 @@ def render_trajectory_png(
         tw = d.textlength(label, font=f_small)
         d.text((x0 - tw - 6 * ss, b_ - 7 * ss), label, fill=(110, 110, 110), font=f_small)
         gy += step
+    if a.map_data is not None and a.map_geometry is not None:
+        _draw_map(img, a.map_data, a.map_geometry, (x0, y0, x1, y1), px)
+        d = ImageDraw.Draw(img)
     d.rectangle((x0, y0, x1, y1), outline=(150, 150, 150), width=ss)
     frame = a.path_frame or a.odom_frame or "?"
     d.text(
@@ -548,10 +621,10 @@ def render_trajectory_png(
 
     # Paths (earlier plans thin, the last one bold), trajectory, markers.
     for path in a.paths[:-1]:
-        line(path, (150, 180, 225), 1)
+        line(path, (150, 180, 225), 2)
     if a.paths:
-        line(a.paths[-1], _PATH_RGB, 3)
-    line(a.plot_xy, _ODOM_RGB, 3)
+        line(a.paths[-1], _PATH_RGB, 5)
+    line(a.plot_xy, _ODOM_RGB, 2)
     sx, sy = a.plot_xy[0]
     ex, ey = a.plot_xy[-1]
     dot(float(ex), float(ey), 5, _ODOM_RGB, (60, 60, 60))
@@ -595,7 +668,7 @@ def render_trajectory_png(
     d.text((12 * ss, 30 * ss), summary, fill=_TEXT_RGB, font=f_text)
     lx, ly = 12.0 * ss, 60.0 * ss
     items: list[tuple[str, str, tuple[int, int, int]]] = [
-        ("line", f"global path{'s' if len(a.paths) > 1 else ''} ({len(a.paths)})", _PATH_RGB),
+        ("line", _path_legend(len(a.paths)), _PATH_RGB),
         ("line", "odometry trajectory", _ODOM_RGB),
         ("dot", "start", _START_RGB),
         ("dot", "end", _ODOM_RGB),

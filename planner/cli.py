@@ -137,7 +137,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     base_seed = sc.params.simulation.seed
     for i in range(args.repeat):
         sim = sc.make_simulator(seed=base_seed + i)
-        m = sim.run()
+        if args.bag and i == 0:
+            from planner.bag import record_options, record_run
+
+            m = record_run(sim, args.bag, **record_options(args))
+        else:
+            m = sim.run()
         runs.append(m)
         msg = f" ({sim.message})" if sim.message and m.status != "reached" else ""
         print(
@@ -271,6 +276,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help=set_help)
     r.add_argument("--repeat", type=int, default=1, help="runs with seeds seed, seed+1, ...")
     r.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
+    from planner.bag import add_cli as add_bag_cli
+    from planner.bag import add_record_arguments
+
+    add_record_arguments(r)
     r.set_defaults(func=cmd_run)
 
     pa = sub.add_parser("params", help="print the parameter YAML (defaults or a file + --set)")
@@ -312,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     bs.add_argument("--json", metavar="OUT")
     bs.set_defaults(func=cmd_bench_sim)
 
+    add_bag_cli(sub)
     _load_plugins(sub)
     return ap
 
