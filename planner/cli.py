@@ -322,6 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
     bs.set_defaults(func=cmd_bench_sim)
 
     add_bag_cli(sub)
+    from planner.sweep import add_cli as add_sweep_cli
+
+    add_sweep_cli(sub)
     _load_plugins(sub)
     return ap
 

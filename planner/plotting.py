@@ -68,7 +68,7 @@ def _font(size: int) -> _FontT:
 
 
 def nice_ticks(lo: float, hi: float, n: int = 5) -> list[float]:
-    """About ``n`` round tick values covering ``[lo, hi]``."""
+    """About ``n`` round tick values; the first is <= ``lo`` and the last >= ``hi``."""
     if not (math.isfinite(lo) and math.isfinite(hi)):
         return [0.0]
     if hi <= lo:
@@ -76,13 +76,9 @@ def nice_ticks(lo: float, hi: float, n: int = 5) -> list[float]:
     raw = (hi - lo) / max(1, n - 1)
     mag = 10.0 ** math.floor(math.log10(raw))
     step = next(m * mag for m in (1.0, 2.0, 2.5, 5.0, 10.0) if m * mag >= raw * 0.999)
-    start = math.floor(lo / step + 1e-9) * step
-    ticks: list[float] = []
-    v = start
-    while v <= hi + step * 1e-6 and len(ticks) < 50:
-        ticks.append(round(v, 12))
-        v += step
-    return ticks
+    first = math.floor(lo / step + 1e-9)
+    last = math.ceil(hi / step - 1e-9)
+    return [round(k * step, 12) for k in range(first, min(last, first + 50) + 1)]
 
 
 def _fmt_num(v: float) -> str:
@@ -196,7 +192,8 @@ def _draw_panel(img: Image.Image, panel: Panel, x0: int, y0: int, w: int, h: int
         img, panel.right.label, f_axis, panel.right.color, (x0 + w - 12, (py0 + py1) // 2), cw=True
     )
 
-    # series
+    # series: both lines first, then the markers on top
+    drawn = []
     for series, scale in ((panel.left, ly), (panel.right, ry)):
         pts = [
             (p, scale(v))
@@ -205,6 +202,8 @@ def _draw_panel(img: Image.Image, panel: Panel, x0: int, y0: int, w: int, h: int
         ]
         if len(pts) > 1:
             draw.line(pts, fill=series.color, width=2)
+        drawn.append((series, pts))
+    for series, pts in drawn:
         for p, v in pts:
             _marker(draw, p, v, series.marker, series.color)
 

@@ -69,7 +69,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, Any, Literal, TextIO
 
 import yaml
 
@@ -184,7 +184,8 @@ def _short_names(paths: Sequence[str]) -> dict[str, str]:
 
 def _fmt_value(v: Any) -> str:
     if isinstance(v, float):
-        return f"{v:.6g}"
+        text = f"{v:.6g}"
+        return text if any(c in text for c in ".einf") else text + ".0"
     return str(v)
 
 
@@ -308,13 +309,13 @@ class Sweep:
 
 
 def _scenario_digest(sc: Scenario) -> str:
+    """What the scenario contributes besides its parameters: name, start, goal, moving
+    obstacles and the map's cells (not its file text, so comments can change)."""
     h = hashlib.sha256()
-    if sc.path is not None:
-        h.update(Path(sc.path).read_bytes())
+    h.update(repr((sc.name, sc.start, sc.goal, sc.obstacles)).encode())
     g = sc.map.grid
     h.update(repr((g.data.shape, g.resolution, tuple(g.origin))).encode())
     h.update(g.data.tobytes())
-    h.update(repr((sc.start, sc.goal, sc.obstacles)).encode())
     return h.hexdigest()
 
 
@@ -629,7 +630,8 @@ def run_one(spec: RunSpec, scenario: Scenario | None = None) -> Row:
         sim = scenario.make_simulator(params=params, seed=spec.seed)
         m = sim.run()
         message = sim.message if m.status != "reached" else ""
-    except HybridPlannerError as exc:
+    except (HybridPlannerError, ValueError, ArithmeticError) as exc:
+        # A bad combination, not a broken installation: record it and go on with the sweep.
         m = RunMetrics(
             status="error",
             success=False,
@@ -944,13 +946,14 @@ def execute(
     out_dir: str | os.PathLike[str],
     workers: int | None = None,
     scheduler: str | None = None,
-    progress: TextIO | None = sys.stderr,
+    progress: TextIO | Literal["stderr"] | None = "stderr",
     on_row: Callable[[Row], None] | None = None,
 ) -> SweepResult:
     """Run the sweep's unfinished runs and write the outputs (see the module doc).
 
     Local processes by default (``workers``, default all cores), or the Dask cluster at
-    ``scheduler`` (``tcp://host:port``). Rows are appended to runs.csv as runs finish;
+    ``scheduler`` (``tcp://host:port``). ``progress`` is a text stream (default: the
+    current ``sys.stderr``) or None for silence. Rows are appended to runs.csv as runs finish;
     runs already there are skipped. On KeyboardInterrupt (or one raised by ``on_row``, which
     is called after each new row) pending runs are cancelled, the finished ones kept, the
     outputs written from them, and the result returned with ``interrupted=True``.
@@ -968,7 +971,8 @@ def execute(
     done: dict[str, Row] = {k: r for k, r in log.rows.items() if k in by_key}
     todo = [s for s in specs if s.key not in done]
     resumed = len(done)
-    reporter = ProgressReporter(len(specs), stream=progress, done=resumed, label=sweep.name)
+    stream = sys.stderr if progress == "stderr" else progress
+    reporter = ProgressReporter(len(specs), stream=stream, done=resumed, label=sweep.name)
     executed = 0
     interrupted = False
     try:
@@ -1015,8 +1019,9 @@ def execute(
                     reporter.update()
             except cf.process.BrokenProcessPool:
                 raise SweepError(
-                    "a worker process died; the finished runs are kept in runs.csv "
-                    "(run the sweep again to resume)"
+                    "a worker process died; the finished runs are kept in runs.csv (run the "
+                    "sweep again to resume). A script that runs sweeps must guard its code "
+                    "with `if __name__ == '__main__':` (workers are spawned, not forked)"
                 ) from None
             finally:
                 backend.close()
@@ -1040,7 +1045,10 @@ def execute(
     ]
     if interrupted:
         notes.append(f"Interrupted: {len(specs) - len(rows)} runs not done (re-run to resume).")
-    files = write_outputs(sweep, rows, summary, out, notes=notes)
+    files = {
+        "runs.csv": log.path.resolve(),
+        **write_outputs(sweep, rows, summary, out, notes=notes),
+    }
     return SweepResult(
         sweep=sweep,
         out_dir=out,
@@ -1064,6 +1072,14 @@ def _row_metrics(row: Row) -> Any:
 
     kw: dict[str, Any] = {m: row.get(m) for m in RUN_METRICS}
     return RunMetrics(status=str(row["status"]), success=bool(row["success"]), **kw)
+
+
+def _is_param(path: str) -> bool:
+    try:
+        param_info(path)
+    except ParameterError:
+        return False
+    return True
 
 
 def _sort_key(v: Any) -> tuple[int, Any]:
@@ -1190,7 +1206,14 @@ def marginal(rows: Sequence[Row], path: str, *, max_points: int = 8) -> list[dic
     """Success rate and mean minimum clearance at each value of ``path``, averaged over
     every other parameter (numeric values with more than ``max_points`` distinct values,
     as in sample mode, are binned into ``max_points`` equal-width bins)."""
-    values = sorted({r[path] for r in rows}, key=_sort_key)
+    choices = param_info(path).spec.choices if _is_param(path) else None
+
+    def order(v: Any) -> tuple[Any, ...]:  # string choices in their declared order
+        if choices and isinstance(v, str) and v in choices:
+            return (0, choices.index(v))
+        return (1, *_sort_key(v))
+
+    values = sorted({r[path] for r in rows}, key=order)
     numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
     groups: dict[Any, list[Row]] = {}
     if numeric and len(values) > max_points:
@@ -1203,7 +1226,7 @@ def marginal(rows: Sequence[Row], path: str, *, max_points: int = 8) -> list[dic
         for r in rows:
             groups.setdefault(r[path], []).append(r)
     out = []
-    for k in sorted(groups, key=_sort_key):
+    for k in sorted(groups, key=_sort_key if numeric else order):
         rs = groups[k]
         clear = [float(r["min_clearance"]) for r in rs if math.isfinite(float(r["min_clearance"]))]
         x = sum(float(r[path]) for r in rs) / len(rs) if numeric else k
@@ -1216,6 +1239,24 @@ def marginal(rows: Sequence[Row], path: str, *, max_points: int = 8) -> list[dic
             }
         )
     return out
+
+
+def _clearance_range(values: Sequence[float | None]) -> tuple[float, float] | None:
+    """An axis range around the values, at least 5 cm (or 20 % of the largest) tall, so
+    that millimetre differences do not look like trends."""
+    from planner.plotting import nice_ticks
+
+    vals = [v for v in values if v is not None and math.isfinite(v)]
+    if not vals:
+        return None
+    lo, hi = min(vals), max(vals)
+    mid = 0.5 * (lo + hi)
+    half = max(0.6 * (hi - lo), 0.025, 0.1 * abs(hi))
+    a, b = mid - half, mid + half
+    if lo >= 0.0:
+        a = max(a, 0.0)
+    ticks = nice_ticks(a, b, 4)
+    return (ticks[0], ticks[-1])
 
 
 def plot_png(rows: Sequence[Row], swept: Sequence[str], *, title: str) -> bytes:
@@ -1245,7 +1286,8 @@ def plot_png(rows: Sequence[Row], swept: Sequence[str], *, title: str) -> bytes:
                 x_title=p,
                 left=succ,
                 right=clear,
-                left_range=(0.0, 1.0),
+                left_range=(0.0, 1.05),
+                right_range=_clearance_range(clear.values),
             )
         )
     legend = [
@@ -1335,10 +1377,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         f"\n{len(result.rows)}/{result.total} runs ({result.executed} new{rate}) in "
         f"{result.wall_time:.1f} s"
     )
-    for name in ("runs.csv", "summary.md", "plot.png", "best.yaml"):
-        path = result.files.get(name, result.out_dir / name if name == "runs.csv" else None)
-        if path is not None:
-            print(f"wrote {path}")
+    for path in result.files.values():
+        print(f"wrote {path}")
     if result.interrupted:
         print("interrupted: re-run the same command to resume", file=sys.stderr)
         return 130
