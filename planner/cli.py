@@ -325,6 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     from planner.sweep import add_cli as add_sweep_cli
 
     add_sweep_cli(sub)
+    from planner.ros_launch import add_cli as add_ros_cli
+
+    add_ros_cli(sub)
     _load_plugins(sub)
     return ap
 

@@ -4,6 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh dev,bench
+bash scripts/setup_ros.sh   # Debian's ROS 1 core and .venv-ros for the ROS node tests
 if ! .venv/bin/python -c "import playwright" 2>/dev/null; then
     .venv/bin/python -m pip install --quiet playwright
 fi
@@ -15,8 +16,8 @@ if [ ! -x /usr/bin/chromium ]; then
         sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
     fi
 fi
-.venv/bin/ruff check planner studio tests scripts
-.venv/bin/ruff format --check planner studio tests scripts
+.venv/bin/ruff check planner studio tests scripts ros
+.venv/bin/ruff format --check planner studio tests scripts ros
 .venv/bin/mypy planner
 .venv/bin/python scripts/make_maps.py --check
 exec .venv/bin/python -m pytest -q "$@"

@@ -1,0 +1,512 @@
+"""``hybrid-planner ros launch``: start the ROS 1 stack (roscore if needed, then roslaunch).
+
+Runs from any interpreter (it needs no rospy itself): it talks to the master over XML-RPC,
+starts Debian's ``roscore``, ``roslaunch`` and optionally ``rosbag record`` as child
+processes, and stops every one of them on exit, Ctrl-C or SIGTERM (SIGINT first so roslaunch
+shuts its nodes down, then SIGTERM and SIGKILL to every process left in the tree).
+
+The nodes run with the ROS interpreter (:func:`ros_python`): ``$HYBRID_PLANNER_ROS_PYTHON``,
+else the repository's ``.venv-ros/bin/python`` made by ``scripts/setup_ros.sh``.
+
+Example::
+
+    hybrid-planner ros launch house --params studio_export.yaml
+    hybrid-planner ros launch maps/scenarios/wall_goal.yaml --free-port --record run.bag
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import xmlrpc.client
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlparse
+
+from planner.errors import HybridPlannerError
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+ROS_DIR = REPO_ROOT / "ros"
+PACKAGE_DIR = ROS_DIR / "hybrid_planner_ros"
+LAUNCH_FILE = PACKAGE_DIR / "launch" / "hybrid_planner.launch"
+SCENARIO_DIR = REPO_ROOT / "maps" / "scenarios"
+DEFAULT_SCENARIO = SCENARIO_DIR / "house.yaml"
+DEFAULT_MASTER_URI = "http://localhost:11311"
+
+#: Topics ``--record`` writes (what ``hybrid-planner bag analyze`` and the seed's analysis
+#: read, plus the stack's own status topics).
+RECORD_TOPICS = (
+    "/odom",
+    "/scan",
+    "/global_path",
+    "/goal",
+    "/move_base_simple/goal",
+    "/cmd_vel",
+    "/tf",
+    "/tf_static",
+    "/replan",
+    "/sim/status",
+    "/apf/status",
+)
+
+
+class RosLaunchError(HybridPlannerError):
+    """ROS is missing, a master cannot be reached or started, or a process failed."""
+
+
+# --------------------------------------------------------------------------------------------
+# Interpreter, master and processes
+# --------------------------------------------------------------------------------------------
+
+
+def ros_python() -> Path | None:
+    """The interpreter that imports both rospy and this project, or None."""
+    env = os.environ.get("HYBRID_PLANNER_ROS_PYTHON")
+    if env:
+        return Path(env)
+    venv = REPO_ROOT / ".venv-ros" / "bin" / "python"
+    return venv if os.access(venv, os.X_OK) else None
+
+
+def ros_tool(name: str) -> str | None:
+    """Path of a ROS command-line tool (``roscore``, ``roslaunch``, ``rosbag``)."""
+    found = shutil.which(name)
+    if found:
+        return found
+    alt = Path("/usr/bin") / name
+    return str(alt) if os.access(alt, os.X_OK) else None
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port nothing listens on right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+def master_uri_port(uri: str) -> tuple[str, int]:
+    """(host, port) of a ROS_MASTER_URI."""
+    u = urlparse(uri)
+    if u.scheme != "http" or not u.hostname:
+        raise RosLaunchError(f"ROS_MASTER_URI {uri!r} is not an http://host:port URI")
+    return u.hostname, u.port or 11311
+
+
+def master_alive(uri: str, timeout: float = 1.0) -> bool:
+    """True if a ROS master answers ``getPid`` at ``uri``."""
+
+    class _Transport(xmlrpc.client.Transport):
+        def make_connection(self, host: Any) -> Any:
+            conn = super().make_connection(host)
+            conn.timeout = timeout
+            return conn
+
+    try:
+        with xmlrpc.client.ServerProxy(uri, transport=_Transport()) as proxy:
+            reply: Any = proxy.getPid("/hybrid_planner_launch")
+        code = reply[0]
+    except (OSError, xmlrpc.client.Error, ValueError):
+        return False
+    return bool(code == 1)
+
+
+def wait_for_master(uri: str, timeout: float, proc: subprocess.Popen[Any] | None = None) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if master_alive(uri):
+            return
+        if proc is not None and proc.poll() is not None:
+            raise RosLaunchError(f"roscore exited with status {proc.returncode}")
+        time.sleep(0.1)
+    raise RosLaunchError(f"no ROS master at {uri} after {timeout:g} s")
+
+
+def process_tree(pid: int) -> list[int]:
+    """``pid`` and all its descendants (from /proc; nodes in their own sessions included)."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", encoding="utf-8", errors="replace") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        # pid (comm) state ppid ...: comm may hold spaces and parentheses
+        ppid = int(stat.rsplit(")", 1)[1].split()[1])
+        children.setdefault(ppid, []).append(int(entry))
+    out: list[int] = []
+    todo = [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        todo.extend(children.get(p, ()))
+    return out
+
+
+def _signal_all(pids: Sequence[int], sig: int) -> None:
+    for p in pids:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.kill(p, sig)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat", encoding="utf-8", errors="replace") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def stop_process(
+    proc: subprocess.Popen[Any], *, first: int = signal.SIGINT, grace: float = 10.0
+) -> int | None:
+    """Stop ``proc`` and everything it started: ``first`` (SIGINT lets roslaunch and rosbag
+    shut down cleanly), after ``grace`` s SIGTERM to the whole tree, after 2 s more SIGKILL.
+    Returns the exit status."""
+    if proc.poll() is not None:
+        leftovers = [p for p in process_tree(proc.pid)[1:] if _alive(p)]
+        _signal_all(leftovers, signal.SIGKILL)
+        return proc.returncode
+    tree = process_tree(proc.pid)
+    with contextlib.suppress(ProcessLookupError):
+        proc.send_signal(first)
+    try:
+        proc.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        pass
+    tree = sorted(set(tree) | set(process_tree(proc.pid)))
+    rest = [p for p in tree if _alive(p)]
+    if rest:
+        _signal_all(rest, signal.SIGTERM)
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline and any(_alive(p) for p in rest):
+            time.sleep(0.05)
+        _signal_all([p for p in rest if _alive(p)], signal.SIGKILL)
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        proc.wait(timeout=2.0)
+    return proc.returncode
+
+
+def ros_env(master_uri: str, *, base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment of the ROS processes: the master, ``ros/`` on ROS_PACKAGE_PATH, the
+    nodes' interpreter."""
+    env = dict(os.environ if base is None else base)
+    env.pop("PYTHONHOME", None)
+    env["ROS_MASTER_URI"] = master_uri
+    paths = [p for p in env.get("ROS_PACKAGE_PATH", "").split(":") if p]
+    if str(ROS_DIR) not in paths:
+        paths.insert(0, str(ROS_DIR))
+    env["ROS_PACKAGE_PATH"] = ":".join(paths)
+    py = ros_python()
+    if py is not None:
+        env["HYBRID_PLANNER_ROS_PYTHON"] = str(py)
+    host = urlparse(master_uri).hostname or ""
+    if host in ("127.0.0.1", "localhost") and not (env.get("ROS_IP") or env.get("ROS_HOSTNAME")):
+        env["ROS_IP"] = "127.0.0.1"  # a loopback master: keep the whole graph on loopback
+    return env
+
+
+@contextlib.contextmanager
+def roscore(
+    master_uri: str | None = None, *, port: int | None = None, timeout: float = 20.0
+) -> Iterator[tuple[str, subprocess.Popen[Any] | None]]:
+    """Use the master at ``master_uri`` (default ``$ROS_MASTER_URI``) if one answers, else
+    start ``roscore`` on its port (or on ``port``; 0 = a free port) and stop it on exit.
+    Yields ``(uri, process or None)``."""
+    proc: subprocess.Popen[Any] | None = None
+    if port is not None:
+        uri = f"http://127.0.0.1:{port or free_port()}"
+        if port and master_alive(uri):
+            yield uri, None
+            return
+    else:
+        uri = master_uri or os.environ.get("ROS_MASTER_URI") or DEFAULT_MASTER_URI
+        if master_alive(uri):
+            yield uri, None
+            return
+    host, p = master_uri_port(uri)
+    if host not in ("localhost", "127.0.0.1", socket.gethostname(), socket.getfqdn()):
+        raise RosLaunchError(f"no ROS master answers at {uri}, and it is not this machine")
+    exe = ros_tool("roscore")
+    if exe is None:
+        raise RosLaunchError("roscore not found: run scripts/setup_ros.sh")
+    proc = subprocess.Popen(
+        [exe, "-p", str(p)],
+        env=ros_env(uri),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        wait_for_master(uri, timeout, proc)
+        yield uri, proc
+    finally:
+        stop_process(proc, grace=5.0)
+
+
+# --------------------------------------------------------------------------------------------
+# The launch
+# --------------------------------------------------------------------------------------------
+
+
+def resolve_scenario(name: str | None) -> Path:
+    """A scenario path, or a bundled scenario's name (``house``, ``wall_goal``, ...)."""
+    if not name:
+        return DEFAULT_SCENARIO
+    p = Path(name)
+    if p.exists():
+        return p.resolve()
+    for cand in (SCENARIO_DIR / name, SCENARIO_DIR / f"{name}.yaml"):
+        if cand.exists():
+            return cand.resolve()
+    known = ", ".join(sorted(q.stem for q in SCENARIO_DIR.glob("*.yaml")))
+    raise RosLaunchError(f"{name}: no such scenario file (bundled scenarios: {known})")
+
+
+def write_params_file(
+    scenario: Path, params_file: str | None, sets: Mapping[str, str], folder: Path
+) -> Path:
+    """The parameter YAML roslaunch loads: ``params_file`` (validated) or the scenario's own
+    parameters, with ``--set`` overrides; written in the ROS 1 layout."""
+    from planner.params import from_yaml, to_yaml, with_values
+    from planner.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    if params_file:
+        try:
+            text = Path(params_file).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise RosLaunchError(f"{params_file}: cannot read the parameters: {exc}") from None
+        params = from_yaml(text, source=params_file)
+    else:
+        params = sc.params
+    if sets:
+        params = with_values(params, dict(sets))
+    out = folder / "params.yaml"
+    out.write_text(
+        to_yaml(params, layout="ros1", header=f"hybrid-planner ros launch: {scenario.name}"),
+        encoding="utf-8",
+    )
+    return out
+
+
+def launch_command(
+    params_yaml: Path,
+    scenario: Path,
+    *,
+    python: Path | None,
+    publish_goal: bool = True,
+    real_time_factor: float = 1.0,
+    sim: bool = True,
+    extra: Sequence[str] = (),
+) -> list[str]:
+    exe = ros_tool("roslaunch")
+    if exe is None:
+        raise RosLaunchError("roslaunch not found: run scripts/setup_ros.sh")
+    args = [
+        exe,
+        str(LAUNCH_FILE),
+        f"params:={params_yaml}",
+        f"scenario:={scenario}",
+        f"publish_goal:={'true' if publish_goal else 'false'}",
+        f"real_time_factor:={real_time_factor:g}",
+        f"sim:={'true' if sim else 'false'}",
+    ]
+    if python is not None:
+        args.append(f"python:={python}")
+    return args + list(extra)
+
+
+def parse_sets(items: Sequence[str] | None) -> dict[str, str]:
+    """``["section.key=value", ...]`` -> ``{section.key: value}``."""
+    out: dict[str, str] = {}
+    for item in items or ():
+        if "=" not in item:
+            raise RosLaunchError(f"--set expects section.key=value, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def run_launch(args: argparse.Namespace) -> int:
+    """``hybrid-planner ros launch``: returns roslaunch's exit status (0 after a requested
+    stop)."""
+    python = Path(args.python) if args.python else ros_python()
+    if python is None:
+        raise RosLaunchError(
+            "no ROS interpreter: run scripts/setup_ros.sh (makes .venv-ros) or set "
+            "HYBRID_PLANNER_ROS_PYTHON"
+        )
+    scenario = resolve_scenario(args.scenario)
+    if not (args.real_time_factor > 0 and args.real_time_factor < float("inf")):
+        raise RosLaunchError(f"--real-time-factor must be positive, got {args.real_time_factor}")
+    port = 0 if args.free_port else args.port
+    stop = {"flag": False}
+
+    def on_term(_sig: int, _frame: Any) -> None:
+        stop["flag"] = True
+
+    old = signal.signal(signal.SIGTERM, on_term)
+    try:
+        with tempfile.TemporaryDirectory(prefix="hybrid-planner-ros-") as tmp:
+            params_yaml = write_params_file(scenario, args.params, parse_sets(args.set), Path(tmp))
+            with roscore(port=port) as (uri, core):
+                env = ros_env(uri)
+                if args.python:
+                    env["HYBRID_PLANNER_ROS_PYTHON"] = str(python)
+                print(
+                    f"ROS master {uri} ({'started' if core else 'running'}); scenario {scenario}",
+                    flush=True,
+                )
+                print(f"  export ROS_MASTER_URI={uri}", flush=True)
+                recorder = None
+                if args.record:
+                    recorder = start_recorder(args.record, env)
+                launch = subprocess.Popen(
+                    launch_command(
+                        params_yaml,
+                        scenario,
+                        python=python,
+                        publish_goal=not args.no_goal,
+                        real_time_factor=args.real_time_factor,
+                        sim=not args.no_sim,
+                    ),
+                    env=env,
+                    stdin=subprocess.DEVNULL,
+                    start_new_session=True,
+                )
+                t_end = time.monotonic() + args.duration if args.duration else None
+                status: int | None = None
+                try:
+                    while status is None and not stop["flag"]:
+                        if t_end is not None and time.monotonic() >= t_end:
+                            break
+                        try:
+                            status = launch.wait(timeout=0.2)
+                        except subprocess.TimeoutExpired:
+                            pass
+                except KeyboardInterrupt:
+                    pass
+                finally:
+                    code = stop_process(launch, grace=15.0)
+                    if recorder is not None:
+                        stop_process(recorder, grace=10.0)
+                        print(f"recorded {args.record}", flush=True)
+                return 0 if status is None else int(code or 0)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def start_recorder(path: str, env: Mapping[str, str]) -> subprocess.Popen[Any]:
+    """``rosbag record -O path`` of :data:`RECORD_TOPICS` (stop it with SIGINT)."""
+    exe = ros_tool("rosbag")
+    if exe is None:
+        raise RosLaunchError("rosbag not found: run scripts/setup_ros.sh")
+    out = Path(path).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return subprocess.Popen(
+        [exe, "record", "-O", str(out), *RECORD_TOPICS],
+        env=dict(env),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# CLI
+# --------------------------------------------------------------------------------------------
+
+
+def add_cli(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``ros`` (with ``ros launch``) on the ``hybrid-planner`` subparsers."""
+    r = subparsers.add_parser("ros", help="run the stack on ROS 1 (roscore, roslaunch)")
+    rsub = r.add_subparsers(dest="ros_command", required=True)
+    la = rsub.add_parser(
+        "launch",
+        help="start a roscore if none runs, then the simulated robot, astar_global and "
+        "apf_local on a scenario",
+    )
+    la.add_argument(
+        "scenario",
+        nargs="?",
+        help="scenario YAML or bundled scenario name (default: house)",
+    )
+    la.add_argument(
+        "--params",
+        metavar="FILE",
+        help="parameter YAML exported by the studio (ROS 1 or ROS 2 layout; default: the "
+        "scenario's parameters)",
+    )
+    la.add_argument(
+        "--set",
+        action="append",
+        metavar="SECTION.KEY=VALUE",
+        help="override a parameter, e.g. --set local_planner.max_speed=0.2 (repeatable)",
+    )
+    port = la.add_mutually_exclusive_group()
+    port.add_argument(
+        "--port",
+        type=int,
+        default=None,
+        help="start a roscore on this port (default: use the master at ROS_MASTER_URI, or "
+        "start one on its port)",
+    )
+    port.add_argument(
+        "--free-port", action="store_true", help="start a private roscore on a free port"
+    )
+    la.add_argument(
+        "--no-goal", action="store_true", help="do not send the scenario's goal at start"
+    )
+    la.add_argument(
+        "--no-sim",
+        action="store_true",
+        help="only the planners (a real robot provides /map, /scan, /odom and TF)",
+    )
+    la.add_argument(
+        "--real-time-factor",
+        type=float,
+        default=1.0,
+        metavar="X",
+        help="simulated seconds per wall second (default 1)",
+    )
+    la.add_argument("--record", metavar="BAG", help="also run `rosbag record` into this file")
+    la.add_argument(
+        "--duration", type=float, metavar="S", help="stop everything after S wall seconds"
+    )
+    la.add_argument(
+        "--python", metavar="EXE", help="interpreter for the nodes (default: .venv-ros)"
+    )
+    la.set_defaults(func=run_launch)
+    return r
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m planner.ros_launch launch ...`` (the same as ``hybrid-planner ros launch``)."""
+    ap = argparse.ArgumentParser(prog="hybrid-planner")
+    sub = ap.add_subparsers(dest="command", required=True)
+    add_cli(sub)
+    args = ap.parse_args(["ros", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return int(args.func(args))
+    except (HybridPlannerError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
