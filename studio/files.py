@@ -1,0 +1,199 @@
+"""Uploads and exports: size caps, zip handling, safe file names, atomic saves (no server).
+
+Uploaded YAML never makes the studio read a path on the server: the map YAML's ``image`` key
+only picks the matching member of an uploaded zip; the image bytes always come from the upload.
+Exports are written only inside the configured export folder, under sanitised names.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+import yaml
+
+from planner.errors import HybridPlannerError
+from planner.fileio import write_bytes_atomic, write_text_atomic
+from planner.maps import LoadedMap, load_map_bytes
+
+IMAGE_SUFFIXES = (".pgm", ".png", ".bmp", ".ppm", ".pbm", ".pnm")
+YAML_SUFFIXES = (".yaml", ".yml")
+MAX_PARAMS_BYTES = 1_000_000
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.\-]+")
+
+
+class UploadError(HybridPlannerError, ValueError):
+    """An uploaded file was refused (too big, wrong kind, incomplete archive)."""
+
+
+@dataclass(frozen=True)
+class MapUpload:
+    """A map upload split into its two files."""
+
+    yaml_name: str
+    yaml_bytes: bytes
+    image_name: str
+    image_bytes: bytes
+
+
+def kind_of(name: str) -> str:
+    """``"zip"``, ``"yaml"``, ``"image"`` or ``"other"`` from a file name."""
+    low = name.lower()
+    if low.endswith(".zip"):
+        return "zip"
+    if low.endswith(YAML_SUFFIXES):
+        return "yaml"
+    if low.endswith(IMAGE_SUFFIXES):
+        return "image"
+    return "other"
+
+
+def base_name(name: str) -> str:
+    """The last component of a client-supplied name (either slash style)."""
+    return PurePosixPath(str(name).replace("\\", "/")).name
+
+
+def check_size(name: str, content: bytes, max_bytes: int) -> None:
+    if len(content) > max_bytes:
+        raise UploadError(
+            f"{base_name(name)}: {len(content):,} bytes is more than the upload limit of "
+            f"{max_bytes:,} bytes"
+        )
+
+
+def image_key(yaml_bytes: bytes) -> str | None:
+    """The ``image`` value of a map YAML, if it parses and has one (for picking zip members)."""
+    try:
+        doc = yaml.safe_load(yaml_bytes)
+    except yaml.YAMLError:
+        return None
+    if isinstance(doc, dict) and isinstance(doc.get("image"), str):
+        return doc["image"]
+    return None
+
+
+def split_zip(name: str, content: bytes, max_bytes: int) -> MapUpload:
+    """A zip holding one map YAML and its image -> the two files (sizes capped, never
+    extracted to disk)."""
+    zname = base_name(name)
+    try:
+        zf = zipfile.ZipFile(io.BytesIO(content))
+    except (zipfile.BadZipFile, ValueError, OSError):
+        raise UploadError(f"{zname}: not a valid zip archive") from None
+    with zf:
+        members = [
+            i
+            for i in zf.infolist()
+            if not i.is_dir()
+            and not i.filename.startswith("__MACOSX/")
+            and not base_name(i.filename).startswith(".")
+        ]
+        total = sum(i.file_size for i in members)
+        if total > max_bytes:
+            raise UploadError(
+                f"{zname}: unpacks to {total:,} bytes, more than the upload limit of "
+                f"{max_bytes:,} bytes"
+            )
+        yamls = [i for i in members if kind_of(i.filename) == "yaml"]
+        images = [i for i in members if kind_of(i.filename) == "image"]
+        if not yamls:
+            raise UploadError(f"{zname}: no map YAML (.yaml) in the archive")
+        if len(yamls) > 1:
+            names = ", ".join(base_name(i.filename) for i in yamls)
+            raise UploadError(f"{zname}: several YAML files ({names}); put one map per zip")
+
+        def read(info: zipfile.ZipInfo) -> bytes:
+            try:
+                with zf.open(info) as fh:
+                    data = fh.read(max_bytes + 1)
+            except (zipfile.BadZipFile, OSError, RuntimeError, EOFError) as exc:
+                raise UploadError(
+                    f"{zname}: cannot read {base_name(info.filename)} ({exc})"
+                ) from None
+            if len(data) > max_bytes:
+                raise UploadError(f"{zname}: {base_name(info.filename)} is too large")
+            return data
+
+        ybytes = read(yamls[0])
+        wanted = image_key(ybytes)
+        pick = None
+        if wanted is not None:
+            wb = base_name(wanted)
+            pick = next((i for i in images if base_name(i.filename) == wb), None)
+            if pick is None:
+                raise UploadError(
+                    f"{zname}: the map YAML names image {wanted!r}, which is not in the archive"
+                )
+        elif len(images) == 1:
+            pick = images[0]
+        if pick is None:
+            raise UploadError(
+                f"{zname}: no map image (.pgm, .png or .bmp) in the archive"
+                if not images
+                else f"{zname}: several images and the YAML names none"
+            )
+        return MapUpload(base_name(yamls[0].filename), ybytes, base_name(pick.filename), read(pick))
+
+
+def load_upload(upload: MapUpload) -> LoadedMap:
+    """Validate an uploaded map with the planner's loader (raises MapLoadError)."""
+    return load_map_bytes(
+        upload.yaml_bytes,
+        upload.image_bytes,
+        image_name=base_name(upload.image_name),
+        yaml_name=base_name(upload.yaml_name),
+    )
+
+
+def sanitize_filename(name: str, *, default: str = "export", max_len: int = 96) -> str:
+    """A safe plain file name: letters, digits, ``_.-`` only, no leading dot, no path."""
+    s = _UNSAFE.sub("_", base_name(str(name))).strip("._-")
+    s = re.sub(r"\.{2,}", ".", s)
+    if not s:
+        s = default
+    if len(s) > max_len:
+        stem, dot, suffix = s.rpartition(".")
+        s = (
+            (stem[: max_len - len(suffix) - 1] + "." + suffix)
+            if dot and len(suffix) < 10
+            else s[:max_len]
+        )
+    return s
+
+
+def write_uploaded_map(folder: Path, upload: MapUpload) -> Path:
+    """Write an already validated upload into ``folder`` (YAML's ``image`` rewritten to the
+    saved image's name); returns the YAML path."""
+    folder.mkdir(parents=True, exist_ok=True)
+    img_name = sanitize_filename(upload.image_name, default="map.pgm")
+    yaml_name = sanitize_filename(upload.yaml_name, default="map.yaml")
+    if not yaml_name.lower().endswith(YAML_SUFFIXES):
+        yaml_name += ".yaml"
+    if yaml_name == img_name:
+        yaml_name = "map_" + yaml_name
+    doc: Any = yaml.safe_load(upload.yaml_bytes)
+    if not isinstance(doc, dict):
+        raise UploadError(f"{yaml_name}: a map YAML must be a mapping")
+    doc = dict(doc)
+    doc["image"] = img_name
+    write_bytes_atomic(folder / img_name, upload.image_bytes)
+    return write_text_atomic(folder / yaml_name, yaml.safe_dump(doc, sort_keys=False))
+
+
+def export_target(export_dir: Path, filename: str) -> Path:
+    """Where an export named ``filename`` goes inside ``export_dir`` (never outside it)."""
+    root = Path(export_dir).resolve()
+    target = (root / sanitize_filename(filename)).resolve()
+    if target.parent != root:
+        raise UploadError(f"refusing to write {filename!r} outside {root}")
+    return target
+
+
+def save_export(export_dir: Path, filename: str, data: bytes) -> Path:
+    """Atomically write an export into ``export_dir``; returns the path written."""
+    target = export_target(export_dir, filename)
+    return write_bytes_atomic(target, data)

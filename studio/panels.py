@@ -1,0 +1,458 @@
+"""The GUI: parameter folders generated from the params tree, run controls, files, view
+toggles, status and plots.
+
+Every control only calls a :class:`studio.app.Studio` method (which posts a command to the
+simulation thread). Controls are shared by all tabs/clients; :meth:`Panels.sync_params` writes
+the parameters in force back into every control. Writes made by the studio itself run with a
+per-thread "quiet" flag so they do not re-enter the callbacks (no feedback loops), while a
+browser's change arriving on another thread is still handled.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import html
+import math
+import threading
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import viser
+import viser.uplot
+
+from planner.params import ParamInfo, Params, get_value, iter_params
+from planner.sim import Snapshot
+from studio import layers as L
+
+if TYPE_CHECKING:
+    from studio.app import Studio
+
+SECTION_TITLES: dict[str, str] = {
+    "global_planner": "Global planner (A*)",
+    "costmap": "Costmap (inflation)",
+    "local_planner": "Local planner (APF)",
+    "recovery": "Recovery",
+    "robot": "Robot",
+    "laser": "Laser",
+    "simulation": "Simulation",
+}
+CLICK_MODES = ("goal", "start", "obstacle")
+SPEED_MIN, SPEED_MAX, SPEED_STEP = 0.5, 20.0, 0.5
+MAX_SLIDER_STEPS = 10_000
+
+
+def _calls(fn: Callable[[Any], object]) -> Callable[[Any], None]:
+    """A GUI callback that runs ``fn(event)`` and returns None (viser treats a returned
+    coroutine specially)."""
+
+    def cb(event: Any) -> None:
+        fn(event)
+
+    return cb
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+def param_hint(info: ParamInfo) -> str:
+    s = info.spec
+    parts = [f"[{s.unit}] {s.doc}" if s.unit else s.doc]
+    if s.choices is not None:
+        parts.append("one of " + ", ".join(str(c) for c in s.choices))
+    elif s.min is not None and s.max is not None:
+        parts.append(f"range {_fmt(s.min)} .. {_fmt(s.max)}")
+    parts.append(f"({info.path}, ROS node {info.node})")
+    return " ".join(parts)
+
+
+def param_label(info: ParamInfo) -> str:
+    """The control's label: the parameter's YAML key (the unit is in the hint)."""
+    return info.name
+
+
+def control_kind(info: ParamInfo) -> str:
+    """``checkbox``, ``dropdown``, ``slider`` or ``number`` for a parameter."""
+    s = info.spec
+    if s.kind is bool:
+        return "checkbox"
+    if s.choices is not None:
+        return "dropdown"
+    if s.min is not None and s.max is not None and s.step:
+        if (s.max - s.min) / s.step <= MAX_SLIDER_STEPS:
+            return "slider"
+    return "number"
+
+
+def control_value(info: ParamInfo, value: Any) -> Any:
+    """A parameter value as its control holds it (dropdowns hold strings, floats stay
+    floats)."""
+    if info.spec.choices is not None and info.spec.kind is not bool:
+        return str(value)
+    if info.spec.kind is float:
+        return float(value)
+    return value
+
+
+@dataclass
+class ParamControl:
+    info: ParamInfo
+    handle: Any
+    kind: str
+
+
+class Panels:
+    """Builds the GUI on ``studio.server`` and wires it to ``studio``'s methods."""
+
+    def __init__(self, studio: Studio) -> None:
+        self.studio = studio
+        self.server: viser.ViserServer = studio.server  # type: ignore[assignment]
+        self._local = threading.local()
+        self.params: dict[str, ParamControl] = {}
+        gui = self.server.gui
+        self.tabs = gui.add_tab_group()
+        self._build_run(self.tabs.add_tab("Run", viser.Icon.PLAYER_PLAY))
+        self._build_params(self.tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS))
+        self._build_files(self.tabs.add_tab("Files", viser.Icon.FOLDER))
+        self._build_view(self.tabs.add_tab("View", viser.Icon.EYE))
+
+    # ------------------------------------------------------------------ quiet writes
+
+    @contextlib.contextmanager
+    def quiet(self) -> Iterator[None]:
+        """Studio-made control writes: callbacks in this thread ignore them."""
+        prev = getattr(self._local, "quiet", False)
+        self._local.quiet = True
+        try:
+            yield
+        finally:
+            self._local.quiet = prev
+
+    @property
+    def is_quiet(self) -> bool:
+        return bool(getattr(self._local, "quiet", False))
+
+    def set_quietly(self, handle: Any, value: Any) -> None:
+        with self.quiet():
+            if handle.value != value:
+                handle.value = value
+
+    # ------------------------------------------------------------------ run tab
+
+    def _build_run(self, tab: Any) -> None:
+        gui = self.server.gui
+        st = self.studio
+        with tab:
+            self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, color="green")
+            self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+            self.step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="one dt")
+            self.reset = gui.add_button("Reset", icon=viser.Icon.REFRESH)
+            self.speed = gui.add_slider(
+                "speed [x real time]",
+                min=SPEED_MIN,
+                max=SPEED_MAX,
+                step=SPEED_STEP,
+                initial_value=float(min(max(st.real_time_factor, SPEED_MIN), SPEED_MAX)),
+                hint="simulated seconds per wall second",
+            )
+            self.click_mode = gui.add_dropdown(
+                "click sets",
+                CLICK_MODES,
+                initial_value="goal",
+                hint="what a click on the map does (the goal can also be dragged)",
+            )
+            self.add_obstacle = gui.add_button(
+                "Add obstacle",
+                icon=viser.Icon.CIRCLE_PLUS,
+                hint="then click on the map: a small disc moving back and forth",
+            )
+            self.clear_obstacles = gui.add_button("Clear obstacles", icon=viser.Icon.TRASH)
+            self.status = gui.add_markdown("*starting...*")
+            with gui.add_folder("Plots"):
+                z = np.zeros(1)
+                self.speed_plot = gui.add_uplot(
+                    (z, z.copy()),
+                    (
+                        viser.uplot.Series(label="t [s]"),
+                        viser.uplot.Series(label="v [m/s]", stroke="#1964ff", width=2),
+                    ),
+                    title="speed",
+                    aspect=2.2,
+                    scales={"x": viser.uplot.Scale(time=False)},
+                )
+                self.clearance_plot = gui.add_uplot(
+                    (z, z.copy()),
+                    (
+                        viser.uplot.Series(label="t [s]"),
+                        viser.uplot.Series(label="clearance [m]", stroke="#00a050", width=2),
+                    ),
+                    title="clearance",
+                    aspect=2.2,
+                    scales={"x": viser.uplot.Scale(time=False)},
+                )
+        self.play.on_click(_calls(lambda e: st.play()))
+        self.pause.on_click(_calls(lambda e: st.pause()))
+        self.step.on_click(_calls(lambda e: st.step()))
+        self.reset.on_click(_calls(lambda e: st.reset()))
+        self.add_obstacle.on_click(_calls(lambda e: self._arm_obstacle(e.client)))
+        self.clear_obstacles.on_click(_calls(lambda e: st.clear_obstacles(e.client)))
+
+        @self.speed.on_update
+        def _(event: Any) -> None:
+            if self.is_quiet:
+                return
+            v = event.target.value
+            if not st.set_speed(v, event.client):
+                self.set_quietly(self.speed, float(st.runner_rtf()))
+
+        @self.click_mode.on_update
+        def _(event: Any) -> None:
+            if self.is_quiet:
+                return
+            if event.target.value not in CLICK_MODES:
+                self.set_quietly(self.click_mode, "goal")
+
+    def _arm_obstacle(self, client: Any) -> None:
+        self.set_quietly(self.click_mode, "obstacle")
+        self.studio.notify(client, "Add obstacle", "Click on the map to place a moving obstacle.")
+
+    # ------------------------------------------------------------------ parameters tab
+
+    def _build_params(self, tab: Any) -> None:
+        gui = self.server.gui
+        current = self.studio.current_params()
+        folders: dict[str, Any] = {}
+        with tab:
+            for info in iter_params():
+                if info.section not in folders:
+                    folders[info.section] = gui.add_folder(
+                        SECTION_TITLES.get(info.section, info.section),
+                        expand_by_default=info.section in ("local_planner",),
+                    )
+                with folders[info.section]:
+                    self._add_param_control(info, get_value(current, info.path))
+
+    def _add_param_control(self, info: ParamInfo, value: Any) -> None:
+        gui = self.server.gui
+        s = info.spec
+        kind = control_kind(info)
+        label, hint = param_label(info), param_hint(info)
+        h: Any
+        if kind == "checkbox":
+            h = gui.add_checkbox(label, bool(value), hint=hint)
+        elif kind == "dropdown":
+            opts = tuple(str(c) for c in (s.choices or ()))
+            h = gui.add_dropdown(label, opts, initial_value=str(value), hint=hint)
+        elif kind == "slider":
+            assert s.min is not None and s.max is not None and s.step is not None
+            if s.kind is int:
+                h = gui.add_slider(
+                    label,
+                    min=int(s.min),
+                    max=int(s.max),
+                    step=int(s.step),
+                    initial_value=int(value),
+                    hint=hint,
+                )
+            else:
+                h = gui.add_slider(
+                    label,
+                    min=float(s.min),
+                    max=float(s.max),
+                    step=float(s.step),
+                    initial_value=float(value),
+                    hint=hint,
+                )
+        else:
+            if s.kind is int:
+                h = gui.add_number(label, int(value), min=s.min, max=s.max, step=1, hint=hint)
+            else:
+                h = gui.add_number(
+                    label, float(value), min=s.min, max=s.max, step=s.step, hint=hint
+                )
+        ctl = ParamControl(info, h, kind)
+        self.params[info.path] = ctl
+
+        @h.on_update
+        def _(event: Any) -> None:
+            if self.is_quiet:
+                return
+            self.studio.set_param(info.path, event.target.value, event.client)
+
+    def revert_param(self, path: str) -> None:
+        """Put a control back to the value in force (or the newest one still on its way)."""
+        ctl = self.params[path]
+        self.set_quietly(ctl.handle, control_value(ctl.info, self.studio.shown_value(path)))
+
+    def sync_params(self, params: Params, *, skip: set[str] | frozenset[str] = frozenset()) -> None:
+        """Write ``params`` into every control that differs (except those in ``skip``)."""
+        with self.quiet():
+            for path, ctl in self.params.items():
+                if path in skip:
+                    continue
+                want = control_value(ctl.info, get_value(params, path))
+                if ctl.handle.value != want:
+                    ctl.handle.value = want
+
+    # ------------------------------------------------------------------ files tab
+
+    def _build_files(self, tab: Any) -> None:
+        gui = self.server.gui
+        st = self.studio
+        with tab:
+            labels = st.entry_labels()
+            self.scenario = gui.add_dropdown(
+                "map / scenario",
+                labels,
+                initial_value=st.current_entry_label(),
+                hint="bundled scenarios (maps/scenarios) and bare maps (maps/)",
+            )
+            self.upload_map = gui.add_upload_button(
+                "Upload map (.zip, or .yaml then image)",
+                icon=viser.Icon.UPLOAD,
+                hint=f"map_server YAML + PGM/PNG/BMP, at most {st.max_upload_bytes:,} bytes",
+            )
+            with gui.add_folder("Export"):
+                self.export_ros1 = gui.add_button(
+                    "Parameters (ROS 1 YAML)", icon=viser.Icon.DOWNLOAD
+                )
+                self.export_ros2 = gui.add_button(
+                    "Parameters (ROS 2 YAML)", icon=viser.Icon.DOWNLOAD
+                )
+                self.export_scenario = gui.add_button("Scenario (YAML)", icon=viser.Icon.DOWNLOAD)
+            self.import_params = gui.add_upload_button(
+                "Import parameters (YAML)",
+                icon=viser.Icon.FILE,
+                mime_type="*/*",
+                hint="ROS 1 or ROS 2 layout; keys not in the file keep their current values",
+            )
+            note = (
+                f"Exports are also saved in `{html.escape(str(st.export_dir))}`."
+                if st.export_dir is not None
+                else "Exports download in the browser."
+            )
+            gui.add_markdown(note)
+
+        @self.scenario.on_update
+        def _(event: Any) -> None:
+            if self.is_quiet:
+                return
+            if not st.load_entry(event.target.value, event.client):
+                self.set_quietly(self.scenario, st.current_entry_label())
+
+        @self.upload_map.on_upload
+        def _(event: Any) -> None:
+            f = event.target.value
+            st.upload_map(f.name, f.content, event.client)
+
+        @self.import_params.on_upload
+        def _(event: Any) -> None:
+            f = event.target.value
+            st.import_params(f.name, f.content, event.client)
+
+        self.export_ros1.on_click(_calls(lambda e: st.export_params("ros1", e.client)))
+        self.export_ros2.on_click(_calls(lambda e: st.export_params("ros2", e.client)))
+        self.export_scenario.on_click(_calls(lambda e: st.export_scenario(e.client)))
+
+    def set_entries(self, labels: tuple[str, ...], current: str) -> None:
+        with self.quiet():
+            self.scenario.options = labels
+            self.scenario.value = current  # type: ignore[misc]  # (viser generic setter)
+
+    # ------------------------------------------------------------------ view tab
+
+    def _build_view(self, tab: Any) -> None:
+        gui = self.server.gui
+        st = self.studio
+        v = st.view
+        toggles = (
+            ("costmap", "inflated costmap", "translucent costmap overlay"),
+            ("expansions", "A* expanded cells", "cells A* expanded (recomputed on replan)"),
+            ("trajectory", "trajectory", "the driven trajectory"),
+            ("laser_hits", "laser hits", "valid laser returns"),
+            ("laser_beams", "laser beams", "rays from the sensor to each hit"),
+            ("forces", "forces at robot", "attractive, repulsive and total force"),
+            ("force_field", "force field", "total force on a 15 x 15 grid within 1.5 m"),
+            ("ghost", "pure APF ghost", "a second robot with follow_path off (pure APF)"),
+        )
+        self.toggles: dict[str, Any] = {}
+        with tab:
+            for attr, label, hint in toggles:
+                h = gui.add_checkbox(label, bool(getattr(v, attr)), hint=hint)
+                self.toggles[attr] = h
+
+                def cb(event: Any, attr: str = attr) -> None:
+                    st.set_view(attr, bool(event.target.value))
+
+                h.on_update(cb)
+            with gui.add_folder("Legend"):
+                gui.add_markdown(L.legend_markdown())
+                gui.add_markdown(
+                    "Force arrows at the robot: length = 0.8 m x tanh(|F|); field arrows "
+                    "0.17 m x tanh(|F| / 1.5). Drag the goal gizmo or click on the map "
+                    "(see *click sets* in the Run tab)."
+                )
+
+    # ------------------------------------------------------------------ status and plots
+
+    def set_status(self, text: str) -> None:
+        self.status.content = text
+
+    def set_plots(self, t: np.ndarray, v: np.ndarray, clearance: np.ndarray) -> None:
+        if t.shape[0] == 0:
+            return
+        if t.shape[0] == 1:
+            t, v, clearance = (np.repeat(a, 2) for a in (t, v, clearance))
+        self.speed_plot.data = (t, v)
+        self.clearance_plot.data = (t, clearance)
+
+
+def _num(x: float, fmt: str = ".2f") -> str:
+    return format(x, fmt) if math.isfinite(x) else "-"
+
+
+def status_markdown(
+    snap: Snapshot,
+    *,
+    paused: bool,
+    rtf: float,
+    steps_per_second: float,
+    scenario: str,
+    messages: list[str],
+    ghost: Snapshot | None = None,
+) -> str:
+    """The status panel (all dynamic text HTML-escaped: markdown renders raw HTML)."""
+    e = html.escape
+    state = "paused" if paused and snap.status in ("running", "planning") else snap.status
+    lines = [
+        f"**{e(state)}** &nbsp; t = {snap.t:.2f} s &nbsp; "
+        f"({rtf:g}x, {steps_per_second:.0f} steps/s)",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| scenario | {e(scenario)} |",
+        f"| distance | {_num(snap.distance)} m |",
+        f"| clearance | {_num(snap.clearance)} m (min {_num(snap.min_clearance)} m) |",
+        f"| speed | {snap.twist.v:.2f} m/s, {snap.twist.w:.2f} rad/s |",
+        f"| replans | {snap.replans} (stuck events {snap.stuck_events}) |",
+        f"| mode | {e(snap.mode)} |",
+    ]
+    if ghost is not None:
+        lines.append(
+            f"| APF ghost | {e(ghost.status)}, {ghost.distance:.2f} m, "
+            f"min clearance {_num(ghost.min_clearance)} m |"
+        )
+    if snap.message:
+        lines += ["", f"*{e(snap.message)}*"]
+    events = [ev for ev in snap.events if ev.kind != "params"][-5:]
+    if events:
+        lines += ["", "**events**", ""]
+        for ev in reversed(events):
+            text = ev.message or ev.reason
+            lines.append(f"- {ev.t:.1f} s {e(ev.kind)}: {e(text)}")
+    if messages:
+        lines += ["", "**messages**", ""]
+        lines += [f"- {e(m)}" for m in messages[-3:]]
+    return "\n".join(lines)
