@@ -70,6 +70,7 @@ class SimRunner:
         self._budget = 0.0  # simulated seconds owed to real time
         # A command taken off the queue while waiting, applied first by the next drain.
         self._front: tuple[Callable[[Simulator], Any], Future[Any]] | None = None
+        self._listeners: list[Callable[[Snapshot], None]] = []
         self.steps_per_second = 0.0
         self.last_error: str | None = None
 
@@ -203,7 +204,25 @@ class SimRunner:
                 self._latest = snap
                 self._version += 1
 
+    def add_step_listener(self, fn: Callable[[Snapshot], None]) -> Future[Any]:
+        """Call ``fn(snapshot)`` on the simulation thread after every step (e.g. a bag
+        recorder that must see each step). A listener that raises is removed and logged."""
+
+        def add(_: Simulator) -> None:
+            self._listeners.append(fn)
+
+        return self.call(add)
+
+    def remove_step_listener(self, fn: Callable[[Snapshot], None]) -> Future[Any]:
+        def remove(_: Simulator) -> None:
+            if fn in self._listeners:
+                self._listeners.remove(fn)
+
+        return self.call(remove)
+
     def _safe_step(self, sim: Simulator) -> None:
+        if sim.done:
+            return
         try:
             sim.step()
         except Exception as exc:  # the thread must survive any bug in a step
@@ -212,6 +231,12 @@ class SimRunner:
             self.last_error = msg
             sim._set_status("error", msg)
             sim._snapshot = None
+        for fn in list(self._listeners):
+            try:
+                fn(sim.snapshot)
+            except Exception:
+                log.exception("step listener failed; removed")
+                self._listeners.remove(fn)
 
     def _drain(self) -> None:
         while True:

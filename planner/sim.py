@@ -302,9 +302,12 @@ class Simulator:
         self._snapshot = None
         return changed
 
-    def set_goal(self, goal: tuple[float, ...] | NDArray[np.float64]) -> None:
+    def set_goal(
+        self, goal: tuple[float, ...] | NDArray[np.float64], *, plan: Plan | None = None
+    ) -> None:
         """Move the goal; the robot replans from where it is (revives a finished run unless it
-        collided)."""
+        collided). ``plan``: a plan to this goal made by ``self.planner`` from the current
+        pose (the studio's drag preview), used instead of planning again."""
         self.goal, self.goal_yaw = _split_goal(goal)
         self.controller.set_goal(self.goal, self.goal_yaw)
         self.goal_checker.reset()
@@ -315,7 +318,12 @@ class Simulator:
         if self.status in ("reached", "stuck", "no_path", "timeout"):
             self.status = "running" if self.plan is not None else "planning"
         self._event("goal_changed", "", f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f})")
-        self._request_replan("goal_changed", force=True)
+        if plan is not None and len(plan.path):
+            self._adopt_plan(plan, "goal_changed")
+            self.last_replan_t = self.t
+            self.pending_replan = None
+        else:
+            self._request_replan("goal_changed", force=True)
         self._snapshot = None
 
     def set_start(self, start: Pose2D) -> None:
@@ -339,6 +347,11 @@ class Simulator:
         if self._snapshot is None:
             self._snapshot = self._make_snapshot()
         return self._snapshot
+
+    def history(self) -> NDArray[np.float64]:
+        """The run so far, one row per step: columns ``t, x, y, theta, v, w, clearance``
+        (s, m, m, rad, m/s, rad/s, m); a read-only (T, 7) view that later steps never change."""
+        return self.log.view()
 
     def clearance_at(self, xy: NDArray[np.float64]) -> float:
         """Exact clearance (m) of the robot's disc at ``xy`` to the true static map and the
@@ -541,6 +554,9 @@ class Simulator:
             else:
                 self._event("replan_failed", reason, f"{type(exc).__name__}: {exc}")
             return
+        self._adopt_plan(plan, reason)
+
+    def _adopt_plan(self, plan: Plan, reason: str) -> None:
         first = self.plan is None
         self.plan = plan
         self.plan_version += 1

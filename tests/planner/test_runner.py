@@ -272,3 +272,39 @@ def test_not_started_runner_applies_commands_synchronously(house: Scenario) -> N
     r.set_start(Pose2D(-3.5, -0.4, 0.0)).result(0)
     assert r.latest().step == 0
     assert r.latest().start == Pose2D(-3.5, -0.4, 0.0)
+
+
+def test_step_listener_sees_every_step_and_a_failing_one_is_removed() -> None:
+    from planner.scenario import load_scenario
+
+    sc = load_scenario(Path(__file__).resolve().parents[2] / "maps/scenarios/wall_goal.yaml")
+    runner = SimRunner(sc.make_simulator(), paused=True)
+    seen: list[int] = []
+    runner.add_step_listener(lambda snap: seen.append(snap.step))
+
+    def broken(snap: object) -> None:
+        raise RuntimeError("listener bug")
+
+    runner.add_step_listener(broken)
+    runner.step(5)
+    assert seen == [1, 2, 3, 4, 5]
+    runner.step(2)
+    assert seen[-2:] == [6, 7]  # the broken listener was dropped, the good one kept
+    runner.remove_step_listener(seen.append)  # removing an unknown listener is harmless
+
+
+def test_set_goal_with_a_ready_plan_does_not_plan_again() -> None:
+    from planner.scenario import load_scenario
+
+    sc = load_scenario(Path(__file__).resolve().parents[2] / "maps/scenarios/house.yaml")
+    sim = sc.make_simulator()
+    for _ in range(3):
+        sim.step()
+    goal = (3.0, 2.0)
+    plan = sim.planner.create_plan(sim.robot.pose, goal)
+    version = sim.plan_version
+    sim.set_goal(goal, plan=plan)
+    assert sim.plan is plan and sim.plan_version == version + 1
+    sim.step()
+    assert sim.plan is plan  # no second planning for the same goal
+    assert sim.pending_replan is None
