@@ -7,7 +7,15 @@ Threads:
   ``runner.call`` (viser callbacks never touch simulation state);
 * the render loop reads ``runner.latest()`` and updates existing scene handles inside
   ``server.atomic()`` (see :mod:`studio.scene`);
-* viser's event loop and its callback pool; callbacks validate, post and return.
+* viser's event loop and its callback pool; callbacks validate, post and return;
+* a sweep thread while a Tune-tab sweep runs (:func:`planner.sweep.execute` with local worker
+  processes; progress through ``on_row``, cancel by raising KeyboardInterrupt from it);
+* a bag recorder lives on the simulation thread (a step listener); a short-lived thread
+  zips / delivers a finished bag.
+
+Goal drags: each "update" is planned on the simulation thread as a bounded preview (weighted
+A*, see :func:`plan_goal`) that the simulator adopts (``set_goal(plan=...)``, no second
+search); the drag's "end" and a click plan once with the real parameters.
 
 Example::
 
@@ -22,10 +30,12 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import html
 import io
 import ipaddress
 import logging
 import math
+import os
 import re
 import shutil
 import signal
@@ -34,7 +44,7 @@ import tempfile
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import CancelledError, Future
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,8 +58,15 @@ import yaml
 from numpy.typing import NDArray
 
 import planner
-from planner.astar import GlobalPlanner
-from planner.errors import HybridPlannerError, ParameterError, PlannerError, ScenarioError
+from planner.astar import GlobalPlanner, Plan
+from planner.bag import BagRecorder
+from planner.errors import (
+    HybridPlannerError,
+    ParameterError,
+    PlannerError,
+    PlannerTimedOut,
+    ScenarioError,
+)
 from planner.obstacles import DynamicObstacleSpec
 from planner.params import (
     Params,
@@ -58,15 +75,26 @@ from planner.params import (
     get_value,
     param_info,
     to_yaml,
-    with_value,
+    with_values,
 )
 from planner.robot import Pose2D
 from planner.runner import SimRunner
-from planner.scenario import Scenario, load_scenario, scenario_for_map
+from planner.scenario import Scenario, load_scenario, save_scenario, scenario_for_map
 from planner.sim import Simulator, Snapshot, planner_options
+from planner.sweep import Sweep, SweepResult, describe, execute, small_sweep_around
 from studio import files as F
 from studio import layers as L
-from studio.panels import Panels, status_markdown
+from studio.panels import (
+    BAG_FORMATS,
+    TUNE_REPEATS_MAX,
+    TUNE_STEP_MAX,
+    TUNE_STEP_MIN,
+    TUNE_TABLE_ROWS,
+    Panels,
+    status_markdown,
+    sweep_progress_text,
+    tune_table_markdown,
+)
 from studio.scene import Extras, Scene, ViewOptions
 
 log = logging.getLogger(__name__)
@@ -83,6 +111,16 @@ FIELD_PERIOD = 0.1
 PLOT_POINTS = 600
 MAX_OBSTACLES = 50
 DEFAULT_OBSTACLE = {"radius": 0.2, "half_travel": 0.75, "speed": 0.3}
+# Goal-drag previews ("update" phase): weighted A* with an expansion budget, so a drag on a
+# 1000 x 1000 map replans within ~50 ms; a second, greedier try if the first one runs out of
+# budget. The drag's "end" (and a click) plans once with the real parameters.
+PREVIEW_WEIGHT = 1.5
+PREVIEW_MAX_EXPANSIONS = 80_000
+PREVIEW_FALLBACK_WEIGHT = 3.0
+PREVIEW_FALLBACK_EXPANSIONS = 60_000
+MAX_DOWNLOAD_BYTES = 200_000_000  # larger bags stay on the server (export folder)
+SWEEP_JOIN_TIMEOUT = 20.0
+RECORDING_STOP_TIMEOUT = 15.0
 
 _LOOPBACK_ORIGIN = re.compile(r"https?://(localhost|127\.0\.0\.1|\[::1\])(:\d+)?")
 _LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
@@ -240,6 +278,34 @@ def ghost_params(params: Params) -> Params:
     )
 
 
+def plan_goal(s: Simulator, goal: tuple[float, float], *, preview: bool) -> tuple[Plan, float]:
+    """Plan from the robot's pose to ``goal`` with ``s.planner`` (on the simulation thread).
+
+    ``preview`` (a goal-drag "update"): a bounded search with the heuristic weight raised to
+    at least :data:`PREVIEW_WEIGHT` (at most :data:`PREVIEW_MAX_EXPANSIONS` expansions), and if
+    that runs out, to :data:`PREVIEW_FALLBACK_WEIGHT`; the path may be a little longer than the
+    real parameters' (weighted A* stays within ``weight`` x the optimum). Otherwise the real
+    options. Returns ``(plan, weight used)``; raises PlannerError.
+    """
+    base = s.planner
+    if not preview:
+        return base.create_plan(s.robot.pose, goal), base.options.weight
+    o = base.options
+    stages = (
+        (max(o.weight, PREVIEW_WEIGHT), PREVIEW_MAX_EXPANSIONS),
+        (max(o.weight, PREVIEW_FALLBACK_WEIGHT), PREVIEW_FALLBACK_EXPANSIONS),
+    )
+    for i, (weight, budget) in enumerate(stages):
+        cap = budget if o.max_expansions <= 0 else min(budget, o.max_expansions)
+        opts = dataclasses.replace(o, weight=weight, max_expansions=cap, record_expansions=False)
+        try:
+            return base.with_options(opts).create_plan(s.robot.pose, goal), weight
+        except PlannerTimedOut:
+            if i == len(stages) - 1:
+                raise
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
 # ============================================================================================
 # small concurrency helpers
 
@@ -333,6 +399,55 @@ class GoalResult:
     plan_version: int = -1
     planning_time: float = 0.0
     latency: float = 0.0  # posting -> result on the simulation thread (s)
+    approximate: bool = False  # a drag preview planned with a raised heuristic weight
+    weight: float = 0.0  # the heuristic weight the path was planned with
+    adopted_version: int = -1  # the simulator's plan_version once it adopted this path
+
+
+@dataclass
+class SweepJob:
+    """One Tune-tab sweep, run by a background thread."""
+
+    names: tuple[str, ...]
+    rel_step: float
+    repeats: int
+    client: Any = None
+    sweep: Sweep | None = None
+    out_dir: Path | None = None
+    total: int = 0
+    done: int = 0
+    started: float = dataclasses.field(default_factory=time.perf_counter)
+    cancel: threading.Event = dataclasses.field(default_factory=threading.Event)
+    finished: threading.Event = dataclasses.field(default_factory=threading.Event)
+    thread: threading.Thread | None = None
+    result: SweepResult | None = None
+    error: str | None = None
+
+
+@dataclass(frozen=True)
+class RecordingResult:
+    """A finished recording: ``path`` where it was saved (None without an export folder),
+    the download's file name, messages per topic and the simulation steps recorded."""
+
+    path: Path | None
+    filename: str
+    counts: dict[str, int]
+    steps: int
+
+
+@dataclass(eq=False)
+class Recording:
+    """A bag being recorded. ``active``, ``steps`` and ``last_key`` belong to the simulation
+    thread (the step listener)."""
+
+    recorder: BagRecorder | None  # opened on the simulation thread
+    label: str
+    client: Any = None
+    steps: int = 0
+    last_key: tuple[int, float] | None = None
+    active: bool = True
+    listener: Callable[[Snapshot], None] | None = None
+    future: Future[RecordingResult | None] = dataclasses.field(default_factory=Future)
 
 
 @dataclass
@@ -436,6 +551,15 @@ class Studio:
         self._last_plot = 0.0
         self._last_field = 0.0
         self._goal_queue = LatestWins(self._launch_goal, self._drop_goal)
+        self._last_goal: GoalResult | None = None
+        # Tune tab: at most one sweep at a time (local worker processes)
+        self.sweep_workers = max(1, min(2, (os.cpu_count() or 1) - 1))
+        self._sweep_job: SweepJob | None = None
+        self.sweep_job: SweepJob | None = None  # the newest one (running or finished)
+        self.sweep_result: SweepResult | None = None  # the newest finished one
+        # bag recording
+        self._recording: Recording | None = None
+        self.last_recording: Future[RecordingResult | None] | None = None
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -504,7 +628,18 @@ class Studio:
         t = self._render_thread
         if t is not None and t is not threading.current_thread():
             t.join(5.0)
+        job = self._sweep_job
+        if job is not None:
+            job.cancel.set()
+            if job.thread is not None and job.thread is not threading.current_thread():
+                job.thread.join(SWEEP_JOIN_TIMEOUT)
         if self.runner is not None:
+            fut = self.stop_recording(None)
+            if fut is not None:
+                try:
+                    fut.result(RECORDING_STOP_TIMEOUT)
+                except (CancelledError, TimeoutError):
+                    log.warning("the recording did not finish in time")
             self.runner.stop()
         if self.server is not None:
             with _quiet_stdout():
@@ -680,13 +815,25 @@ class Studio:
             return None
 
         def fn(s: Simulator) -> GoalResult:
+            t0 = time.perf_counter()
             try:
-                plan = s.planner.create_plan(s.robot.pose, (x, y))
+                plan, weight = plan_goal(s, (x, y), preview=not final)
             except PlannerError as exc:
                 return GoalResult(False, (x, y), f"{type(exc).__name__}: {exc}")
             pv = s.plan_version
-            s.set_goal(_goal_tuple(np.array([x, y]), s.goal_yaw))
-            return GoalResult(True, (x, y), "", plan.path, pv, plan.planning_time)
+            # the simulator adopts this plan instead of planning the same goal again
+            s.set_goal(_goal_tuple(np.array([x, y]), s.goal_yaw), plan=plan)
+            return GoalResult(
+                True,
+                (x, y),
+                "",
+                plan.path,
+                pv,
+                time.perf_counter() - t0,
+                approximate=weight > s.planner.options.weight,
+                weight=weight,
+                adopted_version=s.plan_version,
+            )
 
         inner = self.runner.call(fn)
 
@@ -714,6 +861,7 @@ class Studio:
             with self._state_lock:
                 self._preview = res
                 self._preview_gen = gen
+                self._last_goal = res
             if self.scene is not None:
                 self.scene.show_path(res.path)
             # posting -> path handle updated (the server side of a drag step)
@@ -791,7 +939,8 @@ class Studio:
         r.pause()
         return r.step(1)
 
-    def reset(self) -> Future[Any]:
+    def reset(self, client: Any = None) -> Future[Any]:
+        self.stop_recording(client)  # finalised before the run restarts
         with self._state_lock:
             self._preview = None
         return self._runner().reset()
@@ -824,38 +973,52 @@ class Studio:
     def set_param(self, path: str, value: Any, client: Any = None) -> Future[Any] | None:
         """Validate one parameter change and post it to the simulation thread. Invalid values
         notify the client and put the control back; returns the command's future (or None)."""
+        return self.set_values({path: value}, client)
+
+    def set_values(self, values: Mapping[str, Any], client: Any = None) -> Future[Any] | None:
+        """Validate a set of parameter changes together (cross-field rules included) and post
+        them as one command (the path of every slider change and of *Apply best*). Invalid
+        values notify the client and put the controls back; returns the command's future."""
         if self.closing:
             return None
+        values = dict(values)
+        paths = list(values)
         try:
-            with_value(self.current_params(), path, value)
+            with_values(self.current_params(), values)
         except ParameterError as exc:
             self.notify(client, "Invalid parameter", str(exc), error=True)
             if self.panels is not None:
-                self.panels.revert_param(path)
+                for path in paths:
+                    if path in self.panels.params:
+                        self.panels.revert_param(path)
             return None
         with self._state_lock:
-            self._pending_params[path] = self._pending_params.get(path, 0) + 1
-            self._requested[path] = value
+            for path in paths:
+                self._pending_params[path] = self._pending_params.get(path, 0) + 1
+                self._requested[path] = values[path]
 
         def fn(s: Simulator) -> Any:
-            return s.set_params(with_value(s.params, path, value))
+            return s.set_params(with_values(s.params, values))
 
         fut = self._runner().call(fn)
 
         def done(f: Future[Any]) -> None:
             with self._state_lock:
-                n = self._pending_params.get(path, 1) - 1
-                if n <= 0:
-                    self._pending_params.pop(path, None)
-                else:
-                    self._pending_params[path] = n
+                for path in paths:
+                    n = self._pending_params.get(path, 1) - 1
+                    if n <= 0:
+                        self._pending_params.pop(path, None)
+                    else:
+                        self._pending_params[path] = n
             if f.cancelled():
                 return
             exc = f.exception()
             if exc is not None:
                 self.notify(client, "Invalid parameter", str(exc), error=True)
                 if self.panels is not None and not self.closing:
-                    self.panels.revert_param(path)
+                    for path in paths:
+                        if path in self.panels.params:
+                            self.panels.revert_param(path)
 
         fut.add_done_callback(done)
         return fut
@@ -891,6 +1054,415 @@ class Studio:
 
         fut.add_done_callback(done)
         return fut
+
+    # ------------------------------------------------------------------ tune: sweeps
+
+    @property
+    def sweep_running(self) -> bool:
+        return self._sweep_job is not None
+
+    def start_sweep(
+        self,
+        names: Sequence[str],
+        rel_step: Any = 0.2,
+        repeats: Any = 2,
+        client: Any = None,
+    ) -> SweepJob | None:
+        """Start a small sweep around the current parameters on the current scenario, in a
+        background thread (returns at once; None if refused). Progress, the ranked table and
+        *Apply best* appear in the Tune tab; ``job.finished`` is set at the end."""
+        if self.closing:
+            return None
+        err = ""
+        try:
+            step = float(rel_step)
+        except (TypeError, ValueError):
+            step = math.nan
+        try:
+            reps = float(repeats)
+        except (TypeError, ValueError):
+            reps = math.nan
+        picked = tuple(str(n) for n in names)
+        if not picked:
+            err = "tick at least one parameter to sweep"
+        elif not (math.isfinite(step) and TUNE_STEP_MIN - 1e-9 <= step <= TUNE_STEP_MAX + 1e-9):
+            err = (
+                f"the relative step must be {TUNE_STEP_MIN:g} to {TUNE_STEP_MAX:g}, "
+                f"got {rel_step!r}"
+            )
+        elif not (math.isfinite(reps) and reps == int(reps) and 1 <= reps <= TUNE_REPEATS_MAX):
+            err = f"repeats must be a whole number 1 to {TUNE_REPEATS_MAX}, got {repeats!r}"
+        if err:
+            self.notify(client, "Sweep not started", err, error=True)
+            return None
+        job = SweepJob(picked, step, int(reps), client)
+        with self._state_lock:
+            if self._sweep_job is not None:
+                busy = True
+            else:
+                busy = False
+                self._sweep_job = self.sweep_job = job
+        if busy:
+            self.notify(client, "Sweep not started", "a sweep is already running", error=True)
+            return None
+        if self.panels is not None:
+            self.panels.set_sweep_running(True)
+            self.panels.set_sweep_progress(0.0, "**preparing** the sweep...")
+            self.panels.set_sweep_table("", can_apply=False)
+        job.thread = threading.Thread(
+            target=self._sweep_main, args=(job,), name="studio-sweep", daemon=True
+        )
+        job.thread.start()
+        return job
+
+    def cancel_sweep(self, client: Any = None) -> bool:
+        """Interrupt the running sweep: runs in progress finish, the rest are dropped and the
+        finished ones are ranked. False if no sweep runs."""
+        job = self._sweep_job
+        if job is None:
+            return False
+        job.cancel.set()
+        if self.panels is not None:
+            self.panels.cancel_sweep.disabled = True
+            self._sweep_progress(job)
+        return True
+
+    def apply_best(self, client: Any = None) -> Future[Any] | None:
+        """Set the swept parameters to the newest sweep's best combination (validated like a
+        slider change; every control follows)."""
+        res = self.sweep_result
+        best = res.best if res is not None else None
+        if res is None or best is None:
+            self.notify(client, "Nothing to apply", "run a sweep first", error=True)
+            return None
+        combo = res.sweep.combos[int(best["combo"])]
+        fut = self.set_values(dict(combo), client)
+        if fut is None:
+            return None
+
+        def done(f: Future[Any]) -> None:
+            if not f.cancelled() and f.exception() is None:
+                self.notify(client, "Applied best", describe(combo))
+
+        fut.add_done_callback(done)
+        return fut
+
+    def _sweep_scenario_path(self, sc: Scenario) -> Path:
+        """The scenario file the sweep runs: the loaded one if start, goal and obstacles are
+        unchanged, else ``sc`` saved into a temporary folder (uploads, bare maps, edits)."""
+        src = self.scenario
+        if (
+            self._entry.kind == "scenario"
+            and src.path is not None
+            and src.path.is_file()
+            and src.map_path == sc.map_path
+            and (src.start, tuple(src.goal), tuple(src.obstacles))
+            == (sc.start, tuple(sc.goal), tuple(sc.obstacles))
+        ):
+            return src.path
+        assert self._tmpdir is not None
+        folder = Path(tempfile.mkdtemp(prefix="sweep-scenario-", dir=self._tmpdir))
+        return save_scenario(sc, folder / F.sanitize_filename(f"{sc.name}.yaml"))
+
+    def _sweep_out_dir(self, name: str) -> Path:
+        assert self._tmpdir is not None
+        root = self.export_dir if self.export_dir is not None else self._tmpdir / "sweeps"
+        root.mkdir(parents=True, exist_ok=True)
+        out = F.unique_target(root, f"sweep_{name}_{time.strftime('%Y%m%d-%H%M%S')}")
+        out.mkdir()
+        return out
+
+    def _sweep_progress(self, job: SweepJob) -> None:
+        if self.panels is None or self.closing:
+            return
+        state = "cancelling" if job.cancel.is_set() else "running"
+        frac = job.done / job.total if job.total else 0.0
+        elapsed = time.perf_counter() - job.started
+        text = sweep_progress_text(job.done, job.total, elapsed, state=state)
+        if state == "cancelling":
+            text += " (the runs in progress finish first)"
+        self.panels.set_sweep_progress(frac, text)
+
+    def _sweep_main(self, job: SweepJob) -> None:
+        try:
+            sc = self.current_scenario(timeout=10.0)
+            if job.cancel.is_set():
+                return
+            sweep = small_sweep_around(
+                sc.params,
+                self._sweep_scenario_path(sc),
+                names=job.names,
+                rel_step=job.rel_step,
+                repeats=job.repeats,
+            )
+            job.sweep, job.total = sweep, sweep.total_runs
+            job.out_dir = self._sweep_out_dir(sc.name)
+            job.started = time.perf_counter()
+            self._sweep_progress(job)
+
+            def on_row(_row: Any) -> None:
+                job.done += 1
+                self._sweep_progress(job)
+                if job.cancel.is_set():
+                    raise KeyboardInterrupt  # execute() stops cleanly and keeps the rows
+
+            if job.cancel.is_set():
+                return
+            job.result = execute(
+                sweep,
+                out_dir=job.out_dir,
+                workers=max(1, min(self.sweep_workers, sweep.total_runs)),
+                progress=None,
+                on_row=on_row,
+            )
+        except (CancelledError, TimeoutError):
+            job.error = "the simulator did not answer (busy or stopping)"
+        except (HybridPlannerError, OSError) as exc:
+            job.error = str(exc)
+        except Exception as exc:
+            log.exception("sweep failed")
+            job.error = f"{type(exc).__name__}: {exc}"
+        finally:
+            try:
+                self._sweep_finished(job)
+            finally:
+                job.finished.set()
+
+    def _sweep_finished(self, job: SweepJob) -> None:
+        with self._state_lock:
+            if self._sweep_job is job:
+                self._sweep_job = None
+        res = job.result
+        if res is not None:
+            self.sweep_result = res
+        if self.closing:
+            return
+        panels = self.panels
+        elapsed = time.perf_counter() - job.started
+        if job.error is not None:
+            if panels is not None:
+                panels.set_sweep_running(False)
+                panels.set_sweep_progress(0.0, f"**failed**: {html.escape(job.error)}")
+            self.notify(job.client, "Sweep failed", job.error, error=True)
+            return
+        if res is None:  # cancelled before any run started
+            if panels is not None:
+                panels.set_sweep_running(False)
+                panels.set_sweep_progress(0.0, "**cancelled** before any run")
+            self.notify(job.client, "Sweep cancelled", "no run was started")
+            return
+        state = "cancelled" if res.interrupted else "done"
+        best = res.best
+        text = sweep_progress_text(len(res.rows), res.total, elapsed, state=state)
+        where = (
+            f"results in {res.out_dir}"
+            if self.export_dir is not None
+            else "results in a temporary folder (start the studio with an export folder to keep "
+            "them)"
+        )
+        if panels is not None:
+            table = tune_table_markdown(res.summary, res.sweep.swept, limit=TUNE_TABLE_ROWS)
+            head = ""
+            if best is not None:
+                combo = describe(res.sweep.combos[best["combo"]])
+                rate = 100 * float(best["success_rate"])
+                head = f"**Best**: combination {best['combo']} ({combo}), success {rate:.0f}%\n\n"
+            panels.set_sweep_running(False)
+            panels.set_sweep_progress(len(res.rows) / res.total if res.total else 1.0, text)
+            panels.set_sweep_table(
+                html.escape(head, quote=False) + table + f"\n\n{html.escape(where)}\n",
+                can_apply=best is not None,
+            )
+        body = f"{len(res.rows)} of {res.total} runs in {res.wall_time:.1f} s"
+        if best is not None:
+            body += f"; best: {describe(res.sweep.combos[best['combo']])}"
+        self.notify(job.client, f"Sweep {state}", f"{body}; {where}")
+
+    # ------------------------------------------------------------------ bag recording
+
+    @property
+    def recording(self) -> bool:
+        return self._recording is not None
+
+    def toggle_recording(self, fmt: str, client: Any = None) -> Future[Any] | None:
+        """The Record button: start recording in ``fmt`` or stop the recording."""
+        if self._recording is not None:
+            return self.stop_recording(client)
+        return self.start_recording(fmt, client)
+
+    def start_recording(self, fmt: str = "ROS 2 (mcap)", client: Any = None) -> Future[Any] | None:
+        """Record every simulation step into a bag (``fmt``: a :data:`BAG_FORMATS` label or a
+        storage, ``mcap``, ``sqlite3`` or ``ros1``) until :meth:`stop_recording`. The bag goes
+        into the export folder (or a temporary one) under a new name. Returns the future of
+        opening the bag and recording the current state (None if refused).
+
+        The recorder lives on the simulation thread: it is opened, written and closed there
+        (an sqlite3 bag may only be used by the thread that opened it)."""
+        if self.closing or self.runner is None:
+            return None
+        storage = BAG_FORMATS.get(fmt, fmt if fmt in BAG_FORMATS.values() else None)
+        if storage is None:
+            self.notify(client, "Recording not started", f"unknown bag format {fmt!r}", error=True)
+            return None
+        assert self._tmpdir is not None
+        folder = self.export_dir if self.export_dir is not None else self._tmpdir / "bags"
+        name = f"{self.scenario.name}_{time.strftime('%Y%m%d-%H%M%S')}"
+        if storage == "ros1":
+            name += ".bag"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            target = F.unique_target(folder, name)
+        except (HybridPlannerError, OSError) as exc:
+            self.notify(client, "Recording not started", str(exc), error=True)
+            return None
+        rec = Recording(None, target.name, client)
+        with self._state_lock:
+            taken = self._recording is not None
+            if not taken:
+                self._recording = rec
+        if taken:
+            self.notify(client, "Recording not started", "already recording", error=True)
+            return None
+        rec.listener = lambda snap: self._record_step(rec, snap)
+        if self.panels is not None:
+            self.panels.set_recording(True)
+
+        def open_bag(s: Simulator) -> None:
+            rec.recorder = BagRecorder(target, storage=storage)
+            # the state when recording starts (a step since the listener was added is in it)
+            self._record_step(rec, s.snapshot)
+
+        runner = self._runner()
+        runner.add_step_listener(rec.listener)  # skips steps until the bag is open
+        fut = runner.call(open_bag)
+
+        def opened(f: Future[Any]) -> None:
+            if f.cancelled():
+                return
+            exc = f.exception()
+            if exc is not None:
+                rec.active = False
+                self._recording_failed(rec, exc, title="Recording not started")
+            else:
+                self.notify(client, "Recording", f"{rec.label} ({storage})")
+
+        fut.add_done_callback(opened)
+        return fut
+
+    def _record_step(self, rec: Recording, snap: Snapshot) -> None:
+        """Step listener (simulation thread)."""
+        recorder = rec.recorder
+        if not rec.active or recorder is None:
+            return
+        try:
+            recorder.record(snap)
+        except Exception as exc:  # BagError or anything else: drop the recording
+            rec.active = False
+            recorder.abort()
+            self._recording_failed(rec, exc)
+            return
+        key = (int(snap.step), float(snap.t))
+        if key != rec.last_key:
+            rec.steps += 1
+            rec.last_key = key
+
+    def _recording_failed(
+        self, rec: Recording, exc: BaseException, *, title: str = "Recording failed"
+    ) -> None:
+        with self._state_lock:
+            mine = self._recording is rec
+            if mine:
+                self._recording = None
+        if mine and self.panels is not None and not self.closing:
+            self.panels.set_recording(False)
+        if rec.listener is not None and self.runner is not None:
+            self.runner.remove_step_listener(rec.listener)
+        self.notify(rec.client, title, f"{exc}; nothing was saved", error=True)
+        if not rec.future.done():
+            rec.future.set_result(None)
+
+    def stop_recording(self, client: Any = None) -> Future[RecordingResult | None] | None:
+        """Stop recording: the bag is closed on the simulation thread (every step so far is in
+        it, none after), then saved in the export folder and offered as a download (a ROS 2
+        bag folder zipped) by a background thread. None if not recording; the future
+        resolves with the :class:`RecordingResult` (None if the recording failed)."""
+        with self._state_lock:
+            rec, self._recording = self._recording, None
+        if rec is None:
+            return None
+        self.last_recording = rec.future
+        if self.panels is not None and not self.closing:
+            self.panels.set_recording(False)
+        runner = self._runner()
+
+        def close_bag(_s: Simulator) -> Path | None:
+            rec.active = False
+            recorder = rec.recorder
+            if recorder is None or recorder.closed:  # never opened, or failed (notified)
+                return None
+            return recorder.close()
+
+        fut = runner.call(close_bag)
+        if rec.listener is not None:
+            runner.remove_step_listener(rec.listener)
+        who = client if client is not None else rec.client
+
+        def closed(f: Future[Any]) -> None:
+            threading.Thread(
+                target=self._finish_recording, args=(rec, who, f), name="studio-bag", daemon=True
+            ).start()
+
+        fut.add_done_callback(closed)
+        return rec.future
+
+    def _finish_recording(self, rec: Recording, client: Any, closed: Future[Any]) -> None:
+        result: RecordingResult | None = None
+        try:
+            if closed.cancelled():  # the simulation thread stopped first
+                if rec.recorder is not None:
+                    rec.recorder.abort()
+                self.notify(client, "Recording lost", "the studio stopped first", error=True)
+                return
+            exc = closed.exception()
+            if exc is not None:
+                self.notify(client, "Recording failed", str(exc), error=True)
+                return
+            path = closed.result()
+            if path is None or rec.recorder is None:
+                return
+            counts = {t: n for t, n in rec.recorder.counts.items() if n}
+            saved = self.export_dir is not None
+            name, note = path.name, ""
+            try:
+                name, data = F.download_of(path, max_bytes=MAX_DOWNLOAD_BYTES)
+            except (OSError, F.UploadError) as err:
+                data, note = None, f" (not downloaded: {err})"
+            if data is not None:
+                self.last_download = (name, data)
+                if client is not None:
+                    try:
+                        client.send_file_download(name, data, save_immediately=True)
+                    except Exception:
+                        log.debug("download to a closed client dropped")
+                if not saved and path.is_dir():  # delivered: drop the temporary copy
+                    shutil.rmtree(path, ignore_errors=True)
+                elif not saved:
+                    path.unlink(missing_ok=True)
+            where = f"saved {path}" if saved else f"downloaded as {name}"
+            topics = ", ".join(f"{t} {n}" for t, n in counts.items())
+            self.notify(
+                client,
+                "Recording saved" if saved else "Recording finished",
+                f"{where}{note}: {rec.steps} step{'s' if rec.steps != 1 else ''}; "
+                f"messages: {topics}",
+            )
+            result = RecordingResult(path if saved else None, name, counts, rec.steps)
+        except Exception as err:
+            log.exception("finishing the recording failed")
+            self.notify(client, "Recording failed", f"{type(err).__name__}: {err}", error=True)
+        finally:
+            if not rec.future.done():
+                rec.future.set_result(result)
 
     # ------------------------------------------------------------------ exports
 
@@ -999,6 +1571,7 @@ class Studio:
         except HybridPlannerError as exc:
             self.notify(client, "Map not loaded", str(exc), error=True)
             return False
+        self.stop_recording(client)  # finalised before the simulator is replaced
         with self._frame_lock:
             fut = self._runner().replace_simulator(sim)
             try:
@@ -1230,6 +1803,7 @@ class Studio:
                     scenario=self._entry.label,
                     messages=list(self.messages),
                     ghost=self._ghost_snap if self.view.ghost else None,
+                    notes=self._status_notes(snap, gen),
                 )
             )
             panels.set_quietly(panels.speed, float(min(max(runner.real_time_factor, 0.5), 20.0)))
@@ -1239,7 +1813,26 @@ class Studio:
             panels.set_plots(t, v, c)
         if now - self._last_plot >= PLOT_PERIOD and self._plot_slot.free:
             self._last_plot = now
-            self._plot_slot.post(runner.call(lambda s: s.log.view()), gen)
+            self._plot_slot.post(runner.call(lambda s: s.history()), gen)
+
+    def _status_notes(self, snap: Snapshot, gen: int) -> list[str]:
+        notes = []
+        with self._state_lock:
+            lg, pgen = self._last_goal, self._preview_gen
+        if (
+            lg is not None
+            and lg.approximate
+            and pgen == gen
+            and lg.adopted_version == snap.plan_version
+        ):
+            notes.append(
+                f"goal drag preview: approximate path (A* weight {lg.weight:g}, bounded "
+                "search); planned with the real parameters when the goal is released"
+            )
+        rec = self._recording
+        if rec is not None:
+            notes.append(f"recording {rec.label}: {rec.steps} steps")
+        return notes
 
     def _compute_field(
         self, snap: Snapshot, params: Params, gen: int

@@ -197,3 +197,49 @@ def save_export(export_dir: Path, filename: str, data: bytes) -> Path:
     """Atomically write an export into ``export_dir``; returns the path written."""
     target = export_target(export_dir, filename)
     return write_bytes_atomic(target, data)
+
+
+def unique_target(folder: Path, name: str) -> Path:
+    """A free path for ``name`` (sanitised) inside ``folder``: ``name`` itself, else the same
+    name with ``_2``, ``_3``, ... before its suffix (never an existing file or folder)."""
+    root = Path(folder).resolve()
+    safe = sanitize_filename(name)
+    stem, dot, suffix = safe.rpartition(".")
+    if not dot or not stem or len(suffix) > 8:
+        stem, suffix = safe, ""
+    n = 1
+    while True:
+        candidate = safe if n == 1 else f"{stem}_{n}" + (f".{suffix}" if suffix else "")
+        target = export_target(root, candidate)
+        if not (target.exists() or target.is_symlink()):
+            return target
+        n += 1
+        if n > 10_000:
+            raise UploadError(f"no free name for {safe!r} in {root}")
+
+
+def zip_folder(folder: Path) -> bytes:
+    """A folder (e.g. a ROS 2 bag directory) as an in-memory zip whose members sit under the
+    folder's name (``run/metadata.yaml``, ...)."""
+    root = Path(folder)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for p in sorted(root.rglob("*")):
+            if p.is_file() and not p.is_symlink():
+                zf.write(p, f"{root.name}/{p.relative_to(root).as_posix()}")
+    return buf.getvalue()
+
+
+def download_of(path: Path, *, max_bytes: int) -> tuple[str, bytes]:
+    """``(file name, bytes)`` offering ``path`` as one download: a file as it is, a folder
+    zipped (``<name>.zip``). Raises UploadError above ``max_bytes``, OSError on read errors."""
+    p = Path(path)
+    if p.is_dir():
+        size = sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
+        if size > max_bytes:
+            raise UploadError(f"{p.name}: {size:,} bytes is too large to download")
+        return f"{p.name}.zip", zip_folder(p)
+    size = p.stat().st_size
+    if size > max_bytes:
+        raise UploadError(f"{p.name}: {size:,} bytes is too large to download")
+    return p.name, p.read_bytes()

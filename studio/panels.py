@@ -1,5 +1,6 @@
-"""The GUI: parameter folders generated from the params tree, run controls, files, view
-toggles, status and plots.
+"""The GUI: parameter folders generated from the params tree, run controls (with bag
+recording), the Tune tab (small sweeps around the current parameters), files, view toggles,
+status and plots.
 
 Every control only calls a :class:`studio.app.Studio` method (which posts a command to the
 simulation thread). Controls are shared by all tabs/clients; :meth:`Panels.sync_params` writes
@@ -14,7 +15,7 @@ import contextlib
 import html
 import math
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -22,7 +23,7 @@ import numpy as np
 import viser
 import viser.uplot
 
-from planner.params import ParamInfo, Params, get_value, iter_params
+from planner.params import ParamInfo, Params, get_value, iter_params, param_info
 from planner.sim import Snapshot
 from studio import layers as L
 
@@ -39,6 +40,24 @@ SECTION_TITLES: dict[str, str] = {
     "simulation": "Simulation",
 }
 CLICK_MODES = ("goal", "start", "obstacle")
+#: Bag formats of the Record button: label -> BagRecorder storage.
+BAG_FORMATS: dict[str, str] = {
+    "ROS 2 (mcap)": "mcap",
+    "ROS 2 (sqlite3)": "sqlite3",
+    "ROS 1 (.bag)": "ros1",
+}
+#: Parameters the Tune tab can sweep, and the ones ticked by default.
+TUNE_PARAMS = (
+    "local_planner.att_gain",
+    "local_planner.rep_gain",
+    "local_planner.rho0",
+    "local_planner.lookahead",
+    "global_planner.weight",
+)
+TUNE_DEFAULT = ("local_planner.att_gain", "local_planner.rep_gain")
+TUNE_STEP_MIN, TUNE_STEP_MAX, TUNE_STEP_STEP, TUNE_STEP_DEFAULT = 0.05, 0.5, 0.05, 0.2
+TUNE_REPEATS_MAX = 5
+TUNE_TABLE_ROWS = 10
 SPEED_MIN, SPEED_MAX, SPEED_STEP = 0.5, 20.0, 0.5
 MAX_SLIDER_STEPS = 10_000
 
@@ -115,6 +134,7 @@ class Panels:
         self.tabs = gui.add_tab_group()
         self._build_run(self.tabs.add_tab("Run", viser.Icon.PLAYER_PLAY))
         self._build_params(self.tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS))
+        self._build_tune(self.tabs.add_tab("Tune", viser.Icon.CHART_DOTS))
         self._build_files(self.tabs.add_tab("Files", viser.Icon.FOLDER))
         self._build_view(self.tabs.add_tab("View", viser.Icon.EYE))
 
@@ -169,6 +189,19 @@ class Panels:
                 hint="then click on the map: a small disc moving back and forth",
             )
             self.clear_obstacles = gui.add_button("Clear obstacles", icon=viser.Icon.TRASH)
+            with gui.add_folder("Record"):
+                self.bag_format = gui.add_dropdown(
+                    "bag format",
+                    tuple(BAG_FORMATS),
+                    initial_value=next(iter(BAG_FORMATS)),
+                    hint="ROS 2 bag directory (downloaded as a zip) or a ROS 1 .bag file",
+                )
+                self.record = gui.add_button(
+                    "Record bag",
+                    icon=viser.Icon.PLAYER_RECORD,
+                    hint="record every simulation step (/scan, /odom, /tf, /cmd_vel, "
+                    "/global_path, /goal) until Stop recording; reset or a map switch stops it",
+                )
             self.status = gui.add_markdown("*starting...*")
             with gui.add_folder("Plots"):
                 z = np.zeros(1)
@@ -195,9 +228,10 @@ class Panels:
         self.play.on_click(_calls(lambda e: st.play()))
         self.pause.on_click(_calls(lambda e: st.pause()))
         self.step.on_click(_calls(lambda e: st.step()))
-        self.reset.on_click(_calls(lambda e: st.reset()))
+        self.reset.on_click(_calls(lambda e: st.reset(e.client)))
         self.add_obstacle.on_click(_calls(lambda e: self._arm_obstacle(e.client)))
         self.clear_obstacles.on_click(_calls(lambda e: st.clear_obstacles(e.client)))
+        self.record.on_click(_calls(lambda e: st.toggle_recording(self.bag_format.value, e.client)))
 
         @self.speed.on_update
         def _(event: Any) -> None:
@@ -213,6 +247,14 @@ class Panels:
                 return
             if event.target.value not in CLICK_MODES:
                 self.set_quietly(self.click_mode, "goal")
+
+    def set_recording(self, active: bool) -> None:
+        """The Record button as a toggle: "Stop recording" (red) while a bag is recorded."""
+        with self.quiet():
+            self.record.label = "Stop recording" if active else "Record bag"
+            self.record.color = "red" if active else None
+            self.record.icon = viser.Icon.PLAYER_STOP if active else viser.Icon.PLAYER_RECORD
+            self.bag_format.disabled = active
 
     def _arm_obstacle(self, client: Any) -> None:
         self.set_quietly(self.click_mode, "obstacle")
@@ -295,6 +337,88 @@ class Panels:
                 want = control_value(ctl.info, get_value(params, path))
                 if ctl.handle.value != want:
                     ctl.handle.value = want
+
+    # ------------------------------------------------------------------ tune tab
+
+    def _build_tune(self, tab: Any) -> None:
+        gui = self.server.gui
+        st = self.studio
+        with tab:
+            gui.add_markdown(
+                "Sweep the ticked parameters around their current values (current - step, "
+                "current, current + step; all combinations) on the current scenario, in a "
+                "background process; rank the combinations and apply the best."
+            )
+            self.tune_params: dict[str, Any] = {}
+            with gui.add_folder("Parameters to sweep"):
+                for path in TUNE_PARAMS:
+                    info = param_info(path)
+                    self.tune_params[path] = gui.add_checkbox(
+                        info.name, path in TUNE_DEFAULT, hint=param_hint(info)
+                    )
+            self.tune_step = gui.add_slider(
+                "relative step",
+                min=TUNE_STEP_MIN,
+                max=TUNE_STEP_MAX,
+                step=TUNE_STEP_STEP,
+                initial_value=TUNE_STEP_DEFAULT,
+                hint="step = this fraction of the current value (clipped to the bounds)",
+            )
+            self.tune_repeats = gui.add_slider(
+                "repeats",
+                min=1,
+                max=TUNE_REPEATS_MAX,
+                step=1,
+                initial_value=2,
+                hint="runs per combination with different seeds (laser noise, obstacles)",
+            )
+            self.run_sweep = gui.add_button("Run sweep", icon=viser.Icon.PLAYER_PLAY)
+            self.cancel_sweep = gui.add_button(
+                "Cancel",
+                icon=viser.Icon.X,
+                disabled=True,
+                hint="stop after the runs in progress; the finished runs are ranked",
+            )
+            self.sweep_progress = gui.add_progress_bar(0.0)
+            self.sweep_status = gui.add_markdown("*no sweep yet*")
+            self.apply_best = gui.add_button(
+                "Apply best",
+                icon=viser.Icon.CHECK,
+                color="green",
+                disabled=True,
+                hint="set the swept parameters to the best combination",
+            )
+            self.sweep_table = gui.add_markdown("")
+
+        self.run_sweep.on_click(
+            _calls(lambda e: st.start_sweep(**self.tune_request(), client=e.client))
+        )
+        self.cancel_sweep.on_click(_calls(lambda e: st.cancel_sweep(e.client)))
+        self.apply_best.on_click(_calls(lambda e: st.apply_best(e.client)))
+
+    def tune_request(self) -> dict[str, Any]:
+        """The Tune tab's choices (unvalidated: the studio checks them)."""
+        return {
+            "names": [p for p, h in self.tune_params.items() if bool(h.value)],
+            "rel_step": self.tune_step.value,
+            "repeats": self.tune_repeats.value,
+        }
+
+    def set_sweep_running(self, running: bool) -> None:
+        self.run_sweep.disabled = running
+        self.cancel_sweep.disabled = not running
+        self.sweep_progress.animated = running
+        if running:
+            self.apply_best.disabled = True
+
+    def set_sweep_progress(self, fraction: float, text: str) -> None:
+        f = fraction if math.isfinite(fraction) else 0.0
+        self.sweep_progress.value = float(min(max(100.0 * f, 0.0), 100.0))  # type: ignore[misc]
+        self.sweep_status.content = text
+
+    def set_sweep_table(self, markdown: str, *, can_apply: bool) -> None:
+        self.sweep_table.content = markdown
+        self.apply_best.disabled = not can_apply
 
     # ------------------------------------------------------------------ files tab
 
@@ -392,7 +516,10 @@ class Panels:
                 gui.add_markdown(
                     "Force arrows at the robot: length = 0.8 m x tanh(|F|); field arrows "
                     "0.17 m x tanh(|F| / 1.5). Drag the goal gizmo or click on the map "
-                    "(see *click sets* in the Run tab)."
+                    "(see *click sets* in the Run tab). While the goal is dragged the path is a "
+                    "quick preview (A* with a raised heuristic weight and a bounded search, "
+                    "marked *preview* in the status); releasing it plans with the real "
+                    "parameters."
                 )
 
     # ------------------------------------------------------------------ status and plots
@@ -409,6 +536,70 @@ class Panels:
         self.clearance_plot.data = (t, clearance)
 
 
+def _duration(s: float) -> str:
+    if not math.isfinite(s):
+        return "?"
+    s = int(round(s))
+    m, sec = divmod(s, 60)
+    return f"{m} min {sec:02d} s" if m else f"{sec} s"
+
+
+def sweep_progress_text(done: int, total: int, elapsed: float, *, state: str = "running") -> str:
+    """``"running: 3 / 9 runs, 0.85 runs/s, ETA 7 s"`` (no ETA before the first run)."""
+    rate = done / elapsed if elapsed > 0 and done > 0 else 0.0
+    left = max(total - done, 0)
+    parts = [f"**{html.escape(state)}**: {done} / {total} runs"]
+    if rate > 0:
+        parts.append(f"{rate:.2f} runs/s")
+        if state == "running":
+            parts.append(f"ETA {_duration(left / rate)}")
+    parts.append(f"elapsed {_duration(elapsed)}")
+    return ", ".join(parts)
+
+
+def _cell(v: Any, fmt: str) -> str:
+    if v is None or isinstance(v, str):
+        return "-" if v is None else html.escape(v)
+    if isinstance(v, bool):
+        return str(v).lower()
+    f = float(v)
+    return format(f, fmt) if math.isfinite(f) else "-"
+
+
+def tune_table_markdown(
+    summary: Sequence[Mapping[str, Any]], swept: Sequence[str], *, limit: int = 10
+) -> str:
+    """The ranked sweep summary as a table narrow enough for the control panel: rank, the
+    swept values, success, mean time to goal, mean minimum clearance and replans."""
+    names = [p.rsplit(".", 1)[-1] for p in swept]
+    if len(set(names)) != len(names):
+        names = list(swept)
+    head = ["#", *(html.escape(n) for n in names), "success", "time s", "clear m", "replans"]
+    lines = [
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join("---:" for _ in head) + "|",
+    ]
+    for e in summary[:limit]:
+        values = e.get("params", {})
+        cells = [
+            str(e["rank"]),
+            *(_cell(values.get(p), "g") for p in swept),
+            f"{100 * float(e['success_rate']):.0f}%",
+            _cell(e.get("time_to_goal_mean"), ".2f"),
+            _cell(e.get("min_clearance_mean"), ".3f"),
+            _cell(e.get("replans_mean"), ".1f"),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    if len(summary) > limit:
+        lines += ["", f"({len(summary) - limit} more combinations in summary.md)"]
+    lines += [
+        "",
+        "time: mean time to goal of the runs that reached it; clear: mean of each run's "
+        "minimum clearance; replans: mean per run.",
+    ]
+    return "\n".join(lines)
+
+
 def _num(x: float, fmt: str = ".2f") -> str:
     return format(x, fmt) if math.isfinite(x) else "-"
 
@@ -422,6 +613,7 @@ def status_markdown(
     scenario: str,
     messages: list[str],
     ghost: Snapshot | None = None,
+    notes: list[str] | None = None,
 ) -> str:
     """The status panel (all dynamic text HTML-escaped: markdown renders raw HTML)."""
     e = html.escape
@@ -446,6 +638,8 @@ def status_markdown(
         )
     if snap.message:
         lines += ["", f"*{e(snap.message)}*"]
+    for note in notes or ():
+        lines += ["", f"*{e(note)}*"]
     events = [ev for ev in snap.events if ev.kind != "params"][-5:]
     if events:
         lines += ["", "**events**", ""]
