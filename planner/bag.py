@@ -299,7 +299,9 @@ class BagRecorder:
     with a new ``plan_version``, a goal with a new value, and odometry / TF / ``cmd_vel`` for
     a new step. Snapshots that repeat a step (a paused run) add nothing; a run that jumps
     back in time (a reset) continues 1 ms after the last message so bag time keeps
-    increasing. Thread-safe.
+    increasing. Calls are serialised by a lock; with ``storage="sqlite3"`` the bag must also
+    be opened, written and closed on one thread (SQLite connections are bound to the thread
+    that made them), which is why the studio records on the simulation thread.
 
     Args:
         path: the output: ``*.bag`` for ROS 1, otherwise a ROS 2 bag directory.
