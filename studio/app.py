@@ -1879,6 +1879,17 @@ def serve(
     except (HybridPlannerError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr, flush=True)
         return 2
+    return run_until_signal(
+        studio, host=host, banner=lambda: [f"Hybrid Planner Studio: {studio.url}"]
+    )
+
+
+def run_until_signal(studio: Any, *, host: str, banner: list[str], on_stop: Any = None) -> int:
+    """Start ``studio``, print the banner, block until Ctrl-C / SIGTERM, stop it cleanly.
+
+    Shared by the simulator studio and the ROS studio. Returns 0, or 2 if the server cannot
+    start. ``on_stop`` runs after ``studio.stop()``.
+    """
     try:
         studio.start()
     except OSError as exc:
@@ -1895,7 +1906,8 @@ def serve(
             file=sys.stderr,
             flush=True,
         )
-    print(f"Hybrid Planner Studio: {studio.url}", flush=True)
+    for line in banner():
+        print(line, flush=True)
     try:
         while not stop.wait(0.25):
             pass
@@ -1903,6 +1915,8 @@ def serve(
         pass
     finally:
         studio.stop()
+        if on_stop is not None:
+            on_stop()
         if in_main and previous is not None:
             signal.signal(signal.SIGTERM, previous)
     return 0

@@ -35,7 +35,6 @@ import io
 import logging
 import math
 import os
-import signal
 import sys
 import threading
 import time
@@ -72,7 +71,7 @@ from planner.ros_nodes import (
 )
 from studio import files as F
 from studio import layers as L
-from studio.app import is_loopback, origin_guard
+from studio.app import origin_guard, run_until_signal
 from studio.panels import SECTION_TITLES, control_kind, control_value, param_hint, param_label
 
 log = logging.getLogger(__name__)
@@ -1285,38 +1284,22 @@ def serve_ros(
         )
         return 2
     studio = RosStudio(host=host, port=port, export_dir=export_dir)
-    try:
-        studio.start()
-    except OSError as exc:
-        print(f"error: cannot start the studio server: {exc}", file=sys.stderr, flush=True)
-        return 2
-    stop = threading.Event()
-    previous: Any = None
-    in_main = threading.current_thread() is threading.main_thread()
-    if in_main:
-        previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    if not is_loopback(host):
-        print(
-            f"warning: listening on {host}: anyone who can reach this address can use the studio",
-            file=sys.stderr,
-            flush=True,
-        )
-    print(f"Hybrid Planner Studio (ROS): {studio.url}", flush=True)
-    print(f"ROS master: {studio.master_uri}", flush=True)
-    try:
-        while not stop.wait(0.25):
-            pass
-    except KeyboardInterrupt:
-        pass
-    finally:
-        studio.stop()
-        if in_main and previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+
+    def shutdown_rospy() -> None:
         rospy_mod = sys.modules.get("rospy")
         if rospy_mod is not None:
             with contextlib.suppress(Exception):
                 rospy_mod.signal_shutdown("studio stopped")
-    return 0
+
+    return run_until_signal(
+        studio,
+        host=host,
+        banner=lambda: [
+            f"Hybrid Planner Studio (ROS): {studio.url}",
+            f"ROS master: {studio.master_uri}",
+        ],
+        on_stop=shutdown_rospy,
+    )
 
 
 __all__ = [

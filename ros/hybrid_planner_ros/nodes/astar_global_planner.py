@@ -3,27 +3,16 @@
 
 The code is planner.ros_nodes.main_global_planner.
 
-Run by roslaunch with launch-prefix set to the ROS interpreter (.venv-ros/bin/python, see
-scripts/setup_ros.sh). Started by another interpreter that cannot import the project (plain
-rosrun with /usr/bin/python3), it re-executes itself with $HYBRID_PLANNER_ROS_PYTHON or the
-repository's .venv-ros/bin/python.
+Started by any interpreter: _reexec switches to the ROS interpreter when needed.
 """
 
-import os
 import sys
-from pathlib import Path
 
-try:
-    from planner.ros_nodes import main_global_planner
-except ImportError:
-    here = Path(__file__).resolve()
-    python = os.environ.get("HYBRID_PLANNER_ROS_PYTHON") or str(
-        here.parents[3] / ".venv-ros" / "bin" / "python"
-    )
-    if os.environ.get("_HYBRID_PLANNER_REEXEC") or not os.access(python, os.X_OK):
-        raise
-    os.environ["_HYBRID_PLANNER_REEXEC"] = "1"
-    os.execv(python, [python, str(here), *sys.argv[1:]])
+from _reexec import ensure_project_interpreter
+
+ensure_project_interpreter(__file__)
+
+from planner.ros_nodes import main_global_planner  # noqa: E402 - after the interpreter check
 
 if __name__ == "__main__":
     sys.exit(main_global_planner())
