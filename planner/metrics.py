@@ -85,8 +85,10 @@ def compute_metrics(
     )
 
 
-_NUMERIC = (
+#: The numeric fields of :class:`RunMetrics` (besides status and success), in report order.
+NUMERIC_METRICS = (
     "time_to_goal",
+    "sim_time",
     "distance",
     "path_length",
     "path_ratio",
@@ -96,7 +98,6 @@ _NUMERIC = (
     "collisions",
     "oscillation",
     "mean_abs_dw",
-    "sim_time",
 )
 
 
@@ -107,7 +108,7 @@ def aggregate(runs: Sequence[RunMetrics]) -> dict[str, object]:
     if not runs:
         return out
     out["success_rate"] = sum(r.success for r in runs) / len(runs)
-    for name in _NUMERIC:
+    for name in NUMERIC_METRICS:
         vals = [getattr(r, name) for r in runs]
         vals = [float(v) for v in vals if v is not None and math.isfinite(float(v))]
         out[f"{name}_mean"] = float(np.mean(vals)) if vals else None

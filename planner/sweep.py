@@ -75,6 +75,7 @@ import yaml
 
 from planner.errors import HybridPlannerError, ParameterError, ScenarioError
 from planner.fileio import write_bytes_atomic, write_text_atomic
+from planner.metrics import NUMERIC_METRICS
 from planner.params import (
     Params,
     check_value,
@@ -108,19 +109,7 @@ SWEEP_KEYS = (
 )
 SAMPLE_KEYS = ("n", "seed", "ranges")
 #: Numeric per-run metrics (fields of RunMetrics besides status and success).
-RUN_METRICS = (
-    "time_to_goal",
-    "sim_time",
-    "distance",
-    "path_length",
-    "path_ratio",
-    "min_clearance",
-    "replans",
-    "stuck_events",
-    "collisions",
-    "oscillation",
-    "mean_abs_dw",
-)
+RUN_METRICS = NUMERIC_METRICS
 _INT_METRICS = frozenset({"replans", "stuck_events", "collisions"})
 _OPTIONAL_METRICS = frozenset({"time_to_goal", "path_length", "path_ratio"})
 RANK_METRICS = (

@@ -471,6 +471,16 @@ class RenderStats:
 # the studio
 
 
+def server_url(host: str, port: int) -> str:
+    """The URL a browser on this machine opens for a server bound to ``host``:``port``."""
+    h = host
+    if h in ("0.0.0.0", "", "::"):
+        h = "127.0.0.1"
+    if ":" in h:
+        h = f"[{h}]"
+    return f"http://{h}:{port}"
+
+
 class Studio:
     """Hybrid Planner Studio: one viser server, one simulation runner, one render loop.
 
@@ -571,12 +581,7 @@ class Studio:
 
     @property
     def url(self) -> str:
-        h = self.host
-        if h in ("0.0.0.0", "", "::"):
-            h = "127.0.0.1"
-        if ":" in h:
-            h = f"[{h}]"
-        return f"http://{h}:{self.port}"
+        return server_url(self.host, self.port)
 
     def start(self) -> Studio:
         if self._started:

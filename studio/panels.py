@@ -122,6 +122,32 @@ class ParamControl:
     kind: str
 
 
+def make_param_handle(gui: Any, info: ParamInfo, value: Any) -> Any:
+    """The GUI control for one parameter: checkbox, dropdown, slider or number box, with the
+    label, hint, bounds and step from the parameter tree (ints stay ints, floats floats)."""
+    s = info.spec
+    kind = control_kind(info)
+    label, hint = param_label(info), param_hint(info)
+    if kind == "checkbox":
+        return gui.add_checkbox(label, bool(value), hint=hint)
+    if kind == "dropdown":
+        opts = tuple(str(c) for c in (s.choices or ()))
+        return gui.add_dropdown(label, opts, initial_value=str(value), hint=hint)
+    num: Any = int if s.kind is int else float
+    if kind == "slider":
+        assert s.min is not None and s.max is not None and s.step is not None
+        return gui.add_slider(
+            label,
+            min=num(s.min),
+            max=num(s.max),
+            step=num(s.step),
+            initial_value=num(value),
+            hint=hint,
+        )
+    step = 1 if s.kind is int else s.step
+    return gui.add_number(label, num(value), min=s.min, max=s.max, step=step, hint=hint)
+
+
 class Panels:
     """Builds the GUI on ``studio.server`` and wires it to ``studio``'s methods."""
 
@@ -277,43 +303,8 @@ class Panels:
                     self._add_param_control(info, get_value(current, info.path))
 
     def _add_param_control(self, info: ParamInfo, value: Any) -> None:
-        gui = self.server.gui
-        s = info.spec
+        h = make_param_handle(self.server.gui, info, value)
         kind = control_kind(info)
-        label, hint = param_label(info), param_hint(info)
-        h: Any
-        if kind == "checkbox":
-            h = gui.add_checkbox(label, bool(value), hint=hint)
-        elif kind == "dropdown":
-            opts = tuple(str(c) for c in (s.choices or ()))
-            h = gui.add_dropdown(label, opts, initial_value=str(value), hint=hint)
-        elif kind == "slider":
-            assert s.min is not None and s.max is not None and s.step is not None
-            if s.kind is int:
-                h = gui.add_slider(
-                    label,
-                    min=int(s.min),
-                    max=int(s.max),
-                    step=int(s.step),
-                    initial_value=int(value),
-                    hint=hint,
-                )
-            else:
-                h = gui.add_slider(
-                    label,
-                    min=float(s.min),
-                    max=float(s.max),
-                    step=float(s.step),
-                    initial_value=float(value),
-                    hint=hint,
-                )
-        else:
-            if s.kind is int:
-                h = gui.add_number(label, int(value), min=s.min, max=s.max, step=1, hint=hint)
-            else:
-                h = gui.add_number(
-                    label, float(value), min=s.min, max=s.max, step=s.step, hint=hint
-                )
         ctl = ParamControl(info, h, kind)
         self.params[info.path] = ctl
 

@@ -71,8 +71,13 @@ from planner.ros_nodes import (
 )
 from studio import files as F
 from studio import layers as L
-from studio.app import origin_guard, run_until_signal
-from studio.panels import SECTION_TITLES, control_kind, control_value, param_hint, param_label
+from studio.app import origin_guard, run_until_signal, server_url
+from studio.panels import (
+    SECTION_TITLES,
+    control_kind,
+    control_value,
+    make_param_handle,
+)
 
 log = logging.getLogger(__name__)
 
@@ -478,31 +483,7 @@ class RosParamControl:
 
 def add_param_control(gui: Any, info: ParamInfo, value: Any) -> RosParamControl:
     """One control for a parameter (checkbox, dropdown, slider or number box)."""
-    s = info.spec
-    kind = control_kind(info)
-    label, hint = param_label(info), param_hint(info)
-    h: Any
-    if kind == "checkbox":
-        h = gui.add_checkbox(label, bool(value), hint=hint)
-    elif kind == "dropdown":
-        opts = tuple(str(c) for c in (s.choices or ()))
-        h = gui.add_dropdown(label, opts, initial_value=str(value), hint=hint)
-    elif kind == "slider":
-        assert s.min is not None and s.max is not None and s.step is not None
-        num: Callable[[Any], Any] = int if s.kind is int else float
-        h = gui.add_slider(
-            label,
-            min=num(s.min),
-            max=num(s.max),
-            step=num(s.step),
-            initial_value=num(value),
-            hint=hint,
-        )
-    elif s.kind is int:
-        h = gui.add_number(label, int(value), min=s.min, max=s.max, step=1, hint=hint)
-    else:
-        h = gui.add_number(label, float(value), min=s.min, max=s.max, step=s.step, hint=hint)
-    return RosParamControl(info, h, kind)
+    return RosParamControl(info, make_param_handle(gui, info, value), control_kind(info))
 
 
 # ============================================================================================
@@ -602,12 +583,7 @@ class RosStudio:
 
     @property
     def url(self) -> str:
-        h = self.host
-        if h in ("0.0.0.0", "", "::"):
-            h = "127.0.0.1"
-        if ":" in h:
-            h = f"[{h}]"
-        return f"http://{h}:{self.port}"
+        return server_url(self.host, self.port)
 
     @property
     def closing(self) -> bool:
