@@ -8,8 +8,12 @@ a multiplier of 0 gives plain geometric A*. Since every factor is >= 1, the octi
 (``(sqrt(2) - 1) * min(dx, dy) + max(dx, dy)``) is admissible and weight 1.0 returns optimal
 paths; weight ``w`` bounds the cost by ``w`` times the optimum.
 
-Open list: an indexed binary heap with decrease-key, ordered by ``f`` then by ``h`` (prefer
-nodes nearer the goal), so ties break the same way on every run.
+Open list (:mod:`planner.open_list`): a radix heap when the popped f values cannot decrease
+(weight <= 1 with a consistent heuristic; ties pop last in, first out), else an indexed binary
+heap ordered by ``f`` then by ``h``. Either way ties break the same way on every run. On
+uniform-cost grids searched 8-connected without corner cutting the same kernel runs Jump Point
+Search (:mod:`planner.jps`). Every open-list and jump operation is written out inside the one
+kernel (see :mod:`planner.open_list` for why).
 
 Example::
 
@@ -30,8 +34,6 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.astar_heap import heap_pop, sift_up
-from planner.astar_heap import heuristic as _heuristic
 from planner.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap
 from planner.errors import (
     GoalOccupied,
@@ -43,16 +45,50 @@ from planner.errors import (
     StartOutsideMapBounds,
 )
 from planner.grid import GridGeometry
-from planner.jps import fill_jumps, jps_run, jump_tables
+from planner.jps import JPS_PRUNE, MOVE_DX, MOVE_DY, fill_jumps, jump_tables
+from planner.open_list import NUM_BUCKETS, float_key, heap_less, radix_bucket
 
 Heuristic = Literal["octile", "euclidean", "manhattan"]
 _HEURISTICS: dict[str, int] = {"octile": 0, "euclidean": 1, "manhattan": 2}
+OpenList = Literal["auto", "radix", "binary"]
 
 SQRT2 = math.sqrt(2.0)
 
 #: Jump Point Search keeps 8 int32 jump tables per cell (32 B/cell); above this size the
 #: plain A* kernel runs instead.
 JPS_MAX_CELLS = 4_000_000
+
+#: Step length of each move (kernel order E, N, W, S, NE, NW, SW, SE).
+_MOVE_STEP = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
+
+_EMPTY_BINARY = (
+    np.empty(0, dtype=np.int32),
+    np.empty(0, dtype=np.float64),
+    np.empty(0, dtype=np.float64),
+    np.empty(0, dtype=np.int32),
+)
+_EMPTY_RADIX = (
+    np.empty(0, dtype=np.uint64),
+    np.empty(0, dtype=np.int32),
+    np.empty(0, dtype=np.int32),
+    np.empty(0, dtype=np.int32),
+    np.empty(0, dtype=np.int8),
+)
+_NO_TABLE = np.zeros((0, 8), dtype=np.int32)
+_NO_ARRIVE = np.zeros(0, dtype=np.uint8)
+
+#: ``(heap_node, heap_f, heap_h, pos, key, rhead, rnext, rprev, rbucket)`` of both open lists.
+_OpenLists = tuple[
+    NDArray[np.int32],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int32],
+    NDArray[np.uint64],
+    NDArray[np.int32],
+    NDArray[np.int32],
+    NDArray[np.int32],
+    NDArray[np.int8],
+]
 
 # Kernel status codes.
 FOUND = 0
@@ -63,11 +99,58 @@ BUDGET = 2
 _HEAP_SIZE = 0
 _EXPANSIONS = 1
 _ORDER_LEN = 2
+_LAST_KEY = 3  # radix heap: key of the last popped node (uint64 bits)
+
+
+def move_mask(
+    free: NDArray[np.bool_], *, connectivity: int, corner_cutting: bool
+) -> NDArray[np.uint8]:
+    """Allowed moves of every cell as bits (E, N, W, S, NE, NW, SW, SE = bits 0..7).
+
+    Args:
+        free: (H, W) bool, traversable cells (``data[iy, ix]``).
+        connectivity: 4 or 8.
+        corner_cutting: allow a diagonal move past a blocked orthogonal neighbour.
+
+    Returns:
+        (H*W,) uint8; a bit is set when the target cell is inside the map and free (and, for a
+        diagonal without corner cutting, both orthogonal neighbours are free too). Blocked
+        cells get 0.
+    """
+    h, w = free.shape
+    pad = np.zeros((h + 2, w + 2), dtype=bool)
+    pad[1:-1, 1:-1] = free
+
+    def shifted(dx: int, dy: int) -> NDArray[np.bool_]:
+        return pad[1 + dy : h + 1 + dy, 1 + dx : w + 1 + dx]
+
+    mask = np.zeros((h, w), dtype=np.uint8)
+    for k in range(8 if connectivity == 8 else 4):
+        dx, dy = int(MOVE_DX[k]), int(MOVE_DY[k])
+        ok = free & shifted(dx, dy)
+        if k >= 4 and not corner_cutting:
+            ok &= shifted(dx, 0) & shifted(0, dy)
+        mask |= ok.astype(np.uint8) << np.uint8(k)
+    return mask.ravel()
 
 
 # --------------------------------------------------------------------------------------------
 # Compiled kernel
 # --------------------------------------------------------------------------------------------
+
+
+@nb.njit(cache=True, inline="always")
+def heuristic(x: int, y: int, gx: int, gy: int, kind: int, weight: float) -> float:
+    """Weighted distance in cells: kind 0 octile, 1 euclidean, 2 manhattan."""
+    dx = abs(x - gx)
+    dy = abs(y - gy)
+    if kind == 0:
+        lo = dx if dx < dy else dy
+        hi = dx if dx > dy else dy
+        return weight * ((1.4142135623730951 - 1.0) * lo + hi)
+    if kind == 1:
+        return weight * math.sqrt(dx * dx + dy * dy)
+    return weight * (dx + dy)
 
 
 @nb.njit(cache=True)
@@ -77,23 +160,42 @@ def _search_init(
     width: int,
     kind: int,
     weight: float,
+    radix: bool,
     state: NDArray[np.uint8],
     g: NDArray[np.float64],
     parent: NDArray[np.int32],
+    arrive: NDArray[np.uint8],
     heap_node: NDArray[np.int32],
     heap_f: NDArray[np.float64],
     heap_h: NDArray[np.float64],
     pos: NDArray[np.int32],
+    rkey: NDArray[np.uint64],
+    rhead: NDArray[np.int32],
+    rnext: NDArray[np.int32],
+    rprev: NDArray[np.int32],
+    rbucket: NDArray[np.int8],
     scalars: NDArray[np.int64],
 ) -> None:
     state[:] = 0
     g[start] = 0.0
     parent[start] = -1
-    h = _heuristic(start % width, start // width, goal % width, goal // width, kind, weight)
-    heap_node[0] = start
-    heap_f[0] = h
-    heap_h[0] = h
-    pos[start] = 0
+    if arrive.shape[0] > 0:
+        arrive[start] = 8  # JPS: the start keeps every move
+    h = heuristic(start % width, start // width, goal % width, goal // width, kind, weight)
+    if radix:
+        rhead[:] = -1
+        key = float_key(h)
+        rkey[start] = key
+        rhead[0] = start
+        rnext[start] = -1
+        rprev[start] = -1
+        rbucket[start] = 0
+        scalars[_LAST_KEY] = np.int64(key)
+    else:
+        heap_node[0] = start
+        heap_f[0] = h
+        heap_h[0] = h
+        pos[start] = 0
     state[start] = 1
     scalars[_HEAP_SIZE] = 1
     scalars[_EXPANSIONS] = 0
@@ -103,42 +205,115 @@ def _search_init(
 @nb.njit(cache=True)
 def _search_run(
     factor: NDArray[np.float64],
+    moves: NDArray[np.uint8],
+    table: NDArray[np.int32],
     width: int,
-    height: int,
     goal: int,
-    eight: bool,
-    corner_cutting: bool,
+    jps: bool,
+    unit: float,
     kind: int,
     weight: float,
     budget: int,
+    radix: bool,
     state: NDArray[np.uint8],
     g: NDArray[np.float64],
     parent: NDArray[np.int32],
+    arrive: NDArray[np.uint8],
     heap_node: NDArray[np.int32],
     heap_f: NDArray[np.float64],
     heap_h: NDArray[np.float64],
     pos: NDArray[np.int32],
+    rkey: NDArray[np.uint64],
+    rhead: NDArray[np.int32],
+    rnext: NDArray[np.int32],
+    rprev: NDArray[np.int32],
+    rbucket: NDArray[np.int8],
     scalars: NDArray[np.int64],
     order: NDArray[np.int32],
 ) -> int:
+    """Expand up to ``budget`` nodes from the state ``_search_init`` (or an earlier run) left.
+
+    ``moves`` from :func:`move_mask`; ``unit`` > 0 is the common factor of every free cell
+    (then ``factor`` is not read), 0 reads ``factor``; ``jps`` (needs ``unit`` > 0, 8-connected
+    moves without corner cutting and ``table`` from :func:`planner.jps.jump_tables`) expands
+    jump points only, and ``arrive`` keeps the move each node was reached by. ``radix`` picks
+    the open list (see :mod:`planner.open_list`). Returns FOUND, EXHAUSTED or BUDGET.
+    """
     record = order.shape[0] > 0
-    gx = goal % width
     gy = goal // width
+    gx = goal - gy * width
     size = scalars[_HEAP_SIZE]
+    last = np.uint64(scalars[_LAST_KEY])
     done = 0
     status = EXHAUSTED
-    # Neighbours: E, N, W, S, then NE, NW, SW, SE. Diagonal k (4..7) is flanked by the
-    # orthogonal neighbours k - 4 and (k - 3) % 4.
-    ndx = np.array([1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
-    ndy = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
-    nstep = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
-    nfac = np.empty(8, dtype=np.float64)
-    nn = 8 if eight else 4
+    hweight = weight * unit if unit > 0.0 else weight
+    offset = np.array(
+        [1, width, -1, -width, width + 1, width - 1, -width - 1, 1 - width], dtype=np.int64
+    )
     while size > 0:
         if done >= budget:
             status = BUDGET
             break
-        cur, size = heap_pop(size, heap_node, heap_f, heap_h, pos)
+        # ---- pop the best open node
+        if radix:
+            if rhead[0] == -1:
+                b = 1
+                while rhead[b] == -1:
+                    b += 1
+                n = rhead[b]
+                low = rkey[n]
+                while n != -1:
+                    if rkey[n] < low:
+                        low = rkey[n]
+                    n = rnext[n]
+                last = low
+                n = rhead[b]
+                rhead[b] = -1
+                while n != -1:
+                    after = rnext[n]
+                    nbk = radix_bucket(rkey[n], last)
+                    first = rhead[nbk]
+                    rnext[n] = first
+                    rprev[n] = -1
+                    rbucket[n] = nbk
+                    if first != -1:
+                        rprev[first] = n
+                    rhead[nbk] = n
+                    n = after
+            cur = int(rhead[0])
+            after = rnext[cur]
+            rhead[0] = after
+            if after != -1:
+                rprev[after] = -1
+            size -= 1
+        else:
+            cur = int(heap_node[0])
+            size -= 1
+            if size > 0:
+                node = heap_node[size]
+                fn = heap_f[size]
+                hn = heap_h[size]
+                i = 0
+                while True:
+                    child = 2 * i + 1
+                    if child >= size:
+                        break
+                    right = child + 1
+                    if right < size and heap_less(
+                        heap_f[right], heap_h[right], heap_f[child], heap_h[child]
+                    ):
+                        child = right
+                    if not heap_less(heap_f[child], heap_h[child], fn, hn):
+                        break
+                    heap_node[i] = heap_node[child]
+                    heap_f[i] = heap_f[child]
+                    heap_h[i] = heap_h[child]
+                    pos[heap_node[i]] = i
+                    i = child
+                heap_node[i] = node
+                heap_f[i] = fn
+                heap_h[i] = hn
+                pos[node] = i
         state[cur] = 2
         done += 1
         if record:
@@ -147,45 +322,118 @@ def _search_run(
         if cur == goal:
             status = FOUND
             break
-        cx = cur % width
+        # ---- generate successors: neighbours, or jump points
         cy = cur // width
+        cx = cur - cy * width
         gc = g[cur]
-        for k in range(nn):
-            nx = cx + ndx[k]
-            ny = cy + ndy[k]
-            if nx < 0 or ny < 0 or nx >= width or ny >= height:
-                nfac[k] = -1.0
+        m = moves[cur]
+        if jps:
+            m &= JPS_PRUNE[arrive[cur]]
+        for k in range(8):
+            if not (m >> k) & 1:
                 continue
-            nb_ = ny * width + nx
-            fac = factor[nb_]
-            nfac[k] = fac
-            if fac < 0.0:
-                continue
-            if k >= 4 and not corner_cutting:
-                if nfac[k - 4] < 0.0 or nfac[(k - 3) % 4] < 0.0:
+            if jps:
+                # O(1) jump by move k (planner.jps): the next jump point, or the goal or the
+                # diagonal's turn towards it when the jump passes them, else nothing.
+                dx = MOVE_DX[k]
+                dy = MOVE_DY[k]
+                v = table[cur, k]
+                reach = v if v > 0 else -v
+                run = v if v > 0 else 0
+                if k < 4:
+                    ahead = (gx - cx) * dx if dy == 0 else (gy - cy) * dy
+                    if (gy == cy if dy == 0 else gx == cx) and 0 < ahead <= reach:
+                        run = ahead
+                else:
+                    ax = (gx - cx) * dx
+                    ay = (gy - cy) * dy
+                    if ax > 0 and ay > 0:
+                        t_run = ax if ax < ay else ay
+                        if t_run <= reach and (v <= 0 or t_run < v):
+                            tx = cx + t_run * dx
+                            ty = cy + t_run * dy
+                            t = ty * width + tx
+                            if ty == gy:
+                                sv = table[t, 0 if dx > 0 else 2]
+                                left = (gx - tx) * dx
+                            else:
+                                sv = table[t, 1 if dy > 0 else 3]
+                                left = (gy - ty) * dy
+                            if left <= (sv if sv > 0 else -sv):
+                                run = t_run
+                if run == 0:
                     continue
+                nx = cx + run * dx
+                ny = cy + run * dy
+                nb_ = ny * width + nx
+                step = run * _MOVE_STEP[k] * unit
+            else:
+                nb_ = cur + offset[k]
+                nx = cx + MOVE_DX[k]
+                ny = cy + MOVE_DY[k]
+                step = _MOVE_STEP[k] * (unit if unit > 0.0 else factor[nb_])
             s = state[nb_]
             if s == 2:
                 continue
-            ng = gc + nstep[k] * fac
-            if s == 0:
-                g[nb_] = ng
-                parent[nb_] = cur
-                h = _heuristic(nx, ny, gx, gy, kind, weight)
-                state[nb_] = 1
-                heap_node[size] = nb_
-                heap_f[size] = ng + h
-                heap_h[size] = h
-                sift_up(size, heap_node, heap_f, heap_h, pos)
-                size += 1
-            elif ng < g[nb_]:
-                g[nb_] = ng
-                parent[nb_] = cur
-                i = pos[nb_]
-                heap_f[i] = ng + heap_h[i]
-                sift_up(i, heap_node, heap_f, heap_h, pos)
+            ng = gc + step
+            if s == 1 and not ng < g[nb_]:
+                continue
+            g[nb_] = ng
+            parent[nb_] = cur
+            if jps:
+                arrive[nb_] = k
+            # ---- open it, or lower its key
+            if radix:
+                if s == 0:
+                    state[nb_] = 1
+                    size += 1
+                else:
+                    before = rprev[nb_]
+                    after = rnext[nb_]
+                    if before == -1:
+                        rhead[rbucket[nb_]] = after
+                    else:
+                        rnext[before] = after
+                    if after != -1:
+                        rprev[after] = before
+                key = float_key(ng + heuristic(nx, ny, gx, gy, kind, hweight))
+                if key < last:
+                    key = last
+                rkey[nb_] = key
+                nbk = radix_bucket(key, last)
+                first = rhead[nbk]
+                rnext[nb_] = first
+                rprev[nb_] = -1
+                rbucket[nb_] = nbk
+                if first != -1:
+                    rprev[first] = nb_
+                rhead[nbk] = nb_
+            else:
+                if s == 0:
+                    state[nb_] = 1
+                    h = heuristic(nx, ny, gx, gy, kind, hweight)
+                    i = size
+                    size += 1
+                else:
+                    i = pos[nb_]
+                    h = heap_h[i]
+                f = ng + h
+                while i > 0:
+                    up = (i - 1) >> 1
+                    if not heap_less(f, h, heap_f[up], heap_h[up]):
+                        break
+                    heap_node[i] = heap_node[up]
+                    heap_f[i] = heap_f[up]
+                    heap_h[i] = heap_h[up]
+                    pos[heap_node[i]] = i
+                    i = up
+                heap_node[i] = nb_
+                heap_f[i] = f
+                heap_h[i] = h
+                pos[nb_] = i
     scalars[_HEAP_SIZE] = size
     scalars[_EXPANSIONS] += done
+    scalars[_LAST_KEY] = np.int64(last)
     return status
 
 
@@ -440,22 +688,61 @@ class GridSearch:
         self.factor = np.ascontiguousarray(factor, dtype=np.float64)
         self.width = width
         self.height = height
-        free = self.factor[self.factor >= 0]
+        traversable = self.factor >= 0
+        free = self.factor[traversable]
+        if free.size and not bool(np.all(free >= 1.0)):
+            raise ValueError("traversable cells need factors >= 1 (-1 marks a blocked cell)")
+        self._free2d = traversable.reshape(height, width)
         #: The common factor of every traversable cell when they are all equal (then Jump
         #: Point Search applies), else None.
         self.uniform_factor: float | None = (
             float(free[0]) if free.size and bool(np.all(free == free[0])) else None
         )
         self._jump_table: NDArray[np.int32] | None = None
+        self._arrive: NDArray[np.uint8] | None = None
+        self._moves: dict[tuple[int, bool], NDArray[np.uint8]] = {}
         self._state = np.zeros(n, dtype=np.uint8)
         self._g = np.empty(n, dtype=np.float64)
         self._parent = np.empty(n, dtype=np.int32)
-        self._heap_node = np.empty(n, dtype=np.int32)
-        self._heap_f = np.empty(n, dtype=np.float64)
-        self._heap_h = np.empty(n, dtype=np.float64)
-        self._pos = np.empty(n, dtype=np.int32)
-        self._scalars = np.zeros(3, dtype=np.int64)
+        self._scalars = np.zeros(4, dtype=np.int64)
         self._no_order = np.empty(0, dtype=np.int32)
+        # The two open lists, allocated on first use (24 and 17 bytes per cell).
+        self._binary: tuple[NDArray[np.int32], NDArray[np.float64], NDArray[np.float64],
+                            NDArray[np.int32]] | None = None  # fmt: skip
+        self._radix: tuple[NDArray[np.uint64], NDArray[np.int32], NDArray[np.int32],
+                           NDArray[np.int32], NDArray[np.int8]] | None = None  # fmt: skip
+
+    def _open_lists(self, radix: bool) -> _OpenLists:
+        """``(heap_node, heap_f, heap_h, pos, key, head, next, prev, bucket)``; the unused
+        open list's arrays are empty."""
+        n = self.width * self.height
+        if radix:
+            if self._radix is None:
+                self._radix = (
+                    np.empty(n, dtype=np.uint64),
+                    np.empty(NUM_BUCKETS, dtype=np.int32),
+                    np.empty(n, dtype=np.int32),
+                    np.empty(n, dtype=np.int32),
+                    np.empty(n, dtype=np.int8),
+                )
+            return (*_EMPTY_BINARY, *self._radix)
+        if self._binary is None:
+            self._binary = (
+                np.empty(n, dtype=np.int32),
+                np.empty(n, dtype=np.float64),
+                np.empty(n, dtype=np.float64),
+                np.empty(n, dtype=np.int32),
+            )
+        return (*self._binary, *_EMPTY_RADIX)
+
+    def moves(self, connectivity: int, corner_cutting: bool) -> NDArray[np.uint8]:
+        """The :func:`move_mask` of this grid for these options (computed once, 1 B/cell)."""
+        key = (connectivity, corner_cutting)
+        if key not in self._moves:
+            self._moves[key] = move_mask(
+                self._free2d, connectivity=connectivity, corner_cutting=corner_cutting
+            )
+        return self._moves[key]
 
     def search(
         self,
@@ -471,12 +758,19 @@ class GridSearch:
         cancel: Callable[[], bool] | None = None,
         record_expansions: bool = False,
         use_jps: bool = True,
+        open_list: OpenList = "auto",
     ) -> tuple[NDArray[np.int64] | None, float, int, NDArray[np.int32] | None]:
         """Search from flat cell ``start`` to flat cell ``goal``.
 
         With ``use_jps`` (default) and a uniform-cost grid searched 8-connected without
         corner cutting, Jump Point Search runs instead of plain A*: the same optimal costs,
         far fewer expansions (``expansions`` then counts jump points).
+
+        ``open_list`` ``"auto"`` picks the radix heap (:mod:`planner.radix_heap`) whenever the
+        popped f values cannot decrease (weight <= 1 with a consistent heuristic: octile or
+        euclidean, manhattan only 4-connected) and the binary heap otherwise; ``"radix"``
+        insists on it (ValueError when it does not apply), ``"binary"`` forces the binary
+        heap. Both return optimal costs; ties between equal f may break differently.
 
         Returns:
             ``(cells, cost, expansions, order)``: flat cell indices of the path (None if the
@@ -486,32 +780,26 @@ class GridSearch:
         Raises:
             PlannerTimedOut: the expansion or time limit was hit.
             PlannerCancelled: ``cancel()`` returned True.
+            ValueError: ``open_list="radix"`` with a weight > 1 or an inconsistent heuristic.
         """
         kind = _HEURISTICS[heuristic]
+        monotone = weight <= 1.0 and (heuristic != "manhattan" or connectivity == 4)
+        if open_list == "radix" and not monotone:
+            raise ValueError(
+                "the radix heap needs f values that never decrease: weight <= 1 and a "
+                f"consistent heuristic (got weight={weight}, {heuristic}, "
+                f"{connectivity}-connected)"
+            )
+        if open_list not in ("auto", "radix", "binary"):
+            raise ValueError(f"open_list must be 'auto', 'radix' or 'binary', got {open_list!r}")
+        radix = monotone and open_list != "binary"
+        lists = self._open_lists(radix)
+        moves = self.moves(connectivity, allow_corner_cutting)
         order = (
             np.empty(self.width * self.height, dtype=np.int32)
             if record_expansions
             else self._no_order
         )
-        _search_init(
-            start,
-            goal,
-            self.width,
-            kind,
-            weight,
-            self._state,
-            self._g,
-            self._parent,
-            self._heap_node,
-            self._heap_f,
-            self._heap_h,
-            self._pos,
-            self._scalars,
-        )
-        chunked = cancel is not None or timeout > 0
-        limit = max_expansions if max_expansions > 0 else 2**62
-        chunk = 65536 if chunked else limit
-        t0 = time.perf_counter()
         jps = (
             use_jps
             and self.uniform_factor is not None
@@ -519,52 +807,55 @@ class GridSearch:
             and connectivity == 8
             and not allow_corner_cutting
         )
+        table, arrive = _NO_TABLE, _NO_ARRIVE
+        if jps:
+            if self._jump_table is None:
+                self._jump_table = jump_tables(self.factor, self.width, self.height)
+                self._arrive = np.empty(self.width * self.height, dtype=np.uint8)
+            table = self._jump_table
+            arrive = self._arrive if self._arrive is not None else _NO_ARRIVE
+        unit = float(self.uniform_factor) if self.uniform_factor is not None else 0.0
+        hweight = weight * unit if unit > 0.0 else weight
+        _search_init(
+            start,
+            goal,
+            self.width,
+            kind,
+            hweight,
+            radix,
+            self._state,
+            self._g,
+            self._parent,
+            arrive,
+            *lists,
+            self._scalars,
+        )
+        chunked = cancel is not None or timeout > 0
+        limit = max_expansions if max_expansions > 0 else 2**62
+        chunk = 65536 if chunked else limit
+        t0 = time.perf_counter()
         while True:
             budget = min(chunk, limit - int(self._scalars[_EXPANSIONS]))
-            if jps:
-                if self._jump_table is None:
-                    self._jump_table = jump_tables(self.factor, self.width, self.height)
-                status = jps_run(
-                    self.factor,
-                    self._jump_table,
-                    self.width,
-                    self.height,
-                    goal,
-                    float(self.uniform_factor or 1.0),
-                    kind,
-                    weight,
-                    budget,
-                    self._state,
-                    self._g,
-                    self._parent,
-                    self._heap_node,
-                    self._heap_f,
-                    self._heap_h,
-                    self._pos,
-                    self._scalars,
-                    order,
-                )
-            else:
-                status = _search_run(
-                    self.factor,
-                    self.width,
-                    self.height,
-                    goal,
-                    connectivity == 8,
-                    allow_corner_cutting,
-                    kind,
-                    weight,
-                    budget,
-                    self._state,
-                    self._g,
-                    self._parent,
-                    self._heap_node,
-                    self._heap_f,
-                    self._heap_h,
-                    self._pos,
-                    self._scalars,
-                    order,
-                )
+            status = _search_run(
+                self.factor,
+                moves,
+                table,
+                self.width,
+                goal,
+                jps,
+                unit,
+                kind,
+                weight,
+                budget,
+                radix,
+                self._state,
+                self._g,
+                self._parent,
+                arrive,
+                *lists,
+                self._scalars,
+                order,
+            )
             expansions = int(self._scalars[_EXPANSIONS])
             if status != BUDGET:
                 break

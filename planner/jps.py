@@ -24,10 +24,6 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.astar_heap import heap_pop, heap_push_or_decrease
-
-_OCT = 1.4142135623730951 - 1.0
-
 
 @nb.njit(cache=True, inline="always")
 def _free(factor: NDArray[np.float64], w: int, h: int, x: int, y: int) -> bool:
@@ -48,12 +44,12 @@ def _is_jump_straight(
     )
 
 
-_DIRS = ((1, 0), (-1, 0), (0, 1), (0, -1))
+_DIRS = ((1, 0), (0, 1), (-1, 0), (0, -1))
 
 
 @nb.njit(cache=True)
 def straight_jump_table(factor: NDArray[np.float64], w: int, h: int) -> NDArray[np.int32]:
-    """Precomputed straight jumps (the JPS+ idea), (4, H*W) int32 for E, W, N, S.
+    """Precomputed straight jumps (the JPS+ idea), (4, H*W) int32 for E, N, W, S.
 
     For a free cell and a direction, ``v > 0`` means the next jump point along that direction
     is ``v`` cells away; ``v <= 0`` means there is none before a wall and the last free cell
@@ -102,21 +98,14 @@ _DIAG = ((1, 1), (-1, 1), (-1, -1), (1, -1))
 @nb.njit(cache=True, inline="always")
 def _straight_dir(dx: int, dy: int) -> int:
     if dx != 0:
-        return 0 if dx > 0 else 1
-    return 2 if dy > 0 else 3
-
-
-@nb.njit(cache=True, inline="always")
-def _diag_dir(dx: int, dy: int) -> int:
-    if dy > 0:
-        return 0 if dx > 0 else 1
-    return 2 if dx < 0 else 3
+        return 0 if dx > 0 else 2
+    return 1 if dy > 0 else 3
 
 
 @nb.njit(cache=True)
 def jump_tables(factor: NDArray[np.float64], w: int, h: int) -> NDArray[np.int32]:
     """All jump distances, (H*W, 8) int32, cell-major so that one expansion reads one cache
-    line: columns 0-3 straight (E, W, N, S), 4-7 diagonal (NE, NW, SW, SE), same sign
+    line: columns 0-3 straight (E, N, W, S), 4-7 diagonal (NE, NW, SW, SE), same sign
     convention as :func:`straight_jump_table`.
 
     A diagonal step is valid when the target and both orthogonal neighbours are free; a
@@ -152,220 +141,73 @@ def jump_tables(factor: NDArray[np.float64], w: int, h: int) -> NDArray[np.int32
     return table
 
 
+#: Moves, in the kernel's order E, N, W, S, NE, NW, SW, SE (the columns of the jump table).
+MOVE_DX = np.array([1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
+MOVE_DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
+
+#: Successor moves JPS keeps for a node entered by move k (index 8: the start, all moves),
+#: as bit masks over the moves above; ANDed with the cell's allowed moves. Entered straight
+#: along x: ahead, the two diagonals ahead and the two sides (without corner cutting a side
+#: cell cannot be reached diagonally from behind); diagonally: the diagonal and its two
+#: components.
+JPS_PRUNE = np.array(
+    [
+        0b10011011,  # E: E, N, S, NE, SE
+        0b00110111,  # N: N, E, W, NE, NW
+        0b01101110,  # W: W, N, S, NW, SW
+        0b11001101,  # S: S, E, W, SW, SE
+        0b00010011,  # NE: N, E, NE
+        0b00100110,  # NW: N, W, NW
+        0b01001100,  # SW: S, W, SW
+        0b10001001,  # SE: S, E, SE
+        0b11111111,  # start
+    ],
+    dtype=np.uint8,
+)
+
+
 @nb.njit(cache=True)
-def _jump(table: NDArray[np.int32], w: int, cur: int, dx: int, dy: int, goal: int) -> int:
-    """O(1) jump from ``cur`` along (dx, dy): the next jump point (or the goal) or -1."""
-    cx = cur % w
-    cy = cur // w
-    gx = goal % w
-    gy = goal // w
-    if dx == 0 or dy == 0:
-        v = table[cur, _straight_dir(dx, dy)]
-        reach = v if v > 0 else -v
+def jump(
+    table: NDArray[np.int32], w: int, cur: int, cx: int, cy: int, k: int, gx: int, gy: int
+) -> int:
+    """O(1) jump from ``cur`` = ``(cx, cy)`` by move ``k``: the next jump point, the goal
+    ``(gx, gy)`` if the jump passes it, or -1 (a wall first)."""
+    v = table[cur, k]
+    reach = v if v > 0 else -v
+    dx = MOVE_DX[k]
+    dy = MOVE_DY[k]
+    goal = gy * w + gx
+    if k < 4:
         if dx != 0:
             if gy == cy and 0 < (gx - cx) * dx <= reach:
                 return goal
         elif gx == cx and 0 < (gy - cy) * dy <= reach:
             return goal
         return cur + v * (dx + dy * w) if v > 0 else -1
-    dd = table[cur, 4 + _diag_dir(dx, dy)]
-    reach = dd if dd > 0 else -dd
     ax = (gx - cx) * dx
     ay = (gy - cy) * dy
     if ax > 0 and ay > 0:
         m = ax if ax < ay else ay
-        if m <= reach and (dd <= 0 or m < dd):
+        if m <= reach and (v <= 0 or m < v):
             tx = cx + m * dx
             ty = cy + m * dy
             t = ty * w + tx
             if t == goal:
                 return goal
             if ty == gy:
-                v = table[t, _straight_dir(dx, 0)]
-                if (gx - tx) * dx <= (v if v > 0 else -v):
+                s = table[t, _straight_dir(dx, 0)]
+                if (gx - tx) * dx <= (s if s > 0 else -s):
                     return t
             else:
-                v = table[t, _straight_dir(0, dy)]
-                if (gy - ty) * dy <= (v if v > 0 else -v):
+                s = table[t, _straight_dir(0, dy)]
+                if (gy - ty) * dy <= (s if s > 0 else -s):
                     return t
-    return cur + dd * (dx + dy * w) if dd > 0 else -1
+    return cur + v * (dx + dy * w) if v > 0 else -1
 
 
 @nb.njit(cache=True, inline="always")
 def _sign(v: int) -> int:
     return (v > 0) - (v < 0)
-
-
-@nb.njit(cache=True)
-def jps_run(
-    factor: NDArray[np.float64],
-    table: NDArray[np.int32],
-    width: int,
-    height: int,
-    goal: int,
-    unit: float,
-    kind: int,
-    weight: float,
-    budget: int,
-    state: NDArray[np.uint8],
-    g: NDArray[np.float64],
-    parent: NDArray[np.int32],
-    heap_node: NDArray[np.int32],
-    heap_f: NDArray[np.float64],
-    heap_h: NDArray[np.float64],
-    pos: NDArray[np.int32],
-    scalars: NDArray[np.int64],
-    order: NDArray[np.int32],
-) -> int:
-    """Run JPS from the state set up by ``astar._search_init``; same contract as A*'s run.
-
-    ``unit`` is the common traversal factor of every free cell. Returns 0 found, 1 exhausted,
-    2 budget used up. ``parent`` links jump points (fill the cells in between afterwards).
-    """
-    record = order.shape[0] > 0
-    gx = goal % width
-    gy = goal // width
-    size = scalars[0]
-    done = 0
-    status = 1
-    cand_x = np.empty(8, dtype=np.int64)
-    cand_y = np.empty(8, dtype=np.int64)
-    while size > 0:
-        if done >= budget:
-            status = 2
-            break
-        cur, size = heap_pop(size, heap_node, heap_f, heap_h, pos)
-        state[cur] = 2
-        done += 1
-        if record:
-            order[scalars[2]] = cur
-            scalars[2] += 1
-        if cur == goal:
-            status = 0
-            break
-        cx = cur % width
-        cy = cur // width
-        p = parent[cur]
-        nc = 0
-        if p < 0:
-            for dy in (-1, 0, 1):
-                for dx in (-1, 0, 1):
-                    if dx == 0 and dy == 0:
-                        continue
-                    if not _free(factor, width, height, cx + dx, cy + dy):
-                        continue
-                    if (
-                        dx != 0
-                        and dy != 0
-                        and not (
-                            _free(factor, width, height, cx + dx, cy)
-                            and _free(factor, width, height, cx, cy + dy)
-                        )
-                    ):
-                        continue
-                    cand_x[nc] = cx + dx
-                    cand_y[nc] = cy + dy
-                    nc += 1
-        else:
-            dx = _sign(cx - p % width)
-            dy = _sign(cy - p // width)
-            if dx != 0 and dy != 0:
-                fy = _free(factor, width, height, cx, cy + dy)
-                fx = _free(factor, width, height, cx + dx, cy)
-                if fy:
-                    cand_x[nc] = cx
-                    cand_y[nc] = cy + dy
-                    nc += 1
-                if fx:
-                    cand_x[nc] = cx + dx
-                    cand_y[nc] = cy
-                    nc += 1
-                if fx and fy and _free(factor, width, height, cx + dx, cy + dy):
-                    cand_x[nc] = cx + dx
-                    cand_y[nc] = cy + dy
-                    nc += 1
-            elif dx != 0:
-                fn = _free(factor, width, height, cx + dx, cy)
-                fu = _free(factor, width, height, cx, cy + 1)
-                fd = _free(factor, width, height, cx, cy - 1)
-                if fn:
-                    cand_x[nc] = cx + dx
-                    cand_y[nc] = cy
-                    nc += 1
-                    if fu and _free(factor, width, height, cx + dx, cy + 1):
-                        cand_x[nc] = cx + dx
-                        cand_y[nc] = cy + 1
-                        nc += 1
-                    if fd and _free(factor, width, height, cx + dx, cy - 1):
-                        cand_x[nc] = cx + dx
-                        cand_y[nc] = cy - 1
-                        nc += 1
-                if fu:
-                    cand_x[nc] = cx
-                    cand_y[nc] = cy + 1
-                    nc += 1
-                if fd:
-                    cand_x[nc] = cx
-                    cand_y[nc] = cy - 1
-                    nc += 1
-            else:
-                fn = _free(factor, width, height, cx, cy + dy)
-                fr = _free(factor, width, height, cx + 1, cy)
-                fl = _free(factor, width, height, cx - 1, cy)
-                if fn:
-                    cand_x[nc] = cx
-                    cand_y[nc] = cy + dy
-                    nc += 1
-                    if fr and _free(factor, width, height, cx + 1, cy + dy):
-                        cand_x[nc] = cx + 1
-                        cand_y[nc] = cy + dy
-                        nc += 1
-                    if fl and _free(factor, width, height, cx - 1, cy + dy):
-                        cand_x[nc] = cx - 1
-                        cand_y[nc] = cy + dy
-                        nc += 1
-                if fr:
-                    cand_x[nc] = cx + 1
-                    cand_y[nc] = cy
-                    nc += 1
-                if fl:
-                    cand_x[nc] = cx - 1
-                    cand_y[nc] = cy
-                    nc += 1
-        gc = g[cur]
-        for i in range(nc):
-            jp = _jump(table, width, cur, cand_x[i] - cx, cand_y[i] - cy, goal)
-            if jp < 0:
-                continue
-            if state[jp] == 2:
-                continue
-            jx = jp % width
-            jy = jp // width
-            ax = abs(jx - cx)
-            ay = abs(jy - cy)
-            step = (_OCT * min(ax, ay) + max(ax, ay)) * unit
-            size = heap_push_or_decrease(
-                jp,
-                jx,
-                jy,
-                gc + step,
-                cur,
-                gx,
-                gy,
-                kind,
-                weight * unit,
-                state,
-                g,
-                parent,
-                heap_node,
-                heap_f,
-                heap_h,
-                pos,
-                size,
-            )
-    scalars[0] = size
-    scalars[1] += done
-    return status
 
 
 @nb.njit(cache=True)

@@ -22,6 +22,7 @@ from planner.astar import (
     PlannerOptions,
     _line_max_cost,
     create_plan,
+    move_mask,
     traversal_factor,
 )
 from planner.bench import length_matches, printed_precisions
@@ -381,6 +382,68 @@ def test_grid_search_rejects_bad_factor_shape() -> None:
         GridSearch(np.ones(5), width=2, height=3)
 
 
+def test_grid_search_rejects_factors_below_one() -> None:
+    # the heuristics assume every step costs at least its length
+    with pytest.raises(ValueError, match=">= 1"):
+        GridSearch(np.array([1.0, 0.5, -1.0, 1.0]), width=2, height=2)
+
+
+def test_open_list_choice() -> None:
+    g = GridSearch(np.ones(100), width=10, height=10)
+    for kwargs in (
+        {"weight": 1.5},
+        {"heuristic": "manhattan", "connectivity": 8},
+    ):
+        with pytest.raises(ValueError, match="radix heap"):
+            g.search(0, 99, open_list="radix", **kwargs)  # type: ignore[arg-type]
+        # auto falls back to the binary heap
+        cells, _, _, _ = g.search(0, 99, **kwargs)  # type: ignore[arg-type]
+        assert cells is not None
+    with pytest.raises(ValueError, match="open_list"):
+        g.search(0, 99, open_list="fibonacci")  # type: ignore[arg-type]
+    _, c4, _, _ = g.search(0, 99, open_list="radix", heuristic="manhattan", connectivity=4)
+    assert c4 == 18.0
+
+
+def test_radix_ties_expand_along_the_path() -> None:
+    # On an open grid every cell between start and goal inside the octile "parallelogram" has
+    # the optimal f; popping equal f last in, first out follows one optimal path instead.
+    w = h = 80
+    g = GridSearch(np.ones(w * h), width=w, height=h)
+    cells, c, n, _ = g.search(0, (h - 1) * w + w // 2, use_jps=False, open_list="radix")
+    assert cells is not None and c == pytest.approx(40 * SQRT2 + 39)
+    assert n <= 2 * len(cells)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    h=st.integers(1, 12),
+    w=st.integers(1, 12),
+    seed=st.integers(0, 2**32 - 1),
+    connectivity=st.sampled_from([4, 8]),
+    corner_cutting=st.booleans(),
+)
+def test_move_mask_matches_definition(
+    h: int, w: int, seed: int, connectivity: int, corner_cutting: bool
+) -> None:
+    free = np.random.default_rng(seed).random((h, w)) < 0.7
+    mask = move_mask(free, connectivity=connectivity, corner_cutting=corner_cutting)
+    moves = [(1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)]
+
+    def ok(x: int, y: int) -> bool:
+        return 0 <= x < w and 0 <= y < h and bool(free[y, x])
+
+    for y in range(h):
+        for x in range(w):
+            want = 0
+            for k, (dx, dy) in enumerate(moves[:connectivity]):
+                allowed = ok(x, y) and ok(x + dx, y + dy)
+                if k >= 4 and not corner_cutting:
+                    allowed = allowed and ok(x + dx, y) and ok(x, y + dy)
+                want |= int(allowed) << k
+            assert mask[y * w + x] == want, (x, y)
+
+
 def test_uniform_factor_detection() -> None:
     assert searcher(parse(["..#", "..."])).uniform_factor == 1.0
     assert searcher(parse(["..5", "..."]), m=2.0).uniform_factor is None
@@ -436,6 +499,7 @@ def pick_free(cost: NDArray[np.uint8], seed: int, allow_unknown: bool) -> tuple[
     corner_cutting=st.booleans(),
     allow_unknown=st.booleans(),
     use_jps=st.booleans(),
+    open_list=st.sampled_from(["auto", "binary"]),
     data=st.data(),
 )
 def test_astar_equals_dijkstra(
@@ -446,6 +510,7 @@ def test_astar_equals_dijkstra(
     corner_cutting: bool,
     allow_unknown: bool,
     use_jps: bool,
+    open_list: str,
     data: st.DataObject,
 ) -> None:
     start = pick_free(cost, seeds[0], allow_unknown)
@@ -475,6 +540,7 @@ def test_astar_equals_dijkstra(
         heuristic=heuristic,
         weight=1.0,
         use_jps=use_jps,
+        open_list=open_list,  # type: ignore[arg-type]
     )
     assert n >= 1
     if math.isinf(want):
@@ -555,6 +621,8 @@ def test_jps_equals_astar_on_uniform_grids(
     assert search.uniform_factor == unit
     jc, jcost, jn, jorder = search.search(start, goal, weight=1.0, record_expansions=True)
     ac, acost, an, _ = search.search(start, goal, weight=1.0, use_jps=False)
+    _, bcost, _, _ = search.search(start, goal, weight=1.0, open_list="binary")
+    assert bcost == pytest.approx(acost, rel=1e-9, abs=1e-12)
     assert (jc is None) == (ac is None)
     assert jorder is not None and len(jorder) == jn and jorder[0] == start
     if ac is None:
@@ -605,17 +673,25 @@ def test_movingai_optimal_lengths(name: str) -> None:
     search = GridSearch(np.where(free.ravel(), 1.0, -1.0), width=w, height=h)
     assert search.uniform_factor == 1.0
     for use_jps in (True, False):
-        bad = []
-        for k, (q, prec) in enumerate(zip(queries, precisions, strict=True)):
-            (sx, sy), (gx, gy) = q.to_grid(h)
-            cells, c, _, _ = search.search(
-                sy * w + sx, gy * w + gx, weight=1.0, heuristic="octile", use_jps=use_jps
+        for open_list in ("radix", "binary"):
+            bad = []
+            for k, (q, prec) in enumerate(zip(queries, precisions, strict=True)):
+                (sx, sy), (gx, gy) = q.to_grid(h)
+                cells, c, _, _ = search.search(
+                    sy * w + sx,
+                    gy * w + gx,
+                    weight=1.0,
+                    heuristic="octile",
+                    use_jps=use_jps,
+                    open_list=open_list,  # type: ignore[arg-type]
+                )
+                if cells is None or not length_matches(c, q.optimal_length, prec):
+                    bad.append((k, q.start, q.goal, q.optimal_length, c))
+                elif k % 25 == 0:
+                    assert_valid_path(cells, ~free, (sx, sy), (gx, gy))
+            assert not bad, (
+                f"{name} use_jps={use_jps} {open_list}: {len(bad)} mismatches, first {bad[:3]}"
             )
-            if cells is None or not length_matches(c, q.optimal_length, prec):
-                bad.append((k, q.start, q.goal, q.optimal_length, c))
-            elif k % 25 == 0:
-                assert_valid_path(cells, ~free, (sx, sy), (gx, gy))
-        assert not bad, f"{name} use_jps={use_jps}: {len(bad)} mismatches, first {bad[:3]}"
 
 
 def test_movingai_tolerance_rule() -> None:
@@ -849,6 +925,14 @@ def test_cancel_and_timeout(big_wall: Costmap) -> None:
     calls.clear()
     plan = planner.create_plan(start, goal, cancel=lambda: bool(calls.append(1)))
     assert plan.expansions > 65536 and len(calls) >= 1
+    # resuming chunk after chunk gives exactly the one-run search (both open lists)
+    whole = planner.create_plan(start, goal)
+    assert whole.cost == plan.cost and whole.expansions == plan.expansions
+    np.testing.assert_array_equal(whole.cells, plan.cells)
+    weighted = planner.with_options(PlannerOptions(weight=1.2, cost_travel_multiplier=2.0))
+    a = weighted.create_plan(start, goal)
+    b = weighted.create_plan(start, goal, cancel=lambda: False)
+    assert a.cost == b.cost and a.expansions == b.expansions
     assert plan.length > 2 * math.dist((5.0, 1.0), (15.0, 29.5)) - 1.0
 
 
