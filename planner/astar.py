@@ -54,9 +54,10 @@ OpenList = Literal["auto", "radix", "binary"]
 
 SQRT2 = math.sqrt(2.0)
 
-#: Jump Point Search keeps 8 int32 jump tables per cell (32 B/cell); above this size the
-#: plain A* kernel runs instead.
+#: Jump Point Search keeps 8 int16 jump distances per cell (16 B/cell); above this size, or
+#: on a map wider or taller than ``JPS_MAX_SIDE`` cells, the plain A* kernel runs instead.
 JPS_MAX_CELLS = 4_000_000
+JPS_MAX_SIDE = 32767
 
 #: Step length of each move (kernel order E, N, W, S, NE, NW, SW, SE).
 _MOVE_STEP = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
@@ -72,12 +73,10 @@ _EMPTY_RADIX = (
     np.empty(0, dtype=np.int32),
     np.empty(0, dtype=np.int32),
     np.empty(0, dtype=np.int32),
-    np.empty(0, dtype=np.int8),
 )
-_NO_TABLE = np.zeros((0, 8), dtype=np.int32)
-_NO_ARRIVE = np.zeros(0, dtype=np.uint8)
+_NO_TABLE = np.zeros((0, 8), dtype=np.int16)
 
-#: ``(heap_node, heap_f, heap_h, pos, key, rhead, rnext, rprev, rbucket)`` of both open lists.
+#: ``(heap_node, heap_f, heap_h, pos, key, rhead, rnext, rprev)`` of both open lists.
 _OpenLists = tuple[
     NDArray[np.int32],
     NDArray[np.float64],
@@ -87,13 +86,18 @@ _OpenLists = tuple[
     NDArray[np.int32],
     NDArray[np.int32],
     NDArray[np.int32],
-    NDArray[np.int8],
 ]
 
 # Kernel status codes.
 FOUND = 0
 EXHAUSTED = 1
 BUDGET = 2
+
+# Node states (low 2 bits of ``state``; bits 2-5 keep the move that reached the node, which
+# JPS prunes by).
+_NEW = 0
+_OPEN = 1
+_CLOSED = 2
 
 # Indices into the kernel's small state vector.
 _HEAP_SIZE = 0
@@ -164,7 +168,6 @@ def _search_init(
     state: NDArray[np.uint8],
     g: NDArray[np.float64],
     parent: NDArray[np.int32],
-    arrive: NDArray[np.uint8],
     heap_node: NDArray[np.int32],
     heap_f: NDArray[np.float64],
     heap_h: NDArray[np.float64],
@@ -173,14 +176,11 @@ def _search_init(
     rhead: NDArray[np.int32],
     rnext: NDArray[np.int32],
     rprev: NDArray[np.int32],
-    rbucket: NDArray[np.int8],
     scalars: NDArray[np.int64],
 ) -> None:
     state[:] = 0
     g[start] = 0.0
     parent[start] = -1
-    if arrive.shape[0] > 0:
-        arrive[start] = 8  # JPS: the start keeps every move
     h = heuristic(start % width, start // width, goal % width, goal // width, kind, weight)
     if radix:
         rhead[:] = -1
@@ -189,14 +189,13 @@ def _search_init(
         rhead[0] = start
         rnext[start] = -1
         rprev[start] = -1
-        rbucket[start] = 0
         scalars[_LAST_KEY] = np.int64(key)
     else:
         heap_node[0] = start
         heap_f[0] = h
         heap_h[0] = h
         pos[start] = 0
-    state[start] = 1
+    state[start] = _OPEN | (8 << 2)  # arrival move 8: JPS keeps every move of the start
     scalars[_HEAP_SIZE] = 1
     scalars[_EXPANSIONS] = 0
     scalars[_ORDER_LEN] = 0
@@ -206,7 +205,7 @@ def _search_init(
 def _search_run(
     factor: NDArray[np.float64],
     moves: NDArray[np.uint8],
-    table: NDArray[np.int32],
+    table: NDArray[np.int16],
     width: int,
     goal: int,
     jps: bool,
@@ -218,7 +217,6 @@ def _search_run(
     state: NDArray[np.uint8],
     g: NDArray[np.float64],
     parent: NDArray[np.int32],
-    arrive: NDArray[np.uint8],
     heap_node: NDArray[np.int32],
     heap_f: NDArray[np.float64],
     heap_h: NDArray[np.float64],
@@ -227,7 +225,6 @@ def _search_run(
     rhead: NDArray[np.int32],
     rnext: NDArray[np.int32],
     rprev: NDArray[np.int32],
-    rbucket: NDArray[np.int8],
     scalars: NDArray[np.int64],
     order: NDArray[np.int32],
 ) -> int:
@@ -236,7 +233,7 @@ def _search_run(
     ``moves`` from :func:`move_mask`; ``unit`` > 0 is the common factor of every free cell
     (then ``factor`` is not read), 0 reads ``factor``; ``jps`` (needs ``unit`` > 0, 8-connected
     moves without corner cutting and ``table`` from :func:`planner.jps.jump_tables`) expands
-    jump points only, and ``arrive`` keeps the move each node was reached by. ``radix`` picks
+    jump points only. ``radix`` picks
     the open list (see :mod:`planner.open_list`). Returns FOUND, EXHAUSTED or BUDGET.
     """
     record = order.shape[0] > 0
@@ -275,7 +272,6 @@ def _search_run(
                     first = rhead[nbk]
                     rnext[n] = first
                     rprev[n] = -1
-                    rbucket[n] = nbk
                     if first != -1:
                         rprev[first] = n
                     rhead[nbk] = n
@@ -314,7 +310,7 @@ def _search_run(
                 heap_f[i] = fn
                 heap_h[i] = hn
                 pos[node] = i
-        state[cur] = 2
+        state[cur] = (state[cur] & 0xFC) | _CLOSED
         done += 1
         if record:
             order[scalars[_ORDER_LEN]] = cur
@@ -328,7 +324,7 @@ def _search_run(
         gc = g[cur]
         m = moves[cur]
         if jps:
-            m &= JPS_PRUNE[arrive[cur]]
+            m &= JPS_PRUNE[state[cur] >> 2]
         for k in range(8):
             if not (m >> k) & 1:
                 continue
@@ -372,26 +368,24 @@ def _search_run(
                 nx = cx + MOVE_DX[k]
                 ny = cy + MOVE_DY[k]
                 step = _MOVE_STEP[k] * (unit if unit > 0.0 else factor[nb_])
-            s = state[nb_]
-            if s == 2:
+            s = state[nb_] & 3
+            if s == _CLOSED:
                 continue
             ng = gc + step
-            if s == 1 and not ng < g[nb_]:
+            if s == _OPEN and not ng < g[nb_]:
                 continue
             g[nb_] = ng
             parent[nb_] = cur
-            if jps:
-                arrive[nb_] = k
+            state[nb_] = _OPEN | (k << 2)
             # ---- open it, or lower its key
             if radix:
-                if s == 0:
-                    state[nb_] = 1
+                if s == _NEW:
                     size += 1
                 else:
                     before = rprev[nb_]
                     after = rnext[nb_]
                     if before == -1:
-                        rhead[rbucket[nb_]] = after
+                        rhead[radix_bucket(rkey[nb_], last)] = after
                     else:
                         rnext[before] = after
                     if after != -1:
@@ -404,13 +398,11 @@ def _search_run(
                 first = rhead[nbk]
                 rnext[nb_] = first
                 rprev[nb_] = -1
-                rbucket[nb_] = nbk
                 if first != -1:
                     rprev[first] = nb_
                 rhead[nbk] = nb_
             else:
-                if s == 0:
-                    state[nb_] = 1
+                if s == _NEW:
                     h = heuristic(nx, ny, gx, gy, kind, hweight)
                     i = size
                     size += 1
@@ -698,19 +690,18 @@ class GridSearch:
         self.uniform_factor: float | None = (
             float(free[0]) if free.size and bool(np.all(free == free[0])) else None
         )
-        self._jump_table: NDArray[np.int32] | None = None
-        self._arrive: NDArray[np.uint8] | None = None
+        self._jump_table: NDArray[np.int16] | None = None
         self._moves: dict[tuple[int, bool], NDArray[np.uint8]] = {}
         self._state = np.zeros(n, dtype=np.uint8)
         self._g = np.empty(n, dtype=np.float64)
         self._parent = np.empty(n, dtype=np.int32)
         self._scalars = np.zeros(4, dtype=np.int64)
         self._no_order = np.empty(0, dtype=np.int32)
-        # The two open lists, allocated on first use (24 and 17 bytes per cell).
+        # The two open lists, allocated on first use (24 and 16 bytes per cell).
         self._binary: tuple[NDArray[np.int32], NDArray[np.float64], NDArray[np.float64],
                             NDArray[np.int32]] | None = None  # fmt: skip
         self._radix: tuple[NDArray[np.uint64], NDArray[np.int32], NDArray[np.int32],
-                           NDArray[np.int32], NDArray[np.int8]] | None = None  # fmt: skip
+                           NDArray[np.int32]] | None = None  # fmt: skip
 
     def _open_lists(self, radix: bool) -> _OpenLists:
         """``(heap_node, heap_f, heap_h, pos, key, head, next, prev, bucket)``; the unused
@@ -723,7 +714,6 @@ class GridSearch:
                     np.empty(NUM_BUCKETS, dtype=np.int32),
                     np.empty(n, dtype=np.int32),
                     np.empty(n, dtype=np.int32),
-                    np.empty(n, dtype=np.int8),
                 )
             return (*_EMPTY_BINARY, *self._radix)
         if self._binary is None:
@@ -804,16 +794,18 @@ class GridSearch:
             use_jps
             and self.uniform_factor is not None
             and self.width * self.height <= JPS_MAX_CELLS
+            and max(self.width, self.height) <= JPS_MAX_SIDE
             and connectivity == 8
             and not allow_corner_cutting
         )
-        table, arrive = _NO_TABLE, _NO_ARRIVE
+        table = _NO_TABLE
         if jps:
             if self._jump_table is None:
-                self._jump_table = jump_tables(self.factor, self.width, self.height)
-                self._arrive = np.empty(self.width * self.height, dtype=np.uint8)
+                # int16 jump distances (JPS_MAX_SIDE): half the cache footprint of int32
+                self._jump_table = jump_tables(self.factor, self.width, self.height).astype(
+                    np.int16
+                )
             table = self._jump_table
-            arrive = self._arrive if self._arrive is not None else _NO_ARRIVE
         unit = float(self.uniform_factor) if self.uniform_factor is not None else 0.0
         hweight = weight * unit if unit > 0.0 else weight
         _search_init(
@@ -826,7 +818,6 @@ class GridSearch:
             self._state,
             self._g,
             self._parent,
-            arrive,
             *lists,
             self._scalars,
         )
@@ -851,7 +842,6 @@ class GridSearch:
                 self._state,
                 self._g,
                 self._parent,
-                arrive,
                 *lists,
                 self._scalars,
                 order,

@@ -166,45 +166,6 @@ JPS_PRUNE = np.array(
 )
 
 
-@nb.njit(cache=True)
-def jump(
-    table: NDArray[np.int32], w: int, cur: int, cx: int, cy: int, k: int, gx: int, gy: int
-) -> int:
-    """O(1) jump from ``cur`` = ``(cx, cy)`` by move ``k``: the next jump point, the goal
-    ``(gx, gy)`` if the jump passes it, or -1 (a wall first)."""
-    v = table[cur, k]
-    reach = v if v > 0 else -v
-    dx = MOVE_DX[k]
-    dy = MOVE_DY[k]
-    goal = gy * w + gx
-    if k < 4:
-        if dx != 0:
-            if gy == cy and 0 < (gx - cx) * dx <= reach:
-                return goal
-        elif gx == cx and 0 < (gy - cy) * dy <= reach:
-            return goal
-        return cur + v * (dx + dy * w) if v > 0 else -1
-    ax = (gx - cx) * dx
-    ay = (gy - cy) * dy
-    if ax > 0 and ay > 0:
-        m = ax if ax < ay else ay
-        if m <= reach and (v <= 0 or m < v):
-            tx = cx + m * dx
-            ty = cy + m * dy
-            t = ty * w + tx
-            if t == goal:
-                return goal
-            if ty == gy:
-                s = table[t, _straight_dir(dx, 0)]
-                if (gx - tx) * dx <= (s if s > 0 else -s):
-                    return t
-            else:
-                s = table[t, _straight_dir(0, dy)]
-                if (gy - ty) * dy <= (s if s > 0 else -s):
-                    return t
-    return cur + v * (dx + dy * w) if v > 0 else -1
-
-
 @nb.njit(cache=True, inline="always")
 def _sign(v: int) -> int:
     return (v > 0) - (v < 0)
