@@ -61,7 +61,7 @@ import numpy as np
 import scipy.ndimage as ndi
 from numpy.typing import NDArray
 
-from planner.astar import GridSearch
+from planner.astar import GridSearch, OpenList
 from planner.costmap import INSCRIBED_INFLATED_OBSTACLE, inflate
 from planner.errors import MapLoadError
 from planner.grid import OccupancyGrid
@@ -359,9 +359,12 @@ def run_ours(
     queries: Sequence[AstarQuery],
     *,
     use_jps: bool = True,
+    open_list: OpenList = "auto",
     expansions: list[int] | None = None,
 ) -> list[PeerResult]:
     """Our :class:`GridSearch` (weight 1.0, octile, 8-connected, no corner cutting).
+
+    ``open_list`` as in :meth:`GridSearch.search` (``"auto"``: the radix heap here).
 
     ``expansions``, if given, receives the expansion count of every timed query (with JPS
     these are jump points, not cells).
@@ -379,6 +382,7 @@ def run_ours(
             heuristic="octile",
             weight=1.0,
             use_jps=use_jps,
+            open_list=open_list,
         )
         counts.append(n)
         return None if cells is None else cost
@@ -652,6 +656,7 @@ def run_bench(
     *,
     peers: Sequence[str] | None = None,
     peer_limit: int | None = 50,
+    open_list: OpenList = "auto",
 ) -> dict[str, Any]:
     """Run our planner and the peers on ``problem``'s queries.
 
@@ -660,6 +665,8 @@ def run_bench(
         peers: names from :data:`PEERS` (None: all). Ours (``hybrid-planner``) always runs.
         peer_limit: at most this many queries (evenly spaced) for the slow pure-Python peers
             (:data:`SLOW_PEERS`); None runs them on every query.
+        open_list: the open list of our planner (and of the no-JPS entry), as in
+            :meth:`planner.astar.GridSearch.search`.
 
     Returns:
         A JSON-ready dict::
@@ -690,7 +697,7 @@ def run_bench(
     n = len(queries)
 
     ours_exp: list[int] = []
-    ours = run_ours(free, queries, expansions=ours_exp)
+    ours = run_ours(free, queries, open_list=open_list, expansions=ours_exp)
     references = [
         q.optimal if q.optimal is not None else r[0] for q, r in zip(queries, ours, strict=True)
     ]
@@ -726,7 +733,7 @@ def run_bench(
         sub = [queries[i] for i in idx]
         counts: list[int] = []
         if name == OURS_NO_JPS:
-            res = run_ours(free, sub, use_jps=False, expansions=counts)
+            res = run_ours(free, sub, use_jps=False, open_list=open_list, expansions=counts)
         else:
             try:
                 res = _RUNNERS[name](free, sub)
@@ -738,7 +745,13 @@ def run_bench(
         if name == OURS_NO_JPS:
             entry.update(expansion_stats(counts, [s for _, s in res]))
         results[name] = entry
-    return {"queries": n, "map": problem.description, "results": results, "skipped": skipped}
+    return {
+        "queries": n,
+        "map": problem.description,
+        "open_list": open_list,
+        "results": results,
+        "skipped": skipped,
+    }
 
 
 def format_table(result: dict[str, Any]) -> str:
@@ -768,7 +781,10 @@ def format_table(result: dict[str, Any]) -> str:
         rest = [c.rjust(w) for c, w in zip(cells[1:], widths[1:], strict=True)]
         return "  ".join([first, *rest]).rstrip()
 
-    out = [f"A* benchmark: {result['map']}", line(header), line(["-" * w for w in widths])]
+    title = f"A* benchmark: {result['map']}"
+    if result.get("open_list", "auto") != "auto":
+        title += f"; our open list: {result['open_list']} heap"
+    out = [title, line(header), line(["-" * w for w in widths])]
     out.extend(line(row) for row in rows)
     ours = result["results"].get(OURS)
     if ours is not None and "mean_expansions" in ours:

@@ -226,7 +226,9 @@ def cmd_bench_astar(args: argparse.Namespace) -> int:
     peers = args.peers
     if peers is not None and len(peers) == 0:
         peers = ["heapq", "pyastar2d", "pathfinding", "networkx"]
-    result = run_bench(problem, peers=peers, peer_limit=args.peer_limit)
+    result = run_bench(
+        problem, peers=peers, peer_limit=args.peer_limit, open_list=args.open_list
+    )
     print(format_table(result))
     if args.json:
         _write_json(args.json, result)
@@ -312,6 +314,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--random", type=int, default=100, help="random start/goal pairs on a ROS map (default 100)"
     )
     ba.add_argument("--seed", type=int, default=0)
+    ba.add_argument(
+        "--open-list",
+        choices=["auto", "radix", "binary"],
+        default="auto",
+        help="our planner's open list (default auto: the radix heap for these searches)",
+    )
     ba.add_argument("--json", metavar="OUT")
     ba.set_defaults(func=cmd_bench_astar)
     bs = bsub.add_parser("sim", help="simulation steps per second and real-time factor")

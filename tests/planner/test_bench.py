@@ -181,7 +181,7 @@ def test_run_bench_movingai(tmp_path: Path) -> None:
     result = run_bench(prob, peers=["heapq", OURS_NO_JPS, *OPTIONAL])
     assert result["queries"] == len(TINY_QUERIES)
     assert result["map"] == prob.description
-    assert set(result) == {"queries", "map", "results", "skipped"}
+    assert set(result) == {"queries", "map", "open_list", "results", "skipped"}
     res = result["results"]
     assert list(res)[0] == OURS
     n = len(TINY_QUERIES)
@@ -208,6 +208,15 @@ def test_run_bench_movingai(tmp_path: Path) -> None:
     for name in res:
         assert name in table
     assert "median ms" in table and "ratio" in table and f"{n}/{n}" in table
+
+
+def test_run_bench_binary_open_list(tmp_path: Path) -> None:
+    m, s = write_tiny(tmp_path)
+    result = run_bench(load_bench_problem(m, s), peers=[OURS_NO_JPS], open_list="binary")
+    n = len(TINY_QUERIES)
+    assert result["open_list"] == "binary"
+    assert result["results"][OURS]["exact"] == result["results"][OURS_NO_JPS]["exact"] == n
+    assert "open list: binary heap" in format_table(result)
 
 
 def test_peer_limit_and_ratios(tmp_path: Path) -> None:
@@ -366,3 +375,26 @@ def test_empty_query_list_is_fine() -> None:
 def test_astar_query_defaults() -> None:
     q = AstarQuery((0, 0), (1, 1), None)
     assert q.precision == 0.0
+
+
+# ---------------------------------------------------------------------------------------------
+# the command line
+
+
+def test_cli_bench_astar(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from planner.cli import main
+
+    m, _ = write_tiny(tmp_path)  # MAP.scen beside MAP is picked up by itself
+    out = tmp_path / "bench.json"
+    rc = main(["bench", "astar", "--map", str(m), "--open-list", "binary", "--json", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "our open list: binary heap" in text and "expansions/query" in text
+    result = json.loads(out.read_text())
+    n = len(TINY_QUERIES)
+    assert result["queries"] == n and result["open_list"] == "binary"
+    assert result["results"][OURS]["exact"] == n
+    rc = main(["bench", "astar", "--map", str(m), "--peers", "heapq", "--limit", "2"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "heapq" in text and "2/2" in text and "open list" not in text
