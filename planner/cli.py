@@ -226,9 +226,7 @@ def cmd_bench_astar(args: argparse.Namespace) -> int:
     peers = args.peers
     if peers is not None and len(peers) == 0:
         peers = ["heapq", "pyastar2d", "pathfinding", "networkx"]
-    result = run_bench(
-        problem, peers=peers, peer_limit=args.peer_limit, open_list=args.open_list
-    )
+    result = run_bench(problem, peers=peers, peer_limit=args.peer_limit, open_list=args.open_list)
     print(format_table(result))
     if args.json:
         _write_json(args.json, result)
