@@ -16,6 +16,12 @@ Jump rules used here (no corner cutting):
 * diagonal move: ``(x, y)`` is a jump point if a straight jump along either component finds
   one; the diagonal continues only while both orthogonal neighbours are free;
 * the goal is always a jump point.
+
+This module holds the precomputed parts (JPS+): the per-cell jump distances
+(:func:`jump_tables`), the successor pruning per arrival move (:data:`JPS_PRUNE`) and the
+expansion of a jump-point chain into cells (:func:`fill_jumps`). The search itself, including
+the O(1) jump (look up the distance; stop at the goal, or turn off a diagonal towards it, when
+the jump passes it), runs inside :func:`planner.astar._search_run`.
 """
 
 from __future__ import annotations

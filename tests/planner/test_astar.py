@@ -639,6 +639,32 @@ def test_jps_equals_astar_on_uniform_grids(
     assert len(set(jc.tolist())) == len(jc)  # no cell twice
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_open_lists_on_a_large_costmap_equal_dijkstra(seed: int) -> None:
+    # A bigger grid than the hypothesis cases: f values spread over many radix buckets and
+    # decaying inflation costs make decrease-keys frequent.
+    rng = np.random.default_rng(seed)
+    occ = rng.random((140, 160)) < 0.08
+    cost = inflated(occ, res=0.05, inflation_radius=0.4, cost_scaling_factor=3.0).cost
+    h, w = cost.shape
+    labels, _ = ndi.label(cost < 253)  # 4-connected: reachable without corner cutting
+    biggest = np.bincount(labels.ravel())[1:].argmax() + 1
+    free = np.argwhere(labels == biggest)
+    (sy, sx), (gy, gx) = free[free.sum(axis=1).argmin()], free[free.sum(axis=1).argmax()]
+    start, goal = (int(sx), int(sy)), (int(gx), int(gy))
+    want = dijkstra_cost(cost, start, goal, m=2.0, eight=True, corner_cutting=False)
+    fac = traversal_factor(cost, cost_travel_multiplier=2.0, lethal_cost=253, allow_unknown=False)
+    search = GridSearch(fac, width=w, height=h)
+    assert math.isfinite(want)
+    for open_list in ("radix", "binary"):
+        cells, c, n, _ = search.search(
+            start[1] * w + start[0], goal[1] * w + goal[0], weight=1.0, open_list=open_list
+        )
+        assert cells is not None and n > 100
+        assert c == pytest.approx(want, rel=1e-9)
+        assert path_cost(cells, cost, 2.0) == pytest.approx(c, rel=1e-12)
+
+
 # ---------------------------------------------------------------------------------------------
 # Moving AI benchmark data
 
