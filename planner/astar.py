@@ -45,7 +45,7 @@ from planner.errors import (
     StartOutsideMapBounds,
 )
 from planner.grid import GridGeometry
-from planner.jps import JPS_PRUNE, MOVE_DX, MOVE_DY, fill_jumps, jump_tables
+from planner.jps import JPS_MAX_SIDE, JPS_PRUNE, MOVE_DX, MOVE_DY, fill_jumps, jump_tables
 from planner.open_list import NUM_BUCKETS, float_key, heap_less, radix_bucket
 
 Heuristic = Literal["octile", "euclidean", "manhattan"]
@@ -57,7 +57,6 @@ SQRT2 = math.sqrt(2.0)
 #: Jump Point Search keeps 8 int16 jump distances per cell (16 B/cell); above this size, or
 #: on a map wider or taller than ``JPS_MAX_SIDE`` cells, the plain A* kernel runs instead.
 JPS_MAX_CELLS = 4_000_000
-JPS_MAX_SIDE = 32767
 
 #: Step length of each move (kernel order E, N, W, S, NE, NW, SW, SE).
 _MOVE_STEP = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
@@ -801,10 +800,7 @@ class GridSearch:
         table = _NO_TABLE
         if jps:
             if self._jump_table is None:
-                # int16 jump distances (JPS_MAX_SIDE): half the cache footprint of int32
-                self._jump_table = jump_tables(self.factor, self.width, self.height).astype(
-                    np.int16
-                )
+                self._jump_table = jump_tables(self.factor, self.width, self.height)
             table = self._jump_table
         unit = float(self.uniform_factor) if self.uniform_factor is not None else 0.0
         hweight = weight * unit if unit > 0.0 else weight

@@ -30,126 +30,75 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-
-@nb.njit(cache=True, inline="always")
-def _free(factor: NDArray[np.float64], w: int, h: int, x: int, y: int) -> bool:
-    return 0 <= x < w and 0 <= y < h and factor[y * w + x] >= 0.0
-
-
-@nb.njit(cache=True, inline="always")
-def _is_jump_straight(
-    factor: NDArray[np.float64], w: int, h: int, x: int, y: int, dx: int, dy: int
-) -> bool:
-    """True if free cell (x, y), entered along the straight direction (dx, dy), is a jump point."""
-    if dx != 0:
-        return (_free(factor, w, h, x, y - 1) and not _free(factor, w, h, x - dx, y - 1)) or (
-            _free(factor, w, h, x, y + 1) and not _free(factor, w, h, x - dx, y + 1)
-        )
-    return (_free(factor, w, h, x - 1, y) and not _free(factor, w, h, x - 1, y - dy)) or (
-        _free(factor, w, h, x + 1, y) and not _free(factor, w, h, x + 1, y - dy)
-    )
-
-
-_DIRS = ((1, 0), (0, 1), (-1, 0), (0, -1))
-
-
-@nb.njit(cache=True)
-def straight_jump_table(factor: NDArray[np.float64], w: int, h: int) -> NDArray[np.int32]:
-    """Precomputed straight jumps (the JPS+ idea), (4, H*W) int32 for E, N, W, S.
-
-    For a free cell and a direction, ``v > 0`` means the next jump point along that direction
-    is ``v`` cells away; ``v <= 0`` means there is none before a wall and the last free cell
-    is ``-v`` cells away. Straight jumps then cost O(1) instead of a scan.
-    """
-    table = np.zeros((4, w * h), dtype=np.int32)
-    for d in range(4):
-        dx = _DIRS[d][0]
-        dy = _DIRS[d][1]
-        if dy == 0:
-            for y in range(h):
-                xs = range(w - 1, -1, -1) if dx > 0 else range(w)
-                for x in xs:
-                    i = y * w + x
-                    if factor[i] < 0.0:
-                        continue
-                    nx = x + dx
-                    if not _free(factor, w, h, nx, y):
-                        table[d, i] = 0
-                    elif _is_jump_straight(factor, w, h, nx, y, dx, 0):
-                        table[d, i] = 1
-                    else:
-                        v = table[d, i + dx]
-                        table[d, i] = v + 1 if v > 0 else v - 1
-        else:
-            for x in range(w):
-                ys = range(h - 1, -1, -1) if dy > 0 else range(h)
-                for y in ys:
-                    i = y * w + x
-                    if factor[i] < 0.0:
-                        continue
-                    ny = y + dy
-                    if not _free(factor, w, h, x, ny):
-                        table[d, i] = 0
-                    elif _is_jump_straight(factor, w, h, x, ny, 0, dy):
-                        table[d, i] = 1
-                    else:
-                        v = table[d, i + dy * w]
-                        table[d, i] = v + 1 if v > 0 else v - 1
-    return table
-
-
-_DIAG = ((1, 1), (-1, 1), (-1, -1), (1, -1))
-
-
-@nb.njit(cache=True, inline="always")
-def _straight_dir(dx: int, dy: int) -> int:
-    if dx != 0:
-        return 0 if dx > 0 else 2
-    return 1 if dy > 0 else 3
-
-
-@nb.njit(cache=True)
-def jump_tables(factor: NDArray[np.float64], w: int, h: int) -> NDArray[np.int32]:
-    """All jump distances, (H*W, 8) int32, cell-major so that one expansion reads one cache
-    line: columns 0-3 straight (E, N, W, S), 4-7 diagonal (NE, NW, SW, SE), same sign
-    convention as :func:`straight_jump_table`.
-
-    A diagonal step is valid when the target and both orthogonal neighbours are free; a
-    diagonal cell is a jump point when a straight jump along either component finds one.
-    """
-    table = np.zeros((w * h, 8), dtype=np.int32)
-    table[:, :4] = straight_jump_table(factor, w, h).T
-    for d in range(4):
-        dx = _DIAG[d][0]
-        dy = _DIAG[d][1]
-        sx = _straight_dir(dx, 0)
-        sy = _straight_dir(0, dy)
-        ys = range(h - 1, -1, -1) if dy > 0 else range(h)
-        for y in ys:
-            xs = range(w - 1, -1, -1) if dx > 0 else range(w)
-            for x in xs:
-                i = y * w + x
-                if factor[i] < 0.0:
-                    continue
-                if not (
-                    _free(factor, w, h, x + dx, y + dy)
-                    and _free(factor, w, h, x + dx, y)
-                    and _free(factor, w, h, x, y + dy)
-                ):
-                    table[i, 4 + d] = 0
-                    continue
-                n = i + dx + dy * w
-                if table[n, sx] > 0 or table[n, sy] > 0:
-                    table[i, 4 + d] = 1
-                else:
-                    v = table[n, 4 + d]
-                    table[i, 4 + d] = v + 1 if v > 0 else v - 1
-    return table
+#: Longest map side JPS handles (its jump distances are int16).
+JPS_MAX_SIDE = 32767
 
 
 #: Moves, in the kernel's order E, N, W, S, NE, NW, SW, SE (the columns of the jump table).
 MOVE_DX = np.array([1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
 MOVE_DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
+
+
+@nb.njit(cache=True)
+def _jump_tables(pad: NDArray[np.bool_], w: int, h: int) -> NDArray[np.int16]:
+    # pad: (h + 2, w + 2), free cells, with a blocked border; cell (x, y) is pad[y + 1, x + 1]
+    table = np.zeros((w * h, 8), dtype=np.int16)
+    for k in range(8):  # straight moves first: the diagonal rule reads them
+        dx = MOVE_DX[k]
+        dy = MOVE_DY[k]
+        sx = abs(dy)  # a side of a straight move
+        sy = abs(dx)
+        # visit the cell ahead first
+        ys = range(h - 1, -1, -1) if dy > 0 else range(h)
+        for y in ys:
+            xs = range(w - 1, -1, -1) if dx > 0 else range(w)
+            for x in xs:
+                if not pad[y + 1, x + 1]:
+                    continue
+                i = y * w + x
+                nx = x + dx
+                ny = y + dy
+                if not pad[ny + 1, nx + 1] or (
+                    k >= 4 and not (pad[y + 1, nx + 1] and pad[ny + 1, x + 1])
+                ):
+                    continue  # 0: blocked right away
+                n = ny * w + nx
+                if k < 4:
+                    jump = (
+                        pad[ny + sy + 1, nx + sx + 1]
+                        and not pad[ny + sy - dy + 1, nx + sx - dx + 1]
+                    ) or (
+                        pad[ny - sy + 1, nx - sx + 1]
+                        and not pad[ny - sy - dy + 1, nx - sx - dx + 1]
+                    )
+                else:
+                    jump = table[n, 0 if dx > 0 else 2] > 0 or table[n, 1 if dy > 0 else 3] > 0
+                if jump:
+                    table[i, k] = 1
+                else:
+                    v = table[n, k]
+                    table[i, k] = v + 1 if v > 0 else v - 1
+    return table
+
+
+def jump_tables(factor: NDArray[np.float64], w: int, h: int) -> NDArray[np.int16]:
+    """All jump distances (the JPS+ idea), (H*W, 8) int16, cell-major so that one expansion
+    reads one cache line; columns are the moves E, N, W, S, NE, NW, SW, SE (:data:`MOVE_DX`).
+
+    For a free cell and a move, ``v > 0`` means the next jump point that way is ``v`` cells
+    away; ``v <= 0`` means there is none before a wall and the last free cell is ``-v`` cells
+    away. A diagonal step is valid when the target and both orthogonal neighbours are free; a
+    diagonal cell is a jump point when a straight jump along either component finds one.
+
+    Raises:
+        ValueError: a side longer than ``JPS_MAX_SIDE`` (32767; the distances are int16).
+    """
+    if max(w, h) > JPS_MAX_SIDE:
+        raise ValueError(f"jump tables need sides <= {JPS_MAX_SIDE} cells, got {w}x{h}")
+    pad = np.zeros((h + 2, w + 2), dtype=np.bool_)
+    pad[1:-1, 1:-1] = (factor >= 0.0).reshape(h, w)
+    return _jump_tables(pad, w, h)
+
 
 #: Successor moves JPS keeps for a node entered by move k (index 8: the start, all moves),
 #: as bit masks over the moves above; ANDed with the cell's allowed moves. Entered straight

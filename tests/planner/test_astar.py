@@ -38,6 +38,7 @@ from planner.errors import (
     StartOutsideMapBounds,
 )
 from planner.grid import GridGeometry, OccupancyGrid
+from planner.jps import MOVE_DX, MOVE_DY, jump_tables
 from planner.maps import load_map_yaml, load_movingai_map, load_movingai_scen
 
 SQRT2 = math.sqrt(2.0)
@@ -1156,3 +1157,52 @@ def test_options_defaults() -> None:
         False,
     )
     assert o.lethal_cost == 253 and o.cost_travel_multiplier == 2.0
+
+
+# ---------------------------------------------------------------------------------------------
+# JPS jump tables against a step-by-step scan
+
+
+def scan_jump(free: NDArray[np.bool_], x: int, y: int, k: int) -> int:
+    """The jump-table entry by definition: walk move k from (x, y) one cell at a time."""
+    h, w = free.shape
+    dx, dy = int(MOVE_DX[k]), int(MOVE_DY[k])
+
+    def ok(cx: int, cy: int) -> bool:
+        return 0 <= cx < w and 0 <= cy < h and bool(free[cy, cx])
+
+    t = 0
+    while True:
+        px, py = x + t * dx, y + t * dy
+        nx, ny = px + dx, py + dy
+        if not ok(nx, ny) or (k >= 4 and not (ok(nx, py) and ok(px, ny))):
+            return -t
+        t += 1
+        if k < 4:
+            sx, sy = abs(dy), abs(dx)  # the two sides of a straight move
+            if any(
+                ok(nx + s * sx, ny + s * sy) and not ok(nx + s * sx - dx, ny + s * sy - dy)
+                for s in (1, -1)
+            ):
+                return t
+        elif (
+            scan_jump(free, nx, ny, 0 if dx > 0 else 2) > 0
+            or scan_jump(free, nx, ny, 1 if dy > 0 else 3) > 0
+        ):
+            return t
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    h=st.integers(1, 14),
+    w=st.integers(1, 14),
+    seed=st.integers(0, 2**32 - 1),
+    density=st.floats(0.0, 0.5),
+)
+def test_jump_tables_match_a_scan(h: int, w: int, seed: int, density: float) -> None:
+    free = np.random.default_rng(seed).random((h, w)) >= density
+    table = jump_tables(np.where(free.ravel(), 1.0, -1.0), w, h)
+    assert table.shape == (h * w, 8)
+    for y, x in np.argwhere(free):
+        for k in range(8):
+            assert table[y * w + x, k] == scan_jump(free, int(x), int(y), k), (x, y, k)
