@@ -120,21 +120,62 @@ def move_mask(
         diagonal without corner cutting, both orthogonal neighbours are free too). Blocked
         cells get 0.
     """
+    if connectivity not in (4, 8):
+        raise ValueError(f"connectivity must be 4 or 8, got {connectivity!r}")
     h, w = free.shape
-    pad = np.zeros((h + 2, w + 2), dtype=bool)
+    pad = np.zeros((h + 2, w + 2), dtype=np.bool_)
     pad[1:-1, 1:-1] = free
+    return _move_mask(pad, w, h, connectivity, corner_cutting)
 
-    def shifted(dx: int, dy: int) -> NDArray[np.bool_]:
-        return pad[1 + dy : h + 1 + dy, 1 + dx : w + 1 + dx]
 
-    mask = np.zeros((h, w), dtype=np.uint8)
-    for k in range(8 if connectivity == 8 else 4):
-        dx, dy = int(MOVE_DX[k]), int(MOVE_DY[k])
-        ok = free & shifted(dx, dy)
-        if k >= 4 and not corner_cutting:
-            ok &= shifted(dx, 0) & shifted(0, dy)
-        mask |= ok.astype(np.uint8) << np.uint8(k)
-    return mask.ravel()
+@nb.njit(cache=True)
+def _move_mask(
+    pad: NDArray[np.bool_], w: int, h: int, connectivity: int, corner_cutting: bool
+) -> NDArray[np.uint8]:
+    # pad: (h + 2, w + 2) free cells with a blocked border; cell (x, y) is pad[y + 1, x + 1]
+    mask = np.zeros(w * h, dtype=np.uint8)
+    eight = connectivity == 8
+    for y in range(h):
+        below = pad[y]
+        row = pad[y + 1]
+        above = pad[y + 2]
+        for x in range(w):
+            e = np.uint8(row[x + 2])
+            n = np.uint8(above[x + 1])
+            wv = np.uint8(row[x])
+            s = np.uint8(below[x + 1])
+            m = e | (n << 1) | (wv << 2) | (s << 3)
+            if eight:
+                ne = np.uint8(above[x + 2])
+                nw = np.uint8(above[x])
+                sw = np.uint8(below[x])
+                se = np.uint8(below[x + 2])
+                if not corner_cutting:
+                    ne &= n & e
+                    nw &= n & wv
+                    sw &= s & wv
+                    se &= s & e
+                m |= (ne << 4) | (nw << 5) | (sw << 6) | (se << 7)
+            mask[y * w + x] = m if row[x + 1] else 0
+    return mask
+
+
+@nb.njit(cache=True)
+def _factor_summary(factor: NDArray[np.float64]) -> tuple[int, float, float, bool]:
+    """``(traversable cells, smallest factor, first factor, all factors equal)``."""
+    count = 0
+    low = math.inf
+    first = -1.0
+    equal = True
+    for f in factor:
+        if f >= 0.0:
+            if count == 0:
+                first = f
+            elif f != first:
+                equal = False
+            low = min(low, f)
+            count += 1
+    return count, low, first, equal
 
 
 # --------------------------------------------------------------------------------------------
@@ -679,16 +720,12 @@ class GridSearch:
         self.factor = np.ascontiguousarray(factor, dtype=np.float64)
         self.width = width
         self.height = height
-        traversable = self.factor >= 0
-        free = self.factor[traversable]
-        if free.size and not bool(np.all(free >= 1.0)):
+        count, low, first, equal = _factor_summary(self.factor)
+        if count and not low >= 1.0:
             raise ValueError("traversable cells need factors >= 1 (-1 marks a blocked cell)")
-        self._free2d = traversable.reshape(height, width)
         #: The common factor of every traversable cell when they are all equal (then Jump
         #: Point Search applies), else None.
-        self.uniform_factor: float | None = (
-            float(free[0]) if free.size and bool(np.all(free == free[0])) else None
-        )
+        self.uniform_factor: float | None = float(first) if count and equal else None
         self._jump_table: NDArray[np.int16] | None = None
         self._moves: dict[tuple[int, bool], NDArray[np.uint8]] = {}
         self._state = np.zeros(n, dtype=np.uint8)
@@ -728,8 +765,9 @@ class GridSearch:
         """The :func:`move_mask` of this grid for these options (computed once, 1 B/cell)."""
         key = (connectivity, corner_cutting)
         if key not in self._moves:
+            free = (self.factor >= 0.0).reshape(self.height, self.width)
             self._moves[key] = move_mask(
-                self._free2d, connectivity=connectivity, corner_cutting=corner_cutting
+                free, connectivity=connectivity, corner_cutting=corner_cutting
             )
         return self._moves[key]
 
