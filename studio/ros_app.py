@@ -35,6 +35,7 @@ import io
 import logging
 import math
 import os
+import socket
 import sys
 import threading
 import time
@@ -43,6 +44,7 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 import numpy as np
 import trimesh
@@ -645,7 +647,18 @@ class RosStudio:
         return self
 
     def _connect(self) -> None:
-        """Join the graph (rospy.init_node blocks until a master answers)."""
+        """Join the graph once a master answers.
+
+        The master's port is polled here first, and ``rospy.init_node`` runs only once it
+        accepts connections: inside ``init_node`` with no master, rospy keeps retrying its
+        ``/rosout`` registration while holding its topic lock, and ``rospy.signal_shutdown``
+        (our stop) then waits for that lock before it raises the shutdown flag the retry loop
+        checks - a deadlock that left ``studio --ros`` hanging on SIGTERM.
+        """
+        while self._own_bridge and not self._stopped and not _master_reachable(self.master_uri):
+            self._stop_evt.wait(0.5)
+        if self._stopped:
+            return
         host = self.master_uri.split("//", 1)[-1].split(":", 1)[0].split("/", 1)[0]
         if (
             self._own_bridge
@@ -1240,6 +1253,17 @@ class RosStudio:
 
 # ============================================================================================
 # command-line entry
+
+
+def _master_reachable(master_uri: str, timeout: float = 1.0) -> bool:
+    """True if something accepts TCP connections at the master URI's host and port."""
+    try:
+        url = urlsplit(master_uri)
+        address = (url.hostname or "localhost", url.port or 11311)
+        with socket.create_connection(address, timeout=timeout):
+            return True
+    except (OSError, ValueError):
+        return False
 
 
 def serve_ros(

@@ -119,7 +119,13 @@ def main() -> int:
         )
         with lock:
             out["published_count"] = len(published)
-        out["map_shown"] = bool(studio.scene.map_image.visible)
+        # /map (latched, from sim_robot) may connect after /global_costmap under load
+        out["map_shown"] = bool(
+            _wait(
+                lambda: studio.bridge.latest().map is not None and studio.scene.map_image.visible,
+                min(20.0, left()),
+            )
+        )
         snap = studio.bridge.latest()
         out["map_shape"] = list(snap.map.data.shape) if snap.map is not None else None
         out["costmap_shown"] = bool(studio.scene.has_costmap)

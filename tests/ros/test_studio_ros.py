@@ -385,8 +385,16 @@ def test_cli_reexecs_into_the_ros_interpreter(ros_python_exe: Path, tmp_path: Pa
 
             with urllib.request.urlopen(f"http://127.0.0.1:{m.group(1)}/", timeout=10) as resp:
                 assert resp.status == 200
+            # rospy stays out of it until a master answers: inside init_node without one,
+            # rospy.signal_shutdown can deadlock (see RosStudio._connect)
+            time.sleep(1.5)
+            assert "Unable to register with master" not in log.read_text()
             proc.send_signal(signal.SIGTERM)
-            assert proc.wait(timeout=15) == 0, log.read_text()[-2000:]
+            try:  # generous: a loaded CI machine stops it in seconds, not milliseconds
+                rc = proc.wait(timeout=45)
+            except subprocess.TimeoutExpired:
+                pytest.fail(f"no exit 45 s after SIGTERM:\n{log.read_text()[-2000:]}")
+            assert rc == 0, log.read_text()[-2000:]
         finally:
             stop_process(proc, grace=2.0)
 
