@@ -379,6 +379,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "repeat", 1) is not None and getattr(args, "repeat", 1) < 1:
         print("error: --repeat must be at least 1", file=sys.stderr)
         return 2
+    return run_command(args)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run a parsed subcommand; its errors become one ``error:`` line and exit status 2."""
     try:
         return int(args.func(args))
     except (HybridPlannerError, ValueError) as exc:

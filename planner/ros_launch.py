@@ -498,14 +498,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = ap.add_subparsers(dest="command", required=True)
     add_cli(sub)
     args = ap.parse_args(["ros", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args))
-    except (HybridPlannerError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    from planner.cli import run_command
+
+    return run_command(args)
 
 
 if __name__ == "__main__":

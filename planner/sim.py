@@ -126,19 +126,10 @@ def planner_options(params: Params) -> PlannerOptions:
 def build_costmap(grid: OccupancyGrid, params: Params) -> Costmap:
     """The planning costmap for ``params`` (fix 3 off: lethal walls only, no inflation)."""
     cp = params.costmap
-    if cp.enabled:
-        return inflate(
-            grid,
-            inscribed_radius=params.robot.robot_radius + cp.safety_margin,
-            inflation_radius=cp.inflation_radius,
-            cost_scaling_factor=cp.cost_scaling_factor,
-            lethal_threshold=cp.lethal_threshold,
-            unknown_mode=cp.unknown_mode,  # type: ignore[arg-type]
-        )
     return inflate(
         grid,
-        inscribed_radius=0.0,
-        inflation_radius=0.0,
+        inscribed_radius=params.robot.robot_radius + cp.safety_margin if cp.enabled else 0.0,
+        inflation_radius=cp.inflation_radius if cp.enabled else 0.0,
         cost_scaling_factor=cp.cost_scaling_factor,
         lethal_threshold=cp.lethal_threshold,
         unknown_mode=cp.unknown_mode,  # type: ignore[arg-type]

@@ -66,7 +66,7 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Container, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, TextIO
@@ -324,6 +324,19 @@ def _err(source: str, key: str, problem: str) -> SweepError:
     return SweepError(f"{source}: key '{key}': {problem}")
 
 
+def _swept_param(source: str, key: str, raw_key: object, seen: Container[str]) -> str:
+    """The parameter path a sweep key names; not the seed, not one already in ``seen``."""
+    try:
+        path = resolve_param_name(str(raw_key))
+    except SweepError as exc:
+        raise _err(source, key, str(exc)) from None
+    if path in seen:
+        raise _err(source, key, f"{path} is listed twice")
+    if path == "simulation.seed":
+        raise _err(source, key, "the seed cannot be swept: use 'repeats'")
+    return path
+
+
 def _str_list(value: Any, source: str, key: str) -> list[str]:
     items = [value] if isinstance(value, str) else value
     if not isinstance(items, list) or not items:
@@ -353,14 +366,7 @@ def _parse_grid(value: Any, source: str) -> tuple[tuple[str, ...], tuple[Assignm
     lists: list[list[Value]] = []
     for raw_key, raw_values in value.items():
         key = f"grid.{raw_key}"
-        try:
-            path = resolve_param_name(str(raw_key))
-        except SweepError as exc:
-            raise _err(source, key, str(exc)) from None
-        if path in paths:
-            raise _err(source, key, f"{path} is listed twice")
-        if path == "simulation.seed":
-            raise _err(source, key, "the seed cannot be swept: use 'repeats'")
+        path = _swept_param(source, key, raw_key, paths)
         items = raw_values if isinstance(raw_values, list) else [raw_values]
         if not items:
             raise _err(source, key, "expected at least one value")
@@ -423,14 +429,7 @@ def _parse_sample(value: Any, source: str) -> tuple[tuple[str, ...], tuple[Assig
     ranges: dict[str, tuple[float, float]] = {}
     for raw_key, rng in raw.items():
         key = f"sample.ranges.{raw_key}"
-        try:
-            path = resolve_param_name(str(raw_key))
-        except SweepError as exc:
-            raise _err(source, key, str(exc)) from None
-        if path in ranges:
-            raise _err(source, key, f"{path} is listed twice")
-        if path == "simulation.seed":
-            raise _err(source, key, "the seed cannot be swept: use 'repeats'")
+        path = _swept_param(source, key, raw_key, ranges)
         info = param_info(path)
         if info.spec.kind not in (int, float) or info.spec.choices is not None:
             raise _err(source, key, f"{path} is not numeric: put it in a grid instead")
