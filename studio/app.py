@@ -211,6 +211,31 @@ def _quiet_stdout() -> Iterator[None]:
         yield
 
 
+def create_server(host: str, port: int, *, label: str) -> viser.ViserServer:
+    """The viser server of a studio (simulator or ROS): foreign origins refused
+    (:func:`origin_guard`), no share link, the studio's theme, no shadows."""
+    with origin_guard(host), _quiet_stdout():
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    try:
+        server.request_share_url = lambda *a, **k: None  # type: ignore[method-assign]
+        server.gui.configure_theme(
+            show_share_button=False, control_width="large", brand_color=(25, 100, 255)
+        )
+        server.gui.set_panel_label(label)
+        # a flat top-down view needs no shadows (and software WebGL is much faster without)
+        server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+    except BaseException:
+        stop_server(server)
+        raise
+    return server
+
+
+def stop_server(server: viser.ViserServer) -> None:
+    """Stop a studio's server without viser's "Server stopped" print."""
+    with _quiet_stdout():
+        server.stop()
+
+
 # ============================================================================================
 # targets and bundled entries
 
@@ -590,17 +615,9 @@ class Studio:
         if self.export_dir is not None:
             self.export_dir.mkdir(parents=True, exist_ok=True)
         self._tmpdir = Path(tempfile.mkdtemp(prefix="hybrid-planner-studio-"))
-        with origin_guard(self.host), _quiet_stdout():
-            server = viser.ViserServer(host=self.host, port=self._requested_port, verbose=False)
+        server = create_server(self.host, self._requested_port, label="Hybrid Planner Studio")
         self.server = server
         try:
-            server.request_share_url = lambda *a, **k: None  # type: ignore[method-assign]
-            server.gui.configure_theme(
-                show_share_button=False, control_width="large", brand_color=(25, 100, 255)
-            )
-            server.gui.set_panel_label("Hybrid Planner Studio")
-            # a flat top-down view needs no shadows (and software WebGL is much faster without)
-            server.scene.configure_default_lights(enabled=True, cast_shadow=False)
             self._install_upload_cap()
 
             @server.on_client_disconnect
@@ -647,8 +664,7 @@ class Studio:
                     log.warning("the recording did not finish in time")
             self.runner.stop()
         if self.server is not None:
-            with _quiet_stdout():
-                self.server.stop()
+            stop_server(self.server)
         if self._tmpdir is not None:
             shutil.rmtree(self._tmpdir, ignore_errors=True)
 
@@ -1811,7 +1827,7 @@ class Studio:
                     notes=self._status_notes(snap, gen),
                 )
             )
-            panels.set_quietly(panels.speed, float(min(max(runner.real_time_factor, 0.5), 20.0)))
+            panels.quiet.set(panels.speed, float(min(max(runner.real_time_factor, 0.5), 20.0)))
         done, res, tag = self._plot_slot.take()
         if done and res is not None and tag == gen:
             t, v, c = L.downsample_series((res[:, 0], res[:, 4], res[:, 6]), PLOT_POINTS)

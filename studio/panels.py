@@ -122,6 +122,37 @@ class ParamControl:
     kind: str
 
 
+class QuietWrites:
+    """Writes the studio makes to its own controls, marked per thread.
+
+    viser runs a control's callbacks when its value is assigned; a callback that sees
+    ``active`` knows the write came from the studio (a revert, a sync from the simulator or
+    the ROS graph), not from the user, and ignores it.
+    """
+
+    def __init__(self) -> None:
+        self._local = threading.local()
+
+    @contextlib.contextmanager
+    def writing(self) -> Iterator[None]:
+        prev = getattr(self._local, "active", False)
+        self._local.active = True
+        try:
+            yield
+        finally:
+            self._local.active = prev
+
+    @property
+    def active(self) -> bool:
+        return bool(getattr(self._local, "active", False))
+
+    def set(self, handle: Any, value: Any) -> None:
+        """Set ``handle.value`` (only if it differs) as a studio write."""
+        with self.writing():
+            if handle.value != value:
+                handle.value = value
+
+
 def make_param_handle(gui: Any, info: ParamInfo, value: Any) -> Any:
     """The GUI control for one parameter: checkbox, dropdown, slider or number box, with the
     label, hint, bounds and step from the parameter tree (ints stay ints, floats floats)."""
@@ -154,7 +185,8 @@ class Panels:
     def __init__(self, studio: Studio) -> None:
         self.studio = studio
         self.server: viser.ViserServer = studio.server  # type: ignore[assignment]
-        self._local = threading.local()
+        #: Control writes the studio makes itself (callbacks ignore them).
+        self.quiet = QuietWrites()
         self.params: dict[str, ParamControl] = {}
         gui = self.server.gui
         self.tabs = gui.add_tab_group()
@@ -163,27 +195,6 @@ class Panels:
         self._build_tune(self.tabs.add_tab("Tune", viser.Icon.CHART_DOTS))
         self._build_files(self.tabs.add_tab("Files", viser.Icon.FOLDER))
         self._build_view(self.tabs.add_tab("View", viser.Icon.EYE))
-
-    # ------------------------------------------------------------------ quiet writes
-
-    @contextlib.contextmanager
-    def quiet(self) -> Iterator[None]:
-        """Studio-made control writes: callbacks in this thread ignore them."""
-        prev = getattr(self._local, "quiet", False)
-        self._local.quiet = True
-        try:
-            yield
-        finally:
-            self._local.quiet = prev
-
-    @property
-    def is_quiet(self) -> bool:
-        return bool(getattr(self._local, "quiet", False))
-
-    def set_quietly(self, handle: Any, value: Any) -> None:
-        with self.quiet():
-            if handle.value != value:
-                handle.value = value
 
     # ------------------------------------------------------------------ run tab
 
@@ -261,29 +272,29 @@ class Panels:
 
         @self.speed.on_update
         def _(event: Any) -> None:
-            if self.is_quiet:
+            if self.quiet.active:
                 return
             v = event.target.value
             if not st.set_speed(v, event.client):
-                self.set_quietly(self.speed, float(st.runner_rtf()))
+                self.quiet.set(self.speed, float(st.runner_rtf()))
 
         @self.click_mode.on_update
         def _(event: Any) -> None:
-            if self.is_quiet:
+            if self.quiet.active:
                 return
             if event.target.value not in CLICK_MODES:
-                self.set_quietly(self.click_mode, "goal")
+                self.quiet.set(self.click_mode, "goal")
 
     def set_recording(self, active: bool) -> None:
         """The Record button as a toggle: "Stop recording" (red) while a bag is recorded."""
-        with self.quiet():
+        with self.quiet.writing():
             self.record.label = "Stop recording" if active else "Record bag"
             self.record.color = "red" if active else None
             self.record.icon = viser.Icon.PLAYER_STOP if active else viser.Icon.PLAYER_RECORD
             self.bag_format.disabled = active
 
     def _arm_obstacle(self, client: Any) -> None:
-        self.set_quietly(self.click_mode, "obstacle")
+        self.quiet.set(self.click_mode, "obstacle")
         self.studio.notify(client, "Add obstacle", "Click on the map to place a moving obstacle.")
 
     # ------------------------------------------------------------------ parameters tab
@@ -310,18 +321,18 @@ class Panels:
 
         @h.on_update
         def _(event: Any) -> None:
-            if self.is_quiet:
+            if self.quiet.active:
                 return
             self.studio.set_param(info.path, event.target.value, event.client)
 
     def revert_param(self, path: str) -> None:
         """Put a control back to the value in force (or the newest one still on its way)."""
         ctl = self.params[path]
-        self.set_quietly(ctl.handle, control_value(ctl.info, self.studio.shown_value(path)))
+        self.quiet.set(ctl.handle, control_value(ctl.info, self.studio.shown_value(path)))
 
     def sync_params(self, params: Params, *, skip: set[str] | frozenset[str] = frozenset()) -> None:
         """Write ``params`` into every control that differs (except those in ``skip``)."""
-        with self.quiet():
+        with self.quiet.writing():
             for path, ctl in self.params.items():
                 if path in skip:
                     continue
@@ -452,10 +463,10 @@ class Panels:
 
         @self.scenario.on_update
         def _(event: Any) -> None:
-            if self.is_quiet:
+            if self.quiet.active:
                 return
             if not st.load_entry(event.target.value, event.client):
-                self.set_quietly(self.scenario, st.current_entry_label())
+                self.quiet.set(self.scenario, st.current_entry_label())
 
         @self.upload_map.on_upload
         def _(event: Any) -> None:
@@ -472,7 +483,7 @@ class Panels:
         self.export_scenario.on_click(_calls(lambda e: st.export_scenario(e.client)))
 
     def set_entries(self, labels: tuple[str, ...], current: str) -> None:
-        with self.quiet():
+        with self.quiet.writing():
             self.scenario.options = labels
             self.scenario.value = current  # type: ignore[misc]  # (viser generic setter)
 

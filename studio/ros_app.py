@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import contextlib
 import html
-import io
 import logging
 import math
 import os
@@ -40,14 +39,13 @@ import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
 import numpy as np
-import trimesh
 import viser
 from numpy.typing import NDArray
 
@@ -73,13 +71,15 @@ from planner.ros_nodes import (
 )
 from studio import files as F
 from studio import layers as L
-from studio.app import origin_guard, run_until_signal, server_url
+from studio.app import create_server, run_until_signal, server_url, stop_server
 from studio.panels import (
     SECTION_TITLES,
+    QuietWrites,
     control_kind,
     control_value,
     make_param_handle,
 )
+from studio.scene import Z_COSTMAP, Z_FORCES, Z_LASER, Z_MAP, Z_PATH, Z_TRAJ, SceneNodes
 
 log = logging.getLogger(__name__)
 
@@ -97,13 +97,6 @@ TRAJ_SHOWN_POINTS = 4000
 TRAJ_MIN_STEP = 0.01  # m between two stored trajectory points
 RATE_TOPICS = ("map", "costmap", "path", "odom", "scan", "forces")
 STALE_AFTER = 5.0  # s without /odom and /scan before the status says so
-
-Z_MAP = 0.0
-Z_COSTMAP = 0.004
-Z_TRAJ = 0.010
-Z_PATH = 0.014
-Z_LASER = 0.020
-Z_FORCES = 0.16
 
 
 # ============================================================================================
@@ -262,12 +255,6 @@ def ros_status_markdown(
     return "\n".join(lines)
 
 
-@contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    with contextlib.redirect_stdout(io.StringIO()):
-        yield
-
-
 # ============================================================================================
 # TF (optional: map -> odom and map -> sensor frame)
 
@@ -311,89 +298,15 @@ class _Tf:
 # scene
 
 
-class RosScene:
-    """Scene handles of the ROS studio (created once, then only their properties change)."""
+class RosScene(SceneNodes):
+    """Scene handles of the ROS studio: the shared nodes, hidden until their topics arrive."""
 
     def __init__(self, server: viser.ViserServer) -> None:
-        self.server = server
-        sc = server.scene
-        empty_seg = np.zeros((0, 2, 3), np.float32)
-        blank = np.zeros((2, 2, 4), np.uint8)
+        super().__init__(server, hidden=True)
         self._map_key: Any = None
         self._cost_key: Any = None
         self._radius = -1.0
         self._tol = -1.0
-        self.map_image = sc.add_image(
-            "/map/grid", blank[..., :3], 1.0, 1.0, format="png", visible=False
-        )
-        self.costmap_image = sc.add_image(
-            "/map/costmap",
-            blank,
-            1.0,
-            1.0,
-            position=(0.0, 0.0, Z_COSTMAP),
-            format="png",
-            visible=False,
-        )
-        self.trajectory = sc.add_line_segments(
-            "/trajectory", empty_seg, L.TRAJECTORY_RGB, thickness=2.5, thickness_units="screen"
-        )
-        self.path = sc.add_line_segments(
-            "/plan/path", empty_seg, L.PATH_RGB, thickness=4.0, thickness_units="screen"
-        )
-        self.laser_hits = sc.add_point_cloud(
-            "/laser/hits",
-            np.zeros((0, 3), np.float32),
-            L.LASER_HIT_RGB,
-            point_size=0.035,
-            point_shape="circle",
-            precision="float32",
-        )
-        self.forces = sc.add_arrows(
-            "/forces/robot",
-            np.zeros((3, 2, 3), np.float32),
-            np.array([L.ATTRACTIVE_RGB, L.REPULSIVE_RGB, L.TOTAL_RGB], np.uint8),
-            shaft_radius=0.022,
-            head_radius=0.055,
-            head_length=0.1,
-            visible=False,
-        )
-        self.lookahead = sc.add_icosphere(
-            "/lookahead", radius=0.035, color=L.LOOKAHEAD_RGB, subdivisions=2, visible=False
-        )
-        self.robot = sc.add_mesh_trimesh("/robot", _robot_mesh(), scale=0.105, visible=False)
-        self.footprint = sc.add_line_segments(
-            "/footprint",
-            L.circle_segments((0.0, 0.0), 1.0, Z_LASER),
-            L.FOOTPRINT_RGB,
-            thickness=2.0,
-            thickness_units="screen",
-            visible=False,
-        )
-        self.goal = sc.add_cylinder(
-            "/goal",
-            radius=0.07,
-            height=0.04,
-            color=L.GOAL_RGB,
-            position=(0.0, 0.0, 0.02),
-            visible=False,
-        )
-        self.goal_tolerance = sc.add_line_segments(
-            "/goal_tolerance",
-            L.circle_segments((0.0, 0.0), 1.0, Z_LASER),
-            L.GOAL_RGB,
-            thickness=2.0,
-            thickness_units="screen",
-            visible=False,
-        )
-        self.goal_gizmo = sc.add_transform_controls(
-            "/goal_gizmo",
-            scale=0.8,
-            active_axes=(True, True, False),
-            disable_rotations=True,
-            depth_test=False,
-            line_width=3.0,
-        )
 
     def set_map(self, grid: OccupancyGrid) -> bool:
         """Show ``grid`` if it differs from the map shown; True if the geometry changed."""
@@ -459,17 +372,6 @@ class RosScene:
     def move_gizmo(self, x: float, y: float) -> None:
         if math.isfinite(x) and math.isfinite(y):
             self.goal_gizmo.position = (x, y, 0.05)
-
-
-def _robot_mesh() -> trimesh.Trimesh:
-    try:
-        from studio.scene import load_robot_mesh
-
-        return load_robot_mesh()
-    except Exception:  # the robot model is decoration: a cylinder will do
-        cyl = trimesh.creation.cylinder(radius=1.0, height=1.0, sections=32)
-        cyl.apply_translation([0.0, 0.0, 0.5])
-        return cyl
 
 
 # ============================================================================================
@@ -560,7 +462,7 @@ class RosStudio:
         self._state = "idle"
         self._param_lock = threading.RLock()
         self._user_gen = 0
-        self._local = threading.local()
+        self._quiet = QuietWrites()
         self._stop_evt = threading.Event()
         self._refresh_evt = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -602,16 +504,9 @@ class RosStudio:
         self._started = True
         if self.export_dir is not None:
             self.export_dir.mkdir(parents=True, exist_ok=True)
-        with origin_guard(self.host), _quiet_stdout():
-            server = viser.ViserServer(host=self.host, port=self._requested_port, verbose=False)
+        server = create_server(self.host, self._requested_port, label="Hybrid Planner Studio (ROS)")
         self.server = server
         try:
-            server.request_share_url = lambda *a, **k: None  # type: ignore[method-assign]
-            server.gui.configure_theme(
-                show_share_button=False, control_width="large", brand_color=(25, 100, 255)
-            )
-            server.gui.set_panel_label("Hybrid Planner Studio (ROS)")
-            server.scene.configure_default_lights(enabled=True, cast_shadow=False)
             cam = server.initial_camera
             cam.position = (0.0, 0.0, 12.0)
             cam.look_at = (0.0, 0.0, 0.0)
@@ -699,8 +594,7 @@ class RosStudio:
             with contextlib.suppress(Exception):
                 self.bridge.stop()
         if self.server is not None:
-            with _quiet_stdout():
-                self.server.stop()
+            stop_server(self.server)
 
     def __enter__(self) -> RosStudio:
         return self.start()
@@ -743,23 +637,6 @@ class RosStudio:
             )
         except Exception:
             log.debug("alert to a closed client dropped")
-
-    @contextlib.contextmanager
-    def _quiet(self) -> Iterator[None]:
-        prev = getattr(self._local, "quiet", False)
-        self._local.quiet = True
-        try:
-            yield
-        finally:
-            self._local.quiet = prev
-
-    def _is_quiet(self) -> bool:
-        return bool(getattr(self._local, "quiet", False))
-
-    def _set_quietly(self, handle: Any, value: Any) -> None:
-        with self._quiet():
-            if handle.value != value:
-                handle.value = value
 
     # ------------------------------------------------------------------ GUI
 
@@ -855,7 +732,7 @@ class RosStudio:
 
     def _param_callback(self, path: str) -> Callable[[Any], None]:
         def cb(event: Any) -> None:
-            if self._is_quiet() or self.closing:
+            if self._quiet.active or self.closing:
                 return
             self.set_param(path, event.target.value, event.client)
 
@@ -1035,7 +912,7 @@ class RosStudio:
         return True
 
     def _sync_controls(self) -> None:
-        with self._quiet():
+        with self._quiet.writing():
             for path, ctl in self.param_controls.items():
                 want = control_value(ctl.info, get_value(self.params, path))
                 if ctl.handle.value != want:
@@ -1044,7 +921,7 @@ class RosStudio:
     def _revert(self, path: str) -> None:
         ctl = self.param_controls.get(path)
         if ctl is not None:
-            self._set_quietly(ctl.handle, control_value(ctl.info, get_value(self.params, path)))
+            self._quiet.set(ctl.handle, control_value(ctl.info, get_value(self.params, path)))
 
     def set_param(self, path: str, value: Any, client: Any = None) -> bool:
         """Validate one change against the whole tree the studio holds and write it to the

@@ -87,13 +87,120 @@ def _pose_xyz(x: float, y: float, z: float = 0.0) -> tuple[float, float, float]:
     return (float(x), float(y), float(z))
 
 
-class Scene:
-    """Scene handles of one studio server."""
+class SceneNodes:
+    """The scene nodes both studios draw (the simulator's and the ROS one): map, costmap,
+    trajectory, path, laser hits, forces, robot, footprint, lookahead point, goal and its
+    drag gizmo. Created once; afterwards only their properties change.
+
+    Args:
+        server: the studio's viser server.
+        robot_mesh: the robot model (default :func:`load_robot_mesh`).
+        hidden: start with the map, costmap, forces, robot and goal hidden (the ROS studio
+            shows them once their topics arrive).
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        robot_mesh: trimesh.Trimesh | None = None,
+        *,
+        hidden: bool = False,
+    ) -> None:
+        self.server = server
+        self._mesh = robot_mesh if robot_mesh is not None else load_robot_mesh()
+        sc = server.scene
+        shown = not hidden
+        empty_seg = np.zeros((0, 2, 3), np.float32)
+        blank = np.zeros((2, 2, 4), np.uint8)
+        self.map_image = sc.add_image(
+            "/map/grid",
+            blank[..., :3],
+            1.0,
+            1.0,
+            format="png",
+            visible=shown,
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        self.costmap_image = sc.add_image(
+            "/map/costmap",
+            blank,
+            1.0,
+            1.0,
+            position=(0.0, 0.0, Z_COSTMAP),
+            format="png",
+            visible=shown,
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        self.trajectory = sc.add_line_segments(
+            "/trajectory", empty_seg, L.TRAJECTORY_RGB, thickness=2.5, thickness_units="screen"
+        )
+        self.path = sc.add_line_segments(
+            "/plan/path", empty_seg, L.PATH_RGB, thickness=4.0, thickness_units="screen"
+        )
+        self.laser_hits = sc.add_point_cloud(
+            "/laser/hits",
+            np.zeros((0, 3), np.float32),
+            L.LASER_HIT_RGB,
+            point_size=0.035,
+            point_shape="circle",
+            precision="float32",
+        )
+        self.forces = sc.add_arrows(
+            "/forces/robot",
+            np.zeros((3, 2, 3), np.float32),
+            np.array([L.ATTRACTIVE_RGB, L.REPULSIVE_RGB, L.TOTAL_RGB], np.uint8),
+            shaft_radius=0.022,
+            head_radius=0.055,
+            head_length=0.1,
+            visible=shown,
+        )
+        self.robot = sc.add_mesh_trimesh("/robot", self._mesh, scale=0.105, visible=shown)
+        self.footprint = sc.add_line_segments(
+            "/footprint",
+            L.circle_segments((0.0, 0.0), 1.0, Z_LASER),
+            L.FOOTPRINT_RGB,
+            thickness=2.0,
+            thickness_units="screen",
+            visible=shown,
+        )
+        self.lookahead = sc.add_icosphere(
+            "/lookahead", radius=0.035, color=L.LOOKAHEAD_RGB, subdivisions=2, visible=shown
+        )
+        self.goal = sc.add_cylinder(
+            "/goal",
+            radius=0.07,
+            height=0.04,
+            color=L.GOAL_RGB,
+            position=(0.0, 0.0, 0.02),
+            visible=shown,
+        )
+        self.goal_tolerance = sc.add_line_segments(
+            "/goal_tolerance",
+            L.circle_segments((0.0, 0.0), 1.0, Z_LASER),
+            L.GOAL_RGB,
+            thickness=2.0,
+            thickness_units="screen",
+            visible=shown,
+        )
+        self.goal_gizmo = sc.add_transform_controls(
+            "/goal_gizmo",
+            scale=0.8,
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            depth_test=False,
+            line_width=3.0,
+        )
+
+
+class Scene(SceneNodes):
+    """Scene handles of one simulator studio server (the shared nodes and the simulator's
+    own: search expansions, laser beams, force field, ghost run, start pose, obstacles)."""
 
     def __init__(self, server: viser.ViserServer, robot_mesh: trimesh.Trimesh | None = None):
-        self.server = server
+        super().__init__(server, robot_mesh)
         self._lock = threading.RLock()
-        self._mesh = robot_mesh if robot_mesh is not None else load_robot_mesh()
         self._grid: OccupancyGrid | None = None
         self._k = 1
         self._costmap_key: object = None
@@ -110,27 +217,7 @@ class Scene:
     def _create_nodes(self) -> None:
         sc = self.server.scene
         empty_seg = np.zeros((0, 2, 3), np.float32)
-        empty_pts = np.zeros((0, 3), np.float32)
         blank = np.zeros((2, 2, 4), np.uint8)
-        self.map_image = sc.add_image(
-            "/map/grid",
-            blank[..., :3],
-            1.0,
-            1.0,
-            format="png",
-            cast_shadow=False,
-            receive_shadow=False,
-        )
-        self.costmap_image = sc.add_image(
-            "/map/costmap",
-            blank,
-            1.0,
-            1.0,
-            position=(0.0, 0.0, Z_COSTMAP),
-            format="png",
-            cast_shadow=False,
-            receive_shadow=False,
-        )
         self.expanded_image = sc.add_image(
             "/map/expanded",
             blank,
@@ -142,12 +229,6 @@ class Scene:
             cast_shadow=False,
             receive_shadow=False,
         )
-        self.trajectory = sc.add_line_segments(
-            "/trajectory", empty_seg, L.TRAJECTORY_RGB, thickness=2.5, thickness_units="screen"
-        )
-        self.path = sc.add_line_segments(
-            "/plan/path", empty_seg, L.PATH_RGB, thickness=4.0, thickness_units="screen"
-        )
         self.laser_beams = sc.add_line_segments(
             "/laser/beams",
             empty_seg,
@@ -155,14 +236,6 @@ class Scene:
             thickness=1.0,
             thickness_units="screen",
             visible=False,
-        )
-        self.laser_hits = sc.add_point_cloud(
-            "/laser/hits",
-            empty_pts,
-            L.LASER_HIT_RGB,
-            point_size=0.035,
-            point_shape="circle",
-            precision="float32",
         )
         self.field = sc.add_arrows(
             "/forces/field",
@@ -173,29 +246,14 @@ class Scene:
             head_length=0.05,
             visible=False,
         )
-        self.forces = sc.add_arrows(
-            "/forces/robot",
-            np.zeros((3, 2, 3), np.float32),
-            np.array([L.ATTRACTIVE_RGB, L.REPULSIVE_RGB, L.TOTAL_RGB], np.uint8),
-            shaft_radius=0.022,
-            head_radius=0.055,
-            head_length=0.1,
-        )
-        v = np.asarray(self._mesh.vertices, np.float32)
-        f = np.asarray(self._mesh.faces, np.uint32)
-        self.robot = sc.add_mesh_trimesh("/robot", self._mesh, scale=0.105)
-        self.footprint = sc.add_line_segments(
-            "/footprint",
-            L.circle_segments((0.0, 0.0), 1.0, Z_LASER),
-            L.FOOTPRINT_RGB,
-            thickness=2.0,
-            thickness_units="screen",
-        )
-        self.lookahead = sc.add_icosphere(
-            "/lookahead", radius=0.035, color=L.LOOKAHEAD_RGB, subdivisions=2
-        )
         self.ghost_robot = sc.add_mesh_simple(
-            "/ghost/robot", v, f, color=L.GHOST_RGB, opacity=0.45, scale=0.105, visible=False
+            "/ghost/robot",
+            np.asarray(self._mesh.vertices, np.float32),
+            np.asarray(self._mesh.faces, np.uint32),
+            color=L.GHOST_RGB,
+            opacity=0.45,
+            scale=0.105,
+            visible=False,
         )
         self.ghost_trajectory = sc.add_line_segments(
             "/ghost/trajectory",
@@ -215,24 +273,6 @@ class Scene:
             shaft_radius=0.012,
             head_radius=0.035,
             head_length=0.06,
-        )
-        self.goal = sc.add_cylinder(
-            "/goal", radius=0.07, height=0.04, color=L.GOAL_RGB, position=(0.0, 0.0, 0.02)
-        )
-        self.goal_tolerance = sc.add_line_segments(
-            "/goal_tolerance",
-            L.circle_segments((0.0, 0.0), 1.0, Z_LASER),
-            L.GOAL_RGB,
-            thickness=2.0,
-            thickness_units="screen",
-        )
-        self.goal_gizmo = sc.add_transform_controls(
-            "/goal_gizmo",
-            scale=0.8,
-            active_axes=(True, True, False),
-            disable_rotations=True,
-            depth_test=False,
-            line_width=3.0,
         )
         self.obstacles: viser.BatchedMeshHandle | None = None
 
