@@ -131,6 +131,15 @@ def main() -> int:
         out["costmap_shown"] = bool(studio.scene.has_costmap)
         # the robot drives: odometry, trajectory, laser hits, forces
         _wait(lambda: len(studio.trajectory) >= 5, min(15.0, left()))
+        # the nodes start up beside the studio on a two-core machine: give the streams a few
+        # seconds to reach their steady rates before sampling them
+        _wait(
+            lambda: (
+                studio.rates.rate("odom") > 5.0
+                and np.asarray(studio.scene.laser_hits.points).shape[0] > 50
+            ),
+            min(10.0, left()),
+        )
         out["trajectory_points"] = len(studio.trajectory)
         pose = studio.robot_pose
         out["robot_pose"] = None if pose is None else [pose.x, pose.y, pose.theta]
