@@ -25,7 +25,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -561,7 +561,7 @@ def param_info(path: str) -> ParamInfo:
     """Look up ``section.name``; unknown paths get a "did you mean" error."""
     info = _INFOS.get(path)
     if info is None:
-        raise ParameterError(f"unknown parameter {path!r}{_did_you_mean(path, list(_INFOS))}")
+        raise ParameterError(f"unknown parameter {path!r}{did_you_mean(path, list(_INFOS))}")
     return info
 
 
@@ -570,12 +570,15 @@ def get_value(params: Params, path: str) -> Any:
     return getattr(getattr(params, info.section), info.name)
 
 
-def _did_you_mean(key: str, candidates: list[str]) -> str:
-    close = difflib.get_close_matches(key, candidates, n=3, cutoff=0.6)
+def did_you_mean(key: str, candidates: Sequence[str], *, n: int = 3) -> str:
+    """`` (did you mean 'a', 'b'?)`` for the up to ``n`` candidates closest to ``key`` (for
+    dotted names, by the last part when the whole name matches none), else ``""``."""
+    candidates = list(candidates)
+    close = difflib.get_close_matches(key, candidates, n=n, cutoff=0.6)
     if not close:
         short = [c.rsplit(".", 1)[-1] for c in candidates]
         tail = key.rsplit(".", 1)[-1]
-        close = [candidates[short.index(m)] for m in difflib.get_close_matches(tail, short, n=3)]
+        close = [candidates[short.index(m)] for m in difflib.get_close_matches(tail, short, n=n)]
     return f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
 
 
@@ -795,7 +798,7 @@ def overrides_from_nested(data: Any, *, source: str = "<yaml>") -> dict[str, Any
     for node, body in data.items():
         if node not in _NODE_KEYS:
             raise ParameterError(
-                f"{source}: unknown node {node!r}{_did_you_mean(str(node), list(_NODE_KEYS))}"
+                f"{source}: unknown node {node!r}{did_you_mean(str(node), list(_NODE_KEYS))}"
             )
         if isinstance(body, Mapping) and "ros__parameters" in body:
             if len(body) != 1:
@@ -812,7 +815,7 @@ def overrides_from_nested(data: Any, *, source: str = "<yaml>") -> dict[str, Any
         for key, value in body.items():
             if key not in keys:
                 raise ParameterError(
-                    f"{source}: unknown parameter {node}/{key}{_did_you_mean(str(key), list(keys))}"
+                    f"{source}: unknown parameter {node}/{key}{did_you_mean(str(key), list(keys))}"
                 )
             out[keys[key].path] = value
     return out

@@ -22,7 +22,6 @@ Example::
 
 from __future__ import annotations
 
-import difflib
 import math
 import os
 from collections.abc import Mapping
@@ -36,7 +35,7 @@ from planner.errors import MapLoadError, ParameterError, ScenarioError
 from planner.fileio import load_yaml, write_text_atomic
 from planner.maps import LoadedMap, load_map_yaml
 from planner.obstacles import DynamicObstacleSpec
-from planner.params import Params, from_nested, to_nested, validate
+from planner.params import Params, did_you_mean, from_nested, to_nested, validate
 from planner.robot import Pose2D
 
 KEYS = (
@@ -153,8 +152,7 @@ def parse_scenario(
         raise ScenarioError(f"{source}: a scenario must be a mapping, got {type(data).__name__}")
     for key in data:
         if key not in KEYS:
-            close = difflib.get_close_matches(str(key), KEYS, n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            hint = did_you_mean(str(key), KEYS, n=1)
             raise _err(source, str(key), f"unknown key{hint}; known keys: {', '.join(KEYS)}")
     for key in ("map", "start", "goal"):
         if key not in data:

@@ -57,7 +57,6 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import csv
-import difflib
 import hashlib
 import itertools
 import json
@@ -80,6 +79,7 @@ from planner.params import (
     Params,
     check_value,
     coerce_value,
+    did_you_mean,
     get_value,
     iter_params,
     overrides_from_nested,
@@ -146,13 +146,7 @@ def resolve_param_name(key: str, paths: Sequence[str] | None = None) -> str:
             return hits[0]
         if len(hits) > 1:
             raise SweepError(f"parameter name {key!r} is ambiguous: use one of {', '.join(hits)}")
-    close = difflib.get_close_matches(key, all_paths, n=3, cutoff=0.6)
-    if not close:
-        tails = [p.rsplit(".", 1)[-1] for p in all_paths]
-        tail = key.rsplit(".", 1)[-1]
-        close = [all_paths[tails.index(m)] for m in difflib.get_close_matches(tail, tails, n=3)]
-    hint = f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
-    raise SweepError(f"unknown parameter {key!r}{hint}")
+    raise SweepError(f"unknown parameter {key!r}{did_you_mean(key, all_paths)}")
 
 
 def _checked_value(path: str, value: Any) -> Value:
@@ -352,8 +346,7 @@ def _parse_rank_by(value: Any, source: str) -> tuple[str, ...]:
     for item in _str_list(value, source, "rank_by"):
         name = item.lstrip("+-").strip()
         if name not in RANK_METRICS:
-            close = difflib.get_close_matches(name, RANK_METRICS, n=3)
-            hint = f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
+            hint = did_you_mean(name, RANK_METRICS)
             raise _err(source, "rank_by", f"unknown metric {name!r}{hint}")
         out.append(("-" if item.startswith("-") else "") + name)
     return tuple(out)
@@ -414,8 +407,7 @@ def _parse_sample(value: Any, source: str) -> tuple[tuple[str, ...], tuple[Assig
         raise _err(source, "sample", "expected a mapping with n, seed and ranges")
     for k in value:
         if k not in SAMPLE_KEYS:
-            close = difflib.get_close_matches(str(k), SAMPLE_KEYS, n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            hint = did_you_mean(str(k), SAMPLE_KEYS, n=1)
             raise _err(source, f"sample.{k}", f"unknown key{hint}; known keys: n, seed, ranges")
     n = value.get("n")
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
@@ -451,8 +443,7 @@ def parse_sweep(data: Any, *, source: str, base_dir: Path) -> Sweep:
         raise SweepError(f"{source}: a sweep must be a mapping, got {type(data).__name__}")
     for key in data:
         if key not in SWEEP_KEYS:
-            close = difflib.get_close_matches(str(key), SWEEP_KEYS, n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            hint = did_you_mean(str(key), SWEEP_KEYS, n=1)
             raise _err(source, str(key), f"unknown key{hint}; known keys: {', '.join(SWEEP_KEYS)}")
     if "scenarios" not in data:
         raise _err(source, "scenarios", "missing")
