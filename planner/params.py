@@ -641,6 +641,20 @@ def check_value(info: ParamInfo, value: Any) -> list[str]:
     return errs
 
 
+def checked_value(info: ParamInfo, value: Any) -> Any:
+    """``value`` coerced to the parameter's type (:func:`coerce_value`) and within its bounds
+    (:func:`check_value`).
+
+    Raises:
+        ParameterError: naming every problem.
+    """
+    v = coerce_value(info, value)
+    errs = check_value(info, v)
+    if errs:
+        raise ParameterError("; ".join(errs))
+    return v
+
+
 def validation_errors(params: Params) -> list[str]:
     """Every problem in the tree: per field (type, NaN, bounds) and across fields."""
     errs: list[str] = []
@@ -693,11 +707,7 @@ def with_values(params: Params, values: Mapping[str, Any], *, check: bool = True
     by_section: dict[str, dict[str, Any]] = {}
     for path, value in values.items():
         info = param_info(path)
-        v = coerce_value(info, value)
-        errs = check_value(info, v)
-        if errs:
-            raise ParameterError("; ".join(errs))
-        by_section.setdefault(info.section, {})[info.name] = v
+        by_section.setdefault(info.section, {})[info.name] = checked_value(info, value)
     changes = {
         sec: dataclasses.replace(getattr(params, sec), **vals) for sec, vals in by_section.items()
     }

@@ -318,16 +318,13 @@ class RosBridge:
         """Set ``{section.name: value}`` on the parameter server under each parameter's node
         (``/apf_local/max_speed``, ...); the nodes pick them up within 0.5 s. Values are checked
         here first (type and bounds). Returns ``{section.name: server name}``."""
-        from planner.params import check_value, coerce_value
+        from planner.params import checked_value
 
         names = dict(node_names or {})
         done: dict[str, str] = {}
         for path, value in values.items():
             info = param_info(path)
-            v = coerce_value(info, value)
-            errs = check_value(info, v)
-            if errs:
-                raise ValueError("; ".join(errs))
+            v = checked_value(info, value)
             node = names.get(info.node, info.node)
             name = f"/{node.strip('/')}/{info.name}"
             self._rospy.set_param(name, v)

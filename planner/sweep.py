@@ -77,8 +77,7 @@ from planner.fileio import write_bytes_atomic, write_text_atomic
 from planner.metrics import NUMERIC_METRICS
 from planner.params import (
     Params,
-    check_value,
-    coerce_value,
+    checked_value,
     did_you_mean,
     get_value,
     iter_params,
@@ -150,12 +149,7 @@ def resolve_param_name(key: str, paths: Sequence[str] | None = None) -> str:
 
 
 def _checked_value(path: str, value: Any) -> Value:
-    info = param_info(path)
-    v = coerce_value(info, value)
-    errs = check_value(info, v)
-    if errs:
-        raise ParameterError("; ".join(errs))
-    out: Value = v
+    out: Value = checked_value(param_info(path), value)
     return out
 
 
