@@ -203,7 +203,7 @@ def _search_init(
     goal: int,
     width: int,
     kind: int,
-    weight: float,
+    hweight: float,
     radix: bool,
     state: NDArray[np.uint8],
     g: NDArray[np.float64],
@@ -221,7 +221,7 @@ def _search_init(
     state[:] = 0
     g[start] = 0.0
     parent[start] = -1
-    h = heuristic(start % width, start // width, goal % width, goal // width, kind, weight)
+    h = heuristic(start % width, start // width, goal % width, goal // width, kind, hweight)
     if radix:
         rhead[:] = -1
         key = float_key(h)
@@ -251,7 +251,7 @@ def _search_run(
     jps: bool,
     unit: float,
     kind: int,
-    weight: float,
+    hweight: float,
     budget: int,
     radix: bool,
     state: NDArray[np.uint8],
@@ -271,10 +271,11 @@ def _search_run(
     """Expand up to ``budget`` nodes from the state ``_search_init`` (or an earlier run) left.
 
     ``moves`` from :func:`move_mask`; ``unit`` > 0 is the common factor of every free cell
-    (then ``factor`` is not read), 0 reads ``factor``; ``jps`` (needs ``unit`` > 0, 8-connected
-    moves without corner cutting and ``table`` from :func:`planner.jps.jump_tables`) expands
-    jump points only. ``radix`` picks
-    the open list (see :mod:`planner.open_list`). Returns FOUND, EXHAUSTED or BUDGET.
+    (then ``factor`` is not read), 0 reads ``factor``; ``hweight`` multiplies the heuristic
+    (the search weight, times ``unit`` when there is one); ``jps`` (needs ``unit`` > 0,
+    8-connected moves without corner cutting and ``table`` from
+    :func:`planner.jps.jump_tables`) expands jump points only. ``radix`` picks the open list
+    (see :mod:`planner.open_list`). Returns FOUND, EXHAUSTED or BUDGET.
     """
     record = order.shape[0] > 0
     gy = goal // width
@@ -283,7 +284,6 @@ def _search_run(
     last = np.uint64(scalars[_LAST_KEY])
     done = 0
     status = EXHAUSTED
-    hweight = weight * unit if unit > 0.0 else weight
     offset = np.array(
         [1, width, -1, -width, width + 1, width - 1, -width - 1, 1 - width], dtype=np.int64
     )
@@ -870,7 +870,7 @@ class GridSearch:
                 jps,
                 unit,
                 kind,
-                weight,
+                hweight,
                 budget,
                 radix,
                 self._state,
