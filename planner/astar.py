@@ -807,8 +807,17 @@ class GridSearch:
         Raises:
             PlannerTimedOut: the expansion or time limit was hit.
             PlannerCancelled: ``cancel()`` returned True.
-            ValueError: ``open_list="radix"`` with a weight > 1 or an inconsistent heuristic.
+            ValueError: cells outside the grid, an unknown heuristic or open list, a weight
+                that is not a positive number, or ``open_list="radix"`` with a weight > 1 or
+                an inconsistent heuristic.
         """
+        n = self.width * self.height
+        if not (0 <= start < n and 0 <= goal < n):
+            raise ValueError(f"start {start} and goal {goal} must be cell indices in 0..{n - 1}")
+        if heuristic not in _HEURISTICS:
+            raise ValueError(f"heuristic must be one of {sorted(_HEURISTICS)}, got {heuristic!r}")
+        if not (math.isfinite(weight) and weight > 0):
+            raise ValueError(f"weight must be a finite number > 0, got {weight!r}")
         kind = _HEURISTICS[heuristic]
         monotone = weight <= 1.0 and (heuristic != "manhattan" or connectivity == 4)
         if open_list == "radix" and not monotone:

@@ -402,6 +402,15 @@ def test_open_list_choice() -> None:
         assert cells is not None
     with pytest.raises(ValueError, match="open_list"):
         g.search(0, 99, open_list="fibonacci")  # type: ignore[arg-type]
+    # bad input to the low-level search: a clear error, never an out-of-bounds kernel
+    for start, goal in ((0, 100), (-1, 5), (100, 0)):
+        with pytest.raises(ValueError, match="cell indices in 0..99"):
+            g.search(start, goal)
+    with pytest.raises(ValueError, match="heuristic"):
+        g.search(0, 99, heuristic="chebyshev")  # type: ignore[arg-type]
+    for w in (math.nan, math.inf, 0.0, -1.0):
+        with pytest.raises(ValueError, match="weight"):
+            g.search(0, 99, weight=w)
     _, c4, _, _ = g.search(0, 99, open_list="radix", heuristic="manhattan", connectivity=4)
     assert c4 == 18.0
 
