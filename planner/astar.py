@@ -771,6 +771,32 @@ class GridSearch:
             )
         return self._moves[key]
 
+    def prepare(
+        self, *, connectivity: int = 8, allow_corner_cutting: bool = False, use_jps: bool = True
+    ) -> tuple[NDArray[np.uint8], NDArray[np.int16]]:
+        """Build what searches with these options precompute (once per grid): the move masks
+        and, where Jump Point Search applies, its jump tables. :meth:`search` calls it; call it
+        ahead to keep that work out of the first query.
+
+        Returns:
+            ``(moves, table)``: the :func:`move_mask` and the (N, 8) jump table, or an empty
+            (0, 8) table when plain A* runs.
+        """
+        moves = self.moves(connectivity, allow_corner_cutting)
+        jps = (
+            use_jps
+            and self.uniform_factor is not None
+            and self.width * self.height <= JPS_MAX_CELLS
+            and max(self.width, self.height) <= JPS_MAX_SIDE
+            and connectivity == 8
+            and not allow_corner_cutting
+        )
+        if not jps:
+            return moves, _NO_TABLE
+        if self._jump_table is None:
+            self._jump_table = jump_tables(self.factor, self.width, self.height)
+        return moves, self._jump_table
+
     def search(
         self,
         start: int,
@@ -830,25 +856,15 @@ class GridSearch:
             raise ValueError(f"open_list must be 'auto', 'radix' or 'binary', got {open_list!r}")
         radix = monotone and open_list != "binary"
         lists = self._open_lists(radix)
-        moves = self.moves(connectivity, allow_corner_cutting)
         order = (
             np.empty(self.width * self.height, dtype=np.int32)
             if record_expansions
             else self._no_order
         )
-        jps = (
-            use_jps
-            and self.uniform_factor is not None
-            and self.width * self.height <= JPS_MAX_CELLS
-            and max(self.width, self.height) <= JPS_MAX_SIDE
-            and connectivity == 8
-            and not allow_corner_cutting
+        moves, table = self.prepare(
+            connectivity=connectivity, allow_corner_cutting=allow_corner_cutting, use_jps=use_jps
         )
-        table = _NO_TABLE
-        if jps:
-            if self._jump_table is None:
-                self._jump_table = jump_tables(self.factor, self.width, self.height)
-            table = self._jump_table
+        jps = table is not _NO_TABLE
         unit = float(self.uniform_factor) if self.uniform_factor is not None else 0.0
         hweight = weight * unit if unit > 0.0 else weight
         _search_init(

@@ -361,16 +361,30 @@ def run_ours(
     use_jps: bool = True,
     open_list: OpenList = "auto",
     expansions: list[int] | None = None,
+    setup: dict[str, float] | None = None,
 ) -> list[PeerResult]:
     """Our :class:`GridSearch` (weight 1.0, octile, 8-connected, no corner cutting).
 
     ``open_list`` as in :meth:`GridSearch.search` (``"auto"``: the radix heap here).
+    ``setup``, if given, receives the milliseconds of the per-map work outside the query
+    timings: ``grid_search_ms`` (the workspace) and ``tables_ms`` (:meth:`GridSearch.prepare`:
+    move masks and, with JPS, the jump tables), measured after the compiled code is loaded.
 
     ``expansions``, if given, receives the expansion count of every timed query (with JPS
     these are jump points, not cells).
     """
     height, width = free.shape
-    search = GridSearch(np.where(free.ravel(), 1.0, -1.0), width=width, height=height)
+    factor = np.where(free.ravel(), 1.0, -1.0)
+    # load the compiled kernels on a tiny grid first, so the setup times below are the work
+    GridSearch(np.ones(4), width=2, height=2).search(0, 3, use_jps=use_jps, open_list=open_list)
+    t0 = time.perf_counter()
+    search = GridSearch(factor, width=width, height=height)
+    t1 = time.perf_counter()
+    search.prepare(use_jps=use_jps)
+    t2 = time.perf_counter()
+    if setup is not None:
+        setup["grid_search_ms"] = 1e3 * (t1 - t0)
+        setup["tables_ms"] = 1e3 * (t2 - t1)
     counts: list[int] = []
 
     def solve(q: AstarQuery) -> float | None:
@@ -682,7 +696,8 @@ def run_bench(
         found); ``no_path`` counts
         queries the peer found no path for although one exists; ``ratio_vs_ours`` is the
         peer's median time over our median time on the same queries. Our entry (and the
-        no-JPS one) also has ``mean_expansions`` and ``expansions_per_second``.
+        no-JPS one) also has ``mean_expansions`` and ``expansions_per_second``; ours has
+        ``setup_ms`` (see :func:`run_ours`).
 
     Raises:
         ValueError: an unknown peer name.
@@ -697,7 +712,8 @@ def run_bench(
     n = len(queries)
 
     ours_exp: list[int] = []
-    ours = run_ours(free, queries, open_list=open_list, expansions=ours_exp)
+    setup: dict[str, float] = {}
+    ours = run_ours(free, queries, open_list=open_list, expansions=ours_exp, setup=setup)
     references = [
         q.optimal if q.optimal is not None else r[0] for q, r in zip(queries, ours, strict=True)
     ]
@@ -721,6 +737,7 @@ def run_bench(
     entry = _summary(ours, queries, references, precisions)
     entry["ratio_vs_ours"] = 1.0
     entry.update(expansion_stats(ours_exp, our_times))
+    entry["setup_ms"] = setup
     results[OURS] = entry
 
     skipped: dict[str, str] = {}
@@ -791,6 +808,13 @@ def format_table(result: dict[str, Any]) -> str:
         out.append(
             f"{OURS}: {ours['mean_expansions']:.1f} expansions/query (JPS counts jump points), "
             f"{ours['expansions_per_second']:.3g} expansions/s"
+        )
+    setup = (ours or {}).get("setup_ms")
+    if setup:
+        out.append(
+            f"{OURS}: once per map, outside the query times: workspace "
+            f"{setup['grid_search_ms']:.1f} ms, move masks and jump tables "
+            f"{setup['tables_ms']:.1f} ms"
         )
     out.append("ratio = peer median / our median on the same queries")
     for name, reason in result.get("skipped", {}).items():

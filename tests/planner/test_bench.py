@@ -197,6 +197,8 @@ def test_run_bench_movingai(tmp_path: Path) -> None:
         assert r["median_ms"] >= 0 and r["mean_ms"] >= 0
     assert res[OURS]["ratio_vs_ours"] == 1.0
     assert res[OURS]["mean_expansions"] >= 1 and res[OURS]["expansions_per_second"] > 0
+    setup = res[OURS]["setup_ms"]
+    assert set(setup) == {"grid_search_ms", "tables_ms"} and min(setup.values()) >= 0
     if "pyastar2d" in res:
         # pyastar2d cuts corners with unit diagonals, so it may miss the optimum; it must
         # still find a path for every query, measured with the octile metric
@@ -390,6 +392,7 @@ def test_cli_bench_astar(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert rc == 0
     text = capsys.readouterr().out
     assert "our open list: binary heap" in text and "expansions/query" in text
+    assert "move masks and jump tables" in text
     result = json.loads(out.read_text())
     n = len(TINY_QUERIES)
     assert result["queries"] == n and result["open_list"] == "binary"
