@@ -1,4 +1,4 @@
-"""Regenerate the bundled demo maps in ``maps/`` (deterministic; geometry in planner.mapgen).
+"""Regenerate the bundled demo maps in ``maps/`` (deterministic; geometry in planner.world.mapgen).
 
 Usage::
 
@@ -19,8 +19,8 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
-from planner.mapgen import build_maps  # noqa: E402
-from planner.maps import save_map  # noqa: E402
+from planner.world.mapgen import build_maps  # noqa: E402
+from planner.world.maps import save_map  # noqa: E402
 
 MAPS_DIR = REPO_ROOT / "maps"
 

@@ -8,7 +8,7 @@
 #   installed with apt-get when missing (as root, or through sudo).
 # * .venv-ros: a venv of the system interpreter (/usr/bin/python3, which sees Debian's ROS
 #   packages) with --system-site-packages and this project installed editable, so one
-#   interpreter imports both rospy and planner. planner/ros_launch.py and the launch file use
+#   interpreter imports both rospy and planner. planner/ros1/launch.py and the launch file use
 #   .venv-ros/bin/python (override with HYBRID_PLANNER_ROS_PYTHON).
 # * numba's compiled-code cache of that interpreter goes to .venv-ros/numba-cache (a .pth
 #   file sets NUMBA_CACHE_DIR), so it never overwrites the cache of the main .venv, and it is
@@ -62,7 +62,7 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] \
 fi
 # Warm numba's cache for the nodes (a no-op when it is current).
 "$venv/bin/python" - <<'PY'
-from planner.scenario import load_scenario
+from planner.sim.scenario import load_scenario
 
 sim = load_scenario("maps/scenarios/wall_goal.yaml").make_simulator()
 sim.run(max_steps=3)

@@ -1,5 +1,5 @@
 """The studio server: viser on loopback with an origin guard and no share tunnel, a
-:class:`planner.runner.SimRunner` that owns the simulator, and a ~30 Hz render loop.
+:class:`planner.sim.runner.SimRunner` that owns the simulator, and a ~30 Hz render loop.
 
 Threads:
 
@@ -8,7 +8,7 @@ Threads:
 * the render loop reads ``runner.latest()`` and updates existing scene handles inside
   ``server.atomic()`` (see :mod:`studio.scene`);
 * viser's event loop and its callback pool; callbacks validate, post and return;
-* a sweep thread while a Tune-tab sweep runs (:func:`planner.sweep.execute` with local worker
+* a sweep thread while a Tune-tab sweep runs (:func:`planner.tuning.sweep.execute` with local worker
   processes; progress through ``on_row``, cancel by raising KeyboardInterrupt from it);
 * a bag recorder lives on the simulation thread (a step listener); a short-lived thread
   zips / delivers a finished bag.
@@ -58,17 +58,8 @@ import yaml
 from numpy.typing import NDArray
 
 import planner
-from planner.astar import GlobalPlanner, Plan
-from planner.bag import BagRecorder
-from planner.errors import (
-    HybridPlannerError,
-    ParameterError,
-    PlannerError,
-    PlannerTimedOut,
-    ScenarioError,
-)
-from planner.obstacles import DynamicObstacleSpec
-from planner.params import (
+from planner.bag.record import BagRecorder
+from planner.config.params import (
     Params,
     coerce_value,
     from_yaml,
@@ -77,11 +68,20 @@ from planner.params import (
     to_yaml,
     with_values,
 )
-from planner.robot import Pose2D
-from planner.runner import SimRunner
-from planner.scenario import Scenario, load_scenario, save_scenario, scenario_for_map
-from planner.sim import Simulator, Snapshot, planner_options
-from planner.sweep import Sweep, SweepResult, describe, execute, small_sweep_around
+from planner.errors import (
+    HybridPlannerError,
+    ParameterError,
+    PlannerError,
+    PlannerTimedOut,
+    ScenarioError,
+)
+from planner.planning.astar import GlobalPlanner, Plan
+from planner.sim.runner import SimRunner
+from planner.sim.scenario import Scenario, load_scenario, save_scenario, scenario_for_map
+from planner.sim.simulator import Simulator, Snapshot, planner_options
+from planner.tuning.sweep import Sweep, SweepResult, describe, execute, small_sweep_around
+from planner.types import Pose2D
+from planner.world.obstacles import DynamicObstacleSpec
 from studio import files as F
 from studio import layers as L
 from studio.panels import (

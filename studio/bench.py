@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.mapgen import tiled_house
-from planner.maps import save_map
+from planner.world.mapgen import tiled_house
+from planner.world.maps import save_map
 from studio.app import Studio
 
 

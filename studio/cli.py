@@ -49,7 +49,7 @@ def _rospy_importable() -> bool:
 
 def ros_command(args: argparse.Namespace, python: str | Path) -> list[str]:
     """The ``studio --ros`` command line for the ROS interpreter ``python``."""
-    cmd = [str(python), "-m", "planner.cli", "studio", "--ros", "--host", str(args.host)]
+    cmd = [str(python), "-m", "planner.cli.main", "studio", "--ros", "--host", str(args.host)]
     cmd += ["--port", str(int(args.port))]
     if args.export_dir:
         cmd += ["--export-dir", str(Path(args.export_dir).expanduser().resolve())]
@@ -57,7 +57,7 @@ def ros_command(args: argparse.Namespace, python: str | Path) -> list[str]:
 
 
 def _reexec_ros(args: argparse.Namespace) -> int:
-    from planner.ros_launch import REPO_ROOT, ros_python
+    from planner.ros1.launch import REPO_ROOT, ros_python
 
     if os.environ.get(REEXEC_ENV):
         print(

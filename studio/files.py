@@ -18,7 +18,7 @@ import yaml
 
 from planner.errors import HybridPlannerError
 from planner.fileio import write_bytes_atomic, write_text_atomic
-from planner.maps import LoadedMap, load_map_bytes
+from planner.world.maps import LoadedMap, load_map_bytes
 
 IMAGE_SUFFIXES = (".pgm", ".png", ".bmp", ".ppm", ".pbm", ".pnm")
 YAML_SUFFIXES = (".yaml", ".yml")

@@ -1,6 +1,6 @@
 """Pure numpy layers: what the studio draws, computed without a server (tested headless).
 
-Conventions follow ``planner.grid``: arrays are ``data[iy, ix]`` with row 0 at the map origin
+Conventions follow ``planner.world.grid``: arrays are ``data[iy, ix]`` with row 0 at the map origin
 (the bottom of the map). viser's ``add_image`` puts pixel row 0 at -y/2 of the image plane,
 i.e. at the bottom when seen from above, so these images go in unflipped.
 
@@ -21,12 +21,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planner.apf import beam_weights
-from planner.controller import ApfController
-from planner.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION
-from planner.lidar import LaserScan
-from planner.params import Params
-from planner.robot import Pose2D
+from planner.config.params import Params
+from planner.control.apf import beam_weights
+from planner.control.controller import ApfController
+from planner.types import LaserScan, Pose2D
+from planner.world.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION
 
 Rgb = tuple[int, int, int]
 
@@ -296,7 +295,7 @@ def force_field(
 ) -> NDArray[np.float64]:
     """Total APF force (Q, 2) at sample points for a target (the lookahead point), the goal (for
     the goal factor) and the latest laser points (M, 2), with the controller's own formula
-    (:meth:`planner.controller.ApfController.forces_at`)."""
+    (:meth:`planner.control.controller.ApfController.forces_at`)."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     obs = np.ascontiguousarray(np.asarray(obstacles, dtype=np.float64).reshape(-1, 2))
     ctrl = ApfController(params.local_planner, params.robot)

@@ -23,8 +23,8 @@ import numpy as np
 import viser
 import viser.uplot
 
-from planner.params import ParamInfo, Params, get_value, iter_params, param_info
-from planner.sim import Snapshot
+from planner.config.params import ParamInfo, Params, get_value, iter_params, param_info
+from planner.sim.simulator import Snapshot
 from studio import layers as L
 
 if TYPE_CHECKING:

@@ -1,7 +1,7 @@
 """The studio's ROS mode: the same web app, fed by a live ROS 1 graph instead of a simulator.
 
 ``hybrid-planner studio --ros`` joins the graph at ``ROS_MASTER_URI`` through
-:class:`planner.ros_bridge.RosBridge` and draws what the nodes publish: ``/map``,
+:class:`planner.ros1.bridge.RosBridge` and draws what the nodes publish: ``/map``,
 ``/global_costmap`` (overlay, re-sent only when a new one differs), ``/global_path``, the
 trajectory accumulated from ``/odom``, the laser hits of ``/scan``, the force arrows of
 ``/apf/forces`` and the robot. A click on the map or the end of a goal-gizmo drag publishes a
@@ -49,9 +49,7 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from planner.errors import ParameterError
-from planner.grid import OccupancyGrid
-from planner.params import (
+from planner.config.params import (
     NODES,
     ParamInfo,
     Params,
@@ -61,14 +59,16 @@ from planner.params import (
     to_yaml,
     with_value,
 )
-from planner.robot import Pose2D
-from planner.ros_nodes import (
+from planner.errors import ParameterError
+from planner.ros1.nodes import (
     COST_TRANSLATION,
     apply_overrides,
     compose,
     overrides_from_namespaces,
     pose_from_transform,
 )
+from planner.types import Pose2D
+from planner.world.grid import OccupancyGrid
 from studio import files as F
 from studio import layers as L
 from studio.app import create_server, run_until_signal, server_url, stop_server
@@ -401,7 +401,7 @@ class RosStudio:
         host: bind address (loopback by default; anything else exposes the studio).
         port: TCP port (0 picks a free one; a busy port moves to the next free one).
         export_dir: if given, exports are also saved there.
-        bridge: a started-or-not :class:`planner.ros_bridge.RosBridge` (default: a new one;
+        bridge: a started-or-not :class:`planner.ros1.bridge.RosBridge` (default: a new one;
             tests pass a stand-in with the same methods).
         topics: topic remappings for the default bridge.
         check_period: how often the default bridge checks the master (s).
@@ -429,7 +429,7 @@ class RosStudio:
         self.export_dir = Path(export_dir).expanduser().resolve() if export_dir else None
         self._own_bridge = bridge is None
         if bridge is None:
-            from planner.ros_bridge import RosBridge
+            from planner.ros1.bridge import RosBridge
 
             bridge = RosBridge(
                 topics=topics, node_name="hybrid_planner_studio", check_period=check_period

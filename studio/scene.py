@@ -19,9 +19,9 @@ import trimesh
 import viser
 from numpy.typing import NDArray
 
-from planner.grid import OccupancyGrid
-from planner.params import Params
-from planner.sim import Snapshot
+from planner.config.params import Params
+from planner.sim.simulator import Snapshot
+from planner.world.grid import OccupancyGrid
 from studio import layers as L
 
 log = logging.getLogger(__name__)

@@ -1,7 +1,7 @@
 # The seed's validation sweep: the five gains the seed tuned by hand, around their defaults,
 # on every bundled scenario, two seeds each. Run it with
 #   hybrid-planner sweep maps/sweeps/seed_example.yaml --out sweep-seed_example
-# (re-running the same command resumes; see planner/sweep.py for the format).
+# (re-running the same command resumes; see planner/tuning/sweep.py for the format).
 name: seed_example
 description: APF gains, repulsion distance, lookahead and A* weight around the defaults
 scenarios:                       # relative to this file

@@ -1,4 +1,4 @@
-"""Tests for planner.apf: attraction, Khatib repulsion (world frame), goal factors, clipping."""
+"""Tests for planner.control.apf: attraction, Khatib repulsion, goal factors, clipping."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from planner.apf import (
+from planner.control.apf import (
     MIN_RHO,
     attractive_force,
     beam_weights,

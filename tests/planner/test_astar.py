@@ -1,4 +1,4 @@
-"""Tests for planner.astar (A* kernel, create_plan) and planner.jps (Jump Point Search)."""
+"""Tests for planner.planning.astar (A* kernel, create_plan) and planner.planning.jps (JPS)."""
 
 from __future__ import annotations
 
@@ -15,18 +15,7 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import dijkstra
 
-from planner.astar import (
-    GlobalPlanner,
-    GridSearch,
-    Plan,
-    PlannerOptions,
-    _line_max_cost,
-    create_plan,
-    move_mask,
-    traversal_factor,
-)
-from planner.bench import length_matches, printed_precisions
-from planner.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, Costmap, inflate
+from planner.bench.astar import length_matches, printed_precisions
 from planner.errors import (
     GoalOccupied,
     GoalOutsideMapBounds,
@@ -37,9 +26,20 @@ from planner.errors import (
     StartOccupied,
     StartOutsideMapBounds,
 )
-from planner.grid import GridGeometry, OccupancyGrid
-from planner.jps import MOVE_DX, MOVE_DY, jump_tables
-from planner.maps import load_map_yaml, load_movingai_map, load_movingai_scen
+from planner.planning.astar import (
+    GlobalPlanner,
+    GridSearch,
+    Plan,
+    PlannerOptions,
+    _line_max_cost,
+    create_plan,
+    move_mask,
+    traversal_factor,
+)
+from planner.planning.jps import MOVE_DX, MOVE_DY, jump_tables
+from planner.world.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, Costmap, inflate
+from planner.world.grid import GridGeometry, OccupancyGrid
+from planner.world.maps import load_map_yaml, load_movingai_map, load_movingai_scen
 
 SQRT2 = math.sqrt(2.0)
 BENCH = Path(__file__).resolve().parents[3] / "shared" / "bench-data"
@@ -696,7 +696,7 @@ def test_movingai_optimal_lengths(name: str) -> None:
     # the printed value: half a unit of its last digit. arena2/random512 print 8 fixed
     # decimals (+5e-9); lak304d prints 6 significant digits %g-style (3.41421, 111.64, 2), so
     # +half a unit of the 6th significant digit (5e-6 at 3.41421). printed_precisions tells
-    # the two styles apart; see planner.bench.
+    # the two styles apart; see planner.bench.astar.
     raw = [
         line.split("\t")[-1].strip()
         for line in scen_path.read_text().splitlines()[1:]

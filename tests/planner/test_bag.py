@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from planner.bag import (
+from planner.bag.analysis import ARRIVAL_RADIUS, render_trajectory_png
+from planner.bag.record import (
     EPOCH_NS,
     TOPICS,
     BagError,
@@ -26,10 +27,9 @@ from planner.bag import (
     record_run,
     storage_for,
 )
-from planner.bag_analysis import ARRIVAL_RADIUS, render_trajectory_png
+from planner.config.params import with_values
 from planner.errors import HybridPlannerError
-from planner.params import with_values
-from planner.scenario import load_scenario
+from planner.sim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 WALL_GOAL = ROOT / "maps" / "scenarios" / "wall_goal.yaml"
@@ -340,7 +340,7 @@ def test_failed_recording_leaves_no_bag(tmp_path: Path, name: str) -> None:
 
 def test_planner_imports_without_rosbags() -> None:
     code = (
-        "import sys, planner.bag, planner.bag_analysis\n"
+        "import sys, planner.bag.record, planner.bag.analysis\n"
         "assert 'rosbags' not in sys.modules, 'rosbags imported eagerly'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

@@ -1,4 +1,4 @@
-"""Tests for planner.bench (the A* benchmark and its plain-Python reference A*)."""
+"""Tests for planner.bench.astar (the A* benchmark and its plain-Python reference A*)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,7 @@ import scipy.ndimage as ndi
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.astar import GridSearch
-from planner.bench import (
+from planner.bench.astar import (
     OURS,
     OURS_NO_JPS,
     PEERS,
@@ -31,8 +30,9 @@ from planner.bench import (
     select_evenly,
 )
 from planner.errors import MapLoadError
-from planner.grid import OccupancyGrid
-from planner.maps import save_map
+from planner.planning.astar import GridSearch
+from planner.world.grid import OccupancyGrid
+from planner.world.maps import save_map
 
 SQRT2 = math.sqrt(2.0)
 OPTIONAL = [p for p in ("pyastar2d", "pathfinding", "networkx") if importlib.util.find_spec(p)]
@@ -384,7 +384,7 @@ def test_astar_query_defaults() -> None:
 
 
 def test_cli_bench_astar(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from planner.cli import main
+    from planner.cli.main import main
 
     m, _ = write_tiny(tmp_path)  # MAP.scen beside MAP is picked up by itself
     out = tmp_path / "bench.json"

@@ -1,4 +1,4 @@
-"""Tests for planner.cli: the plan / run / params / bench sim subcommands and their errors."""
+"""Tests for planner.cli.main: the plan / run / params / bench sim subcommands and their errors."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from planner.cli import main
-from planner.params import Params, from_yaml, with_value
+from planner.cli.main import main
+from planner.config.params import Params, from_yaml, with_value
 
 ROOT = Path(__file__).resolve().parents[2]
 WALL_GOAL = "maps/scenarios/wall_goal.yaml"

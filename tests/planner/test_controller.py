@@ -1,4 +1,4 @@
-"""Tests for planner.controller: path tracking, PID, Nav2-style checkers, the APF controller."""
+"""Tests for planner.control.controller: path tracking, PID, checkers, the APF controller."""
 
 from __future__ import annotations
 
@@ -10,8 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.apf import attractive_force, beam_weights, clip_norm, repulsive_force
-from planner.controller import (
+from planner.config.params import LocalPlannerParams, RobotParams
+from planner.control.apf import attractive_force, beam_weights, clip_norm, repulsive_force
+from planner.control.controller import (
     ApfController,
     Command,
     GoalChecker,
@@ -20,8 +21,7 @@ from planner.controller import (
     ProgressChecker,
     StuckDetector,
 )
-from planner.params import LocalPlannerParams, RobotParams
-from planner.robot import Pose2D, Twist2D
+from planner.types import Pose2D, Twist2D
 
 L_PATH = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])  # 4 m, corner at s = 2
 
@@ -424,7 +424,7 @@ def test_bang_bang_steering_without_the_pid() -> None:
 
 
 def test_forces_are_consistent() -> None:
-    """total == clip(att + rep, max_force), att/rep match planner.apf, forces_at agrees."""
+    """total == clip(att + rep, max_force), att/rep match planner.control.apf, forces_at agrees."""
     ctrl = controller(use_lowpass=False, follow_path=False, max_force=1.0, goal_factor="off")
     goal = np.array([4.0, 0.3])
     ctrl.set_goal(goal, None)

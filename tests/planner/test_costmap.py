@@ -1,4 +1,4 @@
-"""Tests for planner.costmap (costmap_2d inflation) and planner.edt (exact distance transform)."""
+"""Tests for planner.world.costmap (costmap_2d inflation) and planner.world.edt (exact EDT)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from planner.costmap import (
+from planner.world.costmap import (
     FREE_SPACE,
     INSCRIBED_INFLATED_OBSTACLE,
     LETHAL_OBSTACLE,
@@ -19,8 +19,8 @@ from planner.costmap import (
     cost_from_distance,
     inflate,
 )
-from planner.edt import distance_to_features
-from planner.grid import OccupancyGrid
+from planner.world.edt import distance_to_features
+from planner.world.grid import OccupancyGrid
 
 RES = 0.05
 R_IN = 0.105

@@ -8,18 +8,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from planner.grid import GridGeometry
-from planner.lidar import (
+from planner.sim.lidar import (
     _NO_FIELD,
     LaserConfig,
-    LaserScan,
     _cast_one,
     cast_rays,
     ray_disc_intersections,
     simulate_scan,
     skip_field,
 )
-from planner.robot import Pose2D
+from planner.types import LaserScan, Pose2D
+from planner.world.grid import GridGeometry
 
 RES = 0.1
 GEOM = GridGeometry(20, 20, RES)

@@ -1,4 +1,4 @@
-"""Tests for planner.maps (map_server YAML/image, Moving AI) and planner.mapgen."""
+"""Tests for planner.world.maps (map_server YAML/image, Moving AI) and planner.world.mapgen."""
 
 from __future__ import annotations
 
@@ -21,9 +21,9 @@ if str(REPO_ROOT) not in sys.path:  # the project is not installed into the venv
     sys.path.insert(0, str(REPO_ROOT))
 
 from planner.errors import MapLoadError, ParameterError  # noqa: E402
-from planner.grid import OccupancyGrid  # noqa: E402
-from planner.mapgen import SUGGESTED_POSES, build_maps  # noqa: E402
-from planner.maps import (  # noqa: E402
+from planner.world.grid import OccupancyGrid  # noqa: E402
+from planner.world.mapgen import SUGGESTED_POSES, build_maps  # noqa: E402
+from planner.world.maps import (  # noqa: E402
     LoadedMap,
     MapWarning,
     ScenarioQuery,

@@ -1,4 +1,4 @@
-"""Tests for planner.metrics: per-run metrics from a hand-made log, and aggregation."""
+"""Tests for planner.sim.metrics: per-run metrics from a hand-made log, and aggregation."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from planner.metrics import (
+from planner.sim.metrics import (
     W_DEADBAND,
     RunMetrics,
     aggregate,

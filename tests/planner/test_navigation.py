@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from planner.params import with_values
-from planner.scenario import load_scenario, scenario_for_map
+from planner.config.params import with_values
+from planner.sim.scenario import load_scenario, scenario_for_map
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "maps" / "scenarios"

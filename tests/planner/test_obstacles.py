@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from planner.obstacles import (
+from planner.world.obstacles import (
     DynamicObstacles,
     DynamicObstacleSpec,
     positions_at,

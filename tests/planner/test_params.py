@@ -1,4 +1,4 @@
-"""Tests for planner.params: the one parameter tree, validation, coercion and ROS YAML."""
+"""Tests for planner.config.params: the one parameter tree, validation, coercion and ROS YAML."""
 
 from __future__ import annotations
 
@@ -11,8 +11,7 @@ import yaml
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from planner.errors import ParameterError
-from planner.params import (
+from planner.config.params import (
     NODES,
     Layout,
     ParamInfo,
@@ -34,6 +33,7 @@ from planner.params import (
     with_value,
     with_values,
 )
+from planner.errors import ParameterError
 
 INFOS = list(iter_params())
 NUMERIC = [i for i in INFOS if i.spec.kind in (int, float) and i.spec.choices is None]

@@ -7,15 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from planner.robot import (
-    DiffDriveRobot,
-    Pose2D,
-    RobotLimits,
-    Twist2D,
-    integrate,
-    limit_command,
-    wrap_angle,
-)
+from planner.control.kinematics import DiffDriveRobot, RobotLimits, integrate, limit_command
+from planner.types import Pose2D, Twist2D, wrap_angle
 
 FREE = RobotLimits(
     max_v=10.0, min_v=-10.0, max_w=10.0, max_accel_v=1e9, max_decel_v=1e9, max_accel_w=1e9

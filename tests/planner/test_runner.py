@@ -1,4 +1,4 @@
-"""Tests for planner.runner.SimRunner: the background thread, commands, pause/step, errors."""
+"""Tests for planner.sim.runner.SimRunner: the background thread, commands, pause/step, errors."""
 
 from __future__ import annotations
 
@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
+from planner.config.params import with_value
 from planner.errors import ParameterError
-from planner.params import with_value
-from planner.robot import Pose2D
-from planner.runner import SimRunner
-from planner.scenario import Scenario, load_scenario
-from planner.sim import Simulator
+from planner.sim.runner import SimRunner
+from planner.sim.scenario import Scenario, load_scenario
+from planner.sim.simulator import Simulator
+from planner.types import Pose2D
 
 SCEN = Path(__file__).resolve().parents[2] / "maps" / "scenarios"
 TIMEOUT = 5.0
@@ -275,7 +275,7 @@ def test_not_started_runner_applies_commands_synchronously(house: Scenario) -> N
 
 
 def test_step_listener_sees_every_step_and_a_failing_one_is_removed() -> None:
-    from planner.scenario import load_scenario
+    from planner.sim.scenario import load_scenario
 
     sc = load_scenario(Path(__file__).resolve().parents[2] / "maps/scenarios/wall_goal.yaml")
     runner = SimRunner(sc.make_simulator(), paused=True)
@@ -294,7 +294,7 @@ def test_step_listener_sees_every_step_and_a_failing_one_is_removed() -> None:
 
 
 def test_set_goal_with_a_ready_plan_does_not_plan_again() -> None:
-    from planner.scenario import load_scenario
+    from planner.sim.scenario import load_scenario
 
     sc = load_scenario(Path(__file__).resolve().parents[2] / "maps/scenarios/house.yaml")
     sim = sc.make_simulator()

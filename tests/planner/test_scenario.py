@@ -1,4 +1,4 @@
-"""Tests for planner.scenario: loading, errors naming the key, saving, maps without a scenario."""
+"""Tests for planner.sim.scenario: loading, errors naming the key, saving, bare maps."""
 
 from __future__ import annotations
 
@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 import yaml
 
-from planner.astar import GlobalPlanner
+from planner.config.params import Params, with_values
 from planner.errors import ScenarioError
-from planner.obstacles import DynamicObstacleSpec
-from planner.params import Params, with_values
-from planner.robot import Pose2D
-from planner.scenario import load_scenario, parse_scenario, save_scenario, scenario_for_map
-from planner.sim import build_costmap, planner_options
+from planner.planning.astar import GlobalPlanner
+from planner.sim.scenario import load_scenario, parse_scenario, save_scenario, scenario_for_map
+from planner.sim.simulator import build_costmap, planner_options
+from planner.types import Pose2D
+from planner.world.obstacles import DynamicObstacleSpec
 
 ROOT = Path(__file__).resolve().parents[2]
 MAPS = ROOT / "maps"

@@ -1,4 +1,4 @@
-"""Tests for planner.sim: determinism, snapshots, live changes, statuses, clearance."""
+"""Tests for planner.sim.simulator: determinism, snapshots, live changes, statuses, clearance."""
 
 from __future__ import annotations
 
@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from planner.config.params import Params, with_value, with_values
 from planner.errors import ParameterError, StartOutsideMapBounds
-from planner.grid import OccupancyGrid
-from planner.obstacles import DynamicObstacleSpec
-from planner.params import Params, with_value, with_values
-from planner.robot import Pose2D
-from planner.scenario import Scenario, load_scenario
-from planner.sim import TERMINAL, Simulator, with_seed
+from planner.sim.scenario import Scenario, load_scenario
+from planner.sim.simulator import TERMINAL, Simulator, with_seed
+from planner.types import Pose2D
+from planner.world.grid import OccupancyGrid
+from planner.world.obstacles import DynamicObstacleSpec
 
 SCEN = Path(__file__).resolve().parents[2] / "maps" / "scenarios"
 RES = 0.05

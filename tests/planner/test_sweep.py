@@ -1,4 +1,4 @@
-"""Tests for planner.sweep: sweep files, run specs, execution (local and Dask), resume,
+"""Tests for planner.tuning.sweep: sweep files, run specs, execution (local and Dask), resume,
 interruption, ranking and the outputs. Tiny sweeps on the shortest scenario."""
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import pytest
 import yaml
 from PIL import Image
 
+from planner.config.params import Params, from_yaml, get_value, with_values
 from planner.errors import HybridPlannerError, ParameterError
-from planner.params import Params, from_yaml, get_value, with_values
-from planner.sweep import (
+from planner.tuning.sweep import (
     DEFAULT_RANK_BY,
     ProgressReporter,
     RunLog,

@@ -1,4 +1,4 @@
-"""Drives planner.ros_bridge against the live stack (run with the ROS interpreter).
+"""Drives planner.ros1.bridge against the live stack (run with the ROS interpreter).
 
 Writes ``OUT`` as JSON in stages: ``data`` once every topic has arrived (shapes and values),
 then ``disconnected`` when the master goes away, then ``reconnected`` when a master is back.
@@ -18,7 +18,7 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=60.0)
     args = ap.parse_args()
 
-    from planner.ros_bridge import RosBridge
+    from planner.ros1.bridge import RosBridge
 
     out: dict = {"stages": []}
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from planner.ros_launch import (
+from planner.ros1.launch import (
     REPO_ROOT,
     free_port,
     ros_env,
@@ -37,7 +37,7 @@ def _ros_problem() -> str | None:
         if shutil.which(tool) is None and not os.access(f"/usr/bin/{tool}", os.X_OK):
             return f"{tool} not installed: run scripts/setup_ros.sh"
     r = subprocess.run(
-        [str(py), "-c", "import rospy, rosbag, tf2_ros, planner.ros_nodes"],
+        [str(py), "-c", "import rospy, rosbag, tf2_ros, planner.ros1.nodes"],
         capture_output=True,
         text=True,
         timeout=60,

@@ -17,10 +17,8 @@ import numpy as np
 import pytest
 import yaml
 
-from planner.grid import OccupancyGrid
-from planner.params import NODES, Params, default_params, to_nested, to_yaml
-from planner.robot import Pose2D
-from planner.ros_launch import (
+from planner.config.params import NODES, Params, default_params, to_nested, to_yaml
+from planner.ros1.launch import (
     LAUNCH_FILE,
     PACKAGE_DIR,
     RosLaunchError,
@@ -33,7 +31,7 @@ from planner.ros_launch import (
     stop_process,
     write_params_file,
 )
-from planner.ros_nodes import (
+from planner.ros1.nodes import (
     COST_TRANSLATION,
     ParamWatcher,
     apply_overrides,
@@ -46,6 +44,8 @@ from planner.ros_nodes import (
     quaternion_to_yaw,
     yaw_to_quaternion,
 )
+from planner.types import Pose2D
+from planner.world.grid import OccupancyGrid
 
 
 def test_costmap_translation_matches_costmap_2d() -> None:

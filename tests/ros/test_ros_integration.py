@@ -17,8 +17,8 @@ from typing import Any
 
 import pytest
 
-from planner.ros_launch import RECORD_TOPICS, REPO_ROOT, ros_tool, stop_process
-from planner.scenario import load_scenario
+from planner.ros1.launch import RECORD_TOPICS, REPO_ROOT, ros_tool, stop_process
+from planner.sim.scenario import load_scenario
 
 SCENARIO = REPO_ROOT / "maps" / "scenarios" / "wall_goal.yaml"
 GOAL = (5.3, 2.0, 0.0)
@@ -41,7 +41,7 @@ def run(ros_graph: Any) -> dict[str, Any]:
         [
             sys.executable,
             "-m",
-            "planner.ros_launch",
+            "planner.ros1.launch",
             "launch",
             str(SCENARIO),
             "--no-goal",
@@ -183,12 +183,12 @@ def test_live_max_speed_change_slows_the_robot(run: dict[str, Any]) -> None:
 
 
 def _analyze_with_project(bag: str, out: Path) -> dict[str, Any] | None:
-    """``hybrid-planner bag analyze`` (planner/bag.py); None if that is not available."""
+    """``hybrid-planner bag analyze`` (planner/bag/record.py); None if that is not available."""
     code = textwrap.dedent(
         """
         import argparse, sys
         try:
-            from planner.bag import add_cli
+            from planner.bag.record import add_cli
         except ImportError as exc:
             print("unavailable:", exc); sys.exit(3)
         ap = argparse.ArgumentParser(prog="hybrid-planner")
@@ -242,7 +242,7 @@ def test_rosbag_record_and_bag_analyze(run: dict[str, Any], ros_graph: Any) -> N
     assert math.hypot(info["last"][0] - GOAL[0], info["last"][1] - GOAL[1]) < 0.15
     analysis = _analyze_with_project(str(bag), Path(run["tmp"]) / "analysis.json")
     if analysis is None:
-        pytest.skip("planner.bag (hybrid-planner bag analyze) is not available")
+        pytest.skip("planner.bag.record (hybrid-planner bag analyze) is not available")
     assert analysis["path_points"] == run["path_len"]
     assert 4.0 < analysis["distance"] < 5.5
     assert analysis["time_to_goal"] is not None and 10.0 < analysis["time_to_goal"] < 60.0

@@ -13,7 +13,7 @@ import xmlrpc.client
 from pathlib import Path
 from typing import Any
 
-from planner.ros_launch import REPO_ROOT, _alive, process_tree, stop_process
+from planner.ros1.launch import REPO_ROOT, _alive, process_tree, stop_process
 
 
 def _registered_nodes(uri: str) -> set[str]:
@@ -37,7 +37,7 @@ def test_launch_with_its_own_roscore_and_sigterm(ros_python_exe: Path, tmp_path:
             [
                 sys.executable,
                 "-m",
-                "planner.ros_launch",
+                "planner.ros1.launch",
                 "launch",
                 "wall_goal",
                 "--free-port",

@@ -27,11 +27,8 @@ import numpy as np
 import pytest
 import yaml
 
-from planner.grid import OccupancyGrid
-from planner.lidar import LaserScan
-from planner.robot import Pose2D, Twist2D
-from planner.ros_bridge import BridgeSnapshot, ForcesView, GridView, OdomView
-from planner.ros_launch import (
+from planner.ros1.bridge import BridgeSnapshot, ForcesView, GridView, OdomView
+from planner.ros1.launch import (
     REPO_ROOT,
     free_port,
     ros_env,
@@ -39,8 +36,10 @@ from planner.ros_launch import (
     stop_process,
     wait_for_master,
 )
-from planner.ros_nodes import COST_TRANSLATION, costmap_to_occupancy
-from planner.scenario import load_scenario
+from planner.ros1.nodes import COST_TRANSLATION, costmap_to_occupancy
+from planner.sim.scenario import load_scenario
+from planner.types import LaserScan, Pose2D, Twist2D
+from planner.world.grid import OccupancyGrid
 from studio.ros_app import RateMeter, RosStudio, occupancy_to_cost, ros_status_markdown
 
 SCENARIO = REPO_ROOT / "maps" / "scenarios" / "wall_goal.yaml"
@@ -61,7 +60,7 @@ def _wait(pred: Callable[[], Any], timeout: float = 5.0, interval: float = 0.02)
 
 
 # ============================================================================================
-# a stand-in bridge (same surface as planner.ros_bridge.RosBridge)
+# a stand-in bridge (same surface as planner.ros1.bridge.RosBridge)
 
 
 class FakeBridge:
@@ -102,7 +101,7 @@ class FakeBridge:
         self.goals.append((x, y, yaw))
 
     def set_params(self, values: dict[str, Any]) -> dict[str, str]:
-        from planner.params import param_info
+        from planner.config.params import param_info
 
         if self.state != "connected":
             raise OSError("connection refused")
@@ -322,7 +321,7 @@ def test_cli_ros_without_interpreter_explains(tmp_path: Path) -> None:
     env = dict(os.environ)
     env["HYBRID_PLANNER_ROS_PYTHON"] = str(tmp_path / "missing-python")
     env.pop("HYBRID_PLANNER_STUDIO_ROS_REEXEC", None)
-    code = "import sys; from planner.cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from planner.cli.main import main; sys.exit(main(sys.argv[1:]))"
     r = subprocess.run(
         [sys.executable, "-c", code, "studio", "--ros", "--port", "0"],
         capture_output=True,
@@ -357,7 +356,7 @@ def test_cli_reexecs_into_the_ros_interpreter(ros_python_exe: Path, tmp_path: Pa
     env["ROS_HOME"] = str(tmp_path / "ros_home")
     env["HYBRID_PLANNER_ROS_PYTHON"] = str(ros_python_exe)
     log = tmp_path / "studio.log"
-    code = "import sys; from planner.cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from planner.cli.main import main; sys.exit(main(sys.argv[1:]))"
     with open(log, "wb") as f:
         proc = subprocess.Popen(
             [sys.executable, "-c", code, "studio", "--ros", "--port", "0"],
@@ -422,7 +421,7 @@ def live(ros_graph: Any) -> dict[str, Any]:
     t0 = time.monotonic()
     launch = procs.start(
         "launch",
-        [sys.executable, "-m", "planner.ros_launch", "launch", str(SCENARIO), "--no-goal"],
+        [sys.executable, "-m", "planner.ros1.launch", "launch", str(SCENARIO), "--no-goal"],
     )
     out = g.tmp / "studio.json"
     probe = procs.start(
@@ -458,7 +457,7 @@ def live(ros_graph: Any) -> dict[str, Any]:
         data = _wait_for_stage(out, "reconnected", probe, 25.0)
         if "reconnected" in data["stages"]:
             launch2 = procs.start(
-                "launch2", [sys.executable, "-m", "planner.ros_launch", "launch", str(SCENARIO)]
+                "launch2", [sys.executable, "-m", "planner.ros1.launch", "launch", str(SCENARIO)]
             )
             data = _wait_for_stage(out, "updated", probe, 45.0)
             stop_process(launch2, grace=15.0)

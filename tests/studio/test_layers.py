@@ -7,10 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from planner.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION
-from planner.lidar import LaserScan
-from planner.params import Params
-from planner.robot import Pose2D
+from planner.config.params import Params
+from planner.types import LaserScan, Pose2D
+from planner.world.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION
 from studio import layers as L
 
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from planner.params import get_value
+from planner.config.params import get_value
 from studio.app import Studio
 
 DURATION = float(os.environ.get("STUDIO_STRESS_SECONDS", "20"))

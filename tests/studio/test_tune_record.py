@@ -14,8 +14,8 @@ from typing import Any
 
 import pytest
 
-from planner.bag import BagError
-from planner.scenario import load_scenario
+from planner.bag.record import BagError
+from planner.sim.scenario import load_scenario
 from studio import files as F
 from studio.app import Studio
 from studio.panels import sweep_progress_text

@@ -21,8 +21,8 @@ import websockets.exceptions
 import websockets.sync.client
 import yaml
 
-from planner.params import Params, from_yaml, get_value, to_yaml
-from planner.scenario import load_scenario
+from planner.config.params import Params, from_yaml, get_value, to_yaml
+from planner.sim.scenario import load_scenario
 from studio import files as F
 from studio.app import Studio, request_allowed
 
@@ -396,7 +396,7 @@ def test_status_markdown_escapes_html(studio: Studio) -> None:
 
 def test_planner_does_not_import_viser() -> None:
     code = (
-        "import sys, planner, planner.sim, planner.runner\n"
+        "import sys, planner, planner.sim.simulator, planner.sim.runner\n"
         "assert 'viser' not in sys.modules, 'viser imported'\n"
         "assert 'studio' not in sys.modules, 'studio imported'\n"
     )

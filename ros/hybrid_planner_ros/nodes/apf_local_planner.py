@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """ROS 1 node: the APF local planner (launch name apf_local).
 
-The code is planner.ros_nodes.main_local_planner.
+The code is planner.ros1.nodes.main_local_planner.
 
 Started by any interpreter: _reexec switches to the ROS interpreter when needed.
 """
@@ -12,7 +12,7 @@ from _reexec import ensure_project_interpreter
 
 ensure_project_interpreter(__file__)
 
-from planner.ros_nodes import main_local_planner  # noqa: E402 - after the interpreter check
+from planner.ros1.nodes import main_local_planner  # noqa: E402 - after the interpreter check
 
 if __name__ == "__main__":
     sys.exit(main_local_planner())

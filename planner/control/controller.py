@@ -28,16 +28,15 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.apf import (
+from planner.config.params import LocalPlannerParams, RobotParams
+from planner.control.apf import (
     attractive_force,
     beam_weights,
     clip_norm,
     repulsive_force,
     repulsive_force_at,
 )
-from planner.lidar import LaserScan
-from planner.params import LocalPlannerParams, RobotParams
-from planner.robot import Pose2D, Twist2D, wrap_angle
+from planner.types import LaserScan, Pose2D, Twist2D, wrap_angle
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 No threads and no wall clock here: time is ``k * dt`` and all noise comes from one
 ``numpy.random.Generator(seed)``, so the same inputs give the same run, headless or in the
-studio. :class:`planner.runner.SimRunner` drives a simulator from a background thread.
+studio. :class:`planner.sim.runner.SimRunner` drives a simulator from a background thread.
 
 Example::
 
@@ -20,18 +20,25 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.astar import GlobalPlanner, Plan, PlannerOptions
-from planner.controller import ApfController, Forces, GoalChecker, ProgressChecker, StuckDetector
-from planner.costmap import Costmap, inflate
-from planner.edt import distance_to_features
+from planner.config.params import Params, changed_sections, validate
+from planner.control.controller import (
+    ApfController,
+    Forces,
+    GoalChecker,
+    ProgressChecker,
+    StuckDetector,
+)
+from planner.control.kinematics import DiffDriveRobot, RobotLimits
 from planner.errors import HybridPlannerError, PlannerError, StartOutsideMapBounds
-from planner.geometry import any_point_near_polyline, distance_to_cells
-from planner.grid import OccupancyGrid
-from planner.lidar import LaserConfig, LaserScan, simulate_scan, skip_field
-from planner.metrics import RunMetrics, compute_metrics
-from planner.obstacles import DynamicObstacles, DynamicObstacleSpec
-from planner.params import Params, changed_sections, validate
-from planner.robot import DiffDriveRobot, Pose2D, RobotLimits, Twist2D
+from planner.planning.astar import GlobalPlanner, Plan, PlannerOptions
+from planner.sim.lidar import LaserConfig, simulate_scan, skip_field
+from planner.sim.metrics import RunMetrics, compute_metrics
+from planner.types import LaserScan, Pose2D, Twist2D
+from planner.world.costmap import Costmap, inflate
+from planner.world.edt import distance_to_features
+from planner.world.geometry import any_point_near_polyline, distance_to_cells
+from planner.world.grid import OccupancyGrid
+from planner.world.obstacles import DynamicObstacles, DynamicObstacleSpec
 
 TERMINAL = frozenset({"reached", "stuck", "collision", "timeout", "no_path", "error"})
 STATUSES = ("planning", "running", "paused") + tuple(sorted(TERMINAL))
@@ -356,7 +363,7 @@ class Simulator:
         return float(c)
 
     def metrics(self) -> RunMetrics:
-        """The run's metrics so far (see :mod:`planner.metrics`)."""
+        """The run's metrics so far (see :mod:`planner.sim.metrics`)."""
         return compute_metrics(
             self.log.view(),
             status=self.status,

@@ -2,7 +2,7 @@
 
 Works on any ROS 1 or ROS 2 bag (rosbags' ``AnyReader``) with the usual navigation topics,
 so also on bags recorded on real robots: nothing here relies on what
-:class:`planner.bag.BagRecorder` adds. Type names may be ROS 1 (``nav_msgs/Odometry``) or
+:class:`planner.bag.record.BagRecorder` adds. Type names may be ROS 1 (``nav_msgs/Odometry``) or
 ROS 2 (``nav_msgs/msg/Odometry``) style; ROS 2 bags without embedded definitions (sqlite3
 bags from Humble) are read with the Humble definitions. All times are bag receive times.
 
@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bag import BagError
+from planner.bag.record import BagError
 
 #: ``/odom`` positions within this distance (m) of the final one count as arrived.
 ARRIVAL_RADIUS = 0.05

@@ -58,7 +58,7 @@ from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
 from planner.errors import MapLoadError, ParameterError
-from planner.grid import OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN, OccupancyGrid
+from planner.world.grid import OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN, OccupancyGrid
 
 Semantics = Literal["nav2", "ros1"]
 MapMode = Literal["trinary", "scale", "raw"]
@@ -652,7 +652,7 @@ def _pgm_bytes(grid: OccupancyGrid, occupied_thresh: float, free_thresh: float) 
     pixels[valid & (data >= occ_min)] = SAVER_OCCUPIED
     pixels[valid & (data <= free_max)] = SAVER_FREE
     header = (
-        f"P5\n# CREATOR: planner.maps.save_map {grid.resolution:.3f} m/pix\n"
+        f"P5\n# CREATOR: planner.world.maps.save_map {grid.resolution:.3f} m/pix\n"
         f"{grid.width} {grid.height}\n255\n"
     ).encode("ascii")
     return header + np.flipud(pixels).tobytes()

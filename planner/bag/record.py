@@ -60,9 +60,9 @@ import numpy as np
 from planner.errors import HybridPlannerError
 
 if TYPE_CHECKING:
-    from planner.bag_analysis import BagAnalysis
-    from planner.metrics import RunMetrics
-    from planner.sim import Simulator, Snapshot
+    from planner.bag.analysis import BagAnalysis
+    from planner.sim.metrics import RunMetrics
+    from planner.sim.simulator import Simulator, Snapshot
 
 
 class BagError(HybridPlannerError, ValueError):
@@ -588,8 +588,8 @@ def record_run(
 
 def analyze_bag(path: str | os.PathLike[str], **topics: str) -> BagAnalysis:
     """The seed's metrics from any bag with ``/odom`` (and ideally ``/global_path``,
-    ``/scan``, ``/goal``); see :func:`planner.bag_analysis.analyze_bag`."""
-    from planner.bag_analysis import analyze_bag as _analyze
+    ``/scan``, ``/goal``); see :func:`planner.bag.analysis.analyze_bag`."""
+    from planner.bag.analysis import analyze_bag as _analyze
 
     return _analyze(path, **topics)
 
@@ -677,7 +677,7 @@ def cmd_bag_analyze(args: argparse.Namespace) -> int:
 def _cmd_bag_analyze(args: argparse.Namespace) -> int:
     import json
 
-    from planner.bag_analysis import format_report, render_trajectory_png
+    from planner.bag.analysis import format_report, render_trajectory_png
     from planner.fileio import write_text_atomic
 
     analysis = analyze_bag(

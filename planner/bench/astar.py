@@ -13,7 +13,7 @@ Problems (:func:`load_bench_problem`)
       (optionally also every cell within ``inscribed_radius`` of them).
 
 Peers (:data:`PEERS`; each ``(free, queries) -> [(length or None, seconds), ...]``)
-    ``hybrid-planner``               :class:`planner.astar.GridSearch`, weight 1.0, octile,
+    ``hybrid-planner``               :class:`planner.planning.astar.GridSearch`, weight 1.0, octile,
                                      Jump Point Search (chosen automatically on uniform grids)
     ``hybrid-planner (A*, no JPS)``  the same with ``use_jps=False``
     ``heapq``                        :func:`astar_heapq`, a plain-Python textbook A*; the
@@ -61,11 +61,11 @@ import numpy as np
 import scipy.ndimage as ndi
 from numpy.typing import NDArray
 
-from planner.astar import GridSearch, OpenList
-from planner.costmap import INSCRIBED_INFLATED_OBSTACLE, inflate
 from planner.errors import MapLoadError
-from planner.grid import OccupancyGrid
-from planner.maps import load_map_yaml, load_movingai_map, load_movingai_scen
+from planner.planning.astar import GridSearch, OpenList
+from planner.world.costmap import INSCRIBED_INFLATED_OBSTACLE, inflate
+from planner.world.grid import OccupancyGrid
+from planner.world.maps import load_map_yaml, load_movingai_map, load_movingai_scen
 
 SQRT2 = math.sqrt(2.0)
 
@@ -680,7 +680,7 @@ def run_bench(
         peer_limit: at most this many queries (evenly spaced) for the slow pure-Python peers
             (:data:`SLOW_PEERS`); None runs them on every query.
         open_list: the open list of our planner (and of the no-JPS entry), as in
-            :meth:`planner.astar.GridSearch.search`.
+            :meth:`planner.planning.astar.GridSearch.search`.
 
     Returns:
         A JSON-ready dict::

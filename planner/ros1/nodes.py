@@ -1,8 +1,9 @@
 """Thin rospy adapters over :mod:`planner`: the three ROS 1 nodes of the hybrid stack.
 
 Nothing here plans, steers or simulates: the nodes convert messages, read parameters and call
-:mod:`planner.astar`, :mod:`planner.costmap`, :mod:`planner.controller`, :mod:`planner.robot`,
-:mod:`planner.lidar` and :mod:`planner.obstacles`. rospy and the message packages are
+:mod:`planner.planning.astar`, :mod:`planner.world.costmap`, :mod:`planner.control.controller`,
+:mod:`planner.control.kinematics`,
+:mod:`planner.sim.lidar` and :mod:`planner.world.obstacles`. rospy and the message packages are
 imported only inside the node classes, so the pure helpers at the top (parameter mapping,
 costmap translation, geometry) load and test without ROS.
 
@@ -21,7 +22,7 @@ Nodes (launch names as in the exported YAML; the scripts live in
 
 ``apf_local`` (:class:`LocalPlannerNode`)
     Subscribes ``global_path``, ``scan``, ``odom`` and ``map`` (for the planned clearance
-    behind ``adaptive_rho0``); runs one :class:`~planner.controller.ApfController` step per
+    behind ``adaptive_rho0``); runs one :class:`~planner.control.controller.ApfController` step per
     scan and publishes ``cmd_vel`` (geometry_msgs/Twist), the forces as
     visualization_msgs/MarkerArray arrows on ``apf/forces`` (attractive green, repulsive red,
     total blue, lookahead point yellow) and its state on ``apf/status`` (std_msgs/String:
@@ -30,7 +31,8 @@ Nodes (launch names as in the exported YAML; the scripts live in
 
 ``sim_robot`` (:class:`SimRobotNode`)
     A Stage-like simulator of one scenario: integrates the received ``cmd_vel`` with
-    :class:`~planner.robot.DiffDriveRobot` (velocity and acceleration limits; a command older
+    :class:`~planner.control.kinematics.DiffDriveRobot` (velocity and acceleration limits; a
+    command older
     than ``~cmd_timeout`` stops the robot), moves the dynamic obstacles, ray-casts the laser
     and checks collisions against the true map and the obstacles. Publishes ``clock`` (so
     ``use_sim_time`` works), ``map`` (latched), ``scan``, ``odom``, ``tf`` (``map`` ->
@@ -47,7 +49,7 @@ and the others by relative name (``inflation_layer/inflation_radius``,
 every value in place and the inflation layer keeps its own namespace ``inflation_layer``
 (read by ``astar_global``). Keys that are not in the tree are ignored (extras such as
 ``~scenario``). ``astar_global`` and ``apf_local`` poll their parameters every 0.5 s
-(``rospy.get_param``) and apply changes through :func:`planner.params.with_values`; a
+(``rospy.get_param``) and apply changes through :func:`planner.config.params.with_values`; a
 rejected value (out of range, wrong type, against a cross-field rule) is logged once and the
 previous value stays. So ``rosparam set /apf_local/max_speed 0.1`` takes effect within half a
 second; this polling stands in for a dynamic_reconfigure server.
@@ -65,9 +67,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.errors import ParameterError, PlannerError
-from planner.grid import OccupancyGrid
-from planner.params import (
+from planner.config.params import (
     NODE_GLOBAL,
     NODE_LOCAL,
     NODE_SIM,
@@ -77,7 +77,9 @@ from planner.params import (
     iter_params,
     with_values,
 )
-from planner.robot import Pose2D, Twist2D, wrap_angle
+from planner.errors import ParameterError, PlannerError
+from planner.types import Pose2D, Twist2D, wrap_angle
+from planner.world.grid import OccupancyGrid
 
 #: Seconds between two parameter polls.
 PARAM_POLL_PERIOD = 0.5
@@ -327,8 +329,8 @@ def path_from_msg(msg: Any) -> tuple[NDArray[np.float64], float | None]:
 
 
 def scan_from_msg(msg: Any) -> Any:
-    """sensor_msgs/LaserScan -> :class:`planner.lidar.LaserScan`."""
-    from planner.lidar import LaserScan
+    """sensor_msgs/LaserScan -> :class:`planner.types.LaserScan`."""
+    from planner.types import LaserScan
 
     return LaserScan(
         angle_min=float(msg.angle_min),
@@ -495,8 +497,8 @@ class GlobalPlannerNode(_ParamNode):
                 self._replan("map")
 
     def _rebuild(self) -> None:
-        from planner.astar import GlobalPlanner
-        from planner.sim import build_costmap, planner_options
+        from planner.planning.astar import GlobalPlanner
+        from planner.sim.simulator import build_costmap, planner_options
 
         assert self.grid is not None
         costmap = build_costmap(self.grid, self.params)
@@ -540,7 +542,7 @@ class GlobalPlannerNode(_ParamNode):
             self.hits = hits
 
     def _apply_params(self, upd: ParamUpdate) -> None:
-        from planner.sim import planner_options
+        from planner.sim.simulator import planner_options
 
         with self.lock:
             old = self.params
@@ -591,7 +593,7 @@ class GlobalPlannerNode(_ParamNode):
                 self._replan(reason)
 
     def _path_blocked(self) -> bool:
-        from planner.geometry import any_point_near_polyline
+        from planner.world.geometry import any_point_near_polyline
 
         if self.tracker is None or self.hits is None or self.hits.shape[0] == 0:
             return False
@@ -605,9 +607,9 @@ class GlobalPlannerNode(_ParamNode):
         )
 
     def _replan(self, reason: str) -> None:
-        from planner.astar import GlobalPlanner
-        from planner.controller import PathTracker
-        from planner.sim import build_costmap, planner_options
+        from planner.control.controller import PathTracker
+        from planner.planning.astar import GlobalPlanner
+        from planner.sim.simulator import build_costmap, planner_options
 
         if self.goal is None or self.planner is None or self.grid is None:
             return
@@ -676,7 +678,7 @@ class LocalPlannerNode(_ParamNode):
         from std_msgs.msg import Empty, String
         from visualization_msgs.msg import Marker, MarkerArray
 
-        from planner.controller import ApfController, GoalChecker, StuckDetector
+        from planner.control.controller import ApfController, GoalChecker, StuckDetector
 
         self.rospy = rospy
         self.Twist, self.Empty, self.String = Twist, Empty, String
@@ -728,7 +730,7 @@ class LocalPlannerNode(_ParamNode):
     # ------------------------------------------------------------ inputs
 
     def _on_map(self, msg: Any) -> None:
-        from planner.edt import distance_to_features
+        from planner.world.edt import distance_to_features
 
         try:
             grid = grid_from_msg(msg)
@@ -913,7 +915,7 @@ def static_clearance(
 ) -> float:
     """Distance (m) from a point to the nearest occupied cell (as a square): exact within
     ``window``, a lower bound from the centre-distance field beyond; 0 outside the map."""
-    from planner.geometry import distance_to_cells
+    from planner.world.geometry import distance_to_cells
 
     geo = grid.geometry
     res = geo.resolution
@@ -944,12 +946,12 @@ class SimRobotNode(_ParamNode):
         from tf2_msgs.msg import TFMessage
         from visualization_msgs.msg import Marker, MarkerArray
 
-        from planner.edt import distance_to_features
-        from planner.lidar import skip_field
-        from planner.obstacles import DynamicObstacles
-        from planner.robot import DiffDriveRobot
-        from planner.scenario import load_scenario
-        from planner.sim import laser_config, robot_limits
+        from planner.control.kinematics import DiffDriveRobot
+        from planner.sim.lidar import skip_field
+        from planner.sim.scenario import load_scenario
+        from planner.sim.simulator import laser_config, robot_limits
+        from planner.world.edt import distance_to_features
+        from planner.world.obstacles import DynamicObstacles
 
         self.rospy = rospy
         self.msgs = {
@@ -1137,7 +1139,7 @@ class SimRobotNode(_ParamNode):
         return float(c)
 
     def scan(self) -> Any:
-        from planner.lidar import simulate_scan
+        from planner.sim.lidar import simulate_scan
 
         return simulate_scan(
             self.occupied,

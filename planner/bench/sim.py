@@ -3,7 +3,7 @@
 Runs a scenario headless (20 Hz control loop, 360-beam laser by default) after one warm-up
 run (JIT caches loaded), times whole runs and reports ``steps_per_second`` and
 ``real_time_factor`` (simulated seconds per wall second). Also runs the house route across a
-large tiled map (:func:`planner.mapgen.tiled_house`).
+large tiled map (:func:`planner.world.mapgen.tiled_house`).
 """
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from planner.mapgen import SUGGESTED_POSES, tiled_house
-from planner.params import Params
-from planner.robot import Pose2D
-from planner.scenario import Scenario, load_scenario
-from planner.sim import Simulator
+from planner.config.params import Params
+from planner.sim.scenario import Scenario, load_scenario
+from planner.sim.simulator import Simulator
+from planner.types import Pose2D
+from planner.world.mapgen import SUGGESTED_POSES, tiled_house
 
 
 @dataclass(frozen=True)

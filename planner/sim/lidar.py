@@ -25,106 +25,15 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from planner.edt import distance_to_features
 from planner.errors import ParameterError
-from planner.grid import GridGeometry
-from planner.robot import Pose2D
+from planner.types import LaserScan, Pose2D
+from planner.world.edt import distance_to_features
+from planner.world.grid import GridGeometry
 
 _TWO_PI = 2.0 * math.pi
 #: Spans within this of 2*pi (rad) are treated as a full circle.
 _FULL_CIRCLE_EPS = 1e-9
 _NO_NOISE = np.zeros(0, dtype=np.float64)
-
-
-@dataclass(frozen=True, eq=False)
-class LaserScan:
-    """One scan, laid out like sensor_msgs/LaserScan.
-
-    Attributes:
-        angle_min: angle of the first beam, rad, relative to the sensor's forward axis.
-        angle_max: angle of the last beam, rad (``angle_min + (N-1) * angle_increment``).
-        angle_increment: angle between consecutive beams, rad.
-        range_min: smallest valid range, m.
-        range_max: largest valid range, m.
-        ranges: (N,) float64 read-only, m; ``+inf`` = nothing within range_max, ``-inf`` =
-            closer than range_min.
-        stamp: simulated time of the scan, s.
-        frame_id: name of the sensor frame.
-    """
-
-    angle_min: float
-    angle_max: float
-    angle_increment: float
-    range_min: float
-    range_max: float
-    ranges: NDArray[np.float64]
-    stamp: float
-    frame_id: str = "base_scan"
-
-    def __post_init__(self) -> None:
-        r = np.array(self.ranges, dtype=np.float64)
-        if r.ndim != 1:
-            raise ValueError(f"LaserScan.ranges must be 1-D, got shape {r.shape}")
-        r.setflags(write=False)
-        object.__setattr__(self, "ranges", r)
-
-    def __len__(self) -> int:
-        return int(self.ranges.shape[0])
-
-    def angles(self) -> NDArray[np.float64]:
-        """(N,) beam angles, rad, relative to the sensor's forward axis."""
-        n = self.ranges.shape[0]
-        return self.angle_min + np.arange(n, dtype=np.float64) * self.angle_increment
-
-    def points_mask(self) -> NDArray[np.bool_]:
-        """(N,) True for beams with a valid hit: finite, ``range_min <= r < range_max``."""
-        r = self.ranges
-        return np.isfinite(r) & (r >= self.range_min) & (r < self.range_max)
-
-    def points_world(self, pose: Pose2D, *, offset_x: float = 0.0) -> NDArray[np.float64]:
-        """(M, 2) world coordinates (m) of the valid hits, in beam order.
-
-        Args:
-            pose: pose of the robot when the scan was taken (m, m, rad).
-            offset_x: forward offset of the sensor from the robot's origin, m (use the
-                :attr:`LaserConfig.offset_x` the scan was simulated with; 0 when ``pose`` is
-                the sensor's own pose).
-        """
-        sx = pose.x + offset_x * math.cos(pose.theta)
-        sy = pose.y + offset_x * math.sin(pose.theta)
-        out: NDArray[np.float64] = _hits_world(
-            self.ranges,
-            float(self.angle_min + pose.theta),
-            float(self.angle_increment),
-            float(self.range_min),
-            float(self.range_max),
-            sx,
-            sy,
-        )
-        return out
-
-
-@njit(cache=True)
-def _hits_world(
-    ranges: NDArray[np.float64],
-    a0: float,
-    inc: float,
-    rmin: float,
-    rmax: float,
-    sx: float,
-    sy: float,
-) -> NDArray[np.float64]:
-    n = ranges.shape[0]
-    out = np.empty((n, 2), dtype=np.float64)
-    m = 0
-    for i in range(n):
-        r = ranges[i]
-        if math.isfinite(r) and r >= rmin and r < rmax:
-            a = a0 + i * inc
-            out[m, 0] = sx + r * math.cos(a)
-            out[m, 1] = sy + r * math.sin(a)
-            m += 1
-    return out[:m].copy()
 
 
 @dataclass(frozen=True)

@@ -279,8 +279,8 @@ def write_params_file(
 ) -> Path:
     """The parameter YAML roslaunch loads: ``params_file`` (validated) or the scenario's own
     parameters, with ``--set`` overrides; written in the ROS 1 layout."""
-    from planner.params import from_yaml, to_yaml, with_values
-    from planner.scenario import load_scenario
+    from planner.config.params import from_yaml, to_yaml, with_values
+    from planner.sim.scenario import load_scenario
 
     sc = load_scenario(scenario)
     if params_file:
@@ -493,12 +493,12 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m planner.ros_launch launch ...`` (the same as ``hybrid-planner ros launch``)."""
+    """``python -m planner.ros1.launch launch ...`` (the same as ``hybrid-planner ros launch``)."""
     ap = argparse.ArgumentParser(prog="hybrid-planner")
     sub = ap.add_subparsers(dest="command", required=True)
     add_cli(sub)
     args = ap.parse_args(["ros", *(sys.argv[1:] if argv is None else argv)])
-    from planner.cli import run_command
+    from planner.cli.main import run_command
 
     return run_command(args)
 

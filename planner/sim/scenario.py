@@ -31,12 +31,12 @@ from typing import Any
 
 import yaml
 
+from planner.config.params import Params, did_you_mean, from_nested, to_nested, validate
 from planner.errors import MapLoadError, ParameterError, ScenarioError
 from planner.fileio import load_yaml, write_text_atomic
-from planner.maps import LoadedMap, load_map_yaml
-from planner.obstacles import DynamicObstacleSpec
-from planner.params import Params, did_you_mean, from_nested, to_nested, validate
-from planner.robot import Pose2D
+from planner.types import Pose2D
+from planner.world.maps import LoadedMap, load_map_yaml
+from planner.world.obstacles import DynamicObstacleSpec
 
 KEYS = (
     "name",
@@ -67,8 +67,9 @@ class Scenario:
     path: Path | None = None
 
     def make_simulator(self, *, params: Params | None = None, seed: int | None = None) -> Any:
-        """A :class:`planner.sim.Simulator` for this scenario (optionally other params/seed)."""
-        from planner.sim import Simulator, with_seed
+        """A :class:`~planner.sim.simulator.Simulator` for this scenario (optionally other
+        params/seed)."""
+        from planner.sim.simulator import Simulator, with_seed
 
         p = params or self.params
         if seed is not None:
@@ -256,7 +257,7 @@ def scenario_for_map(map_path: str | os.PathLike[str], *, params: Params | None 
     the map's main diagonal direction (deterministic)."""
     import numpy as np
 
-    from planner.costmap import inflate
+    from planner.world.costmap import inflate
 
     p = Path(map_path).resolve()
     try:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN, GridGeometry, OccupancyGrid
+from planner.world.grid import OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN, GridGeometry, OccupancyGrid
 
 RESOLUTION = 0.05
 UNKNOWN_BAND = 0.25

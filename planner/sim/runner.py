@@ -3,7 +3,7 @@
 UI-agnostic (the studio uses it; so can a notebook). Callers never touch the simulator:
 they post commands (set params, set goal, set start, pause, resume, step, reset, speed,
 obstacles, or any function to run on the simulation thread) and read the latest immutable
-:class:`planner.sim.Snapshot`. Each command returns a ``Future`` that resolves once the
+:class:`planner.sim.simulator.Snapshot`. Each command returns a ``Future`` that resolves once the
 simulation thread has applied it (with the command's exception, e.g. a
 :class:`planner.errors.ParameterError`, for bad values). An exception inside a step becomes
 the ``error`` status with its message; the thread keeps serving commands.
@@ -27,10 +27,10 @@ from collections.abc import Callable
 from concurrent.futures import Future
 from typing import Any
 
-from planner.obstacles import DynamicObstacles
-from planner.params import Params
-from planner.robot import Pose2D
-from planner.sim import Simulator, Snapshot
+from planner.config.params import Params
+from planner.sim.simulator import Simulator, Snapshot
+from planner.types import Pose2D
+from planner.world.obstacles import DynamicObstacles
 
 log = logging.getLogger(__name__)
 

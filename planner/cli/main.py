@@ -43,7 +43,7 @@ def _overrides(items: Sequence[str] | None) -> dict[str, str]:
 
 
 def _apply_sets(params: Any, sets: Sequence[str] | None) -> Any:
-    from planner.params import with_values
+    from planner.config.params import with_values
 
     return with_values(params, _overrides(sets))
 
@@ -70,10 +70,10 @@ def _finite_or_none(v: Any) -> Any:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from planner.astar import GlobalPlanner
-    from planner.maps import load_map_yaml
-    from planner.params import Params
-    from planner.sim import build_costmap, planner_options
+    from planner.config.params import Params
+    from planner.planning.astar import GlobalPlanner
+    from planner.sim.simulator import build_costmap, planner_options
+    from planner.world.maps import load_map_yaml
 
     t_start = time.perf_counter()
     params = _apply_sets(Params(), args.set)
@@ -119,7 +119,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _load_run_target(target: str, sets: Sequence[str] | None) -> Any:
-    from planner.scenario import load_scenario, scenario_for_map
+    from planner.sim.scenario import load_scenario, scenario_for_map
 
     p = Path(target)
     text = p.read_text(encoding="utf-8", errors="replace")[:4096] if p.is_file() else ""
@@ -130,7 +130,7 @@ def _load_run_target(target: str, sets: Sequence[str] | None) -> Any:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from planner.metrics import aggregate
+    from planner.sim.metrics import aggregate
 
     sc = _load_run_target(args.scenario, args.set)
     runs = []
@@ -138,7 +138,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     for i in range(args.repeat):
         sim = sc.make_simulator(seed=base_seed + i)
         if args.bag and i == 0:
-            from planner.bag import record_options, record_run
+            from planner.bag.record import record_options, record_run
 
             m = record_run(sim, args.bag, **record_options(args))
         else:
@@ -191,7 +191,7 @@ def _fmt(v: Any, unit: str) -> str:
 
 
 def cmd_params(args: argparse.Namespace) -> int:
-    from planner.params import Params, from_yaml, markdown_table, to_yaml
+    from planner.config.params import Params, from_yaml, markdown_table, to_yaml
 
     if args.table:
         print(markdown_table())
@@ -215,7 +215,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_astar(args: argparse.Namespace) -> int:
-    from planner.bench import format_table, load_bench_problem, run_bench
+    from planner.bench.astar import format_table, load_bench_problem, run_bench
 
     scen = args.scen
     if scen is None and str(args.map).endswith(".map") and Path(f"{args.map}.scen").is_file():
@@ -235,7 +235,7 @@ def cmd_bench_astar(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_sim(args: argparse.Namespace) -> int:
-    from planner.simbench import run_sim_bench
+    from planner.bench.sim import run_sim_bench
 
     result = run_sim_bench(args.scenario, repeat=args.repeat, large=not args.no_large)
     print(f"control loop {result['control_hz']:g} Hz, laser {result['laser_beams']} beams")
@@ -276,8 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help=set_help)
     r.add_argument("--repeat", type=int, default=1, help="runs with seeds seed, seed+1, ...")
     r.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
-    from planner.bag import add_cli as add_bag_cli
-    from planner.bag import add_record_arguments
+    from planner.bag.record import add_cli as add_bag_cli
+    from planner.bag.record import add_record_arguments
 
     add_record_arguments(r)
     r.set_defaults(func=cmd_run)
@@ -328,10 +328,10 @@ def build_parser() -> argparse.ArgumentParser:
     bs.set_defaults(func=cmd_bench_sim)
 
     add_bag_cli(sub)
-    from planner.sweep import add_cli as add_sweep_cli
+    from planner.tuning.sweep import add_cli as add_sweep_cli
 
     add_sweep_cli(sub)
-    from planner.ros_launch import add_cli as add_ros_cli
+    from planner.ros1.launch import add_cli as add_ros_cli
 
     add_ros_cli(sub)
     _load_plugins(sub)

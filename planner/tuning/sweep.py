@@ -31,7 +31,7 @@ Sweep file (YAML; scenario paths are relative to the sweep file)::
   combinations where a metric is undefined (e.g. no run reached the goal, so there is no
   mean time) sort last for that key. Metrics: ``success_rate``, ``runs``,
   ``min_clearance_min`` and ``<m>_mean`` / ``<m>_std`` for each run metric ``<m>`` of
-  :class:`planner.metrics.RunMetrics` (``time_to_goal``, ``distance``, ``path_length``,
+  :class:`planner.sim.metrics.RunMetrics` (``time_to_goal``, ``distance``, ``path_length``,
   ``path_ratio``, ``min_clearance``, ``replans``, ``stuck_events``, ``collisions``,
   ``oscillation``, ``mean_abs_dw``, ``sim_time``). Default:
   ``[-success_rate, time_to_goal_mean, -min_clearance_mean]``.
@@ -72,10 +72,7 @@ from typing import TYPE_CHECKING, Any, Literal, TextIO
 
 import yaml
 
-from planner.errors import HybridPlannerError, ParameterError, ScenarioError
-from planner.fileio import write_bytes_atomic, write_text_atomic
-from planner.metrics import NUMERIC_METRICS
-from planner.params import (
+from planner.config.params import (
     Params,
     checked_value,
     did_you_mean,
@@ -87,9 +84,12 @@ from planner.params import (
     to_yaml,
     with_values,
 )
+from planner.errors import HybridPlannerError, ParameterError, ScenarioError
+from planner.fileio import write_bytes_atomic, write_text_atomic
+from planner.sim.metrics import NUMERIC_METRICS
 
 if TYPE_CHECKING:
-    from planner.scenario import Scenario
+    from planner.sim.scenario import Scenario
 
 
 class SweepError(HybridPlannerError, ValueError):
@@ -214,7 +214,7 @@ class Sweep:
 
     def scenario(self, i: int) -> Scenario:
         """The ``i``-th scenario, loaded once."""
-        from planner.scenario import load_scenario
+        from planner.sim.scenario import load_scenario
 
         key = f"scenario:{i}"
         if key not in self._cache:
@@ -241,7 +241,7 @@ class Sweep:
         cached = self._cache.get("runs")
         if cached is not None:
             return list(cached)
-        from planner.sim import with_seed
+        from planner.sim.simulator import with_seed
 
         digests = [_scenario_digest(self.scenario(j)) for j in range(len(self.scenarios))]
         specs: list[RunSpec] = []
@@ -588,13 +588,13 @@ def run_one(spec: RunSpec, scenario: Scenario | None = None) -> Row:
     """Run one spec and return its flat row (a pure function of the spec; only
     ``wall_time`` varies). The scenario is loaded from ``spec.scenario_path`` once per
     process unless given."""
-    from planner.metrics import RunMetrics
+    from planner.sim.metrics import RunMetrics
 
     t0 = time.perf_counter()
     if scenario is None:
         scenario = _SCENARIOS.get(spec.scenario_path)
         if scenario is None:
-            from planner.scenario import load_scenario
+            from planner.sim.scenario import load_scenario
 
             scenario = _SCENARIOS[spec.scenario_path] = load_scenario(spec.scenario_path)
     message = ""
@@ -1041,7 +1041,7 @@ def execute(
 
 
 def _row_metrics(row: Row) -> Any:
-    from planner.metrics import RunMetrics
+    from planner.sim.metrics import RunMetrics
 
     kw: dict[str, Any] = {m: row.get(m) for m in RUN_METRICS}
     return RunMetrics(status=str(row["status"]), success=bool(row["success"]), **kw)
@@ -1068,8 +1068,8 @@ def summarize(
 ) -> list[dict[str, Any]]:
     """One ranked entry per combination: ``rank``, ``combo``, ``params`` (the values of
     ``params`` columns), ``failures`` ({scenario: count}) and the aggregate metrics of
-    :func:`planner.metrics.aggregate` plus ``min_clearance_min``."""
-    from planner.metrics import aggregate
+    :func:`planner.sim.metrics.aggregate` plus ``min_clearance_min``."""
+    from planner.sim.metrics import aggregate
 
     groups: dict[int, list[Row]] = {}
     for r in rows:
@@ -1217,7 +1217,7 @@ def marginal(rows: Sequence[Row], path: str, *, max_points: int = 8) -> list[dic
 def _clearance_range(values: Sequence[float | None]) -> tuple[float, float] | None:
     """An axis range around the values, at least 5 cm (or 20 % of the largest) tall, so
     that millimetre differences do not look like trends."""
-    from planner.plotting import nice_ticks
+    from planner.tuning.plotting import nice_ticks
 
     vals = [v for v in values if v is not None and math.isfinite(v)]
     if not vals:
@@ -1234,7 +1234,7 @@ def _clearance_range(values: Sequence[float | None]) -> tuple[float, float] | No
 
 def plot_png(rows: Sequence[Row], swept: Sequence[str], *, title: str) -> bytes:
     """plot.png: one panel per swept parameter that takes two or more values."""
-    from planner.plotting import BLUE, ORANGE, Panel, Series, panels_png
+    from planner.tuning.plotting import BLUE, ORANGE, Panel, Series, panels_png
 
     def pct(v: float) -> str:
         return f"{100 * v:.0f}%"

@@ -1,4 +1,4 @@
-"""Differential-drive (unicycle) kinematics: poses, twists, command limits, exact integration.
+"""Differential-drive (unicycle) kinematics: command limits, exact integration, the robot.
 
 Units are SI throughout: metres, seconds, radians, m/s, rad/s, m/s^2, rad/s^2. Angles are
 wrapped to ``(-pi, pi]``.
@@ -15,66 +15,13 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from typing import overload
-
-import numpy as np
-from numpy.typing import NDArray
 
 from planner.errors import ParameterError
+from planner.types import Pose2D, Twist2D, wrap_angle
 
 _TWO_PI = 2.0 * math.pi
 #: Below this |w| (rad/s) a step is integrated as a straight line.
 STRAIGHT_W_EPS = 1e-9
-
-
-@overload
-def wrap_angle(a: float) -> float: ...
-
-
-@overload
-def wrap_angle(a: NDArray[np.float64]) -> NDArray[np.float64]: ...
-
-
-def wrap_angle(a: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
-    """Wrap angles (radians) to ``(-pi, pi]``.
-
-    Args:
-        a: a float or an array of any shape (radians).
-
-    Returns:
-        A float for a scalar input (Python or NumPy scalar), otherwise a float64 array of the
-        same shape. ``pi`` stays ``pi`` and ``-pi`` becomes ``pi``.
-    """
-    if isinstance(a, float | int) or np.ndim(a) == 0:
-        x = float(a)
-        if not math.isfinite(x):
-            return math.nan
-        r = math.pi - (math.pi - x) % _TWO_PI
-        return r + _TWO_PI if r <= -math.pi else r
-    arr = np.asarray(a, dtype=np.float64)
-    out = np.pi - np.mod(np.pi - arr, _TWO_PI)
-    return np.where(out <= -np.pi, out + _TWO_PI, out)
-
-
-@dataclass(frozen=True)
-class Pose2D:
-    """A planar pose: position ``(x, y)`` in metres and heading ``theta`` in radians."""
-
-    x: float
-    y: float
-    theta: float
-
-    def as_array(self) -> NDArray[np.float64]:
-        """The pose as a (3,) float64 array ``[x, y, theta]``."""
-        return np.array([self.x, self.y, self.theta], dtype=np.float64)
-
-
-@dataclass(frozen=True)
-class Twist2D:
-    """A body-frame velocity command: forward speed ``v`` (m/s) and yaw rate ``w`` (rad/s)."""
-
-    v: float = 0.0
-    w: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -8,12 +8,13 @@ a multiplier of 0 gives plain geometric A*. Since every factor is >= 1, the octi
 (``(sqrt(2) - 1) * min(dx, dy) + max(dx, dy)``) is admissible and weight 1.0 returns optimal
 paths; weight ``w`` bounds the cost by ``w`` times the optimum.
 
-Open list (:mod:`planner.open_list`): a radix heap when the popped f values cannot decrease
+Open list (:mod:`planner.planning.open_list`): a radix heap when the popped f values cannot decrease
 (weight <= 1 with a consistent heuristic; ties pop last in, first out), else an indexed binary
 heap ordered by ``f`` then by ``h``. Either way ties break the same way on every run. On
 uniform-cost grids searched 8-connected without corner cutting the same kernel runs Jump Point
-Search (:mod:`planner.jps`). Every open-list and jump operation is written out inside the one
-kernel (see :mod:`planner.open_list` for why).
+Search (:mod:`planner.planning.jps`). Every open-list and jump operation is written out inside
+the one
+kernel (see :mod:`planner.planning.open_list` for why).
 
 Example::
 
@@ -34,7 +35,6 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap
 from planner.errors import (
     GoalOccupied,
     GoalOutsideMapBounds,
@@ -44,9 +44,15 @@ from planner.errors import (
     StartOccupied,
     StartOutsideMapBounds,
 )
-from planner.grid import GridGeometry
-from planner.jps import JPS_MAX_SIDE, JPS_PRUNE, MOVE_DX, MOVE_DY, fill_jumps, jump_tables
-from planner.open_list import NUM_BUCKETS, float_key, heap_less, radix_bucket
+from planner.planning.jps import JPS_MAX_SIDE, JPS_PRUNE, MOVE_DX, MOVE_DY, fill_jumps, jump_tables
+from planner.planning.open_list import NUM_BUCKETS, float_key, heap_less, radix_bucket
+from planner.world.costmap import (
+    INSCRIBED_INFLATED_OBSTACLE,
+    LETHAL_OBSTACLE,
+    NO_INFORMATION,
+    Costmap,
+)
+from planner.world.grid import GridGeometry
 
 Heuristic = Literal["octile", "euclidean", "manhattan"]
 _HEURISTICS: dict[str, int] = {"octile": 0, "euclidean": 1, "manhattan": 2}
@@ -274,8 +280,9 @@ def _search_run(
     (then ``factor`` is not read), 0 reads ``factor``; ``hweight`` multiplies the heuristic
     (the search weight, times ``unit`` when there is one); ``jps`` (needs ``unit`` > 0,
     8-connected moves without corner cutting and ``table`` from
-    :func:`planner.jps.jump_tables`) expands jump points only. ``radix`` picks the open list
-    (see :mod:`planner.open_list`). Returns FOUND, EXHAUSTED or BUDGET.
+    :func:`planner.planning.jps.jump_tables`) expands jump points only. ``radix`` picks the open
+    list
+    (see :mod:`planner.planning.open_list`). Returns FOUND, EXHAUSTED or BUDGET.
     """
     record = order.shape[0] > 0
     gy = goal // width
@@ -369,7 +376,7 @@ def _search_run(
             if not (m >> k) & 1:
                 continue
             if jps:
-                # O(1) jump by move k (planner.jps): the next jump point, or the goal or the
+                # O(1) jump by move k (jps): the next jump point, or the goal or the
                 # diagonal's turn towards it when the jump passes them, else nothing.
                 dx = MOVE_DX[k]
                 dy = MOVE_DY[k]

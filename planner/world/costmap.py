@@ -31,8 +31,8 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.edt import distance_to_features
-from planner.grid import GridGeometry, OccupancyGrid
+from planner.world.edt import distance_to_features
+from planner.world.grid import GridGeometry, OccupancyGrid
 
 FREE_SPACE = 0
 INSCRIBED_INFLATED_OBSTACLE = 253
@@ -135,7 +135,7 @@ def _inflate_kernel(
     inflation: float,
     k: float,
 ) -> NDArray[np.uint8]:
-    from planner.edt import PARALLEL_MIN_CELLS
+    from planner.world.edt import PARALLEL_MIN_CELLS
 
     kernel = _inflate_parallel if dist.size >= PARALLEL_MIN_CELLS else _inflate_serial
     out: NDArray[np.uint8] = kernel(dist, unknown, keep_unknown, inscribed, inflation, k)

@@ -9,11 +9,11 @@ or changes node parameters through :meth:`RosBridge.send_goal` / :meth:`RosBridg
 =================== ============================== ==========================================
 topic               type                           kept as
 =================== ============================== ==========================================
-``/map``            nav_msgs/OccupancyGrid         :class:`planner.grid.OccupancyGrid`
+``/map``            nav_msgs/OccupancyGrid         :class:`planner.world.grid.OccupancyGrid`
 ``/global_costmap`` nav_msgs/OccupancyGrid         :class:`GridView` (values 0..100, -1)
 ``/global_path``    nav_msgs/Path                  (N, 2) float64 array
 ``/odom``           nav_msgs/Odometry              :class:`OdomView` (pose, twist, stamp)
-``/scan``           sensor_msgs/LaserScan          :class:`planner.lidar.LaserScan`
+``/scan``           sensor_msgs/LaserScan          :class:`planner.types.LaserScan`
 ``/apf/forces``     visualization_msgs/MarkerArray :class:`ForcesView` (vectors, lookahead)
 ``/sim/status``     std_msgs/String                str
 ``/apf/status``     std_msgs/String                str
@@ -46,10 +46,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import OccupancyGrid
-from planner.params import param_info
-from planner.robot import Pose2D, Twist2D
-from planner.ros_nodes import grid_from_msg, path_from_msg, pose_from_msg, scan_from_msg
+from planner.config.params import param_info
+from planner.ros1.nodes import grid_from_msg, path_from_msg, pose_from_msg, scan_from_msg
+from planner.types import Pose2D, Twist2D
+from planner.world.grid import OccupancyGrid
 
 STATES = ("idle", "connecting", "connected", "disconnected", "stopped")
 
@@ -91,7 +91,7 @@ class BridgeSnapshot:
     costmap: GridView | None = None
     path: NDArray[np.float64] | None = None
     odom: OdomView | None = None
-    scan: Any = None  # planner.lidar.LaserScan
+    scan: Any = None  # planner.types.LaserScan
     forces: ForcesView | None = None
     sim_status: str | None = None
     apf_status: str | None = None
@@ -300,7 +300,7 @@ class RosBridge:
         """Publish a goal on ``/move_base_simple/goal`` (as RViz's "2D Nav Goal")."""
         from geometry_msgs.msg import PoseStamped
 
-        from planner.ros_nodes import fill_pose
+        from planner.ros1.nodes import fill_pose
 
         if self._goal_pub is None:
             raise RuntimeError(f"not connected to a ROS master (state {self._state})")
@@ -318,7 +318,7 @@ class RosBridge:
         """Set ``{section.name: value}`` on the parameter server under each parameter's node
         (``/apf_local/max_speed``, ...); the nodes pick them up within 0.5 s. Values are checked
         here first (type and bounds). Returns ``{section.name: server name}``."""
-        from planner.params import checked_value
+        from planner.config.params import checked_value
 
         names = dict(node_names or {})
         done: dict[str, str] = {}

@@ -1,0 +1,166 @@
+"""The shared vocabulary of the stack: poses, twists and laser scans (SI units, radians).
+
+``Pose2D`` and ``Twist2D`` are the planar pose and the body-frame velocity command,
+``LaserScan`` one scan laid out like sensor_msgs/LaserScan (REP 117 ranges); ``wrap_angle``
+wraps angles to ``(-pi, pi]``. Every layer may import this module; it imports nothing of the
+project but ``numpy`` and numba.
+
+Example::
+
+    pose = Pose2D(1.0, 2.0, wrap_angle(7.0))
+    scan = LaserScan(-math.pi, math.pi, math.pi / 2, 0.1, 3.5, np.full(4, np.inf), stamp=0.0)
+    assert scan.points_world(pose).shape == (0, 2)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import overload
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+_TWO_PI = 2.0 * math.pi
+
+
+@overload
+def wrap_angle(a: float) -> float: ...
+
+
+@overload
+def wrap_angle(a: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+
+def wrap_angle(a: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
+    """Wrap angles (radians) to ``(-pi, pi]``.
+
+    Args:
+        a: a float or an array of any shape (radians).
+
+    Returns:
+        A float for a scalar input (Python or NumPy scalar), otherwise a float64 array of the
+        same shape. ``pi`` stays ``pi`` and ``-pi`` becomes ``pi``.
+    """
+    if isinstance(a, float | int) or np.ndim(a) == 0:
+        x = float(a)
+        if not math.isfinite(x):
+            return math.nan
+        r = math.pi - (math.pi - x) % _TWO_PI
+        return r + _TWO_PI if r <= -math.pi else r
+    arr = np.asarray(a, dtype=np.float64)
+    out = np.pi - np.mod(np.pi - arr, _TWO_PI)
+    return np.where(out <= -np.pi, out + _TWO_PI, out)
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """A planar pose: position ``(x, y)`` in metres and heading ``theta`` in radians."""
+
+    x: float
+    y: float
+    theta: float
+
+    def as_array(self) -> NDArray[np.float64]:
+        """The pose as a (3,) float64 array ``[x, y, theta]``."""
+        return np.array([self.x, self.y, self.theta], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Twist2D:
+    """A body-frame velocity command: forward speed ``v`` (m/s) and yaw rate ``w`` (rad/s)."""
+
+    v: float = 0.0
+    w: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class LaserScan:
+    """One scan, laid out like sensor_msgs/LaserScan.
+
+    Attributes:
+        angle_min: angle of the first beam, rad, relative to the sensor's forward axis.
+        angle_max: angle of the last beam, rad (``angle_min + (N-1) * angle_increment``).
+        angle_increment: angle between consecutive beams, rad.
+        range_min: smallest valid range, m.
+        range_max: largest valid range, m.
+        ranges: (N,) float64 read-only, m; ``+inf`` = nothing within range_max, ``-inf`` =
+            closer than range_min.
+        stamp: simulated time of the scan, s.
+        frame_id: name of the sensor frame.
+    """
+
+    angle_min: float
+    angle_max: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+    ranges: NDArray[np.float64]
+    stamp: float
+    frame_id: str = "base_scan"
+
+    def __post_init__(self) -> None:
+        r = np.array(self.ranges, dtype=np.float64)
+        if r.ndim != 1:
+            raise ValueError(f"LaserScan.ranges must be 1-D, got shape {r.shape}")
+        r.setflags(write=False)
+        object.__setattr__(self, "ranges", r)
+
+    def __len__(self) -> int:
+        return int(self.ranges.shape[0])
+
+    def angles(self) -> NDArray[np.float64]:
+        """(N,) beam angles, rad, relative to the sensor's forward axis."""
+        n = self.ranges.shape[0]
+        return self.angle_min + np.arange(n, dtype=np.float64) * self.angle_increment
+
+    def points_mask(self) -> NDArray[np.bool_]:
+        """(N,) True for beams with a valid hit: finite, ``range_min <= r < range_max``."""
+        r = self.ranges
+        return np.isfinite(r) & (r >= self.range_min) & (r < self.range_max)
+
+    def points_world(self, pose: Pose2D, *, offset_x: float = 0.0) -> NDArray[np.float64]:
+        """(M, 2) world coordinates (m) of the valid hits, in beam order.
+
+        Args:
+            pose: pose of the robot when the scan was taken (m, m, rad).
+            offset_x: forward offset of the sensor from the robot's origin, m (use the
+                :attr:`LaserConfig.offset_x` the scan was simulated with; 0 when ``pose`` is
+                the sensor's own pose).
+        """
+        sx = pose.x + offset_x * math.cos(pose.theta)
+        sy = pose.y + offset_x * math.sin(pose.theta)
+        out: NDArray[np.float64] = _hits_world(
+            self.ranges,
+            float(self.angle_min + pose.theta),
+            float(self.angle_increment),
+            float(self.range_min),
+            float(self.range_max),
+            sx,
+            sy,
+        )
+        return out
+
+
+@njit(cache=True)
+def _hits_world(
+    ranges: NDArray[np.float64],
+    a0: float,
+    inc: float,
+    rmin: float,
+    rmax: float,
+    sx: float,
+    sy: float,
+) -> NDArray[np.float64]:
+    n = ranges.shape[0]
+    out = np.empty((n, 2), dtype=np.float64)
+    m = 0
+    for i in range(n):
+        r = ranges[i]
+        if math.isfinite(r) and r >= rmin and r < rmax:
+            a = a0 + i * inc
+            out[m, 0] = sx + r * math.cos(a)
+            out[m, 1] = sy + r * math.sin(a)
+            m += 1
+    return out[:m].copy()
