@@ -31,7 +31,7 @@ LAUNCH_ARGS = [
 def _pick_step(studio: Studio, sim_time: float | None) -> int:
     """The step to show: ``sim_time``, or mid-run where the repulsive force is strongest."""
     sim = studio.scenario.make_simulator()
-    dt = sim.params.simulation.dt
+    dt = sim.params.local_planner.dt
     if sim_time is not None:
         return int(round(sim_time / dt))
     best, best_k, k = -1.0, 0, 0

@@ -109,7 +109,7 @@ def run_sim_bench(
     return {
         "steps_per_second": head.steps_per_second,
         "real_time_factor": head.real_time_factor,
-        "control_hz": 1.0 / sc.params.simulation.dt,
+        "control_hz": 1.0 / sc.params.local_planner.dt,
         "laser_beams": sc.params.laser.num_beams,
         "results": [r.to_dict() for r in results],
     }

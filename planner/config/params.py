@@ -113,7 +113,7 @@ class GlobalPlannerParams:
         max=10.0,
         step=0.1,
     )
-    lethal_cost: int = param(
+    lethal_cost_threshold: int = param(
         253,
         doc="cells with cost >= this are impassable (253 = inscribed)",
         min=1,
@@ -121,7 +121,7 @@ class GlobalPlannerParams:
         step=1,
     )
     allow_unknown: bool = param(False, doc="plan through unknown (255) cells")
-    goal_tolerance: float = param(
+    tolerance: float = param(
         0.25,
         doc="if the goal cell is blocked, use a free cell within this distance",
         unit="m",
@@ -231,6 +231,14 @@ class CostmapParams:
 class LocalPlannerParams:
     """APF local controller (the seed's ``apf_local`` node)."""
 
+    controller_frequency: float = param(
+        20.0,
+        doc="control rate (move_base/Nav2 name); the simulator steps at 1/controller_frequency",
+        unit="Hz",
+        min=2.0,
+        max=200.0,
+        step=1.0,
+    )
     att_gain: float = param(
         1.5,
         doc="attractive gain k_att towards the lookahead point",
@@ -345,6 +353,11 @@ class LocalPlannerParams:
         step=0.01,
     )
 
+    @property
+    def dt(self) -> float:
+        """The control period, s (``1 / controller_frequency``)."""
+        return 1.0 / self.controller_frequency
+
 
 @dataclass(frozen=True)
 class RecoveryParams:
@@ -423,10 +436,10 @@ class RobotParams:
     robot_radius: float = param(
         0.105, doc="circular footprint radius", unit="m", min=0.02, max=1.0, step=0.005
     )
-    max_v: float = param(
+    max_vel_x: float = param(
         0.26, doc="hardware forward speed limit", unit="m/s", min=0.01, max=3.0, step=0.01
     )
-    min_v: float = param(
+    min_vel_x: float = param(
         -0.1,
         doc="hardware reverse speed limit (negative)",
         unit="m/s",
@@ -434,13 +447,13 @@ class RobotParams:
         max=0.0,
         step=0.01,
     )
-    max_w: float = param(
+    max_vel_theta: float = param(
         2.84, doc="hardware turn-rate limit", unit="rad/s", min=0.1, max=10.0, step=0.05
     )
-    max_accel_v: float = param(
+    acc_lim_x: float = param(
         2.5, doc="linear acceleration limit", unit="m/s^2", min=0.05, max=20.0, step=0.05
     )
-    max_decel_v: float = param(
+    decel_lim_x: float = param(
         2.5,
         doc="linear deceleration limit (magnitude)",
         unit="m/s^2",
@@ -448,7 +461,7 @@ class RobotParams:
         max=20.0,
         step=0.05,
     )
-    max_accel_w: float = param(
+    acc_lim_theta: float = param(
         3.2, doc="angular acceleration limit", unit="rad/s^2", min=0.1, max=50.0, step=0.1
     )
 
@@ -479,15 +492,6 @@ class LaserParams:
 class SimulationParams:
     """Simulator loop."""
 
-    dt: float = param(
-        0.05,
-        doc="control period in simulated time (20 Hz)",
-        unit="s",
-        min=0.005,
-        max=0.5,
-        step=0.005,
-        node=NODE_SIM,
-    )
     time_limit: float = param(
         120.0,
         doc="status timeout after this much simulated time",
@@ -674,10 +678,10 @@ def validation_errors(params: Params) -> list[str]:
             f"costmap.inflation_radius ({params.costmap.inflation_radius:g} m) must be at least "
             f"robot_radius + safety_margin ({r + params.costmap.safety_margin:g} m)"
         )
-    if lp.max_speed > params.robot.max_v:
+    if lp.max_speed > params.robot.max_vel_x:
         errs.append(
-            f"local_planner.max_speed ({lp.max_speed:g} m/s) exceeds robot.max_v "
-            f"({params.robot.max_v:g} m/s)"
+            f"local_planner.max_speed ({lp.max_speed:g} m/s) exceeds robot.max_vel_x "
+            f"({params.robot.max_vel_x:g} m/s)"
         )
     if params.laser.range_min >= params.laser.range_max:
         errs.append("laser.range_min must be below laser.range_max")

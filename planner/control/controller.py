@@ -282,7 +282,9 @@ class ApfController:
     def __init__(self, local: LocalPlannerParams, robot: RobotParams) -> None:
         self.local = local
         self.robot = robot
-        self.pid = HeadingPid(local.heading_kp, local.heading_ki, local.heading_kd, robot.max_w)
+        self.pid = HeadingPid(
+            local.heading_kp, local.heading_ki, local.heading_kd, robot.max_vel_theta
+        )
         self.tracker: PathTracker | None = None
         self.path_clearance: NDArray[np.float64] | None = None
         self._near_min: list[float] = []
@@ -301,7 +303,7 @@ class ApfController:
         self.local = local
         self.robot = robot
         self.pid.kp, self.pid.ki, self.pid.kd = local.heading_kp, local.heading_ki, local.heading_kd
-        self.pid.limit = robot.max_w
+        self.pid.limit = robot.max_vel_theta
 
     def set_plan(
         self,
@@ -424,7 +426,7 @@ class ApfController:
             weights = beam_weights(inc, obstacle_points.shape[0])
         target = self.lookahead_point(pose, t_now)
         forces = self._forces_here(xy, target, obstacle_points, weights)
-        max_v = min(lp.max_speed, self.robot.max_v)
+        max_vel_x = min(lp.max_speed, self.robot.max_vel_x)
         mode = "apf"
         if goal_reached_xy and self.goal_yaw is not None:
             e = float(wrap_angle(self.goal_yaw - pose.theta))
@@ -435,7 +437,9 @@ class ApfController:
             e = float(wrap_angle(heading - pose.theta))
             w_t = self._steer(e, dt)
             v_t = (
-                0.0 if abs(e) > lp.rotate_in_place_angle else min(max_v, 1.0 * d_goal) * math.cos(e)
+                0.0
+                if abs(e) > lp.rotate_in_place_angle
+                else min(max_vel_x, 1.0 * d_goal) * math.cos(e)
             )
         else:
             f = forces.total
@@ -458,7 +462,7 @@ class ApfController:
                     v_t, mode = 0.0, "rotate"
                 else:
                     nominal = max(lp.att_gain * lp.lookahead, 1e-6)
-                    v_t = max_v * max(0.0, math.cos(e)) * min(1.0, fn / nominal)
+                    v_t = max_vel_x * max(0.0, math.cos(e)) * min(1.0, fn / nominal)
         if lp.use_lowpass:
             a = lp.alpha
             v_out = a * v_t + (1.0 - a) * self.prev.v
@@ -522,7 +526,7 @@ class ApfController:
         return Forces(att, rep, tot)
 
     def _steer(self, e: float, dt: float) -> float:
-        lim = self.robot.max_w
+        lim = self.robot.max_vel_theta
         if self.local.use_pid:
             return self.pid(e, dt)
         # Without the PID: bang-bang steering at full rate, the naive zig-zag maker.

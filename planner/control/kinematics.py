@@ -30,50 +30,52 @@ class RobotLimits:
 
     Defaults follow a TurtleBot3 Burger: footprint radius 0.105 m, top speed 0.22 m/s,
     top yaw rate 2.84 rad/s (the Burger's published maxima); a small reverse speed
-    (``min_v = -0.1`` m/s) is allowed for recoveries such as backing up. The acceleration
+    (``min_vel_x = -0.1`` m/s) is allowed for recoveries such as backing up. The acceleration
     limits (2.5 m/s^2 linear, 3.2 rad/s^2 angular) are the values used by the TurtleBot3
     navigation configurations.
 
     Attributes:
         radius: circumscribed footprint radius, m (> 0).
-        max_v: largest forward speed, m/s (>= 0).
-        min_v: smallest (most negative) speed, m/s (<= 0; 0 forbids reversing).
-        max_w: largest yaw-rate magnitude, rad/s (>= 0).
-        max_accel_v: largest increase of ``v`` per second, m/s^2 (> 0).
-        max_decel_v: largest decrease of ``v`` per second, m/s^2 (> 0, given as a magnitude).
-        max_accel_w: largest change of ``w`` per second in either direction, rad/s^2 (> 0).
+        max_vel_x: largest forward speed, m/s (>= 0).
+        min_vel_x: smallest (most negative) speed, m/s (<= 0; 0 forbids reversing).
+        max_vel_theta: largest yaw-rate magnitude, rad/s (>= 0).
+        acc_lim_x: largest increase of ``v`` per second, m/s^2 (> 0).
+        decel_lim_x: largest decrease of ``v`` per second, m/s^2 (> 0, given as a magnitude).
+        acc_lim_theta: largest change of ``w`` per second in either direction, rad/s^2 (> 0).
     """
 
     radius: float = 0.105
-    max_v: float = 0.22
-    min_v: float = -0.1
-    max_w: float = 2.84
-    max_accel_v: float = 2.5
-    max_decel_v: float = 2.5
-    max_accel_w: float = 3.2
+    max_vel_x: float = 0.22
+    min_vel_x: float = -0.1
+    max_vel_theta: float = 2.84
+    acc_lim_x: float = 2.5
+    decel_lim_x: float = 2.5
+    acc_lim_theta: float = 3.2
 
     def __post_init__(self) -> None:
         for name in (
             "radius",
-            "max_v",
-            "min_v",
-            "max_w",
-            "max_accel_v",
-            "max_decel_v",
-            "max_accel_w",
+            "max_vel_x",
+            "min_vel_x",
+            "max_vel_theta",
+            "acc_lim_x",
+            "decel_lim_x",
+            "acc_lim_theta",
         ):
             value = getattr(self, name)
             if not isinstance(value, numbers.Real) or not math.isfinite(value):
                 raise ParameterError(f"RobotLimits.{name} must be a finite number, got {value!r}")
         if self.radius <= 0:
             raise ParameterError(f"RobotLimits.radius must be > 0, got {self.radius!r}")
-        if self.max_v < 0:
-            raise ParameterError(f"RobotLimits.max_v must be >= 0, got {self.max_v!r}")
-        if self.min_v > 0:
-            raise ParameterError(f"RobotLimits.min_v must be <= 0, got {self.min_v!r}")
-        if self.max_w < 0:
-            raise ParameterError(f"RobotLimits.max_w must be >= 0, got {self.max_w!r}")
-        for name in ("max_accel_v", "max_decel_v", "max_accel_w"):
+        if self.max_vel_x < 0:
+            raise ParameterError(f"RobotLimits.max_vel_x must be >= 0, got {self.max_vel_x!r}")
+        if self.min_vel_x > 0:
+            raise ParameterError(f"RobotLimits.min_vel_x must be <= 0, got {self.min_vel_x!r}")
+        if self.max_vel_theta < 0:
+            raise ParameterError(
+                f"RobotLimits.max_vel_theta must be >= 0, got {self.max_vel_theta!r}"
+            )
+        for name in ("acc_lim_x", "decel_lim_x", "acc_lim_theta"):
             if getattr(self, name) <= 0:
                 raise ParameterError(f"RobotLimits.{name} must be > 0, got {getattr(self, name)!r}")
 
@@ -90,9 +92,10 @@ def _clamp(x: float, lo: float, hi: float) -> float:
 def limit_command(cmd: Twist2D, prev: Twist2D, limits: RobotLimits, dt: float) -> Twist2D:
     """Clamp a command to the robot's velocity and rate limits.
 
-    ``v`` is first clamped to ``[min_v, max_v]``, then to the rate window
-    ``[v_prev - max_decel_v*dt, v_prev + max_accel_v*dt]``; ``w`` to ``[-max_w, max_w]`` and
-    ``[w_prev - max_accel_w*dt, w_prev + max_accel_w*dt]``. The velocity limits are applied
+    ``v`` is first clamped to ``[min_vel_x, max_vel_x]``, then to the rate window
+    ``[v_prev - decel_lim_x*dt, v_prev + acc_lim_x*dt]``; ``w`` to
+    ``[-max_vel_theta, max_vel_theta]`` and
+    ``[w_prev - acc_lim_theta*dt, w_prev + acc_lim_theta*dt]``. The velocity limits are applied
     once more at the end, so they win over the rate limits if ``prev`` itself was out of range
     (for example after the limits were tightened).
 
@@ -115,12 +118,12 @@ def limit_command(cmd: Twist2D, prev: Twist2D, limits: RobotLimits, dt: float) -
         raise ValueError(f"dt must be a finite number >= 0, got {dt!r}")
     v_prev = _finite_or_zero(prev.v)
     w_prev = _finite_or_zero(prev.w)
-    v = _clamp(_finite_or_zero(cmd.v), limits.min_v, limits.max_v)
-    w = _clamp(_finite_or_zero(cmd.w), -limits.max_w, limits.max_w)
-    v = _clamp(v, v_prev - limits.max_decel_v * dt, v_prev + limits.max_accel_v * dt)
-    w = _clamp(w, w_prev - limits.max_accel_w * dt, w_prev + limits.max_accel_w * dt)
-    v = _clamp(v, limits.min_v, limits.max_v)
-    w = _clamp(w, -limits.max_w, limits.max_w)
+    v = _clamp(_finite_or_zero(cmd.v), limits.min_vel_x, limits.max_vel_x)
+    w = _clamp(_finite_or_zero(cmd.w), -limits.max_vel_theta, limits.max_vel_theta)
+    v = _clamp(v, v_prev - limits.decel_lim_x * dt, v_prev + limits.acc_lim_x * dt)
+    w = _clamp(w, w_prev - limits.acc_lim_theta * dt, w_prev + limits.acc_lim_theta * dt)
+    v = _clamp(v, limits.min_vel_x, limits.max_vel_x)
+    w = _clamp(w, -limits.max_vel_theta, limits.max_vel_theta)
     return Twist2D(v=v, w=w)
 
 

@@ -597,8 +597,8 @@ class PlannerOptions:
         heuristic: ``"octile"``, ``"euclidean"`` or ``"manhattan"``.
         allow_corner_cutting: allow a diagonal step past a blocked orthogonal neighbour.
         cost_travel_multiplier: Smac 2D cost penalty; 0 gives plain geometric A*.
-        lethal_cost: cells with cost >= this are not traversable (253 keeps the robot's centre
-            out of the inscribed zone).
+        lethal_cost_threshold: cells with cost >= this are not traversable (253 keeps the
+            robot's centre out of the inscribed zone).
         allow_unknown: traverse unknown (255) cells, at the cost of a 252 cell.
         goal_tolerance: metres; if the goal cell is blocked, plan to the nearest traversable
             cell within this distance (as NavFn does).
@@ -616,7 +616,7 @@ class PlannerOptions:
     heuristic: Heuristic = "octile"
     allow_corner_cutting: bool = False
     cost_travel_multiplier: float = 2.0
-    lethal_cost: int = INSCRIBED_INFLATED_OBSTACLE
+    lethal_cost_threshold: int = INSCRIBED_INFLATED_OBSTACLE
     allow_unknown: bool = False
     goal_tolerance: float = 0.25
     start_tolerance: float = 0.3
@@ -638,8 +638,10 @@ class PlannerOptions:
             raise ValueError(
                 f"cost_travel_multiplier must be >= 0, got {self.cost_travel_multiplier!r}"
             )
-        if not 1 <= self.lethal_cost <= LETHAL_OBSTACLE + 1:
-            raise ValueError(f"lethal_cost must be in 1..255, got {self.lethal_cost!r}")
+        if not 1 <= self.lethal_cost_threshold <= LETHAL_OBSTACLE + 1:
+            raise ValueError(
+                f"lethal_cost_threshold must be in 1..255, got {self.lethal_cost_threshold!r}"
+            )
         for name in ("goal_tolerance", "start_tolerance", "timeout"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -695,13 +697,13 @@ def traversal_factor(
     cost: NDArray[np.uint8],
     *,
     cost_travel_multiplier: float,
-    lethal_cost: int,
+    lethal_cost_threshold: int,
     allow_unknown: bool,
 ) -> NDArray[np.float64]:
     """Per-cell step multiplier (flat, C order): -1 blocked, else ``1 + m * cost / 252``."""
     c = cost.astype(np.float64).ravel()
     fac = 1.0 + cost_travel_multiplier * np.minimum(c, 252.0) / 252.0
-    blocked = cost.ravel() >= lethal_cost
+    blocked = cost.ravel() >= lethal_cost_threshold
     unknown = cost.ravel() == NO_INFORMATION
     if allow_unknown:
         blocked &= ~unknown
@@ -967,7 +969,7 @@ class GlobalPlanner:
         self._factor = traversal_factor(
             costmap.cost,
             cost_travel_multiplier=self.options.cost_travel_multiplier,
-            lethal_cost=self.options.lethal_cost,
+            lethal_cost_threshold=self.options.lethal_cost_threshold,
             allow_unknown=self.options.allow_unknown,
         )
         geo = costmap.geometry
@@ -976,9 +978,9 @@ class GlobalPlanner:
     def with_options(self, options: PlannerOptions) -> GlobalPlanner:
         """A planner with other options; reuses the factor array when the cost model is equal."""
         o = self.options
-        if (o.cost_travel_multiplier, o.lethal_cost, o.allow_unknown) == (
+        if (o.cost_travel_multiplier, o.lethal_cost_threshold, o.allow_unknown) == (
             options.cost_travel_multiplier,
-            options.lethal_cost,
+            options.lethal_cost_threshold,
             options.allow_unknown,
         ):
             new = object.__new__(GlobalPlanner)
@@ -1084,7 +1086,12 @@ class GlobalPlanner:
         ys = flat // w
         if o.simplify and len(flat) > 2:
             keep = _shortcut(
-                np.ascontiguousarray(cost).ravel(), w, xs, ys, o.lethal_cost, o.allow_unknown
+                np.ascontiguousarray(cost).ravel(),
+                w,
+                xs,
+                ys,
+                o.lethal_cost_threshold,
+                o.allow_unknown,
             )
             pxs, pys = xs[keep], ys[keep]
         else:

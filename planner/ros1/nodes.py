@@ -821,9 +821,9 @@ class LocalPlannerNode(_ParamNode):
             pose = compose(to_map, odom_pose) if to_map is not None else odom_pose
             scan = scan_from_msg(msg)
             t = scan.stamp
-            dt = self.params.simulation.dt if self.last_t is None else t - self.last_t
+            dt = self.params.local_planner.dt if self.last_t is None else t - self.last_t
             if not 1e-4 <= dt <= 0.5:
-                dt = self.params.simulation.dt
+                dt = self.params.local_planner.dt
             self.last_t = t
             if self.goal_checker.is_goal_reached(pose, self.goal, self.goal_yaw):
                 self.active = False
@@ -989,7 +989,7 @@ class SimRobotNode(_ParamNode):
         self.laser = laser_config(p)
         self.robot = DiffDriveRobot(sc.start, limits=robot_limits(p))
         self.rng = np.random.default_rng(p.simulation.seed)
-        self.dt = p.simulation.dt
+        self.dt = p.local_planner.dt
         self.t = 0.0
         self.k = 0
         self.cmd = Twist2D()

@@ -270,7 +270,7 @@ class SimRunner:
                 elapsed, last = now - last, now
                 sim = self._sim
                 if not self._paused and not sim.done:
-                    dt = sim.params.simulation.dt
+                    dt = sim.params.local_planner.dt
                     self._budget += elapsed * self._rtf
                     n = min(int(self._budget / dt), MAX_STEPS_PER_TICK)
                     for _ in range(n):

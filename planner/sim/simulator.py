@@ -121,9 +121,9 @@ def planner_options(params: Params) -> PlannerOptions:
         heuristic=gp.heuristic,  # type: ignore[arg-type]
         allow_corner_cutting=gp.allow_corner_cutting,
         cost_travel_multiplier=gp.cost_travel_multiplier,
-        lethal_cost=gp.lethal_cost,
+        lethal_cost_threshold=gp.lethal_cost_threshold,
         allow_unknown=gp.allow_unknown,
-        goal_tolerance=gp.goal_tolerance,
+        goal_tolerance=gp.tolerance,
         start_tolerance=gp.start_tolerance,
         simplify=gp.simplify,
         timeout=gp.max_planning_time,
@@ -157,12 +157,12 @@ def robot_limits(params: Params) -> RobotLimits:
     r = params.robot
     return RobotLimits(
         radius=r.robot_radius,
-        max_v=r.max_v,
-        min_v=r.min_v,
-        max_w=r.max_w,
-        max_accel_v=r.max_accel_v,
-        max_decel_v=r.max_decel_v,
-        max_accel_w=r.max_accel_w,
+        max_vel_x=r.max_vel_x,
+        min_vel_x=r.min_vel_x,
+        max_vel_theta=r.max_vel_theta,
+        acc_lim_x=r.acc_lim_x,
+        decel_lim_x=r.decel_lim_x,
+        acc_lim_theta=r.acc_lim_theta,
     )
 
 
@@ -396,7 +396,7 @@ class Simulator:
 
     def _step(self) -> None:
         p = self.params
-        dt = p.simulation.dt
+        dt = p.local_planner.dt
         pose = self.robot.pose
         obs_xy = self.obstacles.positions(self.t)
         self.scan = simulate_scan(

@@ -73,7 +73,7 @@ def searcher(cost: NDArray[np.uint8], m: float = 0.0, allow_unknown: bool = Fals
     fac = traversal_factor(
         cost,
         cost_travel_multiplier=m,
-        lethal_cost=INSCRIBED_INFLATED_OBSTACLE,
+        lethal_cost_threshold=INSCRIBED_INFLATED_OBSTACLE,
         allow_unknown=allow_unknown,
     )
     return GridSearch(fac, width=w, height=h)
@@ -372,7 +372,9 @@ def test_unknown_cells_blocked_or_costed() -> None:
     cost = parse(["...", "...", "..."])
     cost[1, :] = 255
     assert run(cost, (0, 0), (0, 2))[0] is None
-    fac = traversal_factor(cost, cost_travel_multiplier=2.0, lethal_cost=253, allow_unknown=True)
+    fac = traversal_factor(
+        cost, cost_travel_multiplier=2.0, lethal_cost_threshold=253, allow_unknown=True
+    )
     cells, c, _, _ = GridSearch(fac, width=3, height=3).search(0, 6, weight=1.0)
     assert cells is not None
     assert c == pytest.approx((1 + 2.0) + 1.0)  # unknown priced like a 252 cell
@@ -540,7 +542,7 @@ def test_astar_equals_dijkstra(
     )
     h, w = cost.shape
     fac = traversal_factor(
-        cost, cost_travel_multiplier=m, lethal_cost=253, allow_unknown=allow_unknown
+        cost, cost_travel_multiplier=m, lethal_cost_threshold=253, allow_unknown=allow_unknown
     )
     cells, c, n, _ = GridSearch(fac, width=w, height=h).search(
         start[1] * w + start[0],
@@ -663,7 +665,9 @@ def test_open_lists_on_a_large_costmap_equal_dijkstra(seed: int) -> None:
     (sy, sx), (gy, gx) = free[free.sum(axis=1).argmin()], free[free.sum(axis=1).argmax()]
     start, goal = (int(sx), int(sy)), (int(gx), int(gy))
     want = dijkstra_cost(cost, start, goal, m=2.0, eight=True, corner_cutting=False)
-    fac = traversal_factor(cost, cost_travel_multiplier=2.0, lethal_cost=253, allow_unknown=False)
+    fac = traversal_factor(
+        cost, cost_travel_multiplier=2.0, lethal_cost_threshold=253, allow_unknown=False
+    )
     search = GridSearch(fac, width=w, height=h)
     assert math.isfinite(want)
     for open_list in ("radix", "binary"):
@@ -793,7 +797,7 @@ def test_ros_maps_plan_across(rel: str) -> None:
         assert_valid_path(flat, cm.cost >= 253, (x0, y0), (x1, y1))
     # JPS (uniform factors) and plain A* agree on the real map
     fac = traversal_factor(
-        cm.cost, cost_travel_multiplier=0.0, lethal_cost=253, allow_unknown=False
+        cm.cost, cost_travel_multiplier=0.0, lethal_cost_threshold=253, allow_unknown=False
     )
     search = GridSearch(fac, width=geo.width, height=geo.height)
     s, g = y0 * geo.width + x0, y1 * geo.width + x1
@@ -893,7 +897,7 @@ def test_unreachable_goal_raises_no_valid_path() -> None:
         create_plan(cm, START, (3.5, 2.5))
     w = cm.geometry.width
     fac = traversal_factor(
-        cm.cost, cost_travel_multiplier=2.0, lethal_cost=253, allow_unknown=False
+        cm.cost, cost_travel_multiplier=2.0, lethal_cost_threshold=253, allow_unknown=False
     )
     cells, c, n, _ = GridSearch(fac, width=w, height=cm.geometry.height).search(
         9 * w + 3, 25 * w + 35, weight=1.0
@@ -1012,7 +1016,9 @@ def kept_indices(plan: Plan, geo: GridGeometry) -> list[int]:
     return idx
 
 
-def check_simplified(cm: Costmap, simple: Plan, full: Plan, lethal_cost: int = 253) -> None:
+def check_simplified(
+    cm: Costmap, simple: Plan, full: Plan, lethal_cost_threshold: int = 253
+) -> None:
     assert simple.length <= full.length + 1e-9
     np.testing.assert_array_equal(simple.cells, full.cells)  # the search path is unchanged
     assert simple.path[0].tolist() == full.path[0].tolist()
@@ -1023,7 +1029,9 @@ def check_simplified(cm: Costmap, simple: Plan, full: Plan, lethal_cost: int = 2
     cells = simple.cells
     for a, b in zip(idx[:-1], idx[1:], strict=True):
         (x0, y0), (x1, y1) = cells[a], cells[b]
-        peak = _line_max_cost(flat, w, int(x0), int(y0), int(x1), int(y1), lethal_cost, False)
+        peak = _line_max_cost(
+            flat, w, int(x0), int(y0), int(x1), int(y1), lethal_cost_threshold, False
+        )
         assert peak < INSCRIBED_INFLATED_OBSTACLE, "a simplified segment touches a blocked cell"
         if b == a + 1:
             continue  # an original step of the search path, not a shortcut
@@ -1144,8 +1152,8 @@ def test_plan_to_csv_and_dict() -> None:
         {"heuristic": "chebyshev"},
         {"cost_travel_multiplier": -1.0},
         {"cost_travel_multiplier": math.nan},
-        {"lethal_cost": 0},
-        {"lethal_cost": 256},
+        {"lethal_cost_threshold": 0},
+        {"lethal_cost_threshold": 256},
         {"goal_tolerance": -0.1},
         {"start_tolerance": math.nan},
         {"timeout": -1.0},
@@ -1165,7 +1173,7 @@ def test_options_defaults() -> None:
         "octile",
         False,
     )
-    assert o.lethal_cost == 253 and o.cost_travel_multiplier == 2.0
+    assert o.lethal_cost_threshold == 253 and o.cost_travel_multiplier == 2.0
 
 
 # ---------------------------------------------------------------------------------------------

@@ -190,8 +190,8 @@ def test_params_with_set_and_file(tmp_path: Path, capsys: pytest.CaptureFixture[
     f = tmp_path / "in.yaml"
     f.write_text(out)
     dest = tmp_path / "out.yaml"
-    assert main(["params", str(f), "--set", "robot.max_w=2.0", "--out", str(dest)]) == 0
-    assert from_yaml(dest.read_text()) == with_value(expected, "robot.max_w", 2.0)
+    assert main(["params", str(f), "--set", "robot.max_vel_theta=2.0", "--out", str(dest)]) == 0
+    assert from_yaml(dest.read_text()) == with_value(expected, "robot.max_vel_theta", 2.0)
 
 
 def test_params_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

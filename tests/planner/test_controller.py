@@ -307,8 +307,8 @@ def test_speed_scales_with_cos_of_the_heading_error(e: float) -> None:
     ctrl.set_goal((5.0 * math.cos(e), 5.0 * math.sin(e)), None)  # far: full conic pull
     cmd = step(ctrl, Pose2D(0.0, 0.0, 0.0))
     assert cmd.mode == "apf"
-    max_v = min(ctrl.local.max_speed, ctrl.robot.max_v)
-    assert cmd.twist.v == pytest.approx(max_v * math.cos(e), rel=1e-9)
+    max_vel_x = min(ctrl.local.max_speed, ctrl.robot.max_vel_x)
+    assert cmd.twist.v == pytest.approx(max_vel_x * math.cos(e), rel=1e-9)
     assert cmd.heading_error == pytest.approx(e, abs=1e-12)
     assert math.copysign(1.0, cmd.twist.w) == math.copysign(1.0, e) or e == 0.0
 
@@ -330,13 +330,13 @@ def test_max_speed_is_respected() -> None:
             pts = rng.uniform(-2, 2, size=(20, 2))
             cmd = step(ctrl, pose, pts=pts)
             assert 0.0 <= cmd.twist.v <= max_speed + 1e-12
-            assert abs(cmd.twist.w) <= ctrl.robot.max_w + 1e-12
+            assert abs(cmd.twist.w) <= ctrl.robot.max_vel_theta + 1e-12
 
 
 def test_robot_max_v_also_limits_the_speed() -> None:
     ctrl = ApfController(
         local(use_lowpass=False, follow_path=False, max_speed=0.5),
-        dataclasses.replace(RobotParams(), max_v=0.2),
+        dataclasses.replace(RobotParams(), max_vel_x=0.2),
     )
     ctrl.set_goal((5.0, 0.0), None)
     assert step(ctrl, Pose2D(0.0, 0.0, 0.0)).twist.v == pytest.approx(0.2)
@@ -397,7 +397,7 @@ def test_final_approach_inside_the_radius() -> None:
     cmd = step(ctrl, pose, pts=np.array([[1.1, 1.0]]))
     assert cmd.mode == "final_approach"
     assert cmd.heading_error == pytest.approx(0.3)
-    assert cmd.twist.v == pytest.approx(0.1 * math.cos(0.3))  # min(max_v, d) cos e
+    assert cmd.twist.v == pytest.approx(0.1 * math.cos(0.3))  # min(max_vel_x, d) cos e
     # outside the radius the APF runs
     far = step(ctrl, Pose2D(0.7, 1.0, 0.0))
     assert far.mode == "apf"
@@ -420,7 +420,7 @@ def test_bang_bang_steering_without_the_pid() -> None:
     ctrl = controller(use_lowpass=False, use_pid=False, follow_path=False)
     ctrl.set_goal((3.0, 0.5), None)
     cmd = step(ctrl, Pose2D(0.0, 0.0, 0.0))
-    assert cmd.twist.w == pytest.approx(ctrl.robot.max_w)
+    assert cmd.twist.w == pytest.approx(ctrl.robot.max_vel_theta)
 
 
 def test_forces_are_consistent() -> None:

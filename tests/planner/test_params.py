@@ -103,9 +103,9 @@ def test_yaml_keys_are_unique_per_node() -> None:
         ("costmap.cost_scaling_factor", None, "must be a number"),
         ("costmap.cost_scaling_factor", True, "must be a number"),
         ("costmap.cost_scaling_factor", [1.0], "must be a number"),
-        ("global_planner.lethal_cost", 2.5, "integer"),
-        ("global_planner.lethal_cost", "2.5", "integer"),
-        ("global_planner.lethal_cost", 0, "below its minimum"),
+        ("global_planner.lethal_cost_threshold", 2.5, "integer"),
+        ("global_planner.lethal_cost_threshold", "2.5", "integer"),
+        ("global_planner.lethal_cost_threshold", 0, "below its minimum"),
         ("global_planner.heuristic", "dijkstra", "must be one of"),
         ("global_planner.heuristic", 3, "must be one of"),
         ("global_planner.connectivity", 6, "must be one of"),
@@ -127,8 +127,8 @@ def test_with_value_rejects_bad_values_naming_the_field(path: str, value: Any, w
     [
         ("local_planner.att_gain", math.nan),
         ("local_planner.rho0", math.inf),
-        ("robot.max_w", -1.0),
-        ("robot.max_w", 11.0),
+        ("robot.max_vel_theta", -1.0),
+        ("robot.max_vel_theta", 11.0),
         ("costmap.inflation_radius", "0.5"),
         ("laser.num_beams", 360.5),
         ("global_planner.allow_unknown", "yes"),
@@ -146,9 +146,9 @@ def test_validate_rejects_values_set_behind_its_back(path: str, value: Any) -> N
 
 def test_validation_lists_every_problem() -> None:
     p = _replace_field(Params(), "local_planner.att_gain", math.nan)
-    p = _replace_field(p, "robot.max_v", 99.0)
+    p = _replace_field(p, "robot.max_vel_x", 99.0)
     msg = str(pytest.raises(ParameterError, validate, p).value)
-    assert "local_planner.att_gain" in msg and "robot.max_v" in msg
+    assert "local_planner.att_gain" in msg and "robot.max_vel_x" in msg
 
 
 @pytest.mark.parametrize(
@@ -156,8 +156,8 @@ def test_validation_lists_every_problem() -> None:
     [
         # inscribed zone 0.105 + 0.05 = 0.155 > 0.15
         ({"costmap.inflation_radius": 0.15}, ("costmap.inflation_radius", "safety_margin")),
-        ({"local_planner.max_speed": 0.3}, ("local_planner.max_speed", "robot.max_v")),
-        ({"robot.max_v": 0.2}, ("local_planner.max_speed", "robot.max_v")),
+        ({"local_planner.max_speed": 0.3}, ("local_planner.max_speed", "robot.max_vel_x")),
+        ({"robot.max_vel_x": 0.2}, ("local_planner.max_speed", "robot.max_vel_x")),
         ({"local_planner.rho0": 2.0, "laser.range_max": 2.0}, ("rho0", "range_max")),
         ({"local_planner.rho0": 2.5, "laser.range_max": 2.0}, ("rho0", "range_max")),
         ({"laser.range_min": 1.0, "laser.range_max": 1.0}, ("range_min", "range_max")),
@@ -180,7 +180,7 @@ def test_cross_field_boundaries_are_accepted() -> None:
         Params(),
         {
             "costmap.inflation_radius": 0.155,  # exactly robot_radius + safety_margin
-            "local_planner.max_speed": 0.26,  # exactly robot.max_v
+            "local_planner.max_speed": 0.26,  # exactly robot.max_vel_x
             "local_planner.rho0": 0.5,
             "laser.range_max": 0.6,
             "laser.range_min": 0.59,
@@ -223,8 +223,8 @@ def test_unknown_parameter_path_suggests() -> None:
         ("global_planner.allow_unknown", "off", False),
         ("global_planner.allow_unknown", " 0 ", False),
         ("global_planner.connectivity", "4", 4),
-        ("global_planner.lethal_cost", "2", 2),
-        ("global_planner.lethal_cost", "200.0", 200),
+        ("global_planner.lethal_cost_threshold", "2", 2),
+        ("global_planner.lethal_cost_threshold", "200.0", 200),
         ("local_planner.att_gain", "2", 2.0),
         ("local_planner.att_gain", "2.5", 2.5),
         ("local_planner.att_gain", " 1e-1 ", 0.1),
@@ -260,7 +260,7 @@ def test_floats_always_have_a_decimal_point() -> None:
         assert "time_limit: 120.0" in lines
         assert "max_planning_time: 2.0" in lines
         # ints stay ints
-        assert "lethal_cost: 253" in lines
+        assert "lethal_cost_threshold: 253" in lines
         assert "num_beams: 360" in lines
         assert "seed: 0" in lines
         assert "connectivity: 8" in lines
@@ -278,9 +278,9 @@ def test_floats_keep_their_point_even_when_set_as_ints_behind_its_back() -> None
     body = yaml.safe_load(to_yaml(p))
     assert type(body["astar_global"]["weight"]) is float
     # and an integral float in an int field is written as an int
-    q = _replace_field(Params(), "global_planner.lethal_cost", 200.0)
+    q = _replace_field(Params(), "global_planner.lethal_cost_threshold", 200.0)
     assert validation_errors(q) == []
-    assert "    lethal_cost: 200" in to_yaml(q, layout="ros2").splitlines()
+    assert "    lethal_cost_threshold: 200" in to_yaml(q, layout="ros2").splitlines()
 
 
 @pytest.mark.parametrize("value", [1e-5, 1e-7, 5e-324, 0.1 + 0.2, 1.0 / 3.0, 9.999999999999998])
@@ -467,7 +467,7 @@ def test_changed_sections() -> None:
     assert changed_sections(p, r) == {"local_planner", "costmap", "laser"}
     assert changed_sections(r, p) == {"local_planner", "costmap", "laser"}
     # setting a value to what it already is changes nothing
-    assert changed_sections(p, with_value(p, "robot.max_v", 0.26)) == set()
+    assert changed_sections(p, with_value(p, "robot.max_vel_x", 0.26)) == set()
 
 
 def test_markdown_table_lists_every_parameter() -> None:

@@ -11,7 +11,12 @@ from planner.control.kinematics import DiffDriveRobot, RobotLimits, integrate, l
 from planner.types import Pose2D, Twist2D, wrap_angle
 
 FREE = RobotLimits(
-    max_v=10.0, min_v=-10.0, max_w=10.0, max_accel_v=1e9, max_decel_v=1e9, max_accel_w=1e9
+    max_vel_x=10.0,
+    min_vel_x=-10.0,
+    max_vel_theta=10.0,
+    acc_lim_x=1e9,
+    decel_lim_x=1e9,
+    acc_lim_theta=1e9,
 )
 
 
@@ -142,12 +147,17 @@ def test_integrate_is_independent_of_step_split(v: float, w: float, dt: float, k
 
 def test_default_limits_are_turtlebot3_burger() -> None:
     lim = RobotLimits()
-    assert (lim.radius, lim.max_v, lim.min_v, lim.max_w) == (0.105, 0.22, -0.1, 2.84)
-    assert (lim.max_accel_v, lim.max_decel_v, lim.max_accel_w) == (2.5, 2.5, 3.2)
+    assert (lim.radius, lim.max_vel_x, lim.min_vel_x, lim.max_vel_theta) == (
+        0.105,
+        0.22,
+        -0.1,
+        2.84,
+    )
+    assert (lim.acc_lim_x, lim.decel_lim_x, lim.acc_lim_theta) == (2.5, 2.5, 3.2)
 
 
 def test_limit_command_clamps_velocity() -> None:
-    lim = RobotLimits(max_accel_v=1e9, max_decel_v=1e9, max_accel_w=1e9)
+    lim = RobotLimits(acc_lim_x=1e9, decel_lim_x=1e9, acc_lim_theta=1e9)
     out = limit_command(Twist2D(5.0, -9.0), Twist2D(), lim, 0.1)
     assert out == Twist2D(0.22, -2.84)
     out = limit_command(Twist2D(-5.0, 9.0), Twist2D(), lim, 0.1)
@@ -160,7 +170,9 @@ def test_limit_command_passes_feasible_command() -> None:
 
 
 def test_limit_command_rate_limits() -> None:
-    lim = RobotLimits(max_v=10.0, max_w=10.0, max_accel_v=1.0, max_decel_v=2.0, max_accel_w=3.0)
+    lim = RobotLimits(
+        max_vel_x=10.0, max_vel_theta=10.0, acc_lim_x=1.0, decel_lim_x=2.0, acc_lim_theta=3.0
+    )
     dt = 0.1
     up = limit_command(Twist2D(5.0, 5.0), Twist2D(1.0, 1.0), lim, dt)
     assert up.v == pytest.approx(1.1)
@@ -171,7 +183,7 @@ def test_limit_command_rate_limits() -> None:
 
 
 def test_limit_command_velocity_limits_win_over_rate_limits() -> None:
-    # prev above the (new) top speed: the result respects max_v even if that is a jump.
+    # prev above the (new) top speed: the result respects max_vel_x even if that is a jump.
     out = limit_command(Twist2D(1.0, 0.0), Twist2D(1.0, 0.0), RobotLimits(), 0.01)
     assert out.v == 0.22
 
@@ -208,23 +220,23 @@ def test_limit_command_always_within_limits(
 ) -> None:
     lim = RobotLimits()
     out = limit_command(Twist2D(v, w), Twist2D(pv, pw), lim, dt)
-    assert lim.min_v <= out.v <= lim.max_v
-    assert -lim.max_w <= out.w <= lim.max_w
-    assert pv - lim.max_decel_v * dt - 1e-12 <= out.v <= pv + lim.max_accel_v * dt + 1e-12
-    assert abs(out.w - pw) <= lim.max_accel_w * dt + 1e-12
+    assert lim.min_vel_x <= out.v <= lim.max_vel_x
+    assert -lim.max_vel_theta <= out.w <= lim.max_vel_theta
+    assert pv - lim.decel_lim_x * dt - 1e-12 <= out.v <= pv + lim.acc_lim_x * dt + 1e-12
+    assert abs(out.w - pw) <= lim.acc_lim_theta * dt + 1e-12
 
 
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
         ({"radius": 0.0}, "radius"),
-        ({"max_v": -1.0}, "max_v"),
-        ({"min_v": 0.5}, "min_v"),
-        ({"max_w": -1.0}, "max_w"),
-        ({"max_accel_v": 0.0}, "max_accel_v"),
-        ({"max_decel_v": -1.0}, "max_decel_v"),
-        ({"max_accel_w": 0.0}, "max_accel_w"),
-        ({"max_v": math.nan}, "max_v"),
+        ({"max_vel_x": -1.0}, "max_vel_x"),
+        ({"min_vel_x": 0.5}, "min_vel_x"),
+        ({"max_vel_theta": -1.0}, "max_vel_theta"),
+        ({"acc_lim_x": 0.0}, "acc_lim_x"),
+        ({"decel_lim_x": -1.0}, "decel_lim_x"),
+        ({"acc_lim_theta": 0.0}, "acc_lim_theta"),
+        ({"max_vel_x": math.nan}, "max_vel_x"),
     ],
 )
 def test_robot_limits_validation(kwargs: dict[str, float], name: str) -> None:
@@ -239,7 +251,7 @@ def test_robot_step_applies_limits_then_integrates() -> None:
     robot = DiffDriveRobot(Pose2D(0.0, 0.0, 0.0))
     dt = 0.05
     p = robot.step(Twist2D(1.0, 0.0), dt)
-    # accelerates by max_accel_v * dt = 0.125 m/s in the first step
+    # accelerates by acc_lim_x * dt = 0.125 m/s in the first step
     assert robot.twist.v == pytest.approx(0.125)
     assert p.x == pytest.approx(0.125 * dt)
     assert robot.pose is p

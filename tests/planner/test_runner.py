@@ -93,9 +93,9 @@ def test_invalid_params_propagate_through_the_future(
     r = SimRunner(house.make_simulator(), paused=True).start()
     runners.append(r)
     p = r.params
-    bad = dataclasses.replace(p, robot=dataclasses.replace(p.robot, max_v=math.nan))
+    bad = dataclasses.replace(p, robot=dataclasses.replace(p.robot, max_vel_x=math.nan))
     fut = r.set_params(bad)
-    with pytest.raises(ParameterError, match="robot.max_v"):
+    with pytest.raises(ParameterError, match="robot.max_vel_x"):
         fut.result(TIMEOUT)
     assert isinstance(fut.exception(), ParameterError)
     assert r.params == p  # unchanged
@@ -145,7 +145,7 @@ def test_step_n_while_paused_advances_exactly_n(house: Scenario, runners: list[S
     r.step().result(TIMEOUT)
     assert sim_k(r) == 8
     assert wait_for(lambda: r.latest().step == 8)
-    dt = r.params.simulation.dt
+    dt = r.params.local_planner.dt
     assert r.latest().t == pytest.approx(8 * dt)
     time.sleep(0.1)
     assert sim_k(r) == 8  # still paused

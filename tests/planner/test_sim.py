@@ -101,7 +101,7 @@ def test_snapshot_arrays_are_read_only(wall_goal: Scenario) -> None:
         sim.step()
     snap = sim.snapshot
     assert snap.status == "running" and snap.step == 5
-    assert snap.t == pytest.approx(5 * sim.params.simulation.dt)
+    assert snap.t == pytest.approx(5 * sim.params.local_planner.dt)
     arrays = {
         "path": snap.path,
         "trajectory": snap.trajectory,

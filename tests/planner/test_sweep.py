@@ -484,7 +484,7 @@ def test_small_sweep_around_current_values() -> None:
     )
     values = {path: sorted({dict(c)[path] for c in sw.combos}, key=str) for path in sw.swept}
     assert values["local_planner.att_gain"] == [1.6, 2.0, 2.4]
-    assert values["local_planner.max_speed"] == [0.2, 0.25]  # 0.3 > robot.max_v: left out
+    assert values["local_planner.max_speed"] == [0.2, 0.25]  # 0.3 > robot.max_vel_x: left out
     assert values["local_planner.use_pid"] == [False, True]
     assert values["local_planner.heading_ki"] == [0.0, 0.05]  # 0: the slider step, >= min
     assert len(sw.combos) == 3 * 2 * 2 * 2 and sw.repeats == 2

@@ -156,7 +156,7 @@ def main() -> int:
         ctl.handle.value = 99.0  # out of bounds
         out["param_after_bad"] = rospy.get_param("/apf_local/max_speed")
         out["slider_after_bad"] = ctl.handle.value
-        ctl.handle.value = 1.5  # within bounds, above robot.max_v (cross-field rule)
+        ctl.handle.value = 1.5  # within bounds, above robot.max_vel_x (cross-field rule)
         out["param_after_cross"] = rospy.get_param("/apf_local/max_speed")
         out["slider_after_cross"] = ctl.handle.value
         out["messages"] = list(studio.messages)

@@ -70,7 +70,7 @@ def test_overrides_from_namespaces_maps_every_node_and_ignores_extras() -> None:
     ov = overrides_from_namespaces(ns)
     assert ov["local_planner.att_gain"] == 1.5
     assert ov["costmap.inflation_radius"] == 0.55
-    assert ov["simulation.dt"] == 0.05
+    assert ov["local_planner.dt"] == 0.05
     assert ov["robot.robot_radius"] == 0.105
     assert not any("scenario" in k or "force_scale" in k for k in ov)
     assert len(ov) == sum(len(b) for b in to_nested(default_params()).values())
@@ -84,9 +84,9 @@ def test_apply_overrides_skips_rejected_values() -> None:
     assert p.local_planner.att_gain == 2.0
     assert p.local_planner.max_speed == Params().local_planner.max_speed
     assert len(rejected) == 1 and rejected[0].startswith("local_planner.max_speed = 5.0")
-    # A cross-field rule: max_speed above the robot's max_v.
+    # A cross-field rule: max_speed above the robot's max_vel_x.
     p, rejected = apply_overrides(Params(), {"local_planner.max_speed": 0.5})
-    assert rejected and "max_v" in rejected[0]
+    assert rejected and "max_vel_x" in rejected[0]
 
 
 def test_param_watcher_applies_changes_once() -> None:

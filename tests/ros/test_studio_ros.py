@@ -227,7 +227,7 @@ def test_fake_sliders_write_the_nodes_parameters(fake: tuple[RosStudio, FakeBrid
     ctl.handle.value = 0.15  # what a browser change does
     assert b.server["apf_local"]["max_speed"] == 0.15
     assert st.params.local_planner.max_speed == 0.15
-    # out of bounds and against a cross-field rule (max_speed <= robot.max_v): rejected
+    # out of bounds and against a cross-field rule (max_speed <= robot.max_vel_x): rejected
     for bad in (99.0, 1.5, float("nan")):
         ctl.handle.value = bad
         assert b.server["apf_local"]["max_speed"] == 0.15
@@ -504,7 +504,7 @@ def test_live_slider_changes_the_nodes_parameter(live: dict[str, Any]) -> None:
     assert live["param_after_slider"] == 0.15
     assert APPLIED.search(live["launch_log"]), live["launch_log"][-3000:]
     assert live["inflation_after_slider"] == 0.6
-    # rejected values change nothing (out of bounds; above robot.max_v)
+    # rejected values change nothing (out of bounds; above robot.max_vel_x)
     assert live["param_after_bad"] == 0.15 and live["slider_after_bad"] == 0.15
     assert live["param_after_cross"] == 0.15 and live["slider_after_cross"] == 0.15
     assert sum("rejected" in m for m in live["messages"]) >= 2

@@ -150,7 +150,7 @@ def test_dragging_the_goal_replans(page: Any, studio: Studio) -> None:
     page.mouse.up()
     _wait(lambda: np.linalg.norm(np.array(studio.runner.latest().goal) - g0) > 0.5)
     _wait(lambda: studio.runner.latest().plan_version > pv0)
-    tol = studio.runner.params.global_planner.goal_tolerance + 0.05
+    tol = studio.runner.params.global_planner.tolerance + 0.05
 
     def settled() -> bool:  # the drag's last update has been planned (goal cell or near it)
         s = studio.runner.latest()

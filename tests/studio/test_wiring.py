@@ -91,7 +91,7 @@ def test_controls_of_every_kind(studio: Studio, wait) -> None:
     [
         ("local_planner.att_gain", 999.0),  # above the maximum
         ("local_planner.att_gain", math.nan),  # NaN over the wire
-        ("local_planner.max_speed", 1.5),  # in range, but above robot.max_v (cross-field)
+        ("local_planner.max_speed", 1.5),  # in range, but above robot.max_vel_x (cross-field)
         ("global_planner.heuristic", "dijkstra"),  # not a choice
     ],
 )

@@ -5,9 +5,9 @@ astar_global:
   heuristic: octile
   allow_corner_cutting: false
   cost_travel_multiplier: 2.0
-  lethal_cost: 253
+  lethal_cost_threshold: 253
   allow_unknown: false
-  goal_tolerance: 0.25
+  tolerance: 0.25
   start_tolerance: 0.3
   simplify: false
   max_planning_time: 2.0
@@ -57,17 +57,17 @@ apf_local:
   required_movement_radius: 0.5
   movement_time_allowance: 10.0
   robot_radius: 0.105
-  max_v: 0.26
-  min_v: -0.1
-  max_w: 2.84
-  max_accel_v: 2.5
-  max_decel_v: 2.5
-  max_accel_w: 3.2
+  max_vel_x: 0.26
+  min_vel_x: -0.1
+  max_vel_theta: 2.84
+  acc_lim_x: 2.5
+  decel_lim_x: 2.5
+  acc_lim_theta: 3.2
 sim_robot:
   num_beams: 360
   range_min: 0.12
   range_max: 3.5
   noise_std: 0.01
-  dt: 0.05
+
   time_limit: 120.0
   seed: 0
