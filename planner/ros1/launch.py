@@ -34,7 +34,7 @@ from urllib.parse import urlparse
 
 from planner.errors import HybridPlannerError
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 ROS_DIR = REPO_ROOT / "ros"
 PACKAGE_DIR = ROS_DIR / "hybrid_planner_ros"
 LAUNCH_FILE = PACKAGE_DIR / "launch" / "hybrid_planner.launch"
