@@ -93,7 +93,7 @@ def bench_large_map(*, params: Params | None = None, repeat: int = 1) -> SimBenc
 
 
 def default_scenario_path() -> Path:
-    return Path(__file__).resolve().parent.parent / "maps" / "scenarios" / "house.yaml"
+    return Path(__file__).resolve().parents[2] / "maps" / "scenarios" / "house.yaml"
 
 
 def run_sim_bench(
