@@ -1,0 +1,314 @@
+"""Sweep execution: one run (:func:`run_one`), the backends (local processes or a Dask
+cluster) and :func:`execute`, the one code path that drives either backend, appends to the
+run log, resumes, handles interruption and writes the outputs.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal, TextIO
+
+from planner.config.params import with_values
+from planner.errors import HybridPlannerError
+from planner.tuning.progress import ProgressReporter
+from planner.tuning.report import write_outputs
+from planner.tuning.runlog import RunLog, run_columns
+from planner.tuning.spec import RUN_METRICS, Row, RunSpec, Sweep, SweepError
+from planner.tuning.summary import summarize
+
+if TYPE_CHECKING:
+    from planner.sim.scenario import Scenario
+
+
+# ============================================================================ one run
+
+_SCENARIOS: dict[str, Scenario] = {}
+
+
+def run_one(spec: RunSpec, scenario: Scenario | None = None) -> Row:
+    """Run one spec and return its flat row (a pure function of the spec; only
+    ``wall_time`` varies). The scenario is loaded from ``spec.scenario_path`` once per
+    process unless given."""
+    from planner.sim.metrics import RunMetrics
+
+    t0 = time.perf_counter()
+    if scenario is None:
+        scenario = _SCENARIOS.get(spec.scenario_path)
+        if scenario is None:
+            from planner.sim.scenario import load_scenario
+
+            scenario = _SCENARIOS[spec.scenario_path] = load_scenario(spec.scenario_path)
+    message = ""
+    try:
+        params = with_values(scenario.params, dict(spec.overrides))
+        sim = scenario.make_simulator(params=params, seed=spec.seed)
+        m = sim.run()
+        message = sim.message if m.status != "reached" else ""
+    except (HybridPlannerError, ValueError, ArithmeticError) as exc:
+        # A bad combination, not a broken installation: record it and go on with the sweep.
+        m = RunMetrics(
+            status="error",
+            success=False,
+            time_to_goal=None,
+            sim_time=0.0,
+            distance=0.0,
+            path_length=None,
+            path_ratio=None,
+            min_clearance=math.inf,
+            replans=0,
+            stuck_events=0,
+            collisions=0,
+            oscillation=0.0,
+            mean_abs_dw=0.0,
+        )
+        message = f"{type(exc).__name__}: {exc}"
+    row: Row = {
+        "key": spec.key,
+        "combo": spec.combo,
+        "scenario": spec.scenario,
+        "seed": spec.seed,
+    }
+    row.update(dict(spec.values))
+    metrics = m.to_dict()
+    row.update({k: metrics[k] for k in ("status", "success", *RUN_METRICS)})
+    row["message"] = " ".join(str(message).split())
+    row["wall_time"] = time.perf_counter() - t0
+    return row
+
+
+# ============================================================================ executors
+
+
+class _LocalBackend:
+    """Local processes (spawn/forkserver); workers ignore SIGINT so Ctrl-C reaches only us."""
+
+    def __init__(self, workers: int) -> None:
+        import multiprocessing as mp
+
+        method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+        self.where = f"{workers} local process{'es' if workers != 1 else ''}"
+        self.pool = cf.ProcessPoolExecutor(
+            max_workers=workers, mp_context=mp.get_context(method), initializer=_worker_init
+        )
+
+    def submit(self, specs: Sequence[RunSpec], scenarios: Mapping[str, Any]) -> dict[Any, RunSpec]:
+        return {self.pool.submit(run_one, s): s for s in specs}
+
+    def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]:
+        return cf.as_completed(list(futures))
+
+    def stop(self, futures: Iterable[Any]) -> list[Any]:
+        """Cancel pending work; wait for running runs; return the futures that finished."""
+        futs = list(futures)
+        for f in futs:
+            f.cancel()
+        try:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+        except KeyboardInterrupt:
+            pass
+        return [f for f in futs if f.done() and not f.cancelled() and f.exception() is None]
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _worker_init() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class _DaskBackend:
+    """An existing Dask distributed cluster (``distributed.Client(address)``)."""
+
+    def __init__(self, address: str) -> None:
+        try:
+            import distributed
+        except ImportError:
+            raise SweepError("--scheduler needs Dask: pip install 'dask[distributed]'") from None
+        self._as_completed = distributed.as_completed
+        try:
+            self.client = distributed.Client(address, set_as_default=False, timeout="15s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"cannot connect to the Dask scheduler at {address}: {exc}") from None
+        self.where = f"Dask scheduler {address}"
+
+    def submit(self, specs: Sequence[RunSpec], scenarios: Mapping[str, Any]) -> dict[Any, RunSpec]:
+        shared = {
+            path: self.client.scatter(sc, broadcast=True, hash=False)
+            for path, sc in scenarios.items()
+        }
+        return {
+            self.client.submit(run_one, s, shared[s.scenario_path], pure=False): s for s in specs
+        }
+
+    def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]:
+        return iter(self._as_completed(list(futures), loop=self.client.loop))
+
+    def stop(self, futures: Iterable[Any]) -> list[Any]:
+        futs = list(futures)
+        pending = [f for f in futs if not f.done()]
+        if pending:
+            self.client.cancel(pending)
+        return [f for f in futs if f.status == "finished"]
+
+    def close(self) -> None:
+        self.client.close()
+
+
+# ============================================================================ execute
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What :func:`execute` did. ``rows`` are the sweep's finished runs in run order."""
+
+    sweep: Sweep
+    out_dir: Path
+    rows: list[Row]
+    summary: list[dict[str, Any]]
+    total: int
+    resumed: int
+    executed: int
+    dropped: int
+    interrupted: bool
+    wall_time: float
+    files: dict[str, Path]
+
+    @property
+    def best(self) -> dict[str, Any] | None:
+        return self.summary[0] if self.summary else None
+
+    @property
+    def runs_per_second(self) -> float:
+        return self.executed / self.wall_time if self.wall_time > 0 else 0.0
+
+
+def execute(
+    sweep: Sweep,
+    *,
+    out_dir: str | os.PathLike[str],
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: TextIO | Literal["stderr"] | None = "stderr",
+    on_row: Callable[[Row], None] | None = None,
+) -> SweepResult:
+    """Run the sweep's unfinished runs and write the outputs (see :mod:`planner.tuning.sweep`).
+
+    Local processes by default (``workers``, default all cores), or the Dask cluster at
+    ``scheduler`` (``tcp://host:port``). ``progress`` is a text stream (default: the
+    current ``sys.stderr``) or None for silence. Rows are appended to runs.csv as runs finish;
+    runs already there are skipped. On KeyboardInterrupt (or one raised by ``on_row``, which
+    is called after each new row) pending runs are cancelled, the finished ones kept, the
+    outputs written from them, and the result returned with ``interrupted=True``.
+    """
+    if workers is not None and workers < 1:
+        raise SweepError(f"--workers must be at least 1, got {workers}")
+    if workers is not None and scheduler:
+        raise SweepError("--workers does not apply with --scheduler (the cluster has its own)")
+    t_start = time.perf_counter()
+    specs = sweep.runs()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    log = RunLog(out / "runs.csv", run_columns(sweep))
+    by_key = {s.key: s for s in specs}
+    done: dict[str, Row] = {k: r for k, r in log.rows.items() if k in by_key}
+    todo = [s for s in specs if s.key not in done]
+    resumed = len(done)
+    stream = sys.stderr if progress == "stderr" else progress
+    reporter = ProgressReporter(len(specs), stream=stream, done=resumed, label=sweep.name)
+    executed = 0
+    interrupted = False
+    try:
+        if todo:
+            backend: _LocalBackend | _DaskBackend
+            if scheduler:
+                backend = _DaskBackend(scheduler)
+            else:
+                n = min(workers or os.cpu_count() or 1, len(todo))
+                backend = _LocalBackend(n)
+            reporter.message(
+                f"sweep {sweep.name}: {len(specs)} runs ({len(sweep.combos)} combinations x "
+                f"{len(sweep.scenarios)} scenarios x {sweep.repeats} repeats); "
+                f"{resumed} already in runs.csv, {len(todo)} to run on {backend.where}"
+                + (f"; dropped {log.dropped} partial line(s)" if log.dropped else "")
+            )
+            reporter.t0 = reporter.clock()
+            futures: dict[Any, RunSpec] = {}
+            consumed: set[Any] = set()
+            try:
+                used = {s.scenario_path for s in todo}
+                scenarios = {
+                    str(p): sweep.scenario(j)
+                    for j, p in enumerate(sweep.scenarios)
+                    if str(p) in used
+                }
+                futures = backend.submit(todo, scenarios)
+                for fut in backend.as_completed(futures):
+                    consumed.add(fut)
+                    row = fut.result()
+                    log.append(row)
+                    done[row["key"]] = row
+                    executed += 1
+                    reporter.update()
+                    if on_row is not None:
+                        on_row(row)
+            except KeyboardInterrupt:
+                interrupted = True
+                for fut in backend.stop(f for f in futures if f not in consumed):
+                    row = fut.result()
+                    log.append(row)
+                    done[row["key"]] = row
+                    executed += 1
+                    reporter.update()
+            except cf.process.BrokenProcessPool:
+                raise SweepError(
+                    "a worker process died; the finished runs are kept in runs.csv (run the "
+                    "sweep again to resume). A script that runs sweeps must guard its code "
+                    "with `if __name__ == '__main__':` (workers are spawned, not forked)"
+                ) from None
+            finally:
+                backend.close()
+        else:
+            reporter.message(
+                f"sweep {sweep.name}: all {len(specs)} runs already in {log.path}; "
+                "writing the summary"
+            )
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        log.close()
+        reporter.close()
+    rows = [dict(done[s.key], combo=s.combo) for s in specs if s.key in done]
+    summary = summarize(rows, sweep.rank_by, params=sweep.swept)
+    notes = [
+        f"{len(rows)} of {len(specs)} runs: {len(sweep.combos)} combinations x "
+        f"{len(sweep.scenarios)} scenarios x {sweep.repeats} repeats; ranked by "
+        f"{', '.join(sweep.rank_by)}.",
+        "Scenarios: " + ", ".join(sweep.scenario(j).name for j in range(len(sweep.scenarios))),
+    ]
+    if interrupted:
+        notes.append(f"Interrupted: {len(specs) - len(rows)} runs not done (re-run to resume).")
+    files = {
+        "runs.csv": log.path.resolve(),
+        **write_outputs(sweep, rows, summary, out, notes=notes),
+    }
+    return SweepResult(
+        sweep=sweep,
+        out_dir=out,
+        rows=rows,
+        summary=summary,
+        total=len(specs),
+        resumed=resumed,
+        executed=executed,
+        dropped=log.dropped,
+        interrupted=interrupted,
+        wall_time=time.perf_counter() - t_start,
+        files=files,
+    )
