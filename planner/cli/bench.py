@@ -1,0 +1,94 @@
+"""``hybrid-planner bench astar`` (A* speed and exactness against peer path finders, see
+:mod:`planner.bench.astar`) and ``hybrid-planner bench sim`` (simulation steps per second,
+see :mod:`planner.bench.sim`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from planner.cli.common import write_json
+
+#: ``--peers`` without names runs all of these.
+ALL_PEERS = ["heapq", "pyastar2d", "pathfinding", "networkx"]
+
+
+def add_cli(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``bench`` (with ``bench astar`` and ``bench sim``) on the subparsers."""
+    b: argparse.ArgumentParser = subparsers.add_parser("bench", help="benchmarks")
+    bsub = b.add_subparsers(dest="bench", required=True)
+    ba = bsub.add_parser("astar", help="A* speed and exactness on Moving AI or ROS maps")
+    ba.add_argument("--map", required=True, help="Moving AI .map or ROS map YAML")
+    ba.add_argument("--scen", help="Moving AI .scen (default: MAP.scen if it exists)")
+    ba.add_argument("--limit", type=int, help="use N queries spread evenly over the file")
+    ba.add_argument(
+        "--peers",
+        nargs="*",
+        metavar="NAME",
+        help="also run these peers (no names: all of heapq, pyastar2d, pathfinding, networkx)",
+    )
+    ba.add_argument(
+        "--peer-limit",
+        type=int,
+        default=50,
+        help="queries for the slow pure-Python peers (default 50)",
+    )
+    ba.add_argument(
+        "--random", type=int, default=100, help="random start/goal pairs on a ROS map (default 100)"
+    )
+    ba.add_argument("--seed", type=int, default=0)
+    ba.add_argument(
+        "--open-list",
+        choices=["auto", "radix", "binary"],
+        default="auto",
+        help="our planner's open list (default auto: the radix heap for these searches)",
+    )
+    ba.add_argument("--json", metavar="OUT")
+    ba.set_defaults(func=cmd_bench_astar)
+    bs = bsub.add_parser("sim", help="simulation steps per second and real-time factor")
+    bs.add_argument("scenario", nargs="?", help="scenario YAML (default: the house)")
+    bs.add_argument("--repeat", type=int, default=3)
+    bs.add_argument("--no-large", action="store_true", help="skip the large tiled map")
+    bs.add_argument("--json", metavar="OUT")
+    bs.set_defaults(func=cmd_bench_sim)
+    return b
+
+
+def cmd_bench_astar(args: argparse.Namespace) -> int:
+    """Run the A* benchmark, print its table, write ``--json``."""
+    from planner.bench.astar import format_table, load_bench_problem, run_bench
+
+    scen = args.scen
+    if scen is None and str(args.map).endswith(".map") and Path(f"{args.map}.scen").is_file():
+        scen = f"{args.map}.scen"
+    problem = load_bench_problem(
+        args.map, scen, limit=args.limit, n_random=args.random, seed=args.seed
+    )
+    peers = args.peers
+    if peers is not None and len(peers) == 0:
+        peers = list(ALL_PEERS)
+    result = run_bench(problem, peers=peers, peer_limit=args.peer_limit, open_list=args.open_list)
+    print(format_table(result))
+    if args.json:
+        write_json(args.json, result)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def cmd_bench_sim(args: argparse.Namespace) -> int:
+    """Run the simulation benchmark, print one row per map, write ``--json``."""
+    from planner.bench.sim import run_sim_bench
+
+    result = run_sim_bench(args.scenario, repeat=args.repeat, large=not args.no_large)
+    print(f"control loop {result['control_hz']:g} Hz, laser {result['laser_beams']} beams")
+    print(f"{'map':<18} {'cells':>8} {'steps':>7} {'wall s':>8} {'steps/s':>9} {'x real time':>12}")
+    for r in result["results"]:  # type: ignore[attr-defined]
+        print(
+            f"{r['name']:<18} {r['map_cells']:>8} {r['steps']:>7} {r['wall_time']:>8.2f} "
+            f"{r['steps_per_second']:>9.0f} {r['real_time_factor']:>12.1f}  ({r['status']})"
+        )
+    if args.json:
+        write_json(args.json, result)
+        print(f"wrote {args.json}")
+    return 0

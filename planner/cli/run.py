@@ -1,0 +1,106 @@
+"""``hybrid-planner run SCENARIO``: a scenario (or a bare map) headless, optionally repeated
+with seeds seed, seed+1, ... and recorded to a rosbag; prints and writes the metrics.
+
+Exit status 0 when every run reached the goal, 1 otherwise (2 for an error).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from planner.bag.record import add_record_arguments, record_options
+from planner.cli.common import add_set_argument, apply_sets, write_json
+
+
+def add_cli(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``run`` on the ``hybrid-planner`` subparsers."""
+    r: argparse.ArgumentParser = subparsers.add_parser(
+        "run", help="run a scenario headless and print its metrics"
+    )
+    r.add_argument("scenario", help="scenario YAML (or a map YAML: automatic start/goal)")
+    add_set_argument(r)
+    r.add_argument("--repeat", type=int, default=1, help="runs with seeds seed, seed+1, ...")
+    r.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
+    add_record_arguments(r)
+    r.set_defaults(func=cmd_run)
+    return r
+
+
+def load_run_target(target: str, sets: Sequence[str] | None) -> Any:
+    """The scenario at ``target`` (a map YAML gets an automatic start and goal), with the
+    ``--set`` overrides."""
+    from planner.sim.scenario import load_scenario, scenario_for_map
+
+    p = Path(target)
+    text = p.read_text(encoding="utf-8", errors="replace")[:4096] if p.is_file() else ""
+    sc = scenario_for_map(p) if "image:" in text and "goal:" not in text else load_scenario(p)
+    if sets:
+        sc = sc.with_changes(params=apply_sets(sc.params, sets))
+    return sc
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run ``--repeat`` times, print one line per run (and the aggregate), write ``--json``."""
+    from planner.sim.metrics import aggregate
+
+    sc = load_run_target(args.scenario, args.set)
+    runs = []
+    base_seed = sc.params.simulation.seed
+    for i in range(args.repeat):
+        sim = sc.make_simulator(seed=base_seed + i)
+        if args.bag and i == 0:
+            from planner.bag.record import record_run
+
+            m = record_run(sim, args.bag, **record_options(args))
+        else:
+            m = sim.run()
+        runs.append(m)
+        msg = f" ({sim.message})" if sim.message and m.status != "reached" else ""
+        print(
+            f"run {i + 1}/{args.repeat} seed {base_seed + i}: {m.status}{msg}; "
+            f"time {_fmt(m.time_to_goal, 's')}, distance {m.distance:.2f} m, "
+            f"path {_fmt(m.path_length, 'm')}, min clearance {m.min_clearance:.3f} m, "
+            f"replans {m.replans}, stuck {m.stuck_events}, oscillation {m.oscillation:.2f}/m"
+        )
+    agg = aggregate(runs)
+    if args.repeat > 1:
+        print(
+            f"aggregate over {args.repeat} runs: success rate {agg['success_rate']:.2f}, "
+            f"mean time {_fmt(agg['time_to_goal_mean'], 's')}, mean distance "
+            f"{_fmt(agg['distance_mean'], 'm')}, mean min clearance "
+            f"{_fmt(agg['min_clearance_mean'], 'm')}, mean replans {_fmt(agg['replans_mean'], '')}"
+        )
+    if args.json:
+        first = runs[0]
+        out: dict[str, Any] = {
+            "scenario": sc.name,
+            "status": first.status,
+            "time_to_goal": first.time_to_goal,
+            "distance": first.distance,
+            "path_length": first.path_length,
+            "min_clearance": _finite_or_none(first.min_clearance),
+            "replans": first.replans,
+            "stuck_events": first.stuck_events,
+            "collisions": first.collisions,
+            "oscillation": first.oscillation,
+            "mean_abs_dw": first.mean_abs_dw,
+            "runs": [r.to_dict() for r in runs],
+        }
+        if args.repeat > 1:
+            out["aggregate"] = agg
+        write_json(args.json, out)
+    return 0 if all(r.success for r in runs) else 1
+
+
+def _fmt(v: Any, unit: str) -> str:
+    if v is None:
+        return "-"
+    return f"{float(v):.2f}{(' ' + unit) if unit else ''}"
+
+
+def _finite_or_none(v: Any) -> Any:
+    return v if not isinstance(v, float) or math.isfinite(v) else None
