@@ -22,6 +22,10 @@ class ScenarioError(HybridPlannerError, ValueError):
     """A scenario file is invalid."""
 
 
+class BagError(HybridPlannerError, ValueError):
+    """A bag could not be written or read (the message names the file and the problem)."""
+
+
 class PlannerError(HybridPlannerError):
     """Root of the global planner's failures (nav2_core::PlannerException)."""
 

@@ -1,4 +1,8 @@
 """rosbag recording (ROS 1, ROS 2 mcap or sqlite3) and the analysis of any bag.
 
+``record`` (:class:`~planner.bag.record.BagRecorder`, ``record_run``), ``analysis``
+(``analyze_bag``, the text report), ``plot`` (the trajectory PNG). The command line is
+:mod:`planner.cli.bag`; :class:`planner.errors.BagError` is their one error.
+
 Layer 6: imports ``sim`` and below.
 """

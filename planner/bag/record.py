@@ -1,4 +1,4 @@
-"""Record simulator runs to rosbags and analyse bags (``hybrid-planner bag analyze``).
+"""Record simulator runs to rosbags (``hybrid-planner run --bag``, the studio's recorder).
 
 Uses the pure-Python ``rosbags`` library, imported lazily inside functions so that
 ``planner`` imports fast and without it. Three formats, chosen by the output name or
@@ -35,18 +35,21 @@ path. An existing output is only replaced with ``overwrite=True``.
 
 Example::
 
+    from planner.bag.analysis import analyze_bag
+
     sim = load_scenario("maps/scenarios/house.yaml").make_simulator()
     metrics = record_run(sim, "runs/house")                  # ROS 2 bag, mcap storage
     print(analyze_bag("runs/house").to_dict())
+
+The analysis of any bag is :mod:`planner.bag.analysis`; ``hybrid-planner bag analyze`` and the
+``--bag`` options of ``run`` are :mod:`planner.cli.bag`.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import shutil
-import sys
 import tempfile
 import threading
 import weakref
@@ -57,16 +60,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from planner.errors import HybridPlannerError
+from planner.errors import BagError
 
 if TYPE_CHECKING:
-    from planner.bag.analysis import BagAnalysis
     from planner.sim.metrics import RunMetrics
     from planner.sim.simulator import Simulator, Snapshot
-
-
-class BagError(HybridPlannerError, ValueError):
-    """A bag could not be written or read (the message names the file and the problem)."""
 
 
 #: Simulated ``t = 0`` in bag time (ns since the Unix epoch).
@@ -583,141 +581,11 @@ def record_run(
     return sim.metrics()
 
 
-# ---------------------------------------------------------------------------------- analysis
-
-
-def analyze_bag(path: str | os.PathLike[str], **topics: str) -> BagAnalysis:
-    """The seed's metrics from any bag with ``/odom`` (and ideally ``/global_path``,
-    ``/scan``, ``/goal``); see :func:`planner.bag.analysis.analyze_bag`."""
-    from planner.bag.analysis import analyze_bag as _analyze
-
-    return _analyze(path, **topics)
-
-
-# ---------------------------------------------------------------------------------- CLI
-
-
-def add_record_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--bag OUT``, ``--bag-storage`` and ``--bag-overwrite`` to a command (``run``);
-    pass :func:`record_options` of the parsed args to :func:`record_run`."""
-    parser.add_argument(
-        "--bag",
-        metavar="OUT",
-        help="record the run to a rosbag: OUT.bag for ROS 1, otherwise a ROS 2 bag directory",
-    )
-    parser.add_argument(
-        "--bag-storage",
-        choices=("mcap", "sqlite3"),
-        default=None,
-        help="ROS 2 bag storage (default mcap)",
-    )
-    parser.add_argument(
-        "--bag-overwrite", action="store_true", help="replace an existing bag at OUT"
-    )
-
-
-def record_options(args: argparse.Namespace) -> dict[str, Any]:
-    """Keyword arguments for :func:`record_run` from :func:`add_record_arguments`' options."""
-    return {
-        "storage": getattr(args, "bag_storage", None),
-        "overwrite": bool(getattr(args, "bag_overwrite", False)),
-    }
-
-
-def add_cli(subparsers: Any) -> argparse.ArgumentParser:
-    """Register ``bag`` (with ``bag analyze``) on the ``hybrid-planner`` subparsers."""
-    b = subparsers.add_parser("bag", help="rosbag tools (analyze a recorded or real-robot bag)")
-    bsub = b.add_subparsers(dest="bag_command", required=True)
-    a = bsub.add_parser(
-        "analyze",
-        aliases=["analyse"],
-        help="path points, driven distance, time to goal, min obstacle distance, replans "
-        "and a trajectory PNG from a ROS 1 or ROS 2 bag",
-    )
-    a.add_argument("bag", help="ROS 1 .bag file, ROS 2 bag directory (or its .mcap / .db3 file)")
-    a.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
-    a.add_argument(
-        "--png",
-        metavar="OUT",
-        help="trajectory image (default: BAG's stem + _trajectory.png beside a .bag file, "
-        "in the current folder for a bag directory)",
-    )
-    a.add_argument("--no-png", action="store_true", help="do not draw the trajectory image")
-    for name, default in (
-        ("odom", "/odom"),
-        ("path", "/global_path"),
-        ("scan", "/scan"),
-        ("goal", "/goal"),
-    ):
-        a.add_argument(
-            f"--{name}-topic", default=default, metavar="TOPIC", help=f"default {default}"
-        )
-    a.set_defaults(func=cmd_bag_analyze)
-    return b
-
-
-def default_png_path(bag: str | os.PathLike[str]) -> Path:
-    """``BAG``'s stem + ``_trajectory.png``: beside a bag file, in the cwd for a directory."""
-    p = Path(bag)
-    if p.is_dir():
-        name = p.resolve().name or "bag"
-        return Path.cwd() / f"{name}_trajectory.png"
-    return p.with_name(f"{p.stem}_trajectory.png")
-
-
-def cmd_bag_analyze(args: argparse.Namespace) -> int:
-    """``hybrid-planner bag analyze``: print the metrics; 0 on success, 2 on an error."""
-    try:
-        return _cmd_bag_analyze(args)
-    except HybridPlannerError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-
-
-def _cmd_bag_analyze(args: argparse.Namespace) -> int:
-    import json
-
-    from planner.bag.analysis import format_report, render_trajectory_png
-    from planner.fileio import write_text_atomic
-
-    analysis = analyze_bag(
-        args.bag,
-        odom_topic=args.odom_topic,
-        path_topic=args.path_topic,
-        scan_topic=args.scan_topic,
-        goal_topic=args.goal_topic,
-    )
-    png: Path | None = None
-    if not args.no_png:
-        png = Path(args.png) if args.png else default_png_path(args.bag)
-        try:
-            render_trajectory_png(analysis, png)
-        except OSError as exc:
-            raise BagError(f"{png}: cannot write the trajectory image: {exc}") from exc
-    print(format_report(analysis, png=png))
-    if args.json:
-        data = analysis.to_dict()
-        data["trajectory_png"] = str(png) if png is not None else None
-        try:
-            write_text_atomic(args.json, json.dumps(data, indent=2, allow_nan=False) + "\n")
-        except OSError as exc:
-            raise BagError(f"{args.json}: cannot write the JSON: {exc}") from exc
-        print(f"{'json':<22} {args.json}")
-    return 0
-
-
 __all__ = [
-    "BagError",
     "BagRecorder",
     "CALLERID",
     "EPOCH_NS",
     "TOPICS",
-    "add_cli",
-    "add_record_arguments",
-    "analyze_bag",
-    "cmd_bag_analyze",
-    "default_png_path",
-    "record_options",
     "record_run",
     "storage_for",
 ]

@@ -21,8 +21,7 @@ from planner.cli.common import run_command
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``hybrid-planner`` parser with every subcommand (plugins last)."""
-    from planner.bag.record import add_cli as add_bag_cli
-    from planner.cli import bench, params, plan, run, sweep
+    from planner.cli import bag, bench, params, plan, run, sweep
     from planner.ros1.launch import add_cli as add_ros_cli
 
     ap = argparse.ArgumentParser(
@@ -34,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_cli(sub)
     params.add_cli(sub)
     bench.add_cli(sub)
-    add_bag_cli(sub)
+    bag.add_cli(sub)
     sweep.add_cli(sub)
     add_ros_cli(sub)
     _load_plugins(sub)

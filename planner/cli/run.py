@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from planner.bag.record import add_record_arguments, record_options
+from planner.cli.bag import add_record_arguments, record_options
 from planner.cli.common import add_set_argument, apply_sets, write_json
 
 

@@ -15,20 +15,19 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from planner.bag.analysis import ARRIVAL_RADIUS, render_trajectory_png
+from planner.bag.analysis import ARRIVAL_RADIUS, analyze_bag
+from planner.bag.plot import render_trajectory_png
 from planner.bag.record import (
     EPOCH_NS,
     TOPICS,
-    BagError,
     BagRecorder,
-    add_cli,
-    analyze_bag,
-    default_png_path,
     record_run,
     storage_for,
 )
+from planner.cli.bag import add_cli, default_png_path
+from planner.cli.common import run_command
 from planner.config.params import with_values
-from planner.errors import HybridPlannerError
+from planner.errors import BagError, HybridPlannerError
 from planner.sim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -297,6 +296,8 @@ def test_storage_choice() -> None:
     assert storage_for("run.BAG", "ros1") == "ros1"
     with pytest.raises(BagError, match="unknown bag storage"):
         storage_for("run", "zip")
+    # one of the named errors: the CLI and the studio catch either root
+    assert issubclass(BagError, HybridPlannerError) and issubclass(BagError, ValueError)
 
 
 def test_refuses_to_overwrite(tmp_path: Path) -> None:
@@ -340,7 +341,7 @@ def test_failed_recording_leaves_no_bag(tmp_path: Path, name: str) -> None:
 
 def test_planner_imports_without_rosbags() -> None:
     code = (
-        "import sys, planner.bag.record, planner.bag.analysis\n"
+        "import sys, planner.bag.record, planner.bag.analysis, planner.bag.plot, planner.cli.bag\n"
         "assert 'rosbags' not in sys.modules, 'rosbags imported eagerly'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
@@ -604,7 +605,7 @@ def _cli(argv: list[str]) -> int:
     sub = ap.add_subparsers(dest="command", required=True)
     add_cli(sub)
     args = ap.parse_args(argv)
-    return int(args.func(args))
+    return run_command(args)
 
 
 def test_cli_analyze_writes_json_and_png(

@@ -183,18 +183,19 @@ def test_live_max_speed_change_slows_the_robot(run: dict[str, Any]) -> None:
 
 
 def _analyze_with_project(bag: str, out: Path) -> dict[str, Any] | None:
-    """``hybrid-planner bag analyze`` (planner/bag/record.py); None if that is not available."""
+    """``hybrid-planner bag analyze`` (planner/cli/bag.py); None if that is not available."""
     code = textwrap.dedent(
         """
         import argparse, sys
         try:
-            from planner.bag.record import add_cli
+            from planner.cli.bag import add_cli
+            from planner.cli.common import run_command
         except ImportError as exc:
             print("unavailable:", exc); sys.exit(3)
         ap = argparse.ArgumentParser(prog="hybrid-planner")
         add_cli(ap.add_subparsers(dest="command", required=True))
         args = ap.parse_args(sys.argv[1:])
-        sys.exit(args.func(args))
+        sys.exit(run_command(args))
         """
     )
     r = subprocess.run(
@@ -242,7 +243,7 @@ def test_rosbag_record_and_bag_analyze(run: dict[str, Any], ros_graph: Any) -> N
     assert math.hypot(info["last"][0] - GOAL[0], info["last"][1] - GOAL[1]) < 0.15
     analysis = _analyze_with_project(str(bag), Path(run["tmp"]) / "analysis.json")
     if analysis is None:
-        pytest.skip("planner.bag.record (hybrid-planner bag analyze) is not available")
+        pytest.skip("planner.cli.bag (hybrid-planner bag analyze) is not available")
     assert analysis["path_points"] == run["path_len"]
     assert 4.0 < analysis["distance"] < 5.5
     assert analysis["time_to_goal"] is not None and 10.0 < analysis["time_to_goal"] < 60.0

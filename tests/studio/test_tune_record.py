@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 
-from planner.bag.record import BagError
+from planner.errors import BagError
 from planner.sim.scenario import load_scenario
 from studio import files as F
 from studio.app import Studio
