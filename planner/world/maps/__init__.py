@@ -1,0 +1,63 @@
+"""Load and save occupancy maps: ROS map_server YAML + image, and Moving AI ``.map``/``.scen``.
+
+One module per idea; every public name is importable from ``planner.world.maps``:
+
+* :mod:`planner.world.maps.map_server` - load map_server maps (YAML + PGM/PNG/BMP) under
+  ``nav2`` or ``ros1`` semantics (``load_map_yaml``, ``load_map_bytes``, ``LoadedMap``);
+  its docstring gives the pixel -> occupancy rules
+* :mod:`planner.world.maps.map_yaml` - the map YAML's keys parsed and validated
+* :mod:`planner.world.maps.image` - map images decoded to pixels
+* :mod:`planner.world.maps.semantics` - the ``nav2``/``ros1`` threshold tests, defaults and
+  map_saver's grey levels
+* :mod:`planner.world.maps.saver` - ``save_map`` (map_saver's PGM + YAML, atomically)
+* :mod:`planner.world.maps.movingai` - Moving AI ``.map`` and ``.scen`` files
+* :mod:`planner.world.maps.diagnostics` - ``MapWarning`` (non-fatal problems)
+
+Every loader raises :class:`planner.errors.MapLoadError` (and nothing else) for bad input; the
+message names the file and the problem.
+"""
+
+from planner.world.maps.diagnostics import MapWarning
+from planner.world.maps.image import DEFAULT_MAX_PIXELS, IMAGE_FORMATS
+from planner.world.maps.map_server import LoadedMap, load_map_bytes, load_map_yaml
+from planner.world.maps.map_yaml import MAX_YAML_BYTES
+from planner.world.maps.movingai import (
+    ScenarioQuery,
+    load_movingai_map,
+    load_movingai_map_text,
+    load_movingai_scen,
+    load_movingai_scen_text,
+)
+from planner.world.maps.saver import save_map
+from planner.world.maps.semantics import (
+    DEFAULT_FREE_THRESH,
+    DEFAULT_OCCUPIED_THRESH,
+    SAVER_FREE,
+    SAVER_OCCUPIED,
+    SAVER_UNKNOWN,
+    MapMode,
+    Semantics,
+)
+
+__all__ = [
+    "DEFAULT_FREE_THRESH",
+    "DEFAULT_MAX_PIXELS",
+    "DEFAULT_OCCUPIED_THRESH",
+    "IMAGE_FORMATS",
+    "MAX_YAML_BYTES",
+    "SAVER_FREE",
+    "SAVER_OCCUPIED",
+    "SAVER_UNKNOWN",
+    "LoadedMap",
+    "MapMode",
+    "MapWarning",
+    "ScenarioQuery",
+    "Semantics",
+    "load_map_bytes",
+    "load_map_yaml",
+    "load_movingai_map",
+    "load_movingai_map_text",
+    "load_movingai_scen",
+    "load_movingai_scen_text",
+    "save_map",
+]
