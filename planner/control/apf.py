@@ -1,4 +1,5 @@
-"""Artificial potential field forces, vectorised (the studio draws whole force fields with them).
+"""Artificial potential field forces: the controller's (compiled, one point) and whole fields
+(vectorised, what the studio draws), from one :class:`FieldState`.
 
 Formulas (``rho`` distance from the robot centre to an obstacle point, ``rho0`` influence
 distance, ``rho_g`` distance to the goal):
@@ -18,7 +19,8 @@ distance, ``rho_g`` distance to the goal):
 from __future__ import annotations
 
 import math
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any, Literal
 
 import numba as nb
 import numpy as np
@@ -169,3 +171,83 @@ def repulsive_force_at(
         u = (g - qq) / max(rho_g, 1e-12)
         return np.asarray(f1 * rho_g**n + 0.5 * n * eta * s2 * rho_g ** (n - 1.0) * u)
     raise ValueError(f"goal_factor must be 'off', 'exp' or 'ge_cui', got {goal_factor!r}")
+
+
+@dataclass(frozen=True)
+class Forces:
+    """Force components at the robot (world frame, (2,) each; (..., 2) for a whole field)."""
+
+    attractive: NDArray[np.float64]
+    repulsive: NDArray[np.float64]
+    total: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class FieldState:
+    """The potential field exactly as the controller applied it in one step.
+
+    The controller's effective values (escape boost, adaptive rho0, escape damping) live
+    here, so that whoever draws the field (the studio, RViz markers) draws the applied one.
+
+    Attributes:
+        goal: (2,) goal position, m (for the goal factor).
+        att_gain: attractive gain ``k_att``.
+        conic_distance: distance beyond which the attraction stops growing, m (boosted
+            during an escape).
+        rep_gain: repulsive gain ``eta``.
+        rho0: effective influence distance, m (``adaptive_rho0`` may shrink it).
+        rep_scale: factor on the repulsion (``escape_rep_scale`` during an escape, else 1).
+        goal_factor, alpha_goal, ge_cui_n: the GNRON goal factor (see the module doc).
+        max_force: norm clip of the total force.
+    """
+
+    goal: NDArray[np.float64]
+    att_gain: float
+    conic_distance: float
+    rep_gain: float
+    rho0: float
+    rep_scale: float
+    goal_factor: GoalFactor
+    alpha_goal: float
+    ge_cui_n: float
+    max_force: float
+
+
+def field_forces(
+    xy: ArrayLike,
+    target: ArrayLike,
+    obstacles: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    field: FieldState,
+) -> Forces:
+    """Attraction to ``target`` (2,), repulsion from ``obstacles`` (M, 2) with per-point
+    ``weights`` (M,), and their clipped sum, at ``xy``: one position (2,) (compiled scalar
+    path, the controller's own) or many (..., 2) (vectorised, for drawing a field). Metres in,
+    forces in the units of the gains out."""
+    q = np.asarray(xy, dtype=np.float64)
+    rep_args: dict[str, Any] = {
+        "eta": field.rep_gain,
+        "rho0": field.rho0,
+        "weights": weights,
+        "goal": field.goal,
+        "goal_factor": field.goal_factor,
+        "alpha_goal": field.alpha_goal,
+        "ge_cui_n": field.ge_cui_n,
+    }
+    if q.shape == (2,):
+        t = np.asarray(target, dtype=np.float64)
+        dx = float(t[0] - q[0])
+        dy = float(t[1] - q[1])
+        dist = math.hypot(dx, dy)
+        conic = field.conic_distance
+        k = field.att_gain * (conic / dist if dist > conic else 1.0)
+        att = np.array([k * dx, k * dy])
+        rep = np.asarray(repulsive_force_at(q, obstacles, **rep_args) * field.rep_scale)
+        tot = att + rep
+        n = math.hypot(tot[0], tot[1])
+        if n > field.max_force:
+            tot = tot * (field.max_force / n)
+        return Forces(att, rep, tot)
+    att = attractive_force(q, target, k_att=field.att_gain, conic_distance=field.conic_distance)
+    rep = np.asarray(repulsive_force(q, obstacles, **rep_args) * field.rep_scale)
+    return Forces(att, rep, clip_norm(att + rep, field.max_force))

@@ -3,270 +3,62 @@
 ``ApfController.compute_velocity_commands`` (nav2_core::Controller shape) does, per step:
 
 1. lookahead: the point ``lookahead`` metres along the A* path past the robot's progress
-   index (the index only moves forward; fix 1). With ``follow_path`` off it attracts straight
-   to the goal: pure APF;
+   (the progress only moves forward; fix 1). With ``follow_path`` off it attracts straight
+   to the goal: pure APF. After a stuck event (:meth:`ApfController.boost_lookahead`) the
+   lookahead and the conic pull grow and the repulsion is damped for a while;
 2. forces: conic-quadratic attraction to that point, Khatib repulsion from every laser point
-   within ``rho0`` (world frame), scaled near the goal by the GNRON factor (fix 2), clipped;
+   within ``rho0`` (world frame; ``adaptive_rho0`` shrinks it to the planned clearance),
+   scaled near the goal by the GNRON factor (fix 2), clipped
+   (:func:`~planner.control.apf.field_forces`);
 3. command: heading error of the total force, rotate in place above
    ``rotate_in_place_angle``, else ``v = max_speed cos(e)`` scaled by the force; ``w`` from a
    heading PID with anti-windup (fix 4; off = bang-bang steering);
 4. a first-order low-pass on ``(v, w)`` (fix 4);
-5. inside ``final_approach_radius`` of the goal: a direct servo onto the goal (fix 2).
+5. inside ``final_approach_radius`` of the goal: a direct servo onto the goal (fix 2); once
+   the goal checker has the position, align the goal's yaw.
 
-Goal and progress checkers follow Nav2's SimpleGoalChecker / SimpleProgressChecker; the
-stuck detector (slow and without progress for ``stuck_time``) asks the simulator to replan.
+The returned :class:`Command` carries the twist, the forces and the :class:`FieldState` that
+produced them, so a drawn field is the applied one. The escape state changes only in
+:meth:`ApfController.compute_velocity_commands` (and :meth:`~ApfController.boost_lookahead`,
+which starts an escape).
 """
 
 from __future__ import annotations
 
 import bisect
 import math
-from collections import deque
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from planner.config.params import LocalPlannerParams, RobotParams
-from planner.control.apf import (
-    attractive_force,
-    beam_weights,
-    clip_norm,
-    repulsive_force,
-    repulsive_force_at,
-)
+from planner.control.apf import FieldState, Forces, beam_weights, field_forces
+from planner.control.checkers import GoalChecker
+from planner.control.path_tracker import PathTracker
+from planner.control.pid import HeadingPid
 from planner.types import LaserScan, Pose2D, Twist2D, wrap_angle
 
 
 @dataclass(frozen=True)
-class Forces:
-    """Force components at the robot (world frame, (2,) each)."""
-
-    attractive: NDArray[np.float64]
-    repulsive: NDArray[np.float64]
-    total: NDArray[np.float64]
-
-
-@dataclass(frozen=True)
 class Command:
-    """One control output: the twist, the forces behind it and what the controller did."""
+    """One control output: the twist, the forces behind it and what the controller did.
+
+    Attributes:
+        twist: the command, m/s and rad/s.
+        forces: the force components at the robot (world frame).
+        lookahead_point: (2,) the attraction target, m.
+        mode: ``"apf"``, ``"rotate"``, ``"final_approach"``, ``"align_yaw"`` or ``"idle"``.
+        heading_error: rad, of the force (or of the goal direction in the servo modes).
+        field: the field that produced ``forces`` (None when idle).
+    """
 
     twist: Twist2D
     forces: Forces
     lookahead_point: NDArray[np.float64]
-    mode: str  # "apf", "rotate", "final_approach", "align_yaw", "idle"
+    mode: str
     heading_error: float
-
-
-@nb.njit(cache=True)
-def _project_progress(
-    path: NDArray[np.float64],
-    s: NDArray[np.float64],
-    progress: float,
-    window: float,
-    x: float,
-    y: float,
-) -> float:
-    """Arc length of the nearest point to (x, y) on the path within [progress, progress +
-    window], or ``progress`` if no segment lies there."""
-    best_d = math.inf
-    best_s = progress
-    for k in range(path.shape[0] - 1):
-        if s[k + 1] < progress - 1e-9:
-            continue
-        if s[k] > progress + window:
-            break
-        ax = path[k, 0]
-        ay = path[k, 1]
-        bx = path[k + 1, 0] - ax
-        by = path[k + 1, 1] - ay
-        l2 = max(bx * bx + by * by, 1e-18)
-        t = min(max(((x - ax) * bx + (y - ay) * by) / l2, 0.0), 1.0)
-        sp = s[k] + t * math.sqrt(l2)
-        if sp < progress - 1e-9 or sp > progress + window:
-            # Clamp onto the allowed interval of this segment.
-            sp = min(max(sp, progress), progress + window)
-            seg = s[k + 1] - s[k]
-            t = 0.0 if seg <= 0 else min(max((sp - s[k]) / seg, 0.0), 1.0)
-        dx = x - (ax + t * bx)
-        dy = y - (ay + t * by)
-        d = dx * dx + dy * dy
-        if d < best_d:
-            best_d = d
-            best_s = s[k] + t * (s[k + 1] - s[k])
-    return max(progress, best_s)
-
-
-@nb.njit(cache=True)
-def _point_at(path: NDArray[np.float64], s: NDArray[np.float64], at: float) -> tuple[float, float]:
-    n = s.shape[0]
-    at = min(max(at, 0.0), s[n - 1])
-    k = min(max(np.searchsorted(s, at, side="right") - 1, 0), n - 2)
-    seg = s[k + 1] - s[k]
-    t = 0.0 if seg <= 0 else (at - s[k]) / seg
-    return (
-        path[k, 0] + t * (path[k + 1, 0] - path[k, 0]),
-        path[k, 1] + t * (path[k + 1, 1] - path[k, 1]),
-    )
-
-
-@nb.njit(cache=True)
-def _slice_path(
-    path: NDArray[np.float64], s: NDArray[np.float64], s0: float, s1: float
-) -> NDArray[np.float64]:
-    """The path between arc lengths s0 and s1 as a polyline (K, 2)."""
-    n = s.shape[0]
-    out = np.empty((n + 2, 2), dtype=np.float64)
-    x, y = _point_at(path, s, s0)
-    out[0, 0] = x
-    out[0, 1] = y
-    m = 1
-    for k in range(n):
-        if s0 < s[k] < s1:
-            out[m, 0] = path[k, 0]
-            out[m, 1] = path[k, 1]
-            m += 1
-    x, y = _point_at(path, s, s1)
-    out[m, 0] = x
-    out[m, 1] = y
-    return out[: m + 1].copy()
-
-
-class PathTracker:
-    """Progress along a path and the lookahead point; the progress only moves forward."""
-
-    def __init__(self, path: NDArray[np.float64]) -> None:
-        p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
-        if p.shape[0] == 0:
-            raise ValueError("path must have at least one point")
-        if p.shape[0] == 1:
-            p = np.vstack([p, p])
-        self.path = p
-        seg = np.hypot(*np.diff(p, axis=0).T)
-        self.s = np.concatenate([[0.0], np.cumsum(seg)])  # arc length at each vertex
-        self.s_list = self.s.tolist()
-        self.length = float(self.s[-1])
-        self.progress_s = 0.0
-
-    def update(self, xy: NDArray[np.float64] | tuple[float, float], *, window: float) -> float:
-        """Project ``xy`` on the path within ``window`` metres ahead of the progress; returns
-        the new progress (arc length, never decreasing)."""
-        self.progress_s = float(
-            _project_progress(
-                self.path, self.s, self.progress_s, window, float(xy[0]), float(xy[1])
-            )
-        )
-        return self.progress_s
-
-    def point_at(self, s: float) -> NDArray[np.float64]:
-        """Point at arc length ``s`` (clamped to the path), (2,)."""
-        x, y = _point_at(self.path, self.s, float(s))
-        return np.array([x, y])
-
-    def remaining(self, horizon: float) -> NDArray[np.float64]:
-        """The path from the progress point up to ``horizon`` metres ahead (K, 2)."""
-        s0 = self.progress_s
-        out: NDArray[np.float64] = _slice_path(
-            self.path, self.s, s0, min(self.length, s0 + horizon)
-        )
-        return out
-
-
-class HeadingPid:
-    """PID on the wrapped heading error, with output clamp and anti-windup."""
-
-    def __init__(self, kp: float, ki: float, kd: float, limit: float) -> None:
-        self.kp, self.ki, self.kd, self.limit = kp, ki, kd, limit
-        self.integral = 0.0
-        self.prev: float | None = None
-
-    def reset(self) -> None:
-        self.integral = 0.0
-        self.prev = None
-
-    def __call__(self, e: float, dt: float) -> float:
-        de = 0.0 if self.prev is None or dt <= 0 else wrap_angle(e - self.prev) / dt
-        self.prev = e
-        out = self.kp * e + self.ki * self.integral + self.kd * de
-        if abs(out) < self.limit:  # anti-windup: integrate only while not saturated
-            self.integral += e * dt
-        return float(min(max(out, -self.limit), self.limit))
-
-
-class GoalChecker:
-    """Nav2 SimpleGoalChecker (stateful): xy within tolerance, then yaw if the goal has one."""
-
-    def __init__(self, xy_goal_tolerance: float, yaw_goal_tolerance: float) -> None:
-        self.xy_tol = xy_goal_tolerance
-        self.yaw_tol = yaw_goal_tolerance
-        self.xy_reached = False
-
-    def reset(self) -> None:
-        self.xy_reached = False
-
-    def is_goal_reached(
-        self, pose: Pose2D, goal: NDArray[np.float64], goal_yaw: float | None
-    ) -> bool:
-        if not self.xy_reached:
-            if math.hypot(goal[0] - pose.x, goal[1] - pose.y) > self.xy_tol:
-                return False
-            self.xy_reached = True
-        if goal_yaw is None:
-            return True
-        return abs(wrap_angle(goal_yaw - pose.theta)) <= self.yaw_tol
-
-
-class ProgressChecker:
-    """Nav2 SimpleProgressChecker: fail if the robot stays within ``radius`` for ``allowance``."""
-
-    def __init__(self, required_movement_radius: float, movement_time_allowance: float) -> None:
-        self.radius = required_movement_radius
-        self.allowance = movement_time_allowance
-        self.anchor: tuple[float, float, float] | None = None
-
-    def reset(self) -> None:
-        self.anchor = None
-
-    def check(self, pose: Pose2D, t: float) -> bool:
-        """True while progress is fine."""
-        if (
-            self.anchor is None
-            or math.hypot(pose.x - self.anchor[0], pose.y - self.anchor[1]) > self.radius
-        ):
-            self.anchor = (pose.x, pose.y, t)
-            return True
-        return t - self.anchor[2] <= self.allowance
-
-
-class StuckDetector:
-    """Stuck = mean speed below ``stuck_speed`` and less than ``stuck_progress`` metres moved
-    over the last ``stuck_time`` seconds (fix 1). Resets after each detection."""
-
-    def __init__(self, stuck_speed: float, stuck_time: float, stuck_progress: float) -> None:
-        self.speed = stuck_speed
-        self.window = stuck_time
-        self.progress = stuck_progress
-        self.hist: deque[tuple[float, float, float, float]] = deque()
-        self._speed_sum = 0.0
-
-    def reset(self) -> None:
-        self.hist.clear()
-        self._speed_sum = 0.0
-
-    def update(self, t: float, pose: Pose2D, v: float) -> bool:
-        self.hist.append((t, pose.x, pose.y, abs(v)))
-        self._speed_sum += abs(v)
-        while self.hist and t - self.hist[0][0] > self.window + 1e-9:
-            self._speed_sum -= self.hist.popleft()[3]
-        if t - self.hist[0][0] < self.window - 1e-9:
-            return False
-        moved = math.hypot(pose.x - self.hist[0][1], pose.y - self.hist[0][2])
-        mean_v = self._speed_sum / len(self.hist)
-        if mean_v < self.speed and moved < self.progress:
-            self.reset()
-            return True
-        return False
+    field: FieldState | None = None
 
 
 class ApfController:
@@ -290,10 +82,9 @@ class ApfController:
         self._near_min: list[float] = []
         self.goal: NDArray[np.float64] | None = None
         self.goal_yaw: float | None = None
-        self.prev = Twist2D()
+        #: the last command (None after a reset: the low-pass then starts from the velocity)
+        self.prev: Twist2D | None = None
         self._f_filt: NDArray[np.float64] | None = None
-        self._gain_now = 1.0  # escape boost in force this step (lookahead and conic pull)
-        self._rep_scale_now = 1.0
         self.escape_rep_scale = 1.0
         self.lookahead_gain = 1.0
         self.gain_until = -math.inf
@@ -340,7 +131,7 @@ class ApfController:
 
     def reset(self) -> None:
         self.pid.reset()
-        self.prev = Twist2D()
+        self.prev = None
         self._f_filt = None
         self.tracker = None
         self.lookahead_gain = 1.0
@@ -349,25 +140,47 @@ class ApfController:
     def boost_lookahead(
         self, t_now: float, duration: float, gain: float, rep_scale: float = 1.0
     ) -> None:
-        """Escape aid after a stuck event: for ``duration`` seconds look ``gain`` times further
-        along the path (and pull as much harder), with the repulsion scaled by ``rep_scale``
-        so the path planned on the inflated costmap leads the robot out."""
+        """Start an escape after a stuck event: until ``t_now + duration`` look ``gain`` times
+        further along the path (and pull as much harder), with the repulsion scaled by
+        ``rep_scale`` so the path planned on the inflated costmap leads the robot out. An
+        escape acts only while the controller follows a path."""
         self.lookahead_gain = gain
         self.escape_rep_scale = rep_scale
         self.gain_until = t_now + duration
 
+    def escaping(self, t_now: float) -> bool:
+        """True while an escape started by :meth:`boost_lookahead` is in force."""
+        return self.local.follow_path and self.tracker is not None and t_now < self.gain_until
+
     def lookahead_point(self, pose: Pose2D, t_now: float = 0.0) -> NDArray[np.float64]:
-        """The attraction target for the current pose."""
+        """The attraction target for ``pose`` at time ``t_now`` (advances the path progress,
+        which only moves forward; changes nothing else)."""
         assert self.goal is not None
         lp = self.local
         if not lp.follow_path or self.tracker is None:
             return self.goal
-        escaping = t_now < self.gain_until
-        gain = self.lookahead_gain if escaping else 1.0
-        self._gain_now = gain
-        self._rep_scale_now = self.escape_rep_scale if escaping else 1.0
+        gain = self.lookahead_gain if self.escaping(t_now) else 1.0
         s = self.tracker.update((pose.x, pose.y), window=max(1.0, 3.0 * lp.lookahead * gain))
         return self.tracker.point_at(s + lp.lookahead * gain)
+
+    def field_state(self, t_now: float) -> FieldState:
+        """The field the controller applies at ``t_now`` from the current progress."""
+        assert self.goal is not None
+        lp = self.local
+        escaping = self.escaping(t_now)
+        gain = self.lookahead_gain if escaping else 1.0
+        return FieldState(
+            goal=self.goal,
+            att_gain=lp.att_gain,
+            conic_distance=lp.att_conic_distance * gain,
+            rep_gain=lp.rep_gain,
+            rho0=self.effective_rho0(),
+            rep_scale=self.escape_rep_scale if escaping else 1.0,
+            goal_factor=lp.goal_factor,  # type: ignore[arg-type]
+            alpha_goal=lp.alpha_goal,
+            ge_cui_n=lp.ge_cui_n,
+            max_force=lp.max_force,
+        )
 
     def forces_at(
         self,
@@ -375,17 +188,12 @@ class ApfController:
         target: NDArray[np.float64],
         obstacles: NDArray[np.float64],
         weights: NDArray[np.float64],
+        *,
+        t_now: float = 0.0,
     ) -> Forces:
-        """Force components at position(s) ``xy`` (..., 2) for a target and obstacle points,
-        exactly as the controller applies them this step (effective rho0, escape boosts); the
-        studio draws force fields with it."""
-        lp = self.local
-        att = attractive_force(
-            xy, target, k_att=lp.att_gain, conic_distance=lp.att_conic_distance * self._gain_now
-        )
-        rep = self._repulsion(xy, obstacles, weights)
-        total = clip_norm(att + rep, lp.max_force)
-        return Forces(np.asarray(att), np.asarray(rep), np.asarray(total))
+        """Force components at position(s) ``xy`` (2,) or (..., 2) for a target and obstacle
+        points, as the controller applies them at ``t_now`` (effective rho0, escape boosts)."""
+        return field_forces(xy, target, obstacles, weights, self.field_state(t_now))
 
     def compute_velocity_commands(
         self,
@@ -395,18 +203,21 @@ class ApfController:
         *,
         dt: float,
         t_now: float = 0.0,
-        goal_reached_xy: bool = False,
+        goal_checker: GoalChecker | None = None,
         obstacle_points: NDArray[np.float64] | None = None,
         beam_increment: float | None = None,
     ) -> Command:
         """One control step.
 
         Args:
-            pose, velocity: the robot's state (metres, radians, m/s, rad/s).
+            pose: the robot's pose (m, m, rad).
+            velocity: its measured velocity (m/s, rad/s); the low-pass starts from it when
+                there is no previous command (after :meth:`reset`).
             scan: the latest laser scan (None: no repulsion).
             dt: control period, s.
-            t_now: simulated time, s (for the escape lookahead boost).
-            goal_reached_xy: the goal checker's position test passed (then align the yaw).
+            t_now: time, s (for the escape boost).
+            goal_checker: the goal checker of this goal; once it has the position
+                (``xy_reached``) the controller aligns the goal's yaw.
             obstacle_points: (M, 2) world obstacle points that replace the scan's hits
                 (the simulator passes the hits it already computed).
             beam_increment: angular spacing of ``obstacle_points`` (rad), for the weights.
@@ -415,6 +226,8 @@ class ApfController:
         if self.goal is None:
             z = np.zeros(2)
             return Command(Twist2D(), Forces(z, z, z), np.array([pose.x, pose.y]), "idle", 0.0)
+        if self.prev is None:
+            self.prev = velocity
         xy = np.array([pose.x, pose.y])
         d_goal = math.hypot(self.goal[0] - pose.x, self.goal[1] - pose.y)
         if obstacle_points is None and scan is not None:
@@ -425,10 +238,12 @@ class ApfController:
             inc = beam_increment if beam_increment is not None else 2 * math.pi / 360
             weights = beam_weights(inc, obstacle_points.shape[0])
         target = self.lookahead_point(pose, t_now)
-        forces = self._forces_here(xy, target, obstacle_points, weights)
+        field = self.field_state(t_now)
+        forces = field_forces(xy, target, obstacle_points, weights, field)
         max_vel_x = min(lp.max_speed, self.robot.max_vel_x)
         mode = "apf"
-        if goal_reached_xy and self.goal_yaw is not None:
+        xy_reached = goal_checker is not None and goal_checker.xy_reached
+        if xy_reached and self.goal_yaw is not None:
             e = float(wrap_angle(self.goal_yaw - pose.theta))
             v_t, w_t, mode = 0.0, self._steer(e, dt), "align_yaw"
         elif lp.final_approach_radius > 0 and d_goal <= lp.final_approach_radius:
@@ -471,7 +286,7 @@ class ApfController:
             v_out, w_out = v_t, w_t
         twist = Twist2D(float(v_out), float(w_out))
         self.prev = twist
-        return Command(twist, forces, target, mode, e)
+        return Command(twist, forces, target, mode, e, field)
 
     def effective_rho0(self) -> float:
         """``rho0``, or the planned clearance at the progress point when that is smaller
@@ -482,48 +297,6 @@ class ApfController:
         tr = self.tracker
         k = min(max(bisect.bisect_right(tr.s_list, tr.progress_s) - 1, 0), len(self._near_min) - 1)
         return min(lp.rho0, max(self._near_min[k], self.robot.robot_radius + 0.02))
-
-    def _repulsion(
-        self, xy: NDArray[np.float64], obstacles: NDArray[np.float64], weights: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """Repulsion at ``xy`` ((2,) compiled, or (..., 2) vectorised) as applied this step:
-        effective rho0, GNRON goal factor, escape damping."""
-        lp = self.local
-        fn = repulsive_force_at if np.shape(xy) == (2,) else repulsive_force
-        rep = fn(
-            xy,
-            obstacles,
-            eta=lp.rep_gain,
-            rho0=self.effective_rho0(),
-            weights=weights,
-            goal=self.goal,
-            goal_factor=lp.goal_factor,  # type: ignore[arg-type]
-            alpha_goal=lp.alpha_goal,
-            ge_cui_n=lp.ge_cui_n,
-        )
-        return np.asarray(rep * self._rep_scale_now)
-
-    def _forces_here(
-        self,
-        xy: NDArray[np.float64],
-        target: NDArray[np.float64],
-        obstacles: NDArray[np.float64],
-        weights: NDArray[np.float64],
-    ) -> Forces:
-        """:meth:`forces_at` for the robot's own position, in scalar arithmetic (hot path)."""
-        lp = self.local
-        dx = float(target[0] - xy[0])
-        dy = float(target[1] - xy[1])
-        dist = math.hypot(dx, dy)
-        conic = lp.att_conic_distance * self._gain_now
-        k = lp.att_gain * (conic / dist if dist > conic else 1.0)
-        att = np.array([k * dx, k * dy])
-        rep = self._repulsion(xy, obstacles, weights)
-        tot = att + rep
-        n = math.hypot(tot[0], tot[1])
-        if n > lp.max_force:
-            tot = tot * (lp.max_force / n)
-        return Forces(att, rep, tot)
 
     def _steer(self, e: float, dt: float) -> float:
         lim = self.robot.max_vel_theta

@@ -21,22 +21,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config.params import Params, changed_sections, validate
-from planner.control.controller import (
-    ApfController,
-    Forces,
-    GoalChecker,
-    ProgressChecker,
-    StuckDetector,
-)
-from planner.control.kinematics import DiffDriveRobot, RobotLimits
-from planner.errors import HybridPlannerError, PlannerError, StartOutsideMapBounds
-from planner.planning.astar import GlobalPlanner, Plan, PlannerOptions
+from planner.control.apf import FieldState, Forces
+from planner.control.controller import ApfController
+from planner.control.kinematics import DiffDriveRobot
+from planner.errors import HybridPlannerError, StartOutsideMapBounds
+from planner.navigation.clearance import StaticClearance
+from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
+from planner.navigation.local_navigator import LocalNavigator
+from planner.navigation.setup import build_costmap, planner_options, robot_limits
+from planner.planning.astar import GlobalPlanner, Plan
 from planner.sim.lidar import LaserConfig, simulate_scan, skip_field
 from planner.sim.metrics import RunMetrics, compute_metrics
 from planner.types import LaserScan, Pose2D, Twist2D
-from planner.world.costmap import Costmap, inflate
-from planner.world.edt import distance_to_features
-from planner.world.geometry import any_point_near_polyline, distance_to_cells
+from planner.world.costmap import Costmap
 from planner.world.grid import OccupancyGrid
 from planner.world.obstacles import DynamicObstacles, DynamicObstacleSpec
 
@@ -84,6 +81,10 @@ class Snapshot:
     events: tuple[Event, ...]  # the most recent events
     costmap_version: int
     mode: str
+    #: the field the controller applied this step (None before the first command)
+    field: FieldState | None = None
+    #: the pose the scan was taken and the command computed at (one step behind ``pose``)
+    scan_pose: Pose2D | None = None
 
 
 def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -113,36 +114,6 @@ class _Log:
         return _readonly(self.buf[: self.n])
 
 
-def planner_options(params: Params) -> PlannerOptions:
-    gp = params.global_planner
-    return PlannerOptions(
-        connectivity=gp.connectivity,
-        weight=gp.weight,
-        heuristic=gp.heuristic,  # type: ignore[arg-type]
-        allow_corner_cutting=gp.allow_corner_cutting,
-        cost_travel_multiplier=gp.cost_travel_multiplier,
-        lethal_cost_threshold=gp.lethal_cost_threshold,
-        allow_unknown=gp.allow_unknown,
-        goal_tolerance=gp.tolerance,
-        start_tolerance=gp.start_tolerance,
-        simplify=gp.simplify,
-        timeout=gp.max_planning_time,
-    )
-
-
-def build_costmap(grid: OccupancyGrid, params: Params) -> Costmap:
-    """The planning costmap for ``params`` (fix 3 off: lethal walls only, no inflation)."""
-    cp = params.costmap
-    return inflate(
-        grid,
-        inscribed_radius=params.robot.robot_radius + cp.safety_margin if cp.enabled else 0.0,
-        inflation_radius=cp.inflation_radius if cp.enabled else 0.0,
-        cost_scaling_factor=cp.cost_scaling_factor,
-        lethal_threshold=cp.lethal_threshold,
-        unknown_mode=cp.unknown_mode,  # type: ignore[arg-type]
-    )
-
-
 def laser_config(params: Params) -> LaserConfig:
     lp = params.laser
     return LaserConfig(
@@ -150,19 +121,6 @@ def laser_config(params: Params) -> LaserConfig:
         range_min=lp.range_min,
         range_max=lp.range_max,
         noise_std=lp.noise_std,
-    )
-
-
-def robot_limits(params: Params) -> RobotLimits:
-    r = params.robot
-    return RobotLimits(
-        radius=r.robot_radius,
-        max_vel_x=r.max_vel_x,
-        min_vel_x=r.min_vel_x,
-        max_vel_theta=r.max_vel_theta,
-        acc_lim_x=r.acc_lim_x,
-        decel_lim_x=r.decel_lim_x,
-        acc_lim_theta=r.acc_lim_theta,
     )
 
 
@@ -195,19 +153,20 @@ class Simulator:
         )
         self.start = _check_start(grid, start)
         self.goal, self.goal_yaw = _split_goal(goal)
-        self._occupied = grid.data >= params.costmap.lethal_threshold
-        self._truth = distance_to_features(self._occupied, resolution=grid.resolution)
-        self._skip = skip_field(self._occupied)
-        self._costmap_version = 0
-        self._rebuild_costmap()
+        self._set_truth()
+        self.nav = GlobalNavigator(grid, self.params, on_event=self._event)
+        self.nav.goal, self.nav.goal_yaw = self.goal, self.goal_yaw
         self.reset()
 
     # ---------------------------------------------------------------- setup / live changes
 
-    def _rebuild_costmap(self) -> None:
-        self.costmap = build_costmap(self.grid, self.params)
-        self.planner = GlobalPlanner(self.costmap, planner_options(self.params))
-        self._costmap_version += 1
+    def _set_truth(self) -> None:
+        """The true static map's clearance (collisions, metrics, planned clearance) and the
+        laser's skip field."""
+        self.static = StaticClearance(
+            self.grid, lethal_threshold=self.params.costmap.lethal_threshold
+        )
+        self._skip = skip_field(self.static.occupied)
 
     def reset(self) -> None:
         """Back to t = 0 at the start pose, RNG reseeded, a fresh plan on the next step."""
@@ -216,40 +175,24 @@ class Simulator:
         self.t = 0.0
         self.k = 0
         self.robot = DiffDriveRobot(self.start, limits=robot_limits(p))
-        self.controller = ApfController(p.local_planner, p.robot)
-        self.controller.set_goal(self.goal, self.goal_yaw)
-        self.goal_checker = GoalChecker(
-            p.local_planner.xy_goal_tolerance, p.local_planner.yaw_goal_tolerance
-        )
-        self.progress_checker = ProgressChecker(
-            p.recovery.required_movement_radius, p.recovery.movement_time_allowance
-        )
-        rp = p.recovery
-        self.stuck = StuckDetector(rp.stuck_speed, rp.stuck_time, rp.stuck_progress)
+        self.events: list[Event] = []
+        self.nav.reset()
+        self.local = LocalNavigator(p, clearance=self.static, on_event=self._event)
+        self.local.set_goal(self.goal, self.goal_yaw)
         self.laser = laser_config(p)
-        self.plan: Plan | None = None
-        self.plan_version = 0
-        self.initial_plan_length: float | None = None
         self.status = "planning"
         self.message = ""
-        self.events: list[Event] = []
-        self.replans = 0
-        self.stuck_events = 0
         self.collisions = 0
-        self.last_replan_t = -math.inf
-        self.pending_replan: str | None = None
-        #: (x, y, radius) discs marked as obstacles where the robot got stuck (cleared on a
-        #: new goal or reset).
-        self.virtual_obstacles: list[tuple[float, float, float]] = []
-        self.no_progress_reported = False
         self.log = _Log()
         self.distance = 0.0
         self.min_clearance = math.inf
         self.reached_t: float | None = None
         self.scan: LaserScan | None = None
+        self._scan_pose = self.start
         self._last_cmd_mode = "idle"
         z = np.zeros(2)
         self._forces = Forces(z, z, z)
+        self._field: FieldState | None = None
         self._lookahead = np.array([self.start.x, self.start.y])
         self._clearance = self.clearance_at(np.array([self.start.x, self.start.y]))
         self.min_clearance = self._clearance
@@ -267,31 +210,13 @@ class Simulator:
             return changed
         old = self.params
         self.params = params
-        if "costmap" in changed or old.robot.robot_radius != params.robot.robot_radius:
-            if old.costmap.lethal_threshold != params.costmap.lethal_threshold:
-                self._occupied = self.grid.data >= params.costmap.lethal_threshold
-                self._truth = distance_to_features(self._occupied, resolution=self.grid.resolution)
-                self._skip = skip_field(self._occupied)
-            self._rebuild_costmap()
-            self._request_replan("params")
-        elif "global_planner" in changed:
-            self.planner = self.planner.with_options(planner_options(params))
-            self._request_replan("params")
+        if old.costmap.lethal_threshold != params.costmap.lethal_threshold:
+            self._set_truth()
+            self.local.clearance = self.static
+        self.nav.set_params(params)
+        self.local.set_params(params)
         if "local_planner" in changed or "robot" in changed:
-            self.controller.set_params(params.local_planner, params.robot)
             self.robot.limits = robot_limits(params)
-            lp = params.local_planner
-            self.goal_checker.xy_tol = lp.xy_goal_tolerance
-            self.goal_checker.yaw_tol = lp.yaw_goal_tolerance
-        if "recovery" in changed:
-            rp = params.recovery
-            self.stuck.speed, self.stuck.window, self.stuck.progress = (
-                rp.stuck_speed,
-                rp.stuck_time,
-                rp.stuck_progress,
-            )
-            self.progress_checker.radius = rp.required_movement_radius
-            self.progress_checker.allowance = rp.movement_time_allowance
         if "laser" in changed:
             self.laser = laser_config(params)
         self._event("params", ",".join(sorted(changed)))
@@ -307,21 +232,14 @@ class Simulator:
         collided). ``plan``: a plan to this goal made by ``self.planner`` from the current
         pose (the studio's drag preview), used instead of planning again."""
         self.goal, self.goal_yaw = _split_goal(goal)
-        self.controller.set_goal(self.goal, self.goal_yaw)
-        self.goal_checker.reset()
+        self.local.set_goal(self.goal, self.goal_yaw)
         self.reached_t = None
-        self.stuck_events = 0
-        self.stuck.reset()
-        self.virtual_obstacles.clear()
         if self.status in ("reached", "stuck", "no_path", "timeout"):
             self.status = "running" if self.plan is not None else "planning"
         self._event("goal_changed", "", f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f})")
-        if plan is not None and len(plan.path):
-            self._adopt_plan(plan, "goal_changed")
-            self.last_replan_t = self.t
-            self.pending_replan = None
-        else:
-            self._request_replan("goal_changed", force=True)
+        out = self.nav.set_goal(self.goal, self.goal_yaw, t=self.t, plan=plan)
+        if out is not None:
+            self._after_plan(out)
         self._snapshot = None
 
     def set_start(self, start: Pose2D) -> None:
@@ -340,6 +258,48 @@ class Simulator:
         return self.status in TERMINAL
 
     @property
+    def controller(self) -> ApfController:
+        """The APF controller (of the local navigator)."""
+        return self.local.controller
+
+    @property
+    def planner(self) -> GlobalPlanner:
+        """The A* planner on the current costmap (of the global navigator)."""
+        return self.nav.planner
+
+    @property
+    def costmap(self) -> Costmap:
+        return self.nav.costmap
+
+    @property
+    def plan(self) -> Plan | None:
+        return self.nav.plan
+
+    @property
+    def plan_version(self) -> int:
+        return self.nav.plan_version
+
+    @property
+    def replans(self) -> int:
+        return self.nav.replans
+
+    @property
+    def pending_replan(self) -> str | None:
+        return self.nav.policy.pending
+
+    @property
+    def initial_plan_length(self) -> float | None:
+        return self.nav.first_plan_length
+
+    @property
+    def virtual_obstacles(self) -> list[tuple[float, float, float]]:
+        return self.nav.virtual_obstacles
+
+    @property
+    def stuck_events(self) -> int:
+        return self.local.stuck_events
+
+    @property
     def snapshot(self) -> Snapshot:
         """The state after the last step (built on demand, then cached until the next step)."""
         if self._snapshot is None:
@@ -355,8 +315,7 @@ class Simulator:
         """Exact clearance (m) of the robot's disc at ``xy`` to the true static map and the
         dynamic obstacles at the current time; negative means overlap."""
         r = self.params.robot.robot_radius
-        static = _exact_distance_to_cells(self._occupied, self.grid, xy, self._truth, r + 0.5)
-        c = static - r
+        c = self.static.at(xy, r + 0.5) - r
         if len(self.obstacles):
             d = np.hypot(*(self.obstacles.positions(self.t) - xy[None, :]).T) - self.obstacles.radii
             c = min(c, float(np.min(d)) - r)
@@ -400,7 +359,7 @@ class Simulator:
         pose = self.robot.pose
         obs_xy = self.obstacles.positions(self.t)
         self.scan = simulate_scan(
-            self._occupied,
+            self.static.occupied,
             self.grid.geometry,
             pose,
             self.laser,
@@ -410,31 +369,22 @@ class Simulator:
             stamp=self.t,
             distance_cells=self._skip,
         )
+        self._scan_pose = pose
         hits = self.scan.points_world(pose)
         # ---- plan
-        if self.plan is None and self.status == "planning":
-            self._replan("initial", hits=None)
-            if self.plan is None:
+        if self.nav.plan is None and self.status == "planning":
+            self._after_plan(self.nav.plan_initial(self.t, pose))
+            if self.nav.plan is None:
                 return
         else:
-            self._maybe_replan(hits)
+            out = self.nav.update(self.t, pose, hits, progress=self.local.progress)
+            if out is not None:
+                self._after_plan(out)
         # ---- control
-        reached_xy = self.goal_checker.xy_reached
-        cmd = self.controller.compute_velocity_commands(
-            pose,
-            self.robot.twist,
-            self.scan,
-            obstacle_points=hits,
-            beam_increment=self.scan.angle_increment,
-            dt=dt,
-            t_now=self.t,
-            goal_reached_xy=reached_xy,
-        )
-        if self.status == "running":
-            twist_cmd = cmd.twist
-        else:
-            twist_cmd = Twist2D()
+        cmd = self.local.compute(pose, self.robot.twist, self.scan, hits=hits, dt=dt, t=self.t)
+        twist_cmd = cmd.twist if self.status == "running" else Twist2D()
         self._forces = cmd.forces
+        self._field = cmd.field
         self._lookahead = cmd.lookahead_point
         self._last_cmd_mode = cmd.mode
         prev = self.robot.pose
@@ -452,156 +402,28 @@ class Simulator:
             self.collisions += 1
             self._set_status("collision", f"collision at ({new.x:.2f}, {new.y:.2f})")
             return
-        if self.goal_checker.is_goal_reached(new, self.goal, self.goal_yaw):
+        if self.local.goal_reached(new):
             self.reached_t = self.t
             self._set_status("reached", f"goal reached in {self.t:.2f} s")
             return
-        rp = p.recovery
-        if rp.stuck_detection and self.stuck.update(self.t, new, tw.v):
-            self.stuck_events += 1
-            self._event("stuck", "", f"stuck at ({new.x:.2f}, {new.y:.2f})")
-            if self.stuck_events >= rp.max_stuck_replans:
-                self._set_status("stuck", f"gave up after {self.stuck_events} stuck events")
-                return
-            self.controller.boost_lookahead(
-                self.t, rp.stuck_time, rp.escape_lookahead_gain, rp.escape_rep_scale
-            )
-            self._event("escape", "lookahead", f"lookahead x{rp.escape_lookahead_gain:g}")
-            if rp.mark_traps and self.controller.tracker is not None:
-                # The stretch of path just ahead is where the field holds the robot back
-                # (a local minimum, or a passage too narrow for the field): make it a virtual
-                # obstacle so that A* looks for another way.
-                tr = self.controller.tracker
-                s0 = tr.progress_s + 0.5 * rp.trap_radius
-                ahead = [tr.point_at(s0 + k * rp.trap_radius) for k in range(2)]
-                self.virtual_obstacles.extend(
-                    (float(q[0]), float(q[1]), rp.trap_radius) for q in ahead
-                )
-                self._event(
-                    "escape", "trap", f"marked a trap at ({ahead[0][0]:.2f}, {ahead[0][1]:.2f})"
-                )
-            self._request_replan("stuck")
-        if not self.progress_checker.check(new, self.t):
-            if not self.no_progress_reported:
-                self._event("no_progress", "", "progress checker: no movement")
-                self.no_progress_reported = True
-        else:
-            self.no_progress_reported = False
+        stuck = self.local.check_stuck(self.t, new, tw.v)
+        if stuck == "gave_up":
+            self._set_status("stuck", f"gave up after {self.stuck_events} stuck events")
+            return
+        if stuck == "stuck":
+            self.nav.report_stuck(self.local.progress)
+        self.local.check_progress(self.t, new)
         if self.t >= p.simulation.time_limit - 1e-9:
             self._set_status("timeout", f"time limit {p.simulation.time_limit:g} s reached")
 
-    # ---------------------------------------------------------------- planning
-
-    def _request_replan(self, reason: str, *, force: bool = False) -> None:
-        if force or self.pending_replan is None:
-            self.pending_replan = reason
-        if force:
-            self.last_replan_t = -math.inf
-
-    def _maybe_replan(self, hits: NDArray[np.float64]) -> None:
-        gp = self.params.global_planner
-        since = self.t - self.last_replan_t
-        reason = None
-        if self.pending_replan is not None:
-            if self.pending_replan in ("goal_changed", "params") or since >= gp.min_replan_interval:
-                reason = self.pending_replan
-        elif gp.planner_frequency > 0 and since >= max(
-            1.0 / gp.planner_frequency, gp.min_replan_interval
-        ):
-            reason = "periodic"
-        elif gp.replan_on_block and since >= gp.min_replan_interval and self._path_blocked(hits):
-            reason = "blocked"
-        if reason is not None:
-            self.pending_replan = None
-            self._replan(reason, hits=hits if reason in ("blocked", "periodic", "stuck") else None)
-
-    def _path_blocked(self, hits: NDArray[np.float64]) -> bool:
-        """True if a laser hit lies on the remaining path (within the robot radius of it)."""
-        tracker = self.controller.tracker
-        if tracker is None or hits.shape[0] == 0:
-            return False
-        ahead = tracker.remaining(self.params.global_planner.blocked_path_horizon)
-        return bool(
-            any_point_near_polyline(
-                np.ascontiguousarray(hits),
-                np.ascontiguousarray(ahead),
-                self.params.robot.robot_radius,
-            )
-        )
-
-    def _replan(self, reason: str, *, hits: NDArray[np.float64] | None) -> None:
-        pose = self.robot.pose
-        planner = self.planner
-        if (hits is not None and hits.shape[0]) or self.virtual_obstacles:
-            planner = self._planner_with_observations(hits)
-        self.last_replan_t = self.t
-        try:
-            try:
-                plan = planner.create_plan(pose, self.goal)
-            except PlannerError:
-                if not self.virtual_obstacles:
-                    raise
-                # The marked traps close every way: forget them and plan on what is seen.
-                self.virtual_obstacles.clear()
-                self._event("escape", "traps_cleared", "no path around the marked traps")
-                planner = self._planner_with_observations(hits)
-                plan = planner.create_plan(pose, self.goal)
-        except PlannerError as exc:
-            if self.plan is None:
-                self._set_status("no_path", f"{type(exc).__name__}: {exc}")
-            else:
-                self._event("replan_failed", reason, f"{type(exc).__name__}: {exc}")
-            return
-        self._adopt_plan(plan, reason)
-
-    def _adopt_plan(self, plan: Plan, reason: str) -> None:
-        first = self.plan is None
-        self.plan = plan
-        self.plan_version += 1
-        if self.initial_plan_length is None:
-            self.initial_plan_length = plan.length
-        if self.params.local_planner.follow_path:
-            # Static clearance along the path, as a laser on the path would measure it (cell
-            # boundaries sit half a cell nearer than the centre distances).
-            ix, iy = self.grid.world_to_grid(plan.path)
-            ix = np.clip(ix, 0, self.grid.width - 1)
-            iy = np.clip(iy, 0, self.grid.height - 1)
-            clearance = self._truth[iy, ix] - 0.5 * self.grid.resolution
-            self.controller.set_plan(
-                plan.path, goal=self.goal, goal_yaw=self.goal_yaw, clearance=clearance
-            )
-        if first or reason == "initial":
-            self._event("plan", reason, f"path {plan.length:.2f} m, {plan.expansions} expansions")
-        else:
-            self.replans += 1
-            self._event("replan", reason, f"path {plan.length:.2f} m")
-        if self.status in ("planning",) or (self.status == "no_path"):
-            self._set_status("running", "")
-
-    def _planner_with_observations(self, hits: NDArray[np.float64] | None) -> GlobalPlanner:
-        """A planner on the static map plus the currently seen laser points (obstacle layer)
-        and the virtual obstacles marked at traps."""
-        data = self.grid.data.copy()
-        if hits is not None and hits.shape[0]:
-            ix, iy = self.grid.world_to_grid(hits)
-            ok = self.grid.geometry.in_bounds(ix, iy)
-            data[iy[ok], ix[ok]] = 100
-        geo = self.grid.geometry
-        for vx, vy, vr in self.virtual_obstacles:
-            r = int(np.ceil(vr / geo.resolution))
-            cx, cy = (int(v) for v in geo.world_to_grid(np.array([vx, vy])))
-            ys, xs = np.mgrid[cy - r : cy + r + 1, cx - r : cx + r + 1]
-            centres = geo.grid_to_world(xs, ys)
-            inside = (np.hypot(centres[..., 0] - vx, centres[..., 1] - vy) <= vr) & geo.in_bounds(
-                xs, ys
-            )
-            data[ys[inside], xs[inside]] = 100
-        # Never mark the robot's own cell (noise next to it must not trap the start).
-        rx, ry = self.grid.world_to_grid(np.array([self.robot.pose.x, self.robot.pose.y]))
-        if self.grid.geometry.in_bounds(rx, ry):
-            data[int(ry), int(rx)] = self.grid.data[int(ry), int(rx)]
-        observed = OccupancyGrid(data, resolution=self.grid.resolution, origin=self.grid.origin)
-        return GlobalPlanner(build_costmap(observed, self.params), planner_options(self.params))
+    def _after_plan(self, out: PlanOutcome) -> None:
+        """Hand a new plan to the local navigator; a first plan that failed ends the run."""
+        if out.plan is not None:
+            self.local.set_plan(out.plan.path)
+            if self.status in ("planning", "no_path"):
+                self._set_status("running", "")
+        elif out.error is not None and self.nav.plan is None:
+            self._set_status("no_path", f"{type(out.error).__name__}: {out.error}")
 
     # ---------------------------------------------------------------- bookkeeping
 
@@ -641,8 +463,10 @@ class Simulator:
             replans=self.replans,
             stuck_events=self.stuck_events,
             events=tuple(self.events[-20:]),
-            costmap_version=self._costmap_version,
+            costmap_version=self.nav.costmap_version,
             mode=self._last_cmd_mode,
+            field=self._field,
+            scan_pose=self._scan_pose,
         )
 
 
@@ -664,29 +488,6 @@ def _split_goal(
     if g.shape[0] not in (2, 3) or not np.all(np.isfinite(g)):
         raise ValueError(f"goal must be finite (x, y) or (x, y, yaw), got {goal!r}")
     return g[:2].copy(), (float(g[2]) if g.shape[0] == 3 else None)
-
-
-def _exact_distance_to_cells(
-    occupied: NDArray[np.bool_],
-    grid: OccupancyGrid,
-    xy: NDArray[np.float64],
-    truth: NDArray[np.float64],
-    window: float,
-) -> float:
-    """Distance from a point to the nearest occupied cell (as a square), exact within
-    ``window`` metres, else a lower bound from the centre-distance field."""
-    geo = grid.geometry
-    res = geo.resolution
-    fx = (xy[0] - geo.origin_x) / res
-    fy = (xy[1] - geo.origin_y) / res
-    cx, cy = int(math.floor(fx)), int(math.floor(fy))
-    if not (0 <= cx < geo.width and 0 <= cy < geo.height):
-        return 0.0  # outside the map counts as touching a wall
-    r = int(math.ceil(window / res)) + 1
-    d = float(distance_to_cells(occupied, fx, fy, r)) * res
-    if d <= window:
-        return d
-    return max(window, float(truth[cy, cx]) - res)
 
 
 def with_seed(params: Params, seed: int) -> Params:

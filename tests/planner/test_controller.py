@@ -11,16 +11,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.config.params import LocalPlannerParams, RobotParams
-from planner.control.apf import attractive_force, beam_weights, clip_norm, repulsive_force
-from planner.control.controller import (
-    ApfController,
-    Command,
-    GoalChecker,
-    HeadingPid,
-    PathTracker,
-    ProgressChecker,
-    StuckDetector,
+from planner.control.apf import (
+    attractive_force,
+    beam_weights,
+    clip_norm,
+    field_forces,
+    repulsive_force,
 )
+from planner.control.checkers import GoalChecker, ProgressChecker, StuckDetector
+from planner.control.controller import ApfController, Command
+from planner.control.path_tracker import PathTracker
+from planner.control.pid import HeadingPid
 from planner.types import Pose2D, Twist2D
 
 L_PATH = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])  # 4 m, corner at s = 2
@@ -410,7 +411,10 @@ def test_final_approach_inside_the_radius() -> None:
 def test_align_yaw_after_the_position_is_reached() -> None:
     ctrl = controller(use_lowpass=False, follow_path=False)
     ctrl.set_goal((1.0, 1.0), 1.0)
-    cmd = step(ctrl, Pose2D(1.0, 1.0, 0.0), goal_reached_xy=True)
+    checker = GoalChecker(xy_goal_tolerance=0.1, yaw_goal_tolerance=0.25)
+    assert step(ctrl, Pose2D(1.0, 1.0, 0.0), goal_checker=checker).mode != "align_yaw"
+    assert not checker.is_goal_reached(Pose2D(1.0, 1.0, 0.0), np.array([1.0, 1.0]), 1.0)
+    cmd = step(ctrl, Pose2D(1.0, 1.0, 0.0), goal_checker=checker)
     assert cmd.mode == "align_yaw"
     assert cmd.twist.v == 0.0 and cmd.twist.w > 0
     assert cmd.heading_error == pytest.approx(1.0)
@@ -476,3 +480,63 @@ def test_obstacle_on_the_left_steers_right() -> None:
     cmd = step(ctrl, Pose2D(0.0, 0.0, 0.0), pts=pts)
     assert cmd.forces.repulsive[1] < 0  # pushed towards -y
     assert cmd.twist.w < 0  # turns right
+
+
+def test_escape_ends_when_the_path_is_no_longer_followed() -> None:
+    """Switching follow_path off during an escape must not leave the repulsion damped."""
+    ctrl = controller(use_lowpass=False, goal_factor="off")
+    ctrl.set_plan(np.array([[0.0, 0.0], [4.0, 0.0]]), goal=(4.0, 0.0))
+    ctrl.boost_lookahead(t_now=0.0, duration=5.0, gain=2.0, rep_scale=0.3)
+    pts = np.array([[0.2, 0.2]])
+    during = step(ctrl, Pose2D(0.0, 0.0, 0.0), pts=pts)
+    assert during.field is not None and during.field.rep_scale == 0.3
+    ctrl.set_params(dataclasses.replace(ctrl.local, follow_path=False), ctrl.robot)
+    after = step(ctrl, Pose2D(0.0, 0.0, 0.0), pts=pts)
+    assert after.field is not None and after.field.rep_scale == 1.0
+    assert np.hypot(*after.forces.repulsive) == pytest.approx(
+        np.hypot(*during.forces.repulsive) / 0.3, rel=1e-9
+    )
+
+
+def test_lookahead_point_is_a_query_of_the_escape_state() -> None:
+    ctrl = controller()
+    ctrl.set_plan(np.array([[0.0, 0.0], [4.0, 0.0]]), goal=(4.0, 0.0))
+    ctrl.boost_lookahead(t_now=0.0, duration=1.0, gain=3.0, rep_scale=0.5)
+    before = (ctrl.lookahead_gain, ctrl.escape_rep_scale, ctrl.gain_until)
+    ctrl.lookahead_point(Pose2D(0.0, 0.0, 0.0), t_now=5.0)
+    assert (ctrl.lookahead_gain, ctrl.escape_rep_scale, ctrl.gain_until) == before
+    assert ctrl.escaping(0.5) and not ctrl.escaping(5.0)
+
+
+def test_the_command_carries_the_applied_field() -> None:
+    """Evaluating the command's field at the robot gives the applied forces exactly."""
+    ctrl = controller(goal_factor="exp", adaptive_rho0=True)
+    path = np.array([[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]])
+    ctrl.set_plan(path, goal=(4.0, 0.0), clearance=np.array([0.2, 0.2, 0.2]))
+    ctrl.boost_lookahead(t_now=0.0, duration=2.0, gain=2.0, rep_scale=0.3)
+    pts = np.array([[0.3, 0.15], [0.25, -0.2]])
+    inc = 2 * math.pi / 360
+    cmd = step(ctrl, Pose2D(0.0, 0.0, 0.0), pts=pts)
+    f = cmd.field
+    assert f is not None
+    assert f.rho0 == pytest.approx(0.2) and f.rep_scale == 0.3
+    assert f.conic_distance == pytest.approx(2.0 * ctrl.local.att_conic_distance)
+    w = beam_weights(inc, len(pts))
+    again = field_forces(np.zeros(2), cmd.lookahead_point, pts, w, f)
+    np.testing.assert_array_equal(again.total, cmd.forces.total)
+    many = field_forces(np.zeros((1, 2)), cmd.lookahead_point, pts, w, f)
+    np.testing.assert_allclose(many.total[0], cmd.forces.total, rtol=1e-10, atol=1e-12)
+
+
+def test_the_lowpass_starts_from_the_measured_velocity_after_a_reset() -> None:
+    ctrl = controller(use_lowpass=True, alpha=0.5, follow_path=False)
+    ctrl.set_goal((5.0, 0.0), None)
+    ctrl.reset()
+    moving = ctrl.compute_velocity_commands(
+        Pose2D(0.0, 0.0, 0.0), Twist2D(0.2, 0.0), None, dt=0.05, obstacle_points=np.zeros((0, 2))
+    )
+    ctrl.reset()
+    still = ctrl.compute_velocity_commands(
+        Pose2D(0.0, 0.0, 0.0), Twist2D(0.0, 0.0), None, dt=0.05, obstacle_points=np.zeros((0, 2))
+    )
+    assert moving.twist.v == pytest.approx(still.twist.v + 0.5 * 0.2)

@@ -95,7 +95,7 @@ def test_invalid_params_propagate_through_the_future(
     p = r.params
     bad = dataclasses.replace(p, robot=dataclasses.replace(p.robot, max_vel_x=math.nan))
     fut = r.set_params(bad)
-    with pytest.raises(ParameterError, match="robot.max_vel_x"):
+    with pytest.raises(ParameterError, match="apf_local.max_vel_x"):
         fut.result(TIMEOUT)
     assert isinstance(fut.exception(), ParameterError)
     assert r.params == p  # unchanged

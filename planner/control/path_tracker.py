@@ -1,0 +1,134 @@
+"""Progress along a path (arc length that only moves forward), points on it, what lies ahead.
+
+The controller's lookahead point (fix 1), the blocked-path test and the trap marking all
+measure along the path with :class:`PathTracker`. Paths are (N, 2) world metres.
+
+Example::
+
+    tr = PathTracker(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]]))
+    s = tr.update((1.0, 0.1), window=1.0)   # 1.0 m along
+    tr.point_at(s + 0.5)                    # array([1.5, 0. ])
+    tr.remaining(2.0)                       # the path from the progress point, 2 m on
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+
+@nb.njit(cache=True)
+def _project_progress(
+    path: NDArray[np.float64],
+    s: NDArray[np.float64],
+    progress: float,
+    window: float,
+    x: float,
+    y: float,
+) -> float:
+    """Arc length of the nearest point to (x, y) on the path within [progress, progress +
+    window], or ``progress`` if no segment lies there."""
+    best_d = math.inf
+    best_s = progress
+    for k in range(path.shape[0] - 1):
+        if s[k + 1] < progress - 1e-9:
+            continue
+        if s[k] > progress + window:
+            break
+        ax = path[k, 0]
+        ay = path[k, 1]
+        bx = path[k + 1, 0] - ax
+        by = path[k + 1, 1] - ay
+        l2 = max(bx * bx + by * by, 1e-18)
+        t = min(max(((x - ax) * bx + (y - ay) * by) / l2, 0.0), 1.0)
+        sp = s[k] + t * math.sqrt(l2)
+        if sp < progress - 1e-9 or sp > progress + window:
+            # Clamp onto the allowed interval of this segment.
+            sp = min(max(sp, progress), progress + window)
+            seg = s[k + 1] - s[k]
+            t = 0.0 if seg <= 0 else min(max((sp - s[k]) / seg, 0.0), 1.0)
+        dx = x - (ax + t * bx)
+        dy = y - (ay + t * by)
+        d = dx * dx + dy * dy
+        if d < best_d:
+            best_d = d
+            best_s = s[k] + t * (s[k + 1] - s[k])
+    return max(progress, best_s)
+
+
+@nb.njit(cache=True)
+def _point_at(path: NDArray[np.float64], s: NDArray[np.float64], at: float) -> tuple[float, float]:
+    n = s.shape[0]
+    at = min(max(at, 0.0), s[n - 1])
+    k = min(max(np.searchsorted(s, at, side="right") - 1, 0), n - 2)
+    seg = s[k + 1] - s[k]
+    t = 0.0 if seg <= 0 else (at - s[k]) / seg
+    return (
+        path[k, 0] + t * (path[k + 1, 0] - path[k, 0]),
+        path[k, 1] + t * (path[k + 1, 1] - path[k, 1]),
+    )
+
+
+@nb.njit(cache=True)
+def _slice_path(
+    path: NDArray[np.float64], s: NDArray[np.float64], s0: float, s1: float
+) -> NDArray[np.float64]:
+    """The path between arc lengths s0 and s1 as a polyline (K, 2)."""
+    n = s.shape[0]
+    out = np.empty((n + 2, 2), dtype=np.float64)
+    x, y = _point_at(path, s, s0)
+    out[0, 0] = x
+    out[0, 1] = y
+    m = 1
+    for k in range(n):
+        if s0 < s[k] < s1:
+            out[m, 0] = path[k, 0]
+            out[m, 1] = path[k, 1]
+            m += 1
+    x, y = _point_at(path, s, s1)
+    out[m, 0] = x
+    out[m, 1] = y
+    return out[: m + 1].copy()
+
+
+class PathTracker:
+    """Progress along a path and the lookahead point; the progress only moves forward."""
+
+    def __init__(self, path: NDArray[np.float64]) -> None:
+        p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
+        if p.shape[0] == 0:
+            raise ValueError("path must have at least one point")
+        if p.shape[0] == 1:
+            p = np.vstack([p, p])
+        self.path = p
+        seg = np.hypot(*np.diff(p, axis=0).T)
+        self.s = np.concatenate([[0.0], np.cumsum(seg)])  # arc length at each vertex
+        self.s_list = self.s.tolist()
+        self.length = float(self.s[-1])
+        self.progress_s = 0.0
+
+    def update(self, xy: NDArray[np.float64] | tuple[float, float], *, window: float) -> float:
+        """Project ``xy`` on the path within ``window`` metres ahead of the progress; returns
+        the new progress (arc length, never decreasing)."""
+        self.progress_s = float(
+            _project_progress(
+                self.path, self.s, self.progress_s, window, float(xy[0]), float(xy[1])
+            )
+        )
+        return self.progress_s
+
+    def point_at(self, s: float) -> NDArray[np.float64]:
+        """Point at arc length ``s`` (clamped to the path), (2,)."""
+        x, y = _point_at(self.path, self.s, float(s))
+        return np.array([x, y])
+
+    def remaining(self, horizon: float) -> NDArray[np.float64]:
+        """The path from the progress point up to ``horizon`` metres ahead (K, 2)."""
+        s0 = self.progress_s
+        out: NDArray[np.float64] = _slice_path(
+            self.path, self.s, s0, min(self.length, s0 + horizon)
+        )
+        return out

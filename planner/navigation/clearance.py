@@ -1,0 +1,75 @@
+"""Static clearance: how far the robot is from the map's walls, and how much room a path has.
+
+:class:`StaticClearance` holds, for one map, the lethal cells and their exact distance field
+(Felzenszwalb EDT of the cell centres). It answers two questions with one definition:
+
+* :meth:`StaticClearance.at`: distance (m) from a point to the nearest lethal cell taken as a
+  square, exact within a window and a lower bound beyond it (the simulator's and the
+  simulated robot node's collision test, after subtracting the robot radius);
+* :meth:`StaticClearance.along`: the clearance a path has at each vertex, as a laser on the
+  path would measure it (cell boundaries sit half a cell nearer than their centres): what
+  ``adaptive_rho0`` shrinks the repulsion range to.
+
+Example::
+
+    sc = StaticClearance(grid, lethal_threshold=65)
+    sc.at((1.0, 2.0), window=0.6)      # metres to the nearest wall (0 outside the map)
+    sc.along(plan.path)                # (N,) metres
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from planner.world.edt import distance_to_features
+from planner.world.geometry import distance_to_cells
+from planner.world.grid import OccupancyGrid
+
+
+class StaticClearance:
+    """Distances to the lethal cells (occupancy >= ``lethal_threshold``) of ``grid``.
+
+    Attributes:
+        grid: the map.
+        occupied: (H, W) bool, the lethal cells.
+        distance: (H, W) float64, m, from each cell centre to the nearest lethal centre.
+    """
+
+    def __init__(self, grid: OccupancyGrid, *, lethal_threshold: int) -> None:
+        self.grid = grid
+        self.lethal_threshold = int(lethal_threshold)
+        self.occupied: NDArray[np.bool_] = grid.data >= self.lethal_threshold
+        self.distance: NDArray[np.float64] = distance_to_features(
+            self.occupied, resolution=grid.resolution
+        )
+
+    def at(self, xy: ArrayLike, window: float) -> float:
+        """Distance (m) from the point ``xy`` (2,) to the nearest lethal cell (a square):
+        exact within ``window`` metres, else a lower bound from the centre-distance field;
+        0 outside the map (outside counts as touching a wall)."""
+        geo = self.grid.geometry
+        res = geo.resolution
+        p = np.asarray(xy, dtype=np.float64).reshape(2)
+        fx = (float(p[0]) - geo.origin_x) / res
+        fy = (float(p[1]) - geo.origin_y) / res
+        cx, cy = int(math.floor(fx)), int(math.floor(fy))
+        if not (0 <= cx < geo.width and 0 <= cy < geo.height):
+            return 0.0
+        r = int(math.ceil(window / res)) + 1
+        d = float(distance_to_cells(self.occupied, fx, fy, r)) * res
+        if d <= window:
+            return d
+        return max(window, float(self.distance[cy, cx]) - res)
+
+    def along(self, path: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(N,) static clearance (m) at the vertices of ``path`` (N, 2), as a laser on the
+        path would measure it: the cell's centre distance less half a cell."""
+        g = self.grid
+        ix, iy = g.world_to_grid(path)
+        ix = np.clip(ix, 0, g.width - 1)
+        iy = np.clip(iy, 0, g.height - 1)
+        out: NDArray[np.float64] = self.distance[iy, ix] - 0.5 * g.resolution
+        return out

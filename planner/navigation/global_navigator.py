@@ -1,0 +1,233 @@
+"""The planning half of the navigation core (what ``astar_global`` runs, and the simulator).
+
+:class:`GlobalNavigator` owns the costmap and the A* planner for one map and one goal, and
+decides when to replan (:class:`~planner.navigation.replan.ReplanPolicy`, fix 5), plans on
+the map plus what the laser sees (:func:`~planner.navigation.observed.observed_grid`), and
+marks traps where the robot got stuck as virtual obstacles (``recovery.mark_traps``, fix 1)
+so that A* looks for another way; when the traps close every way it forgets them.
+
+Example::
+
+    nav = GlobalNavigator(grid, params)
+    nav.set_goal(np.array([4.0, 2.0]), None)
+    out = nav.update(t, pose, hits, progress=None)   # PlanOutcome or None
+    if out is not None and out.plan is not None:
+        follow(out.plan.path)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.config.params import Params, changed_sections
+from planner.control.path_tracker import PathTracker
+from planner.errors import PlannerError
+from planner.navigation.events import EventSink, ignore_events
+from planner.navigation.observed import Disc, observed_grid
+from planner.navigation.replan import OBSERVING, ReplanPolicy, path_blocked
+from planner.navigation.setup import build_costmap, planner_options
+from planner.planning.astar import GlobalPlanner, Plan
+from planner.types import Pose2D
+from planner.world.grid import OccupancyGrid
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    """The result of one planning attempt: the adopted ``plan``, or the ``error`` (then the
+    previous plan, if any, stays)."""
+
+    reason: str
+    plan: Plan | None = None
+    error: PlannerError | None = None
+
+
+def trap_discs(progress: PathTracker, radius: float) -> list[Disc]:
+    """Two discs of ``radius`` (m) on the path just ahead of the progress point: the stretch
+    where the field holds the robot back (a local minimum, or a passage too narrow for it)."""
+    s0 = progress.progress_s + 0.5 * radius
+    ahead = [progress.point_at(s0 + k * radius) for k in range(2)]
+    return [(float(q[0]), float(q[1]), radius) for q in ahead]
+
+
+class GlobalNavigator:
+    """Costmap, planner, replan policy and traps for one map (see the module doc).
+
+    Args:
+        grid: the map the robot knows.
+        params: the parameter tree (``astar_global``, ``inflation_layer``, the robot radius,
+            ``mark_traps``/``trap_radius``).
+        on_event: where events go (see :mod:`planner.navigation.events`).
+    """
+
+    def __init__(
+        self, grid: OccupancyGrid, params: Params, *, on_event: EventSink = ignore_events
+    ) -> None:
+        self.grid = grid
+        self.params = params
+        self.on_event = on_event
+        self.costmap_version = 0
+        self.goal: NDArray[np.float64] | None = None
+        self.goal_yaw: float | None = None
+        self._rebuild()
+        self.reset()
+
+    # ------------------------------------------------------------ setup
+
+    def _rebuild(self) -> None:
+        self.costmap = build_costmap(self.grid, self.params)
+        self.planner = GlobalPlanner(self.costmap, planner_options(self.params))
+        self.costmap_version += 1
+
+    def reset(self) -> None:
+        """Forget the plan, the traps and the replan history (the goal stays)."""
+        self.plan: Plan | None = None
+        self.plan_version = 0
+        self.first_plan_length: float | None = None
+        self.replans = 0
+        self.policy = ReplanPolicy()
+        #: (x, y, radius) discs marked as obstacles where the robot got stuck (cleared on a
+        #: new goal or reset).
+        self.virtual_obstacles: list[Disc] = []
+        self._own_tracker: PathTracker | None = None
+
+    def set_map(self, grid: OccupancyGrid) -> None:
+        """A new map: rebuild the costmap and replan at once (if there is a goal)."""
+        self.grid = grid
+        self._rebuild()
+        if self.goal is not None:
+            self.policy.request("map", force=True)
+
+    def set_params(self, params: Params) -> set[str]:
+        """Apply new parameters; rebuild only what they affect and replan if planning
+        changed. Returns the changed sections."""
+        old, self.params = self.params, params
+        changed = changed_sections(old, params)
+        if "costmap" in changed or old.robot.robot_radius != params.robot.robot_radius:
+            self._rebuild()
+            self.policy.request("params")
+        elif "global_planner" in changed:
+            self.planner = self.planner.with_options(planner_options(params))
+            self.policy.request("params")
+        return changed
+
+    def set_goal(
+        self,
+        goal: NDArray[np.float64],
+        goal_yaw: float | None,
+        *,
+        t: float = 0.0,
+        plan: Plan | None = None,
+    ) -> PlanOutcome | None:
+        """A new goal (2,), m: forget the traps and replan at the next update, or adopt
+        ``plan`` (made by :attr:`planner` from the current pose, e.g. a drag preview)."""
+        self.goal = np.asarray(goal, dtype=np.float64)[:2].copy()
+        self.goal_yaw = goal_yaw
+        self.virtual_obstacles.clear()
+        if plan is not None and len(plan.path):
+            self._adopt(plan, "goal_changed")
+            self.policy.planned(t)
+            self.policy.pending = None
+            return PlanOutcome("goal_changed", plan)
+        self.policy.request("goal_changed", force=True)
+        return None
+
+    # ------------------------------------------------------------ planning
+
+    def track(self, pose: Pose2D) -> PathTracker | None:
+        """The navigator's own progress along its plan, advanced to ``pose`` (for callers that
+        do not run the controller, such as the ``astar_global`` node)."""
+        if self._own_tracker is not None:
+            self._own_tracker.update((pose.x, pose.y), window=1.0)
+        return self._own_tracker
+
+    def report_stuck(self, progress: PathTracker | None) -> None:
+        """The robot got stuck at ``progress`` along the plan: mark the trap (with
+        ``mark_traps``) and ask for a replan (throttled)."""
+        rp = self.params.recovery
+        if rp.mark_traps and progress is not None:
+            discs = trap_discs(progress, rp.trap_radius)
+            self.virtual_obstacles.extend(discs)
+            x, y, _ = discs[0]
+            self.on_event("escape", "trap", f"marked a trap at ({x:.2f}, {y:.2f})")
+        self.policy.request("stuck")
+
+    def plan_initial(self, t: float, pose: Pose2D) -> PlanOutcome:
+        """The first plan to the goal, on the map alone."""
+        return self._replan("initial", t, pose, None)
+
+    def update(
+        self,
+        t: float,
+        pose: Pose2D,
+        hits: NDArray[np.float64] | None,
+        *,
+        progress: PathTracker | None,
+    ) -> PlanOutcome | None:
+        """Replan if the policy says so; ``hits`` (M, 2) are the latest laser points (world),
+        ``progress`` where the robot is along the plan (None: the path cannot be blocked).
+        Returns the outcome of a planning attempt, or None when none was due."""
+        if self.goal is None:
+            return None
+        gp = self.params.global_planner
+        reason = self.policy.due(
+            t,
+            gp,
+            blocked=lambda: path_blocked(
+                progress,
+                hits,
+                horizon=gp.blocked_path_horizon,
+                radius=self.params.robot.robot_radius,
+            ),
+        )
+        if reason is None:
+            return None
+        return self._replan(reason, t, pose, hits if reason in OBSERVING else None)
+
+    def _replan(
+        self, reason: str, t: float, pose: Pose2D, hits: NDArray[np.float64] | None
+    ) -> PlanOutcome:
+        if self.goal is None:
+            raise ValueError("no goal to plan to")
+        planner = self.planner
+        if (hits is not None and hits.shape[0]) or self.virtual_obstacles:
+            planner = self._observing_planner(hits, pose)
+        self.policy.planned(t)
+        try:
+            try:
+                plan = planner.create_plan(pose, self.goal)
+            except PlannerError:
+                if not self.virtual_obstacles:
+                    raise
+                # The marked traps close every way: forget them and plan on what is seen.
+                self.virtual_obstacles.clear()
+                self.on_event("escape", "traps_cleared", "no path around the marked traps")
+                plan = self._observing_planner(hits, pose).create_plan(pose, self.goal)
+        except PlannerError as exc:
+            if self.plan is not None:
+                self.on_event("replan_failed", reason, f"{type(exc).__name__}: {exc}")
+            return PlanOutcome(reason, error=exc)
+        self._adopt(plan, reason)
+        return PlanOutcome(reason, plan)
+
+    def _adopt(self, plan: Plan, reason: str) -> None:
+        first = self.plan is None
+        self.plan = plan
+        self.plan_version += 1
+        self._own_tracker = PathTracker(plan.path) if len(plan.path) else None
+        if self.first_plan_length is None:
+            self.first_plan_length = plan.length
+        if first or reason == "initial":
+            self.on_event("plan", reason, f"path {plan.length:.2f} m, {plan.expansions} expansions")
+        else:
+            self.replans += 1
+            self.on_event("replan", reason, f"path {plan.length:.2f} m")
+
+    def _observing_planner(self, hits: NDArray[np.float64] | None, pose: Pose2D) -> GlobalPlanner:
+        """A planner on the map plus the laser points and the marked traps."""
+        seen = observed_grid(
+            self.grid, hits, discs=self.virtual_obstacles, keep_xy=(pose.x, pose.y)
+        )
+        return GlobalPlanner(build_costmap(seen, self.params), planner_options(self.params))

@@ -1,0 +1,164 @@
+"""The driving half of the navigation core (what ``apf_local`` runs, and the simulator).
+
+:class:`LocalNavigator` owns the APF controller and the checkers of one goal: it hands the
+controller each new plan with the clearance the planner left along it (``adaptive_rho0``),
+computes the commands, and after each step tells whether the goal is reached (Nav2's goal
+checker), whether the robot is stuck (fix 1: it then starts an escape; the caller asks the
+planning half for a replan) or has given up, and whether the progress checker still sees
+movement.
+
+Example::
+
+    nav = LocalNavigator(params, clearance=StaticClearance(grid, lethal_threshold=65))
+    nav.set_goal(goal, None)
+    nav.set_plan(plan.path)
+    cmd = nav.compute(pose, twist, scan, hits=hits, dt=0.05, t=t)
+    if nav.goal_reached(pose): ...
+    state = nav.check_stuck(t, pose, twist.v)   # "ok", "stuck" or "gave_up"
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.config.params import Params
+from planner.control.checkers import GoalChecker, ProgressChecker, StuckDetector
+from planner.control.controller import ApfController, Command
+from planner.control.path_tracker import PathTracker
+from planner.navigation.clearance import StaticClearance
+from planner.navigation.events import EventSink, ignore_events
+from planner.types import LaserScan, Pose2D, Twist2D
+
+StuckState = Literal["ok", "stuck", "gave_up"]
+
+
+class LocalNavigator:
+    """Controller, goal checker, stuck detection with escapes, progress checker.
+
+    Args:
+        params: the parameter tree (``apf_local``: local planner, recovery, robot).
+        clearance: the static map's clearance, for ``adaptive_rho0`` (None: no map known).
+        on_event: where events go (see :mod:`planner.navigation.events`).
+    """
+
+    def __init__(
+        self,
+        params: Params,
+        *,
+        clearance: StaticClearance | None = None,
+        on_event: EventSink = ignore_events,
+    ) -> None:
+        self.params = params
+        self.clearance = clearance
+        self.on_event = on_event
+        lp, rp = params.local_planner, params.recovery
+        self.controller = ApfController(lp, params.robot)
+        self.goal_checker = GoalChecker(lp.xy_goal_tolerance, lp.yaw_goal_tolerance)
+        self.progress_checker = ProgressChecker(
+            rp.required_movement_radius, rp.movement_time_allowance
+        )
+        self.stuck = StuckDetector(rp.stuck_speed, rp.stuck_time, rp.stuck_progress)
+        self.stuck_events = 0
+        self.no_progress_reported = False
+        self.goal: NDArray[np.float64] | None = None
+        self.goal_yaw: float | None = None
+
+    def set_params(self, params: Params) -> None:
+        """Apply new parameters from the next step on (filter, PID and checker state kept)."""
+        self.params = params
+        lp, rp = params.local_planner, params.recovery
+        self.controller.set_params(lp, params.robot)
+        self.goal_checker.xy_tol = lp.xy_goal_tolerance
+        self.goal_checker.yaw_tol = lp.yaw_goal_tolerance
+        self.stuck.speed, self.stuck.window, self.stuck.progress = (
+            rp.stuck_speed,
+            rp.stuck_time,
+            rp.stuck_progress,
+        )
+        self.progress_checker.radius = rp.required_movement_radius
+        self.progress_checker.allowance = rp.movement_time_allowance
+
+    def set_goal(self, goal: NDArray[np.float64], goal_yaw: float | None) -> None:
+        """A new goal (2,), m: the checkers start over."""
+        self.goal = np.asarray(goal, dtype=np.float64)[:2].copy()
+        self.goal_yaw = goal_yaw
+        self.controller.set_goal(self.goal, goal_yaw)
+        self.goal_checker.reset()
+        self.stuck_events = 0
+        self.stuck.reset()
+
+    def set_plan(self, path: NDArray[np.float64]) -> None:
+        """Follow ``path`` (N, 2) to the current goal (with ``follow_path``; without, the
+        controller attracts straight to the goal and ignores it)."""
+        if self.goal is None:
+            raise ValueError("set the goal before the plan")
+        if self.params.local_planner.follow_path:
+            clearance = None if self.clearance is None else self.clearance.along(path)
+            self.controller.set_plan(
+                path, goal=self.goal, goal_yaw=self.goal_yaw, clearance=clearance
+            )
+
+    @property
+    def progress(self) -> PathTracker | None:
+        """Where the robot is along the followed plan (None: no plan followed)."""
+        return self.controller.tracker
+
+    def compute(
+        self,
+        pose: Pose2D,
+        twist: Twist2D,
+        scan: LaserScan | None,
+        *,
+        hits: NDArray[np.float64] | None,
+        dt: float,
+        t: float,
+    ) -> Command:
+        """The command for this step (``hits``: the scan's points in the world, if known)."""
+        return self.controller.compute_velocity_commands(
+            pose,
+            twist,
+            scan,
+            obstacle_points=hits,
+            beam_increment=None if scan is None else scan.angle_increment,
+            dt=dt,
+            t_now=t,
+            goal_checker=self.goal_checker,
+        )
+
+    def goal_reached(self, pose: Pose2D) -> bool:
+        """Nav2's goal checker on ``pose`` (stateful: once the position is in, only the yaw
+        counts)."""
+        if self.goal is None:
+            return False
+        return self.goal_checker.is_goal_reached(pose, self.goal, self.goal_yaw)
+
+    def check_stuck(self, t: float, pose: Pose2D, v: float) -> StuckState:
+        """Stuck detection (fix 1): ``"stuck"`` starts an escape (longer lookahead, damped
+        repulsion; the caller asks for a replan), ``"gave_up"`` after ``max_stuck_replans``
+        stuck events."""
+        rp = self.params.recovery
+        if not (rp.stuck_detection and self.stuck.update(t, pose, v)):
+            return "ok"
+        self.stuck_events += 1
+        self.on_event("stuck", "", f"stuck at ({pose.x:.2f}, {pose.y:.2f})")
+        if self.stuck_events >= rp.max_stuck_replans:
+            return "gave_up"
+        self.controller.boost_lookahead(
+            t, rp.stuck_time, rp.escape_lookahead_gain, rp.escape_rep_scale
+        )
+        self.on_event("escape", "lookahead", f"lookahead x{rp.escape_lookahead_gain:g}")
+        return "stuck"
+
+    def check_progress(self, t: float, pose: Pose2D) -> bool:
+        """Nav2's progress checker: False (reported once) while the robot stays within
+        ``required_movement_radius`` for more than ``movement_time_allowance``."""
+        if not self.progress_checker.check(pose, t):
+            if not self.no_progress_reported:
+                self.on_event("no_progress", "", "progress checker: no movement")
+                self.no_progress_reported = True
+            return False
+        self.no_progress_reported = False
+        return True

@@ -1,0 +1,64 @@
+"""From the parameter tree to the objects the navigation core plans and drives with.
+
+One mapping each, used by the simulator, the ROS nodes and the CLI alike: the planning
+costmap (fix 3: costmap_2d inflation, or lethal walls only), the A* options and the robot's
+kinematic limits.
+
+Example::
+
+    costmap = build_costmap(grid, params)
+    planner = GlobalPlanner(costmap, planner_options(params))
+"""
+
+from __future__ import annotations
+
+from planner.config.params import Params
+from planner.control.kinematics import RobotLimits
+from planner.planning.astar import PlannerOptions
+from planner.world.costmap import Costmap, inflate
+from planner.world.grid import OccupancyGrid
+
+
+def planner_options(params: Params) -> PlannerOptions:
+    """The A* options of ``params`` (astar_global)."""
+    gp = params.global_planner
+    return PlannerOptions(
+        connectivity=gp.connectivity,
+        weight=gp.weight,
+        heuristic=gp.heuristic,  # type: ignore[arg-type]
+        allow_corner_cutting=gp.allow_corner_cutting,
+        cost_travel_multiplier=gp.cost_travel_multiplier,
+        lethal_cost_threshold=gp.lethal_cost_threshold,
+        allow_unknown=gp.allow_unknown,
+        goal_tolerance=gp.tolerance,
+        start_tolerance=gp.start_tolerance,
+        simplify=gp.simplify,
+        timeout=gp.max_planning_time,
+    )
+
+
+def build_costmap(grid: OccupancyGrid, params: Params) -> Costmap:
+    """The planning costmap for ``params`` (fix 3 off: lethal walls only, no inflation)."""
+    cp = params.costmap
+    return inflate(
+        grid,
+        inscribed_radius=params.robot.robot_radius + cp.safety_margin if cp.enabled else 0.0,
+        inflation_radius=cp.inflation_radius if cp.enabled else 0.0,
+        cost_scaling_factor=cp.cost_scaling_factor,
+        lethal_threshold=cp.lethal_threshold,
+        unknown_mode=cp.unknown_mode,  # type: ignore[arg-type]
+    )
+
+
+def robot_limits(params: Params) -> RobotLimits:
+    """The robot's footprint radius and velocity/acceleration limits."""
+    r = params.robot
+    return RobotLimits(
+        radius=r.robot_radius,
+        max_vel_x=r.max_vel_x,
+        min_vel_x=r.min_vel_x,
+        max_vel_theta=r.max_vel_theta,
+        acc_lim_x=r.acc_lim_x,
+        decel_lim_x=r.decel_lim_x,
+        acc_lim_theta=r.acc_lim_theta,
+    )
