@@ -1,4 +1,5 @@
-"""Tests for planner.config.params: the one parameter tree, validation, coercion and ROS YAML."""
+"""Tests for planner.config (through its facade planner.config.params): the one parameter tree,
+its names and aliases, validation, coercion and ROS YAML."""
 
 from __future__ import annotations
 
@@ -12,10 +13,16 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from planner.config.params import (
+    ALIASES,
     NODES,
+    RENAMED_KEYS,
+    ROBOT_NODES,
     Layout,
+    NameTable,
     ParamInfo,
     Params,
+    ParamSpec,
+    canonical_name,
     changed_sections,
     coerce_value,
     default_params,
@@ -26,6 +33,8 @@ from planner.config.params import (
     markdown_table,
     overrides_from_nested,
     param_info,
+    resolve,
+    resolve_name,
     to_nested,
     to_yaml,
     validate,
@@ -42,7 +51,8 @@ PROPS = settings(max_examples=60, deadline=None)
 
 def _replace_field(p: Params, path: str, value: Any) -> Params:
     """Set a value bypassing coercion and checks (like a careless ``dataclasses.replace``)."""
-    sec, name = path.split(".")
+    info = param_info(path)
+    sec, name = info.section, info.name
     return dataclasses.replace(p, **{sec: dataclasses.replace(getattr(p, sec), **{name: value})})
 
 
@@ -62,8 +72,10 @@ def test_iter_params_covers_every_dataclass_field() -> None:
         for sec in dataclasses.fields(Params)
         for f in dataclasses.fields(getattr(Params(), sec.name))
     }
-    assert {i.path for i in INFOS} == expected
+    assert {i.attr for i in INFOS} == expected
     assert len(INFOS) == len(expected)  # no duplicates
+    assert all(i.path == f"{i.node}.{i.name}" and i.key == i.name for i in INFOS)
+    assert len({i.path for i in INFOS}) == len(INFOS)
 
 
 @pytest.mark.parametrize("info", INFOS, ids=lambda i: i.path)
@@ -94,24 +106,24 @@ def test_yaml_keys_are_unique_per_node() -> None:
 @pytest.mark.parametrize(
     ("path", "value", "words"),
     [
-        ("local_planner.att_gain", math.nan, "finite"),
-        ("local_planner.att_gain", math.inf, "finite"),
-        ("local_planner.att_gain", -math.inf, "finite"),
-        ("local_planner.att_gain", -0.5, "below its minimum"),
-        ("local_planner.rep_gain", 1000.0, "above its maximum"),
-        ("costmap.cost_scaling_factor", "abc", "must be a number"),
-        ("costmap.cost_scaling_factor", None, "must be a number"),
-        ("costmap.cost_scaling_factor", True, "must be a number"),
-        ("costmap.cost_scaling_factor", [1.0], "must be a number"),
-        ("global_planner.lethal_cost_threshold", 2.5, "integer"),
-        ("global_planner.lethal_cost_threshold", "2.5", "integer"),
-        ("global_planner.lethal_cost_threshold", 0, "below its minimum"),
-        ("global_planner.heuristic", "dijkstra", "must be one of"),
-        ("global_planner.heuristic", 3, "must be one of"),
-        ("global_planner.connectivity", 6, "must be one of"),
-        ("global_planner.allow_unknown", "maybe", "true or false"),
-        ("global_planner.allow_unknown", 2, "true or false"),
-        ("laser.num_beams", math.nan, "integer"),
+        ("apf_local.att_gain", math.nan, "finite"),
+        ("apf_local.att_gain", math.inf, "finite"),
+        ("apf_local.att_gain", -math.inf, "finite"),
+        ("apf_local.att_gain", -0.5, "below its minimum"),
+        ("apf_local.rep_gain", 1000.0, "above its maximum"),
+        ("inflation_layer.cost_scaling_factor", "abc", "must be a number"),
+        ("inflation_layer.cost_scaling_factor", None, "must be a number"),
+        ("inflation_layer.cost_scaling_factor", True, "must be a number"),
+        ("inflation_layer.cost_scaling_factor", [1.0], "must be a number"),
+        ("astar_global.lethal_cost_threshold", 2.5, "integer"),
+        ("astar_global.lethal_cost_threshold", "2.5", "integer"),
+        ("astar_global.lethal_cost_threshold", 0, "below its minimum"),
+        ("astar_global.heuristic", "dijkstra", "must be one of"),
+        ("astar_global.heuristic", 3, "must be one of"),
+        ("astar_global.connectivity", 6, "must be one of"),
+        ("astar_global.allow_unknown", "maybe", "true or false"),
+        ("astar_global.allow_unknown", 2, "true or false"),
+        ("simulation.num_beams", math.nan, "integer"),
     ],
 )
 def test_with_value_rejects_bad_values_naming_the_field(path: str, value: Any, words: str) -> None:
@@ -125,14 +137,14 @@ def test_with_value_rejects_bad_values_naming_the_field(path: str, value: Any, w
 @pytest.mark.parametrize(
     ("path", "value"),
     [
-        ("local_planner.att_gain", math.nan),
-        ("local_planner.rho0", math.inf),
-        ("robot.max_vel_theta", -1.0),
-        ("robot.max_vel_theta", 11.0),
-        ("costmap.inflation_radius", "0.5"),
-        ("laser.num_beams", 360.5),
-        ("global_planner.allow_unknown", "yes"),
-        ("global_planner.heuristic", "bfs"),
+        ("apf_local.att_gain", math.nan),
+        ("apf_local.rho0", math.inf),
+        ("apf_local.max_vel_theta", -1.0),
+        ("apf_local.max_vel_theta", 11.0),
+        ("inflation_layer.inflation_radius", "0.5"),
+        ("simulation.num_beams", 360.5),
+        ("astar_global.allow_unknown", "yes"),
+        ("astar_global.heuristic", "bfs"),
     ],
 )
 def test_validate_rejects_values_set_behind_its_back(path: str, value: Any) -> None:
@@ -145,23 +157,37 @@ def test_validate_rejects_values_set_behind_its_back(path: str, value: Any) -> N
 
 
 def test_validation_lists_every_problem() -> None:
-    p = _replace_field(Params(), "local_planner.att_gain", math.nan)
-    p = _replace_field(p, "robot.max_vel_x", 99.0)
+    p = _replace_field(Params(), "apf_local.att_gain", math.nan)
+    p = _replace_field(p, "apf_local.max_vel_x", 99.0)
     msg = str(pytest.raises(ParameterError, validate, p).value)
-    assert "local_planner.att_gain" in msg and "robot.max_vel_x" in msg
+    assert "apf_local.att_gain" in msg and "apf_local.max_vel_x" in msg
+
+
+RHO0_RANGE = ("apf_local.rho0", "simulation.range_max")
+RANGES = ("simulation.range_min", "simulation.range_max")
 
 
 @pytest.mark.parametrize(
     ("values", "names"),
     [
         # inscribed zone 0.105 + 0.05 = 0.155 > 0.15
-        ({"costmap.inflation_radius": 0.15}, ("costmap.inflation_radius", "safety_margin")),
-        ({"local_planner.max_speed": 0.3}, ("local_planner.max_speed", "robot.max_vel_x")),
-        ({"robot.max_vel_x": 0.2}, ("local_planner.max_speed", "robot.max_vel_x")),
-        ({"local_planner.rho0": 2.0, "laser.range_max": 2.0}, ("rho0", "range_max")),
-        ({"local_planner.rho0": 2.5, "laser.range_max": 2.0}, ("rho0", "range_max")),
-        ({"laser.range_min": 1.0, "laser.range_max": 1.0}, ("range_min", "range_max")),
-        ({"laser.range_min": 0.9, "laser.range_max": 0.5}, ("range_min", "range_max")),
+        (
+            {"inflation_layer.inflation_radius": 0.15},
+            (
+                "inflation_layer.inflation_radius",
+                "apf_local.robot_radius",
+                "inflation_layer.safety_margin",
+            ),
+        ),
+        ({"apf_local.max_speed": 0.3}, ("apf_local.max_speed", "apf_local.max_vel_x")),
+        ({"apf_local.max_vel_x": 0.2}, ("apf_local.max_speed", "apf_local.max_vel_x")),
+        ({"apf_local.rho0": 2.0, "simulation.range_max": 2.0}, RHO0_RANGE),
+        ({"apf_local.rho0": 2.5, "simulation.range_max": 2.0}, RHO0_RANGE),
+        ({"simulation.range_min": 1.0, "simulation.range_max": 1.0}, RANGES),
+        ({"simulation.range_min": 0.9, "simulation.range_max": 0.5}, RANGES),
+        # old names in, canonical names out
+        ({"local_planner.max_speed": 0.3}, ("apf_local.max_speed", "apf_local.max_vel_x")),
+        ({"max_v": 0.2}, ("apf_local.max_speed", "apf_local.max_vel_x")),
     ],
 )
 def test_cross_field_checks(values: dict[str, float], names: tuple[str, ...]) -> None:
@@ -179,34 +205,45 @@ def test_cross_field_boundaries_are_accepted() -> None:
     ok = with_values(
         Params(),
         {
-            "costmap.inflation_radius": 0.155,  # exactly robot_radius + safety_margin
-            "local_planner.max_speed": 0.26,  # exactly robot.max_vel_x
-            "local_planner.rho0": 0.5,
-            "laser.range_max": 0.6,
-            "laser.range_min": 0.59,
+            "inflation_layer.inflation_radius": 0.155,  # exactly robot_radius + safety_margin
+            "apf_local.max_speed": 0.26,  # exactly apf_local.max_vel_x
+            "apf_local.rho0": 0.5,
+            "simulation.range_max": 0.6,
+            "simulation.range_min": 0.59,
         },
     )
     assert validation_errors(ok) == []
 
 
 def test_inflation_check_only_when_the_costmap_is_enabled() -> None:
-    p = with_values(Params(), {"costmap.enabled": False, "costmap.inflation_radius": 0.0})
+    p = with_values(
+        Params(), {"inflation_layer.enabled": False, "inflation_layer.inflation_radius": 0.0}
+    )
     assert p.costmap.inflation_radius == 0.0
 
 
 def test_with_value_does_not_mutate_and_returns_a_copy() -> None:
     p = Params()
-    q = with_value(p, "local_planner.att_gain", 2.0)
+    q = with_value(p, "apf_local.att_gain", 2.0)
     assert p.local_planner.att_gain == 1.5
     assert q.local_planner.att_gain == 2.0
     assert q.costmap is p.costmap  # untouched sections are shared
 
 
 def test_unknown_parameter_path_suggests() -> None:
-    with pytest.raises(ParameterError, match="did you mean 'local_planner.att_gain'"):
-        with_value(Params(), "local_planner.att_gian", 1.0)
-    with pytest.raises(ParameterError, match="did you mean 'local_planner.rep_gain'"):
+    with pytest.raises(ParameterError, match=r"did you mean 'apf_local\.att_gain'\?"):
+        with_value(Params(), "apf_local.att_gian", 1.0)
+    with pytest.raises(ParameterError, match=r"did you mean 'apf_local\.att_gain'\?"):
+        with_value(Params(), "local_planner.att_gian", 1.0)  # an old section, misspelt
+    with pytest.raises(ParameterError, match=r"did you mean 'apf_local\.rep_gain'\?"):
         param_info("local.rep_gain")
+    with pytest.raises(ParameterError, match=r"did you mean 'astar_global\.weight'\?"):
+        param_info("weigth")  # bare
+    # a key under the wrong node names the node it belongs to
+    with pytest.raises(ParameterError, match=r"did you mean 'inflation_layer\.inflation_radius'"):
+        param_info("apf_local.inflation_radius")
+    with pytest.raises(ParameterError, match=r"^unknown parameter 'zzzz'$"):
+        param_info("zzzz")
 
 
 # ------------------------------------------------------------------------------ coercion
@@ -215,20 +252,20 @@ def test_unknown_parameter_path_suggests() -> None:
 @pytest.mark.parametrize(
     ("path", "text", "expected"),
     [
-        ("global_planner.allow_unknown", "true", True),
-        ("global_planner.allow_unknown", "True", True),
-        ("global_planner.allow_unknown", "yes", True),
-        ("global_planner.allow_unknown", "1", True),
-        ("global_planner.allow_unknown", "false", False),
-        ("global_planner.allow_unknown", "off", False),
-        ("global_planner.allow_unknown", " 0 ", False),
-        ("global_planner.connectivity", "4", 4),
-        ("global_planner.lethal_cost_threshold", "2", 2),
-        ("global_planner.lethal_cost_threshold", "200.0", 200),
-        ("local_planner.att_gain", "2", 2.0),
-        ("local_planner.att_gain", "2.5", 2.5),
-        ("local_planner.att_gain", " 1e-1 ", 0.1),
-        ("global_planner.heuristic", " euclidean ", "euclidean"),
+        ("astar_global.allow_unknown", "true", True),
+        ("astar_global.allow_unknown", "True", True),
+        ("astar_global.allow_unknown", "yes", True),
+        ("astar_global.allow_unknown", "1", True),
+        ("astar_global.allow_unknown", "false", False),
+        ("astar_global.allow_unknown", "off", False),
+        ("astar_global.allow_unknown", " 0 ", False),
+        ("astar_global.connectivity", "4", 4),
+        ("astar_global.lethal_cost_threshold", "2", 2),
+        ("astar_global.lethal_cost_threshold", "200.0", 200),
+        ("apf_local.att_gain", "2", 2.0),
+        ("apf_local.att_gain", "2.5", 2.5),
+        ("apf_local.att_gain", " 1e-1 ", 0.1),
+        ("astar_global.heuristic", " euclidean ", "euclidean"),
     ],
 )
 def test_cli_string_coercion(path: str, text: str, expected: Any) -> None:
@@ -241,7 +278,7 @@ def test_cli_string_coercion(path: str, text: str, expected: Any) -> None:
 
 
 def test_float_field_set_with_an_int_stores_a_float() -> None:
-    p = with_value(Params(), "global_planner.weight", 2)
+    p = with_value(Params(), "astar_global.weight", 2)
     assert type(p.global_planner.weight) is float
 
 
@@ -249,10 +286,10 @@ def test_float_field_set_with_an_int_stores_a_float() -> None:
 
 
 def test_floats_always_have_a_decimal_point() -> None:
-    p = with_values(Params(), {"global_planner.weight": 1, "local_planner.att_gain": 2})
+    p = with_values(Params(), {"astar_global.weight": 1, "apf_local.att_gain": 2})
     layouts: tuple[Layout, ...] = ("ros1", "ros2")
     for layout in layouts:
-        text = to_yaml(p, layout=layout)
+        text = to_yaml(p, layout=layout, simulation=True)
         lines = [ln.strip() for ln in text.splitlines()]
         assert "weight: 1.0" in lines
         assert "att_gain: 2.0" in lines
@@ -269,8 +306,8 @@ def test_floats_always_have_a_decimal_point() -> None:
 def test_floats_keep_their_point_even_when_set_as_ints_behind_its_back() -> None:
     """``dataclasses.replace(weight=2)`` validates (an int is a number) and must still be
     written as ``2.0``, or ROS 2 declares the parameter as an integer."""
-    p = _replace_field(Params(), "global_planner.weight", 2)
-    p = _replace_field(p, "costmap.cost_scaling_factor", 3)
+    p = _replace_field(Params(), "astar_global.weight", 2)
+    p = _replace_field(p, "inflation_layer.cost_scaling_factor", 3)
     assert validation_errors(p) == []
     lines = [ln.strip() for ln in to_yaml(p, layout="ros2").splitlines()]
     assert "weight: 2.0" in lines
@@ -278,14 +315,14 @@ def test_floats_keep_their_point_even_when_set_as_ints_behind_its_back() -> None
     body = yaml.safe_load(to_yaml(p))
     assert type(body["astar_global"]["weight"]) is float
     # and an integral float in an int field is written as an int
-    q = _replace_field(Params(), "global_planner.lethal_cost_threshold", 200.0)
+    q = _replace_field(Params(), "astar_global.lethal_cost_threshold", 200.0)
     assert validation_errors(q) == []
     assert "    lethal_cost_threshold: 200" in to_yaml(q, layout="ros2").splitlines()
 
 
 @pytest.mark.parametrize("value", [1e-5, 1e-7, 5e-324, 0.1 + 0.2, 1.0 / 3.0, 9.999999999999998])
 def test_awkward_floats_round_trip_as_floats(value: float) -> None:
-    p = _replace_field(Params(), "global_planner.cost_travel_multiplier", value)
+    p = _replace_field(Params(), "astar_global.cost_travel_multiplier", value)
     text = to_yaml(p)
     loaded = yaml.safe_load(text)["astar_global"]["cost_travel_multiplier"]
     assert type(loaded) is float and loaded == value
@@ -293,20 +330,57 @@ def test_awkward_floats_round_trip_as_floats(value: float) -> None:
 
 
 def test_layouts() -> None:
-    ros1 = yaml.safe_load(to_yaml(Params(), layout="ros1"))
-    ros2 = yaml.safe_load(to_yaml(Params(), layout="ros2"))
+    ros1 = yaml.safe_load(to_yaml(Params(), layout="ros1", simulation=True))
+    ros2 = yaml.safe_load(to_yaml(Params(), layout="ros2", simulation=True))
     assert list(ros1) == list(NODES)
     assert list(ros2) == list(NODES)
+    assert NODES == ("astar_global", "inflation_layer", "apf_local", "simulation")
     for node in NODES:
         assert set(ros2[node]) == {"ros__parameters"}
         assert ros2[node]["ros__parameters"] == ros1[node]
     assert ros1["apf_local"]["att_gain"] == 1.5
     assert ros1["inflation_layer"]["inflation_radius"] == 0.55
     assert ros1["inflation_layer"]["cost_scaling_factor"] == 10.0
-    assert ros1["sim_robot"]["num_beams"] == 360
+    assert ros1["simulation"]["num_beams"] == 360
     assert ros1["astar_global"]["weight"] == 1.1
-    # every parameter appears exactly once over all nodes
+    # every parameter appears exactly once over all nodes, under its canonical name
     assert sum(len(b) for b in ros1.values()) == len(INFOS)
+    for info in INFOS:
+        assert ros1[info.node][info.key] == info.spec.default, info.path
+
+
+def test_the_robot_file_has_no_simulation_block() -> None:
+    """Laser model, time limit and seed are simulation-only: the default export (the file a
+    robot loads) has the three planner nodes; ``simulation=True`` adds the fourth."""
+    assert ROBOT_NODES == ("astar_global", "inflation_layer", "apf_local")
+    p = with_values(Params(), {"simulation.seed": 7, "simulation.noise_std": 0.0})
+    for layout in ("ros1", "ros2"):
+        robot = yaml.safe_load(to_yaml(p, layout=layout))  # type: ignore[arg-type]
+        assert list(robot) == list(ROBOT_NODES)
+        full = yaml.safe_load(to_yaml(p, layout=layout, simulation=True))  # type: ignore[arg-type]
+        assert list(full) == list(NODES)
+        body = full["simulation"]["ros__parameters"] if layout == "ros2" else full["simulation"]
+        assert body == {
+            "num_beams": 360,
+            "range_min": 0.12,
+            "range_max": 3.5,
+            "noise_std": 0.0,
+            "time_limit": 120.0,
+            "seed": 7,
+        }
+        for node in ROBOT_NODES:
+            assert robot[node] == full[node]
+    text = to_yaml(p)
+    for key in ("num_beams", "noise_std", "time_limit", "seed"):
+        assert f"{key}:" not in text
+    # loading the robot file keeps the base's simulation settings
+    assert from_yaml(text, base=p) == p
+    assert from_yaml(text) == dataclasses.replace(
+        p, simulation=Params().simulation, laser=Params().laser
+    )
+    assert from_yaml(to_yaml(p, simulation=True)) == p
+    assert list(to_nested(p, simulation=False)) == list(ROBOT_NODES)
+    assert list(to_nested(p)) == list(NODES)
 
 
 def test_ros2_values_are_ros_parameter_types() -> None:
@@ -345,9 +419,15 @@ def _overrides(draw: st.DrawFn) -> dict[str, Any]:
 def test_yaml_round_trip(values: dict[str, Any], layout: str) -> None:
     p = with_values(Params(), values, check=False)
     assume(not validation_errors(p))
-    text = to_yaml(p, layout=layout)  # type: ignore[arg-type]
+    text = to_yaml(p, layout=layout, simulation=True)  # type: ignore[arg-type]
     back = from_yaml(text)
     assert back == p
+    # the robot's file round-trips over a base with the same simulation settings
+    robot = to_yaml(p, layout=layout)  # type: ignore[arg-type]
+    assert (
+        from_yaml(robot, base=dataclasses.replace(Params(), laser=p.laser, simulation=p.simulation))
+        == p
+    )
     for info in INFOS:
         got = get_value(back, info.path)
         kind = type(got)
@@ -369,7 +449,7 @@ BY_NODE_KEY = {(i.node, i.name): i for i in INFOS}
 
 
 def test_from_yaml_applies_over_base_and_accepts_partial_files() -> None:
-    base = with_value(Params(), "local_planner.rep_gain", 3.0)
+    base = with_value(Params(), "apf_local.rep_gain", 3.0)
     p = from_yaml("apf_local:\n  att_gain: 2.0\n", base=base)
     assert p.local_planner.att_gain == 2.0
     assert p.local_planner.rep_gain == 3.0
@@ -380,7 +460,7 @@ def test_from_yaml_applies_over_base_and_accepts_partial_files() -> None:
 
 
 def test_from_yaml_validates_values_and_cross_checks() -> None:
-    with pytest.raises(ParameterError, match="local_planner.att_gain"):
+    with pytest.raises(ParameterError, match="apf_local.att_gain"):
         from_yaml("apf_local: {att_gain: .nan}")
     with pytest.raises(ParameterError, match="max_speed"):
         from_yaml("apf_local: {max_speed: 1.0}", source="p.yaml")
@@ -394,10 +474,13 @@ def test_from_yaml_validates_values_and_cross_checks() -> None:
         ("apf_locl:\n  att_gain: 1.0\n", "'apf_local'"),
         ("astar_globel: {weight: 1.0}", "'astar_global'"),
         ("inflation: {inflation_radius: 0.6}", "'inflation_layer'"),
-        ("apf_local:\n  att_gian: 1.0\n", "'att_gain'"),
-        ("apf_local:\n  ros__parameters:\n    rep_gian: 1.0\n", "'rep_gain'"),
-        ("inflation_layer: {inflation_radious: 0.6}", "'inflation_radius'"),
-        ("sim_robot: {num_beam: 90}", "'num_beams'"),
+        ("apf_local:\n  att_gian: 1.0\n", "'apf_local.att_gain'"),
+        ("apf_local:\n  ros__parameters:\n    rep_gian: 1.0\n", "'apf_local.rep_gain'"),
+        ("inflation_layer: {inflation_radious: 0.6}", "'inflation_layer.inflation_radius'"),
+        ("sim_robot: {num_beam: 90}", "'simulation.num_beams'"),
+        ("simulation: {num_beam: 90}", "'simulation.num_beams'"),
+        ("apf_local: {max_vel: 0.2}", "'apf_local.max_vel_x'"),
+        ("simulaton: {seed: 1}", "'simulation'"),
     ],
 )
 def test_unknown_node_or_key_did_you_mean(text: str, suggestion: str) -> None:
@@ -410,8 +493,12 @@ def test_unknown_node_or_key_did_you_mean(text: str, suggestion: str) -> None:
 
 def test_key_in_the_wrong_node_is_rejected() -> None:
     # inflation_radius belongs to inflation_layer, not apf_local
-    with pytest.raises(ParameterError, match="apf_local/inflation_radius"):
+    with pytest.raises(ParameterError, match="apf_local/inflation_radius") as err:
         from_yaml("apf_local: {inflation_radius: 0.6}")
+    assert "did you mean 'inflation_layer.inflation_radius'" in str(err.value)
+    # bare names are for --set and sweeps: inside a node block only that node's keys count
+    with pytest.raises(ParameterError, match="astar_global/att_gain"):
+        from_yaml("astar_global: {att_gain: 2.0}")
 
 
 def test_ros2_with_extra_keys_is_rejected() -> None:
@@ -449,8 +536,8 @@ def test_from_yaml_accepts_bytes() -> None:
 def test_overrides_from_nested() -> None:
     data = {"apf_local": {"att_gain": 2.0}, "inflation_layer": {"ros__parameters": {"enabled": 0}}}
     assert overrides_from_nested(data) == {
-        "local_planner.att_gain": 2.0,
-        "costmap.enabled": 0,
+        "apf_local.att_gain": 2.0,
+        "inflation_layer.enabled": 0,
     }
     assert overrides_from_nested(None) == {}
     p = from_nested(data)
@@ -461,13 +548,13 @@ def test_changed_sections() -> None:
     p = Params()
     assert changed_sections(p, p) == set()
     assert changed_sections(p, Params()) == set()
-    q = with_value(p, "local_planner.att_gain", 2.0)
+    q = with_value(p, "apf_local.att_gain", 2.0)
     assert changed_sections(p, q) == {"local_planner"}
-    r = with_values(q, {"costmap.inflation_radius": 0.6, "laser.noise_std": 0.0})
+    r = with_values(q, {"inflation_layer.inflation_radius": 0.6, "simulation.noise_std": 0.0})
     assert changed_sections(p, r) == {"local_planner", "costmap", "laser"}
     assert changed_sections(r, p) == {"local_planner", "costmap", "laser"}
     # setting a value to what it already is changes nothing
-    assert changed_sections(p, with_value(p, "robot.max_vel_x", 0.26)) == set()
+    assert changed_sections(p, with_value(p, "apf_local.max_vel_x", 0.26)) == set()
 
 
 def test_markdown_table_lists_every_parameter() -> None:
@@ -479,7 +566,248 @@ def test_markdown_table_lists_every_parameter() -> None:
         row = next(ln for ln in lines if ln.startswith(f"| `{info.path}` |"))
         assert info.node in row
         assert info.spec.doc in row
-    att = next(ln for ln in lines if "`local_planner.att_gain`" in ln)
+    att = next(ln for ln in lines if "`apf_local.att_gain`" in ln)
     assert "| 0 - 20 |" in att
-    heur = next(ln for ln in lines if "`global_planner.heuristic`" in ln)
+    heur = next(ln for ln in lines if "`astar_global.heuristic`" in ln)
     assert "octile/euclidean/manhattan" in heur
+    seed = next(ln for ln in lines if "`simulation.seed`" in ln)
+    assert f"| 0 - {2**31 - 1} |" in seed  # integer bounds written in full
+    # one vocabulary: no old section name in the table
+    for old in ("local_planner.", "global_planner.", "costmap.", "robot.", "laser.", "sim_robot"):
+        assert old not in table
+
+
+# ---------------------------------------------------------------------------------- names
+
+BY_PATH = {i.path: i for i in INFOS}
+
+
+def _attr_alias(info: ParamInfo) -> str:
+    return f"{info.section}.{info.name}"
+
+
+@pytest.mark.parametrize("info", INFOS, ids=lambda i: i.path)
+def test_every_parameter_resolves_by_every_form(info: ParamInfo) -> None:
+    """Canonical ``node.key``, the old ``section.key``, ``sim_robot.key`` and the bare key
+    (every key is unique in the tree) all name the same parameter."""
+    assert resolve_name(info.path) is info
+    assert param_info(info.path) is info
+    assert canonical_name(info.path) == info.path
+    forms = [info.path, _attr_alias(info), info.key, f" {info.path} "]
+    if info.node == "simulation":
+        forms.append(f"sim_robot.{info.key}")
+    for form in forms:
+        r = resolve(form)
+        assert r.info is info, form
+        assert r.convert is None
+        assert r.is_alias == (form.strip() != info.path)
+
+
+def test_the_alias_table() -> None:
+    expected = {
+        "local_planner.att_gain": "apf_local.att_gain",
+        "costmap.inflation_radius": "inflation_layer.inflation_radius",
+        "global_planner.weight": "astar_global.weight",
+        "recovery.stuck_time": "apf_local.stuck_time",
+        "robot.max_vel_x": "apf_local.max_vel_x",
+        "laser.num_beams": "simulation.num_beams",
+        "sim_robot.seed": "simulation.seed",
+        "sim_robot.noise_std": "simulation.noise_std",
+        "robot.max_v": "apf_local.max_vel_x",
+        "apf_local.max_v": "apf_local.max_vel_x",
+        "robot.min_v": "apf_local.min_vel_x",
+        "robot.max_w": "apf_local.max_vel_theta",
+        "robot.max_accel_v": "apf_local.acc_lim_x",
+        "robot.max_decel_v": "apf_local.decel_lim_x",
+        "robot.max_accel_w": "apf_local.acc_lim_theta",
+        "global_planner.lethal_cost": "astar_global.lethal_cost_threshold",
+        "astar_global.goal_tolerance": "astar_global.tolerance",
+        "global_planner.goal_tolerance": "astar_global.tolerance",
+        "simulation.dt": "apf_local.controller_frequency",
+        "sim_robot.dt": "apf_local.controller_frequency",
+    }
+    for alias, target in expected.items():
+        assert ALIASES[alias] == target, alias
+    # no alias shadows a canonical name, every alias names a real parameter
+    assert not set(ALIASES) & set(BY_PATH)
+    assert set(ALIASES.values()) <= set(BY_PATH)
+    # the section and node spellings of every parameter are there
+    for info in INFOS:
+        if _attr_alias(info) != info.path:
+            assert ALIASES[_attr_alias(info)] == info.path
+
+
+@pytest.mark.parametrize(("old", "new"), sorted(RENAMED_KEYS.items()))
+def test_old_keys_are_accepted_everywhere(old: str, new: str) -> None:
+    info = BY_PATH[new]
+    value = info.spec.default - 3 if info.spec.kind is int else info.spec.default * 1.1
+    expected = with_value(Params(), new, value)
+    for name in (old, f"{info.section}.{old}", f"{info.node}.{old}"):
+        assert resolve_name(name) is info
+        assert with_value(Params(), name, value) == expected, name
+    # and in a YAML node (the import of an old file)
+    assert from_yaml(yaml.safe_dump({info.node: {old: value}})) == expected
+    assert overrides_from_nested({info.node: {old: value}}) == {new: value}
+
+
+def test_goal_tolerance_is_the_global_planners_only() -> None:
+    assert resolve_name("goal_tolerance").path == "astar_global.tolerance"
+    for name in ("apf_local.goal_tolerance", "local_planner.goal_tolerance"):
+        with pytest.raises(ParameterError, match="unknown parameter"):
+            resolve_name(name)
+    with pytest.raises(ParameterError, match="apf_local/goal_tolerance"):
+        from_yaml("apf_local: {goal_tolerance: 0.2}")
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["apf_local.att_gain", "local_planner.att_gain", "att_gain", " att_gain "],
+)
+def test_with_values_accepts_every_form_alike(name: str) -> None:
+    assert with_value(Params(), name, "2") == with_value(Params(), "apf_local.att_gain", 2.0)
+    assert get_value(with_value(Params(), name, 2.5), name) == 2.5
+
+
+def test_one_parameter_given_twice() -> None:
+    same = with_values(Params(), {"att_gain": 2.0, "local_planner.att_gain": "2"})
+    assert same.local_planner.att_gain == 2.0
+    with pytest.raises(ParameterError) as err:
+        with_values(Params(), {"att_gain": 2.0, "apf_local.att_gain": 3.0})
+    msg = str(err.value)
+    assert "apf_local.att_gain is given twice" in msg and "'att_gain'" in msg
+    with pytest.raises(ParameterError, match="simulation.seed is given twice"):
+        from_yaml("sim_robot: {seed: 1}\nsimulation: {seed: 2}")
+    with pytest.raises(ParameterError, match="apf_local.max_vel_x is given twice"):
+        from_yaml("apf_local: {max_v: 0.3, max_vel_x: 0.4}")
+    assert from_yaml("sim_robot: {seed: 3}\nsimulation: {seed: 3}").simulation.seed == 3
+
+
+def test_errors_name_the_canonical_parameter_and_how_it_was_given() -> None:
+    with pytest.raises(ParameterError) as err:
+        with_value(Params(), "local_planner.att_gain", math.nan)
+    msg = str(err.value)
+    assert msg.startswith("apf_local.att_gain must be a finite number")
+    assert "(given as 'local_planner.att_gain')" in msg
+    with pytest.raises(ParameterError) as err:
+        with_value(Params(), "max_v", 99.0)
+    assert str(err.value).startswith("apf_local.max_vel_x = 99 m/s is above its maximum 3 m/s")
+    with pytest.raises(ParameterError) as err:
+        with_value(Params(), "laser.range_max", 100.0)
+    assert "simulation.range_max" in str(err.value) and "laser.range_max'" in str(err.value)
+    # the canonical name alone when it was used
+    with pytest.raises(ParameterError) as err:
+        with_value(Params(), "apf_local.att_gain", -1.0)
+    assert "given as" not in str(err.value)
+    # cross-field rules name canonical names
+    msg = "; ".join(validation_errors(with_value(Params(), "max_speed", 0.3, check=False)))
+    assert msg == "apf_local.max_speed (0.3 m/s) exceeds apf_local.max_vel_x (0.26 m/s)"
+
+
+def test_sim_robot_is_an_alias_of_the_simulation_block() -> None:
+    old = from_yaml("sim_robot:\n  num_beams: 90\n  seed: 4\n  time_limit: 30.0\n")
+    new = from_yaml("simulation:\n  num_beams: 90\n  seed: 4\n  time_limit: 30.0\n")
+    assert old == new
+    assert (new.laser.num_beams, new.simulation.seed, new.simulation.time_limit) == (90, 4, 30.0)
+    assert overrides_from_nested({"sim_robot": {"ros__parameters": {"seed": 4}}}) == {
+        "simulation.seed": 4
+    }
+    # written back under the new name only
+    assert "sim_robot" not in to_yaml(old, simulation=True)
+    assert yaml.safe_load(to_yaml(old, simulation=True))["simulation"]["num_beams"] == 90
+
+
+# ------------------------------------------------------------------------ dt -> frequency
+
+
+@pytest.mark.parametrize(
+    ("name", "dt", "hz"),
+    [
+        ("dt", 0.05, 20.0),
+        ("simulation.dt", "0.1", 10.0),
+        ("sim_robot.dt", 0.025, 40.0),
+        ("local_planner.dt", 0.2, 5.0),
+        ("apf_local.dt", 0.01, 100.0),
+    ],
+)
+def test_dt_becomes_controller_frequency(name: str, dt: Any, hz: float) -> None:
+    """``dt`` (the old control period, s) is ``controller_frequency`` = 1/dt (Hz), not a
+    rename: the value is converted wherever it comes in."""
+    r = resolve(name)
+    assert r.info.path == "apf_local.controller_frequency" and r.convert is not None
+    p = with_value(Params(), name, dt)
+    assert p.local_planner.controller_frequency == pytest.approx(hz)
+    assert p.local_planner.dt == pytest.approx(float(dt))
+    assert p == with_value(Params(), "apf_local.controller_frequency", 1.0 / float(dt))
+    node, _, _ = name.rpartition(".")
+    if node in ("simulation", "sim_robot", "apf_local"):
+        q = from_yaml(yaml.safe_dump({node: {"dt": dt}}))
+        assert q == p
+        assert overrides_from_nested({node: {"dt": dt}}) == {
+            "apf_local.controller_frequency": pytest.approx(hz)
+        }
+    # written back as the frequency
+    text = to_yaml(p)
+    assert "controller_frequency:" in text and "dt:" not in text
+
+
+@pytest.mark.parametrize("bad", [0, -0.05, "abc", True, None, math.nan, math.inf])
+def test_bad_dt_is_refused_naming_the_new_parameter(bad: Any) -> None:
+    with pytest.raises(ParameterError) as err:
+        with_value(Params(), "dt", bad)
+    assert "apf_local.controller_frequency" in str(err.value)
+    with pytest.raises(ParameterError, match="apf_local.controller_frequency"):
+        from_nested({"simulation": {"dt": bad}})
+
+
+def test_dt_out_of_the_frequency_range() -> None:
+    with pytest.raises(ParameterError) as err:
+        with_value(Params(), "dt", 0.001)  # 1000 Hz
+    msg = str(err.value)
+    assert "apf_local.controller_frequency = 1000 Hz is above its maximum 200 Hz" in msg
+    assert "'dt' = 0.001" in msg
+
+
+def test_dt_cannot_be_read_as_a_period_by_name() -> None:
+    with pytest.raises(ParameterError, match="apf_local.controller_frequency"):
+        get_value(Params(), "dt")
+
+
+# ----------------------------------------------------------------------- ambiguous names
+
+
+def _spec(default: Any = True) -> ParamSpec:
+    return ParamSpec(default=default, doc="test")
+
+
+def test_an_ambiguous_bare_name_is_refused_with_the_candidates() -> None:
+    """The tree has no key twice today; a table with one shared key shows the rule."""
+    extra = ParamInfo("local_planner", "enabled", _spec(), "apf_local")
+    table = NameTable((*INFOS, extra))
+    with pytest.raises(ParameterError) as err:
+        table.resolve("enabled")
+    msg = str(err.value)
+    assert msg.startswith("ambiguous parameter name 'enabled'")
+    assert "did you mean 'inflation_layer.enabled', 'apf_local.enabled'?" in msg
+    # the qualified names still work, and so does every other bare name
+    assert table.resolve("apf_local.enabled").info is extra
+    assert table.resolve("inflation_layer.enabled").info.node == "inflation_layer"
+    assert table.resolve("costmap.enabled").info.node == "inflation_layer"
+    assert table.resolve("att_gain").info.path == "apf_local.att_gain"
+    # a bare name that is an old key of one parameter and a key of another is ambiguous too
+    clash = NameTable(INFOS, renamed={**RENAMED_KEYS, "weight": "apf_local.att_gain"})
+    with pytest.raises(ParameterError, match="ambiguous parameter name 'weight'") as err2:
+        clash.resolve("weight")
+    assert "'astar_global.weight'" in str(err2.value) and "'apf_local.att_gain'" in str(err2.value)
+
+
+def test_every_bare_key_of_the_tree_is_unique() -> None:
+    keys = [i.key for i in INFOS] + list(RENAMED_KEYS) + ["dt"]
+    assert len(keys) == len(set(keys))
+    for info in INFOS:
+        assert resolve_name(info.key) is info
+
+
+@pytest.mark.parametrize("name", ["", ".", "apf_local.", ".att_gain", "apf_local", "a.b.c"])
+def test_malformed_names_are_unknown(name: str) -> None:
+    with pytest.raises(ParameterError, match="unknown parameter"):
+        resolve_name(name)

@@ -1,0 +1,428 @@
+"""The parameter sections: one frozen dataclass per part of the stack, every field declared
+once with :func:`~planner.config.spec.param` (default, bounds, step, unit, doc).
+
+The field name is the YAML key; the section's node (:data:`planner.config.tree.SECTION_NODES`,
+or a field's ``node``) is the YAML block it is written in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from planner.config.spec import NODE_INFLATION, NODE_SIM, param
+
+
+@dataclass(frozen=True)
+class GlobalPlannerParams:
+    """A* global planner (the seed's ``astar_global`` node)."""
+
+    connectivity: int = param(8, doc="4 or 8 neighbours per cell", choices=(4, 8))
+    weight: float = param(
+        1.1,
+        doc="heuristic weight; 1.0 is optimal, larger searches faster",
+        min=1.0,
+        max=5.0,
+        step=0.05,
+    )
+    heuristic: str = param(
+        "octile", doc="A* heuristic", choices=("octile", "euclidean", "manhattan")
+    )
+    allow_corner_cutting: bool = param(False, doc="allow diagonal steps past blocked corners")
+    cost_travel_multiplier: float = param(
+        2.0,
+        doc="Smac 2D cost penalty: step*(1 + m*cost/252); 0 = geometric A*",
+        min=0.0,
+        max=10.0,
+        step=0.1,
+    )
+    lethal_cost_threshold: int = param(
+        253,
+        doc="cells with cost >= this are impassable (253 = inscribed)",
+        min=1,
+        max=255,
+        step=1,
+    )
+    allow_unknown: bool = param(False, doc="plan through unknown (255) cells")
+    tolerance: float = param(
+        0.25,
+        doc="if the goal cell is blocked, use a free cell within this distance",
+        unit="m",
+        min=0.0,
+        max=2.0,
+        step=0.05,
+    )
+    start_tolerance: float = param(
+        0.3,
+        doc="if the robot stands in the inscribed zone, start from a free cell this near",
+        unit="m",
+        min=0.0,
+        max=2.0,
+        step=0.05,
+    )
+    simplify: bool = param(False, doc="line-of-sight shortcut of the path (never into walls)")
+    max_planning_time: float = param(
+        2.0,
+        doc="give up planning after this long (0 = no limit)",
+        unit="s",
+        min=0.0,
+        max=30.0,
+        step=0.1,
+    )
+    min_replan_interval: float = param(
+        1.5,
+        doc="replan throttle: at most one replan per interval (fix 5)",
+        unit="s",
+        min=0.0,
+        max=10.0,
+        step=0.1,
+    )
+    replan_on_block: bool = param(
+        True, doc="replan when the laser sees the remaining path blocked (fix 5)"
+    )
+    planner_frequency: float = param(
+        0.0,
+        doc="fixed-rate replanning (0 = only on events, as move_base)",
+        unit="Hz",
+        min=0.0,
+        max=20.0,
+        step=0.5,
+    )
+    blocked_path_horizon: float = param(
+        2.0,
+        doc="how far ahead along the path the blocked check looks",
+        unit="m",
+        min=0.1,
+        max=20.0,
+        step=0.1,
+    )
+
+
+@dataclass(frozen=True)
+class CostmapParams:
+    """Inflated costmap (costmap_2d ``inflation_layer``)."""
+
+    enabled: bool = param(
+        True,
+        doc="plan on the inflated costmap (fix 3); off = raw walls only",
+        node=NODE_INFLATION,
+    )
+    inflation_radius: float = param(
+        0.55,
+        doc="distance at which the inflated cost reaches 0",
+        unit="m",
+        min=0.0,
+        max=3.0,
+        step=0.05,
+        node=NODE_INFLATION,
+    )
+    cost_scaling_factor: float = param(
+        10.0,
+        doc="exponential decay rate of the inflated cost",
+        unit="1/m",
+        min=0.0,
+        max=50.0,
+        step=0.5,
+        node=NODE_INFLATION,
+    )
+    safety_margin: float = param(
+        0.05,
+        doc="added to the robot radius for the inscribed (impassable) zone",
+        unit="m",
+        min=0.0,
+        max=1.0,
+        step=0.01,
+        node=NODE_INFLATION,
+    )
+    lethal_threshold: int = param(
+        65,
+        doc="occupancy (0-100) at or above which a map cell is lethal",
+        min=1,
+        max=100,
+        step=1,
+        node=NODE_INFLATION,
+    )
+    unknown_mode: str = param(
+        "lethal",
+        doc="unknown cells: keep as unknown (255), treat as lethal, or as free",
+        choices=("unknown", "lethal", "free"),
+        node=NODE_INFLATION,
+    )
+
+
+@dataclass(frozen=True)
+class LocalPlannerParams:
+    """APF local controller (the seed's ``apf_local`` node)."""
+
+    controller_frequency: float = param(
+        20.0,
+        doc="control rate (move_base/Nav2 name); the simulator steps at 1/controller_frequency",
+        unit="Hz",
+        min=2.0,
+        max=200.0,
+        step=1.0,
+    )
+    att_gain: float = param(
+        1.5,
+        doc="attractive gain k_att towards the lookahead point",
+        min=0.0,
+        max=20.0,
+        step=0.1,
+    )
+    rep_gain: float = param(8.0, doc="repulsive gain eta (Khatib)", min=0.0, max=100.0, step=0.5)
+    rho0: float = param(
+        0.45,
+        doc="repulsion influence distance rho0 (from the robot's surface)",
+        unit="m",
+        min=0.05,
+        max=3.0,
+        step=0.01,
+    )
+    lookahead: float = param(
+        0.5,
+        doc="lookahead distance along the A* path",
+        unit="m",
+        min=0.05,
+        max=5.0,
+        step=0.05,
+    )
+    max_speed: float = param(
+        0.25,
+        doc="forward speed limit of the commands",
+        unit="m/s",
+        min=0.01,
+        max=2.0,
+        step=0.01,
+    )
+    adaptive_rho0: bool = param(
+        True, doc="in passages narrower than 2 rho0, shrink rho0 to the planned clearance"
+    )
+    follow_path: bool = param(
+        True, doc="attract to the path's lookahead point (fix 1); off = pure APF to the goal"
+    )
+    att_conic_distance: float = param(
+        1.0,
+        doc="beyond this distance the attraction stops growing (conic)",
+        unit="m",
+        min=0.05,
+        max=10.0,
+        step=0.05,
+    )
+    max_force: float = param(
+        5.0, doc="clip the total force norm to this", min=0.1, max=100.0, step=0.1
+    )
+    goal_factor: str = param(
+        "exp",
+        doc="GNRON repulsion factor near the goal (fix 2)",
+        choices=("off", "exp", "ge_cui"),
+    )
+    alpha_goal: float = param(
+        4.0,
+        doc="exp factor rate: rep *= 1 - exp(-alpha_goal d_goal^2)",
+        unit="1/m^2",
+        min=0.01,
+        max=100.0,
+        step=0.1,
+    )
+    ge_cui_n: float = param(
+        2.0, doc="Ge-Cui exponent n: rep *= d_goal^n", min=0.5, max=5.0, step=0.1
+    )
+    final_approach_radius: float = param(
+        0.15,
+        doc="direct servo to the goal inside this radius (fix 2; 0 = off)",
+        unit="m",
+        min=0.0,
+        max=1.0,
+        step=0.01,
+    )
+    use_lowpass: bool = param(True, doc="low-pass filter the commands (fix 4)")
+    alpha: float = param(
+        0.4,
+        doc="low-pass coefficient: out = a*target + (1-a)*prev",
+        min=0.01,
+        max=1.0,
+        step=0.01,
+    )
+    use_pid: bool = param(True, doc="steer with the heading PID (fix 4); off = bang-bang")
+    heading_kp: float = param(
+        2.5, doc="heading PID proportional gain", unit="1/s", min=0.0, max=20.0, step=0.1
+    )
+    heading_ki: float = param(
+        0.0, doc="heading PID integral gain", unit="1/s^2", min=0.0, max=10.0, step=0.05
+    )
+    heading_kd: float = param(0.15, doc="heading PID derivative gain", min=0.0, max=5.0, step=0.01)
+    rotate_in_place_angle: float = param(
+        0.785,
+        doc="rotate in place when the heading error exceeds this",
+        unit="rad",
+        min=0.1,
+        max=3.14,
+        step=0.05,
+    )
+    xy_goal_tolerance: float = param(
+        0.1,
+        doc="goal checker: position tolerance (Nav2 name)",
+        unit="m",
+        min=0.01,
+        max=1.0,
+        step=0.01,
+    )
+    yaw_goal_tolerance: float = param(
+        0.25,
+        doc="goal checker: heading tolerance when the goal has a yaw",
+        unit="rad",
+        min=0.01,
+        max=3.14,
+        step=0.01,
+    )
+
+    @property
+    def dt(self) -> float:
+        """The control period, s (``1 / controller_frequency``)."""
+        return 1.0 / self.controller_frequency
+
+
+@dataclass(frozen=True)
+class RecoveryParams:
+    """Stuck detection and progress checking (part of ``apf_local``)."""
+
+    stuck_detection: bool = param(True, doc="detect being stuck and force a replan (fix 1)")
+    stuck_speed: float = param(
+        0.05,
+        doc="below this speed the robot may be stuck",
+        unit="m/s",
+        min=0.0,
+        max=0.5,
+        step=0.01,
+    )
+    stuck_time: float = param(
+        2.0,
+        doc="slow and without progress for this long = stuck",
+        unit="s",
+        min=0.1,
+        max=30.0,
+        step=0.1,
+    )
+    stuck_progress: float = param(
+        0.1,
+        doc="moving less than this during stuck_time counts as no progress",
+        unit="m",
+        min=0.0,
+        max=2.0,
+        step=0.01,
+    )
+    max_stuck_replans: int = param(
+        8, doc="give up (status stuck) after this many stuck events", min=1, max=100, step=1
+    )
+    escape_lookahead_gain: float = param(
+        2.0,
+        doc="after a stuck event, multiply the lookahead by this for a while",
+        min=1.0,
+        max=10.0,
+        step=0.1,
+    )
+    escape_rep_scale: float = param(
+        0.3,
+        doc="... and scale the repulsion by this, so the planned path leads the way out",
+        min=0.0,
+        max=1.0,
+        step=0.05,
+    )
+    mark_traps: bool = param(
+        True, doc="on a stuck event, mark the path just ahead as a virtual obstacle and replan"
+    )
+    trap_radius: float = param(
+        0.25,
+        doc="radius of each virtual obstacle marked at a trap",
+        unit="m",
+        min=0.05,
+        max=2.0,
+        step=0.05,
+    )
+    required_movement_radius: float = param(
+        0.5, doc="progress checker: move this far ...", unit="m", min=0.01, max=5.0, step=0.05
+    )
+    movement_time_allowance: float = param(
+        10.0,
+        doc="... within this time (Nav2 progress checker)",
+        unit="s",
+        min=0.5,
+        max=120.0,
+        step=0.5,
+    )
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Differential-drive robot (TurtleBot3 Burger-like)."""
+
+    robot_radius: float = param(
+        0.105, doc="circular footprint radius", unit="m", min=0.02, max=1.0, step=0.005
+    )
+    max_vel_x: float = param(
+        0.26, doc="hardware forward speed limit", unit="m/s", min=0.01, max=3.0, step=0.01
+    )
+    min_vel_x: float = param(
+        -0.1,
+        doc="hardware reverse speed limit (negative)",
+        unit="m/s",
+        min=-2.0,
+        max=0.0,
+        step=0.01,
+    )
+    max_vel_theta: float = param(
+        2.84, doc="hardware turn-rate limit", unit="rad/s", min=0.1, max=10.0, step=0.05
+    )
+    acc_lim_x: float = param(
+        2.5, doc="linear acceleration limit", unit="m/s^2", min=0.05, max=20.0, step=0.05
+    )
+    decel_lim_x: float = param(
+        2.5,
+        doc="linear deceleration limit (magnitude)",
+        unit="m/s^2",
+        min=0.05,
+        max=20.0,
+        step=0.05,
+    )
+    acc_lim_theta: float = param(
+        3.2, doc="angular acceleration limit", unit="rad/s^2", min=0.1, max=50.0, step=0.1
+    )
+
+
+@dataclass(frozen=True)
+class LaserParams:
+    """Simulated 2-D laser (an LDS-01-like scanner); simulation only (the ``simulation`` node)."""
+
+    num_beams: int = param(360, doc="beams per scan", min=8, max=2048, step=1, node=NODE_SIM)
+    range_min: float = param(
+        0.12, doc="closest valid range", unit="m", min=0.0, max=1.0, step=0.01, node=NODE_SIM
+    )
+    range_max: float = param(
+        3.5, doc="farthest valid range", unit="m", min=0.5, max=30.0, step=0.1, node=NODE_SIM
+    )
+    noise_std: float = param(
+        0.01,
+        doc="Gaussian range noise (one seeded RNG)",
+        unit="m",
+        min=0.0,
+        max=0.2,
+        step=0.005,
+        node=NODE_SIM,
+    )
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    """Simulator loop; simulation only (the ``simulation`` node)."""
+
+    time_limit: float = param(
+        120.0,
+        doc="status timeout after this much simulated time",
+        unit="s",
+        min=1.0,
+        max=3600.0,
+        step=1.0,
+        node=NODE_SIM,
+    )
+    seed: int = param(
+        0, doc="seed of the one RNG (laser noise)", min=0, max=2**31 - 1, step=1, node=NODE_SIM
+    )

@@ -1,0 +1,196 @@
+"""Parameter values: coerce, check, validate the tree, read and change values by name.
+
+Every message names parameters by their canonical ``node.key``; a value given under an alias
+adds how it was given (``... (given as 'local_planner.att_gain')``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from planner.config.names import resolve
+from planner.config.tree import BY_ATTR, INFOS, ParamInfo, Params
+from planner.errors import ParameterError
+
+
+def get_value(params: Params, path: str) -> Any:
+    """The value of the parameter ``path`` names (any accepted form but ``dt``)."""
+    r = resolve(path)
+    if r.convert is not None:
+        raise ParameterError(
+            f"{r.given!r} is an old name in another unit: read {r.info.path} "
+            f"(the Python attribute params.local_planner.dt gives the period)"
+        )
+    return getattr(getattr(params, r.info.section), r.info.name)
+
+
+def coerce_value(info: ParamInfo, value: Any) -> Any:
+    """Convert ``value`` (a Python value or a CLI string) to the parameter's type, or raise."""
+    spec = info.spec
+    kind = spec.kind
+    where = f"parameter {info.path}"
+    if kind is bool:
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.strip().lower() in ("true", "1", "yes", "on"):
+            return True
+        if isinstance(value, str) and value.strip().lower() in ("false", "0", "no", "off"):
+            return False
+        if isinstance(value, int) and value in (0, 1):
+            return bool(value)
+        raise ParameterError(f"{where} must be true or false, got {value!r}")
+    if kind is str:
+        if not isinstance(value, str):
+            raise ParameterError(
+                f"{where} must be one of {list(spec.choices or ())}, got {value!r}"
+            )
+        return value.strip()
+    if isinstance(value, bool):
+        raise ParameterError(f"{where} must be a number, got {value!r}")
+    try:
+        num = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{where} must be a number, got {value!r}") from None
+    if kind is int:
+        if not math.isfinite(num) or num != int(num):
+            raise ParameterError(f"{where} must be an integer, got {value!r}")
+        return int(num)
+    return num
+
+
+def check_value(info: ParamInfo, value: Any) -> list[str]:
+    """Problems with one already-coerced value (empty list if fine)."""
+    spec = info.spec
+    errs: list[str] = []
+    where = f"{info.path}"
+    if spec.choices is not None and value not in spec.choices:
+        errs.append(f"{where} must be one of {list(spec.choices)}, got {value!r}")
+        return errs
+    if spec.kind is bool and not isinstance(value, bool):
+        return [f"{where} must be true or false, got {value!r}"]
+    if spec.kind in (int, float):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return [f"{where} must be a number, got {value!r}"]
+        if not math.isfinite(value):
+            return [f"{where} must be a finite number, got {value!r}"]
+        if spec.kind is int and value != int(value):
+            return [f"{where} must be an integer, got {value!r}"]
+        unit = f" {spec.unit}" if spec.unit else ""
+        if spec.min is not None and value < spec.min:
+            errs.append(f"{where} = {value:g}{unit} is below its minimum {spec.min:g}{unit}")
+        if spec.max is not None and value > spec.max:
+            errs.append(f"{where} = {value:g}{unit} is above its maximum {spec.max:g}{unit}")
+    return errs
+
+
+def checked_value(info: ParamInfo, value: Any) -> Any:
+    """``value`` coerced to the parameter's type (:func:`coerce_value`) and within its bounds
+    (:func:`check_value`).
+
+    Raises:
+        ParameterError: naming every problem.
+    """
+    v = coerce_value(info, value)
+    errs = check_value(info, v)
+    if errs:
+        raise ParameterError("; ".join(errs))
+    return v
+
+
+def resolve_value(name: str, value: Any) -> tuple[ParamInfo, Any]:
+    """The parameter ``name`` names (any accepted form) and ``value`` checked for it, in its
+    unit (``dt`` is converted to ``controller_frequency``).
+
+    Raises:
+        ParameterError: an unknown name or a bad value (naming how it was given, if by alias).
+    """
+    r = resolve(name)
+    try:
+        v = r.convert(value) if r.convert is not None else value
+        return r.info, checked_value(r.info, v)
+    except ParameterError as exc:
+        if not r.is_alias:
+            raise
+        given = f"{r.given!r} = {value!r}" if r.convert is not None else repr(r.given)
+        raise ParameterError(f"{exc} (given as {given})") from None
+
+
+def _n(attr: str) -> str:
+    """The canonical name of the field at ``section.name``."""
+    return BY_ATTR[attr].path
+
+
+def validation_errors(params: Params) -> list[str]:
+    """Every problem in the tree: per field (type, NaN, bounds) and across fields."""
+    errs: list[str] = []
+    for info in INFOS:
+        errs.extend(check_value(info, getattr(getattr(params, info.section), info.name)))
+    if errs:
+        return errs
+    r = params.robot.robot_radius
+    lp = params.local_planner
+    cm = params.costmap
+    if lp.rho0 <= 0.0:
+        errs.append(f"{_n('local_planner.rho0')} must be positive")
+    if cm.enabled and cm.inflation_radius < r + cm.safety_margin:
+        errs.append(
+            f"{_n('costmap.inflation_radius')} ({cm.inflation_radius:g} m) must be at least "
+            f"{_n('robot.robot_radius')} + {_n('costmap.safety_margin')} "
+            f"({r + cm.safety_margin:g} m)"
+        )
+    if lp.max_speed > params.robot.max_vel_x:
+        errs.append(
+            f"{_n('local_planner.max_speed')} ({lp.max_speed:g} m/s) exceeds "
+            f"{_n('robot.max_vel_x')} ({params.robot.max_vel_x:g} m/s)"
+        )
+    if params.laser.range_min >= params.laser.range_max:
+        errs.append(f"{_n('laser.range_min')} must be below {_n('laser.range_max')}")
+    if lp.rho0 >= params.laser.range_max:
+        errs.append(
+            f"{_n('local_planner.rho0')} ({lp.rho0:g} m) must be below {_n('laser.range_max')} "
+            f"({params.laser.range_max:g} m) or the laser cannot see the repulsion zone"
+        )
+    return errs
+
+
+def validate(params: Params) -> Params:
+    """Return ``params`` if valid, else raise :class:`ParameterError` listing every problem."""
+    errs = validation_errors(params)
+    if errs:
+        raise ParameterError("invalid parameters: " + "; ".join(errs))
+    return params
+
+
+def with_value(params: Params, path: str, value: Any, *, check: bool = True) -> Params:
+    """A copy of ``params`` with one value changed (coerced, and validated with ``check``)."""
+    return with_values(params, {path: value}, check=check)
+
+
+def with_values(params: Params, values: Mapping[str, Any], *, check: bool = True) -> Params:
+    """A copy of ``params`` with several values changed, each named in any accepted form
+    (``apf_local.att_gain``, ``local_planner.att_gain``, ``att_gain``, ``dt`` ...).
+
+    Raises:
+        ParameterError: an unknown name, a bad value, one parameter given twice with two
+        values, or (with ``check``) a tree that fails :func:`validate`.
+    """
+    given: dict[str, tuple[str, Any]] = {}
+    by_section: dict[str, dict[str, Any]] = {}
+    for name, value in values.items():
+        info, v = resolve_value(name, value)
+        prev = given.get(info.path)
+        if prev is not None and prev[1] != v:
+            raise ParameterError(
+                f"{info.path} is given twice with different values: "
+                f"as {prev[0]!r} ({prev[1]!r}) and as {name!r} ({v!r})"
+            )
+        given[info.path] = (str(name), v)
+        by_section.setdefault(info.section, {})[info.name] = v
+    changes = {
+        sec: dataclasses.replace(getattr(params, sec), **vals) for sec, vals in by_section.items()
+    }
+    out = dataclasses.replace(params, **changes)
+    return validate(out) if check else out
