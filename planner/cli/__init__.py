@@ -2,7 +2,7 @@
 
 ``main`` (the console script: builds the parser, runs the command), ``common`` (the error
 handler ``run_command``, ``--set``, JSON output), ``plan``, ``run``, ``params``, ``bench``,
-``bag``, ``sweep``.
+``bag``, ``sweep``, ``ros`` (also ``python -m planner.cli.ros``).
 
 Layer 8 (top): imports anything in ``planner``.
 """

@@ -21,8 +21,7 @@ from planner.cli.common import run_command
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``hybrid-planner`` parser with every subcommand (plugins last)."""
-    from planner.cli import bag, bench, params, plan, run, sweep
-    from planner.ros1.launch import add_cli as add_ros_cli
+    from planner.cli import bag, bench, params, plan, ros, run, sweep
 
     ap = argparse.ArgumentParser(
         prog="hybrid-planner",
@@ -35,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_cli(sub)
     bag.add_cli(sub)
     sweep.add_cli(sub)
-    add_ros_cli(sub)
+    ros.add_cli(sub)
     _load_plugins(sub)
     return ap
 

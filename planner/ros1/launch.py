@@ -1,4 +1,5 @@
-"""``hybrid-planner ros launch``: start the ROS 1 stack (roscore if needed, then roslaunch).
+"""Start the ROS 1 stack (roscore if needed, then roslaunch): what ``hybrid-planner ros
+launch`` runs (its options are :mod:`planner.cli.ros`).
 
 Runs from any interpreter (it needs no rospy itself): it talks to the master over XML-RPC,
 starts Debian's ``roscore``, ``roslaunch`` and optionally ``rosbag record`` as child
@@ -12,18 +13,19 @@ Example::
 
     hybrid-planner ros launch house --params studio_export.yaml
     hybrid-planner ros launch maps/scenarios/wall_goal.yaml --free-port --record run.bag
+    python -m planner.cli.ros launch house        # the same without the console script
+
+    run_launch("house", params="studio_export.yaml")  # from Python
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import os
 import shutil
 import signal
 import socket
 import subprocess
-import sys
 import tempfile
 import time
 import xmlrpc.client
@@ -339,19 +341,47 @@ def parse_sets(items: Sequence[str] | None) -> dict[str, str]:
     return out
 
 
-def run_launch(args: argparse.Namespace) -> int:
-    """``hybrid-planner ros launch``: returns roslaunch's exit status (0 after a requested
-    stop)."""
-    python = Path(args.python) if args.python else ros_python()
-    if python is None:
+def run_launch(
+    scenario: str | None = None,
+    *,
+    params: str | None = None,
+    sets: Sequence[str] | None = None,
+    port: int | None = None,
+    publish_goal: bool = True,
+    sim: bool = True,
+    real_time_factor: float = 1.0,
+    record: str | None = None,
+    duration: float | None = None,
+    python: str | os.PathLike[str] | None = None,
+) -> int:
+    """Launch the stack on ``scenario`` (a path or a bundled name; None: the house) and wait
+    until roslaunch ends, ``duration`` wall seconds pass, Ctrl-C or SIGTERM; then stop every
+    process started. Returns roslaunch's exit status (0 after a requested stop).
+
+    Args:
+        params: parameter YAML (ROS 1 or ROS 2 layout; None: the scenario's parameters).
+        sets: ``section.key=value`` overrides on top.
+        port: None uses the master at ``$ROS_MASTER_URI`` (or starts one on its port); a
+            number starts a roscore on that port (0: a free port) unless one answers there.
+        publish_goal: send the scenario's goal at start.
+        sim: also run the simulated robot (False: a real robot provides the sensors and TF).
+        real_time_factor: simulated seconds per wall second.
+        record: also ``rosbag record`` :data:`RECORD_TOPICS` into this file.
+        python: the nodes' interpreter (default :func:`ros_python`).
+
+    Raises:
+        RosLaunchError: no ROS interpreter or tool, an unknown scenario, a bad
+            ``real_time_factor`` or ``sets`` item, a master that cannot be reached or started.
+    """
+    exe = Path(python) if python else ros_python()
+    if exe is None:
         raise RosLaunchError(
             "no ROS interpreter: run scripts/setup_ros.sh (makes .venv-ros) or set "
             "HYBRID_PLANNER_ROS_PYTHON"
         )
-    scenario = resolve_scenario(args.scenario)
-    if not (args.real_time_factor > 0 and args.real_time_factor < float("inf")):
-        raise RosLaunchError(f"--real-time-factor must be positive, got {args.real_time_factor}")
-    port = 0 if args.free_port else args.port
+    scenario_path = resolve_scenario(scenario)
+    if not (real_time_factor > 0 and real_time_factor < float("inf")):
+        raise RosLaunchError(f"--real-time-factor must be positive, got {real_time_factor}")
     stop = {"flag": False}
 
     def on_term(_sig: int, _frame: Any) -> None:
@@ -360,33 +390,34 @@ def run_launch(args: argparse.Namespace) -> int:
     old = signal.signal(signal.SIGTERM, on_term)
     try:
         with tempfile.TemporaryDirectory(prefix="hybrid-planner-ros-") as tmp:
-            params_yaml = write_params_file(scenario, args.params, parse_sets(args.set), Path(tmp))
+            params_yaml = write_params_file(scenario_path, params, parse_sets(sets), Path(tmp))
             with roscore(port=port) as (uri, core):
                 env = ros_env(uri)
-                if args.python:
-                    env["HYBRID_PLANNER_ROS_PYTHON"] = str(python)
+                if python:
+                    env["HYBRID_PLANNER_ROS_PYTHON"] = str(exe)
                 print(
-                    f"ROS master {uri} ({'started' if core else 'running'}); scenario {scenario}",
+                    f"ROS master {uri} ({'started' if core else 'running'}); "
+                    f"scenario {scenario_path}",
                     flush=True,
                 )
                 print(f"  export ROS_MASTER_URI={uri}", flush=True)
                 recorder = None
-                if args.record:
-                    recorder = start_recorder(args.record, env)
+                if record:
+                    recorder = start_recorder(record, env)
                 launch = subprocess.Popen(
                     launch_command(
                         params_yaml,
-                        scenario,
-                        python=python,
-                        publish_goal=not args.no_goal,
-                        real_time_factor=args.real_time_factor,
-                        sim=not args.no_sim,
+                        scenario_path,
+                        python=exe,
+                        publish_goal=publish_goal,
+                        real_time_factor=real_time_factor,
+                        sim=sim,
                     ),
                     env=env,
                     stdin=subprocess.DEVNULL,
                     start_new_session=True,
                 )
-                t_end = time.monotonic() + args.duration if args.duration else None
+                t_end = time.monotonic() + duration if duration else None
                 status: int | None = None
                 try:
                     while status is None and not stop["flag"]:
@@ -402,7 +433,7 @@ def run_launch(args: argparse.Namespace) -> int:
                     code = stop_process(launch, grace=15.0)
                     if recorder is not None:
                         stop_process(recorder, grace=10.0)
-                        print(f"recorded {args.record}", flush=True)
+                        print(f"recorded {record}", flush=True)
                 return 0 if status is None else int(code or 0)
     finally:
         signal.signal(signal.SIGTERM, old)
@@ -422,86 +453,3 @@ def start_recorder(path: str, env: Mapping[str, str]) -> subprocess.Popen[Any]:
         stdout=subprocess.DEVNULL,
         start_new_session=True,
     )
-
-
-# --------------------------------------------------------------------------------------------
-# CLI
-# --------------------------------------------------------------------------------------------
-
-
-def add_cli(subparsers: Any) -> argparse.ArgumentParser:
-    """Register ``ros`` (with ``ros launch``) on the ``hybrid-planner`` subparsers."""
-    r = subparsers.add_parser("ros", help="run the stack on ROS 1 (roscore, roslaunch)")
-    rsub = r.add_subparsers(dest="ros_command", required=True)
-    la = rsub.add_parser(
-        "launch",
-        help="start a roscore if none runs, then the simulated robot, astar_global and "
-        "apf_local on a scenario",
-    )
-    la.add_argument(
-        "scenario",
-        nargs="?",
-        help="scenario YAML or bundled scenario name (default: house)",
-    )
-    la.add_argument(
-        "--params",
-        metavar="FILE",
-        help="parameter YAML exported by the studio (ROS 1 or ROS 2 layout; default: the "
-        "scenario's parameters)",
-    )
-    la.add_argument(
-        "--set",
-        action="append",
-        metavar="SECTION.KEY=VALUE",
-        help="override a parameter, e.g. --set local_planner.max_speed=0.2 (repeatable)",
-    )
-    port = la.add_mutually_exclusive_group()
-    port.add_argument(
-        "--port",
-        type=int,
-        default=None,
-        help="start a roscore on this port (default: use the master at ROS_MASTER_URI, or "
-        "start one on its port)",
-    )
-    port.add_argument(
-        "--free-port", action="store_true", help="start a private roscore on a free port"
-    )
-    la.add_argument(
-        "--no-goal", action="store_true", help="do not send the scenario's goal at start"
-    )
-    la.add_argument(
-        "--no-sim",
-        action="store_true",
-        help="only the planners (a real robot provides /map, /scan, /odom and TF)",
-    )
-    la.add_argument(
-        "--real-time-factor",
-        type=float,
-        default=1.0,
-        metavar="X",
-        help="simulated seconds per wall second (default 1)",
-    )
-    la.add_argument("--record", metavar="BAG", help="also run `rosbag record` into this file")
-    la.add_argument(
-        "--duration", type=float, metavar="S", help="stop everything after S wall seconds"
-    )
-    la.add_argument(
-        "--python", metavar="EXE", help="interpreter for the nodes (default: .venv-ros)"
-    )
-    la.set_defaults(func=run_launch)
-    return r
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m planner.ros1.launch launch ...`` (the same as ``hybrid-planner ros launch``)."""
-    ap = argparse.ArgumentParser(prog="hybrid-planner")
-    sub = ap.add_subparsers(dest="command", required=True)
-    add_cli(sub)
-    args = ap.parse_args(["ros", *(sys.argv[1:] if argv is None else argv)])
-    from planner.cli.main import run_command
-
-    return run_command(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

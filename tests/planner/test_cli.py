@@ -1,9 +1,13 @@
-"""Tests for planner.cli.main: the plan / run / params / bench sim subcommands and their errors."""
+"""Tests for planner.cli: the plan / run / params / bench sim / ros launch subcommands and their
+errors."""
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -228,3 +232,57 @@ def test_bench_sim(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert r["steps_per_second"] == pytest.approx(data["steps_per_second"])
     assert r["real_time_factor"] == pytest.approx(r["sim_time"] / r["wall_time"])
     assert "steps/s" in capsys.readouterr().out
+
+
+# --------------------------------------------------------------------------------------- ros
+
+
+def test_ros_launch_options_reach_run_launch(monkeypatch: pytest.MonkeyPatch) -> None:
+    import planner.ros1.launch as launch
+
+    seen: dict[str, Any] = {}
+
+    def fake(scenario: str | None = None, **kw: Any) -> int:
+        seen.update(kw, scenario=scenario)
+        return 7
+
+    monkeypatch.setattr(launch, "run_launch", fake)
+    argv = ["ros", "launch", "wall_goal", "--free-port", "--no-goal", "--no-sim"]
+    argv += ["--set", "apf_local.att_gain=2", "--real-time-factor", "2", "--record", "r.bag"]
+    assert main([*argv, "--duration", "5", "--params", "p.yaml", "--python", "/x/py"]) == 7
+    assert seen == {
+        "scenario": "wall_goal",
+        "params": "p.yaml",
+        "sets": ["apf_local.att_gain=2"],
+        "port": 0,
+        "publish_goal": False,
+        "sim": False,
+        "real_time_factor": 2.0,
+        "record": "r.bag",
+        "duration": 5.0,
+        "python": "/x/py",
+    }
+    assert main(["ros", "launch", "--port", "11399"]) == 7
+    assert seen["scenario"] is None and seen["port"] == 11399
+    assert seen["publish_goal"] and seen["sim"] and seen["sets"] is None
+    assert main(["ros", "launch"]) == 7 and seen["port"] is None
+
+
+def test_ros_launch_errors_are_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    # both fail before any ROS process starts
+    assert main(["ros", "launch", "nope", "--python", sys.executable]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "nope: no such scenario file" in line and "wall_goal" in line
+    argv = ["ros", "launch", "house", "--python", sys.executable, "--real-time-factor", "0"]
+    assert main(argv) == 2
+    assert "--real-time-factor must be positive" in one_error_line(capsys.readouterr().err)
+
+
+def test_ros_cli_runs_with_dash_m() -> None:
+    argv = [sys.executable, "-m", "planner.cli.ros", "launch", "nope", "--python", sys.executable]
+    r = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert "nope: no such scenario file" in one_error_line(r.stderr)
+    r = subprocess.run([*argv[:3], "launch", "--help"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0 and "usage: hybrid-planner ros launch" in r.stdout
+    assert "--free-port" in r.stdout

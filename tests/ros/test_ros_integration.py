@@ -41,7 +41,7 @@ def run(ros_graph: Any) -> dict[str, Any]:
         [
             sys.executable,
             "-m",
-            "planner.ros1.launch",
+            "planner.cli.ros",
             "launch",
             str(SCENARIO),
             "--no-goal",

@@ -37,7 +37,7 @@ def test_launch_with_its_own_roscore_and_sigterm(ros_python_exe: Path, tmp_path:
             [
                 sys.executable,
                 "-m",
-                "planner.ros1.launch",
+                "planner.cli.ros",
                 "launch",
                 "wall_goal",
                 "--free-port",

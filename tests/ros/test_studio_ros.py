@@ -421,7 +421,7 @@ def live(ros_graph: Any) -> dict[str, Any]:
     t0 = time.monotonic()
     launch = procs.start(
         "launch",
-        [sys.executable, "-m", "planner.ros1.launch", "launch", str(SCENARIO), "--no-goal"],
+        [sys.executable, "-m", "planner.cli.ros", "launch", str(SCENARIO), "--no-goal"],
     )
     out = g.tmp / "studio.json"
     probe = procs.start(
@@ -457,7 +457,7 @@ def live(ros_graph: Any) -> dict[str, Any]:
         data = _wait_for_stage(out, "reconnected", probe, 25.0)
         if "reconnected" in data["stages"]:
             launch2 = procs.start(
-                "launch2", [sys.executable, "-m", "planner.ros1.launch", "launch", str(SCENARIO)]
+                "launch2", [sys.executable, "-m", "planner.cli.ros", "launch", str(SCENARIO)]
             )
             data = _wait_for_stage(out, "updated", probe, 45.0)
             stop_process(launch2, grace=15.0)
