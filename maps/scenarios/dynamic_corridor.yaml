@@ -3,8 +3,9 @@ description: A 2.4 m corridor crossed by a moving obstacle. The laser sees it on
 map: ../dynamic_corridor.yaml
 start: [1.0, 1.6, 0.0]
 goal: [11.0, 1.6]
-seed: 0
-time_limit: 120.0
+simulation:
+  seed: 0
+  time_limit: 120.0
 dynamic_obstacles:
   - radius: 0.25
     waypoints: [[5.0, 0.55], [5.0, 2.65]]

@@ -3,5 +3,6 @@ description: The seed's validation map - a small multi-room house (10 x 8 m). Ki
 map: ../house.yaml
 start: [-3.8, -0.4, 0.0]
 goal: [3.3, -1.8]
-seed: 0
-time_limit: 90.0
+simulation:
+  seed: 0
+  time_limit: 90.0

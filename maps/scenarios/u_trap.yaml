@@ -3,5 +3,6 @@ description: A U-shaped trap between start and goal. Pure APF (attraction straig
 map: ../u_trap.yaml
 start: [1.2, 3.0, 0.0]
 goal: [6.6, 3.0]
-seed: 0
-time_limit: 90.0
+simulation:
+  seed: 0
+  time_limit: 90.0

@@ -3,5 +3,6 @@ description: The goal lies 0.3 m from a wall (GNRON). Without the goal factor th
 map: ../wall_goal.yaml
 start: [0.9, 2.0, 0.0]
 goal: [5.3, 2.0]
-seed: 0
-time_limit: 60.0
+simulation:
+  seed: 0
+  time_limit: 60.0

@@ -12,9 +12,9 @@ scenarios:                       # relative to this file
   - ../scenarios/dynamic_corridor.yaml
 repeats: 2                       # seeds: each scenario's seed + 0, 1
 grid:                            # full factorial: 3 x 3 x 2 x 2 x 2 = 72 combinations
-  local_planner.att_gain: [1.0, 1.5, 2.0]
-  local_planner.rep_gain: [4.0, 8.0, 12.0]
-  local_planner.rho0: [0.35, 0.45]
-  local_planner.lookahead: [0.5, 0.8]
-  global_planner.weight: [1.0, 1.1]
+  apf_local.att_gain: [1.0, 1.5, 2.0]
+  apf_local.rep_gain: [4.0, 8.0, 12.0]
+  apf_local.rho0: [0.35, 0.45]
+  apf_local.lookahead: [0.5, 0.8]
+  astar_global.weight: [1.0, 1.1]
 rank_by: [-success_rate, -min_clearance_mean, time_to_goal_mean]   # '-' = larger is better

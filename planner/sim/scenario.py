@@ -1,4 +1,5 @@
-"""Scenario files: a map, a start, a goal, parameter overrides, dynamic obstacles, a seed.
+"""Scenario files: a map, a start, a goal, parameter overrides, simulation settings (seed,
+time limit, laser), dynamic obstacles.
 
 Format (YAML; ``map`` is relative to the scenario file)::
 
@@ -7,12 +8,18 @@ Format (YAML; ``map`` is relative to the scenario file)::
     map: ../u_trap.yaml
     start: [1.2, 3.0, 0.0]          # x, y, yaw (m, m, rad)
     goal: [6.6, 3.0]                # x, y  or  x, y, yaw
-    seed: 0
-    time_limit: 90.0
-    params:                         # same layout as the exported parameter YAML
+    simulation:                     # the simulation block: simulation.* parameters
+      seed: 0                       # the one RNG (laser noise)
+      time_limit: 90.0
+    params:                         # same layout as the robot's parameter YAML
       apf_local: {att_gain: 1.5}
     dynamic_obstacles:
       - {radius: 0.2, waypoints: [[5, 0.5], [5, 2.5]], speed: 0.3, loop: false}
+
+Older files stay readable: top-level ``seed:`` and ``time_limit:`` are read as
+``simulation.seed`` / ``simulation.time_limit``, and ``params: {sim_robot: ...}`` (or
+``params: {simulation: ...}``) as the simulation block. One setting given twice with two
+values is an error naming both places. Saving writes the form above.
 
 Example::
 
@@ -31,7 +38,15 @@ from typing import Any
 
 import yaml
 
-from planner.config.params import Params, did_you_mean, from_nested, to_nested, validate
+from planner.config.params import (
+    NODE_SIM,
+    Params,
+    did_you_mean,
+    overrides_from_nested,
+    resolve_value,
+    to_nested,
+    with_values,
+)
 from planner.errors import MapLoadError, ParameterError, ScenarioError
 from planner.fileio import load_yaml, write_text_atomic
 from planner.types import Pose2D
@@ -44,17 +59,19 @@ KEYS = (
     "map",
     "start",
     "goal",
-    "seed",
-    "time_limit",
+    "simulation",
     "params",
     "dynamic_obstacles",
 )
+#: Old top-level keys, read as ``simulation.<key>``.
+OLD_SIM_KEYS = ("seed", "time_limit")
 MAX_SCENARIO_BYTES = 1_000_000
 
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
-    """A loaded scenario. ``params`` already include the file's overrides, seed and limit."""
+    """A loaded scenario. ``params`` already include the file's overrides and simulation
+    settings (seed, time limit, laser)."""
 
     name: str
     description: str
@@ -97,19 +114,24 @@ class Scenario:
         overrides: dict[str, dict[str, Any]] = {}
         for node, body in current.items():
             diff = {k: v for k, v in body.items() if defaults[node][k] != v}
-            if node == "sim_robot":  # written as top-level keys
-                diff.pop("seed", None)
-                diff.pop("time_limit", None)
-            if diff:
+            if diff and node != NODE_SIM:
                 overrides[node] = diff
+        sim_body = current[NODE_SIM]
+        simulation = {k: sim_body[k] for k in OLD_SIM_KEYS}  # always written
+        simulation.update(
+            {
+                k: v
+                for k, v in sim_body.items()
+                if k not in simulation and defaults[NODE_SIM][k] != v
+            }
+        )
         out: dict[str, Any] = {
             "name": self.name,
             "description": self.description,
             "map": map_ref,
             "start": [self.start.x, self.start.y, self.start.theta],
             "goal": [float(v) for v in self.goal],
-            "seed": self.params.simulation.seed,
-            "time_limit": self.params.simulation.time_limit,
+            "simulation": simulation,
         }
         if overrides:
             out["params"] = overrides
@@ -145,6 +167,49 @@ def _numbers(value: Any, source: str, key: str, sizes: tuple[int, ...]) -> tuple
     return tuple(out)
 
 
+def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
+    """``base`` with the scenario's ``params``, ``simulation`` block and old top-level
+    ``seed``/``time_limit``; each problem names the scenario key it is under."""
+    blocks: list[tuple[str, dict[str, Any]]] = []
+    try:
+        blocks.append(("params", overrides_from_nested(data.get("params"), source="")))
+    except ParameterError as exc:
+        raise _err(source, "params", str(exc)) from None
+    if data.get("simulation") is not None:
+        sim = data["simulation"]
+        if not isinstance(sim, Mapping):
+            raise _err(
+                source, "simulation", "expected a mapping of simulation settings (seed, ...)"
+            )
+        try:
+            blocks.append(("simulation", overrides_from_nested({NODE_SIM: sim}, source="")))
+        except ParameterError as exc:
+            raise _err(source, "simulation", str(exc)) from None
+    blocks += [(k, {f"{NODE_SIM}.{k}": data[k]}) for k in OLD_SIM_KEYS if k in data]
+    values: dict[str, Any] = {}
+    where: dict[str, str] = {}
+    for key, overrides in blocks:
+        for name, raw in overrides.items():
+            try:
+                info, value = resolve_value(name, raw)
+            except ParameterError as exc:
+                raise _err(source, key, str(exc)) from None
+            if info.path in values and values[info.path] != value:
+                raise _err(
+                    source,
+                    key,
+                    f"{info.path} is given twice with different values: "
+                    f"{values[info.path]!r} under '{where[info.path]}' and {value!r} under '{key}'",
+                )
+            values[info.path] = value
+            where[info.path] = key
+    try:
+        return with_values(base, values)
+    except ParameterError as exc:  # a rule across fields
+        keys = [k for k, overrides in blocks if overrides]
+        raise _err(source, keys[0] if keys else "params", str(exc)) from None
+
+
 def parse_scenario(
     data: Any, *, source: str, base_dir: Path, base_params: Params | None = None
 ) -> Scenario:
@@ -152,8 +217,8 @@ def parse_scenario(
     if not isinstance(data, Mapping):
         raise ScenarioError(f"{source}: a scenario must be a mapping, got {type(data).__name__}")
     for key in data:
-        if key not in KEYS:
-            hint = did_you_mean(str(key), KEYS, n=1)
+        if key not in KEYS and key not in OLD_SIM_KEYS:
+            hint = did_you_mean(str(key), (*KEYS, *OLD_SIM_KEYS), n=1)
             raise _err(source, str(key), f"unknown key{hint}; known keys: {', '.join(KEYS)}")
     for key in ("map", "start", "goal"):
         if key not in data:
@@ -172,29 +237,7 @@ def parse_scenario(
     for key, (x, y) in (("start", (sx, sy)), ("goal", goal[:2])):
         if not bool(geo.contains_world((x, y))):
             raise _err(source, key, f"({x:g}, {y:g}) is outside the map {map_path.name}")
-    try:
-        params = from_nested(data.get("params"), base=base_params, source=f"{source}: params")
-    except ParameterError as exc:
-        raise _err(source, "params", str(exc)) from None
-    sim_over: dict[str, Any] = {}
-    if "seed" in data:
-        seed = data["seed"]
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise _err(source, "seed", f"expected a non-negative integer, got {seed!r}")
-        sim_over["seed"] = seed
-    if "time_limit" in data:
-        (tl,) = _numbers([data["time_limit"]], source, "time_limit", (1,))
-        if tl <= 0:
-            raise _err(source, "time_limit", f"must be positive, got {tl:g}")
-        sim_over["time_limit"] = tl
-    if sim_over:
-        try:
-            params = replace(params, simulation=replace(params.simulation, **sim_over))
-            validate(params)
-        except ParameterError as exc:
-            raise _err(
-                source, "time_limit" if "time_limit" in sim_over else "seed", str(exc)
-            ) from None
+    params = _parameters(data, source, base_params or Params())
     obstacles = []
     raw_obs = data.get("dynamic_obstacles") or []
     if not isinstance(raw_obs, list):

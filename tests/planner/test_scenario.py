@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 from typing import Any
@@ -126,6 +127,90 @@ def test_overrides_seed_and_time_limit() -> None:
     assert sc.start.theta == 0.0
 
 
+def test_the_simulation_block() -> None:
+    sc = parse_scenario(
+        base(
+            simulation={"seed": 12, "time_limit": 33, "noise_std": 0.0, "num_beams": 90},
+            params={"apf_local": {"att_gain": 2.5}},
+        ),
+        source="mem.yaml",
+        base_dir=ROOT,
+    )
+    assert sc.params.simulation.seed == 12
+    assert sc.params.simulation.time_limit == 33.0
+    assert sc.params.laser.noise_std == 0.0 and sc.params.laser.num_beams == 90
+    assert sc.params.local_planner.att_gain == 2.5
+
+
+@pytest.mark.parametrize(
+    "old",
+    [
+        {"seed": 12, "time_limit": 33},  # old top-level keys
+        {"params": {"sim_robot": {"seed": 12, "time_limit": 33}}},  # old node name
+        {"params": {"simulation": {"seed": 12, "time_limit": 33}}},
+        {"seed": 12, "params": {"sim_robot": {"time_limit": 33}}},
+        {"seed": 12, "simulation": {"seed": 12, "time_limit": 33}},  # equal values agree
+    ],
+)
+def test_old_seed_and_time_limit_forms_are_aliases(old: dict[str, Any]) -> None:
+    new = parse_scenario(
+        base(simulation={"seed": 12, "time_limit": 33}), source="new.yaml", base_dir=ROOT
+    )
+    sc = parse_scenario(base(**old), source="old.yaml", base_dir=ROOT)
+    assert sc.params == new.params
+    assert sc.params.simulation.seed == 12 and sc.params.simulation.time_limit == 33.0
+
+
+@pytest.mark.parametrize(
+    ("data", "key", "words"),
+    [
+        ({"seed": 1, "simulation": {"seed": 2}}, "seed", "2 under 'simulation' and 1 under 'seed'"),
+        ({"simulation": {"seed": 2}, "seed": 1}, "seed", "simulation.seed is given twice"),
+        (
+            {"params": {"sim_robot": {"seed": 1}}, "simulation": {"seed": 2}},
+            "simulation",
+            "1 under 'params' and 2 under 'simulation'",
+        ),
+        (
+            {"time_limit": 30, "params": {"simulation": {"time_limit": 40}}},
+            "time_limit",
+            "simulation.time_limit is given twice with different values",
+        ),
+        (
+            {"params": {"sim_robot": {"seed": 1}, "simulation": {"seed": 2}}},
+            "params",
+            "simulation.seed is given twice",
+        ),
+    ],
+)
+def test_two_values_for_one_setting_are_an_error(
+    tmp_path: Path, data: dict[str, Any], key: str, words: str
+) -> None:
+    msg = error_of(tmp_path, base(**data))
+    assert f"key '{key}'" in msg and "given twice" in msg and words in msg
+
+
+def test_dt_in_an_old_scenario_is_the_control_rate() -> None:
+    sc = parse_scenario(base(params={"sim_robot": {"dt": 0.1}}), source="m", base_dir=ROOT)
+    assert sc.params.local_planner.controller_frequency == 10.0
+    sc = parse_scenario(base(simulation={"dt": 0.025}), source="m", base_dir=ROOT)
+    assert sc.params.local_planner.controller_frequency == 40.0
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_bundled_scenarios_use_the_new_form(path: Path) -> None:
+    data = yaml.safe_load(path.read_text())
+    assert "seed" not in data and "time_limit" not in data
+    assert set(data["simulation"]) == {"seed", "time_limit"}
+    assert "sim_robot" not in data.get("params", {}) and "simulation" not in data.get("params", {})
+    # and saving one reproduces that form
+    saved = load_scenario(path).to_dict(relative_to=path.parent)
+    assert saved["simulation"] == data["simulation"]
+    assert {k: v for k, v in saved.items() if k not in ("start", "goal")} == {
+        k: v for k, v in data.items() if k not in ("start", "goal")
+    }
+
+
 def test_start_without_yaw_and_goal_with_yaw() -> None:
     sc = parse_scenario(base(start=[-3.8, -0.4], goal=[3.3, -1.8, 1.57]), source="m", base_dir=ROOT)
     assert sc.start == Pose2D(-3.8, -0.4, 0.0)
@@ -196,14 +281,14 @@ def test_bad_pose_values(tmp_path: Path, key: str, value: object) -> None:
 
 def test_bad_params_key_names_params_and_suggests(tmp_path: Path) -> None:
     msg = error_of(tmp_path, base(params={"apf_local": {"att_gian": 2.0}}))
-    assert "key 'params'" in msg and "did you mean 'att_gain'" in msg
+    assert "key 'params'" in msg and "did you mean 'apf_local.att_gain'" in msg
     msg = error_of(tmp_path, base(params={"apf_locl": {"att_gain": 2.0}}))
     assert "key 'params'" in msg and "did you mean 'apf_local'" in msg
 
 
 def test_bad_params_value(tmp_path: Path) -> None:
     msg = error_of(tmp_path, base(params={"apf_local": {"att_gain": -1.0}}))
-    assert "key 'params'" in msg and "local_planner.att_gain" in msg and "minimum" in msg
+    assert "key 'params'" in msg and "apf_local.att_gain" in msg and "minimum" in msg
 
 
 @pytest.mark.parametrize(
@@ -238,6 +323,26 @@ def test_bad_seed_or_time_limit(tmp_path: Path, key: str, value: object) -> None
 def test_time_limit_above_its_maximum(tmp_path: Path) -> None:
     msg = error_of(tmp_path, base(time_limit=1e6))
     assert "key 'time_limit'" in msg and "maximum" in msg
+    msg = error_of(tmp_path, base(simulation={"time_limit": 1e6}))
+    assert "key 'simulation'" in msg and "simulation.time_limit" in msg and "maximum" in msg
+
+
+@pytest.mark.parametrize(
+    ("value", "words"),
+    [
+        ({"seed": -1}, "simulation.seed"),
+        ({"seed": 1.5}, "simulation.seed"),
+        ({"seed": True}, "simulation.seed"),
+        ({"time_limit": 0}, "simulation.time_limit"),
+        ({"sed": 1}, "did you mean 'simulation.seed'"),
+        ({"att_gain": 2.0}, "did you mean 'apf_local.att_gain'"),  # a robot parameter
+        ([1, 2], "mapping"),
+        ("seed: 1", "mapping"),
+    ],
+)
+def test_bad_simulation_block(tmp_path: Path, value: object, words: str) -> None:
+    msg = error_of(tmp_path, base(simulation=value))
+    assert "key 'simulation'" in msg and words in msg
 
 
 @pytest.mark.parametrize("text", ["map: [1, 2\n", "map: a\n  start: b: c\n", "\tmap: x\n"])
@@ -307,12 +412,16 @@ def test_save_round_trip(tmp_path: Path) -> None:
     # the map reference is relative to the saved file, and only changed params are written
     data = yaml.safe_load(out.read_text())
     assert not Path(data["map"]).is_absolute()
-    assert data["seed"] == 5 and data["time_limit"] == 44.0
+    assert data["simulation"] == {"seed": 5, "time_limit": 44.0, "num_beams": 180}
+    assert "seed" not in data and "time_limit" not in data  # one seed key
     assert data["params"] == {
         "apf_local": {"att_gain": 2.0},
         "inflation_layer": {"cost_scaling_factor": 3.0},
-        "sim_robot": {"num_beams": 180},
     }
+    assert list(data) == ["name", "description", "map", "start", "goal", "simulation"] + [
+        "params",
+        "dynamic_obstacles",
+    ]
     # saving again gives the same text
     out2 = tmp_path / "sub" / "copy2.yaml"
     save_scenario(back, out2)
@@ -324,6 +433,7 @@ def test_save_defaults_writes_no_params(tmp_path: Path) -> None:
     out = save_scenario(sc, tmp_path / "h.yaml")
     data = yaml.safe_load(out.read_text())
     assert "params" not in data and "dynamic_obstacles" not in data
+    assert data["simulation"] == {"seed": 0, "time_limit": 90.0}
     back = load_scenario(out)
     assert back.params == sc.params == Params(simulation=sc.params.simulation)
 
@@ -392,3 +502,28 @@ def test_scenario_for_map_picks_free_start_and_goal(name: str) -> None:
 def test_scenario_for_missing_map() -> None:
     with pytest.raises(ScenarioError):
         scenario_for_map(MAPS / "nope.yaml")
+
+
+# ------------------------------------------------------------------------- the CLI's names
+
+
+def test_run_with_canonical_and_bare_set_names_is_the_same_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``hybrid-planner run maps/scenarios/u_trap.yaml --set apf_local.att_gain=2`` and
+    ``--set att_gain=2`` (and the old ``local_planner.att_gain=2``) run the same."""
+    from planner.cli.main import main
+
+    monkeypatch.chdir(ROOT)
+    runs = []
+    for name in ("apf_local.att_gain", "att_gain", "local_planner.att_gain"):
+        js = tmp_path / f"{name}.json"
+        assert main(
+            ["run", "maps/scenarios/u_trap.yaml", "--set", f"{name}=2", "--json", str(js)]
+        ) in (0, 1)
+        runs.append(json.loads(js.read_text()))
+    assert runs[0] == runs[1] == runs[2]
+    assert runs[0]["status"] == "reached"
+    default = tmp_path / "default.json"
+    assert main(["run", "maps/scenarios/u_trap.yaml", "--json", str(default)]) in (0, 1)
+    assert json.loads(default.read_text()) != runs[0]  # the value did change the run
