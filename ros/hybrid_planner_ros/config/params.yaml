@@ -23,6 +23,7 @@ inflation_layer:
   lethal_threshold: 65
   unknown_mode: lethal
 apf_local:
+  controller_frequency: 20.0
   att_gain: 1.5
   rep_gain: 8.0
   rho0: 0.45
@@ -63,11 +64,3 @@ apf_local:
   acc_lim_x: 2.5
   decel_lim_x: 2.5
   acc_lim_theta: 3.2
-sim_robot:
-  num_beams: 360
-  range_min: 0.12
-  range_max: 3.5
-  noise_std: 0.01
-
-  time_limit: 120.0
-  seed: 0

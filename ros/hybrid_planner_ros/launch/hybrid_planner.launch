@@ -7,8 +7,11 @@
 
   Arguments:
     params            parameter YAML exported by the studio or `hybrid-planner params`
-                      (ROS 1 layout {astar_global, inflation_layer, apf_local, sim_robot}),
-                      loaded at the launch root so each node finds its private parameters
+                      (ROS 1 layout {astar_global, inflation_layer, apf_local}), loaded at
+                      the launch root so each node finds its private parameters; an optional
+                      `simulation:` block (laser, time_limit, seed; written by
+                      "hybrid-planner ros launch") is read by sim_robot from /simulation,
+                      else sim_robot takes them from the scenario
     scenario          scenario YAML the simulated robot runs (map, start, goal, obstacles)
     python            interpreter for the nodes (empty: the scripts find .venv-ros themselves)
     sim               start the simulated robot (false: bring your own robot, map and TF)
