@@ -12,13 +12,14 @@ Example::
     nav = LocalNavigator(params, clearance=StaticClearance(grid, lethal_threshold=65))
     nav.set_goal(goal, None)
     nav.set_plan(plan.path)
-    cmd = nav.compute(pose, twist, scan, hits=hits, dt=0.05, t=t)
+    cmd = nav.compute(pose, twist, scan, hits=hits, t=t)
     if nav.goal_reached(pose): ...
     state = nav.check_stuck(t, pose, twist.v)   # "ok", "stuck" or "gave_up"
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -27,9 +28,11 @@ from numpy.typing import NDArray
 from planner.config.params import Params
 from planner.control.checkers import GoalChecker, ProgressChecker, StuckDetector
 from planner.control.controller import ApfController, Command
+from planner.control.kinematics import limit_command
 from planner.control.path_tracker import PathTracker
 from planner.navigation.clearance import StaticClearance
 from planner.navigation.events import EventSink, ignore_events
+from planner.navigation.setup import robot_limits
 from planner.types import LaserScan, Pose2D, Twist2D
 
 StuckState = Literal["ok", "stuck", "gave_up"]
@@ -113,20 +116,33 @@ class LocalNavigator:
         scan: LaserScan | None,
         *,
         hits: NDArray[np.float64] | None,
-        dt: float,
         t: float,
+        dt: float | None = None,
     ) -> Command:
-        """The command for this step (``hits``: the scan's points in the world, if known)."""
-        return self.controller.compute_velocity_commands(
+        """The command for this step, within the robot's velocity and acceleration limits
+        from the measured ``twist`` (a closed-loop velocity smoother: what a robot receives
+        is what it can do).
+
+        Args:
+            pose, twist: the robot's pose and measured velocity (m, rad, m/s, rad/s).
+            scan: the latest scan (None: no repulsion).
+            hits: (M, 2) the scan's points in the world, if already known.
+            t: time, s.
+            dt: the control period, s (None: ``1 / controller_frequency``).
+        """
+        period = self.params.local_planner.dt if dt is None else dt
+        cmd = self.controller.compute_velocity_commands(
             pose,
             twist,
             scan,
             obstacle_points=hits,
             beam_increment=None if scan is None else scan.angle_increment,
-            dt=dt,
+            dt=period,
             t_now=t,
             goal_checker=self.goal_checker,
         )
+        limited = limit_command(cmd.twist, twist, robot_limits(self.params), period)
+        return replace(cmd, twist=limited)
 
     def goal_reached(self, pose: Pose2D) -> bool:
         """Nav2's goal checker on ``pose`` (stateful: once the position is in, only the yaw

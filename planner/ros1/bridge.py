@@ -47,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config.params import param_info
-from planner.ros1.nodes import grid_from_msg, path_from_msg, pose_from_msg, scan_from_msg
+from planner.ros1.conversions import grid_from_msg, path_from_msg, pose_from_msg, scan_from_msg
 from planner.types import Pose2D, Twist2D
 from planner.world.grid import OccupancyGrid
 
@@ -300,7 +300,7 @@ class RosBridge:
         """Publish a goal on ``/move_base_simple/goal`` (as RViz's "2D Nav Goal")."""
         from geometry_msgs.msg import PoseStamped
 
-        from planner.ros1.nodes import fill_pose
+        from planner.ros1.conversions import fill_pose
 
         if self._goal_pub is None:
             raise RuntimeError(f"not connected to a ROS master (state {self._state})")

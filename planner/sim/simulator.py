@@ -381,7 +381,7 @@ class Simulator:
             if out is not None:
                 self._after_plan(out)
         # ---- control
-        cmd = self.local.compute(pose, self.robot.twist, self.scan, hits=hits, dt=dt, t=self.t)
+        cmd = self.local.compute(pose, self.robot.twist, self.scan, hits=hits, t=self.t, dt=dt)
         twist_cmd = cmd.twist if self.status == "running" else Twist2D()
         self._forces = cmd.forces
         self._field = cmd.field

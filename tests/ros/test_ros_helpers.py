@@ -18,6 +18,16 @@ import pytest
 import yaml
 
 from planner.config.params import NODES, Params, default_params, to_nested, to_yaml
+from planner.navigation.observed import observed_grid
+from planner.ros1.conversions import (
+    COST_TRANSLATION,
+    compose,
+    costmap_to_occupancy,
+    grid_from_msg,
+    path_yaws,
+    quaternion_to_yaw,
+    yaw_to_quaternion,
+)
 from planner.ros1.launch import (
     LAUNCH_FILE,
     PACKAGE_DIR,
@@ -31,19 +41,7 @@ from planner.ros1.launch import (
     stop_process,
     write_params_file,
 )
-from planner.ros1.nodes import (
-    COST_TRANSLATION,
-    ParamWatcher,
-    apply_overrides,
-    compose,
-    costmap_to_occupancy,
-    grid_from_msg,
-    grid_with_points,
-    overrides_from_namespaces,
-    path_yaws,
-    quaternion_to_yaw,
-    yaw_to_quaternion,
-)
+from planner.ros1.params import ParamWatcher, apply_overrides, overrides_from_namespaces
 from planner.types import Pose2D
 from planner.world.grid import OccupancyGrid
 
@@ -121,14 +119,14 @@ def test_geometry_helpers() -> None:
     )
 
 
-def test_grid_with_points_keeps_the_robot_cell() -> None:
+def test_observed_grid_keeps_the_robot_cell() -> None:
     grid = OccupancyGrid(np.zeros((10, 10), np.int8), resolution=0.1)
     pts = np.array([[0.55, 0.55], [0.15, 0.25], [5.0, 5.0]])
-    out = grid_with_points(grid, pts, keep_xy=(0.15, 0.25))
+    out = observed_grid(grid, pts, keep_xy=(0.15, 0.25))
     assert out.data[5, 5] == 100
     assert out.data[2, 1] == 0  # the robot's cell
     assert int((out.data == 100).sum()) == 1
-    assert grid_with_points(grid, np.zeros((0, 2))) is grid
+    assert observed_grid(grid, np.zeros((0, 2))) is grid
 
 
 def test_grid_from_msg_round_trip() -> None:

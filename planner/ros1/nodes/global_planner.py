@@ -1,0 +1,223 @@
+"""``astar_global``: the planning half of the navigation core as a ROS 1 node.
+
+Subscribes ``map`` (latched nav_msgs/OccupancyGrid), ``move_base_simple/goal`` and ``goal``
+(geometry_msgs/PoseStamped), ``replan`` (std_msgs/Empty: the local planner is stuck) and
+``scan``; reads the robot pose from TF (``map`` -> ``base_link``). Publishes ``global_path``
+(nav_msgs/Path in ``map``, latched) and ``global_costmap`` (the inflated costmap as an
+OccupancyGrid through costmap_2d's translation table). Every decision (when to replan, on
+what, traps marked where the robot got stuck) is
+:class:`~planner.navigation.global_navigator.GlobalNavigator`'s, exactly as in the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.config.params import NODE_GLOBAL, Params
+from planner.navigation.events import EventSink
+from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
+from planner.ros1.conversions import (
+    compose,
+    costmap_to_occupancy,
+    fill_grid_msg,
+    fill_pose,
+    grid_from_msg,
+    path_yaws,
+    pose_from_msg,
+    scan_from_msg,
+)
+from planner.ros1.params import ParamNode, ParamUpdate
+from planner.ros1.tf import Tf
+from planner.types import Pose2D
+from planner.world.grid import OccupancyGrid
+
+
+class GlobalPlannerNode(ParamNode):
+    """The A* global planner node (see the module doc)."""
+
+    own = NODE_GLOBAL
+
+    @staticmethod
+    def make_navigator(grid: OccupancyGrid, params: Params, on_event: EventSink) -> GlobalNavigator:
+        """The navigation core this node runs (one place, so tests drive the same one)."""
+        return GlobalNavigator(grid, params, on_event=on_event)
+
+    def __init__(self) -> None:
+        import rospy
+        from geometry_msgs.msg import PoseStamped
+        from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
+        from nav_msgs.msg import Path
+        from sensor_msgs.msg import LaserScan as LaserScanMsg
+        from std_msgs.msg import Empty
+
+        self.rospy = rospy
+        self.Path, self.PoseStamped, self.GridMsg = Path, PoseStamped, OccupancyGridMsg
+        self.params = self._init_params(rospy, Params())
+        self.global_frame = str(rospy.get_param("~global_frame", "map"))
+        self.robot_frame = str(rospy.get_param("~robot_base_frame", "base_link"))
+        self.lock = threading.RLock()
+        self.nav: GlobalNavigator | None = None
+        self.goal: tuple[NDArray[np.float64], float | None] | None = None
+        self.hits: NDArray[np.float64] | None = None
+        self._costmap_sent = -1
+        self.tf = Tf()
+        self.path_pub = rospy.Publisher("global_path", Path, queue_size=1, latch=True)
+        self.costmap_pub = rospy.Publisher(
+            "global_costmap", OccupancyGridMsg, queue_size=1, latch=True
+        )
+        rospy.Subscriber("map", OccupancyGridMsg, self._on_map, queue_size=1)
+        rospy.Subscriber("move_base_simple/goal", PoseStamped, self._on_goal, queue_size=1)
+        rospy.Subscriber("goal", PoseStamped, self._on_goal, queue_size=1)
+        rospy.Subscriber("replan", Empty, self._on_replan, queue_size=5)
+        rospy.Subscriber("scan", LaserScanMsg, self._on_scan, queue_size=1)
+        rospy.Timer(rospy.Duration(0.1), self._tick)
+        self._start_poll_thread(self._apply_params)
+        rospy.loginfo(
+            "astar_global ready: weight %.2f, inflation %.2f m, replan interval %.1f s",
+            self.params.global_planner.weight,
+            self.params.costmap.inflation_radius,
+            self.params.global_planner.min_replan_interval,
+        )
+
+    def _log_event(self, kind: str, reason: str, message: str) -> None:
+        log = self.rospy.logwarn if kind in ("replan_failed", "escape") else self.rospy.loginfo
+        log("%s%s: %s", kind, f" ({reason})" if reason else "", message)
+
+    # ------------------------------------------------------------ inputs
+
+    def _on_map(self, msg: Any) -> None:
+        try:
+            grid = grid_from_msg(msg)
+        except ValueError as exc:
+            self.rospy.logerr("bad map: %s", exc)
+            return
+        with self.lock:
+            if self.nav is None:
+                self.nav = self.make_navigator(grid, self.params, self._log_event)
+                if self.goal is not None:
+                    self.nav.set_goal(*self.goal)
+            else:
+                self.nav.set_map(grid)
+            self.rospy.loginfo("map %d x %d at %.3f m", grid.width, grid.height, grid.resolution)
+            self._publish_costmap()
+            self._update()
+
+    def _on_goal(self, msg: Any) -> None:
+        pose = pose_from_msg(msg.pose)
+        frame = msg.header.frame_id.lstrip("/")
+        if frame and frame != self.global_frame:
+            tf = self.tf.lookup(self.global_frame, frame, timeout=0.5)
+            if tf is None:
+                self.rospy.logwarn("goal ignored: no transform %s -> %s", frame, self.global_frame)
+                return
+            pose = compose(tf, pose)
+        with self.lock:
+            self.goal = (np.array([pose.x, pose.y]), pose.theta)
+            self.rospy.loginfo("new goal (%.2f, %.2f, %.2f rad)", pose.x, pose.y, pose.theta)
+            if self.nav is not None:
+                self.nav.set_goal(*self.goal, t=self.rospy.Time.now().to_sec())
+                self._update()
+
+    def _on_replan(self, _msg: Any) -> None:
+        with self.lock:
+            if self.nav is None:
+                return
+            pose = self.robot_pose(timeout=0.0)
+            self.nav.report_stuck(self.nav.track(pose) if pose is not None else None)
+
+    def _on_scan(self, msg: Any) -> None:
+        sensor = self.tf.lookup(self.global_frame, msg.header.frame_id, msg.header.stamp, 0.05)
+        if sensor is None:
+            return
+        hits = scan_from_msg(msg).points_world(sensor)
+        with self.lock:
+            self.hits = hits
+
+    def _apply_params(self, upd: ParamUpdate) -> None:
+        with self.lock:
+            self.params = upd.params
+            if self.nav is None:
+                return
+            self.nav.set_params(upd.params)
+            self._publish_costmap()
+            self._update()
+
+    # ------------------------------------------------------------ planning
+
+    def robot_pose(self, timeout: float = 0.2) -> Pose2D | None:
+        pose: Pose2D | None = self.tf.lookup(self.global_frame, self.robot_frame, timeout=timeout)
+        return pose
+
+    def _tick(self, _event: Any) -> None:
+        with self.lock:
+            self._update()
+
+    def _update(self) -> None:
+        """Plan if the navigator says it is time (called under the lock)."""
+        nav = self.nav
+        if nav is None or nav.goal is None:
+            return
+        pose = self.robot_pose(timeout=0.0)
+        if pose is None:
+            if nav.policy.pending is not None:
+                self.rospy.logwarn_throttle(
+                    2.0, "no transform %s -> %s yet", self.global_frame, self.robot_frame
+                )
+            return
+        if math.hypot(pose.x - nav.goal[0], pose.y - nav.goal[1]) <= (
+            self.params.local_planner.xy_goal_tolerance
+        ):
+            nav.policy.pending = None  # arrived: nothing to replan
+            return
+        out = nav.update(self.rospy.Time.now().to_sec(), pose, self.hits, progress=nav.track(pose))
+        if out is not None:
+            self._publish_outcome(out)
+
+    def _publish_outcome(self, out: PlanOutcome) -> None:
+        if out.plan is not None:
+            self._publish_path(out.plan.path)
+            self.rospy.loginfo(
+                "plan (%s): %.2f m, %d points, %d expansions, %.1f ms",
+                out.reason,
+                out.plan.length,
+                len(out.plan.path),
+                out.plan.expansions,
+                1e3 * out.plan.planning_time,
+            )
+            return
+        err = out.error
+        self.rospy.logwarn("planning (%s) failed: %s: %s", out.reason, type(err).__name__, err)
+        if out.reason == "goal_changed" or self.nav is None or self.nav.plan is None:
+            self._publish_path(np.zeros((0, 2)))
+
+    def _publish_costmap(self) -> None:
+        nav = self.nav
+        if nav is None or nav.costmap_version == self._costmap_sent:
+            return
+        self._costmap_sent = nav.costmap_version
+        msg = fill_grid_msg(
+            self.GridMsg(),
+            costmap_to_occupancy(nav.costmap.cost),
+            nav.grid,
+            self.rospy.Time.now(),
+            self.global_frame,
+        )
+        self.costmap_pub.publish(msg)
+
+    def _publish_path(self, path: NDArray[np.float64]) -> None:
+        now = self.rospy.Time.now()
+        msg = self.Path()
+        msg.header.stamp = now
+        msg.header.frame_id = self.global_frame
+        goal_yaw = self.nav.goal_yaw if self.nav is not None else None
+        for (x, y), yaw in zip(path, path_yaws(path, goal_yaw), strict=True):
+            ps = self.PoseStamped()
+            ps.header = msg.header
+            fill_pose(ps.pose, x, y, yaw)
+            msg.poses.append(ps)
+        self.path_pub.publish(msg)

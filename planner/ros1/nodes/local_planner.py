@@ -1,0 +1,234 @@
+"""``apf_local``: the driving half of the navigation core as a ROS 1 node.
+
+Subscribes ``global_path``, ``scan``, ``odom`` and ``map`` (for the planned clearance behind
+``adaptive_rho0``); per scan it asks :class:`~planner.navigation.local_navigator.LocalNavigator`
+whether the goal is reached, whether the robot is stuck (it then starts an escape and
+publishes ``replan``) and whether the progress checker sees movement, then publishes its
+command on ``cmd_vel`` (geometry_msgs/Twist), the forces as visualization_msgs/MarkerArray
+arrows on ``apf/forces`` (attractive green, repulsive red, total blue, lookahead point
+yellow) and its state on ``apf/status`` (std_msgs/String: ``running``, ``reached``,
+``stuck``, ``no_path``, ``idle``). The order of those checks is the simulator's.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+import numpy as np
+
+from planner.config.params import NODE_LOCAL, Params
+from planner.navigation.clearance import StaticClearance
+from planner.navigation.events import EventSink
+from planner.navigation.local_navigator import LocalNavigator
+from planner.ros1.conversions import (
+    compose,
+    fill_pose,
+    grid_from_msg,
+    path_from_msg,
+    pose_from_msg,
+    scan_from_msg,
+)
+from planner.ros1.params import ParamNode, ParamUpdate
+from planner.ros1.tf import Tf
+from planner.types import Pose2D, Twist2D
+from planner.world.grid import OccupancyGrid
+
+
+class LocalPlannerNode(ParamNode):
+    """The APF local planner node (see the module doc)."""
+
+    own = NODE_LOCAL
+
+    @staticmethod
+    def make_navigator(params: Params, on_event: EventSink) -> LocalNavigator:
+        """The navigation core this node runs (one place, so tests drive the same one)."""
+        return LocalNavigator(params, on_event=on_event)
+
+    def __init__(self) -> None:
+        import rospy
+        from geometry_msgs.msg import Twist
+        from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
+        from nav_msgs.msg import Odometry, Path
+        from sensor_msgs.msg import LaserScan as LaserScanMsg
+        from std_msgs.msg import Empty, String
+        from visualization_msgs.msg import Marker, MarkerArray
+
+        self.rospy = rospy
+        self.Twist, self.Empty, self.String = Twist, Empty, String
+        self.Marker, self.MarkerArray = Marker, MarkerArray
+        self.params = p = self._init_params(rospy, Params())
+        self.global_frame = str(rospy.get_param("~global_frame", "map"))
+        self.robot_frame = str(rospy.get_param("~robot_base_frame", "base_link"))
+        self.use_goal_yaw = bool(rospy.get_param("~use_goal_yaw", True))
+        self.force_scale = float(rospy.get_param("~force_scale", 0.25))
+        self.lock = threading.RLock()
+        self.local = self.make_navigator(p, self._log_event)
+        self.active = False
+        self.state = "idle"
+        self.odom: tuple[Pose2D, Twist2D, str] | None = None
+        self.grid: OccupancyGrid | None = None
+        self.last_t: float | None = None
+        self.sensor_offset: dict[str, Pose2D] = {}
+        self.tf = Tf()
+        self.cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=1)
+        self.forces_pub = rospy.Publisher("apf/forces", MarkerArray, queue_size=1)
+        self.replan_pub = rospy.Publisher("replan", Empty, queue_size=1)
+        self.status_pub = rospy.Publisher("apf/status", String, queue_size=1, latch=True)
+        rospy.Subscriber("map", OccupancyGridMsg, self._on_map, queue_size=1)
+        rospy.Subscriber("global_path", Path, self._on_path, queue_size=1)
+        rospy.Subscriber("odom", Odometry, self._on_odom, queue_size=1)
+        rospy.Subscriber("scan", LaserScanMsg, self._on_scan, queue_size=1)
+        self._set_state("idle")
+        self._start_poll_thread(self._apply_params)
+        lp = p.local_planner
+        rospy.loginfo(
+            "apf_local ready: att_gain %.2f, rep_gain %.2f, rho0 %.2f m, max_speed %.2f m/s",
+            lp.att_gain,
+            lp.rep_gain,
+            lp.rho0,
+            lp.max_speed,
+        )
+
+    def _log_event(self, kind: str, reason: str, message: str) -> None:
+        log = self.rospy.logwarn if kind in ("stuck", "no_progress") else self.rospy.loginfo
+        log("%s%s: %s", kind, f" ({reason})" if reason else "", message)
+
+    def _set_state(self, state: str, message: str = "") -> None:
+        if state != self.state or message:
+            self.state = state
+            self.status_pub.publish(self.String(data=f"{state}: {message}" if message else state))
+
+    # ------------------------------------------------------------ inputs
+
+    def _on_map(self, msg: Any) -> None:
+        try:
+            grid = grid_from_msg(msg)
+        except ValueError:
+            return
+        clearance = StaticClearance(grid, lethal_threshold=self.params.costmap.lethal_threshold)
+        with self.lock:
+            self.grid = grid
+            self.local.clearance = clearance
+
+    def _on_path(self, msg: Any) -> None:
+        path, yaw = path_from_msg(msg)
+        with self.lock:
+            if path.shape[0] == 0:
+                self.active = False
+                self.local.controller.reset()
+                self._stop()
+                self._set_state("no_path")
+                return
+            goal = path[-1].copy()
+            goal_yaw = yaw if self.use_goal_yaw else None
+            old = self.local.goal
+            if (
+                old is None
+                or float(np.hypot(*(goal - old))) > 1e-6
+                or goal_yaw != self.local.goal_yaw
+            ):
+                self.local.set_goal(goal, goal_yaw)
+            elif not self.active and self.state == "reached":
+                return  # a replan of the goal already reached
+            self.local.set_plan(path)
+            self.active = True
+            self._set_state("running")
+
+    def _on_odom(self, msg: Any) -> None:
+        pose = pose_from_msg(msg.pose.pose)
+        tw = Twist2D(float(msg.twist.twist.linear.x), float(msg.twist.twist.angular.z))
+        self.odom = (pose, tw, msg.header.frame_id.lstrip("/"))
+
+    def _apply_params(self, upd: ParamUpdate) -> None:
+        with self.lock:
+            old, self.params = self.params, upd.params
+            self.local.set_params(upd.params)
+            lethal = upd.params.costmap.lethal_threshold
+            if self.grid is not None and old.costmap.lethal_threshold != lethal:
+                self.local.clearance = StaticClearance(self.grid, lethal_threshold=lethal)
+
+    # ------------------------------------------------------------ control
+
+    def _stop(self) -> None:
+        self.cmd_pub.publish(self.Twist())
+
+    def _sensor_pose(self, pose: Pose2D, frame: str) -> Pose2D:
+        frame = frame.lstrip("/")
+        off = self.sensor_offset.get(frame)
+        if off is None:
+            found = self.tf.lookup(self.robot_frame, frame, timeout=0.05)
+            if found is None:
+                return pose  # assume the sensor at the base until TF has it
+            off = self.sensor_offset[frame] = found
+        return compose(pose, off)
+
+    def _on_scan(self, msg: Any) -> None:
+        with self.lock:
+            if not self.active or self.odom is None or self.local.goal is None:
+                return
+            odom_pose, twist, odom_frame = self.odom
+            to_map = self.tf.lookup(self.global_frame, odom_frame or "odom")
+            pose = compose(to_map, odom_pose) if to_map is not None else odom_pose
+            scan = scan_from_msg(msg)
+            t = scan.stamp
+            # the measured period, or (first scan, a jump) 1 / controller_frequency
+            dt = None if self.last_t is None else t - self.last_t
+            if dt is not None and not 1e-4 <= dt <= 0.5:
+                dt = None
+            self.last_t = t
+            if self.local.goal_reached(pose):
+                self.active = False
+                self._stop()
+                self._set_state("reached", f"goal reached at ({pose.x:.2f}, {pose.y:.2f})")
+                return
+            stuck = self.local.check_stuck(t, pose, twist.v)
+            if stuck == "gave_up":
+                self.active = False
+                self._stop()
+                self._set_state("stuck", f"gave up after {self.local.stuck_events} stuck events")
+                return
+            if stuck == "stuck":
+                self.replan_pub.publish(self.Empty())
+            self.local.check_progress(t, pose)
+            hits = scan.points_world(self._sensor_pose(pose, scan.frame_id))
+            cmd = self.local.compute(pose, twist, scan, hits=hits, t=t, dt=dt)
+            out = self.Twist()
+            out.linear.x = cmd.twist.v
+            out.angular.z = cmd.twist.w
+            self.cmd_pub.publish(out)
+            self._publish_forces(pose, cmd, msg.header.stamp)
+
+    def _publish_forces(self, pose: Pose2D, cmd: Any, stamp: Any) -> None:
+        from geometry_msgs.msg import Point
+
+        arr = self.MarkerArray()
+        colours = ((0.1, 0.8, 0.2), (0.9, 0.15, 0.1), (0.15, 0.35, 1.0))
+        vectors = (cmd.forces.attractive, cmd.forces.repulsive, cmd.forces.total)
+        names = ("attractive", "repulsive", "total")
+        for k, (name, vec, rgb) in enumerate(zip(names, vectors, colours, strict=True)):
+            m = self.Marker()
+            m.header.stamp = stamp
+            m.header.frame_id = self.global_frame
+            m.ns = f"apf/{name}"
+            m.id = k
+            m.type = self.Marker.ARROW
+            m.action = self.Marker.ADD
+            m.pose.orientation.w = 1.0
+            end = (pose.x + self.force_scale * vec[0], pose.y + self.force_scale * vec[1])
+            m.points = [Point(pose.x, pose.y, 0.05), Point(end[0], end[1], 0.05)]
+            m.scale.x, m.scale.y, m.scale.z = 0.03, 0.07, 0.08
+            m.color.r, m.color.g, m.color.b, m.color.a = (*rgb, 1.0)
+            arr.markers.append(m)
+        la = self.Marker()
+        la.header.stamp = stamp
+        la.header.frame_id = self.global_frame
+        la.ns = "apf/lookahead"
+        la.id = 3
+        la.type = self.Marker.SPHERE
+        la.action = self.Marker.ADD
+        fill_pose(la.pose, float(cmd.lookahead_point[0]), float(cmd.lookahead_point[1]), 0.0)
+        la.scale.x = la.scale.y = la.scale.z = 0.08
+        la.color.r, la.color.g, la.color.b, la.color.a = 1.0, 0.85, 0.1, 1.0
+        arr.markers.append(la)
+        self.forces_pub.publish(arr)

@@ -1,0 +1,318 @@
+"""``sim_robot``: a Stage-like simulated robot for one scenario, as a ROS 1 node.
+
+Integrates the received ``cmd_vel`` with :class:`~planner.control.kinematics.DiffDriveRobot`
+(velocity and acceleration limits; a command older than ``~cmd_timeout`` stops the robot),
+moves the dynamic obstacles, ray-casts the laser and checks collisions against the true map
+and the obstacles (the simulator's :class:`~planner.navigation.clearance.StaticClearance`).
+Publishes ``clock`` (so ``use_sim_time`` works), ``map`` (latched), ``scan``, ``odom``,
+``tf`` (``map`` -> ``odom`` -> ``base_link``), ``tf_static`` (``base_link`` -> ``base_scan``),
+``sim/obstacles`` (MarkerArray) and ``sim/status`` (std_msgs/String, latched: ``running:
+...``, ``reached: ...``, ``collision: ...``, ``timeout: ...``). It never runs the APF itself.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from planner.config.params import NODE_SIM
+from planner.control.kinematics import DiffDriveRobot
+from planner.navigation.clearance import StaticClearance
+from planner.navigation.setup import robot_limits
+from planner.ros1.conversions import fill_grid_msg, fill_pose, yaw_to_quaternion
+from planner.ros1.params import ParamNode
+from planner.sim.lidar import simulate_scan, skip_field
+from planner.sim.scenario import load_scenario
+from planner.sim.simulator import laser_config
+from planner.types import Pose2D, Twist2D
+from planner.world.obstacles import DynamicObstacles
+
+
+class SimRobotNode(ParamNode):
+    """The simulated robot (see the module doc)."""
+
+    own = NODE_SIM
+
+    def __init__(self) -> None:
+        import rospy
+        from geometry_msgs.msg import PoseStamped, TransformStamped, Twist
+        from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
+        from nav_msgs.msg import Odometry
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import LaserScan as LaserScanMsg
+        from std_msgs.msg import String
+        from tf2_msgs.msg import TFMessage
+        from visualization_msgs.msg import Marker, MarkerArray
+
+        self.rospy = rospy
+        self.msgs = {
+            "PoseStamped": PoseStamped,
+            "TransformStamped": TransformStamped,
+            "Odometry": Odometry,
+            "Clock": Clock,
+            "LaserScan": LaserScanMsg,
+            "String": String,
+            "TFMessage": TFMessage,
+            "Marker": Marker,
+            "MarkerArray": MarkerArray,
+        }
+        scenario = str(rospy.get_param("~scenario", ""))
+        if not scenario:
+            raise ValueError("sim_robot needs the private parameter ~scenario (a scenario YAML)")
+        self.scenario = sc = load_scenario(scenario)
+        self.params = p = self._init_params(rospy, sc.params)
+        self.rtf = float(rospy.get_param("~real_time_factor", 1.0))
+        if not (math.isfinite(self.rtf) and self.rtf > 0):
+            raise ValueError(f"~real_time_factor must be positive, got {self.rtf!r}")
+        self.cmd_timeout = float(rospy.get_param("~cmd_timeout", 0.5))
+        self.publish_goal = bool(rospy.get_param("~publish_goal", False))
+        self.frames = {
+            "map": str(rospy.get_param("~global_frame", "map")),
+            "odom": str(rospy.get_param("~odom_frame", "odom")),
+            "base": str(rospy.get_param("~base_frame", "base_link")),
+            "scan": str(rospy.get_param("~scan_frame", "base_scan")),
+        }
+        self.grid = sc.map.grid
+        self.static = StaticClearance(self.grid, lethal_threshold=p.costmap.lethal_threshold)
+        self.skip = skip_field(self.static.occupied)
+        self.obstacles = DynamicObstacles(sc.obstacles)
+        self.laser = laser_config(p)
+        self.robot = DiffDriveRobot(sc.start, limits=robot_limits(p))
+        self.rng = np.random.default_rng(p.simulation.seed)
+        self.dt = p.local_planner.dt
+        self.t = 0.0
+        self.k = 0
+        self.cmd = Twist2D()
+        self.cmd_t = -math.inf
+        self.cmd_lock = threading.Lock()
+        self.goal: tuple[float, float] | None = None
+        self.status = ""
+        self.collided = False
+        self.reached_reported = False
+        self.pubs = {
+            "clock": rospy.Publisher("clock", Clock, queue_size=10),
+            "map": rospy.Publisher("map", OccupancyGridMsg, queue_size=1, latch=True),
+            "odom": rospy.Publisher("odom", Odometry, queue_size=5),
+            "tf": rospy.Publisher("tf", TFMessage, queue_size=10),
+            "tf_static": rospy.Publisher("tf_static", TFMessage, queue_size=1, latch=True),
+            "scan": rospy.Publisher("scan", LaserScanMsg, queue_size=5),
+            "status": rospy.Publisher("sim/status", String, queue_size=5, latch=True),
+            "obstacles": rospy.Publisher("sim/obstacles", MarkerArray, queue_size=1),
+            "goal": rospy.Publisher("goal", PoseStamped, queue_size=1, latch=True),
+        }
+        rospy.Subscriber("cmd_vel", Twist, self._on_cmd, queue_size=1)
+        rospy.Subscriber("goal", PoseStamped, self._on_goal, queue_size=1)
+        rospy.Subscriber("move_base_simple/goal", PoseStamped, self._on_goal, queue_size=1)
+        rospy.loginfo(
+            "sim_robot: scenario %s, start (%.2f, %.2f), %d dynamic obstacles, dt %.3f s, "
+            "real-time factor %.2f",
+            sc.name,
+            sc.start.x,
+            sc.start.y,
+            len(self.obstacles),
+            self.dt,
+            self.rtf,
+        )
+
+    # ------------------------------------------------------------ inputs
+
+    def _on_cmd(self, msg: Any) -> None:
+        with self.cmd_lock:
+            self.cmd = Twist2D(float(msg.linear.x), float(msg.angular.z))
+            self.cmd_t = self.t
+
+    def _on_goal(self, msg: Any) -> None:
+        self.goal = (float(msg.pose.position.x), float(msg.pose.position.y))
+        self.reached_reported = False
+
+    # ------------------------------------------------------------ outputs
+
+    def _stamp(self) -> Any:
+        return self.rospy.Time.from_sec(self.t)
+
+    def _set_status(self, status: str, message: str) -> None:
+        text = f"{status}: {message}"
+        if status != self.status:
+            self.rospy.loginfo("sim status %s", text)
+        self.status = status
+        self.pubs["status"].publish(self.msgs["String"](data=text))
+
+    def _transform(self, parent: str, child: str, pose: Pose2D, stamp: Any) -> Any:
+        tf = self.msgs["TransformStamped"]()
+        tf.header.stamp = stamp
+        tf.header.frame_id = parent
+        tf.child_frame_id = child
+        tf.transform.translation.x = pose.x
+        tf.transform.translation.y = pose.y
+        qx, qy, qz, qw = yaw_to_quaternion(pose.theta)
+        r = tf.transform.rotation
+        r.x, r.y, r.z, r.w = qx, qy, qz, qw
+        return tf
+
+    def _publish_static(self) -> None:
+        from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
+
+        stamp = self._stamp()
+        f = self.frames
+        self.pubs["map"].publish(
+            fill_grid_msg(OccupancyGridMsg(), self.grid.data, self.grid, stamp, f["map"])
+        )
+        off = Pose2D(self.laser.offset_x, 0.0, 0.0)
+        self.pubs["tf_static"].publish(
+            self.msgs["TFMessage"]([self._transform(f["base"], f["scan"], off, stamp)])
+        )
+
+    def _publish_state(self, scan: Any) -> None:
+        stamp = self._stamp()
+        f = self.frames
+        pose, tw = self.robot.pose, self.robot.twist
+        self.pubs["tf"].publish(
+            self.msgs["TFMessage"](
+                [
+                    self._transform(f["map"], f["odom"], Pose2D(0.0, 0.0, 0.0), stamp),
+                    self._transform(f["odom"], f["base"], pose, stamp),
+                ]
+            )
+        )
+        od = self.msgs["Odometry"]()
+        od.header.stamp = stamp
+        od.header.frame_id = f["odom"]
+        od.child_frame_id = f["base"]
+        fill_pose(od.pose.pose, pose.x, pose.y, pose.theta)
+        od.twist.twist.linear.x = tw.v
+        od.twist.twist.angular.z = tw.w
+        self.pubs["odom"].publish(od)
+        sm = self.msgs["LaserScan"]()
+        sm.header.stamp = stamp
+        sm.header.frame_id = f["scan"]
+        sm.angle_min = scan.angle_min
+        sm.angle_max = scan.angle_max
+        sm.angle_increment = scan.angle_increment
+        sm.time_increment = 0.0
+        sm.scan_time = self.dt
+        sm.range_min = scan.range_min
+        sm.range_max = scan.range_max
+        sm.ranges = scan.ranges.tolist()
+        self.pubs["scan"].publish(sm)
+
+    def _publish_obstacles(self) -> None:
+        if not len(self.obstacles):
+            return
+        marker_cls = self.msgs["Marker"]
+        arr = self.msgs["MarkerArray"]()
+        xy = self.obstacles.positions(self.t)
+        for k, ((x, y), r) in enumerate(zip(xy, self.obstacles.radii, strict=True)):
+            m = marker_cls()
+            m.header.stamp = self._stamp()
+            m.header.frame_id = self.frames["map"]
+            m.ns = "sim/obstacles"
+            m.id = k
+            m.type = marker_cls.CYLINDER
+            m.action = marker_cls.ADD
+            fill_pose(m.pose, float(x), float(y), 0.0)
+            m.scale.x = m.scale.y = 2.0 * float(r)
+            m.scale.z = 0.3
+            m.color.r, m.color.g, m.color.b, m.color.a = 0.95, 0.55, 0.1, 0.9
+            arr.markers.append(m)
+        self.pubs["obstacles"].publish(arr)
+
+    # ------------------------------------------------------------ the loop
+
+    def clearance(self) -> float:
+        """Clearance (m) of the robot's disc to the true map and the obstacles now."""
+        pose = self.robot.pose
+        r = self.params.robot.robot_radius
+        c = self.static.at((pose.x, pose.y), r + 0.5) - r
+        if len(self.obstacles):
+            d = np.hypot(*(self.obstacles.positions(self.t) - np.array([pose.x, pose.y])).T)
+            c = min(c, float(np.min(d - self.obstacles.radii)) - r)
+        return float(c)
+
+    def scan(self) -> Any:
+        return simulate_scan(
+            self.static.occupied,
+            self.grid.geometry,
+            self.robot.pose,
+            self.laser,
+            obstacles_xy=self.obstacles.positions(self.t),
+            obstacles_r=self.obstacles.radii,
+            rng=self.rng,
+            stamp=self.t,
+            distance_cells=self.skip,
+        )
+
+    def step(self) -> None:
+        """One period: apply the latest command, move, then sense and publish."""
+        with self.cmd_lock:
+            fresh = self.t - self.cmd_t <= self.cmd_timeout + 1e-9
+            cmd = self.cmd if fresh and not self.collided else Twist2D()
+        if not self.collided:
+            self.robot.step(cmd, self.dt)
+        else:
+            self.robot.twist = Twist2D()
+        self.k += 1
+        self.t = self.k * self.dt
+        self.pubs["clock"].publish(self.msgs["Clock"](clock=self._stamp()))
+        pose = self.robot.pose
+        if not self.collided and self.clearance() < 0.0:
+            self.collided = True
+            self.robot.twist = Twist2D()
+            self._set_status(
+                "collision", f"robot at ({pose.x:.3f}, {pose.y:.3f}) hit at t={self.t:.2f} s"
+            )
+        if (
+            not self.collided
+            and self.goal is not None
+            and not self.reached_reported
+            and math.hypot(pose.x - self.goal[0], pose.y - self.goal[1])
+            <= self.params.local_planner.xy_goal_tolerance
+        ):
+            self.reached_reported = True
+            self._set_status(
+                "reached", f"robot at ({pose.x:.3f}, {pose.y:.3f}) at t={self.t:.2f} s"
+            )
+        if (
+            not self.collided
+            and self.t >= self.params.simulation.time_limit
+            and (self.status not in ("timeout", "reached"))
+        ):
+            self._set_status("timeout", f"time limit {self.params.simulation.time_limit:g} s")
+        self._publish_state(self.scan())
+        if self.k % max(1, round(0.2 / self.dt)) == 0:
+            self._publish_obstacles()
+
+    def spin(self) -> None:
+        """Run in (scaled) wall time until shutdown."""
+        rospy = self.rospy
+        self.pubs["clock"].publish(self.msgs["Clock"](clock=self._stamp()))
+        self._publish_static()
+        self._publish_state(self.scan())
+        self._set_status("running", f"scenario {self.scenario.name}")
+        if self.publish_goal:
+            g = self.scenario.goal
+            self._publish_goal(g[0], g[1], g[2] if len(g) > 2 else 0.0)
+        period = self.dt / self.rtf
+        t0 = time.monotonic()
+        last_status = 0.0
+        while not rospy.is_shutdown():
+            self.step()
+            if self.t - last_status >= 1.0 and self.status == "running":
+                last_status = self.t
+                self._set_status("running", f"t={self.t:.1f} s")
+            delay = t0 + self.k * period - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -1.0:  # fell far behind (the machine is busy): do not catch up
+                t0 = time.monotonic() - self.k * period
+
+    def _publish_goal(self, x: float, y: float, yaw: float) -> None:
+        ps = self.msgs["PoseStamped"]()
+        ps.header.stamp = self._stamp()
+        ps.header.frame_id = self.frames["map"]
+        fill_pose(ps.pose, x, y, yaw)
+        self.goal = (x, y)
+        self.pubs["goal"].publish(ps)
