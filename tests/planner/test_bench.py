@@ -1,4 +1,5 @@
-"""Tests for planner.bench.astar (the A* benchmark and its plain-Python reference A*)."""
+"""Tests for planner.bench.astar (the A* benchmark) and planner.bench.peers (the path finders it
+compares, with the plain-Python reference A*)."""
 
 from __future__ import annotations
 
@@ -14,20 +15,22 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.bench.astar import (
-    OURS,
-    OURS_NO_JPS,
-    PEERS,
-    AstarQuery,
     BenchProblem,
-    astar_heapq,
     format_table,
     length_matches,
     load_bench_problem,
-    octile_length,
     printed_precisions,
     random_queries,
     run_bench,
     select_evenly,
+)
+from planner.bench.peers import (
+    OURS,
+    OURS_NO_JPS,
+    PEERS,
+    AstarQuery,
+    astar_heapq,
+    octile_length,
 )
 from planner.errors import MapLoadError
 from planner.planning.astar import GridSearch
