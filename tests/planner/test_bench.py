@@ -3,9 +3,9 @@ compares, with the plain-Python reference A*)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +14,7 @@ import scipy.ndimage as ndi
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from planner.bench import peers
 from planner.bench.astar import (
     BenchProblem,
     format_table,
@@ -31,6 +32,7 @@ from planner.bench.peers import (
     AstarQuery,
     astar_heapq,
     octile_length,
+    peer_unavailable,
 )
 from planner.errors import MapLoadError
 from planner.planning.astar import GridSearch
@@ -38,7 +40,11 @@ from planner.world.grid import OccupancyGrid
 from planner.world.maps import save_map
 
 SQRT2 = math.sqrt(2.0)
-OPTIONAL = [p for p in ("pyastar2d", "pathfinding", "networkx") if importlib.util.find_spec(p)]
+#: The third-party peers (the ``bench`` extra), and those of them installed here.
+THIRD_PARTY = ("pyastar2d", "pathfinding", "networkx")
+OPTIONAL = [p for p in THIRD_PARTY if peer_unavailable(p) is None]
+#: Peers that must find the optimal length of every query (pyastar2d cuts corners).
+EXACT_PEERS = (OURS, OURS_NO_JPS, "heapq", "pathfinding", "networkx")
 RESULT_KEYS = {"median_ms", "mean_ms", "exact", "max_rel_error", "queries", "ratio_vs_ours"}
 
 TINY_MAP = """type octile
@@ -179,6 +185,7 @@ def test_load_movingai_problem(tmp_path: Path) -> None:
 
 
 def test_run_bench_movingai(tmp_path: Path) -> None:
+    # every peer importable here runs; the missing ones are covered by the next tests
     m, s = write_tiny(tmp_path)
     prob = load_bench_problem(m, s)
     result = run_bench(prob, peers=["heapq", OURS_NO_JPS, *OPTIONAL])
@@ -186,18 +193,19 @@ def test_run_bench_movingai(tmp_path: Path) -> None:
     assert result["map"] == prob.description
     assert set(result) == {"queries", "map", "open_list", "results", "skipped"}
     res = result["results"]
-    assert list(res)[0] == OURS
+    assert list(res) == [OURS, "heapq", OURS_NO_JPS, *OPTIONAL]
+    assert result["skipped"] == {}
     n = len(TINY_QUERIES)
-    for name in (OURS, OURS_NO_JPS, "heapq", "pathfinding", "networkx"):
-        if name not in res:
-            assert name in OPTIONAL or name in result["skipped"]
-            continue
+    for name in res:
         r = res[name]
         assert RESULT_KEYS <= set(r)
         assert r["queries"] == n
-        assert r["exact"] == n, name
-        assert r["max_rel_error"] is not None and r["max_rel_error"] < 1e-6
         assert r["median_ms"] >= 0 and r["mean_ms"] >= 0
+        assert r["ratio_vs_ours"] is not None and r["ratio_vs_ours"] > 0
+        if name in EXACT_PEERS:
+            assert r["exact"] == n, name
+            assert r["max_rel_error"] is not None and r["max_rel_error"] < 1e-6
+            assert r["no_path"] == 0
     assert res[OURS]["ratio_vs_ours"] == 1.0
     assert res[OURS]["mean_expansions"] >= 1 and res[OURS]["expansions_per_second"] > 0
     setup = res[OURS]["setup_ms"]
@@ -206,13 +214,45 @@ def test_run_bench_movingai(tmp_path: Path) -> None:
         # pyastar2d cuts corners with unit diagonals, so it may miss the optimum; it must
         # still find a path for every query, measured with the octile metric
         assert res["pyastar2d"]["queries"] == n and res["pyastar2d"]["no_path"] == 0
-    for name in {"pyastar2d", "pathfinding", "networkx"} - set(OPTIONAL):
-        assert "not installed" in result["skipped"][name]
     json.dumps(result, allow_nan=False)  # JSON-ready
     table = format_table(result)
     for name in res:
         assert name in table
     assert "median ms" in table and "ratio" in table and f"{n}/{n}" in table
+    assert "skipped" not in table
+
+
+@pytest.mark.parametrize("name", THIRD_PARTY)
+def test_missing_peer_is_skipped_with_the_reason(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, name: str
+) -> None:
+    # the package cannot be imported (as if not installed), whether or not it is here
+    monkeypatch.setitem(sys.modules, name, None)
+    with pytest.raises(ImportError):
+        __import__(name)
+    reason = f"{name} is not installed (pip install {name})"
+    assert peer_unavailable(name) == reason
+    m, s = write_tiny(tmp_path)
+    result = run_bench(load_bench_problem(m, s), peers=["heapq", name])
+    assert result["skipped"] == {name: reason}
+    assert list(result["results"]) == [OURS, "heapq"]  # the others still run
+    assert result["results"]["heapq"]["exact"] == len(TINY_QUERIES)
+    json.dumps(result, allow_nan=False)
+    assert f"skipped {name}: {reason}" in format_table(result).splitlines()
+
+
+def test_peer_that_raises_is_skipped_with_the_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def broken(free: object, queries: object) -> list[tuple[float | None, float]]:
+        raise RuntimeError("segfault averted")
+
+    monkeypatch.setitem(peers.RUNNERS, "heapq", broken)
+    m, s = write_tiny(tmp_path)
+    result = run_bench(load_bench_problem(m, s), peers=["heapq", OURS_NO_JPS])
+    assert result["skipped"] == {"heapq": "failed: RuntimeError: segfault averted"}
+    assert list(result["results"]) == [OURS, OURS_NO_JPS]
+    assert "skipped heapq: failed: RuntimeError: segfault averted" in format_table(result)
 
 
 def test_run_bench_binary_open_list(tmp_path: Path) -> None:
@@ -240,6 +280,10 @@ def test_run_bench_default_runs_every_peer(tmp_path: Path) -> None:
     m, s = write_tiny(tmp_path)
     result = run_bench(load_bench_problem(m, s))
     assert set(result["results"]) | set(result["skipped"]) == set(PEERS)
+    assert set(result["results"]) == {OURS, OURS_NO_JPS, "heapq", *OPTIONAL}
+    assert set(result["skipped"]) == set(THIRD_PARTY) - set(OPTIONAL)
+    for name, reason in result["skipped"].items():
+        assert reason == f"{name} is not installed (pip install {name})"
 
 
 def test_run_bench_rejects_unknown_peer(tmp_path: Path) -> None:
@@ -346,12 +390,13 @@ def test_run_bench_ros(tmp_path: Path) -> None:
     prob = load_bench_problem(ros_map(tmp_path), n_random=5, seed=0)
     result = run_bench(prob, peers=["heapq", *OPTIONAL])
     res = result["results"]
+    assert set(res) == {OURS, "heapq", *OPTIONAL} and result["skipped"] == {}
     # no optimal length known: the reference is our own A*
     assert res[OURS]["exact"] == 5 and res[OURS]["max_rel_error"] == 0.0
     assert res["heapq"]["exact"] == 5 and res["heapq"]["no_path"] == 0
     for name in ("pathfinding", "networkx"):
-        if name in res:
-            assert res[name]["exact"] == 5
+        if name in OPTIONAL:
+            assert res[name]["exact"] == 5 and res[name]["no_path"] == 0
     json.dumps(result, allow_nan=False)
 
 
