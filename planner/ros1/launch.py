@@ -280,7 +280,8 @@ def write_params_file(
     scenario: Path, params_file: str | None, sets: Mapping[str, str], folder: Path
 ) -> Path:
     """The parameter YAML roslaunch loads: ``params_file`` (validated) or the scenario's own
-    parameters, with ``--set`` overrides; written in the ROS 1 layout."""
+    parameters, with ``--set`` overrides; written in the ROS 1 layout with the simulation block
+    (the scenario's seed, time limit and laser unless the file sets them) for sim_robot."""
     from planner.config.params import from_yaml, to_yaml, with_values
     from planner.sim.scenario import load_scenario
 
@@ -290,14 +291,19 @@ def write_params_file(
             text = Path(params_file).read_text(encoding="utf-8")
         except OSError as exc:
             raise RosLaunchError(f"{params_file}: cannot read the parameters: {exc}") from None
-        params = from_yaml(text, source=params_file)
+        params = from_yaml(text, source=params_file, base=sc.params)  # a robot file: no seed
     else:
         params = sc.params
     if sets:
         params = with_values(params, dict(sets))
     out = folder / "params.yaml"
     out.write_text(
-        to_yaml(params, layout="ros1", header=f"hybrid-planner ros launch: {scenario.name}"),
+        to_yaml(
+            params,
+            layout="ros1",
+            header=f"hybrid-planner ros launch: {scenario.name}",
+            simulation=True,
+        ),
         encoding="utf-8",
     )
     return out

@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 
-from planner.config.params import NODE_SIM
 from planner.control.kinematics import DiffDriveRobot
 from planner.navigation.clearance import StaticClearance
 from planner.navigation.setup import robot_limits
@@ -35,7 +34,9 @@ from planner.world.obstacles import DynamicObstacles
 class SimRobotNode(ParamNode):
     """The simulated robot (see the module doc)."""
 
-    own = NODE_SIM
+    #: The ROS node's private namespace (``~scenario``, ...); the tree's simulation block is
+    #: read from ``/simulation`` by relative name, like the other nodes' blocks.
+    own = "sim_robot"
 
     def __init__(self) -> None:
         import rospy
