@@ -149,7 +149,8 @@ def test_run_unknown_set_key(capsys: pytest.CaptureFixture[str]) -> None:
     rc = main(["run", WALL_GOAL, "--set", "local_planner.att_gian=2"])
     assert rc == 2
     line = one_error_line(capsys.readouterr().err)
-    assert "did you mean" in line and "'local_planner.att_gain'" in line
+    # suggested under its one user-facing name, node.key (section.key is an alias)
+    assert "did you mean 'apf_local.att_gain'" in line and "'local_planner.att_gian'" in line
 
 
 def test_run_bad_set_syntax_and_value(capsys: pytest.CaptureFixture[str]) -> None:
@@ -203,7 +204,7 @@ def test_params_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     f.write_text("apf_local:\n  att_gian: 1.0\n")
     assert main(["params", str(f)]) == 2
     line = one_error_line(capsys.readouterr().err)
-    assert "bad.yaml" in line and "did you mean 'att_gain'" in line
+    assert "bad.yaml" in line and "did you mean 'apf_local.att_gain'" in line
     f.write_text("apf_local: [1, 2\n")
     assert main(["params", str(f)]) == 2
     assert "not valid YAML" in one_error_line(capsys.readouterr().err)
@@ -212,7 +213,7 @@ def test_params_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 def test_params_table(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["params", "--table"]) == 0
     out = capsys.readouterr().out
-    assert "`local_planner.att_gain`" in out and out.startswith("| parameter |")
+    assert "`apf_local.att_gain`" in out and out.startswith("| parameter |")
 
 
 # ------------------------------------------------------------------------------------- bench
