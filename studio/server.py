@@ -1,0 +1,224 @@
+"""The viser server of a studio (the simulator's and the ROS one) and its safety rails.
+
+* :func:`create_server` binds where it is told (the studios default to loopback), refuses
+  foreign origins and non-loopback ``Host`` headers (:func:`origin_guard`,
+  :func:`request_allowed`), disables the share tunnel and keeps viser's banner quiet;
+* :func:`install_upload_cap` refuses an oversized upload as soon as its size is announced;
+* :func:`run_until_signal` runs a studio from the command line until Ctrl-C / SIGTERM.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import ipaddress
+import logging
+import re
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator
+from typing import Any
+from urllib.parse import urlsplit
+
+import viser
+import websockets.asyncio.server
+
+log = logging.getLogger(__name__)
+
+_LOOPBACK_ORIGIN = re.compile(r"https?://(localhost|127\.0\.0\.1|\[::1\])(:\d+)?")
+_LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
+
+
+# ============================================================================================
+# origin guard
+
+
+def is_loopback(host: str) -> bool:
+    h = host.strip("[]")
+    if h == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(h).is_loopback
+    except ValueError:
+        return False
+
+
+def _split_host(value: str) -> str:
+    """Host part of a ``Host`` header or an origin's netloc (lower case, no port/brackets)."""
+    v = value.strip().lower()
+    if v.startswith("["):
+        return v[1 : v.find("]")] if "]" in v else v
+    return v.rsplit(":", 1)[0] if v.count(":") == 1 else v
+
+
+def request_allowed(origin: str | None, host_header: str | None, bind_host: str) -> bool:
+    """Whether a request may reach the studio.
+
+    Loopback binding (the default): the ``Host`` header must name a loopback host (defeats DNS
+    rebinding) and a browser's ``Origin`` must be a loopback page (defeats cross-site
+    websocket hijacking). Other bindings (explicit LAN use): the ``Origin``, when present,
+    must be the page's own origin (same host and port as ``Host``).
+    """
+    host = _split_host(host_header or "")
+    if is_loopback(bind_host):
+        if host not in _LOOPBACK_HOSTS:
+            return False
+        return origin is None or _LOOPBACK_ORIGIN.fullmatch(origin.strip().lower()) is not None
+    if origin is None:
+        return True
+    try:
+        netloc = urlsplit(origin.strip()).netloc.lower()
+    except ValueError:
+        return False
+    return bool(netloc) and netloc == (host_header or "").strip().lower()
+
+
+_serve_lock = threading.Lock()
+
+
+@contextlib.contextmanager
+def origin_guard(bind_host: str) -> Iterator[None]:
+    """While viser builds its server, wrap ``websockets.asyncio.server.serve`` so every HTTP
+    and websocket request passes :func:`request_allowed` (403 otherwise)."""
+    original = websockets.asyncio.server.serve
+
+    def guarded_serve(handler: Any, *args: Any, **kwargs: Any) -> Any:
+        inner = kwargs.get("process_request")
+
+        def process_request(connection: Any, request: Any) -> Any:
+            origin = request.headers.get("Origin")
+            if not request_allowed(origin, request.headers.get("Host"), bind_host):
+                log.warning(
+                    "refused request from origin %r (Host %r)", origin, request.headers.get("Host")
+                )
+                return connection.respond(403, "Forbidden: foreign origin\n")
+            return inner(connection, request) if inner is not None else None
+
+        kwargs["process_request"] = process_request
+        if is_loopback(bind_host):
+            kwargs["origins"] = [None, _LOOPBACK_ORIGIN]
+        return original(handler, *args, **kwargs)
+
+    with _serve_lock:
+        websockets.asyncio.server.serve = guarded_serve  # type: ignore[misc,assignment]
+        try:
+            yield
+        finally:
+            websockets.asyncio.server.serve = original  # type: ignore[misc]
+
+
+# ============================================================================================
+# the server
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Swallow viser's banner / "Server stopped" prints (the studio prints its own line)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        yield
+
+
+def create_server(host: str, port: int, *, label: str) -> viser.ViserServer:
+    """The viser server of a studio (simulator or ROS): foreign origins refused
+    (:func:`origin_guard`), no share link, the studio's theme, no shadows."""
+    with origin_guard(host), _quiet_stdout():
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    try:
+        server.request_share_url = lambda *a, **k: None  # type: ignore[method-assign]
+        server.gui.configure_theme(
+            show_share_button=False, control_width="large", brand_color=(25, 100, 255)
+        )
+        server.gui.set_panel_label(label)
+        # a flat top-down view needs no shadows (and software WebGL is much faster without)
+        server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+    except BaseException:
+        stop_server(server)
+        raise
+    return server
+
+
+def stop_server(server: viser.ViserServer) -> None:
+    """Stop a studio's server without viser's "Server stopped" print."""
+    with _quiet_stdout():
+        server.stop()
+
+
+def server_url(host: str, port: int) -> str:
+    """The URL a browser on this machine opens for a server bound to ``host``:``port``."""
+    h = host
+    if h in ("0.0.0.0", "", "::"):
+        h = "127.0.0.1"
+    if ":" in h:
+        h = f"[{h}]"
+    return f"http://{h}:{port}"
+
+
+def install_upload_cap(
+    server: viser.ViserServer,
+    limit: Callable[[], int],
+    refused: Callable[[Any, str, int, int], None],
+) -> None:
+    """Refuse an upload larger than ``limit()`` bytes as soon as its size is announced
+    (viser itself buffers any size): ``refused(client, filename, size, limit)`` reports it.
+    The upload callbacks check the size again."""
+    try:
+        from viser import _messages
+
+        states = server.gui._current_file_upload_states  # internal (viser 1.1)
+        ws = server._websock_server  # internal (viser 1.1)
+    except AttributeError:
+        log.warning("viser internals changed: upload size is checked after the upload only")
+        return
+
+    def on_start(client_id: Any, message: Any) -> None:
+        cap = limit()
+        if message.size_bytes <= cap:
+            return
+        states.pop(message.transfer_uuid, None)
+        client = server.get_clients().get(client_id)
+        refused(client, str(message.filename), int(message.size_bytes), cap)
+
+    ws.register_handler(_messages.FileTransferStartUpload, on_start)
+
+
+# ============================================================================================
+# command line
+
+
+def run_until_signal(studio: Any, *, host: str, banner: list[str], on_stop: Any = None) -> int:
+    """Start ``studio``, print the banner, block until Ctrl-C / SIGTERM, stop it cleanly.
+
+    Shared by the simulator studio and the ROS studio. Returns 0, or 2 if the server cannot
+    start. ``on_stop`` runs after ``studio.stop()``.
+    """
+    try:
+        studio.start()
+    except OSError as exc:
+        print(f"error: cannot start the studio server: {exc}", file=sys.stderr, flush=True)
+        return 2
+    stop = threading.Event()
+    previous: Any = None
+    in_main = threading.current_thread() is threading.main_thread()
+    if in_main:
+        previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    if not is_loopback(host):
+        print(
+            f"warning: listening on {host}: anyone who can reach this address can use the studio",
+            file=sys.stderr,
+            flush=True,
+        )
+    for line in banner():
+        print(line, flush=True)
+    try:
+        while not stop.wait(0.25):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        studio.stop()
+        if on_stop is not None:
+            on_stop()
+        if in_main and previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    return 0
