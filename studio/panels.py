@@ -1,44 +1,39 @@
-"""The GUI: parameter folders generated from the params tree, run controls (with bag
-recording), the Tune tab (small sweeps around the current parameters), files, view toggles,
-status and plots.
+"""The GUI of the simulator studio: run controls (with bag recording), the parameter folders
+(:mod:`studio.param_controls`), the Tune tab (small sweeps around the current parameters),
+files, view toggles, status and plots.
 
-Every control only calls a :class:`studio.app.Studio` method (which posts a command to the
-simulation thread). Controls are shared by all tabs/clients; :meth:`Panels.sync_params` writes
-the parameters in force back into every control. Writes made by the studio itself run with a
-per-thread "quiet" flag so they do not re-enter the callbacks (no feedback loops), while a
-browser's change arriving on another thread is still handled.
+Every control only calls a method of its :class:`PanelActions` (the studio, which posts a
+command to the simulation thread); the panels never import the studio. Controls are shared by
+all tabs/clients; :meth:`Panels.sync_params` writes the parameters in force back into every
+control. Writes made by the studio itself run with a per-thread "quiet" flag
+(:class:`studio.quiet.QuietWrites`) so they do not re-enter the callbacks (no feedback loops),
+while a browser's change arriving on another thread is still handled.
 """
 
 from __future__ import annotations
 
-import contextlib
 import html
 import math
-import threading
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 import viser
 import viser.uplot
 
-from planner.config.params import ParamInfo, Params, get_value, iter_params, param_info
-from planner.sim.simulator import Snapshot
+from planner.config.params import Params, param_info
 from studio import layers as L
+from studio.param_controls import (
+    ParamControl,
+    build_param_controls,
+    param_hint,
+    show_param_value,
+    sync_param_controls,
+)
+from studio.quiet import QuietWrites
+from studio.scene import ViewOptions
 
-if TYPE_CHECKING:
-    from studio.app import Studio
-
-SECTION_TITLES: dict[str, str] = {
-    "global_planner": "Global planner (A*)",
-    "costmap": "Costmap (inflation)",
-    "local_planner": "Local planner (APF)",
-    "recovery": "Recovery",
-    "robot": "Robot",
-    "laser": "Laser",
-    "simulation": "Simulation",
-}
 CLICK_MODES = ("goal", "start", "obstacle")
 #: Bag formats of the Record button: label -> BagRecorder storage.
 BAG_FORMATS: dict[str, str] = {
@@ -59,7 +54,6 @@ TUNE_STEP_MIN, TUNE_STEP_MAX, TUNE_STEP_STEP, TUNE_STEP_DEFAULT = 0.05, 0.5, 0.0
 TUNE_REPEATS_MAX = 5
 TUNE_TABLE_ROWS = 10
 SPEED_MIN, SPEED_MAX, SPEED_STEP = 0.5, 20.0, 0.5
-MAX_SLIDER_STEPS = 10_000
 
 
 def _calls(fn: Callable[[Any], object]) -> Callable[[Any], None]:
@@ -72,119 +66,83 @@ def _calls(fn: Callable[[Any], object]) -> Callable[[Any], None]:
     return cb
 
 
-def _fmt(x: float) -> str:
-    return f"{x:g}"
-
-
-def param_hint(info: ParamInfo) -> str:
-    s = info.spec
-    parts = [f"[{s.unit}] {s.doc}" if s.unit else s.doc]
-    if s.choices is not None:
-        parts.append("one of " + ", ".join(str(c) for c in s.choices))
-    elif s.min is not None and s.max is not None:
-        parts.append(f"range {_fmt(s.min)} .. {_fmt(s.max)}")
-    parts.append(f"({info.path}, ROS node {info.node})")
-    return " ".join(parts)
-
-
-def param_label(info: ParamInfo) -> str:
-    """The control's label: the parameter's YAML key (the unit is in the hint)."""
-    return info.name
-
-
-def control_kind(info: ParamInfo) -> str:
-    """``checkbox``, ``dropdown``, ``slider`` or ``number`` for a parameter."""
-    s = info.spec
-    if s.kind is bool:
-        return "checkbox"
-    if s.choices is not None:
-        return "dropdown"
-    if s.min is not None and s.max is not None and s.step:
-        if (s.max - s.min) / s.step <= MAX_SLIDER_STEPS:
-            return "slider"
-    return "number"
-
-
-def control_value(info: ParamInfo, value: Any) -> Any:
-    """A parameter value as its control holds it (dropdowns hold strings, floats stay
-    floats)."""
-    if info.spec.choices is not None and info.spec.kind is not bool:
-        return str(value)
-    if info.spec.kind is float:
-        return float(value)
-    return value
-
-
-@dataclass
-class ParamControl:
-    info: ParamInfo
-    handle: Any
-    kind: str
-
-
-class QuietWrites:
-    """Writes the studio makes to its own controls, marked per thread.
-
-    viser runs a control's callbacks when its value is assigned; a callback that sees
-    ``active`` knows the write came from the studio (a revert, a sync from the simulator or
-    the ROS graph), not from the user, and ignores it.
-    """
-
-    def __init__(self) -> None:
-        self._local = threading.local()
-
-    @contextlib.contextmanager
-    def writing(self) -> Iterator[None]:
-        prev = getattr(self._local, "active", False)
-        self._local.active = True
-        try:
-            yield
-        finally:
-            self._local.active = prev
+class PanelActions(Protocol):
+    """What the panels' controls call: the simulator studio (:class:`studio.app.Studio`)
+    implements it. Methods that post a command return its future (or None if refused); the
+    panels ignore what they return."""
 
     @property
-    def active(self) -> bool:
-        return bool(getattr(self._local, "active", False))
+    def real_time_factor(self) -> float: ...
 
-    def set(self, handle: Any, value: Any) -> None:
-        """Set ``handle.value`` (only if it differs) as a studio write."""
-        with self.writing():
-            if handle.value != value:
-                handle.value = value
+    @property
+    def max_upload_bytes(self) -> int: ...
 
+    @property
+    def export_dir(self) -> Path | None: ...
 
-def make_param_handle(gui: Any, info: ParamInfo, value: Any) -> Any:
-    """The GUI control for one parameter: checkbox, dropdown, slider or number box, with the
-    label, hint, bounds and step from the parameter tree (ints stay ints, floats floats)."""
-    s = info.spec
-    kind = control_kind(info)
-    label, hint = param_label(info), param_hint(info)
-    if kind == "checkbox":
-        return gui.add_checkbox(label, bool(value), hint=hint)
-    if kind == "dropdown":
-        opts = tuple(str(c) for c in (s.choices or ()))
-        return gui.add_dropdown(label, opts, initial_value=str(value), hint=hint)
-    num: Any = int if s.kind is int else float
-    if kind == "slider":
-        assert s.min is not None and s.max is not None and s.step is not None
-        return gui.add_slider(
-            label,
-            min=num(s.min),
-            max=num(s.max),
-            step=num(s.step),
-            initial_value=num(value),
-            hint=hint,
-        )
-    step = 1 if s.kind is int else s.step
-    return gui.add_number(label, num(value), min=s.min, max=s.max, step=step, hint=hint)
+    @property
+    def view(self) -> ViewOptions: ...
+
+    def notify(self, client: Any, title: str, body: str, *, error: bool = False) -> None: ...
+
+    # run tab
+    def play(self) -> object: ...
+
+    def pause(self) -> object: ...
+
+    def step(self) -> object: ...
+
+    def reset(self, client: Any = None) -> object: ...
+
+    def set_speed(self, value: Any, client: Any = None) -> bool: ...
+
+    def runner_rtf(self) -> float: ...
+
+    def clear_obstacles(self, client: Any = None) -> object: ...
+
+    def toggle_recording(self, fmt: str, client: Any = None) -> object: ...
+
+    # parameters tab
+    def current_params(self) -> Params: ...
+
+    def set_param(self, path: str, value: Any, client: Any = None) -> object: ...
+
+    def shown_value(self, path: str) -> Any: ...
+
+    # tune tab
+    def start_sweep(
+        self, names: Sequence[str], rel_step: Any = 0.2, repeats: Any = 2, client: Any = None
+    ) -> object: ...
+
+    def cancel_sweep(self, client: Any = None) -> object: ...
+
+    def apply_best(self, client: Any = None) -> object: ...
+
+    # files tab
+    def entry_labels(self) -> tuple[str, ...]: ...
+
+    def current_entry_label(self) -> str: ...
+
+    def load_entry(self, label: str, client: Any = None) -> bool: ...
+
+    def upload_map(self, name: str, content: bytes, client: Any = None) -> bool: ...
+
+    def import_params(self, name: str, content: bytes, client: Any = None) -> object: ...
+
+    def export_params(self, layout: str = "ros1", client: Any = None) -> object: ...
+
+    def export_scenario(self, client: Any = None) -> object: ...
+
+    # view tab
+    def set_view(self, attr: str, value: bool) -> None: ...
 
 
 class Panels:
-    """Builds the GUI on ``studio.server`` and wires it to ``studio``'s methods."""
+    """Builds the GUI on ``server`` and wires its controls to ``actions``."""
 
-    def __init__(self, studio: Studio) -> None:
-        self.studio = studio
-        self.server: viser.ViserServer = studio.server  # type: ignore[assignment]
+    def __init__(self, server: viser.ViserServer, actions: PanelActions) -> None:
+        self.actions = actions
+        self.server = server
         #: Control writes the studio makes itself (callbacks ignore them).
         self.quiet = QuietWrites()
         self.params: dict[str, ParamControl] = {}
@@ -200,7 +158,7 @@ class Panels:
 
     def _build_run(self, tab: Any) -> None:
         gui = self.server.gui
-        st = self.studio
+        st = self.actions
         with tab:
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, color="green")
             self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
@@ -295,56 +253,30 @@ class Panels:
 
     def _arm_obstacle(self, client: Any) -> None:
         self.quiet.set(self.click_mode, "obstacle")
-        self.studio.notify(client, "Add obstacle", "Click on the map to place a moving obstacle.")
+        self.actions.notify(client, "Add obstacle", "Click on the map to place a moving obstacle.")
 
     # ------------------------------------------------------------------ parameters tab
 
     def _build_params(self, tab: Any) -> None:
-        gui = self.server.gui
-        current = self.studio.current_params()
-        folders: dict[str, Any] = {}
+        st = self.actions
         with tab:
-            for info in iter_params():
-                if info.section not in folders:
-                    folders[info.section] = gui.add_folder(
-                        SECTION_TITLES.get(info.section, info.section),
-                        expand_by_default=info.section in ("local_planner",),
-                    )
-                with folders[info.section]:
-                    self._add_param_control(info, get_value(current, info.path))
-
-    def _add_param_control(self, info: ParamInfo, value: Any) -> None:
-        h = make_param_handle(self.server.gui, info, value)
-        kind = control_kind(info)
-        ctl = ParamControl(info, h, kind)
-        self.params[info.path] = ctl
-
-        @h.on_update
-        def _(event: Any) -> None:
-            if self.quiet.active:
-                return
-            self.studio.set_param(info.path, event.target.value, event.client)
+            self.params = build_param_controls(
+                self.server.gui, st.current_params(), st.set_param, quiet=self.quiet
+            )
 
     def revert_param(self, path: str) -> None:
         """Put a control back to the value in force (or the newest one still on its way)."""
-        ctl = self.params[path]
-        self.quiet.set(ctl.handle, control_value(ctl.info, self.studio.shown_value(path)))
+        show_param_value(self.params[path], self.actions.shown_value(path), self.quiet)
 
     def sync_params(self, params: Params, *, skip: set[str] | frozenset[str] = frozenset()) -> None:
         """Write ``params`` into every control that differs (except those in ``skip``)."""
-        with self.quiet.writing():
-            for path, ctl in self.params.items():
-                if path in skip:
-                    continue
-                want = control_value(ctl.info, get_value(params, path))
-                if ctl.handle.value != want:
-                    ctl.handle.value = want
+        sync_param_controls(self.params, params, self.quiet, skip=skip)
 
     # ------------------------------------------------------------------ tune tab
 
     def _build_tune(self, tab: Any) -> None:
         gui = self.server.gui
-        st = self.studio
+        st = self.actions
         with tab:
             gui.add_markdown(
                 "Sweep the ticked parameters around their current values (current - step, "
@@ -426,7 +358,7 @@ class Panels:
 
     def _build_files(self, tab: Any) -> None:
         gui = self.server.gui
-        st = self.studio
+        st = self.actions
         with tab:
             labels = st.entry_labels()
             self.scenario = gui.add_dropdown(
@@ -491,7 +423,7 @@ class Panels:
 
     def _build_view(self, tab: Any) -> None:
         gui = self.server.gui
-        st = self.studio
+        st = self.actions
         v = st.view
         toggles = (
             ("costmap", "inflated costmap", "translucent costmap overlay"),
@@ -536,119 +468,3 @@ class Panels:
             t, v, clearance = (np.repeat(a, 2) for a in (t, v, clearance))
         self.speed_plot.data = (t, v)
         self.clearance_plot.data = (t, clearance)
-
-
-def _duration(s: float) -> str:
-    if not math.isfinite(s):
-        return "?"
-    s = int(round(s))
-    m, sec = divmod(s, 60)
-    return f"{m} min {sec:02d} s" if m else f"{sec} s"
-
-
-def sweep_progress_text(done: int, total: int, elapsed: float, *, state: str = "running") -> str:
-    """``"running: 3 / 9 runs, 0.85 runs/s, ETA 7 s"`` (no ETA before the first run)."""
-    rate = done / elapsed if elapsed > 0 and done > 0 else 0.0
-    left = max(total - done, 0)
-    parts = [f"**{html.escape(state)}**: {done} / {total} runs"]
-    if rate > 0:
-        parts.append(f"{rate:.2f} runs/s")
-        if state == "running":
-            parts.append(f"ETA {_duration(left / rate)}")
-    parts.append(f"elapsed {_duration(elapsed)}")
-    return ", ".join(parts)
-
-
-def _cell(v: Any, fmt: str) -> str:
-    if v is None or isinstance(v, str):
-        return "-" if v is None else html.escape(v)
-    if isinstance(v, bool):
-        return str(v).lower()
-    f = float(v)
-    return format(f, fmt) if math.isfinite(f) else "-"
-
-
-def tune_table_markdown(
-    summary: Sequence[Mapping[str, Any]], swept: Sequence[str], *, limit: int = 10
-) -> str:
-    """The ranked sweep summary as a table narrow enough for the control panel: rank, the
-    swept values, success, mean time to goal, mean minimum clearance and replans."""
-    names = [p.rsplit(".", 1)[-1] for p in swept]
-    if len(set(names)) != len(names):
-        names = list(swept)
-    head = ["#", *(html.escape(n) for n in names), "success", "time s", "clear m", "replans"]
-    lines = [
-        "| " + " | ".join(head) + " |",
-        "|" + "|".join("---:" for _ in head) + "|",
-    ]
-    for e in summary[:limit]:
-        values = e.get("params", {})
-        cells = [
-            str(e["rank"]),
-            *(_cell(values.get(p), "g") for p in swept),
-            f"{100 * float(e['success_rate']):.0f}%",
-            _cell(e.get("time_to_goal_mean"), ".2f"),
-            _cell(e.get("min_clearance_mean"), ".3f"),
-            _cell(e.get("replans_mean"), ".1f"),
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    if len(summary) > limit:
-        lines += ["", f"({len(summary) - limit} more combinations in summary.md)"]
-    lines += [
-        "",
-        "time: mean time to goal of the runs that reached it; clear: mean of each run's "
-        "minimum clearance; replans: mean per run.",
-    ]
-    return "\n".join(lines)
-
-
-def _num(x: float, fmt: str = ".2f") -> str:
-    return format(x, fmt) if math.isfinite(x) else "-"
-
-
-def status_markdown(
-    snap: Snapshot,
-    *,
-    paused: bool,
-    rtf: float,
-    steps_per_second: float,
-    scenario: str,
-    messages: list[str],
-    ghost: Snapshot | None = None,
-    notes: list[str] | None = None,
-) -> str:
-    """The status panel (all dynamic text HTML-escaped: markdown renders raw HTML)."""
-    e = html.escape
-    state = "paused" if paused and snap.status in ("running", "planning") else snap.status
-    lines = [
-        f"**{e(state)}** &nbsp; t = {snap.t:.2f} s &nbsp; "
-        f"({rtf:g}x, {steps_per_second:.0f} steps/s)",
-        "",
-        "| | |",
-        "|---|---|",
-        f"| scenario | {e(scenario)} |",
-        f"| distance | {_num(snap.distance)} m |",
-        f"| clearance | {_num(snap.clearance)} m (min {_num(snap.min_clearance)} m) |",
-        f"| speed | {snap.twist.v:.2f} m/s, {snap.twist.w:.2f} rad/s |",
-        f"| replans | {snap.replans} (stuck events {snap.stuck_events}) |",
-        f"| mode | {e(snap.mode)} |",
-    ]
-    if ghost is not None:
-        lines.append(
-            f"| APF ghost | {e(ghost.status)}, {ghost.distance:.2f} m, "
-            f"min clearance {_num(ghost.min_clearance)} m |"
-        )
-    if snap.message:
-        lines += ["", f"*{e(snap.message)}*"]
-    for note in notes or ():
-        lines += ["", f"*{e(note)}*"]
-    events = [ev for ev in snap.events if ev.kind != "params"][-5:]
-    if events:
-        lines += ["", "**events**", ""]
-        for ev in reversed(events):
-            text = ev.message or ev.reason
-            lines.append(f"- {ev.t:.1f} s {e(ev.kind)}: {e(text)}")
-    if messages:
-        lines += ["", "**messages**", ""]
-        lines += [f"- {e(m)}" for m in messages[-3:]]
-    return "\n".join(lines)

@@ -18,7 +18,7 @@ from planner.errors import BagError
 from planner.sim.scenario import load_scenario
 from studio import files as F
 from studio.app import Studio
-from studio.panels import sweep_progress_text
+from studio.panel_text import sweep_progress_text
 
 REPO = Path(__file__).resolve().parents[2]
 WALL_GOAL = REPO / "maps" / "scenarios" / "wall_goal.yaml"

@@ -376,7 +376,7 @@ def test_run_controls(studio: Studio, wait) -> None:
 
 
 def test_status_markdown_escapes_html(studio: Studio) -> None:
-    from studio.panels import status_markdown
+    from studio.panel_text import status_markdown
 
     snap = studio.runner.latest()
     md = status_markdown(

@@ -1,0 +1,154 @@
+"""The Files tab's actions: upload a map (a zip, or its YAML then its image), import parameter
+YAML, export the parameters (ROS 1 / ROS 2 YAML) and the scenario. Uploads are size-capped and
+validated (:mod:`studio.files`); a bad file notifies the client and changes nothing. Exports
+are downloaded and, with an export folder, saved there.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from concurrent.futures import CancelledError, Future
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from planner.config.params import from_yaml, to_yaml
+from planner.errors import HybridPlannerError
+from planner.sim.scenario import Scenario, scenario_for_map
+from studio import files as F
+from studio.core import StudioCore
+from studio.scenarios import Scenarios
+from studio.targets import Entry
+
+
+class FileActions:
+    """Uploads, imports and exports of one studio. A map YAML uploaded alone waits (per
+    client) in ``pending_uploads`` for its image."""
+
+    def __init__(self, core: StudioCore, scenarios: Scenarios) -> None:
+        self.core = core
+        self.scenarios = scenarios
+        self.pending_uploads: dict[Any, tuple[str, bytes]] = {}
+
+    def forget_client(self, client_id: Any) -> None:
+        self.pending_uploads.pop(client_id, None)
+
+    def upload_map(self, name: str, content: bytes, client: Any = None) -> bool:
+        """Handle one uploaded file: a zip (YAML + image), a YAML (kept until its image
+        arrives) or an image (paired with the YAML uploaded before). A bad upload notifies
+        the client and leaves the current map untouched."""
+        core = self.core
+        fname = F.base_name(name)
+        key = getattr(client, "client_id", None)
+        try:
+            F.check_size(fname, content, core.max_upload_bytes)
+            kind = F.kind_of(fname)
+            if kind == "zip":
+                upload = F.split_zip(fname, content, core.max_upload_bytes)
+            elif kind == "yaml":
+                F.check_size(fname, content, 1 << 20)
+                self.pending_uploads[key] = (fname, bytes(content))
+                want = F.image_key(content)
+                core.notify(
+                    client,
+                    "Map YAML received",
+                    f"now upload its image{f' ({F.base_name(want)})' if want else ''}",
+                )
+                return False
+            elif kind == "image":
+                pending = self.pending_uploads.pop(key, None)
+                if pending is None:
+                    raise F.UploadError(
+                        f"{fname}: upload the map YAML first (or one .zip with YAML and image)"
+                    )
+                upload = F.MapUpload(pending[0], pending[1], fname, bytes(content))
+            else:
+                raise F.UploadError(
+                    f"{fname}: expected a map .zip, a map .yaml or its .pgm/.png/.bmp image"
+                )
+            loaded = F.load_upload(upload)
+            folder = Path(tempfile.mkdtemp(prefix="upload-", dir=core.temp_dir()))
+            ypath = F.write_uploaded_map(folder, upload)
+            sc = scenario_for_map(ypath, params=core.current_params())
+        except HybridPlannerError as exc:
+            core.notify(client, "Map not loaded", str(exc), error=True)
+            return False
+        except OSError as exc:
+            core.notify(client, "Map not loaded", f"{fname}: {exc}", error=True)
+            return False
+        entry = Entry(f"upload: {ypath.stem}", ypath, "upload")
+        self.scenarios.add_upload(entry)
+        ok = self.scenarios.switch(sc, entry, client)
+        if ok and loaded.warnings:
+            core.notify(client, "Map warnings", "; ".join(w.message for w in loaded.warnings))
+        return ok
+
+    def import_params(self, name: str, content: bytes, client: Any = None) -> Future[Any] | None:
+        """Restore parameters from an uploaded ROS 1 / ROS 2 YAML (over the current values)."""
+        core = self.core
+        try:
+            F.check_size(name, content, min(core.max_upload_bytes, F.MAX_PARAMS_BYTES))
+            new = from_yaml(content, base=core.current_params(), source=F.base_name(name))
+        except HybridPlannerError as exc:
+            core.notify(client, "Parameters not imported", str(exc), error=True)
+            return None
+        fut = core.sim().set_params(new)
+
+        def done(f: Future[Any]) -> None:
+            if f.cancelled():
+                return
+            if f.exception() is not None:
+                core.notify(client, "Parameters not imported", str(f.exception()), error=True)
+            else:
+                core.notify(client, "Parameters imported", F.base_name(name))
+
+        fut.add_done_callback(done)
+        return fut
+
+    def export_params(self, layout: str = "ros1", client: Any = None) -> tuple[str, bytes]:
+        if layout not in ("ros1", "ros2"):
+            raise ValueError(f"layout must be 'ros1' or 'ros2', got {layout!r}")
+        core = self.core
+        text = to_yaml(core.current_params(), layout=layout)  # type: ignore[arg-type]
+        name = F.sanitize_filename(f"{core.scenario.name}_params_{layout}.yaml")
+        data = text.encode("utf-8")
+        core.deliver(client, name, data)
+        return name, data
+
+    def export_scenario(self, client: Any = None) -> tuple[str, bytes] | None:
+        core = self.core
+        try:
+            sc = core.current_scenario()
+        except (CancelledError, TimeoutError) as exc:
+            core.notify(client, "Scenario not exported", f"simulator busy ({exc!r})", error=True)
+            return None
+        uploaded = core.entry.kind == "upload"
+        if core.export_dir is not None and uploaded:
+            # keep the uploaded map next to the exported scenario
+            for src in (sc.map_path, *_map_images(sc)):
+                try:
+                    F.save_export(core.export_dir, src.name, src.read_bytes())
+                except (OSError, F.UploadError) as exc:
+                    core.notify(client, "Map not saved", str(exc), error=True)
+            doc = sc.to_dict(relative_to=core.export_dir)
+            doc["map"] = F.sanitize_filename(sc.map_path.name)
+        elif core.export_dir is not None:
+            doc = sc.to_dict(relative_to=core.export_dir)
+        else:
+            doc = sc.to_dict()
+            doc["map"] = sc.map_path.name if uploaded else str(sc.map_path)
+        text = yaml.safe_dump(doc, sort_keys=False)
+        name = F.sanitize_filename(f"{sc.name}_scenario.yaml")
+        data = text.encode("utf-8")
+        core.deliver(client, name, data)
+        return name, data
+
+
+def _map_images(sc: Scenario) -> list[Path]:
+    img = sc.map.meta.get("image") if isinstance(sc.map.meta, dict) else None
+    if isinstance(img, str):
+        p = sc.map_path.parent / img
+        if p.is_file():
+            return [p]
+    return []

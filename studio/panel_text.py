@@ -1,0 +1,128 @@
+"""The panels' dynamic text, as markdown: the status panel, the sweep's progress line and
+its ranked table. Every dynamic string is HTML-escaped (viser's markdown renders raw HTML).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from planner.sim.simulator import Snapshot
+
+
+def _duration(s: float) -> str:
+    if not math.isfinite(s):
+        return "?"
+    s = int(round(s))
+    m, sec = divmod(s, 60)
+    return f"{m} min {sec:02d} s" if m else f"{sec} s"
+
+
+def sweep_progress_text(done: int, total: int, elapsed: float, *, state: str = "running") -> str:
+    """``"running: 3 / 9 runs, 0.85 runs/s, ETA 7 s"`` (no ETA before the first run)."""
+    rate = done / elapsed if elapsed > 0 and done > 0 else 0.0
+    left = max(total - done, 0)
+    parts = [f"**{html.escape(state)}**: {done} / {total} runs"]
+    if rate > 0:
+        parts.append(f"{rate:.2f} runs/s")
+        if state == "running":
+            parts.append(f"ETA {_duration(left / rate)}")
+    parts.append(f"elapsed {_duration(elapsed)}")
+    return ", ".join(parts)
+
+
+def _cell(v: Any, fmt: str) -> str:
+    if v is None or isinstance(v, str):
+        return "-" if v is None else html.escape(v)
+    if isinstance(v, bool):
+        return str(v).lower()
+    f = float(v)
+    return format(f, fmt) if math.isfinite(f) else "-"
+
+
+def tune_table_markdown(
+    summary: Sequence[Mapping[str, Any]], swept: Sequence[str], *, limit: int = 10
+) -> str:
+    """The ranked sweep summary as a table narrow enough for the control panel: rank, the
+    swept values, success, mean time to goal, mean minimum clearance and replans."""
+    names = [p.rsplit(".", 1)[-1] for p in swept]
+    if len(set(names)) != len(names):
+        names = list(swept)
+    head = ["#", *(html.escape(n) for n in names), "success", "time s", "clear m", "replans"]
+    lines = [
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join("---:" for _ in head) + "|",
+    ]
+    for e in summary[:limit]:
+        values = e.get("params", {})
+        cells = [
+            str(e["rank"]),
+            *(_cell(values.get(p), "g") for p in swept),
+            f"{100 * float(e['success_rate']):.0f}%",
+            _cell(e.get("time_to_goal_mean"), ".2f"),
+            _cell(e.get("min_clearance_mean"), ".3f"),
+            _cell(e.get("replans_mean"), ".1f"),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    if len(summary) > limit:
+        lines += ["", f"({len(summary) - limit} more combinations in summary.md)"]
+    lines += [
+        "",
+        "time: mean time to goal of the runs that reached it; clear: mean of each run's "
+        "minimum clearance; replans: mean per run.",
+    ]
+    return "\n".join(lines)
+
+
+def _num(x: float, fmt: str = ".2f") -> str:
+    return format(x, fmt) if math.isfinite(x) else "-"
+
+
+def status_markdown(
+    snap: Snapshot,
+    *,
+    paused: bool,
+    rtf: float,
+    steps_per_second: float,
+    scenario: str,
+    messages: list[str],
+    ghost: Snapshot | None = None,
+    notes: list[str] | None = None,
+) -> str:
+    """The status panel (all dynamic text HTML-escaped: markdown renders raw HTML)."""
+    e = html.escape
+    state = "paused" if paused and snap.status in ("running", "planning") else snap.status
+    lines = [
+        f"**{e(state)}** &nbsp; t = {snap.t:.2f} s &nbsp; "
+        f"({rtf:g}x, {steps_per_second:.0f} steps/s)",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| scenario | {e(scenario)} |",
+        f"| distance | {_num(snap.distance)} m |",
+        f"| clearance | {_num(snap.clearance)} m (min {_num(snap.min_clearance)} m) |",
+        f"| speed | {snap.twist.v:.2f} m/s, {snap.twist.w:.2f} rad/s |",
+        f"| replans | {snap.replans} (stuck events {snap.stuck_events}) |",
+        f"| mode | {e(snap.mode)} |",
+    ]
+    if ghost is not None:
+        lines.append(
+            f"| APF ghost | {e(ghost.status)}, {ghost.distance:.2f} m, "
+            f"min clearance {_num(ghost.min_clearance)} m |"
+        )
+    if snap.message:
+        lines += ["", f"*{e(snap.message)}*"]
+    for note in notes or ():
+        lines += ["", f"*{e(note)}*"]
+    events = [ev for ev in snap.events if ev.kind != "params"][-5:]
+    if events:
+        lines += ["", "**events**", ""]
+        for ev in reversed(events):
+            text = ev.message or ev.reason
+            lines.append(f"- {ev.t:.1f} s {e(ev.kind)}: {e(text)}")
+    if messages:
+        lines += ["", "**messages**", ""]
+        lines += [f"- {e(m)}" for m in messages[-3:]]
+    return "\n".join(lines)

@@ -1,0 +1,323 @@
+"""The render loop (~30 Hz): reads the runner's latest snapshot and updates the existing scene
+handles inside ``server.atomic()`` (see :mod:`studio.scene`), and the status and plots.
+
+What the simulation thread must compute (the costmap's cost array, the A* expansions, the
+pure-APF ghost's lock-step run, the plot history) is queried with ``runner.call``, at most one
+query of each kind in flight (:class:`_Slot`); a frame never waits for one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import threading
+import time
+from concurrent.futures import Future
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.config.params import Params
+from planner.errors import PlannerError
+from planner.planning.astar import GlobalPlanner
+from planner.sim.simulator import Simulator, Snapshot, planner_options
+from studio import layers as L
+from studio.core import StudioCore, goal_tuple
+from studio.goals import Goals
+from studio.live_params import LiveParams
+from studio.panel_text import status_markdown
+from studio.recording import BagRecording
+from studio.scene import Extras
+
+log = logging.getLogger(__name__)
+
+RENDER_HZ = 30.0
+STATUS_PERIOD = 0.2
+PLOT_PERIOD = 0.25
+FIELD_PERIOD = 0.1
+PLOT_POINTS = 600
+
+
+def ghost_params(params: Params) -> Params:
+    """The pure-APF comparison: same parameters with ``follow_path`` off."""
+    return dataclasses.replace(
+        params, local_planner=dataclasses.replace(params.local_planner, follow_path=False)
+    )
+
+
+class _Slot:
+    """One in-flight query of the render loop."""
+
+    def __init__(self) -> None:
+        self.future: Future[Any] | None = None
+        self.tag: Any = None
+
+    @property
+    def free(self) -> bool:
+        return self.future is None
+
+    def post(self, fut: Future[Any], tag: Any = None) -> None:
+        self.future, self.tag = fut, tag
+
+    def take(self) -> tuple[bool, Any, Any]:
+        """(done, result or None, tag); the slot frees up once done."""
+        f = self.future
+        if f is None or not f.done():
+            return False, None, None
+        self.future = None
+        if f.cancelled() or f.exception() is not None:
+            if not f.cancelled():
+                log.debug("studio query failed: %r", f.exception())
+            return True, None, self.tag
+        return True, f.result(), self.tag
+
+
+class RenderLoop:
+    """The render loop of one studio, and the view state it keeps between frames."""
+
+    def __init__(
+        self, core: StudioCore, goals: Goals, params: LiveParams, recording: BagRecording
+    ) -> None:
+        self.core = core
+        self.goals = goals
+        self.params = params
+        self.recording = recording
+        self._stop_evt = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._synced_params: Params | None = None
+        self._last_version = -1
+        self.view_dirty = True
+        self._costmap_slot = _Slot()
+        self._plot_slot = _Slot()
+        self._ghost_slot = _Slot()
+        self._expand_slot = _Slot()
+        self._expand_key: Any = None
+        self.ghost_snap: Snapshot | None = None
+        self.ghost_sim: Simulator | None = None  # touched only on the simulation thread
+        self._expand_planner: tuple[Any, GlobalPlanner] | None = None  # simulation thread
+        self._costmap: tuple[Any, NDArray[np.uint8]] | None = None
+        self.field: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        self._last_status = 0.0
+        self._last_plot = 0.0
+        self._last_field = 0.0
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._loop, name="studio-render", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop_evt.set()
+        t = self._thread
+        if t is not None and t is not threading.current_thread():
+            t.join(5.0)
+
+    def set_view(self, attr: str, value: bool) -> None:
+        """A View-tab toggle."""
+        view = self.core.view
+        if not hasattr(view, attr):
+            return
+        setattr(view, attr, bool(value))
+        self.view_dirty = True
+        if attr == "ghost" and not value and self.core.runner is not None:
+            self.core.runner.call(self.drop_ghost)
+        if attr == "expansions":
+            self._expand_key = None
+
+    def forget_map(self) -> None:
+        """A new map or scenario (called under ``core.frame_lock``): drop what was drawn."""
+        self._costmap = None
+        self.field = None
+        self.ghost_snap = None
+        self._expand_key = None
+        self._last_version = -1
+        self.view_dirty = True
+
+    # ------------------------------------------------------------------ simulation thread
+
+    def drop_ghost(self, _s: Simulator) -> None:
+        self.ghost_sim = None
+
+    def _ghost_step(self, s: Simulator) -> Snapshot | None:
+        """Keep the pure-APF ghost in lock-step (same simulated time) with ``s``."""
+        g = self.ghost_sim
+        gp = ghost_params(s.params)
+        if g is None or g.grid is not s.grid:
+            g = Simulator(
+                s.grid,
+                start=s.start,
+                goal=goal_tuple(s.goal, s.goal_yaw),
+                params=gp,
+                obstacles=s.obstacles,
+            )
+            self.ghost_sim = g
+        if g.start != s.start:
+            g.set_start(s.start)
+        if g.params != gp:
+            g.set_params(gp)
+        if g.obstacles is not s.obstacles:
+            g.set_obstacles(s.obstacles)
+        if not np.array_equal(g.goal, s.goal) or g.goal_yaw != s.goal_yaw:
+            g.set_goal(goal_tuple(s.goal, s.goal_yaw))
+        if s.t + 1e-9 < g.t:
+            g.reset()
+        n = 0
+        while g.t + 1e-9 < s.t and not g.done and n < 2000:
+            g.step()
+            n += 1
+        return g.snapshot
+
+    def _expansions(self, s: Simulator) -> Any:
+        opts = dataclasses.replace(planner_options(s.params), record_expansions=True)
+        key = (id(s.costmap), opts)
+        cached = self._expand_planner
+        if cached is None or cached[0] != key:
+            cached = (key, GlobalPlanner(s.costmap, opts))
+            self._expand_planner = cached
+        try:
+            plan = cached[1].create_plan(s.robot.pose, s.goal)
+        except PlannerError:
+            return None
+        return plan.expanded
+
+    # ------------------------------------------------------------------ the loop
+
+    def _loop(self) -> None:
+        stats = self.core.stats
+        period = 1.0 / RENDER_HZ
+        nxt = time.perf_counter()
+        stats.started = nxt
+        while not self._stop_evt.is_set():
+            t0 = time.perf_counter()
+            try:
+                with self.core.frame_lock:
+                    self.frame(t0)
+            except Exception:
+                log.exception("studio render frame failed")
+            t1 = time.perf_counter()
+            stats.frames += 1
+            stats.frame_starts.append(t0)
+            stats.frame_times.append(t1 - t0)
+            nxt += period
+            if nxt < t1:
+                nxt = t1
+            self._stop_evt.wait(max(0.0, nxt - time.perf_counter()))
+
+    def frame(self, now: float) -> None:
+        core = self.core
+        runner, scene, panels = core.runner, core.scene, core.panels
+        if runner is None or scene is None or panels is None:
+            return
+        view = core.view
+        gen = core.generation
+        snap = runner.latest()
+        version = runner.version
+        params = runner.params
+        # costmap overlay: fetch the cost array when (map, costmap_version) changed
+        want_key = (gen, snap.costmap_version)
+        done, res, tag = self._costmap_slot.take()
+        if done and res is not None and tag[0] == gen:
+            cost, cv = res
+            self._costmap = ((gen, cv), cost)
+            scene.set_costmap(cost, (gen, cv))
+        if scene.costmap_key() != want_key and self._costmap_slot.free:
+            self._costmap_slot.post(
+                runner.call(lambda s: (s.costmap.cost, s.snapshot.costmap_version)), (gen,)
+            )
+        # parameters -> controls (skipping controls with a change in flight)
+        skip, in_force = self.params.in_force(runner)
+        if in_force is not self._synced_params:
+            panels.sync_params(in_force, skip=skip)
+            if not skip:
+                self._synced_params = in_force
+        # goal preview: shown until the simulator has replanned
+        pv = self.goals.live_preview(gen, snap.plan_version)
+        # A* expansions (on replan / goal change only)
+        extras = Extras(preview_path=pv.path if pv is not None else None)
+        if view.expansions:
+            done, res, tag = self._expand_slot.take()
+            if done and tag is not None and tag[0] == gen:
+                scene.set_expanded(res, tag)
+                self.view_dirty = True
+            key = (gen, snap.plan_version, snap.goal, snap.costmap_version)
+            if key != self._expand_key and self._expand_slot.free:
+                self._expand_key = key
+                self._expand_slot.post(runner.call(self._expansions), key)
+        # ghost (lock-step on the simulation thread)
+        if view.ghost:
+            done, res, tag = self._ghost_slot.take()
+            if done and tag == gen:
+                self.ghost_snap = res
+            if self._ghost_slot.free:
+                self._ghost_slot.post(runner.call(self._ghost_step), gen)
+            extras.ghost = self.ghost_snap
+        # force field around the robot
+        if view.force_field:
+            if now - self._last_field >= FIELD_PERIOD and snap.scan is not None:
+                self._last_field = now
+                self.field = self._compute_field(snap, params, gen)
+            if self.field is not None:
+                extras.field_points, extras.field_forces = self.field
+        changed = version != self._last_version or self.view_dirty or view.ghost
+        if changed or pv is not None or view.force_field:
+            scene.update(snap, params, view, extras)
+            self._last_version = version
+            self.view_dirty = False
+        # goal gizmo follows the goal unless the user is dragging it
+        self.goals.follow_goal(scene, snap.goal)
+        # status (5 Hz) and plots (4 Hz)
+        if now - self._last_status >= STATUS_PERIOD:
+            self._last_status = now
+            panels.set_status(
+                status_markdown(
+                    snap,
+                    paused=runner.paused,
+                    rtf=runner.real_time_factor,
+                    steps_per_second=runner.steps_per_second,
+                    scenario=core.entry.label,
+                    messages=list(core.messages),
+                    ghost=self.ghost_snap if view.ghost else None,
+                    notes=self._status_notes(snap, gen),
+                )
+            )
+            panels.quiet.set(panels.speed, float(min(max(runner.real_time_factor, 0.5), 20.0)))
+        done, res, tag = self._plot_slot.take()
+        if done and res is not None and tag == gen:
+            t, v, c = L.downsample_series((res[:, 0], res[:, 4], res[:, 6]), PLOT_POINTS)
+            panels.set_plots(t, v, c)
+        if now - self._last_plot >= PLOT_PERIOD and self._plot_slot.free:
+            self._last_plot = now
+            self._plot_slot.post(runner.call(lambda s: s.history()), gen)
+
+    def _status_notes(self, snap: Snapshot, gen: int) -> list[str]:
+        notes = [self.goals.status_note(snap, gen), self.recording.status_note()]
+        return [n for n in notes if n is not None]
+
+    def _compute_field(
+        self, snap: Snapshot, params: Params, gen: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        scan = snap.scan
+        if scan is None:
+            return None
+        pts = L.field_grid((snap.pose.x, snap.pose.y), half_size=1.5, n=15)
+        cm = self._costmap
+        if cm is not None and cm[0][0] == gen:
+            g = self.core.scenario.map.grid.geometry
+            ix, iy = g.world_to_grid(pts)
+            inside = g.in_bounds(ix, iy)
+            keep = np.zeros(pts.shape[0], bool)
+            keep[inside] = cm[1][iy[inside], ix[inside]] < 253
+            pts = pts[keep]
+        if pts.shape[0] == 0:
+            return None
+        forces = L.force_field(
+            pts,
+            params=params,
+            target=snap.lookahead,
+            goal=snap.goal,
+            obstacles=scan.points_world(snap.pose),
+            angle_increment=scan.angle_increment,
+        )
+        return pts, forces

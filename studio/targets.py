@@ -1,0 +1,71 @@
+"""What a studio can show: a scenario YAML or a bare map YAML (a "target"), and the bundled
+entries of the map / scenario dropdown (``maps/scenarios/*.yaml``, then ``maps/*.yaml``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+import planner
+from planner.config.params import Params
+from planner.errors import ScenarioError
+from planner.sim.scenario import Scenario, load_scenario, scenario_for_map
+from studio import files as F
+
+REPO_ROOT = Path(planner.__file__).resolve().parent.parent
+MAPS_DIR = REPO_ROOT / "maps"
+SCENARIOS_DIR = MAPS_DIR / "scenarios"
+DEFAULT_SCENARIO = SCENARIOS_DIR / "house.yaml"
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One item of the map / scenario dropdown."""
+
+    label: str
+    path: Path
+    kind: str  # "scenario", "map" or "upload"
+
+
+def bundled_entries() -> list[Entry]:
+    out = [
+        Entry(f"scenario: {p.stem}", p, "scenario") for p in sorted(SCENARIOS_DIR.glob("*.yaml"))
+    ]
+    out += [Entry(f"map: {p.stem}", p, "map") for p in sorted(MAPS_DIR.glob("*.yaml"))]
+    return out
+
+
+def _looks_like_map_yaml(path: Path) -> bool:
+    try:
+        if path.stat().st_size > 1_000_000:
+            return False
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return False
+    return isinstance(doc, dict) and "image" in doc and "map" not in doc
+
+
+def load_target(path: Path, *, params: Params | None = None) -> tuple[Scenario, str]:
+    """A scenario YAML or a bare map YAML -> (scenario, kind). Raises HybridPlannerError."""
+    p = Path(path)
+    if not p.exists():
+        raise ScenarioError(f"{p}: no such file")
+    if p.is_dir():
+        raise ScenarioError(f"{p}: is a directory, expected a map or scenario YAML")
+    if p.suffix.lower() not in F.YAML_SUFFIXES:
+        raise ScenarioError(f"{p}: expected a map YAML or a scenario YAML (.yaml)")
+    if _looks_like_map_yaml(p):
+        return scenario_for_map(p, params=params), "map"
+    return load_scenario(p), "scenario"
+
+
+def resolve_target(target: str | Path | None) -> tuple[Scenario, Entry]:
+    path = DEFAULT_SCENARIO if target is None else Path(target)
+    sc, kind = load_target(path)
+    resolved = path.resolve()
+    for e in bundled_entries():
+        if e.path.resolve() == resolved:
+            return sc, e
+    return sc, Entry(f"file: {path.name}", resolved, kind)
