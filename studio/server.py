@@ -17,8 +17,8 @@ import re
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator
-from typing import Any
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, Protocol
 from urllib.parse import urlsplit
 
 import viser
@@ -186,11 +186,31 @@ def install_upload_cap(
 # command line
 
 
-def run_until_signal(studio: Any, *, host: str, banner: list[str], on_stop: Any = None) -> int:
+class Servable(Protocol):
+    """What :func:`run_until_signal` runs: a studio that starts and stops."""
+
+    def start(self) -> object: ...
+
+    def stop(self) -> None: ...
+
+
+Banner = Callable[[], Iterable[str]] | Iterable[str]
+
+
+def run_until_signal(
+    studio: Servable,
+    *,
+    host: str,
+    banner: Banner,
+    on_stop: Callable[[], object] | None = None,
+) -> int:
     """Start ``studio``, print the banner, block until Ctrl-C / SIGTERM, stop it cleanly.
 
-    Shared by the simulator studio and the ROS studio. Returns 0, or 2 if the server cannot
-    start. ``on_stop`` runs after ``studio.stop()``.
+    Shared by the simulator studio and the ROS studio. ``banner`` is the lines to print
+    once the studio runs, or a function returning them (called after ``studio.start()``, so
+    the lines can name the port actually bound). Returns 0, or 2 if the server cannot start.
+    ``on_stop`` runs after ``studio.stop()``; the studio is stopped whatever happens after it
+    started (a failing banner included).
     """
     try:
         studio.start()
@@ -200,17 +220,18 @@ def run_until_signal(studio: Any, *, host: str, banner: list[str], on_stop: Any 
     stop = threading.Event()
     previous: Any = None
     in_main = threading.current_thread() is threading.main_thread()
-    if in_main:
-        previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    if not is_loopback(host):
-        print(
-            f"warning: listening on {host}: anyone who can reach this address can use the studio",
-            file=sys.stderr,
-            flush=True,
-        )
-    for line in banner():
-        print(line, flush=True)
     try:
+        if in_main:
+            previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        if not is_loopback(host):
+            print(
+                f"warning: listening on {host}: anyone who can reach this address can use the "
+                "studio",
+                file=sys.stderr,
+                flush=True,
+            )
+        for line in banner() if callable(banner) else banner:
+            print(line, flush=True)
         while not stop.wait(0.25):
             pass
     except KeyboardInterrupt:

@@ -18,6 +18,6 @@ if [ ! -x /usr/bin/chromium ]; then
 fi
 .venv/bin/ruff check planner studio tests scripts ros
 .venv/bin/ruff format --check planner studio tests scripts ros
-.venv/bin/mypy planner
+.venv/bin/mypy planner studio
 .venv/bin/python scripts/make_maps.py --check
 exec .venv/bin/python -m pytest -q "$@"
