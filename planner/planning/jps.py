@@ -6,7 +6,7 @@ Grastien, "Improving Jump Point Search", ICAPS 2014, sec. 2). JPS expands only "
 the path cost and optimality are those of plain A* with the same heuristic (the tests compare
 both on every Moving AI scenario and on random grids). It applies when every traversable cell
 has the same traversal factor (plain geometric planning, or a costmap with no decaying
-inflation); :class:`planner.planning.astar.GridSearch` picks it automatically.
+inflation); :class:`planner.planning.grid_search.GridSearch` picks it automatically.
 
 Jump rules used here (no corner cutting):
 
@@ -21,7 +21,7 @@ This module holds the precomputed parts (JPS+): the per-cell jump distances
 (:func:`jump_tables`), the successor pruning per arrival move (:data:`JPS_PRUNE`) and the
 expansion of a jump-point chain into cells (:func:`fill_jumps`). The search itself, including
 the O(1) jump (look up the distance; stop at the goal, or turn off a diagonal towards it, when
-the jump passes it), runs inside :func:`planner.planning.astar._search_run`.
+the jump passes it), runs inside :func:`planner.planning.grid_search._search_run`.
 """
 
 from __future__ import annotations

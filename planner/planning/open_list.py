@@ -24,7 +24,7 @@ pop, instead of a binary heap's O(log n) sift with an unpredictable branch per l
   last in, first out: the node generated most recently (the deepest) expands first, a good
   tie-break on grids where many nodes share the optimal f.
 
-The kernel (:func:`planner.planning.astar._search_run`) writes both open lists' operations out
+The kernel (:func:`planner.planning.grid_search._search_run`) writes both open lists' operations out
 inline:
 a numba call that takes arrays pays reference counting on every array argument (about 60-80 ns
 per call with eight arrays here), more than a whole expansion costs otherwise.

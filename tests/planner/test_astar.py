@@ -31,12 +31,12 @@ from planner.planning.astar import (
     GridSearch,
     Plan,
     PlannerOptions,
-    _line_max_cost,
     create_plan,
     move_mask,
     traversal_factor,
 )
 from planner.planning.jps import MOVE_DX, MOVE_DY, jump_tables
+from planner.planning.shortcut import _line_max_cost
 from planner.world.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, Costmap, inflate
 from planner.world.grid import GridGeometry, OccupancyGrid
 from planner.world.maps import load_map_yaml, load_movingai_map, load_movingai_scen

@@ -156,7 +156,7 @@ def test_no_import_cycles() -> None:
 
 def test_the_checks_see_real_imports() -> None:
     # The rules above are only worth something if the graph is real and cycles are found.
-    assert "planner.world.grid" in GRAPH["planner.planning.astar"]
+    assert "planner.world.grid" in GRAPH["planner.planning.global_planner"]
     assert "planner.config.params" in GRAPH["planner.sim.simulator"]
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
