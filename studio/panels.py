@@ -43,13 +43,13 @@ BAG_FORMATS: dict[str, str] = {
 }
 #: Parameters the Tune tab can sweep, and the ones ticked by default.
 TUNE_PARAMS = (
-    "local_planner.att_gain",
-    "local_planner.rep_gain",
-    "local_planner.rho0",
-    "local_planner.lookahead",
-    "global_planner.weight",
+    "apf_local.att_gain",
+    "apf_local.rep_gain",
+    "apf_local.rho0",
+    "apf_local.lookahead",
+    "astar_global.weight",
 )
-TUNE_DEFAULT = ("local_planner.att_gain", "local_planner.rep_gain")
+TUNE_DEFAULT = ("apf_local.att_gain", "apf_local.rep_gain")
 TUNE_STEP_MIN, TUNE_STEP_MAX, TUNE_STEP_STEP, TUNE_STEP_DEFAULT = 0.05, 0.5, 0.05, 0.2
 TUNE_REPEATS_MAX = 5
 TUNE_TABLE_ROWS = 10

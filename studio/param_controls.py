@@ -1,8 +1,9 @@
 """Parameter controls generated from the parameter tree (both studios use them).
 
-One folder per parameter section, one control per parameter: checkbox, dropdown, slider or
-number box, labelled with the parameter's YAML key, with its bounds, step and a hint (unit,
-doc, range, full path and ROS node). :func:`build_param_controls` builds them and wires a
+One folder per YAML node (``astar_global``, ``inflation_layer``, ``apf_local``,
+``simulation``), one control per parameter: checkbox, dropdown, slider or number box,
+labelled with the parameter's YAML key, with its bounds, step and a hint (unit, doc, range and
+the canonical name ``node.key``). :func:`build_param_controls` builds them and wires a
 user's change to a callback; :func:`sync_param_controls` writes parameters back into them.
 """
 
@@ -12,18 +13,9 @@ from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from planner.config.params import ParamInfo, Params, get_value, iter_params
+from planner.config.params import NODE_LOCAL, NODE_SIM, ParamInfo, Params, get_value, iter_params
 from studio.quiet import QuietWrites
 
-SECTION_TITLES: dict[str, str] = {
-    "global_planner": "Global planner (A*)",
-    "costmap": "Costmap (inflation)",
-    "local_planner": "Local planner (APF)",
-    "recovery": "Recovery",
-    "robot": "Robot",
-    "laser": "Laser",
-    "simulation": "Simulation",
-}
 MAX_SLIDER_STEPS = 10_000
 
 #: ``on_change(path, value, client)``: a user changed a parameter's control.
@@ -41,7 +33,10 @@ def param_hint(info: ParamInfo) -> str:
         parts.append("one of " + ", ".join(str(c) for c in s.choices))
     elif s.min is not None and s.max is not None:
         parts.append(f"range {_fmt(s.min)} .. {_fmt(s.max)}")
-    parts.append(f"({info.path}, ROS node {info.node})")
+    if info.node == NODE_SIM:
+        parts.append(f"({info.path}; simulation only, not in the robot's file)")
+    else:
+        parts.append(f"({info.path}; on ROS /{info.node}/{info.key})")
     return " ".join(parts)
 
 
@@ -131,20 +126,20 @@ def build_param_controls(
     quiet: QuietWrites,
     sections: Collection[str] | None = None,
 ) -> dict[str, ParamControl]:
-    """The parameter folders (in the current GUI container): one per section (all, or those
-    in ``sections``) titled from :data:`SECTION_TITLES`, the local planner's open, each with
-    one control per parameter showing its value in ``params``. Returns path -> control."""
+    """The parameter folders (in the current GUI container): one per YAML node, titled with
+    the node's name (``apf_local`` open), holding the parameters of every section (or those
+    in ``sections``), one control per parameter showing its value in ``params``. Returns
+    path (``node.key``) -> control."""
     controls: dict[str, ParamControl] = {}
     folders: dict[str, Any] = {}
     for info in iter_params():
         if sections is not None and info.section not in sections:
             continue
-        if info.section not in folders:
-            folders[info.section] = gui.add_folder(
-                SECTION_TITLES.get(info.section, info.section),
-                expand_by_default=info.section in ("local_planner",),
+        if info.node not in folders:
+            folders[info.node] = gui.add_folder(
+                info.node, expand_by_default=info.node == NODE_LOCAL
             )
-        with folders[info.section]:
+        with folders[info.node]:
             value = get_value(params, info.path)
             controls[info.path] = add_param_control(gui, info, value, on_change, quiet)
     return controls
