@@ -21,9 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planner.config.params import Params
-from planner.control.apf import beam_weights
-from planner.control.controller import ApfController
+from planner.control.apf import FieldState, beam_weights, field_forces
 from planner.types import LaserScan, Pose2D
 from planner.world.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION
 
@@ -287,21 +285,21 @@ def field_grid(center: ArrayLike, *, half_size: float = 1.5, n: int = 15) -> NDA
 def force_field(
     points: ArrayLike,
     *,
-    params: Params,
+    field: FieldState,
     target: ArrayLike,
-    goal: ArrayLike,
     obstacles: ArrayLike,
     angle_increment: float,
 ) -> NDArray[np.float64]:
-    """Total APF force (Q, 2) at sample points for a target (the lookahead point), the goal (for
-    the goal factor) and the latest laser points (M, 2), with the controller's own formula
-    (:meth:`planner.control.controller.ApfController.forces_at`)."""
+    """Total APF force (Q, 2) at sample points (Q, 2), m, for the field the controller applied
+    (``Command.field`` / ``Snapshot.field``: effective rho0, escape boost and damping), its
+    target (the lookahead point, (2,)) and the laser points it saw (M, 2, world), spaced
+    ``angle_increment`` rad apart. At the control pose this is the applied force exactly
+    (:func:`planner.control.apf.field_forces`)."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     obs = np.ascontiguousarray(np.asarray(obstacles, dtype=np.float64).reshape(-1, 2))
-    ctrl = ApfController(params.local_planner, params.robot)
-    ctrl.set_goal(np.asarray(goal, dtype=np.float64).reshape(-1)[:2], None)
     weights = beam_weights(angle_increment, obs.shape[0])
-    f = ctrl.forces_at(pts, np.asarray(target, dtype=np.float64).reshape(2), obs, weights)
+    tgt = np.asarray(target, dtype=np.float64).reshape(2)
+    f = field_forces(pts, tgt, obs, weights, field)
     return np.asarray(f.total, dtype=np.float64).reshape(-1, 2)
 
 

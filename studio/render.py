@@ -257,7 +257,7 @@ class RenderLoop:
         if view.force_field:
             if now - self._last_field >= FIELD_PERIOD and snap.scan is not None:
                 self._last_field = now
-                self.field = self._compute_field(snap, params, gen)
+                self.field = self._compute_field(snap, gen)
             if self.field is not None:
                 extras.field_points, extras.field_forces = self.field
         changed = version != self._last_version or self.view_dirty or view.ghost
@@ -296,10 +296,10 @@ class RenderLoop:
         return [n for n in notes if n is not None]
 
     def _compute_field(
-        self, snap: Snapshot, params: Params, gen: int
+        self, snap: Snapshot, gen: int
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
         scan = snap.scan
-        if scan is None:
+        if scan is None or snap.field is None:
             return None
         pts = L.field_grid((snap.pose.x, snap.pose.y), half_size=1.5, n=15)
         cm = self._costmap
@@ -312,12 +312,12 @@ class RenderLoop:
             pts = pts[keep]
         if pts.shape[0] == 0:
             return None
+        # the field the controller applied, from the scan it saw where it saw it
         forces = L.force_field(
             pts,
-            params=params,
+            field=snap.field,
             target=snap.lookahead,
-            goal=snap.goal,
-            obstacles=scan.points_world(snap.pose),
+            obstacles=scan.points_world(snap.scan_pose or snap.pose),
             angle_increment=scan.angle_increment,
         )
         return pts, forces

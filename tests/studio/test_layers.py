@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from planner.config.params import Params
+from planner.config.params import Params, with_values
+from planner.control.apf import FieldState
+from planner.control.controller import ApfController
+from planner.sim.scenario import load_scenario
 from planner.types import LaserScan, Pose2D
 from planner.world.costmap import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION
 from studio import layers as L
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "maps" / "scenarios"
 
 
 def test_upsample_equals_kron_and_keeps_cells_crisp() -> None:
@@ -157,9 +163,8 @@ def test_force_field_grid_and_values() -> None:
     target = np.array([3.0, -1.0])
     f = L.force_field(
         pts,
-        params=Params(),
+        field=field_towards(target),
         target=target,
-        goal=target,
         obstacles=np.zeros((0, 2)),
         angle_increment=2 * math.pi / 360,
     )
@@ -174,13 +179,48 @@ def test_force_field_grid_and_values() -> None:
     obs = np.array([[1.0, -0.8]])
     f2 = L.force_field(
         np.array([[1.0, -1.0]]),
-        params=Params(),
+        field=field_towards(np.array([5.0, -1.0])),
         target=np.array([1.0, -1.0]),
-        goal=np.array([5.0, -1.0]),
         obstacles=obs,
         angle_increment=2 * math.pi / 360,
     )
     assert f2[0, 1] < 0
+
+
+def field_towards(goal: np.ndarray) -> FieldState:
+    p = Params()
+    ctrl = ApfController(p.local_planner, p.robot)
+    ctrl.set_goal(goal, None)
+    return ctrl.field_state(0.0)
+
+
+def test_the_drawn_field_is_the_applied_force_at_the_robot() -> None:
+    """At every step of a run with adaptive rho0 and escapes (house without the costmap:
+    the robot gets stuck twice), the field the studio draws, evaluated where the controller
+    computed its command, equals the force it applied."""
+    sc = load_scenario(SCENARIOS / "house.yaml")
+    params = with_values(sc.params, {"inflation_layer.enabled": False})
+    sim = sc.make_simulator(params=params)
+    shrunk = escaped = 0
+    worst = 0.0
+    while not sim.done and sim.k < 2000:
+        sim.step()
+        snap = sim.snapshot
+        if snap.field is None or snap.scan is None or snap.scan_pose is None:
+            continue
+        at = snap.scan_pose
+        drawn = L.force_field(
+            np.array([[at.x, at.y]]),
+            field=snap.field,
+            target=snap.lookahead,
+            obstacles=snap.scan.points_world(at),
+            angle_increment=snap.scan.angle_increment,
+        )[0]
+        worst = max(worst, float(np.max(np.abs(drawn - snap.forces.total))))
+        shrunk += snap.field.rho0 < params.local_planner.rho0
+        escaped += snap.field.rep_scale != 1.0
+    assert sim.stuck_events >= 1 and escaped > 0 and shrunk > 0
+    assert worst < 1e-9
 
 
 def test_ray_ground_intersection() -> None:
