@@ -302,6 +302,7 @@ coord = st.floats(-2.0, 2.0, allow_nan=False)
     alpha=st.floats(0.01, 100.0),
     n=st.floats(0.5, 5.0),
 )
+@pytest.mark.slow
 def test_compiled_single_point_equals_vectorised(
     q: np.ndarray,
     pts: np.ndarray,

@@ -514,6 +514,7 @@ def pick_free(cost: NDArray[np.uint8], seed: int, allow_unknown: bool) -> tuple[
     open_list=st.sampled_from(["auto", "binary"]),
     data=st.data(),
 )
+@pytest.mark.slow
 def test_astar_equals_dijkstra(
     cost: NDArray[np.uint8],
     seeds: tuple[int, int],
@@ -598,6 +599,7 @@ def test_astar_equals_dijkstra(
     weight=st.floats(1.0, 4.0),
     m=st.sampled_from([0.0, 2.0]),
 )
+@pytest.mark.slow
 def test_weighted_astar_bounded(
     cost: NDArray[np.uint8], seeds: tuple[int, int], weight: float, m: float
 ) -> None:
@@ -689,6 +691,7 @@ def movingai_pairs() -> list[str]:
     return sorted(p.stem for p in MOVINGAI.glob("*.map") if (MOVINGAI / f"{p.name}.scen").exists())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", movingai_pairs() or ["<missing>"])
 def test_movingai_optimal_lengths(name: str) -> None:
     if name == "<missing>":

@@ -89,6 +89,7 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
 # ------------------------------------------------------------------------------ recording
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmt", list(FORMATS))
 def test_topics_types_and_counts(recorded: dict[str, Any], fmt: str) -> None:
     conns, msgs = recorded["read"][fmt]
@@ -229,6 +230,7 @@ def test_analyze_matches_the_simulation(recorded: dict[str, Any], fmt: str) -> N
         assert d[key] == getattr(a, key)
 
 
+@pytest.mark.slow
 def test_record_run_and_goal_changes(tmp_path: Path) -> None:
     sim = _sim()
     out = tmp_path / "short"
@@ -261,6 +263,7 @@ def test_record_run_and_goal_changes(tmp_path: Path) -> None:
     assert times == sorted(times)
 
 
+@pytest.mark.slow
 def test_reset_keeps_bag_time_increasing(tmp_path: Path) -> None:
     sim = _sim()
     with BagRecorder(tmp_path / "reset", storage="sqlite3") as rec:
@@ -300,6 +303,7 @@ def test_storage_choice() -> None:
     assert issubclass(BagError, HybridPlannerError) and issubclass(BagError, ValueError)
 
 
+@pytest.mark.slow
 def test_refuses_to_overwrite(tmp_path: Path) -> None:
     target = tmp_path / "run.bag"
     target.write_bytes(b"precious")
@@ -457,6 +461,7 @@ def test_no_odometry_fails_clearly(tmp_path: Path, capsys: pytest.CaptureFixture
     assert "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_real_robot_style_bag(tmp_path: Path) -> None:
     """ROS 1 names, Nav2's /plan, odometry drifting from the map (map -> odom on /tf),
     invalid scan readings (0, nan, below range_min) and a /map under the plot."""
@@ -608,6 +613,7 @@ def _cli(argv: list[str]) -> int:
     return run_command(args)
 
 
+@pytest.mark.slow
 def test_cli_analyze_writes_json_and_png(
     recorded: dict[str, Any],
     tmp_path: Path,

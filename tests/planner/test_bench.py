@@ -372,6 +372,7 @@ def test_random_queries_diagonal_touch_is_not_connected() -> None:
     seed=st.integers(0, 2**32 - 1),
     density=st.floats(0.0, 0.6),
 )
+@pytest.mark.slow
 def test_random_queries_property(h: int, w: int, seed: int, density: float) -> None:
     free = np.random.default_rng(seed).random((h, w)) >= density
     labels, _ = ndi.label(free)

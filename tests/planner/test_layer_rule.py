@@ -161,6 +161,7 @@ def test_the_checks_see_real_imports() -> None:
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
+@pytest.mark.slow
 def test_planner_imports_without_viser() -> None:
     names = ", ".join(m for m in MODULES if _package(m) != "ros1")
     code = (

@@ -434,6 +434,7 @@ def _random_grids(draw: st.DrawFn) -> NDArray[np.bool_]:
     ox=st.floats(-5.0, 5.0),
     oy=st.floats(-5.0, 5.0),
 )
+@pytest.mark.slow
 def test_cast_rays_matches_ray_march(
     occ: NDArray[np.bool_],
     fx: float,

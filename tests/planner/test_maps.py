@@ -536,6 +536,7 @@ def test_save_intermediate_values_and_custom_name(tmp_path: Path) -> None:
     ox=st.floats(-100, 100),
     oy=st.floats(-100, 100),
 )
+@pytest.mark.slow
 @FUZZ
 def test_save_load_round_trip_property(data, res, ox, oy) -> None:
     grid = OccupancyGrid(np.array(data, np.int8), resolution=res, origin=(ox, oy, 0.0))
@@ -782,6 +783,7 @@ _yaml_keys = st.sampled_from(
 )
 
 
+@pytest.mark.slow
 @given(st.dictionaries(_yaml_keys, _yaml_values, max_size=9))
 @FUZZ
 def test_fuzz_yaml_documents(doc: dict) -> None:
@@ -815,6 +817,7 @@ _SEED_IMAGES.append(_bmp.getvalue())
     mode=st.sampled_from(["trinary", "scale", "raw"]),
     semantics=st.sampled_from(["ros1", "nav2"]),
 )
+@pytest.mark.slow
 @FUZZ
 def test_fuzz_mutated_images(seed: bytes, edits, cut: int, mode: str, semantics) -> None:
     raw = bytearray(seed)

@@ -81,6 +81,7 @@ def test_fix3_inflation_keeps_clearance_above_the_robot_radius() -> None:
     assert raw.status != "reached" or raw.min_clearance < radius
 
 
+@pytest.mark.slow
 def test_fix4_lowpass_and_pid_reduce_oscillation() -> None:
     smooth, _ = run("corridor")
     jerky, _ = run(
@@ -91,6 +92,7 @@ def test_fix4_lowpass_and_pid_reduce_oscillation() -> None:
     assert jerky.mean_abs_dw > 5 * smooth.mean_abs_dw
 
 
+@pytest.mark.slow
 def test_fix5_throttling_bounds_the_replans() -> None:
     storm, _ = run(
         "dynamic_corridor",
@@ -114,9 +116,10 @@ def test_fix5_default_replans_only_when_blocked() -> None:
 
 
 def test_adaptive_rho0_lets_the_robot_through_narrow_passages() -> None:
-    if not (ROSMAPS / "lse_arena").is_dir():
-        pytest.skip("shared bench-data not present")
-    sc = scenario_for_map(ROSMAPS / "turtlebot3_world" / "map.yaml")
+    path = ROSMAPS / "turtlebot3_world" / "map.yaml"
+    if not path.is_file():
+        pytest.skip(f"shared bench-data not present: {path}")
+    sc = scenario_for_map(path)
     p = replace(sc.params, simulation=replace(sc.params.simulation, time_limit=120.0))
     on = sc.make_simulator(params=p).run()
     off = sc.make_simulator(params=with_values(p, {"local_planner.adaptive_rho0": False})).run()
@@ -132,6 +135,7 @@ ROS_MAPS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rel", ROS_MAPS)
 def test_hybrid_stack_crosses_real_ros_maps(rel: str) -> None:
     path = ROSMAPS / rel

@@ -252,6 +252,7 @@ def executed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Sweep, Any, Path
     return sw, result, out
 
 
+@pytest.mark.slow
 def test_local_execution_writes_every_output(executed: tuple[Sweep, Any, Path]) -> None:
     sw, result, out = executed
     assert (result.total, result.executed, result.resumed) == (2, 2, 0)
@@ -285,6 +286,7 @@ def test_resume_runs_nothing_new(executed: tuple[Sweep, Any, Path], tmp_path: Pa
     assert again.summary[0]["combo"] == first.summary[0]["combo"]
 
 
+@pytest.mark.slow
 def test_truncated_last_line_is_dropped(executed: tuple[Sweep, Any, Path], tmp_path: Path) -> None:
     sw, _, out = executed
     copy = tmp_path / "out"
@@ -318,6 +320,7 @@ def test_runlog_round_trips_rows(tmp_path: Path) -> None:
     assert back.rows == {spec.key: row}
 
 
+@pytest.mark.slow
 def test_interrupt_keeps_finished_runs_and_resumes(tmp_path: Path) -> None:
     sw = make(tmp_path, grid={"att_gain": [1.0, 1.5, 2.0]})
     out = tmp_path / "out"
@@ -340,6 +343,7 @@ def test_interrupt_keeps_finished_runs_and_resumes(tmp_path: Path) -> None:
     assert len(read_csv(out / "runs.csv")) == 6
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_same_rows(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     sw = make(tmp_path)
@@ -493,6 +497,7 @@ def test_small_sweep_around_current_values() -> None:
         small_sweep_around(p, WALL_GOAL, names=[])
 
 
+@pytest.mark.slow
 def test_cli_subcommand(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "s.yaml"
     path.write_text(

@@ -394,6 +394,7 @@ def test_status_markdown_escapes_html(studio: Studio) -> None:
 # ------------------------------------------------------------------ safety
 
 
+@pytest.mark.slow
 def test_planner_does_not_import_viser() -> None:
     code = (
         "import sys, planner, planner.sim.simulator, planner.sim.runner\n"
