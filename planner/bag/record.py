@@ -36,6 +36,7 @@ path. An existing output is only replaced with ``overwrite=True``.
 Example::
 
     from planner.bag.analysis import analyze_bag
+    from planner.sim.scenario import load_scenario
 
     sim = load_scenario("maps/scenarios/house.yaml").make_simulator()
     metrics = record_run(sim, "runs/house")                  # ROS 2 bag, mcap storage

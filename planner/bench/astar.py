@@ -25,8 +25,9 @@ reference, which is the scenario's optimal length, or, with no optimal length kn
 queries), our own A* result (then our planner is exact by definition and the column checks the
 peers against it).
 
-Example::
+Example (not run)::
 
+    # the Moving AI files are in ../shared/bench-data/movingai/
     problem = load_bench_problem("arena2.map", "arena2.map.scen", limit=200)
     result = run_bench(problem, peers=["heapq", "pyastar2d"])
     text = format_table(result)

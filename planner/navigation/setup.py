@@ -6,6 +6,8 @@ kinematic limits.
 
 Example::
 
+    from planner.planning.astar import GlobalPlanner
+
     costmap = build_costmap(grid, params)
     planner = GlobalPlanner(costmap, planner_options(params))
 """

@@ -10,7 +10,9 @@ The names of both, importable from here:
 
 Example::
 
-    plan = create_plan(costmap, Pose2D(0.5, 0.5, 0.0), Pose2D(4.0, 3.0, 0.0))
+    from planner.types import Pose2D
+
+    plan = create_plan(costmap, Pose2D(-3.8, -0.4, 0.0), Pose2D(3.3, -1.8, 0.0))
     plan.path        # (N, 2) metres
     plan.length      # metres
 """

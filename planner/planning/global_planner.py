@@ -9,7 +9,9 @@ path (:mod:`planner.planning.shortcut`).
 
 Example::
 
-    plan = create_plan(costmap, Pose2D(0.5, 0.5, 0.0), Pose2D(4.0, 3.0, 0.0))
+    from planner.types import Pose2D
+
+    plan = create_plan(costmap, Pose2D(-3.8, -0.4, 0.0), Pose2D(3.3, -1.8, 0.0))
     plan.path        # (N, 2) metres
     plan.length      # metres
 """

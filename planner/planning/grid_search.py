@@ -16,8 +16,11 @@ out inside the one kernel (see :mod:`planner.planning.open_list` for why).
 
 Example::
 
+    w, h = 30, 20
+    factor = np.ones(w * h)                  # step cost factors (>= 1; inf = blocked)
+    factor[5 * w + 3 : 5 * w + 27] = np.inf  # a wall on row 5
     search = GridSearch(factor, width=w, height=h)
-    cells, cost, expansions, _ = search.search(start, goal)   # flat cell indices
+    cells, cost, expansions, _ = search.search(2 * w + 15, 12 * w + 15)   # flat cell indices
 """
 
 from __future__ import annotations
@@ -592,9 +595,9 @@ class GridSearch:
         corner cutting, Jump Point Search runs instead of plain A*: the same optimal costs,
         far fewer expansions (``expansions`` then counts jump points).
 
-        ``open_list`` ``"auto"`` picks the radix heap (:mod:`planner.radix_heap`) whenever the
-        popped f values cannot decrease (weight <= 1 with a consistent heuristic: octile or
-        euclidean, manhattan only 4-connected) and the binary heap otherwise; ``"radix"``
+        ``open_list`` ``"auto"`` picks the radix heap (:mod:`planner.planning.open_list`)
+        whenever the popped f values cannot decrease (weight <= 1 with a consistent heuristic:
+        octile or euclidean, manhattan only 4-connected) and the binary heap otherwise; ``"radix"``
         insists on it (ValueError when it does not apply), ``"binary"`` forces the binary
         heap. Both return optimal costs; ties between equal f may break differently.
 

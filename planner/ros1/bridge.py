@@ -25,12 +25,13 @@ Connection state (:attr:`RosBridge.state`): ``"connecting"`` until the master an
 (``"connected"`` again). rospy can join one graph per process, so a process has at most one
 bridge; ``rospy.init_node`` is called on :meth:`start`.
 
-Example::
+Example (not run)::
 
+    # needs a ROS master and the ROS interpreter
     bridge = RosBridge().start()
     bridge.send_goal(3.3, -1.8)
     snap = bridge.latest()             # BridgeSnapshot, every field None until received
-    bridge.set_params({"local_planner.max_speed": 0.15})
+    bridge.set_params({"apf_local.max_speed": 0.15})
     bridge.stop()
 """
 

@@ -6,8 +6,9 @@ geometry_msgs/Pose, TransformStamped and sensor_msgs/LaserScan to and from the p
 types. Fields that ROS stores as float32 (resolution, scan ranges) are rounded back to 7
 significant digits so that 0.05 stays 0.05.
 
-Example::
+Example (not run)::
 
+    # map_msg: a nav_msgs/OccupancyGrid received from /map
     grid = grid_from_msg(map_msg)                 # nav_msgs/OccupancyGrid -> OccupancyGrid
     occ = costmap_to_occupancy(costmap.cost)      # 0..255 -> -1..100
 """

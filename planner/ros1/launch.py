@@ -9,7 +9,7 @@ shuts its nodes down, then SIGTERM and SIGKILL to every process left in the tree
 The nodes run with the ROS interpreter (:func:`ros_python`): ``$HYBRID_PLANNER_ROS_PYTHON``,
 else the repository's ``.venv-ros/bin/python`` made by ``scripts/setup_ros.sh``.
 
-Example::
+Usage (shell)::
 
     hybrid-planner ros launch house --params studio_export.yaml
     hybrid-planner ros launch maps/scenarios/wall_goal.yaml --free-port --record run.bag

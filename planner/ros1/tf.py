@@ -1,7 +1,8 @@
 """A 2-D view of TF for the nodes (tf2_ros is imported when a node builds one).
 
-Example::
+Example (not run)::
 
+    # inside a node (rospy.init_node done)
     tf = Tf()
     pose = tf.lookup("map", "base_link", timeout=0.2)   # Pose2D or None
 """

@@ -10,6 +10,9 @@ the ``error`` status with its message; the thread keeps serving commands.
 
 Example::
 
+    from planner.sim.scenario import load_scenario
+
+    sim = load_scenario("maps/scenarios/house.yaml").make_simulator()
     runner = SimRunner(sim, real_time_factor=5.0)
     runner.start()
     runner.set_goal((3.0, 1.0)).result()

@@ -6,10 +6,14 @@ studio. :class:`planner.sim.runner.SimRunner` drives a simulator from a backgrou
 
 Example::
 
-    sim = Simulator(grid, start=Pose2D(0.5, 0.5, 0.0), goal=(4.0, 3.0), params=default_params())
+    from planner.config.params import default_params
+    from planner.world.maps import load_map_yaml
+
+    grid = load_map_yaml("maps/house.yaml").grid
+    sim = Simulator(grid, start=Pose2D(-3.8, -0.4, 0.0), goal=(3.3, -1.8), params=default_params())
     while not sim.done:
         sim.step()
-    print(snap.status, sim.metrics())
+    print(sim.snapshot.status, sim.metrics())
 """
 
 from __future__ import annotations

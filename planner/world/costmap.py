@@ -19,6 +19,7 @@ Example::
 
     costmap = inflate(grid, inscribed_radius=0.105, inflation_radius=0.55,
                       cost_scaling_factor=10.0)
+    ix, iy = grid.world_to_grid(np.array([1.0, 2.0]))
     costmap.cost[iy, ix]   # uint8
 """
 
