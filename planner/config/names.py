@@ -10,7 +10,8 @@ ROS bridge) accepts, in this order:
 2. an alias: the Python attribute path ``section.key`` (``local_planner.att_gain``,
    ``costmap.inflation_radius``, ``laser.num_beams``), the old node name ``sim_robot.key``, or
    an old key (:data:`RENAMED_KEYS`: ``max_v`` -> ``apf_local.max_vel_x``, ...) under its node
-   or section (``robot.max_v``, ``apf_local.max_v``);
+   or section (``robot.max_v``, ``apf_local.max_v``), or a key under the node it moved from
+   (:data:`MOVED_KEYS`: ``apf_local.mark_traps`` -> ``astar_global.mark_traps``);
 3. a bare key (``att_gain``, or an old one such as ``max_v``) when exactly one parameter has
    it; several give an "ambiguous" error naming them;
 
@@ -51,6 +52,13 @@ RENAMED_KEYS: dict[str, str] = {
     "max_accel_w": "apf_local.acc_lim_theta",
     "lethal_cost": "astar_global.lethal_cost_threshold",
     "goal_tolerance": "astar_global.tolerance",
+}
+
+#: Keys that moved to another node: old ``node.key`` -> canonical name (the planner marks
+#: the traps, so their switch and size are the global planner's).
+MOVED_KEYS: dict[str, str] = {
+    "apf_local.mark_traps": "astar_global.mark_traps",
+    "apf_local.trap_radius": "astar_global.trap_radius",
 }
 
 #: The old control period: ``dt`` seconds -> ``controller_frequency`` = 1/dt Hz.
@@ -133,6 +141,7 @@ class NameTable:
         *,
         renamed: Mapping[str, str] = RENAMED_KEYS,
         node_aliases: Mapping[str, str] = NODE_ALIASES,
+        moved: Mapping[str, str] = MOVED_KEYS,
     ) -> None:
         self.infos = tuple(infos)
         self.canonical: dict[str, ParamInfo] = {i.path: i for i in self.infos}
@@ -167,6 +176,10 @@ class NameTable:
             for place in places(new):
                 add(f"{place}.{old}", Resolved(new, f"{place}.{old}"))
             self.bare.setdefault(old, []).append(Resolved(new, old))
+        #: old ``node.key`` forms of moved keys (accepted inside their old node's block too)
+        self.moved = {form for form, target in moved.items() if target in self.canonical}
+        for form in self.moved:
+            add(form, Resolved(self.canonical[moved[form]], form))
         freq = self.canonical.get(FREQUENCY_NAME)
         if freq is not None:
             for place in _PERIOD_PLACES:
@@ -218,7 +231,9 @@ class NameTable:
         if info is not None:
             return Resolved(info, form)
         alias = self.aliases.get(form)
-        if alias is not None and (alias.info.node == node or alias.convert is not None):
+        if alias is not None and (
+            alias.info.node == node or alias.convert is not None or form in self.moved
+        ):
             return Resolved(alias.info, form, alias.convert)
         own = {i.name: i.path for i in self.infos if i.node == node}
         own.update({old: t for old, t in self.renamed.items() if t in own.values()})
@@ -302,6 +317,7 @@ __all__ = [
     "ALIASES",
     "NAMES",
     "NODES",
+    "MOVED_KEYS",
     "NODE_ALIASES",
     "RENAMED_KEYS",
     "NameTable",

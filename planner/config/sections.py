@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from planner.config.spec import NODE_INFLATION, NODE_SIM, param
+from planner.config.spec import NODE_GLOBAL, NODE_INFLATION, NODE_SIM, param
 
 
 @dataclass(frozen=True)
@@ -328,7 +328,9 @@ class RecoveryParams:
         step=0.05,
     )
     mark_traps: bool = param(
-        True, doc="on a stuck event, mark the path just ahead as a virtual obstacle and replan"
+        True,
+        doc="on a stuck event, mark the path just ahead as a virtual obstacle and replan",
+        node=NODE_GLOBAL,
     )
     trap_radius: float = param(
         0.25,
@@ -337,6 +339,7 @@ class RecoveryParams:
         min=0.05,
         max=2.0,
         step=0.05,
+        node=NODE_GLOBAL,
     )
     required_movement_radius: float = param(
         0.5, doc="progress checker: move this far ...", unit="m", min=0.01, max=5.0, step=0.05

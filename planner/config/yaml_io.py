@@ -180,12 +180,13 @@ def _num(info: ParamInfo, x: float) -> str:
 
 
 def markdown_table() -> str:
-    """A Markdown table of every parameter under its canonical name (for the README)."""
+    """A Markdown table of every parameter under its canonical name, node by node as in the
+    YAML (for the README)."""
     rows = [
         "| parameter | default | unit | range | what it does |",
         "|---|---|---|---|---|",
     ]
-    for info in INFOS:
+    for info in sorted(INFOS, key=lambda i: NODES.index(i.node)):
         s = info.spec
         if s.choices:
             rng = "/".join(str(c) for c in s.choices)

@@ -3,7 +3,7 @@
 :class:`GlobalNavigator` owns the costmap and the A* planner for one map and one goal, and
 decides when to replan (:class:`~planner.navigation.replan.ReplanPolicy`, fix 5), plans on
 the map plus what the laser sees (:func:`~planner.navigation.observed.observed_grid`), and
-marks traps where the robot got stuck as virtual obstacles (``recovery.mark_traps``, fix 1)
+marks traps where the robot got stuck as virtual obstacles (``astar_global.mark_traps``, fix 1)
 so that A* looks for another way; when the traps close every way it forgets them.
 
 Example::

@@ -1,6 +1,6 @@
 """Every key the studio exports has an effect on the robot: each ROS node reads its own.
 
-Two halves of the proof, for every key of the robot's parameter file (``to_nested``):
+Two halves of the proof, for every key of the robot's parameter file (``to_yaml``):
 
 1. the node's parameter watcher takes the key from the parameter server into its tree
    (a new value on the server changes the tree's value);
@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 
 from planner.config.params import (
     NODE_GLOBAL,
@@ -29,7 +30,7 @@ from planner.config.params import (
     Params,
     default_params,
     iter_params,
-    to_nested,
+    to_yaml,
 )
 from planner.control.kinematics import DiffDriveRobot
 from planner.navigation.events import ignore_events
@@ -87,7 +88,9 @@ def belongs(node: str) -> set[tuple[str, str]]:
 
 
 def exported_keys() -> dict[str, set[str]]:
-    return {node: set(body) for node, body in to_nested(default_params()).items()}
+    """The keys of the file a robot loads (``hybrid-planner params``, the studio's export)."""
+    robot_file = yaml.safe_load(to_yaml(default_params()))
+    return {node: set(body) for node, body in robot_file.items()}
 
 
 def drive(params: Params) -> tuple[Reads, Reads]:

@@ -15,6 +15,8 @@ astar_global:
   replan_on_block: true
   planner_frequency: 0.0
   blocked_path_horizon: 2.0
+  mark_traps: true
+  trap_radius: 0.25
 inflation_layer:
   enabled: true
   inflation_radius: 0.55
@@ -53,8 +55,6 @@ apf_local:
   max_stuck_replans: 8
   escape_lookahead_gain: 2.0
   escape_rep_scale: 0.3
-  mark_traps: true
-  trap_radius: 0.25
   required_movement_radius: 0.5
   movement_time_allowance: 10.0
   robot_radius: 0.105
