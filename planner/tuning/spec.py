@@ -28,6 +28,7 @@ from planner.config.params import (
     iter_params,
     overrides_from_nested,
     param_info,
+    resolve,
     to_nested,
     with_values,
 )
@@ -71,23 +72,22 @@ Row = dict[str, Any]
 # ============================================================================ names and values
 
 
-def resolve_param_name(key: str, paths: Sequence[str] | None = None) -> str:
-    """``section.name`` as is, or a bare ``name`` that is unique among the parameters.
+def resolve_param_name(key: str) -> str:
+    """The canonical ``node.key`` of a swept parameter, named in any form ``--set`` takes
+    (canonical, an alias such as ``local_planner.att_gain``, a unique bare key): the one
+    resolver of :mod:`planner.config.names`.
 
-    Raises :class:`SweepError` listing the candidates of an ambiguous name, or suggesting
-    close names for an unknown one.
+    Raises :class:`SweepError` with that resolver's message (candidates of an ambiguous
+    name, close names for an unknown one), and for ``dt``, whose values would have to be
+    converted: sweep ``apf_local.controller_frequency`` instead.
     """
-    all_paths = list(paths) if paths is not None else [i.path for i in iter_params()]
-    key = str(key).strip()
-    if key in all_paths:
-        return key
-    if "." not in key:
-        hits = [p for p in all_paths if p.rsplit(".", 1)[-1] == key]
-        if len(hits) == 1:
-            return hits[0]
-        if len(hits) > 1:
-            raise SweepError(f"parameter name {key!r} is ambiguous: use one of {', '.join(hits)}")
-    raise SweepError(f"unknown parameter {key!r}{did_you_mean(key, all_paths)}")
+    try:
+        r = resolve(str(key))
+    except ParameterError as exc:
+        raise SweepError(str(exc)) from None
+    if r.convert is not None:
+        raise SweepError(f"{key!r} is the old control period (s): sweep {r.info.path} (Hz) instead")
+    return r.info.path
 
 
 def _checked_value(path: str, value: Any) -> Value:

@@ -79,10 +79,10 @@ def read_csv(path: Path) -> list[dict[str, str]]:
 
 
 def test_grid_expands_in_order_with_seeds(tmp_path: Path) -> None:
-    sw = make(tmp_path, grid={"att_gain": [1.0, 2.0], "local_planner.rep_gain": [4, 8, 12]})
-    assert sw.swept == ("local_planner.att_gain", "local_planner.rep_gain")
+    sw = make(tmp_path, grid={"apf_local.att_gain": [1.0, 2.0], "rep_gain": [4, 8, 12]})
+    assert sw.swept == ("apf_local.att_gain", "apf_local.rep_gain")
     assert [dict(c) for c in sw.combos] == [
-        {"local_planner.att_gain": a, "local_planner.rep_gain": r}
+        {"apf_local.att_gain": a, "apf_local.rep_gain": r}
         for a in (1.0, 2.0)
         for r in (4.0, 8.0, 12.0)
     ]
@@ -94,9 +94,9 @@ def test_grid_expands_in_order_with_seeds(tmp_path: Path) -> None:
     assert len({r.key for r in runs}) == 12
     assert runs[0].scenario == "wall_goal"
     # keys are stable across loads, and change with the parameters
-    again = make(tmp_path, grid={"att_gain": [1.0, 2.0], "local_planner.rep_gain": [4, 8, 12]})
+    again = make(tmp_path, grid={"apf_local.att_gain": [1.0, 2.0], "rep_gain": [4, 8, 12]})
     assert [r.key for r in again.runs()] == [r.key for r in runs]
-    other = make(tmp_path, grid={"att_gain": [1.0, 2.0], "local_planner.rep_gain": [4, 8, 13]})
+    other = make(tmp_path, grid={"apf_local.att_gain": [1.0, 2.0], "rep_gain": [4, 8, 13]})
     assert other.runs()[0].key == runs[0].key
     assert other.runs()[-1].key != runs[-1].key
 
@@ -111,18 +111,21 @@ def test_relative_scenarios_and_defaults(tmp_path: Path) -> None:
     sw = load_sweep(sub / "s.yaml")
     assert sw.name == "s" and sw.repeats == 1 and sw.rank_by == DEFAULT_RANK_BY
     assert sw.scenarios == ((tmp_path / "maps/scenarios/wall_goal.yaml").resolve(),)
-    assert sw.combos == ((("local_planner.rho0", 0.4),),)
+    assert sw.combos == ((("apf_local.rho0", 0.4),),)
 
 
-def test_bare_names_resolve_or_explain() -> None:
-    assert resolve_param_name("att_gain") == "local_planner.att_gain"
-    assert resolve_param_name("global_planner.weight") == "global_planner.weight"
-    with pytest.raises(SweepError, match=r"did you mean 'local_planner.att_gain'"):
+def test_names_resolve_like_set_or_explain() -> None:
+    assert resolve_param_name("att_gain") == "apf_local.att_gain"
+    assert resolve_param_name("apf_local.att_gain") == "apf_local.att_gain"
+    assert resolve_param_name("local_planner.att_gain") == "apf_local.att_gain"  # alias
+    assert resolve_param_name("astar_global.weight") == "astar_global.weight"
+    assert resolve_param_name("max_v") == "apf_local.max_vel_x"  # an old key
+    with pytest.raises(SweepError, match=r"did you mean 'apf_local.att_gain'"):
         resolve_param_name("att_gian")
-    with pytest.raises(SweepError, match=r"did you mean 'local_planner.rho0'"):
+    with pytest.raises(SweepError, match=r"did you mean 'apf_local.rho0'"):
         resolve_param_name("local_planer.rho0")
-    with pytest.raises(SweepError, match=r"ambiguous: use one of a\.gain, b\.gain"):
-        resolve_param_name("gain", ["a.gain", "b.gain", "b.other"])
+    with pytest.raises(SweepError, match=r"controller_frequency"):
+        resolve_param_name("dt")
 
 
 @pytest.mark.parametrize(
@@ -133,7 +136,7 @@ def test_bare_names_resolve_or_explain() -> None:
         ({"grid": {"rep_gain": [-1.0]}}, "key 'grid.rep_gain'"),
         ({"grid": {"rep_gain": ["lots"]}}, "must be a number"),
         ({"grid": {"rep_gain": [1.0, 1.0]}}, "listed twice"),
-        ({"grid": {"att_gain": [1.0], "local_planner.att_gain": [2.0]}}, "listed twice"),
+        ({"grid": {"att_gain": [1.0], "apf_local.att_gain": [2.0]}}, "listed twice"),
         ({"grid": {"seed": [1, 2]}}, "use 'repeats'"),
         ({"grid": {}}, "key 'grid'"),
         ({"grid": None, "sample": None}, "exactly one of 'grid' or 'sample'"),
@@ -171,15 +174,15 @@ def test_sample_mode_is_reproducible_and_in_range(tmp_path: Path) -> None:
     b = make(tmp_path, grid=None, sample={"n": 12, "seed": 3, "ranges": ranges})
     c = make(tmp_path, grid=None, sample={"n": 12, "seed": 4, "ranges": ranges})
     assert a.combos == b.combos and a.combos != c.combos
-    assert a.swept == ("local_planner.att_gain", "recovery.max_stuck_replans")
+    assert a.swept == ("apf_local.att_gain", "apf_local.max_stuck_replans")
     assert len(a.combos) == 12
     for combo in a.combos:
         gain, replans = dict(combo).values()
         assert 0.5 <= gain <= 3.0 and isinstance(gain, float)
         assert 2 <= replans <= 9 and isinstance(replans, int)
-    assert sample_combos({"local_planner.rho0": (0.3, 0.3)}, 2, 0) == (
-        (("local_planner.rho0", 0.3),),
-        (("local_planner.rho0", 0.3),),
+    assert sample_combos({"apf_local.rho0": (0.3, 0.3)}, 2, 0) == (
+        (("apf_local.rho0", 0.3),),
+        (("apf_local.rho0", 0.3),),
     )
     msg = error_of(tmp_path, grid=None, sample={"n": 2, "ranges": {"use_pid": [0, 1]}})
     assert "not numeric" in msg
@@ -218,7 +221,7 @@ def test_run_one_is_deterministic_and_picklable(tmp_path: Path) -> None:
     a.pop("wall_time")
     b.pop("wall_time")
     assert a == b
-    assert a["key"] == spec.key and a["seed"] == 1 and a["local_planner.att_gain"] == 1.0
+    assert a["key"] == spec.key and a["seed"] == 1 and a["apf_local.att_gain"] == 1.0
     assert a["status"] == "timeout" and a["sim_time"] == pytest.approx(4.0)
     assert set(a) | {"wall_time"} == set(run_columns(sweep))
     c = run_one(spec, scenario)
@@ -227,7 +230,7 @@ def test_run_one_is_deterministic_and_picklable(tmp_path: Path) -> None:
 
 def test_run_one_records_a_failing_run(tmp_path: Path) -> None:
     spec = make(tmp_path).runs()[0]
-    bad = dataclasses.replace(spec, overrides=(("local_planner.rho0", 5.0),))  # > range_max
+    bad = dataclasses.replace(spec, overrides=(("apf_local.rho0", 5.0),))  # > range_max
     row = run_one(bad)
     assert row["status"] == "error" and row["success"] is False
     assert "ParameterError" in row["message"] and "rho0" in row["message"]
@@ -261,17 +264,21 @@ def test_local_execution_writes_every_output(executed: tuple[Sweep, Any, Path]) 
     assert list(rows[0]) == run_columns(sw)
     assert sorted(r["key"] for r in rows) == sorted(s.key for s in sw.runs())
     best = result.summary[0]
-    assert best["params"] == {"local_planner.max_speed": 0.25}
+    assert best["params"] == {"apf_local.max_speed": 0.25}
     assert best["success_rate"] == 1.0 and result.summary[1]["success_rate"] == 0.0
     md = (out / "summary.md").read_text(encoding="utf-8")
     assert "| rank | combo | max_speed |" in md and "| 1 | 1 | 0.25 | 1 | 100% |" in md
     with Image.open(out / "plot.png") as img:
         assert img.format == "PNG" and img.width >= 300 and img.height >= 200
+    # best.yaml is the file a robot loads: the winner's values, no simulation settings
     loaded = from_yaml((out / "best.yaml").read_bytes())
-    assert loaded == sw.combo_params(best["combo"])
-    assert loaded == with_values(
-        Params(), {"local_planner.max_speed": 0.25, "simulation.time_limit": 25.0}
+    winner = sw.combo_params(best["combo"])
+    assert winner.simulation.time_limit == 25.0
+    assert loaded == dataclasses.replace(
+        winner, simulation=Params().simulation, laser=Params().laser
     )
+    assert loaded == with_values(Params(), {"apf_local.max_speed": 0.25})
+    assert "simulation" not in (out / "best.yaml").read_text(encoding="utf-8")
 
 
 def test_resume_runs_nothing_new(executed: tuple[Sweep, Any, Path], tmp_path: Path) -> None:
@@ -482,15 +489,15 @@ def test_progress_lines_per_decile_and_in_place_on_tty() -> None:
 
 
 def test_small_sweep_around_current_values() -> None:
-    p = with_values(Params(), {"local_planner.att_gain": 2.0, "local_planner.max_speed": 0.25})
+    p = with_values(Params(), {"apf_local.att_gain": 2.0, "apf_local.max_speed": 0.25})
     sw = small_sweep_around(
         p, WALL_GOAL, names=["att_gain", "max_speed", "use_pid", "heading_ki"], repeats=2
     )
     values = {path: sorted({dict(c)[path] for c in sw.combos}, key=str) for path in sw.swept}
-    assert values["local_planner.att_gain"] == [1.6, 2.0, 2.4]
-    assert values["local_planner.max_speed"] == [0.2, 0.25]  # 0.3 > robot.max_vel_x: left out
-    assert values["local_planner.use_pid"] == [False, True]
-    assert values["local_planner.heading_ki"] == [0.0, 0.05]  # 0: the slider step, >= min
+    assert values["apf_local.att_gain"] == [1.6, 2.0, 2.4]
+    assert values["apf_local.max_speed"] == [0.2, 0.25]  # 0.3 > apf_local.max_vel_x: left out
+    assert values["apf_local.use_pid"] == [False, True]
+    assert values["apf_local.heading_ki"] == [0.0, 0.05]  # 0: the slider step, >= min
     assert len(sw.combos) == 3 * 2 * 2 * 2 and sw.repeats == 2
     assert sw.combo_params(0).local_planner.max_speed in (0.2, 0.25)
     with pytest.raises(SweepError):
