@@ -1,6 +1,6 @@
 """Write ``static/robot.glb``: the studio's robot model (deterministic, trimesh only).
 
-The model has a unit footprint radius (the studio scales it by ``robot.robot_radius``) and
+The model has a unit footprint radius (the studio scales it by ``apf_local.robot_radius``) and
 faces +x: a dark blue cylindrical body, a blue top plate and an amber wedge pointing forward
 so the heading reads from above.
 

@@ -124,16 +124,15 @@ def build_param_controls(
     on_change: OnParamChange,
     *,
     quiet: QuietWrites,
-    sections: Collection[str] | None = None,
+    nodes: Collection[str] | None = None,
 ) -> dict[str, ParamControl]:
-    """The parameter folders (in the current GUI container): one per YAML node, titled with
-    the node's name (``apf_local`` open), holding the parameters of every section (or those
-    in ``sections``), one control per parameter showing its value in ``params``. Returns
-    path (``node.key``) -> control."""
+    """The parameter folders (in the current GUI container): one per YAML node (every node,
+    or those in ``nodes``), titled with the node's name (``apf_local`` open), one control per
+    parameter showing its value in ``params``. Returns path (``node.key``) -> control."""
     controls: dict[str, ParamControl] = {}
     folders: dict[str, Any] = {}
     for info in iter_params():
-        if sections is not None and info.section not in sections:
+        if nodes is not None and info.node not in nodes:
             continue
         if info.node not in folders:
             folders[info.node] = gui.add_folder(

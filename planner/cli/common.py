@@ -20,7 +20,7 @@ from planner.errors import HybridPlannerError, ParameterError
 #: from here to its plan (imports and compiled-code cache included).
 T0 = time.perf_counter()
 
-SET_HELP = "override a parameter, e.g. --set local_planner.att_gain=2.0 (repeatable)"
+SET_HELP = "override a parameter, e.g. --set apf_local.att_gain=2.0 (repeatable)"
 
 
 def add_set_argument(parser: argparse.ArgumentParser) -> None:

@@ -44,7 +44,7 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
         "--set",
         action="append",
         metavar="SECTION.KEY=VALUE",
-        help="override a parameter, e.g. --set local_planner.max_speed=0.2 (repeatable)",
+        help="override a parameter, e.g. --set apf_local.max_speed=0.2 (repeatable)",
     )
     port = la.add_mutually_exclusive_group()
     port.add_argument(

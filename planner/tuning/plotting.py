@@ -7,7 +7,7 @@ value). Numeric x values are spaced linearly; categorical ones (``x_labels``) ev
 Example::
 
     panel = Panel(
-        title="local_planner.att_gain",
+        title="apf_local.att_gain",
         x=[1.0, 1.5, 2.0],
         left=Series("success rate", [1.0, 0.5, 1.0]),
         right=Series("min clearance (m)", [0.2, 0.25, 0.22]),

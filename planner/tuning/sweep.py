@@ -11,7 +11,7 @@ Sweep file (YAML; scenario paths are relative to the sweep file)::
     scenarios: [../scenarios/house.yaml, ../scenarios/u_trap.yaml]
     repeats: 2                          # seeds: the scenario's seed + 0 .. repeats-1
     grid:                               # full factorial, the last key varies fastest
-      local_planner.att_gain: [1.0, 1.5, 2.0]   # section.name ...
+      apf_local.att_gain: [1.0, 1.5, 2.0]   # section.name ...
       rep_gain: [4.0, 8.0]                      # ... or a bare name if it is unique
     # or, instead of grid, a uniform random sample (reproducible by its seed):
     # sample: {n: 20, seed: 0, ranges: {att_gain: [0.5, 3.0], lookahead: [0.3, 1.0]}}

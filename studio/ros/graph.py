@@ -18,17 +18,14 @@ from urllib.parse import urlsplit
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.config.params import NODES, Params
-from planner.ros1.nodes import (
-    COST_TRANSLATION,
-    apply_overrides,
-    overrides_from_namespaces,
-    pose_from_transform,
-)
+from planner.config.params import NODES, ROBOT_NODES, Params
+from planner.ros1.conversions import COST_TRANSLATION, pose_from_transform
+from planner.ros1.params import apply_overrides, overrides_from_namespaces
 from planner.types import Pose2D
 
-#: Parameter sections with live controls (the ones ``astar_global`` and ``apf_local`` poll).
-ROS_SECTIONS = ("local_planner", "global_planner", "costmap", "recovery")
+#: Parameter nodes with live controls: the robot's file, which ``astar_global`` and
+#: ``apf_local`` poll (not the simulated robot's ``simulation`` block).
+ROS_NODES = ROBOT_NODES
 DEFAULT_MASTER_URI = "http://localhost:11311"
 DEFAULT_FORCE_SCALE = 0.25  # apf_local's ~force_scale: marker metres per force unit
 

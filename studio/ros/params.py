@@ -1,5 +1,5 @@
 """The ROS studio's parameters: the values the nodes run with (read from the parameter server
-when the studio connects and every few seconds), the live controls of the four polled sections,
+when the studio connects and every few seconds), the live controls of the robot's three nodes,
 a change written to the node's private parameter, and the ROS 1 / ROS 2 YAML export.
 """
 
@@ -24,7 +24,7 @@ from studio.quiet import QuietWrites
 from studio.ros.core import RosCore
 from studio.ros.graph import (
     DEFAULT_FORCE_SCALE,
-    ROS_SECTIONS,
+    ROS_NODES,
     params_from_namespaces,
     read_node_params,
 )
@@ -55,7 +55,7 @@ class RosParams:
     def build_controls(self, gui: Any) -> None:
         """The parameter folders of the live sections (in the current GUI container)."""
         self.controls = build_param_controls(
-            gui, self.params, self._on_change, quiet=self.quiet, sections=ROS_SECTIONS
+            gui, self.params, self._on_change, quiet=self.quiet, nodes=ROS_NODES
         )
 
     def _on_change(self, path: str, value: Any, client: Any) -> None:

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.ros1.nodes import compose
+from planner.ros1.conversions import compose
 from studio import layers as L
 from studio.clients import fit_camera
 from studio.ros.core import RosCore

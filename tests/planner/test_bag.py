@@ -65,7 +65,7 @@ def _yaw(q: Any) -> float:
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """One wall_goal run with periodic replans, recorded into all three formats at once."""
     out = tmp_path_factory.mktemp("bags")
-    sim = _sim(**{"global_planner.planner_frequency": "1.0"})
+    sim = _sim(**{"astar_global.planner_frequency": "1.0"})
     recorders = {k: BagRecorder(out / name, storage=k) for k, name in FORMATS.items()}
     snaps = [sim.snapshot]
     for rec in recorders.values():

@@ -93,7 +93,7 @@ def test_plan_goal_in_a_wall(capsys: pytest.CaptureFixture[str]) -> None:
 def test_plan_with_a_set(tmp_path: Path) -> None:
     js = tmp_path / "p.json"
     argv = ["plan", "maps/house.yaml", "--start", "-3.8,-0.4", "--goal", "3.3,-1.8"]
-    assert main([*argv, "--set", "global_planner.weight=1.0", "--json", str(js)]) == 0
+    assert main([*argv, "--set", "astar_global.weight=1.0", "--json", str(js)]) == 0
     assert json.loads(js.read_text())["length"] > 7.1
 
 
@@ -154,10 +154,10 @@ def test_run_unknown_set_key(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_run_bad_set_syntax_and_value(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["run", WALL_GOAL, "--set", "local_planner.att_gain"]) == 2
+    assert main(["run", WALL_GOAL, "--set", "apf_local.att_gain"]) == 2
     assert "section.key=value" in one_error_line(capsys.readouterr().err)
-    assert main(["run", WALL_GOAL, "--set", "local_planner.att_gain=lots"]) == 2
-    assert "local_planner.att_gain" in one_error_line(capsys.readouterr().err)
+    assert main(["run", WALL_GOAL, "--set", "apf_local.att_gain=lots"]) == 2
+    assert "apf_local.att_gain" in one_error_line(capsys.readouterr().err)
 
 
 def test_run_repeat_must_be_positive(capsys: pytest.CaptureFixture[str]) -> None:
@@ -187,16 +187,16 @@ def test_params_output_parses(layout: str, capsys: pytest.CaptureFixture[str]) -
 
 
 def test_params_with_set_and_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["params", "--layout", "ros2", "--set", "local_planner.att_gain=2"]) == 0
+    assert main(["params", "--layout", "ros2", "--set", "apf_local.att_gain=2"]) == 0
     out = capsys.readouterr().out
     assert "att_gain: 2.0" in out
-    expected = with_value(Params(), "local_planner.att_gain", 2.0)
+    expected = with_value(Params(), "apf_local.att_gain", 2.0)
     assert from_yaml(out) == expected
     f = tmp_path / "in.yaml"
     f.write_text(out)
     dest = tmp_path / "out.yaml"
-    assert main(["params", str(f), "--set", "robot.max_vel_theta=2.0", "--out", str(dest)]) == 0
-    assert from_yaml(dest.read_text()) == with_value(expected, "robot.max_vel_theta", 2.0)
+    assert main(["params", str(f), "--set", "apf_local.max_vel_theta=2.0", "--out", str(dest)]) == 0
+    assert from_yaml(dest.read_text()) == with_value(expected, "apf_local.max_vel_theta", 2.0)
 
 
 def test_params_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

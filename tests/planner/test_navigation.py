@@ -33,7 +33,7 @@ def test_every_bundled_scenario_reaches_its_goal(name: str) -> None:
 
 def test_fix1_pure_apf_is_trapped_by_the_u_but_the_hybrid_goes_round() -> None:
     hybrid, _ = run("u_trap")
-    pure, sim = run("u_trap", **{"local_planner.follow_path": False})
+    pure, sim = run("u_trap", **{"apf_local.follow_path": False})
     assert hybrid.status == "reached"
     assert pure.status in ("stuck", "timeout"), sim.message
     assert pure.stuck_events >= 1
@@ -43,12 +43,12 @@ def test_fix1_pure_apf_is_trapped_by_the_u_but_the_hybrid_goes_round() -> None:
 
 def test_fix2_goal_next_to_a_wall_needs_the_goal_factor() -> None:
     off = {
-        "local_planner.goal_factor": "off",
-        "local_planner.final_approach_radius": 0.0,
-        "local_planner.adaptive_rho0": False,
+        "apf_local.goal_factor": "off",
+        "apf_local.final_approach_radius": 0.0,
+        "apf_local.adaptive_rho0": False,
     }
     without, sim = run("wall_goal", **off)
-    with_fix, _ = run("wall_goal", **{"local_planner.adaptive_rho0": False})
+    with_fix, _ = run("wall_goal", **{"apf_local.adaptive_rho0": False})
     assert without.status != "reached", "the wall's repulsion should hold the robot back"
     goal = sim.snapshot.goal
     closest = min(
@@ -63,9 +63,9 @@ def test_fix2_each_goal_factor_alone_reaches_the_goal(factor: str) -> None:
     m, sim = run(
         "wall_goal",
         **{
-            "local_planner.goal_factor": factor,
-            "local_planner.final_approach_radius": 0.0,
-            "local_planner.adaptive_rho0": False,
+            "apf_local.goal_factor": factor,
+            "apf_local.final_approach_radius": 0.0,
+            "apf_local.adaptive_rho0": False,
         },
     )
     assert m.status == "reached", sim.message
@@ -73,7 +73,7 @@ def test_fix2_each_goal_factor_alone_reaches_the_goal(factor: str) -> None:
 
 def test_fix3_inflation_keeps_clearance_above_the_robot_radius() -> None:
     inflated, _ = run("house")
-    raw, sim = run("house", **{"costmap.enabled": False})
+    raw, sim = run("house", **{"inflation_layer.enabled": False})
     radius = sim.params.robot.robot_radius
     assert inflated.status == "reached"
     assert inflated.min_clearance > radius
@@ -84,9 +84,7 @@ def test_fix3_inflation_keeps_clearance_above_the_robot_radius() -> None:
 @pytest.mark.slow
 def test_fix4_lowpass_and_pid_reduce_oscillation() -> None:
     smooth, _ = run("corridor")
-    jerky, _ = run(
-        "corridor", **{"local_planner.use_lowpass": False, "local_planner.use_pid": False}
-    )
+    jerky, _ = run("corridor", **{"apf_local.use_lowpass": False, "apf_local.use_pid": False})
     assert smooth.status == "reached"
     assert jerky.oscillation > 5 * max(smooth.oscillation, 0.1)
     assert jerky.mean_abs_dw > 5 * smooth.mean_abs_dw
@@ -96,9 +94,9 @@ def test_fix4_lowpass_and_pid_reduce_oscillation() -> None:
 def test_fix5_throttling_bounds_the_replans() -> None:
     storm, _ = run(
         "dynamic_corridor",
-        **{"global_planner.planner_frequency": 10.0, "global_planner.min_replan_interval": 0.0},
+        **{"astar_global.planner_frequency": 10.0, "astar_global.min_replan_interval": 0.0},
     )
-    throttled, sim = run("dynamic_corridor", **{"global_planner.planner_frequency": 10.0})
+    throttled, sim = run("dynamic_corridor", **{"astar_global.planner_frequency": 10.0})
     interval = sim.params.global_planner.min_replan_interval
     assert throttled.status == "reached"
     assert throttled.replans <= throttled.sim_time / interval + 2
@@ -122,7 +120,7 @@ def test_adaptive_rho0_lets_the_robot_through_narrow_passages() -> None:
     sc = scenario_for_map(path)
     p = replace(sc.params, simulation=replace(sc.params.simulation, time_limit=120.0))
     on = sc.make_simulator(params=p).run()
-    off = sc.make_simulator(params=with_values(p, {"local_planner.adaptive_rho0": False})).run()
+    off = sc.make_simulator(params=with_values(p, {"apf_local.adaptive_rho0": False})).run()
     assert on.status == "reached"
     assert off.status != "reached" or off.time_to_goal > on.time_to_goal
 

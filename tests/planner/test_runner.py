@@ -81,7 +81,7 @@ def test_commands_return_futures(house: Scenario, runners: list[SimRunner]) -> N
     assert fut.result(TIMEOUT) is None
     assert r.call(lambda s: tuple(s.goal)).result(TIMEOUT) == (3.0, -1.5)
     assert r.call(lambda s: 6 * 7).result(TIMEOUT) == 42
-    changed = r.set_params(with_value(r.params, "local_planner.att_gain", 2.0)).result(TIMEOUT)
+    changed = r.set_params(with_value(r.params, "apf_local.att_gain", 2.0)).result(TIMEOUT)
     assert changed == {"local_planner"}
     assert r.params.local_planner.att_gain == 2.0
     assert wait_for(lambda: r.latest().goal == (3.0, -1.5))

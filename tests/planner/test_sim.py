@@ -177,7 +177,7 @@ def test_local_params_do_not_rebuild_the_costmap(wall_goal: Scenario) -> None:
         sim.step()
     v0 = sim.snapshot.costmap_version
     costmap, plan_version = sim.costmap, sim.plan_version
-    changed = sim.set_params(with_value(sim.params, "local_planner.att_gain", 2.0))
+    changed = sim.set_params(with_value(sim.params, "apf_local.att_gain", 2.0))
     assert changed == {"local_planner"}
     assert sim.controller.local.att_gain == 2.0
     for _ in range(5):
@@ -196,7 +196,7 @@ def test_inflation_radius_rebuilds_the_costmap_and_replans(wall_goal: Scenario) 
         sim.step()
     v0 = sim.snapshot.costmap_version
     old = sim.costmap
-    changed = sim.set_params(with_value(sim.params, "costmap.inflation_radius", 0.8))
+    changed = sim.set_params(with_value(sim.params, "inflation_layer.inflation_radius", 0.8))
     assert changed == {"costmap"}
     assert sim.costmap is not old
     sim.step()
@@ -212,7 +212,7 @@ def test_global_planner_params_replan_without_a_new_costmap(wall_goal: Scenario)
     for _ in range(5):
         sim.step()
     v0 = sim.snapshot.costmap_version
-    sim.set_params(with_value(sim.params, "global_planner.weight", 1.0))
+    sim.set_params(with_value(sim.params, "astar_global.weight", 1.0))
     sim.step()
     assert sim.snapshot.costmap_version == v0
     assert ("replan", "params") in events_of(sim, "replan")

@@ -60,11 +60,11 @@ def main() -> int:
         out["has_lookahead"] = snap.forces.lookahead is not None
     import rospy
 
-    names = bridge.set_params({"recovery.movement_time_allowance": 11.0})
+    names = bridge.set_params({"apf_local.movement_time_allowance": 11.0})
     out["set_names"] = names
-    out["set_value"] = rospy.get_param(names["recovery.movement_time_allowance"])
+    out["set_value"] = rospy.get_param(names["apf_local.movement_time_allowance"])
     try:
-        bridge.set_params({"local_planner.max_speed": 99.0})
+        bridge.set_params({"apf_local.max_speed": 99.0})
         out["bad_value_rejected"] = False
     except ValueError:
         out["bad_value_rejected"] = True

@@ -90,9 +90,7 @@ def main() -> int:
         out["seeded_weight"] = studio.params.global_planner.weight
         out["server_weight"] = rospy.get_param("/astar_global/weight", None)
         out["seeded_max_speed"] = studio.params.local_planner.max_speed
-        out["slider_max_speed_before"] = studio.param_controls[
-            "local_planner.max_speed"
-        ].handle.value
+        out["slider_max_speed_before"] = studio.param_controls["apf_local.max_speed"].handle.value
         out["goal_sent"] = studio.send_goal((gx, gy))
 
         def shown_matches() -> bool:
@@ -148,10 +146,10 @@ def main() -> int:
         out["rates"] = {k: studio.rates.rate(k) for k in ("odom", "scan", "forces")}
 
         # sliders -> the nodes' parameters
-        ctl = studio.param_controls["local_planner.max_speed"]
+        ctl = studio.param_controls["apf_local.max_speed"]
         ctl.handle.value = 0.15
         out["param_after_slider"] = rospy.get_param("/apf_local/max_speed")
-        studio.param_controls["costmap.inflation_radius"].handle.value = 0.6
+        studio.param_controls["inflation_layer.inflation_radius"].handle.value = 0.6
         out["inflation_after_slider"] = rospy.get_param("/inflation_layer/inflation_radius")
         ctl.handle.value = 99.0  # out of bounds
         out["param_after_bad"] = rospy.get_param("/apf_local/max_speed")
@@ -175,7 +173,7 @@ def main() -> int:
         out["state_after_kill"] = studio.state
         time.sleep(2 * 0.5)  # one status refresh
         out["status_disconnected"] = studio.status_text()
-        out["set_while_disconnected"] = studio.set_param("local_planner.max_speed", 0.2)
+        out["set_while_disconnected"] = studio.set_param("apf_local.max_speed", 0.2)
         write("disconnected")
 
         # the test starts a new roscore on the same port
@@ -196,9 +194,7 @@ def main() -> int:
 
         out["updated"] = bool(_wait(updated, min(40.0, left())))
         out["updated_path"] = studio.shown_path.tolist()
-        out["updated_slider_max_speed"] = studio.param_controls[
-            "local_planner.max_speed"
-        ].handle.value
+        out["updated_slider_max_speed"] = studio.param_controls["apf_local.max_speed"].handle.value
         out["state_history"] = list(studio.state_history)
         write("updated")
     except Exception as exc:  # report, do not hang the test

@@ -62,28 +62,29 @@ def test_costmap_translation_matches_costmap_2d() -> None:
 
 
 def test_overrides_from_namespaces_maps_every_node_and_ignores_extras() -> None:
-    ns = to_nested(default_params())
-    ns["sim_robot"] = {**ns["sim_robot"], "scenario": "/x.yaml", "real_time_factor": 2.0}
+    ns = to_nested(default_params())  # the robot's nodes and the simulation block
+    assert "simulation" in ns
+    # the simulated robot's own private extras live under its launch name, not in the tree
+    ns["sim_robot"] = {"scenario": "/x.yaml", "real_time_factor": 2.0}
     ns["apf_local"] = {**ns["apf_local"], "force_scale": 0.3}
     ov = overrides_from_namespaces(ns)
-    assert ov["local_planner.att_gain"] == 1.5
-    assert ov["costmap.inflation_radius"] == 0.55
-    assert ov["local_planner.dt"] == 0.05
-    assert ov["robot.robot_radius"] == 0.105
+    assert ov["apf_local.att_gain"] == 1.5
+    assert ov["inflation_layer.inflation_radius"] == 0.55
+    assert ov["apf_local.controller_frequency"] == 20.0
+    assert ov["simulation.seed"] == 0
+    assert ov["apf_local.robot_radius"] == 0.105
     assert not any("scenario" in k or "force_scale" in k for k in ov)
     assert len(ov) == sum(len(b) for b in to_nested(default_params()).values())
     assert overrides_from_namespaces({"apf_local": "not a mapping"}) == {}
 
 
 def test_apply_overrides_skips_rejected_values() -> None:
-    p, rejected = apply_overrides(
-        Params(), {"local_planner.att_gain": 2.0, "local_planner.max_speed": 5.0}
-    )
+    p, rejected = apply_overrides(Params(), {"apf_local.att_gain": 2.0, "apf_local.max_speed": 5.0})
     assert p.local_planner.att_gain == 2.0
     assert p.local_planner.max_speed == Params().local_planner.max_speed
-    assert len(rejected) == 1 and rejected[0].startswith("local_planner.max_speed = 5.0")
+    assert len(rejected) == 1 and rejected[0].startswith("apf_local.max_speed = 5.0")
     # A cross-field rule: max_speed above the robot's max_vel_x.
-    p, rejected = apply_overrides(Params(), {"local_planner.max_speed": 0.5})
+    p, rejected = apply_overrides(Params(), {"apf_local.max_speed": 0.5})
     assert rejected and "max_vel_x" in rejected[0]
 
 
@@ -95,7 +96,7 @@ def test_param_watcher_applies_changes_once() -> None:
     ns["apf_local"] = {**ns["apf_local"], "max_speed": 0.1}
     upd = w.update(ns)
     assert upd.changed == {"local_planner"}
-    assert upd.applied == {"local_planner.max_speed": 0.1}
+    assert upd.applied == {"apf_local.max_speed": 0.1}
     assert w.params.local_planner.max_speed == 0.1
     assert w.update(ns).changed == set()  # nothing new
     ns["apf_local"] = {**ns["apf_local"], "rho0": "wide"}
@@ -156,7 +157,8 @@ def test_launch_file_names_match_the_exported_yaml() -> None:
     root = ET.parse(LAUNCH_FILE).getroot()
     nodes = {n.get("name"): n for n in root.iter("node")}
     assert set(nodes) == {"astar_global", "apf_local", "sim_robot"}
-    assert set(nodes) <= set(NODES)
+    # the planners read their launch name's block; the simulated robot the simulation block
+    assert {"astar_global", "apf_local", "simulation"} <= set(NODES)
     for n in nodes.values():
         assert n.get("pkg") == "hybrid_planner_ros"
         script = PACKAGE_DIR / "nodes" / str(n.get("type"))
@@ -179,11 +181,11 @@ def test_bundled_params_yaml_is_the_default_export() -> None:
 def test_write_params_file_applies_the_scenario_file_and_sets(tmp_path: Path) -> None:
     sc = resolve_scenario("wall_goal")
     assert sc.name == "wall_goal.yaml"
-    out = write_params_file(sc, None, {"local_planner.max_speed": "0.2"}, tmp_path)
+    out = write_params_file(sc, None, {"apf_local.max_speed": "0.2"}, tmp_path)
     data = yaml.safe_load(out.read_text())
     assert set(data) == set(NODES)
     assert data["apf_local"]["max_speed"] == 0.2
-    assert data["sim_robot"]["time_limit"] == 60.0  # from the scenario
+    assert data["simulation"]["time_limit"] == 60.0  # from the scenario
     studio = tmp_path / "studio.yaml"
     studio.write_text(to_yaml(default_params(), layout="ros2"))
     data = yaml.safe_load(write_params_file(sc, str(studio), {}, tmp_path).read_text())

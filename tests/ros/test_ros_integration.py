@@ -273,7 +273,7 @@ def test_bridge_sees_the_stack_and_the_master_state(run: dict[str, Any]) -> None
     assert b["odom_frame"] == "odom"
     assert len(b["forces_total"]) == 2 and b["has_lookahead"]
     assert b["set_names"] == {
-        "recovery.movement_time_allowance": "/apf_local/movement_time_allowance"
+        "apf_local.movement_time_allowance": "/apf_local/movement_time_allowance"
     }
     assert b["set_value"] == 11.0
     assert b["bad_value_rejected"]

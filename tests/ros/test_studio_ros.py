@@ -28,6 +28,7 @@ import pytest
 import yaml
 
 from planner.ros1.bridge import BridgeSnapshot, ForcesView, GridView, OdomView
+from planner.ros1.conversions import COST_TRANSLATION, costmap_to_occupancy
 from planner.ros1.launch import (
     REPO_ROOT,
     free_port,
@@ -36,7 +37,6 @@ from planner.ros1.launch import (
     stop_process,
     wait_for_master,
 )
-from planner.ros1.nodes import COST_TRANSLATION, costmap_to_occupancy
 from planner.sim.scenario import load_scenario
 from planner.types import LaserScan, Pose2D, Twist2D
 from planner.world.grid import OccupancyGrid
@@ -221,9 +221,9 @@ def test_fake_sliders_write_the_nodes_parameters(fake: tuple[RosStudio, FakeBrid
     st, b = fake
     # seeded from the parameter server
     assert _wait(lambda: st.params_seeded)
-    ctl = st.param_controls["local_planner.max_speed"]
+    ctl = st.param_controls["apf_local.max_speed"]
     assert _wait(lambda: ctl.handle.value == 0.22)
-    assert st.param_controls["global_planner.weight"].handle.value == 1.3
+    assert st.param_controls["astar_global.weight"].handle.value == 1.3
     ctl.handle.value = 0.15  # what a browser change does
     assert b.server["apf_local"]["max_speed"] == 0.15
     assert st.params.local_planner.max_speed == 0.15
@@ -239,12 +239,11 @@ def test_fake_sliders_write_the_nodes_parameters(fake: tuple[RosStudio, FakeBrid
     assert doc["apf_local"]["ros__parameters"]["max_speed"] == 0.15
     assert doc["astar_global"]["ros__parameters"]["weight"] == 1.3
     assert st.last_saved is not None and st.last_saved.read_bytes() == data
-    # only the four live sections get controls
+    # only the robot's three nodes (what the planners poll) get controls
     assert {p.split(".")[0] for p in st.param_controls} == {
-        "local_planner",
-        "global_planner",
-        "costmap",
-        "recovery",
+        "astar_global",
+        "inflation_layer",
+        "apf_local",
     }
     # a change made elsewhere (rosparam set) shows up on the next refresh
     b.server["apf_local"]["max_speed"] = 0.2

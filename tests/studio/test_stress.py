@@ -35,19 +35,19 @@ LAUNCH_ARGS = [
 # (path, valid values) per worker; no cross-field constraints between them
 WORKERS: list[list[tuple[str, list[float]]]] = [
     [
-        ("local_planner.att_gain", [0.8, 1.2, 1.5, 2.0, 3.0]),
-        ("local_planner.rep_gain", [4.0, 8.0, 12.0]),
+        ("apf_local.att_gain", [0.8, 1.2, 1.5, 2.0, 3.0]),
+        ("apf_local.rep_gain", [4.0, 8.0, 12.0]),
     ],
     [
-        ("global_planner.weight", [1.0, 1.1, 1.5, 2.0]),
-        ("global_planner.cost_travel_multiplier", [0.0, 1.0, 2.0, 4.0]),
+        ("astar_global.weight", [1.0, 1.1, 1.5, 2.0]),
+        ("astar_global.cost_travel_multiplier", [0.0, 1.0, 2.0, 4.0]),
     ],
     [
-        ("costmap.cost_scaling_factor", [5.0, 8.0, 10.0, 15.0]),
-        ("recovery.stuck_time", [1.0, 2.0, 3.0]),
+        ("inflation_layer.cost_scaling_factor", [5.0, 8.0, 10.0, 15.0]),
+        ("apf_local.stuck_time", [1.0, 2.0, 3.0]),
     ],
 ]
-GOAL_WORKER_PARAM = ("laser.noise_std", [0.0, 0.01, 0.02])
+GOAL_WORKER_PARAM = ("simulation.noise_std", [0.0, 0.01, 0.02])
 
 
 def _http_ok(port: int) -> bool:

@@ -55,7 +55,7 @@ def _tick(st: Studio, *paths: str) -> None:
 
 def test_sweep_shows_the_table_and_apply_best_sets_the_params(studio: Studio, wait) -> None:
     panels = studio.panels
-    _tick(studio, "local_planner.att_gain")
+    _tick(studio, "apf_local.att_gain")
     panels.tune_step.value = 0.2
     panels.tune_repeats.value = 1
     before = studio.runner.params
@@ -70,7 +70,7 @@ def test_sweep_shows_the_table_and_apply_best_sets_the_params(studio: Studio, wa
     res = studio.sweep_result
     assert res is job.result and res is not None
     assert res.total == 3 and len(res.rows) == 3 and not res.interrupted
-    assert res.sweep.swept == ("local_planner.att_gain",)
+    assert res.sweep.swept == ("apf_local.att_gain",)
     # unchanged start / goal: the loaded scenario file itself is swept
     assert res.sweep.scenarios == (WALL_GOAL.resolve(),)
     assert not studio.sweep_running
@@ -93,9 +93,9 @@ def test_sweep_shows_the_table_and_apply_best_sets_the_params(studio: Studio, wa
     wait(lambda: studio.runner.params == want)
     assert value in (1.2, 1.5, 1.8)
     assert studio.runner.params.local_planner.rep_gain == before.local_planner.rep_gain
-    wait(lambda: panels.params["local_planner.att_gain"].handle.value == value)
+    wait(lambda: panels.params["apf_local.att_gain"].handle.value == value)
     assert "Applied best" in studio.messages[-1]
-    studio.set_param("local_planner.att_gain", before.local_planner.att_gain).result(5)
+    studio.set_param("apf_local.att_gain", before.local_planner.att_gain).result(5)
 
 
 def test_sweep_cancel_keeps_the_finished_runs(studio: Studio, wait) -> None:
@@ -103,7 +103,7 @@ def test_sweep_cancel_keeps_the_finished_runs(studio: Studio, wait) -> None:
     # a goal moved in the studio: the sweep runs the scenario as it stands (saved to a temp file)
     res = studio.request_goal((5.0, 2.0), final=True).result(5)
     assert res.ok, res.message
-    _tick(studio, "local_planner.att_gain", "local_planner.rep_gain")
+    _tick(studio, "apf_local.att_gain", "apf_local.rep_gain")
     panels.tune_repeats.value = 2  # 9 combinations x 2 = 18 runs
     panels.run_sweep.value = True
     job = studio.sweep_job

@@ -48,15 +48,15 @@ def _set(st: Studio, path: str, value: object) -> None:
 
 
 def test_slider_changes_runner_params(studio: Studio, wait) -> None:
-    _set(studio, "local_planner.att_gain", 2.5)
+    _set(studio, "apf_local.att_gain", 2.5)
     wait(lambda: _params(studio).local_planner.att_gain == 2.5)
-    h = studio.panels.params["local_planner.att_gain"].handle
+    h = studio.panels.params["apf_local.att_gain"].handle
     assert isinstance(h.value, float)
-    _set(studio, "costmap.inflation_radius", 0.6)
+    _set(studio, "inflation_layer.inflation_radius", 0.6)
     wait(lambda: _params(studio).costmap.inflation_radius == 0.6)
     # the costmap was rebuilt: the snapshot's costmap_version moves on
     v0 = studio.runner.latest().costmap_version
-    _set(studio, "costmap.inflation_radius", 0.65)
+    _set(studio, "inflation_layer.inflation_radius", 0.65)
     wait(lambda: studio.runner.latest().costmap_version > v0)
 
     # and the overlay image follows it
@@ -74,25 +74,25 @@ def test_controls_of_every_kind(studio: Studio, wait) -> None:
         assert ctl.handle.label == ctl.info.name  # label = YAML key
         if ctl.kind == "slider" and ctl.info.spec.kind is float:
             assert isinstance(ctl.handle.value, float)
-    _set(studio, "global_planner.connectivity", "4")  # int choices -> dropdown of strings
+    _set(studio, "astar_global.connectivity", "4")  # int choices -> dropdown of strings
     wait(lambda: _params(studio).global_planner.connectivity == 4)
-    _set(studio, "global_planner.connectivity", "8")
-    _set(studio, "global_planner.simplify", True)
+    _set(studio, "astar_global.connectivity", "8")
+    _set(studio, "astar_global.simplify", True)
     wait(lambda: _params(studio).global_planner.simplify is True)
-    _set(studio, "global_planner.simplify", False)
-    _set(studio, "local_planner.goal_factor", "ge_cui")
+    _set(studio, "astar_global.simplify", False)
+    _set(studio, "apf_local.goal_factor", "ge_cui")
     wait(lambda: _params(studio).local_planner.goal_factor == "ge_cui")
-    _set(studio, "local_planner.goal_factor", "exp")
+    _set(studio, "apf_local.goal_factor", "exp")
     wait(lambda: _params(studio).local_planner.goal_factor == "exp")
 
 
 @pytest.mark.parametrize(
     ("path", "bad"),
     [
-        ("local_planner.att_gain", 999.0),  # above the maximum
-        ("local_planner.att_gain", math.nan),  # NaN over the wire
-        ("local_planner.max_speed", 1.5),  # in range, but above robot.max_vel_x (cross-field)
-        ("global_planner.heuristic", "dijkstra"),  # not a choice
+        ("apf_local.att_gain", 999.0),  # above the maximum
+        ("apf_local.att_gain", math.nan),  # NaN over the wire
+        ("apf_local.max_speed", 1.5),  # in range, but above robot.max_vel_x (cross-field)
+        ("astar_global.heuristic", "dijkstra"),  # not a choice
     ],
 )
 def test_invalid_value_reverts_the_control(studio: Studio, path: str, bad: object) -> None:
@@ -116,11 +116,11 @@ def test_params_change_updates_every_control(studio: Studio, wait) -> None:
     )
     studio.set_params(new).result(5)
     panels = studio.panels
-    wait(lambda: panels.params["local_planner.rep_gain"].handle.value == 12.5)
-    wait(lambda: panels.params["local_planner.lookahead"].handle.value == 0.7)
-    wait(lambda: panels.params["global_planner.weight"].handle.value == 1.3)
+    wait(lambda: panels.params["apf_local.rep_gain"].handle.value == 12.5)
+    wait(lambda: panels.params["apf_local.lookahead"].handle.value == 0.7)
+    wait(lambda: panels.params["astar_global.weight"].handle.value == 1.3)
     studio.set_params(Params()).result(5)
-    wait(lambda: panels.params["local_planner.rep_gain"].handle.value == 8.0)
+    wait(lambda: panels.params["apf_local.rep_gain"].handle.value == 8.0)
 
 
 def test_speed_slider(studio: Studio, wait) -> None:
@@ -137,7 +137,7 @@ def test_speed_slider(studio: Studio, wait) -> None:
 
 
 def test_export_equals_to_yaml_and_is_saved(studio: Studio, wait) -> None:
-    _set(studio, "local_planner.rep_gain", 9.5)
+    _set(studio, "apf_local.rep_gain", 9.5)
     wait(lambda: _params(studio).local_planner.rep_gain == 9.5)
     for layout in ("ros1", "ros2"):
         name, data = studio.export_params(layout)
@@ -161,14 +161,14 @@ def test_export_button_path(studio: Studio) -> None:
 def test_import_restores_params(studio: Studio, wait) -> None:
     _, data = studio.export_params("ros2")
     exported = from_yaml(data)
-    _set(studio, "local_planner.att_gain", 4.0)
-    _set(studio, "global_planner.weight", 2.0)
+    _set(studio, "apf_local.att_gain", 4.0)
+    _set(studio, "astar_global.weight", 2.0)
     wait(lambda: _params(studio).global_planner.weight == 2.0)
     fut = studio.import_params("tuned.yaml", data)
     assert fut is not None
     fut.result(5)
     assert _params(studio) == exported
-    wait(lambda: studio.panels.params["global_planner.weight"].handle.value == 1.1)
+    wait(lambda: studio.panels.params["astar_global.weight"].handle.value == 1.1)
 
 
 @pytest.mark.parametrize(
