@@ -8,7 +8,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from planner.cli.common import write_json
+from planner.cli.common import check_outputs, int_option, write_json
 
 #: ``--peers`` without names runs all of these.
 ALL_PEERS = ["heapq", "pyastar2d", "pathfinding", "networkx"]
@@ -26,7 +26,8 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
         "--peers",
         nargs="*",
         metavar="NAME",
-        help="also run these peers (no names: all of heapq, pyastar2d, pathfinding, networkx)",
+        help="also run these peers (no names: all of heapq, pyastar2d, pathfinding, networkx); "
+        "without --peers only ours runs",
     )
     ba.add_argument(
         "--peer-limit",
@@ -37,7 +38,7 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     ba.add_argument(
         "--random", type=int, default=100, help="random start/goal pairs on a ROS map (default 100)"
     )
-    ba.add_argument("--seed", type=int, default=0)
+    ba.add_argument("--seed", type=int, default=0, help="seed of the random pairs (default 0)")
     ba.add_argument(
         "--open-list",
         choices=["auto", "radix", "binary"],
@@ -56,18 +57,23 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def cmd_bench_astar(args: argparse.Namespace) -> int:
-    """Run the A* benchmark, print its table, write ``--json``."""
+    """Run the A* benchmark (ours, plus ``--peers``), print its table, write ``--json``."""
     from planner.bench.astar import format_table, load_bench_problem, run_bench
 
+    int_option(args.limit, "--limit", minimum=1)
+    int_option(args.random, "--random", minimum=1)
+    int_option(args.peer_limit, "--peer-limit", minimum=1)
+    int_option(args.seed, "--seed")
+    check_outputs(args.json)
     scen = args.scen
     if scen is None and str(args.map).endswith(".map") and Path(f"{args.map}.scen").is_file():
         scen = f"{args.map}.scen"
     problem = load_bench_problem(
         args.map, scen, limit=args.limit, n_random=args.random, seed=args.seed
     )
-    peers = args.peers
-    if peers is not None and len(peers) == 0:
-        peers = list(ALL_PEERS)
+    if not problem.queries:
+        raise ValueError(f"{scen or args.map}: no queries to run (an empty .scen file?)")
+    peers = [] if args.peers is None else (list(args.peers) or list(ALL_PEERS))
     result = run_bench(problem, peers=peers, peer_limit=args.peer_limit, open_list=args.open_list)
     print(format_table(result))
     if args.json:
@@ -80,6 +86,8 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     """Run the simulation benchmark, print one row per map, write ``--json``."""
     from planner.bench.sim import run_sim_bench
 
+    int_option(args.repeat, "--repeat", minimum=1)
+    check_outputs(args.json)
     result = run_sim_bench(args.scenario, repeat=args.repeat, large=not args.no_large)
     print(f"control loop {result['control_hz']:g} Hz, laser {result['laser_beams']} beams")
     print(f"{'map':<18} {'cells':>8} {'steps':>7} {'wall s':>8} {'steps/s':>9} {'x real time':>12}")

@@ -8,7 +8,10 @@ exits with 130.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
+import math
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -47,18 +50,49 @@ def apply_sets(params: Any, sets: Sequence[str] | None) -> Any:
 
 
 def write_json(path: str, data: Any) -> None:
-    """Write ``data`` as indented JSON (arrays and ``to_dict`` objects included), atomically."""
+    """Write ``data`` as indented, strictly valid JSON (arrays and ``to_dict`` objects
+    included), atomically. Non-finite numbers (an infinite ``min_clearance``: nothing was
+    measured) become ``null``."""
     from planner.fileio import write_text_atomic
 
-    write_text_atomic(path, json.dumps(data, indent=2, default=_json_default) + "\n")
+    text = json.dumps(json_ready(data), indent=2, allow_nan=False)
+    write_text_atomic(path, text + "\n")
 
 
-def _json_default(o: Any) -> Any:
+def json_ready(o: Any) -> Any:
+    """``o`` as plain JSON data: arrays and ``to_dict`` objects converted, NaN and infinities
+    replaced by None (JSON has no such numbers)."""
+    if isinstance(o, bool) or o is None or isinstance(o, str | int):
+        return o
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {str(k): json_ready(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [json_ready(v) for v in o]
     if hasattr(o, "tolist"):
-        return o.tolist()
+        return json_ready(o.tolist())
     if hasattr(o, "to_dict"):
-        return o.to_dict()
+        return json_ready(o.to_dict())
     raise TypeError(f"cannot serialise {type(o).__name__}")
+
+
+def check_outputs(*targets: str | None, folder: bool = False) -> None:
+    """Refuse output paths that cannot be written (a folder, under a file, a read-only
+    place) before the command does its work; raises the ``OSError`` that
+    :func:`run_command` reports as ``error: TARGET: ...``."""
+    from planner.fileio import check_writable
+
+    for t in targets:
+        if t:
+            check_writable(t, folder=folder)
+
+
+def int_option(value: int | None, option: str, *, minimum: int = 0) -> None:
+    """Raise ``ValueError("--option must be ...")`` for an integer option below ``minimum``."""
+    if value is not None and value < minimum:
+        what = "non-negative" if minimum == 0 else f"at least {minimum}"
+        raise ValueError(f"{option} must be {what}, got {value}")
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -68,8 +102,12 @@ def run_command(args: argparse.Namespace) -> int:
     except (HybridPlannerError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except FileNotFoundError as exc:
-        print(f"error: {exc.filename}: no such file", file=sys.stderr)
+    except OSError as exc:  # a missing input, an output path that cannot be written
+        text = exc.strerror or str(exc)
+        if isinstance(exc, FileNotFoundError) and text == os.strerror(errno.ENOENT):
+            text = "no such file"
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {where}{text}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from planner.cli.common import add_set_argument, apply_sets
+from planner.cli.common import add_set_argument, apply_sets, check_outputs
 
 
 def add_cli(subparsers: Any) -> argparse.ArgumentParser:
@@ -33,6 +33,7 @@ def cmd_params(args: argparse.Namespace) -> int:
     if args.table:
         print(markdown_table())
         return 0
+    check_outputs(args.out)
     params = Params()
     if args.file:
         params = from_yaml(Path(args.file).read_bytes(), source=args.file)

@@ -9,7 +9,7 @@ import sys
 import time
 from typing import Any
 
-from planner.cli.common import T0, add_set_argument, apply_sets, write_json
+from planner.cli.common import T0, add_set_argument, apply_sets, check_outputs, write_json
 
 
 def pose_arg(text: str) -> tuple[float, ...]:
@@ -45,6 +45,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from planner.sim.simulator import build_costmap, planner_options
     from planner.world.maps import load_map_yaml
 
+    check_outputs(args.csv, args.json)
     t_start = time.perf_counter()
     params = apply_sets(Params(), args.set)
     loaded = load_map_yaml(args.map)

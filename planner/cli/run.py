@@ -1,7 +1,10 @@
 """``hybrid-planner run SCENARIO``: a scenario (or a bare map) headless, optionally repeated
 with seeds seed, seed+1, ... and recorded to a rosbag; prints and writes the metrics.
 
-Exit status 0 when every run reached the goal, 1 otherwise (2 for an error).
+Exit status 0 when every run reached the goal, 1 when a run ended otherwise (stuck, timeout,
+collision, or no path found on the way), 2 for an error: an input that cannot run, including
+a start or goal outside the map or inside a wall (checked with one plan on the static map
+before anything is simulated, see :func:`check_start_and_goal`).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from planner.cli.bag import add_record_arguments, record_options
-from planner.cli.common import add_set_argument, apply_sets, write_json
+from planner.cli.common import add_set_argument, apply_sets, check_outputs, write_json
 
 
 def add_cli(subparsers: Any) -> argparse.ArgumentParser:
@@ -47,11 +50,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Run ``--repeat`` times, print one line per run (and the aggregate), write ``--json``."""
     from planner.sim.metrics import aggregate
 
+    check_outputs(args.json)
     sc = load_run_target(args.scenario, args.set)
     runs = []
     base_seed = sc.params.simulation.seed
     for i in range(args.repeat):
         sim = sc.make_simulator(seed=base_seed + i)
+        if i == 0:
+            check_start_and_goal(sim, args.scenario)
         if args.bag and i == 0:
             from planner.bag.record import record_run
 
@@ -94,6 +100,27 @@ def cmd_run(args: argparse.Namespace) -> int:
             out["aggregate"] = agg
         write_json(args.json, out)
     return 0 if all(r.success for r in runs) else 1
+
+
+def check_start_and_goal(sim: Any, source: str) -> None:
+    """Raise :class:`~planner.errors.ScenarioError` when the scenario's start or goal is
+    outside the map or inside a wall (one A* plan on the static map, the planner the run
+    uses): an input error, not a run outcome. A goal that is only unreachable stays a run
+    outcome (``no_path``, exit status 1)."""
+    from planner.errors import (
+        GoalOccupied,
+        GoalOutsideMapBounds,
+        ScenarioError,
+        StartOccupied,
+        StartOutsideMapBounds,
+    )
+
+    try:
+        sim.planner.create_plan(sim.start, sim.goal)
+    except (StartOutsideMapBounds, GoalOutsideMapBounds, StartOccupied, GoalOccupied) as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+    except Exception:  # noqa: BLE001 - anything else is the run's to report
+        return
 
 
 def _fmt(v: Any, unit: str) -> str:

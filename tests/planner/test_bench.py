@@ -7,6 +7,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -450,3 +451,62 @@ def test_cli_bench_astar(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert rc == 0
     text = capsys.readouterr().out
     assert "heapq" in text and "2/2" in text and "open list" not in text
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--seed", "-1"], "--seed must be non-negative, got -1"),
+        (["--limit", "-3"], "--limit must be at least 1, got -3"),
+        (["--limit", "0"], "--limit must be at least 1, got 0"),
+        (["--random", "-5"], "--random must be at least 1, got -5"),
+        (["--peer-limit", "-1"], "--peer-limit must be at least 1, got -1"),
+    ],
+)
+def test_cli_bench_astar_bad_numbers_name_the_option(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], needle: str
+) -> None:
+    from planner.cli.main import main
+
+    m, _ = write_tiny(tmp_path)
+    assert main(["bench", "astar", "--map", str(m), *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == f"error: {needle}"
+
+
+def test_cli_bench_astar_empty_scen_is_an_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from planner.cli.main import main
+
+    m, s = write_tiny(tmp_path, queries=[])
+    assert main(["bench", "astar", "--map", str(m), "--scen", str(s)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {s}: no queries") and "Traceback" not in err
+
+
+def test_cli_bench_astar_runs_only_ours_without_peers(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--peers`` adds peers (its help and the README): without it only ours runs."""
+    import planner.bench.astar as bench_astar
+    from planner.cli.main import main
+
+    seen: list[Any] = []
+    real = bench_astar.run_bench
+
+    def spy(problem: Any, **kw: Any) -> Any:
+        seen.append(kw["peers"])
+        return real(problem, **kw)
+
+    monkeypatch.setattr(bench_astar, "run_bench", spy)
+    m, _ = write_tiny(tmp_path)
+    out = tmp_path / "b.json"
+    assert main(["bench", "astar", "--map", str(m), "--json", str(out)]) == 0
+    assert seen == [[]]
+    assert set(json.loads(out.read_text())["results"]) == {OURS}
+    capsys.readouterr()
+    assert main(["bench", "astar", "--map", str(m), "--peers"]) == 0
+    assert seen[-1] == ["heapq", "pyastar2d", "pathfinding", "networkx"]
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    assert "--map ../shared/bench-data/movingai/<map>.map --peers" in readme
