@@ -11,6 +11,7 @@ import os
 import stat
 import tempfile
 from pathlib import Path
+from typing import Any
 
 
 def write_bytes_atomic(target: str | os.PathLike[str], data: bytes) -> Path:
@@ -118,16 +119,209 @@ def check_writable(target: str | os.PathLike[str], *, folder: bool = False) -> N
     os.unlink(probe)
 
 
-def load_yaml(text: str | bytes, *, source: str, error: type[Exception]) -> object:
-    """``yaml.safe_load`` that raises ``error("<source>: not valid YAML at line N")`` instead
-    of a yaml traceback."""
+def load_yaml(
+    text: str | bytes,
+    *,
+    source: str,
+    error: type[Exception],
+    max_depth: int | None = None,
+    max_expanded: int | None = None,
+) -> object:
+    """The one YAML loader: ``yaml.safe_load`` with bounds, raising ``error("<source>: ...")``
+    with a one-line message instead of a yaml traceback.
+
+    Refused: invalid YAML (``not valid YAML at line N``), nesting deeper than ``max_depth``,
+    aliases expanding beyond ``max_expanded`` (alias bombs) or into themselves, duplicate
+    mapping keys (named with their line), more than one document, integers too long to convert.
+    Defaults: :data:`MAX_YAML_DEPTH`, :data:`MAX_YAML_EXPANDED`.
+    """
     import yaml
 
+    max_depth = MAX_YAML_DEPTH if max_depth is None else max_depth
+    max_expanded = MAX_YAML_EXPANDED if max_expanded is None else max_expanded
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
+        loader = _bounded_loader(text, max_depth)
+    except yaml.YAMLError as exc:  # a reader error: bad bytes
+        raise error(f"{source}: not valid YAML ({_clip(str(exc))})") from None
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _expanded_weight(node, max_expanded)
+        return loader.construct_document(node)
+    except _YamlRefused as exc:
+        raise error(f"{source}: {exc}") from None
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise error(f"{source}: not valid YAML{where}") from None
-    except (RecursionError, ValueError) as exc:
-        raise error(f"{source}: cannot parse YAML ({exc})") from None
+        problem = f": {_clip(exc.problem)}" if exc.problem else ""
+        raise error(f"{source}: not valid YAML{where}{problem}") from None
+    except yaml.YAMLError as exc:
+        raise error(f"{source}: not valid YAML ({_clip(str(exc))})") from None
+    except RecursionError:
+        raise error(f"{source}: YAML nested too deeply") from None
+    except (ValueError, OverflowError, TypeError) as exc:  # int digits limit, bad timestamps
+        raise error(f"{source}: cannot read a YAML value ({_clip(str(exc))})") from None
+    finally:
+        loader.dispose()
+
+
+# --------------------------------------------------------------------------------------------
+# reading: bounded files, bounded YAML, bounded reprs (helpers of load_yaml above)
+
+#: Default cap of :func:`read_bytes_limited`.
+MAX_READ_BYTES = 1 << 20
+#: YAML nesting deeper than this is refused (the parser would recurse without bound).
+MAX_YAML_DEPTH = 64
+#: YAML whose nodes, aliases expanded, weigh more than this (one per node plus one per
+#: character of each scalar) is refused: a 330-byte "billion laughs" expands to 10^9 nodes.
+MAX_YAML_EXPANDED = 2_000_000
+
+
+class _YamlRefused(Exception):
+    """Raised inside the bounded loader; :func:`load_yaml` turns it into the caller's error."""
+
+
+def short_repr(value: object, limit: int = 60) -> str:
+    """``repr(value)`` for messages, bounded in size and in work whatever ``value`` is (a
+    shared or recursive structure from YAML aliases, a 10^6-character string, a huge int)."""
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxlevel = 3
+    r.maxlist = r.maxtuple = r.maxdict = r.maxset = r.maxfrozenset = r.maxdeque = 6
+    r.maxarray = 6
+    r.maxstring = max(limit, 12)
+    r.maxlong = 40
+    r.maxother = max(limit, 12)
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        text = f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    else:
+        try:
+            text = r.repr(value)
+        except Exception:  # a repr that fails (too many digits, broken __repr__)
+            text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _clip(text: str, limit: int = 100) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def read_bytes_limited(
+    path: str | os.PathLike[str],
+    *,
+    limit: int = MAX_READ_BYTES,
+    what: str = "file",
+    error: type[Exception] = OSError,
+) -> bytes:
+    """The bytes of the regular file ``path`` (symlinks followed), at most ``limit`` of them.
+
+    The size is checked by reading (``limit + 1`` bytes), not from ``stat``, and devices,
+    FIFOs and sockets are refused before opening (``/dev/zero`` never ends, a FIFO blocks).
+
+    Raises:
+        error: ``"<path>: <what> not found"``, ``"... is a directory ..."``, ``"... is not a
+            regular file ..."``, ``"... is larger than N bytes"`` or ``"cannot read ..."``.
+    """
+    src = _clip(str(path), 200)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise error(f"{src}: {what} not found") from None
+    except (OSError, ValueError) as exc:  # ENAMETOOLONG, ELOOP, a NUL in the name
+        raise error(
+            f"{src}: cannot read {what}: {_clip(str(getattr(exc, 'strerror', None) or exc))}"
+        ) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise error(f"{src}: is a directory, not a {what}")
+    if not stat.S_ISREG(st.st_mode):
+        raise error(f"{src}: is not a regular file (a device, FIFO or socket), not a {what}")
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise error(f"{src}: cannot read {what}: {exc.strerror or exc}") from None
+    if len(data) > limit:
+        raise error(f"{src}: {what} is larger than {limit:,} bytes")
+    return data
+
+
+def _bounded_loader(text: str | bytes, max_depth: int) -> Any:
+    """A ``yaml.SafeLoader`` that refuses duplicate keys and nesting beyond ``max_depth``."""
+    import yaml
+    from yaml.constructor import SafeConstructor
+
+    class Loader(yaml.SafeLoader):
+        _depth = 0
+
+        def compose_node(self, parent: Any, index: Any) -> Any:
+            self._depth += 1
+            try:
+                if self._depth > max_depth:
+                    mark = self.peek_event().start_mark
+                    raise _YamlRefused(
+                        f"YAML nested deeper than {max_depth} levels at line {mark.line + 1}"
+                    )
+                return super().compose_node(parent, index)
+            finally:
+                self._depth -= 1
+
+        def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+            if isinstance(node, yaml.MappingNode):
+                seen: dict[Any, int] = {}
+                for key_node, _ in node.value:
+                    if key_node.tag == "tag:yaml.org,2002:merge":
+                        continue
+                    key = self.construct_object(key_node, deep=True)
+                    try:
+                        first = seen.get(key)
+                    except TypeError:  # unhashable: the constructor reports it
+                        continue
+                    line = key_node.start_mark.line + 1
+                    if first is not None:
+                        raise _YamlRefused(
+                            f"duplicate key {short_repr(key)} at line {line} (first at line "
+                            f"{first}); ROS's map_server would silently keep the last value, "
+                            "so remove one of them"
+                        )
+                    seen[key] = line
+            return SafeConstructor.construct_mapping(self, node, deep=deep)
+
+    return Loader(text)
+
+
+def _expanded_weight(root: Any, budget: int) -> None:
+    """Raise _YamlRefused if the node graph, aliases expanded, weighs more than ``budget``
+    (memoised per node, so a bomb is measured without being expanded; a recursive alias is
+    refused)."""
+    import yaml
+
+    weights: dict[int, int] = {}
+    active: set[int] = set()
+
+    def weigh(node: Any) -> int:
+        nid = id(node)
+        if nid in weights:
+            return weights[nid]
+        if nid in active:
+            line = node.start_mark.line + 1
+            raise _YamlRefused(f"recursive YAML alias at line {line} (a value contains itself)")
+        active.add(nid)
+        if isinstance(node, yaml.ScalarNode):
+            w = 1 + len(node.value)
+        elif isinstance(node, yaml.SequenceNode):
+            w = 1 + sum(weigh(n) for n in node.value)
+        else:
+            w = 1 + sum(weigh(k) + weigh(v) for k, v in node.value)
+        active.discard(nid)
+        if w > budget:
+            raise _YamlRefused(
+                f"YAML expands to more than {budget:,} nodes and characters (aliases such as "
+                "a 'billion laughs' bomb); write the values out"
+            )
+        weights[nid] = w
+        return w
+
+    weigh(root)

@@ -38,6 +38,10 @@ from typing import Any
 from planner.config.spec import NODE_SIM, NODES
 from planner.config.tree import INFOS, ParamInfo
 from planner.errors import ParameterError
+from planner.fileio import short_repr
+
+#: A name longer than this is unknown without a "did you mean" (no fuzzy match on megabytes).
+_MAX_NAME = 200
 
 #: Old node names accepted on import (``sim_robot:`` blocks, ``sim_robot.seed``).
 NODE_ALIASES: dict[str, str] = {"sim_robot": NODE_SIM}
@@ -72,13 +76,17 @@ def period_to_frequency(value: Any) -> float:
     """The old ``dt`` (control period, s) as ``controller_frequency`` (Hz): ``1 / dt``."""
     where = f"dt (the old control period; now {FREQUENCY_NAME} = 1/dt)"
     if isinstance(value, bool):
-        raise ParameterError(f"{where} must be a number of seconds, got {value!r}")
+        raise ParameterError(f"{where} must be a number of seconds, got {short_repr(value)}")
     try:
         dt = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{where} must be a number of seconds, got {value!r}") from None
+        raise ParameterError(
+            f"{where} must be a number of seconds, got {short_repr(value)}"
+        ) from None
     if not (math.isfinite(dt) and dt > 0.0):
-        raise ParameterError(f"{where} must be a positive number of seconds, got {value!r}")
+        raise ParameterError(
+            f"{where} must be a positive number of seconds, got {short_repr(value)}"
+        )
     return 1.0 / dt
 
 
@@ -198,6 +206,8 @@ class NameTable:
             ParameterError: unknown or ambiguous, with a "did you mean" of canonical names.
         """
         given = str(name).strip()
+        if len(given) > _MAX_NAME:
+            raise ParameterError(f"unknown parameter {short_repr(given)}")
         info = self.canonical.get(given)
         if info is not None:
             return Resolved(info, given)
@@ -226,6 +236,8 @@ class NameTable:
         given = str(node).strip()
         node = self.node_of(given)
         key = str(key).strip()
+        if len(key) > _MAX_NAME:
+            raise ParameterError(f"unknown parameter {given}/{short_repr(key)}")
         form = f"{node}.{key}"
         info = self.canonical.get(form)
         if info is not None:
@@ -248,7 +260,9 @@ class NameTable:
         n = self.node_aliases.get(n, n)
         if n not in self.nodes:
             known = [*self.nodes, *self.node_aliases]
-            raise ParameterError(f"unknown node {node!r}{did_you_mean(str(node), known)}")
+            if len(n) > _MAX_NAME:
+                raise ParameterError(f"unknown node {short_repr(node)}")
+            raise ParameterError(f"unknown node {short_repr(node)}{did_you_mean(n, known)}")
         return n
 
     def suggest(self, name: str) -> str:

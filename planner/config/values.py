@@ -14,6 +14,16 @@ from typing import Any
 from planner.config.names import resolve
 from planner.config.tree import BY_ATTR, INFOS, ParamInfo, Params
 from planner.errors import ParameterError
+from planner.fileio import short_repr
+
+_show = short_repr
+
+
+def _num(value: float | int) -> str:
+    """A number for a message: an int exactly (up to 20 digits), a float with ``:g``."""
+    if isinstance(value, int):
+        return str(value) if abs(value) < 10**20 else short_repr(value)
+    return f"{value:g}"
 
 
 def get_value(params: Params, path: str) -> Any:
@@ -41,22 +51,26 @@ def coerce_value(info: ParamInfo, value: Any) -> Any:
             return False
         if isinstance(value, int) and value in (0, 1):
             return bool(value)
-        raise ParameterError(f"{where} must be true or false, got {value!r}")
+        raise ParameterError(f"{where} must be true or false, got {_show(value)}")
     if kind is str:
         if not isinstance(value, str):
             raise ParameterError(
-                f"{where} must be one of {list(spec.choices or ())}, got {value!r}"
+                f"{where} must be one of {list(spec.choices or ())}, got {_show(value)}"
             )
         return value.strip()
     if isinstance(value, bool):
-        raise ParameterError(f"{where} must be a number, got {value!r}")
+        raise ParameterError(f"{where} must be a number, got {_show(value)}")
+    if kind is int and isinstance(value, int):
+        return value  # exact, however large (the bounds check names it)
     try:
         num = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{where} must be a number, got {value!r}") from None
+        raise ParameterError(f"{where} must be a number, got {_show(value)}") from None
+    except OverflowError:  # an int of hundreds of digits
+        raise ParameterError(f"{where} must be a number in range, got {_show(value)}") from None
     if kind is int:
         if not math.isfinite(num) or num != int(num):
-            raise ParameterError(f"{where} must be an integer, got {value!r}")
+            raise ParameterError(f"{where} must be an integer, got {_show(value)}")
         return int(num)
     return num
 
@@ -67,22 +81,24 @@ def check_value(info: ParamInfo, value: Any) -> list[str]:
     errs: list[str] = []
     where = f"{info.path}"
     if spec.choices is not None and value not in spec.choices:
-        errs.append(f"{where} must be one of {list(spec.choices)}, got {value!r}")
+        errs.append(f"{where} must be one of {list(spec.choices)}, got {_show(value)}")
         return errs
     if spec.kind is bool and not isinstance(value, bool):
-        return [f"{where} must be true or false, got {value!r}"]
+        return [f"{where} must be true or false, got {_show(value)}"]
     if spec.kind in (int, float):
         if isinstance(value, bool) or not isinstance(value, int | float):
-            return [f"{where} must be a number, got {value!r}"]
-        if not math.isfinite(value):
-            return [f"{where} must be a finite number, got {value!r}"]
+            return [f"{where} must be a number, got {_show(value)}"]
+        if isinstance(value, float) and not math.isfinite(value):
+            return [f"{where} must be a finite number, got {_show(value)}"]
         if spec.kind is int and value != int(value):
-            return [f"{where} must be an integer, got {value!r}"]
+            return [f"{where} must be an integer, got {_show(value)}"]
         unit = f" {spec.unit}" if spec.unit else ""
-        if spec.min is not None and value < spec.min:
-            errs.append(f"{where} = {value:g}{unit} is below its minimum {spec.min:g}{unit}")
-        if spec.max is not None and value > spec.max:
-            errs.append(f"{where} = {value:g}{unit} is above its maximum {spec.max:g}{unit}")
+        lo = spec.min if spec.kind is not int or spec.min is None else int(spec.min)
+        hi = spec.max if spec.kind is not int or spec.max is None else int(spec.max)
+        if lo is not None and value < lo:
+            errs.append(f"{where} = {_num(value)}{unit} is below its minimum {_num(lo)}{unit}")
+        if hi is not None and value > hi:
+            errs.append(f"{where} = {_num(value)}{unit} is above its maximum {_num(hi)}{unit}")
     return errs
 
 
@@ -114,7 +130,7 @@ def resolve_value(name: str, value: Any) -> tuple[ParamInfo, Any]:
     except ParameterError as exc:
         if not r.is_alias:
             raise
-        given = f"{r.given!r} = {value!r}" if r.convert is not None else repr(r.given)
+        given = f"{r.given!r} = {_show(value)}" if r.convert is not None else repr(r.given)
         raise ParameterError(f"{exc} (given as {given})") from None
 
 
@@ -145,6 +161,12 @@ def validation_errors(params: Params) -> list[str]:
         errs.append(
             f"{_n('local_planner.max_speed')} ({lp.max_speed:g} m/s) exceeds "
             f"{_n('robot.max_vel_x')} ({params.robot.max_vel_x:g} m/s)"
+        )
+    if params.recovery.stuck_speed >= lp.max_speed:
+        errs.append(
+            f"{_n('recovery.stuck_speed')} ({params.recovery.stuck_speed:g} m/s) must be below "
+            f"{_n('local_planner.max_speed')} ({lp.max_speed:g} m/s), or the robot counts as "
+            "stuck at full speed"
         )
     if params.laser.range_min >= params.laser.range_max:
         errs.append(f"{_n('laser.range_min')} must be below {_n('laser.range_max')}")
@@ -185,7 +207,7 @@ def with_values(params: Params, values: Mapping[str, Any], *, check: bool = True
         if prev is not None and prev[1] != v:
             raise ParameterError(
                 f"{info.path} is given twice with different values: "
-                f"as {prev[0]!r} ({prev[1]!r}) and as {name!r} ({v!r})"
+                f"as {_show(prev[0])} ({_show(prev[1])}) and as {_show(name)} ({_show(v)})"
             )
         given[info.path] = (str(name), v)
         by_section.setdefault(info.section, {})[info.name] = v

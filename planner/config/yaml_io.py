@@ -24,7 +24,7 @@ from planner.config.spec import NODES, ROBOT_NODES
 from planner.config.tree import INFOS, ParamInfo, Params
 from planner.config.values import with_values
 from planner.errors import ParameterError
-from planner.fileio import load_yaml
+from planner.fileio import load_yaml, short_repr
 
 Layout = Literal["ros1", "ros2"]
 
@@ -135,13 +135,16 @@ def overrides_from_nested(data: Any, *, source: str = "<yaml>") -> dict[str, Any
             if len(body) != 1:
                 extra = [k for k in body if k != "ros__parameters"]
                 raise ParameterError(
-                    f"{_at(source)}{raw_node}: unexpected keys beside ros__parameters: {extra}"
+                    f"{_at(source)}{raw_node}: unexpected keys beside ros__parameters: "
+                    f"{short_repr(extra)}"
                 )
             body = body["ros__parameters"]
         if body is None:
             continue
         if not isinstance(body, Mapping):
-            raise ParameterError(f"{_at(source)}{raw_node} must be a mapping of parameters")
+            raise ParameterError(
+                f"{_at(source)}{short_repr(raw_node)} must be a mapping of parameters"
+            )
         for key, value in body.items():
             try:
                 r = NAMES.resolve_in_node(node, str(key))
@@ -153,7 +156,7 @@ def overrides_from_nested(data: Any, *, source: str = "<yaml>") -> dict[str, Any
             if path in out and out[path] != v:
                 raise ParameterError(
                     f"{_at(source)}{path} is given twice with different values: "
-                    f"{given[path]} = {out[path]!r} and {where} = {v!r}"
+                    f"{given[path]} = {short_repr(out[path])} and {where} = {short_repr(v)}"
                 )
             out[path] = v
             given[path] = where

@@ -48,9 +48,11 @@ from planner.config.params import (
     with_values,
 )
 from planner.errors import MapLoadError, ParameterError, ScenarioError
-from planner.fileio import load_yaml, write_text_atomic
+from planner.fileio import load_yaml, read_bytes_limited, short_repr, write_text_atomic
 from planner.types import Pose2D
+from planner.world.grid import OCC_UNKNOWN
 from planner.world.maps import LoadedMap, load_map_yaml
+from planner.world.maps.map_yaml import MAX_ORIGIN, is_scenario_doc
 from planner.world.obstacles import DynamicObstacleSpec
 
 KEYS = (
@@ -66,6 +68,10 @@ KEYS = (
 #: Old top-level keys, read as ``simulation.<key>``.
 OLD_SIM_KEYS = ("seed", "time_limit")
 MAX_SCENARIO_BYTES = 1_000_000
+#: Coordinates (start, goal, waypoints) within this many metres of (0, 0); yaws within
+#: +-MAX_YAW rad.
+MAX_COORD = MAX_ORIGIN * 2
+MAX_YAW = 100.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,15 +162,55 @@ def _err(source: str, key: str, problem: str) -> ScenarioError:
 
 
 def _numbers(value: Any, source: str, key: str, sizes: tuple[int, ...]) -> tuple[float, ...]:
+    """A list of ``sizes`` finite numbers, x and y within +-MAX_COORD m, a third (a yaw)
+    within +-MAX_YAW rad."""
     shape = " or ".join(f"{n} numbers" for n in sizes)
     if not isinstance(value, list | tuple) or len(value) not in sizes:
-        raise _err(source, key, f"expected a list of {shape}, got {value!r}")
+        raise _err(source, key, f"expected a list of {shape}, got {short_repr(value)}")
     out = []
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise _err(source, key, f"expected finite numbers, got {value!r}")
-        out.append(float(v))
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, int | float | str):
+            raise _err(source, key, f"expected finite numbers, got {short_repr(value)}")
+        try:  # a string too: YAML 1.1 reads 3.0e6 as one, ROS (yaml-cpp) as a number
+            f = float(v.strip()) if isinstance(v, str) else float(v)
+        except OverflowError:
+            f = math.inf
+        except ValueError:
+            raise _err(source, key, f"expected finite numbers, got {short_repr(value)}") from None
+        if not math.isfinite(f):
+            raise _err(source, key, f"expected finite numbers, got {short_repr(value)}")
+        bound = MAX_YAW if i == 2 else MAX_COORD
+        if abs(f) > bound:
+            unit = "rad" if i == 2 else "m"
+            raise _err(
+                source,
+                key,
+                f"{short_repr(v)} is out of range (at most {bound:g} {unit} from 0), "
+                f"got {short_repr(value)}",
+            )
+        out.append(f)
     return tuple(out)
+
+
+def _flag(value: Any, source: str, key: str) -> bool:
+    """A YAML boolean (true/false, or 0/1); a string such as ``'false'`` is refused, not read
+    as true."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    raise _err(source, key, f"expected true or false, got {short_repr(value)}")
+
+
+def _text(value: Any, source: str, key: str) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool) or not isinstance(value, str | int | float):
+        raise _err(source, key, f"expected a text, got {short_repr(value)}")
+    text = str(value)
+    if len(text) > 10_000:
+        raise _err(source, key, f"is {len(text):,} characters long, more than 10,000")
+    return text
 
 
 def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
@@ -205,9 +251,10 @@ def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
             where[info.path] = key
     try:
         return with_values(base, values)
-    except ParameterError as exc:  # a rule across fields
-        keys = [k for k, overrides in blocks if overrides]
-        raise _err(source, keys[0] if keys else "params", str(exc)) from None
+    except ParameterError as exc:  # a rule across fields: blame the blocks it names
+        named = [where[p] for p in values if p in str(exc)]
+        keys = list(dict.fromkeys(named)) or [k for k, overrides in blocks if overrides]
+        raise _err(source, "' / '".join(keys) if keys else "params", str(exc)) from None
 
 
 def parse_scenario(
@@ -215,17 +262,27 @@ def parse_scenario(
 ) -> Scenario:
     """Build a :class:`Scenario` from a parsed mapping (``base_dir`` resolves ``map``)."""
     if not isinstance(data, Mapping):
-        raise ScenarioError(f"{source}: a scenario must be a mapping, got {type(data).__name__}")
+        what = "an empty file" if data is None else type(data).__name__
+        raise ScenarioError(f"{source}: a scenario must be a mapping, got {what}")
     for key in data:
         if key not in KEYS and key not in OLD_SIM_KEYS:
-            hint = did_you_mean(str(key), (*KEYS, *OLD_SIM_KEYS), n=1)
-            raise _err(source, str(key), f"unknown key{hint}; known keys: {', '.join(KEYS)}")
+            if "image" in data and "resolution" in data:
+                raise ScenarioError(
+                    f"{source}: this is a map YAML (image, resolution), not a scenario YAML "
+                    "(map, start, goal)"
+                )
+            shown = str(key) if isinstance(key, str) and len(key) <= 60 else short_repr(key)
+            hint = did_you_mean(str(key), (*KEYS, *OLD_SIM_KEYS), n=1) if len(shown) < 60 else ""
+            raise _err(source, shown, f"unknown key{hint}; known keys: {', '.join(KEYS)}")
     for key in ("map", "start", "goal"):
         if key not in data:
             raise _err(source, key, "missing")
     if not isinstance(data["map"], str) or not data["map"].strip():
-        raise _err(source, "map", f"expected a path to a map YAML, got {data['map']!r}")
-    map_path = (base_dir / data["map"]).resolve()
+        raise _err(source, "map", f"expected a path to a map YAML, got {short_repr(data['map'])}")
+    try:
+        map_path = (base_dir / data["map"]).resolve()
+    except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, a symlink loop
+        raise _err(source, "map", f"bad path {short_repr(data['map'])} ({exc})") from None
     try:
         loaded = load_map_yaml(map_path)
     except MapLoadError as exc:
@@ -238,36 +295,47 @@ def parse_scenario(
         if not bool(geo.contains_world((x, y))):
             raise _err(source, key, f"({x:g}, {y:g}) is outside the map {map_path.name}")
     params = _parameters(data, source, base_params or Params())
+    for key, (x, y) in (("start", (sx, sy)), ("goal", goal[:2])):
+        _check_cell(loaded, params, source, key, x, y)
     obstacles = []
     raw_obs = data.get("dynamic_obstacles") or []
     if not isinstance(raw_obs, list):
         raise _err(source, "dynamic_obstacles", "expected a list of obstacles")
+    if len(raw_obs) > 1000:
+        raise _err(source, "dynamic_obstacles", f"{len(raw_obs)} obstacles, more than 1000")
     for i, o in enumerate(raw_obs):
         key = f"dynamic_obstacles[{i}]"
         if not isinstance(o, Mapping):
             raise _err(source, key, "expected a mapping with radius, waypoints, speed, loop")
         unknown = set(o) - {"radius", "waypoints", "speed", "loop"}
         if unknown:
-            raise _err(source, key, f"unknown keys {sorted(unknown)}")
+            raise _err(source, key, f"unknown keys {short_repr(sorted(map(str, unknown)))}")
         wps = o.get("waypoints")
         if not isinstance(wps, list) or not wps:
             raise _err(source, f"{key}.waypoints", "expected a non-empty list of [x, y]")
+        if len(wps) > 10_000:
+            raise _err(source, f"{key}.waypoints", f"{len(wps)} waypoints, more than 10000")
         pts = tuple(_numbers(w, source, f"{key}.waypoints", (2,)) for w in wps)
+        loop = _flag(o.get("loop", True), source, f"{key}.loop")
+        radius, speed = (
+            _numbers([o.get(k, d)], source, f"{key}.{k}", (1,))[0]
+            for k, d in (("radius", 0.2), ("speed", 0.3))
+        )
         try:
             obstacles.append(
                 DynamicObstacleSpec(
-                    radius=o.get("radius", 0.2),
+                    radius=radius,
                     waypoints=tuple((p[0], p[1]) for p in pts),
-                    speed=o.get("speed", 0.3),
-                    loop=bool(o.get("loop", True)),
+                    speed=speed,
+                    loop=loop,
                 )
             )
         except (ValueError, TypeError) as exc:
             raise _err(source, key, str(exc)) from None
-    name = str(data.get("name") or Path(source).stem)
+    name = _text(data.get("name"), source, "name") or Path(source).stem
     return Scenario(
         name=name,
-        description=str(data.get("description") or ""),
+        description=_text(data.get("description"), source, "description"),
         map_path=map_path,
         map=loaded,
         start=start,
@@ -277,20 +345,56 @@ def parse_scenario(
     )
 
 
+def _map_warnings(loaded: LoadedMap) -> str:
+    if not loaded.warnings:
+        return ""
+    return "; the map's warnings: " + "; ".join(w.message for w in loaded.warnings)
+
+
+def _check_cell(
+    loaded: LoadedMap, params: Params, source: str, key: str, x: float, y: float
+) -> None:
+    """Refuse a start or goal on a cell of the map that is occupied, or unknown where the
+    parameters treat unknown as an obstacle (naming the map's warnings: an all-unknown map)."""
+    grid = loaded.grid
+    gx, gy = grid.world_to_grid((x, y))
+    ix, iy = int(gx), int(gy)
+    if not (0 <= iy < grid.data.shape[0] and 0 <= ix < grid.data.shape[1]):
+        return
+    v = int(grid.data[iy, ix])
+    cm = params.costmap
+    unknown_blocks = cm.unknown_mode == "lethal" or (
+        cm.unknown_mode == "unknown" and not params.global_planner.allow_unknown
+    )
+    if v == OCC_UNKNOWN and unknown_blocks:
+        what = "an unknown cell"
+    elif v != OCC_UNKNOWN and v >= cm.lethal_threshold:
+        what = "an occupied cell"
+    else:
+        return
+    name = Path(grid.source).name if grid.source else "map"
+    raise _err(source, key, f"({x:g}, {y:g}) is in {what} of {name}{_map_warnings(loaded)}")
+
+
+def load_target(path: str | os.PathLike[str], *, params: Params | None = None) -> Scenario:
+    """A scenario YAML, or a bare map YAML (automatic start and goal): told apart by the parsed
+    keys (``map``/``start``/``goal`` make a scenario), never by searching the text."""
+    p = Path(path)
+    source = str(p)
+    raw = read_bytes_limited(p, limit=MAX_SCENARIO_BYTES, what="scenario file", error=ScenarioError)
+    data = load_yaml(raw, source=source, error=ScenarioError)
+    if isinstance(data, Mapping) and "image" in data and not is_scenario_doc(data):
+        return scenario_for_map(p, params=params)
+    sc = parse_scenario(data, source=source, base_dir=p.resolve().parent, base_params=params)
+    return replace(sc, path=p.resolve())
+
+
 def load_scenario(path: str | os.PathLike[str], *, base_params: Params | None = None) -> Scenario:
     """Load a scenario YAML; every problem raises :class:`ScenarioError` naming the key."""
     p = Path(path)
     source = str(p)
-    try:
-        size = p.stat().st_size
-        if size > MAX_SCENARIO_BYTES:
-            raise ScenarioError(f"{source}: file is {size} bytes, more than {MAX_SCENARIO_BYTES}")
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{source}: no such scenario file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{source}: cannot read the file ({exc})") from None
-    data = load_yaml(text, source=source, error=ScenarioError)
+    raw = read_bytes_limited(p, limit=MAX_SCENARIO_BYTES, what="scenario file", error=ScenarioError)
+    data = load_yaml(raw, source=source, error=ScenarioError)
     sc = parse_scenario(data, source=source, base_dir=p.resolve().parent, base_params=base_params)
     return replace(sc, path=p.resolve())
 
@@ -298,15 +402,25 @@ def load_scenario(path: str | os.PathLike[str], *, base_params: Params | None = 
 def scenario_for_map(map_path: str | os.PathLike[str], *, params: Params | None = None) -> Scenario:
     """A scenario on a bare map: start and goal at the two free cells farthest apart along
     the map's main diagonal direction (deterministic)."""
-    import numpy as np
-
-    from planner.world.costmap import inflate
-
     p = Path(map_path).resolve()
     try:
         loaded = load_map_yaml(p)
     except MapLoadError as exc:
         raise ScenarioError(str(exc)) from None
+    return scenario_on_map(loaded, p, params=params)
+
+
+def scenario_on_map(
+    loaded: LoadedMap, map_path: Path, *, params: Params | None = None, name: str | None = None
+) -> Scenario:
+    """:func:`scenario_for_map` on an already loaded map (``map_path`` is where it is, or
+    will be, saved; messages name ``name``, default the path)."""
+    import numpy as np
+
+    from planner.world.costmap import inflate
+
+    p = Path(map_path)
+    shown = name or str(p)
     prm = params or Params()
     cm = inflate(
         loaded.grid,
@@ -321,7 +435,9 @@ def scenario_for_map(map_path: str | os.PathLike[str], *, params: Params | None 
     passable = cm.cost < 253
     labels, n = ndimage.label(passable, structure=np.ones((3, 3)))
     if n == 0:
-        raise ScenarioError(f"{p}: the map has no free space for a robot of this size")
+        raise ScenarioError(
+            f"{shown}: the map has no free space for a robot of this size{_map_warnings(loaded)}"
+        )
     biggest = int(np.argmax(np.bincount(labels.ravel())[1:])) + 1
     region = labels == biggest
     roomy = region & (cm.distance >= prm.robot.robot_radius + 0.3)

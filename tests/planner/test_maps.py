@@ -332,7 +332,7 @@ def test_error_missing_yaml(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("text", "problem"),
     [
-        ("image: [unclosed\n", "YAML syntax error"),
+        ("image: [unclosed\n", "not valid YAML at line 2"),
         ("- a\n- b\n", "mapping"),
         ("just a string\n", "mapping"),
         ("", "mapping"),
@@ -390,7 +390,7 @@ def test_error_missing_image_file(tmp_path: Path) -> None:
     msg = _err(path)
     assert str(path) in msg and "missing.pgm" in msg and "not found" in msg
     (tmp_path / "adir.pgm").mkdir()
-    assert "not found" in _err(write_yaml(tmp_path, image="adir.pgm"))
+    assert "is a directory" in _err(write_yaml(tmp_path, image="adir.pgm"))
 
 
 def test_error_truncated_and_corrupt_images(tmp_path: Path) -> None:

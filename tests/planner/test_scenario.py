@@ -371,7 +371,7 @@ def test_map_not_a_string(tmp_path: Path) -> None:
 
 
 def test_missing_scenario_file(tmp_path: Path) -> None:
-    with pytest.raises(ScenarioError, match="no such scenario file"):
+    with pytest.raises(ScenarioError, match="scenario file not found"):
         load_scenario(tmp_path / "absent.yaml")
 
 

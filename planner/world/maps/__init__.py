@@ -6,6 +6,7 @@ One module per idea; every public name is importable from ``planner.world.maps``
   ``nav2`` or ``ros1`` semantics (``load_map_yaml``, ``load_map_bytes``, ``LoadedMap``);
   its docstring gives the pixel -> occupancy rules
 * :mod:`planner.world.maps.map_yaml` - the map YAML's keys parsed and validated
+  (``check_map_yaml``; ``is_scenario_doc`` tells a scenario from a map by its keys)
 * :mod:`planner.world.maps.image` - map images decoded to pixels
 * :mod:`planner.world.maps.semantics` - the ``nav2``/``ros1`` threshold tests, defaults and
   map_saver's grey levels
@@ -20,7 +21,7 @@ message names the file and the problem.
 from planner.world.maps.diagnostics import MapWarning
 from planner.world.maps.image import DEFAULT_MAX_PIXELS, IMAGE_FORMATS
 from planner.world.maps.map_server import LoadedMap, load_map_bytes, load_map_yaml
-from planner.world.maps.map_yaml import MAX_YAML_BYTES
+from planner.world.maps.map_yaml import MAX_YAML_BYTES, check_map_yaml, is_scenario_doc
 from planner.world.maps.movingai import (
     ScenarioQuery,
     load_movingai_map,
@@ -59,5 +60,7 @@ __all__ = [
     "load_movingai_map_text",
     "load_movingai_scen",
     "load_movingai_scen_text",
+    "check_map_yaml",
+    "is_scenario_doc",
     "save_map",
 ]

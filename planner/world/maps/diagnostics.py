@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from planner.errors import MapLoadError
+from planner.fileio import short_repr
 
 
 @dataclass(frozen=True)
@@ -21,9 +22,8 @@ class MapWarning:
 
 
 def _show(value: object, limit: int = 60) -> str:
-    """repr() shortened for error messages."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    """repr() shortened for error messages (bounded work, whatever the value)."""
+    return short_repr(value, limit)
 
 
 def _fail(src: str, problem: str) -> MapLoadError:

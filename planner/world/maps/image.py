@@ -15,6 +15,8 @@ from planner.errors import MapLoadError
 from planner.world.maps.diagnostics import _fail
 
 DEFAULT_MAX_PIXELS = 50_000_000
+#: An image file larger than this is refused before decoding (a 50 Mpx RGBA BMP is 200 MB).
+MAX_IMAGE_BYTES = 256 << 20
 #: Pillow format names accepted for map images (PPM covers PGM and PBM).
 IMAGE_FORMATS: tuple[str, ...] = ("PNG", "PPM", "BMP")
 _IMAGE_MODES = frozenset({"L", "LA", "P", "RGB", "RGBA", "1"})

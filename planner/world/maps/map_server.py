@@ -39,10 +39,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.errors import MapLoadError
+from planner.fileio import read_bytes_limited
 from planner.world.grid import OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN, OccupancyGrid
-from planner.world.maps.diagnostics import MapWarning, _fail
-from planner.world.maps.image import DEFAULT_MAX_PIXELS, _decode_image
-from planner.world.maps.map_yaml import _MapParams, _parse_params, _parse_yaml_doc
+from planner.world.maps.diagnostics import MapWarning, _fail, _show
+from planner.world.maps.image import DEFAULT_MAX_PIXELS, MAX_IMAGE_BYTES, _decode_image
+from planner.world.maps.map_yaml import (
+    MAX_EXTENT,
+    MAX_YAML_BYTES,
+    _MapParams,
+    _parse_params,
+    _parse_yaml_doc,
+)
 from planner.world.maps.semantics import (
     _SEMANTICS,
     SAVER_UNKNOWN,
@@ -191,6 +199,12 @@ def _finish(
     image_path: Path | None,
 ) -> LoadedMap:
     height, width = pixels.shape[:2]
+    if max(height, width) * params.resolution > MAX_EXTENT:
+        raise _fail(
+            src,
+            f"the map is {width}x{height} pixels at {params.resolution:g} m/pixel, more than "
+            f"{MAX_EXTENT:g} m across",
+        )
     if params.width is not None and params.width != width:
         raise _fail(src, f"'width: {params.width}' disagrees with the image width {width}")
     if params.height is not None and params.height != height:
@@ -271,27 +285,21 @@ def load_map_yaml(
     _check_options(semantics, max_pixels)
     yaml_path = Path(path)
     src = str(yaml_path)
-    try:
-        raw = yaml_path.read_bytes()
-    except FileNotFoundError:
-        raise _fail(src, "map YAML file not found") from None
-    except IsADirectoryError:
-        raise _fail(src, "is a directory, not a map YAML file") from None
-    except OSError as exc:
-        raise _fail(src, f"cannot read map YAML file: {exc.strerror or exc}") from None
+    raw = read_bytes_limited(
+        yaml_path, limit=MAX_YAML_BYTES, what="map YAML file", error=MapLoadError
+    )
     params = _parse_params(_parse_yaml_doc(raw, src), src, require_image=True)
     assert params.image is not None
     image_path = Path(params.image)
     if not image_path.is_absolute():
         image_path = yaml_path.parent / image_path
-    if not image_path.is_file():
-        raise _fail(src, f"image file not found: {image_path} (from 'image: {params.image}')")
     try:
-        fh = image_path.open("rb")
-    except OSError as exc:
-        raise _fail(str(image_path), f"cannot open image: {exc.strerror or exc}") from None
-    with fh:
-        pixels = _decode_image(fh, str(image_path), max_pixels)
+        image_bytes = read_bytes_limited(
+            image_path, limit=MAX_IMAGE_BYTES, what="map image", error=MapLoadError
+        )
+    except MapLoadError as exc:
+        raise _fail(src, f"{exc} (from image: {_show(params.image, 80)})") from None
+    pixels = _decode_image(io.BytesIO(image_bytes), str(image_path), max_pixels)
     return _finish(
         pixels,
         params,

@@ -7,14 +7,21 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import yaml
-
 from planner.errors import MapLoadError
+from planner.fileio import load_yaml
 from planner.world.maps.diagnostics import _fail, _show
 from planner.world.maps.semantics import _MODES, DEFAULT_FREE_THRESH, DEFAULT_OCCUPIED_THRESH
 
 #: A map YAML is a handful of lines; anything larger is refused before parsing.
 MAX_YAML_BYTES = 1 << 20
+#: Bounds that keep every coordinate computation finite and exact enough: an origin within
+#: 10^6 m of (0, 0), a resolution from 10^-4 to 10^3 m/pixel, a map at most 10^6 m wide.
+MAX_ORIGIN = 1e6
+MIN_RESOLUTION = 1e-4
+MAX_RESOLUTION = 1e3
+MAX_EXTENT = 1e6
+#: Keys a scenario YAML has and a map YAML has not (a scenario given where a map is expected).
+_SCENARIO_KEYS = ("map", "start", "goal")
 
 
 @dataclass(frozen=True)
@@ -66,22 +73,37 @@ def _as_bool01(value: object, key: str, src: str) -> bool:
 def _parse_yaml_doc(raw: bytes, src: str) -> Mapping[Any, Any]:
     """YAML bytes -> the top-level mapping (MapLoadError on anything else)."""
     if len(raw) > MAX_YAML_BYTES:
-        raise _fail(src, f"YAML file is {len(raw)} bytes, more than {MAX_YAML_BYTES}")
-    try:
-        doc = yaml.safe_load(raw)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise _fail(src, f"YAML syntax error{where}: {exc.problem or exc}") from exc
-    except Exception as exc:  # ReaderError (bad encoding), RecursionError, ...
-        raise _fail(src, f"cannot parse YAML: {exc}") from exc
+        raise _fail(src, f"YAML file is {len(raw):,} bytes, more than {MAX_YAML_BYTES:,}")
+    doc = load_yaml(raw, source=src, error=MapLoadError)
     if not isinstance(doc, Mapping):
-        raise _fail(src, f"YAML must be a mapping of keys to values, got {type(doc).__name__}")
+        what = "empty" if doc is None else f"a {type(doc).__name__}"
+        raise _fail(src, f"YAML must be a mapping of keys to values, got {what}")
     return doc
+
+
+def check_map_yaml(raw: bytes, src: str, *, require_image: bool = False) -> dict[str, Any]:
+    """Parse and validate map YAML bytes without an image (an upload's YAML, before its image
+    arrives); returns the parsed mapping. Raises MapLoadError as the loaders do."""
+    doc = _parse_yaml_doc(raw, src)
+    _parse_params(doc, src, require_image=require_image)
+    return dict(doc)
+
+
+def is_scenario_doc(doc: object) -> bool:
+    """True if a parsed YAML mapping is a scenario (it has ``map``, ``start`` or ``goal``), not
+    a map_server map (decided on the keys, never on the text)."""
+    return isinstance(doc, Mapping) and any(k in doc for k in _SCENARIO_KEYS)
 
 
 def _parse_params(doc: Mapping[Any, Any], src: str, *, require_image: bool) -> _MapParams:
     """Validate the map_server keys of a YAML mapping (the one parser of the YAML dict)."""
+    if is_scenario_doc(doc) and ("resolution" not in doc or "image" not in doc):
+        keys = ", ".join(k for k in _SCENARIO_KEYS if k in doc)
+        raise _fail(
+            src,
+            f"this is a scenario YAML (it has {keys}), not a map YAML (image, resolution, "
+            "origin); give the map YAML the scenario's 'map' names",
+        )
     image: str | None = None
     if "image" in doc:
         value = doc["image"]
@@ -96,6 +118,12 @@ def _parse_params(doc: Mapping[Any, Any], src: str, *, require_image: bool) -> _
     resolution = _as_float(doc["resolution"], "resolution", src)
     if not math.isfinite(resolution) or resolution <= 0:
         raise _fail(src, f"'resolution' must be a positive number, got {_show(doc['resolution'])}")
+    if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        raise _fail(
+            src,
+            f"'resolution' {resolution:.6g} m/pixel is outside {MIN_RESOLUTION:g}.."
+            f"{MAX_RESOLUTION:g} m/pixel",
+        )
 
     origin_given = "origin" in doc
     origin = (0.0, 0.0, 0.0)
@@ -110,6 +138,14 @@ def _parse_params(doc: Mapping[Any, Any], src: str, *, require_image: bool) -> _
             raise _fail(src, bad) from None
         if not all(math.isfinite(v) for v in nums):
             raise _fail(src, bad)
+        if max(abs(nums[0]), abs(nums[1])) > MAX_ORIGIN or (
+            len(nums) == 3 and abs(nums[2]) > 2 * math.pi + 1e-9
+        ):
+            raise _fail(
+                src,
+                f"'origin' {_show(value)} is out of range: x and y within +-{MAX_ORIGIN:g} m, "
+                "yaw within +-2 pi rad",
+            )
         origin = (nums[0], nums[1], nums[2] if len(nums) == 3 else 0.0)
 
     negate = _as_bool01(doc["negate"], "negate", src) if "negate" in doc else False

@@ -14,25 +14,24 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.errors import MapLoadError
+from planner.fileio import read_bytes_limited
 from planner.world.grid import OCC_FREE, OCC_OCCUPIED, OccupancyGrid
 from planner.world.maps.diagnostics import _fail, _show
 
 _MOVINGAI_PASSABLE = b".GS"
 _MOVINGAI_BLOCKED = b"@OTW"
 _INT_RE = re.compile(r"[+-]?[0-9]+")
+#: Moving AI files larger than this are refused (the largest benchmark maps are ~2 MB).
+MAX_MOVINGAI_BYTES = 64 << 20
+#: Cells of a Moving AI map (the header's width x height), refused above this.
+MAX_MOVINGAI_CELLS = 50_000_000
 
 
 def _read_text(path: str | os.PathLike[str], what: str) -> tuple[str, str]:
     p = Path(path)
     src = str(p)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise _fail(src, f"{what} file not found") from None
-    except IsADirectoryError:
-        raise _fail(src, f"is a directory, not a {what} file") from None
-    except OSError as exc:
-        raise _fail(src, f"cannot read {what} file: {exc.strerror or exc}") from None
+    raw = read_bytes_limited(p, limit=MAX_MOVINGAI_BYTES, what=f"{what} file", error=MapLoadError)
     try:
         return raw.decode("utf-8"), src
     except UnicodeDecodeError as exc:
@@ -77,10 +76,12 @@ def load_movingai_map_text(text: str, *, source: str = "<text>") -> OccupancyGri
         if key not in header:
             raise _fail(source, f"missing '{key}' in the header")
         value = header[key]
-        if not _INT_RE.fullmatch(value) or int(value) <= 0:
+        if not _INT_RE.fullmatch(value) or len(value) > 12 or int(value) <= 0:
             raise _fail(source, f"'{key}' must be a positive integer, got {_show(value)}")
         dims[key] = int(value)
     height, width = dims["height"], dims["width"]
+    if height * width > MAX_MOVINGAI_CELLS:
+        raise _fail(source, f"{width}x{height} cells is more than {MAX_MOVINGAI_CELLS:,} cells")
     first = i
     rows = [row.rstrip(" \t") for row in lines[first : first + height]]
     if len(rows) < height:
@@ -189,7 +190,7 @@ def load_movingai_scen_text(text: str, *, source: str = "<text>") -> list[Scenar
             (fields[0], *fields[2:8]),
             strict=True,
         ):
-            if not _INT_RE.fullmatch(field):
+            if not _INT_RE.fullmatch(field) or len(field) > 12:
                 raise _fail(
                     source, f"line {lineno}: {label} must be an integer, got {_show(field)}"
                 )
