@@ -23,15 +23,22 @@ topic           type                     written
                                          simulator has no drift) and ``odom`` -> ``base_link``
 ``/tf_static``  tf2_msgs/TFMessage       once, latched (ROS 1 ``latching=1``, ROS 2
                                          transient-local QoS): ``base_link`` -> ``base_scan``
+``/map``        nav_msgs/OccupancyGrid   latched, at the start and on each map change, when
+                                         the recorder is given the map (``record_run``
+                                         passes the simulator's), frame ``map``
 =============== ======================== ==================================================
 
 Time: simulated time ``t`` is written as ``EPOCH_NS + t`` (``t = 0`` is 2023-11-14 22:13:20
 UTC), so stamps are positive and the same for the same run; every header stamp equals the
 message's bag (receive) time, and bag times never decrease.
 
-A recording is made in a hidden staging folder beside the output and renamed into place by
-:meth:`BagRecorder.close`; a recording that fails or is aborted leaves nothing at the output
-path. An existing output is only replaced with ``overwrite=True``.
+A recording is made in a hidden staging folder ``.NAME.XXXXXXXX.partial`` beside the output
+and renamed into place by :meth:`BagRecorder.close`; a recording that fails or is aborted
+(an exception, Ctrl-C, or SIGTERM / SIGHUP during :func:`record_run`) leaves nothing at the
+output path. A recording killed outright (SIGKILL, power loss) leaves its staging folder; the
+next recorder of the same output removes such stale folders (only folders of exactly that
+name pattern beside the target whose recorder is gone: each live recording holds a lock on
+its folder). An existing output is only replaced with ``overwrite=True``.
 
 Example::
 
@@ -50,9 +57,12 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
+import signal
 import tempfile
 import threading
+import time
 import weakref
 from collections.abc import Callable
 from pathlib import Path
@@ -66,6 +76,7 @@ from planner.errors import BagError
 if TYPE_CHECKING:
     from planner.sim.metrics import RunMetrics
     from planner.sim.simulator import Simulator, Snapshot
+    from planner.world.grid import OccupancyGrid
 
 
 #: Simulated ``t = 0`` in bag time (ns since the Unix epoch).
@@ -85,7 +96,10 @@ TOPICS: dict[str, str] = {
     "/odom": "nav_msgs/msg/Odometry",
     "/tf": "tf2_msgs/msg/TFMessage",
     "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/map": "nav_msgs/msg/OccupancyGrid",
 }
+#: Latched topics (ROS 1 ``latching=1``, ROS 2 transient-local durability).
+LATCHED = frozenset({"/tf_static", "/map"})
 STORAGES = ("mcap", "sqlite3", "ros1")
 #: The ROS 1 caller id written into each connection header.
 CALLERID = "/hybrid_planner"
@@ -161,7 +175,7 @@ class _Backend:
     def _add_connections(self) -> None:
         ts = self.ts
         for topic, msgtype in TOPICS.items():
-            latched = topic == "/tf_static"
+            latched = topic in LATCHED
             if self.ros1:
                 self.conns[topic] = self.writer.add_connection(
                     topic,
@@ -270,6 +284,13 @@ def _qos(latched: bool) -> Any:
     )
 
 
+def _oserror(exc: OSError) -> str:
+    """An OSError as one short line (its strerror and file, not errno noise)."""
+    if exc.strerror and exc.filename:
+        return f"{exc.strerror}: {exc.filename}"
+    return exc.strerror or str(exc)
+
+
 def _remove(path: Path) -> None:
     if path.is_dir() and not path.is_symlink():
         shutil.rmtree(path, ignore_errors=True)
@@ -278,6 +299,91 @@ def _remove(path: Path) -> None:
             path.unlink()
         except FileNotFoundError:
             pass
+
+
+#: The random part ``tempfile.mkdtemp`` puts in a staging folder's name.
+_STAGING_RANDOM = r"[a-z0-9_]{8}"
+#: The file in a staging folder its recorder holds an exclusive ``flock`` on.
+_LOCK_NAME = ".lock"
+#: A staging folder without a lock file is taken for one being created for this long (s).
+_UNLOCKED_GRACE = 10.0
+
+
+def staging_pattern(name: str) -> re.Pattern[str]:
+    """The names of the staging folders of recordings of an output called ``name``:
+    ``.NAME.XXXXXXXX.partial`` (``XXXXXXXX`` as ``tempfile.mkdtemp`` makes it)."""
+    return re.compile(rf"\.{re.escape(name)}\.{_STAGING_RANDOM}\.partial")
+
+
+def _in_use(folder: Path) -> bool:
+    """Whether a staging folder belongs to a live recording (its lock is held), or might
+    (unknown: left alone)."""
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): only folders a day old count as stale
+        try:
+            return time.time() - folder.stat().st_mtime < 86400.0
+        except OSError:
+            return True
+    try:
+        fd = os.open(folder / _LOCK_NAME, os.O_RDWR)
+    except FileNotFoundError:
+        # no lock yet: a folder being created this instant, or one killed before its lock
+        try:
+            return time.time() - folder.stat().st_mtime < _UNLOCKED_GRACE
+        except OSError:
+            return True
+    except OSError:
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)  # also releases a lock just taken
+    return False
+
+
+def remove_stale_staging(target: str | os.PathLike[str]) -> list[Path]:
+    """Remove the staging folders that killed recordings (SIGKILL, power loss) of
+    ``target`` left beside it; returns the ones removed. Only directories (not links) named
+    exactly like :func:`staging_pattern` in ``target``'s folder whose recorder is gone are
+    touched; anything else, and anything that cannot be removed, is left alone."""
+    target = Path(target).absolute()
+    pattern = staging_pattern(target.name)
+    try:
+        entries = list(os.scandir(target.parent))
+    except OSError:
+        return []
+    removed: list[Path] = []
+    for entry in entries:
+        try:
+            if not pattern.fullmatch(entry.name) or not entry.is_dir(follow_symlinks=False):
+                continue
+        except OSError:
+            continue
+        folder = Path(entry.path)
+        if _in_use(folder):
+            continue
+        shutil.rmtree(folder, ignore_errors=True)
+        if not os.path.lexists(folder):
+            removed.append(folder)
+    return removed
+
+
+def _lock_staging(folder: Path) -> int | None:
+    """Create and lock ``folder``'s lock file; the descriptor (None without flock)."""
+    try:
+        import fcntl
+    except ImportError:
+        return None
+    fd = os.open(folder / _LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o600)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
 
 
 def _fsync_tree(path: Path) -> None:
@@ -309,6 +415,11 @@ class BagRecorder:
         overwrite: replace an existing ``path`` (otherwise :class:`BagError`).
         laser_offset_x: forward offset of the laser from ``base_link`` (m) for
             ``/tf_static``.
+        overwrite_hint: how the refusal to replace an existing ``path`` says to allow it
+            (the command line names its ``--bag-overwrite`` flag).
+
+    Stale staging folders of killed recordings of ``path`` are removed first
+    (:func:`remove_stale_staging`).
 
     Raises:
         BagError: ``path`` exists (without ``overwrite``), the storage contradicts the name,
@@ -322,13 +433,17 @@ class BagRecorder:
         storage: str | None = None,
         overwrite: bool = False,
         laser_offset_x: float = 0.0,
+        overwrite_hint: str = "pass overwrite=True",
     ) -> None:
         self.path = Path(path).absolute()
         self.storage = storage_for(self.path, storage)
         self.overwrite = bool(overwrite)
+        self.overwrite_hint = overwrite_hint
         self.laser_offset_x = float(laser_offset_x)
-        if self.path.exists() and not self.overwrite:
-            raise BagError(f"{self.path}: already exists; pass overwrite=True to replace it")
+        if os.path.lexists(self.path) and not self.overwrite:
+            raise BagError(f"{self.path}: already exists; {overwrite_hint} to replace it")
+        self._lock_fd: int | None = None
+        self._last_grid: Any = None
         self._lock = threading.RLock()
         self._state = "open"
         self.counts: dict[str, int] = dict.fromkeys(TOPICS, 0)
@@ -341,14 +456,22 @@ class BagRecorder:
         self._static_written = False
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+            if not os.access(self.path.parent, os.W_OK | os.X_OK):
+                raise PermissionError(f"the folder {self.path.parent} is not writable")
             self._staging = Path(
                 tempfile.mkdtemp(
                     prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent
                 )
             )
         except OSError as exc:
-            raise BagError(f"{self.path}: cannot create the bag here: {exc}") from exc
+            raise BagError(f"{self.path}: cannot create the bag here: {_oserror(exc)}") from exc
         self._cleanup_at_exit = weakref.finalize(self, shutil.rmtree, str(self._staging), True)
+        try:
+            self._lock_fd = _lock_staging(self._staging)
+        except OSError as exc:
+            self._cleanup()
+            raise BagError(f"{self.path}: cannot create the bag here: {_oserror(exc)}") from exc
+        remove_stale_staging(self.path)
         self._staged = self._staging / self.path.name
         try:
             self._backend = _Backend(self._staged, self.storage)
@@ -368,13 +491,14 @@ class BagRecorder:
     def closed(self) -> bool:
         return self._state != "open"
 
-    def record(self, snapshot: Snapshot) -> None:
-        """Write what ``snapshot`` adds to the bag (see the class docs)."""
+    def record(self, snapshot: Snapshot, grid: OccupancyGrid | None = None) -> None:
+        """Write what ``snapshot`` adds to the bag (see the class docs); ``grid``, the map
+        the run is on, is written to ``/map`` when it is not the one written last."""
         with self._lock:
             if self._state != "open":
                 raise BagError(f"{self.path}: the recorder is {self._state}")
             try:
-                self._record(snapshot)
+                self._record(snapshot, grid)
             except Exception as exc:
                 self._abort_locked()
                 raise BagError(
@@ -434,12 +558,15 @@ class BagRecorder:
 
     def _cleanup(self) -> None:
         shutil.rmtree(self._staging, ignore_errors=True)
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
 
     def _publish(self) -> None:
         target = self.path
         if target.exists() or target.is_symlink():
             if not self.overwrite:
-                raise BagError(f"{target}: already exists; pass overwrite=True to replace it")
+                raise BagError(f"{target}: already exists; {self.overwrite_hint} to replace it")
             old = self._staging / ".replaced"
             os.rename(target, old)
             try:
@@ -463,7 +590,7 @@ class BagRecorder:
         self.counts[topic] += 1
         self._last_ns = ns
 
-    def _record(self, s: Snapshot) -> None:
+    def _record(self, s: Snapshot, grid: OccupancyGrid | None = None) -> None:
         b = self._backend
         step_key = (int(s.step), float(s.t))
         if self._last_step is not None and (
@@ -488,6 +615,9 @@ class BagRecorder:
             tf = b.transform(ns_start, FRAME_BASE, FRAME_SCAN, self.laser_offset_x, 0.0, 0.0, 0.0)
             self._write("/tf_static", ns_start, b.tf_message([tf]))
             self._static_written = True
+        if grid is not None and grid is not self._last_grid:
+            self._write("/map", ns_start, self._map_msg(ns_start, grid))
+            self._last_grid = grid
         if scan is not None and new_scan:
             self._write("/scan", ns_start, self._scan_msg(ns_start, scan, s.t - scan.stamp))
             self._last_scan_stamp = scan.stamp
@@ -540,6 +670,23 @@ class BagRecorder:
         Path_ = b.T["nav_msgs/msg/Path"]
         return Path_(header=b.header(ns, FRAME_MAP, "/global_path"), poses=poses)
 
+    def _map_msg(self, ns: int, grid: OccupancyGrid) -> Any:
+        b = self._backend
+        T = b.T
+        ox, oy, oyaw = grid.origin
+        info = T["nav_msgs/msg/MapMetaData"](
+            map_load_time=b.time(ns),
+            resolution=float(grid.resolution),
+            width=int(grid.width),
+            height=int(grid.height),
+            origin=b.pose(ox, oy, oyaw),
+        )
+        return T["nav_msgs/msg/OccupancyGrid"](
+            header=b.header(ns, FRAME_MAP, "/map"),
+            info=info,
+            data=np.ascontiguousarray(grid.data, dtype=np.int8).ravel(),
+        )
+
     def _odom_msg(self, ns: int, x: float, y: float, theta: float, v: float, w: float) -> Any:
         b = self._backend
         T = b.T
@@ -564,22 +711,63 @@ def record_run(
     overwrite: bool = False,
     max_steps: int | None = None,
     on_step: Callable[[Snapshot], None] | None = None,
+    overwrite_hint: str = "pass overwrite=True",
 ) -> RunMetrics:
-    """Step ``sim`` to a terminal status (or ``max_steps``) while recording it to ``path``;
-    returns ``sim.metrics()``. The start (``t = 0``, or wherever ``sim`` stands) is recorded
-    first. On any failure (or Ctrl-C) no bag is left at ``path``."""
+    """Step ``sim`` to a terminal status (or ``max_steps``) while recording it (and its map,
+    on ``/map``) to ``path``; returns ``sim.metrics()``. The start (``t = 0``, or wherever
+    ``sim`` stands) is recorded first. On any failure, Ctrl-C, SIGTERM or SIGHUP no bag and
+    no staging folder is left beside ``path`` (the signals raise :class:`KeyboardInterrupt`
+    while recording, on the main thread)."""
     offset = float(getattr(getattr(sim, "laser", None), "offset_x", 0.0) or 0.0)
-    with BagRecorder(path, storage=storage, overwrite=overwrite, laser_offset_x=offset) as rec:
-        rec.record(sim.snapshot)
+    with (
+        _SignalsInterrupt(),
+        BagRecorder(
+            path,
+            storage=storage,
+            overwrite=overwrite,
+            laser_offset_x=offset,
+            overwrite_hint=overwrite_hint,
+        ) as rec,
+    ):
+        grid = getattr(sim, "grid", None)
+        rec.record(sim.snapshot, grid)
         n = 0
         while not sim.done and (max_steps is None or n < max_steps):
             sim.step()
             snap = sim.snapshot
-            rec.record(snap)
+            rec.record(snap, getattr(sim, "grid", None))
             if on_step is not None:
                 on_step(snap)
             n += 1
     return sim.metrics()
+
+
+class _SignalsInterrupt:
+    """While active (on the main thread): SIGTERM and SIGHUP raise KeyboardInterrupt, so an
+    interrupted recording is aborted and cleaned up like one stopped with Ctrl-C."""
+
+    _SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+    def __init__(self) -> None:
+        self._old: dict[int, Any] = {}
+
+    @staticmethod
+    def _raise(signum: int, _frame: Any) -> None:
+        raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+    def __enter__(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in self._SIGNALS:
+            try:
+                self._old[sig] = signal.signal(sig, self._raise)
+            except (ValueError, OSError):  # pragma: no cover - not settable here
+                pass
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
 
 
 __all__ = [
@@ -587,6 +775,9 @@ __all__ = [
     "CALLERID",
     "EPOCH_NS",
     "TOPICS",
+    "LATCHED",
     "record_run",
+    "remove_stale_staging",
+    "staging_pattern",
     "storage_for",
 ]
