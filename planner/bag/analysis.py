@@ -37,8 +37,17 @@ from numpy.typing import NDArray
 
 from planner.errors import BagError
 
-#: ``/odom`` positions within this distance (m) of the final one count as arrived.
-ARRIVAL_RADIUS = 0.05
+#: The default goal tolerance (m): the stack's ``xy_goal_tolerance`` default.
+DEFAULT_GOAL_TOLERANCE = 0.1
+#: The default robot radius (m): the stack's ``robot_radius`` default.
+DEFAULT_ROBOT_RADIUS = 0.105
+#: What each topic is for, in messages.
+ROLE_NAMES = {
+    "odom": "odometry topic (--odom-topic)",
+    "path": "path topic (--path-topic)",
+    "scan": "scan topic (--scan-topic)",
+    "goal": "goal topic (--goal-topic)",
+}
 
 _ODOM = "nav_msgs/msg/Odometry"
 _PATH = "nav_msgs/msg/Path"
@@ -89,6 +98,20 @@ class BagAnalysis:
     #: (row 0 at the origin), ``(origin_x, origin_y, resolution)``; drawn under the paths.
     map_data: NDArray[np.int8] | None = field(default=None, repr=False)
     map_geometry: tuple[float, float, float] | None = None
+    #: Topics given for a role but holding another type: topic -> (found, expected).
+    wrong_type_topics: dict[str, tuple[str, str]] = field(default_factory=dict)
+    #: Whether the odometry came within ``goal_tolerance`` of the goal (None: no goal).
+    goal_reached: bool | None = None
+    #: Distance (m) from the last odometry position to the goal (None: no goal).
+    final_goal_distance: float | None = None
+    goal_tolerance: float = DEFAULT_GOAL_TOLERANCE
+    #: Smallest distance from the robot's surface (scan points to ``base_link`` minus
+    #: ``robot_radius``), the studio's clearance; None without valid scans.
+    min_clearance: float | None = None
+    robot_radius: float = DEFAULT_ROBOT_RADIUS
+    #: ``"surface"`` (laser pose from TF) or ``"laser"`` (no laser transform: scan points
+    #: measured from the laser, minus the radius).
+    clearance_from: str = "surface"
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON of ``bag analyze --json``."""
@@ -96,12 +119,27 @@ class BagAnalysis:
             "path_points": self.path_points,
             "distance": self.distance,
             "time_to_goal": self.time_to_goal,
+            "goal_reached": self.goal_reached,
+            "final_goal_distance": self.final_goal_distance,
+            "goal_tolerance": self.goal_tolerance,
             "min_obstacle_distance": self.min_obstacle_distance,
+            "min_clearance": self.min_clearance,
+            "robot_radius": self.robot_radius,
+            "clearance_definition": (
+                "distance from the robot's surface: nearest scan point to the robot's centre "
+                "minus robot_radius"
+                if self.clearance_from == "surface"
+                else "nearest scan point to the laser (no base -> laser transform) minus "
+                "robot_radius"
+            ),
             "replans": self.replans,
             "bag": str(self.bag),
             "format": self.kind,
             "duration": self.duration,
             "missing_topics": list(self.missing_topics),
+            "wrong_type_topics": {
+                k: {"type": v[0], "expected": v[1]} for k, v in self.wrong_type_topics.items()
+            },
             "notes": list(self.notes),
             "topics": {k: {"type": v[0], "count": v[1]} for k, v in self.topics.items()},
         }
@@ -113,6 +151,31 @@ class BagAnalysis:
 def _describe(exc: BaseException) -> str:
     text = " ".join(str(exc).split()) or type(exc).__name__
     return text if len(text) < 300 else text[:300] + "..."
+
+
+def _files_of(p: Path) -> list[Path]:
+    if p.is_file():
+        return [p]
+    try:
+        return sorted(x for x in p.iterdir() if x.suffix in (".mcap", ".db3", ".bag"))
+    except OSError:
+        return []
+
+
+def _open_problem(p: Path, exc: BaseException) -> str:
+    """Why a bag could not be opened, in words: rosbags' own errors say it; a Python error
+    from deep inside a reader (``ord() expected a character``, an index or struct error)
+    means a truncated or corrupt file."""
+    if (type(exc).__module__ or "").startswith("rosbags"):
+        return _describe(exc)
+    sizes = []
+    for f in _files_of(p):
+        try:
+            sizes.append(f"{f.name}: {f.stat().st_size} bytes")
+        except OSError:
+            pass
+    where = f" ({', '.join(sizes)})" if sizes else ""
+    return f"the file is truncated or corrupt{where}"
 
 
 def _head(p: Path) -> bytes:
@@ -165,7 +228,7 @@ class _Bag:
             self.reader = AnyReader([read_path], default_typestore=self.fallback)
             self.reader.open()
         except Exception as exc:  # any failure here means a bad bag
-            raise BagError(f"{path}: not a readable bag: {_describe(exc)}") from exc
+            raise BagError(f"{path}: not a valid bag: {_open_problem(path, exc)}") from exc
 
     def close(self) -> None:
         try:
@@ -220,9 +283,14 @@ def analyze_bag(
     goal_topic: str = "/goal",
     tf_topic: str = "/tf",
     map_topic: str = "/map",
+    goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
 ) -> BagAnalysis:
     """Analyse the bag at ``path`` (see the module docs). Raises :class:`BagError`."""
     p = Path(path)
+    for name, v in (("goal tolerance", goal_tolerance), ("robot radius", robot_radius)):
+        if not (math.isfinite(v) and v >= 0):
+            raise BagError(f"{p}: the {name} must be a finite number >= 0, got {v!r}")
     ros1 = _check_bag_path(p)
     with tempfile.TemporaryDirectory(prefix="hp-bag-") as tmp:
         read_path = p
@@ -233,7 +301,15 @@ def analyze_bag(
         bag = _Bag(p, read_path)
         try:
             return _analyze(
-                bag, odom_topic, path_topic, scan_topic, goal_topic, tf_topic, map_topic
+                bag,
+                odom_topic,
+                path_topic,
+                scan_topic,
+                goal_topic,
+                tf_topic,
+                map_topic,
+                float(goal_tolerance),
+                float(robot_radius),
             )
         finally:
             bag.close()
@@ -247,6 +323,8 @@ def _analyze(
     goal_topic: str,
     tf_topic: str,
     map_topic: str,
+    goal_tolerance: float,
+    robot_radius: float,
 ) -> BagAnalysis:
     reader = bag.reader
     try:
@@ -255,75 +333,94 @@ def _analyze(
         duration = round(max(0, int(reader.duration)) / 1e9, 6) if reader.message_count else 0.0
         conns = list(reader.connections)
     except Exception as exc:  # any failure here means an unreadable bag
-        raise BagError(f"{bag.path}: not a readable bag: {_describe(exc)}") from exc
+        raise BagError(f"{bag.path}: not a valid bag: {_open_problem(bag.path, exc)}") from exc
     topics: dict[str, tuple[str, int]] = {}
     for c in conns:
         typ, n = topics.get(c.topic, (normalize_msgtype(c.msgtype), 0))
         topics[c.topic] = (typ, n + max(0, int(c.msgcount)))
-    wanted = {
-        odom_topic: (_ODOM,),
-        path_topic: (_PATH,),
-        scan_topic: (_SCAN,),
-        goal_topic: (_GOAL,),
-    }
-    effect = {
-        odom_topic: "nothing to analyse",
-        path_topic: "path_points, replans are null; time_to_goal from the first /odom",
-        scan_topic: "min_obstacle_distance is null",
-        goal_topic: "the goal marker is the end of the last path",
+    # role -> (topic, expected type, what its absence costs)
+    roles = {
+        "odom": (odom_topic, _ODOM, "nothing to analyse"),
+        "path": (
+            path_topic,
+            _PATH,
+            "path_points, replans are null; time_to_goal from the first odometry",
+        ),
+        "scan": (scan_topic, _SCAN, "min_obstacle_distance and min_clearance are null"),
+        "goal": (goal_topic, _GOAL, "the goal is the end of the last path"),
     }
     missing: list[str] = []
+    wrong: dict[str, tuple[str, str]] = {}
     notes: list[str] = []
     use: dict[str, list[Any]] = {}
-    for topic, types in wanted.items():
+    for role, (topic, want, effect) in roles.items():
         cs = [c for c in conns if c.topic == topic]
-        good = [c for c in cs if normalize_msgtype(c.msgtype) in types]
+        good = [c for c in cs if normalize_msgtype(c.msgtype) == want]
         if not cs:
             missing.append(topic)
-            notes.append(f"{topic} ({types[0]}) missing: {effect[topic]}")
+            notes.append(f"{topic} ({want}, the {ROLE_NAMES[role]}) missing: {effect}")
         elif not good:
-            missing.append(topic)
+            found = normalize_msgtype(cs[0].msgtype)
+            # a topic given for two roles that fits neither expects either type
+            wanted = f"{wrong[topic][1]} or {want}" if topic in wrong else want
+            wrong[topic] = (found, wanted)
             notes.append(
-                f"{topic} has type {normalize_msgtype(cs[0].msgtype)}, expected {types[0]}: "
-                f"{effect[topic]}"
+                f"{topic} has type {found}, but the {ROLE_NAMES[role]} must be {want}: {effect}"
             )
-        use[topic] = good
-    if not use[odom_topic]:
+        use[role] = good
+    if not use["odom"]:
         present = ", ".join(f"{k} ({v[0]})" for k, v in sorted(topics.items())) or "none"
+        if odom_topic in wrong:
+            problem = (
+                f"{odom_topic} has type {wrong[odom_topic][0]}, but the odometry topic must be "
+                f"{_ODOM}"
+            )
+        else:
+            problem = f"no {odom_topic} topic of type {_ODOM}"
         raise BagError(
-            f"{bag.path}: no {odom_topic} topic of type {_ODOM}: cannot compute the driven "
-            f"distance or time to goal (topics in the bag: {present}; missing: "
-            f"{', '.join(missing)})"
+            f"{bag.path}: {problem}: cannot compute the driven distance or time to goal "
+            f"(topics in the bag: {present})"
         )
 
     odom_ns: list[int] = []
     odom_xy: list[tuple[float, float]] = []
     odom_frame = ""
+    base_frame = ""
     path_ns: list[int] = []
     paths: list[NDArray[np.float64]] = []
     path_frame: str | None = None
-    goal: tuple[float, float] | None = None
-    scans = 0
+    goals: list[tuple[int, float, float, str]] = []
+    scans: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]] = []  # frame, angles, r
     min_range = math.inf
     map_conns = [c for c in conns if c.topic == map_topic and normalize_msgtype(c.msgtype) == _MAP]
+    tf_topics = (tf_topic, "/tf_static")
+    tf_conns = [c for c in conns if c.topic in tf_topics and normalize_msgtype(c.msgtype) in _TF]
+    tf_rows: list[tuple[int, str, str, float, float, float]] = []
     map_data: NDArray[np.int8] | None = None
     map_geometry: tuple[float, float, float] | None = None
-    all_conns = [c for cs in use.values() for c in cs] + map_conns
+    # One topic may be given for two roles (--scan-topic /odom): it serves the one its type fits.
+    role_of = {roles[r][0]: r for r in roles if use[r]}
+    all_conns = [c for cs in use.values() for c in cs] + map_conns + tf_conns
     for conn, ns, msg in bag.messages(all_conns):
         topic = conn.topic
-        if topic == odom_topic:
+        what = role_of.get(topic)
+        if what == "odom":
             pos = msg.pose.pose.position
             odom_ns.append(ns)
             odom_xy.append((float(pos.x), float(pos.y)))
             if not odom_frame:
                 odom_frame = _frame(msg.header.frame_id)
-        elif topic == scan_topic:
-            scans += 1
+                base_frame = _frame(msg.child_frame_id)
+        elif what == "scan":
             r = np.asarray(msg.ranges, dtype=np.float64)
             ok = np.isfinite(r) & (r > 0.0) & (r >= msg.range_min) & (r <= msg.range_max)
             if np.any(ok):
                 min_range = min(min_range, float(np.min(r[ok])))
-        elif topic == path_topic:
+                ang = float(msg.angle_min) + float(msg.angle_increment) * np.arange(r.size)
+                scans.append((_frame(msg.header.frame_id), ang[ok], r[ok]))
+            else:
+                scans.append(("", np.zeros(0), np.zeros(0)))
+        elif what == "path":
             path_ns.append(ns)
             pts = np.array(
                 [(pp.pose.position.x, pp.pose.position.y) for pp in msg.poses], dtype=np.float64
@@ -333,8 +430,15 @@ def _analyze(
             if not frame and msg.poses:
                 frame = _frame(msg.poses[0].header.frame_id)
             path_frame = frame or path_frame
-        elif topic == goal_topic:
-            goal = (float(msg.pose.position.x), float(msg.pose.position.y))
+        elif what == "goal":
+            goals.append(
+                (
+                    ns,
+                    float(msg.pose.position.x),
+                    float(msg.pose.position.y),
+                    _frame(msg.header.frame_id),
+                )
+            )
         elif topic == map_topic:
             info = msg.info
             cells = np.asarray(msg.data, dtype=np.int8)
@@ -342,26 +446,37 @@ def _analyze(
                 map_data = cells.reshape(int(info.height), int(info.width))
                 o = info.origin.position
                 map_geometry = (float(o.x), float(o.y), float(info.resolution))
+        else:  # a TF message
+            for tf in msg.transforms:
+                tr = tf.transform.translation
+                tf_rows.append(
+                    (
+                        ns,
+                        _frame(tf.header.frame_id),
+                        _frame(tf.child_frame_id),
+                        float(tr.x),
+                        float(tr.y),
+                        _quat_yaw(tf.transform.rotation),
+                    )
+                )
     if not odom_ns:
         raise BagError(f"{bag.path}: {odom_topic} has no messages: nothing to analyse")
 
     t_ns = np.asarray(odom_ns, dtype=np.int64)
     xy = np.asarray(odom_xy, dtype=np.float64).reshape(-1, 2)
     distance = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
-    t0 = path_ns[0] if path_ns else int(t_ns[0])
-    final = xy[-1]
-    near = (np.hypot(xy[:, 0] - final[0], xy[:, 1] - final[1]) <= ARRIVAL_RADIUS) & (t_ns >= t0)
-    time_to_goal = (int(t_ns[int(np.argmax(near))]) - t0) / 1e9 if np.any(near) else None
-    if path_ns and time_to_goal is None:
-        notes.append("no /odom after the first path: time_to_goal is null")
-    if use[scan_topic] and not math.isfinite(min_range):
-        notes.append(f"{scan_topic}: {scans} scans but no valid range")
-    if goal is None and paths and len(paths[-1]):
-        goal = (float(paths[-1][-1, 0]), float(paths[-1][-1, 1]))
+    if use["scan"] and not math.isfinite(min_range):
+        notes.append(f"{scan_topic}: {len(scans)} scans but no valid range")
+
+    def in_frame(frame: str | None) -> NDArray[np.float64] | None:
+        """The odometry positions in ``frame`` (None if there is no transform)."""
+        if not frame or not odom_frame or frame == odom_frame:
+            return xy
+        return _to_frame(tf_rows, frame, odom_frame, t_ns, xy)
 
     plot_xy = xy
-    if paths and path_frame and odom_frame and path_frame != odom_frame:
-        aligned = _to_frame(bag, conns, tf_topic, path_frame, odom_frame, t_ns, xy)
+    if paths and path_frame:
+        aligned = in_frame(path_frame)
         if aligned is None:
             notes.append(
                 f"odometry (frame {odom_frame}) drawn as is over the paths (frame {path_frame}):"
@@ -369,6 +484,72 @@ def _analyze(
             )
         else:
             plot_xy = aligned
+
+    # The goal: the last /goal (else the end of the last path); arrival within the tolerance.
+    goal: tuple[float, float] | None = None
+    goal_frame: str | None = None
+    goal_set_ns: int | None = None
+    if goals:
+        goal_set_ns, gx, gy, goal_frame = goals[-1]
+        goal = (gx, gy)
+    elif paths and len(paths[-1]):
+        goal = (float(paths[-1][-1, 0]), float(paths[-1][-1, 1]))
+        goal_frame = path_frame
+    time_to_goal: float | None = None
+    reached: bool | None = None
+    final_goal_distance: float | None = None
+    if goal is None:
+        notes.append(
+            f"no goal in the bag (no {goal_topic}, no path): time_to_goal cannot be measured"
+        )
+    else:
+        gxy = in_frame(goal_frame)
+        if gxy is None:
+            notes.append(
+                f"no {goal_frame} -> {odom_frame} transform on {tf_topic}: the goal (frame "
+                f"{goal_frame}) is compared with the odometry (frame {odom_frame}) as is"
+            )
+            gxy = xy
+        dist = np.hypot(gxy[:, 0] - goal[0], gxy[:, 1] - goal[1])
+        final_goal_distance = float(dist[-1])
+        # Timed from the first plan for the final goal (the first odometry if there is none).
+        after = [n for n in path_ns if goal_set_ns is None or n >= goal_set_ns]
+        if after:
+            t0 = after[0]
+        elif goal_set_ns is not None:
+            t0 = max(goal_set_ns, int(t_ns[0]))
+        else:
+            t0 = int(t_ns[0])
+        inside = (dist <= goal_tolerance) & (t_ns >= t0)
+        reached = bool(np.any(inside))
+        if reached:
+            time_to_goal = (int(t_ns[int(np.argmax(inside))]) - t0) / 1e9
+        else:
+            notes.append(
+                f"goal not reached: the robot ends {final_goal_distance:.3f} m from the goal "
+                f"(tolerance {goal_tolerance:g} m); time_to_goal is null"
+            )
+
+    min_clearance: float | None = None
+    clearance_from = "surface"
+    if scans and math.isfinite(min_range):
+        laser = _laser_pose(tf_rows, base_frame, next((f for f, _a, _r in scans if f), ""))
+        if laser is None:
+            notes.append(
+                f"no {base_frame or 'base'} -> laser transform on /tf_static or {tf_topic}: "
+                "the clearance is measured from the laser's position"
+            )
+            laser = (0.0, 0.0, 0.0)
+            clearance_from = "laser"
+        lx, ly, lyaw = laser
+        centre = math.inf
+        for _f, ang, r in scans:
+            if r.size:
+                px = lx + r * np.cos(ang + lyaw)
+                py = ly + r * np.sin(ang + lyaw)
+                centre = min(centre, float(np.min(np.hypot(px, py))))
+        min_clearance = centre - robot_radius
+
     rel = (t_ns - start_ns).astype(np.float64) / 1e9
     return BagAnalysis(
         bag=bag.path,
@@ -397,32 +578,58 @@ def _analyze(
         },
         map_data=map_data,
         map_geometry=map_geometry,
+        wrong_type_topics=wrong,
+        goal_reached=reached,
+        final_goal_distance=final_goal_distance,
+        goal_tolerance=goal_tolerance,
+        min_clearance=min_clearance,
+        robot_radius=robot_radius,
+        clearance_from=clearance_from,
     )
 
 
+def _laser_pose(
+    rows: list[tuple[int, str, str, float, float, float]], base: str, laser: str
+) -> tuple[float, float, float] | None:
+    """(x, y, yaw) of the ``laser`` frame in the ``base`` frame from the first transform of
+    each link (a chain of up to 8 links up from the laser), or None."""
+    if not laser:
+        return None
+    if laser == base:
+        return (0.0, 0.0, 0.0)
+    parent_of: dict[str, tuple[str, float, float, float]] = {}
+    for _ns, parent, child, x, y, yaw in rows:
+        parent_of.setdefault(child, (parent, x, y, yaw))
+    x = y = yaw = 0.0
+    frame = laser
+    for _ in range(8):
+        if frame not in parent_of:
+            return None
+        parent, px, py, pyaw = parent_of[frame]
+        # pose in parent = parent_T_frame * pose in frame
+        c, s = math.cos(pyaw), math.sin(pyaw)
+        x, y, yaw = px + c * x - s * y, py + s * x + c * y, pyaw + yaw
+        frame = parent
+        if frame == base or (not base and frame in ("base_link", "base_footprint")):
+            return (x, y, yaw)
+    return None
+
+
 def _to_frame(
-    bag: _Bag,
-    conns: list[Any],
-    tf_topic: str,
+    rows: list[tuple[int, str, str, float, float, float]],
     parent: str,
     child: str,
     t_ns: NDArray[np.int64],
     xy: NDArray[np.float64],
 ) -> NDArray[np.float64] | None:
-    """``xy`` (in ``child``) in ``parent`` through the latest ``parent -> child`` transform on
-    ``tf_topic`` at each time (the first one before it), or None if there is none."""
-    cs = [c for c in conns if c.topic == tf_topic and normalize_msgtype(c.msgtype) in _TF]
-    rows: list[tuple[int, float, float, float]] = []
-    for _conn, ns, msg in bag.messages(cs):
-        for tf in msg.transforms:
-            if _frame(tf.header.frame_id) == parent and _frame(tf.child_frame_id) == child:
-                tr = tf.transform.translation
-                rows.append((ns, float(tr.x), float(tr.y), _quat_yaw(tf.transform.rotation)))
-    if not rows:
+    """``xy`` (in ``child``) in ``parent`` through the latest ``parent -> child`` transform
+    at each time (the first one before it), or None if there is none."""
+    sel = [(r[0], r[3], r[4], r[5]) for r in rows if r[1] == parent and r[2] == child]
+    if not sel:
         return None
-    tfs = np.asarray(rows, dtype=np.float64)
-    tf_ns = np.asarray([r[0] for r in rows], dtype=np.int64)
-    i = np.clip(np.searchsorted(tf_ns, t_ns, side="right") - 1, 0, len(rows) - 1)
+    tfs = np.asarray(sel, dtype=np.float64)
+    tf_ns = np.asarray([r[0] for r in sel], dtype=np.int64)
+    i = np.clip(np.searchsorted(tf_ns, t_ns, side="right") - 1, 0, len(sel) - 1)
     c, s = np.cos(tfs[i, 3]), np.sin(tfs[i, 3])
     out = np.empty_like(xy)
     out[:, 0] = tfs[i, 1] + c * xy[:, 0] - s * xy[:, 1]
@@ -441,6 +648,26 @@ def _fmt(v: float | int | None, unit: str, digits: int = 3) -> str:
     return f"{v:.{digits}f} {unit}".rstrip()
 
 
+def time_to_goal_text(a: BagAnalysis) -> str:
+    """``12.345 s (within 0.1 m of the goal)``, ``not reached (ends 1.234 m from the goal,
+    tolerance 0.1 m)`` or ``- (n/a: no goal in the bag)``."""
+    if a.goal_reached is None:
+        return "- (n/a: no goal in the bag)"
+    if not a.goal_reached or a.time_to_goal is None:
+        return (
+            f"not reached (ends {a.final_goal_distance:.3f} m from the goal, "
+            f"tolerance {a.goal_tolerance:g} m)"
+        )
+    return f"{a.time_to_goal:.3f} s (within {a.goal_tolerance:g} m of the goal)"
+
+
+def clearance_text(a: BagAnalysis) -> str:
+    """What :attr:`BagAnalysis.min_clearance` measures, with the radius it used."""
+    if a.clearance_from == "surface":
+        return f"from the robot's surface: nearest scan point minus radius {a.robot_radius:g} m"
+    return f"nearest scan point to the laser minus radius {a.robot_radius:g} m (no laser TF)"
+
+
 def format_report(a: BagAnalysis, *, png: Path | None = None) -> str:
     """The text ``bag analyze`` prints."""
     n = a.topic_names
@@ -451,10 +678,19 @@ def format_report(a: BagAnalysis, *, png: Path | None = None) -> str:
         f"{'path points':<22} {_fmt(a.path_points, '')}"
         + (f"  (last of {len(a.paths)} {n['path']} messages)" if a.paths else ""),
         f"{'distance':<22} {_fmt(a.distance, 'm')}  ({len(a.odom_xy)} {n['odom']} messages)",
-        f"{'time to goal':<22} {_fmt(a.time_to_goal, 's')}",
-        f"{'min obstacle distance':<22} {_fmt(a.min_obstacle_distance, 'm')}",
+        f"{'time to goal':<22} {time_to_goal_text(a)}",
+        f"{'min obstacle distance':<22} {_fmt(a.min_obstacle_distance, 'm')}"
+        + ("  (smallest scan range, from the laser)" if a.min_obstacle_distance else ""),
+        f"{'min clearance':<22} {_fmt(a.min_clearance, 'm')}"
+        + (f"  ({clearance_text(a)})" if a.min_clearance is not None else ""),
         f"{'replans':<22} {_fmt(a.replans, '')}",
     ]
+    if a.wrong_type_topics:
+        lines.insert(
+            3,
+            f"{'wrong-type topics':<22} "
+            + ", ".join(f"{k} is {v[0]}, not {v[1]}" for k, v in a.wrong_type_topics.items()),
+        )
     lines += [f"{'note':<22} {note}" for note in a.notes]
     if png is not None:
         lines.append(f"{'trajectory png':<22} {png}")
@@ -462,9 +698,12 @@ def format_report(a: BagAnalysis, *, png: Path | None = None) -> str:
 
 
 __all__ = [
-    "ARRIVAL_RADIUS",
     "BagAnalysis",
+    "DEFAULT_GOAL_TOLERANCE",
+    "DEFAULT_ROBOT_RADIUS",
     "analyze_bag",
+    "clearance_text",
     "format_report",
+    "time_to_goal_text",
     "normalize_msgtype",
 ]

@@ -216,10 +216,16 @@ def render_trajectory_png(
     # Title and legend.
     title = f"{a.bag.name}  ({a.kind})"
     d.text((12 * ss, 8 * ss), title, fill=_TEXT_RGB, font=f_title)
-    ttg = f"{a.time_to_goal:.2f} s" if a.time_to_goal is not None else "n/a"
-    mod = f"{a.min_obstacle_distance:.2f} m" if a.min_obstacle_distance is not None else "n/a"
+    if a.time_to_goal is not None:
+        ttg = f"{a.time_to_goal:.2f} s"
+    elif a.goal_reached is False and a.final_goal_distance is not None:
+        ttg = f"not reached ({a.final_goal_distance:.2f} m off)"
+    else:
+        ttg = "n/a"
+    mc = a.min_clearance
+    clr = f"{mc:.2f} m (from the surface)" if mc is not None else "n/a"
     summary = (
-        f"distance {a.distance:.2f} m   time to goal {ttg}   min obstacle {mod}   "
+        f"distance {a.distance:.2f} m   time to goal {ttg}   min clearance {clr}   "
         f"replans {a.replans if a.replans is not None else 'n/a'}   "
         f"path points {a.path_points if a.path_points is not None else 'n/a'}"
     )

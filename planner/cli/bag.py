@@ -41,6 +41,7 @@ def record_options(args: argparse.Namespace) -> dict[str, Any]:
     return {
         "storage": getattr(args, "bag_storage", None),
         "overwrite": bool(getattr(args, "bag_overwrite", False)),
+        "overwrite_hint": "add --bag-overwrite",
     }
 
 
@@ -74,6 +75,22 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
         a.add_argument(
             f"--{name}-topic", default=default, metavar="TOPIC", help=f"default {default}"
         )
+    a.add_argument(
+        "--goal-tolerance",
+        type=float,
+        default=None,
+        metavar="M",
+        help="time to goal counts only within this distance of the goal (default 0.1 m, "
+        "the stack's xy_goal_tolerance)",
+    )
+    a.add_argument(
+        "--robot-radius",
+        type=float,
+        default=None,
+        metavar="M",
+        help="min clearance is from the robot's surface: nearest scan point minus this "
+        "(default 0.105 m, the stack's robot_radius)",
+    )
     a.set_defaults(func=cmd_bag_analyze)
     return b
 
@@ -90,16 +107,25 @@ def default_png_path(bag: str | os.PathLike[str]) -> Path:
 def cmd_bag_analyze(args: argparse.Namespace) -> int:
     """``hybrid-planner bag analyze``: print the metrics, write the PNG and ``--json``.
     Raises :class:`BagError` (one ``error:`` line, exit status 2 through ``run_command``)."""
-    from planner.bag.analysis import analyze_bag, format_report
+    from planner.bag.analysis import (
+        DEFAULT_GOAL_TOLERANCE,
+        DEFAULT_ROBOT_RADIUS,
+        analyze_bag,
+        format_report,
+    )
     from planner.bag.plot import render_trajectory_png
     from planner.fileio import write_text_atomic
 
+    tol = getattr(args, "goal_tolerance", None)
+    radius = getattr(args, "robot_radius", None)
     analysis = analyze_bag(
         args.bag,
         odom_topic=args.odom_topic,
         path_topic=args.path_topic,
         scan_topic=args.scan_topic,
         goal_topic=args.goal_topic,
+        goal_tolerance=DEFAULT_GOAL_TOLERANCE if tol is None else tol,
+        robot_radius=DEFAULT_ROBOT_RADIUS if radius is None else radius,
     )
     png: Path | None = None
     if not args.no_png:

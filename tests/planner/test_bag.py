@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from planner.bag.analysis import ARRIVAL_RADIUS, analyze_bag
+from planner.bag.analysis import analyze_bag
 from planner.bag.plot import render_trajectory_png
 from planner.bag.record import (
     EPOCH_NS,
@@ -33,7 +33,7 @@ from planner.sim.scenario import load_scenario
 ROOT = Path(__file__).resolve().parents[2]
 WALL_GOAL = ROOT / "maps" / "scenarios" / "wall_goal.yaml"
 FORMATS = {"ros1": "run.bag", "mcap": "run_mcap", "sqlite3": "run_sqlite"}
-HEADERED = {"/scan", "/global_path", "/goal", "/odom"}
+HEADERED = {"/scan", "/global_path", "/goal", "/odom", "/map"}
 
 
 def _sim(**values: str) -> Any:
@@ -69,12 +69,12 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     recorders = {k: BagRecorder(out / name, storage=k) for k, name in FORMATS.items()}
     snaps = [sim.snapshot]
     for rec in recorders.values():
-        rec.record(sim.snapshot)
+        rec.record(sim.snapshot, sim.grid)
     while not sim.done:
         sim.step()
         snaps.append(sim.snapshot)
         for rec in recorders.values():
-            rec.record(sim.snapshot)
+            rec.record(sim.snapshot, sim.grid)
     for rec in recorders.values():
         rec.close()
     return {
@@ -107,17 +107,20 @@ def test_topics_types_and_counts(recorded: dict[str, Any], fmt: str) -> None:
         "/global_path": sim.plan_version,
         "/goal": 1,
         "/tf_static": 1,
+        "/map": 1,  # the map, once (it does not change)
     }
     if fmt == "ros1":
         assert conns["/tf_static"].ext.latching == 1
+        assert conns["/map"].ext.latching == 1
         assert conns["/tf"].ext.latching is None
         # The well-known ROS 1 md5 sums, so ROS 1 tools accept the bag.
         assert conns["/tf"].digest == "94810edda583a504dfda3829e70d7eec"
         assert conns["/odom"].digest == "cd5e73d190d741a2f92e81eda573aca7"
         assert conns["/scan"].digest == "90c7ef2dc6895d81024acba2ac42f369"
     else:
-        qos = conns["/tf_static"].ext.offered_qos_profiles
-        assert [q.durability.name for q in qos] == ["TRANSIENT_LOCAL"]
+        for latched in ("/tf_static", "/map"):
+            qos = conns[latched].ext.offered_qos_profiles
+            assert [q.durability.name for q in qos] == ["TRANSIENT_LOCAL"]
         assert [q.durability.name for q in conns["/scan"].ext.offered_qos_profiles] == ["VOLATILE"]
 
 
@@ -138,7 +141,7 @@ def test_timestamps_and_frames(recorded: dict[str, Any], fmt: str) -> None:
             assert msg.header.frame_id == "map"
             assert {p.header.frame_id for p in msg.poses} == {"map"}
             assert all(_ns(p.header.stamp) == ns for p in msg.poses)
-        elif topic == "/goal":
+        elif topic in ("/goal", "/map"):
             assert msg.header.frame_id == "map"
         elif topic == "/odom":
             assert (msg.header.frame_id, msg.child_frame_id) == ("odom", "base_link")
@@ -212,11 +215,15 @@ def test_analyze_matches_the_simulation(recorded: dict[str, Any], fmt: str) -> N
     assert a.distance == pytest.approx(m.distance, abs=1e-6)
     assert a.path_points == len(snaps[-1].path)
     assert a.replans == sim.replans == m.replans
-    # time to goal: from the first plan (t = 0) to the first pose within 5 cm of the end.
-    log = sim.log.view()
-    near = np.hypot(log[:, 1] - log[-1, 1], log[:, 2] - log[-1, 2]) <= ARRIVAL_RADIUS
-    assert a.time_to_goal == pytest.approx(float(log[np.argmax(near), 0]), abs=1e-9)
-    assert m.time_to_goal is not None and 0.8 * m.time_to_goal < a.time_to_goal <= m.time_to_goal
+    # time to goal: from the first plan (t = 0) to the first pose within the goal tolerance,
+    # the simulator's own time to goal.
+    assert sim.status == "reached" and a.goal_reached is True
+    assert m.time_to_goal is not None
+    assert a.time_to_goal == pytest.approx(m.time_to_goal, abs=1e-9)
+    gx, gy = snaps[-1].goal
+    pose = snaps[-1].pose
+    assert a.final_goal_distance == pytest.approx(math.hypot(gx - pose.x, gy - pose.y))
+    assert a.final_goal_distance <= a.goal_tolerance == 0.1
     valid = [
         r[np.isfinite(r) & (r >= s.scan.range_min) & (r <= s.scan.range_max)]
         for s in snaps[1:]
@@ -226,8 +233,22 @@ def test_analyze_matches_the_simulation(recorded: dict[str, Any], fmt: str) -> N
     assert a.odom_frame == "odom" and a.path_frame == "map"
     np.testing.assert_array_equal(a.plot_xy, a.odom_xy)  # map -> odom is the identity
     d = a.to_dict()
-    for key in ("path_points", "distance", "time_to_goal", "min_obstacle_distance", "replans"):
+    for key in (
+        "path_points",
+        "distance",
+        "time_to_goal",
+        "goal_reached",
+        "min_obstacle_distance",
+        "min_clearance",
+        "robot_radius",
+        "replans",
+    ):
         assert d[key] == getattr(a, key)
+    # the recorded map is the simulator's
+    assert a.map_data is not None
+    np.testing.assert_array_equal(a.map_data, sim.grid.data)
+    geometry = (sim.grid.origin[0], sim.grid.origin[1], sim.grid.resolution)
+    assert a.map_geometry == pytest.approx(geometry, rel=1e-6)  # resolution: float32
 
 
 @pytest.mark.slow
@@ -435,16 +456,18 @@ def test_missing_topics_are_reported(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert a.missing_topics == ("/global_path", "/scan", "/goal")
     assert (a.path_points, a.replans, a.min_obstacle_distance) == (None, None, None)
     assert a.distance == pytest.approx(1.0)
-    assert a.time_to_goal == pytest.approx(1.0)  # from the first /odom to the arrival at x = 1
+    # no /goal and no path: there is no goal to time the arrival at
+    assert (a.time_to_goal, a.goal_reached, a.final_goal_distance) == (None, None, None)
     rc = _cli(["bag", "analyze", str(bag), "--json", str(tmp_path / "m.json"), "--no-png"])
     assert rc == 0
     out = capsys.readouterr().out
     assert "missing topics" in out and "/global_path, /scan, /goal" in out
-    assert "min_obstacle_distance is null" in out
+    assert "min_obstacle_distance and min_clearance are null" in out
     data = json.loads((tmp_path / "m.json").read_text())
     assert data["path_points"] is None and data["replans"] is None
     assert data["min_obstacle_distance"] is None
-    assert data["distance"] == pytest.approx(1.0) and data["time_to_goal"] == pytest.approx(1.0)
+    assert data["distance"] == pytest.approx(1.0) and data["time_to_goal"] is None
+    assert "no goal in the bag" in out
 
 
 def test_no_odometry_fails_clearly(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -526,7 +549,14 @@ def test_real_robot_style_bag(tmp_path: Path) -> None:
     assert a.missing_topics == ("/goal",)
     assert a.path_points == 3 and a.replans == 1
     assert a.distance == pytest.approx(3.0)
-    assert a.time_to_goal == pytest.approx(3.0)  # from the first /plan to x = 3
+    # the goal is the end of the last plan, (4, 1) in the map frame; the odometry, moved there
+    # by map -> odom, comes within the 0.1 m tolerance at x = 3.9 (2.9 s after the first plan)
+    assert a.goal_reached is True and a.goal_xy == (4.0, 1.0)
+    assert a.time_to_goal == pytest.approx(2.9)
+    assert a.final_goal_distance == pytest.approx(0.0, abs=1e-9)
+    assert analyze_bag(bag, path_topic="/plan", goal_tolerance=0.25).time_to_goal == (
+        pytest.approx(2.8)
+    )
     assert a.min_obstacle_distance == pytest.approx(np.float32(2.0 - 0.3), rel=1e-6)
     np.testing.assert_allclose(a.plot_xy, a.odom_xy + 1.0)  # drawn in the map frame
     assert a.map_data is not None and a.map_data.shape == (40, 60)
