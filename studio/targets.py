@@ -6,12 +6,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
 import planner
 from planner.config.params import Params
 from planner.errors import ScenarioError
-from planner.sim.scenario import Scenario, load_scenario, scenario_for_map
+from planner.sim.scenario import Scenario
+from planner.sim.scenario import load_target as load_map_or_scenario
 from studio import files as F
 
 REPO_ROOT = Path(planner.__file__).resolve().parent.parent
@@ -37,16 +36,6 @@ def bundled_entries() -> list[Entry]:
     return out
 
 
-def _looks_like_map_yaml(path: Path) -> bool:
-    try:
-        if path.stat().st_size > 1_000_000:
-            return False
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return False
-    return isinstance(doc, dict) and "image" in doc and "map" not in doc
-
-
 def load_target(path: Path, *, params: Params | None = None) -> tuple[Scenario, str]:
     """A scenario YAML or a bare map YAML -> (scenario, kind). Raises HybridPlannerError."""
     p = Path(path)
@@ -56,9 +45,8 @@ def load_target(path: Path, *, params: Params | None = None) -> tuple[Scenario, 
         raise ScenarioError(f"{p}: is a directory, expected a map or scenario YAML")
     if p.suffix.lower() not in F.YAML_SUFFIXES:
         raise ScenarioError(f"{p}: expected a map YAML or a scenario YAML (.yaml)")
-    if _looks_like_map_yaml(p):
-        return scenario_for_map(p, params=params), "map"
-    return load_scenario(p), "scenario"
+    sc = load_map_or_scenario(p, params=params)  # told apart by the parsed keys, not the text
+    return sc, ("scenario" if sc.path is not None else "map")
 
 
 def resolve_target(target: str | Path | None) -> tuple[Scenario, Entry]:

@@ -36,11 +36,9 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
 def load_run_target(target: str, sets: Sequence[str] | None) -> Any:
     """The scenario at ``target`` (a map YAML gets an automatic start and goal), with the
     ``--set`` overrides."""
-    from planner.sim.scenario import load_scenario, scenario_for_map
+    from planner.sim.scenario import load_target
 
-    p = Path(target)
-    text = p.read_text(encoding="utf-8", errors="replace")[:4096] if p.is_file() else ""
-    sc = scenario_for_map(p) if "image:" in text and "goal:" not in text else load_scenario(p)
+    sc = load_target(Path(target))  # a map or a scenario by its parsed keys, not its text
     if sets:
         sc = sc.with_changes(params=apply_sets(sc.params, sets))
     return sc

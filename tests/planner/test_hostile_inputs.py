@@ -331,3 +331,16 @@ def test_scenario_text_fields_and_garbage(house: Path) -> None:
     assert "not valid YAML" in one_line(str(info.value))
     msg = scen_error(house, SCEN.replace("map: m.yaml", 'map: "m\\0.yaml"'))
     assert "key 'map'" in msg
+
+
+def test_cli_run_and_studio_tell_map_from_scenario_by_keys(house: Path) -> None:
+    from planner.cli.run import load_run_target
+    from studio.targets import load_target as studio_target
+
+    text = (house / "m.yaml").read_text()
+    (house / "m.yaml").write_text(text + "# goal: only a comment\n")
+    assert load_run_target(str(house / "m.yaml"), None).description.startswith("map ")
+    assert studio_target(house / "m.yaml")[1] == "map"
+    (house / "s.yaml").write_text("# image: only a comment\n" + SCEN)
+    assert load_run_target(str(house / "s.yaml"), None).goal == (6.6, 3.0)
+    assert studio_target(house / "s.yaml")[1] == "scenario"
