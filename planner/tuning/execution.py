@@ -28,6 +28,9 @@ if TYPE_CHECKING:
     from planner.sim.scenario import Scenario
 
 
+#: The most local worker processes a sweep starts.
+MAX_WORKERS = 256
+
 # ============================================================================ one run
 
 _SCENARIOS: dict[str, Scenario] = {}
@@ -88,7 +91,9 @@ def run_one(spec: RunSpec, scenario: Scenario | None = None) -> Row:
 
 
 class _LocalBackend:
-    """Local processes (spawn/forkserver); workers ignore SIGINT so Ctrl-C reaches only us."""
+    """Local processes (spawn/forkserver); workers ignore SIGINT so Ctrl-C reaches only us,
+    and die with this process (:func:`_worker_init`), so a SIGKILL leaves no worker, no
+    forkserver and no resource tracker behind (those two exit when the workers are gone)."""
 
     def __init__(self, workers: int) -> None:
         import multiprocessing as mp
@@ -96,7 +101,10 @@ class _LocalBackend:
         method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
         self.where = f"{workers} local process{'es' if workers != 1 else ''}"
         self.pool = cf.ProcessPoolExecutor(
-            max_workers=workers, mp_context=mp.get_context(method), initializer=_worker_init
+            max_workers=workers,
+            mp_context=mp.get_context(method),
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
         )
 
     def submit(self, specs: Sequence[RunSpec], scenarios: Mapping[str, Any]) -> dict[Any, RunSpec]:
@@ -120,8 +128,56 @@ class _LocalBackend:
         self.pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _worker_init() -> None:
+def _worker_init(parent_pid: int | None = None) -> None:
+    """In each worker: ignore SIGINT (the sweep process handles it and stops the pool) and
+    exit as soon as the sweep process ``parent_pid`` is gone. The workers' parent is the
+    forkserver, which outlives a killed sweep as long as any worker runs, so a
+    parent-death signal would not fire: a daemon thread watches the sweep process itself
+    (a pidfd on Linux, else polling)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if parent_pid is not None:
+        import threading
+
+        threading.Thread(
+            target=_watch_parent, args=(parent_pid,), name="sweep-parent-watch", daemon=True
+        ).start()
+
+
+def _process_gone(pid: int) -> bool:
+    """True once ``pid`` has exited (a zombie counts as gone)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            return fh.read().rsplit(b")", 1)[-1].split()[0] in (b"Z", b"X")
+    except (OSError, IndexError):
+        return False
+
+
+def _watch_parent(pid: int) -> None:
+    import select
+
+    fd: int | None = None
+    try:
+        fd = os.pidfd_open(pid)  # readable when the process exits (Linux >= 5.3)
+    except ProcessLookupError:
+        os._exit(1)
+    except (AttributeError, OSError):
+        fd = None
+    while True:
+        if fd is not None:
+            ready, _, _ = select.select([fd], [], [], 1.0)
+            if ready:
+                os._exit(1)
+        else:
+            time.sleep(0.5)
+            if _process_gone(pid):
+                os._exit(1)
 
 
 class _DaskBackend:
@@ -133,8 +189,10 @@ class _DaskBackend:
         except ImportError:
             raise SweepError("--scheduler needs Dask: pip install 'dask[distributed]'") from None
         self._as_completed = distributed.as_completed
+        host, port = scheduler_address(address)
+        probe_scheduler(address, host, port)
         try:
-            self.client = distributed.Client(address, set_as_default=False, timeout="15s")
+            self.client = distributed.Client(address, set_as_default=False, timeout="10s")
         except (OSError, TimeoutError, ValueError) as exc:
             raise SweepError(f"cannot connect to the Dask scheduler at {address}: {exc}") from None
         self.where = f"Dask scheduler {address}"
@@ -162,7 +220,47 @@ class _DaskBackend:
         self.client.close()
 
 
+def scheduler_address(address: str) -> tuple[str, int]:
+    """``(host, port)`` of a Dask scheduler address ``tcp://HOST:PORT`` (or ``tls://``, or
+    a bare ``HOST:PORT``); raises :class:`SweepError` for anything else."""
+    from urllib.parse import urlsplit
+
+    text = str(address).strip()
+    form = "expected tcp://HOST:PORT (or tls://HOST:PORT)"
+    url = urlsplit(text if "://" in text else f"tcp://{text}")
+    try:
+        port = url.port
+    except ValueError:
+        port = None
+    if url.scheme not in ("tcp", "tls") or not url.hostname or port is None or port == 0:
+        raise SweepError(f"--scheduler {address!r}: {form}")
+    if url.path not in ("", "/") or url.query or url.fragment:
+        raise SweepError(f"--scheduler {address!r}: {form}")
+    return url.hostname, port
+
+
+def probe_scheduler(address: str, host: str, port: int, timeout: float = 3.0) -> None:
+    """One TCP connection to the scheduler, so that a wrong address fails in seconds (and
+    before anything is created) instead of in Dask's own connect timeout."""
+    import socket
+
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        raise SweepError(f"cannot connect to the Dask scheduler at {address}: {reason}") from None
+
+
 # ============================================================================ execute
+
+
+def check_output_folder(out: Path) -> None:
+    """Raise the ``OSError`` (naming ``out``) that creating or writing the output folder
+    would raise: a file there, a parent that is a file, a read-only place."""
+    from planner.fileio import check_writable
+
+    check_writable(out, folder=True)
 
 
 @dataclass(frozen=True)
@@ -210,13 +308,22 @@ def execute(
     """
     if workers is not None and workers < 1:
         raise SweepError(f"--workers must be at least 1, got {workers}")
+    if workers is not None and workers > MAX_WORKERS:
+        raise SweepError(f"--workers {workers} is more than {MAX_WORKERS} local processes")
     if workers is not None and scheduler:
         raise SweepError("--workers does not apply with --scheduler (the cluster has its own)")
     t_start = time.perf_counter()
     specs = sweep.runs()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    log = RunLog(out / "runs.csv", run_columns(sweep))
+    check_output_folder(out)
+    dask = _DaskBackend(scheduler) if scheduler else None  # connect before creating anything
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        log = RunLog(out / "runs.csv", run_columns(sweep))
+    except BaseException:
+        if dask is not None:
+            dask.close()
+        raise
     by_key = {s.key: s for s in specs}
     done: dict[str, Row] = {k: r for k, r in log.rows.items() if k in by_key}
     todo = [s for s in specs if s.key not in done]
@@ -228,8 +335,8 @@ def execute(
     try:
         if todo:
             backend: _LocalBackend | _DaskBackend
-            if scheduler:
-                backend = _DaskBackend(scheduler)
+            if dask is not None:
+                backend, dask = dask, None
             else:
                 n = min(workers or os.cpu_count() or 1, len(todo))
                 backend = _LocalBackend(n)
@@ -283,6 +390,8 @@ def execute(
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        if dask is not None:
+            dask.close()
         log.close()
         reporter.close()
     rows = [dict(done[s.key], combo=s.combo) for s in specs if s.key in done]

@@ -145,12 +145,13 @@ def write_outputs(
         out / "plot.png", plot_png(rows, sweep.swept, title=f"Sweep {sweep.name}")
     )
     best = summary[0]
+    params, origin = sweep.best_params(int(best["combo"]))
     header = (
         f"Best parameters of sweep {sweep.name} (combination {best['combo']}: "
         f"{describe(sweep.combos[best['combo']])})\n"
         f"success rate {100 * float(best['success_rate']):.0f}% over {best['runs']} runs; "
-        f"ranked by {', '.join(sweep.rank_by)}"
+        f"ranked by {', '.join(sweep.rank_by)}" + (f"\n{origin}" if origin else "")
     )
-    text = to_yaml(sweep.combo_params(int(best["combo"])), layout="ros1", header=header)
+    text = to_yaml(params, layout="ros1", header=header)
     files["best.yaml"] = write_text_atomic(out / "best.yaml", text)
     return files

@@ -13,6 +13,7 @@ import itertools
 import json
 import math
 import os
+import re
 from collections.abc import Container, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,6 +64,14 @@ RANK_METRICS = (
     *(f"{m}_{s}" for m in RUN_METRICS for s in ("mean", "std")),
 )
 DEFAULT_RANK_BY = ("-success_rate", "time_to_goal_mean", "-min_clearance_mean")
+#: Runs a sweep may have without ``--yes`` (``max_runs`` of :func:`parse_sweep`): 28 times
+#: the seed's example, about 1.6 hours on two cores.
+MAX_RUNS = 20_000
+#: Runs no sweep may have: every run spec is built (and hashed) in memory when the sweep
+#: loads, about 0.5 ms and 1 kB each.
+HARD_MAX_RUNS = 1_000_000
+#: What ``name`` may be: a plain file name (the default output folder is ``sweep-NAME``).
+NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 
 Value = bool | int | float | str
 Assignment = tuple[tuple[str, Value], ...]
@@ -186,6 +195,28 @@ class Sweep:
                 f"{self.source}: combination {combo} ({describe(self.combos[combo])}): {exc}"
             ) from None
 
+    def best_params(self, combo: int) -> tuple[Params, str]:
+        """The parameters to export for combination ``combo`` and a note on where they
+        come from: :meth:`combo_params` when the defaults accept the combination, else the
+        first scenario's parameters + base parameters + the combination (what its runs
+        used; a scenario may raise a limit the combination needs)."""
+        try:
+            return self.combo_params(combo), ""
+        except SweepError as exc:
+            first_error = str(exc)
+        overrides = dict(self.base) | dict(self.combos[combo])
+        for j in range(len(self.scenarios)):
+            sc = self.scenario(j)
+            try:
+                params = with_values(sc.params, overrides)
+            except ParameterError:
+                continue
+            return params, (
+                f"on top of scenario {sc.name}'s parameters (the defaults do not accept "
+                f"this combination: {first_error.split(': ', 2)[-1]})"
+            )
+        raise SweepError(first_error)
+
     def runs(self) -> list[RunSpec]:
         """Every run, combination-major (then scenario, then repeat); validates everything."""
         cached = self._cache.get("runs")
@@ -196,7 +227,6 @@ class Sweep:
         digests = [_scenario_digest(self.scenario(j)) for j in range(len(self.scenarios))]
         specs: list[RunSpec] = []
         for c, assignment in enumerate(self.combos):
-            self.combo_params(c)
             overrides = tuple((dict(self.base) | dict(assignment)).items())
             for j in range(len(self.scenarios)):
                 sc = self.scenario(j)
@@ -296,7 +326,7 @@ def _parse_rank_by(value: Any, source: str) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _parse_grid(value: Any, source: str) -> tuple[tuple[str, ...], tuple[Assignment, ...]]:
+def _parse_grid(value: Any, source: str) -> tuple[tuple[str, ...], list[list[Value]]]:
     if not isinstance(value, Mapping) or not value:
         raise _err(source, "grid", "expected a mapping of parameter: [values]")
     paths: list[str] = []
@@ -318,8 +348,11 @@ def _parse_grid(value: Any, source: str) -> tuple[tuple[str, ...], tuple[Assignm
             vals.append(cv)
         paths.append(path)
         lists.append(vals)
-    combos = tuple(tuple(zip(paths, combo, strict=True)) for combo in itertools.product(*lists))
-    return tuple(paths), combos
+    return tuple(paths), lists
+
+
+def _grid_combos(paths: Sequence[str], lists: Sequence[Sequence[Value]]) -> tuple[Assignment, ...]:
+    return tuple(tuple(zip(paths, combo, strict=True)) for combo in itertools.product(*lists))
 
 
 def sample_combos(
@@ -346,7 +379,7 @@ def sample_combos(
     return tuple(combos)
 
 
-def _parse_sample(value: Any, source: str) -> tuple[tuple[str, ...], tuple[Assignment, ...]]:
+def _parse_sample(value: Any, source: str) -> tuple[dict[str, tuple[float, float]], int, int]:
     if not isinstance(value, Mapping):
         raise _err(source, "sample", "expected a mapping with n, seed and ranges")
     for k in value:
@@ -378,12 +411,33 @@ def _parse_sample(value: Any, source: str) -> tuple[tuple[str, ...], tuple[Assig
         if lo > hi:
             raise _err(source, key, f"low {lo:g} is above high {hi:g}")
         ranges[path] = (lo, hi)
-    return tuple(ranges), sample_combos(ranges, n, seed)
+    return ranges, n, seed
 
 
-def parse_sweep(data: Any, *, source: str, base_dir: Path) -> Sweep:
+def check_size(
+    source: str, combos: int, scenarios: int, repeats: int, max_runs: int | None
+) -> None:
+    """Refuse a sweep of more than ``max_runs`` runs (None: no limit but
+    :data:`HARD_MAX_RUNS`), counted before anything is built."""
+    total = combos * scenarios * repeats
+    what = f"{total:,} runs ({combos:,} combinations x {scenarios} scenarios x {repeats:,} repeats)"
+    if total > HARD_MAX_RUNS:
+        raise SweepError(
+            f"{source}: {what} is more than a sweep can hold ({HARD_MAX_RUNS:,} runs): split "
+            "it, use fewer values or repeats, or a 'sample'"
+        )
+    if max_runs is not None and total > max_runs:
+        raise SweepError(
+            f"{source}: {what} is more than {max_runs:,}: pass --yes to run them anyway"
+        )
+
+
+def parse_sweep(
+    data: Any, *, source: str, base_dir: Path, max_runs: int | None = MAX_RUNS
+) -> Sweep:
     """Build and validate a :class:`Sweep` from a parsed mapping (the format: see
-    :mod:`planner.tuning.sweep`)."""
+    :mod:`planner.tuning.sweep`). More than ``max_runs`` runs (None: only the hard limit
+    :data:`HARD_MAX_RUNS`) is refused before any combination is built."""
     if not isinstance(data, Mapping):
         raise SweepError(f"{source}: a sweep must be a mapping, got {type(data).__name__}")
     for key in data:
@@ -403,18 +457,29 @@ def parse_sweep(data: Any, *, source: str, base_dir: Path) -> Sweep:
     if ("grid" in data) == ("sample" in data):
         raise _err(source, "grid", "give exactly one of 'grid' or 'sample'")
     if "grid" in data:
-        swept, combos = _parse_grid(data["grid"], source)
+        swept, lists = _parse_grid(data["grid"], source)
+        check_size(source, math.prod(len(v) for v in lists), len(scen), repeats, max_runs)
+        combos = _grid_combos(swept, lists)
     else:
-        swept, combos = _parse_sample(data["sample"], source)
+        ranges, n, sample_seed = _parse_sample(data["sample"], source)
+        check_size(source, n, len(scen), repeats, max_runs)
+        swept, combos = tuple(ranges), sample_combos(ranges, n, sample_seed)
     rank_by = _parse_rank_by(data["rank_by"], source) if "rank_by" in data else DEFAULT_RANK_BY
     try:
         over = overrides_from_nested(data.get("base_params"), source="base_params")
         base = tuple((p, _checked_value(p, v)) for p, v in over.items())
     except ParameterError as exc:
         raise _err(source, "base_params", str(exc)) from None
-    name = data.get("name") or Path(source).stem
-    if not isinstance(name, str):
-        raise _err(source, "name", f"expected a string, got {name!r}")
+    name = data.get("name")
+    if name is None:
+        name = Path(source).stem or "sweep"
+    elif not isinstance(name, str) or not NAME_RE.fullmatch(name.strip()):
+        raise _err(
+            source,
+            "name",
+            f"expected a plain file name (letters, digits, '_', '-', '.'; not starting with "
+            f"'.'; at most 100 characters), got {name!r}",
+        )
     sweep = Sweep(
         name=name.strip(),
         scenarios=scen,
@@ -429,8 +494,9 @@ def parse_sweep(data: Any, *, source: str, base_dir: Path) -> Sweep:
     return sweep.check()
 
 
-def load_sweep(path: str | os.PathLike[str]) -> Sweep:
-    """Load and validate a sweep YAML; problems raise SweepError (or ParameterError)."""
+def load_sweep(path: str | os.PathLike[str], *, max_runs: int | None = MAX_RUNS) -> Sweep:
+    """Load and validate a sweep YAML; problems raise SweepError (or ParameterError). More
+    than ``max_runs`` runs is refused (see :func:`parse_sweep`)."""
     p = Path(path)
     source = str(p)
     try:
@@ -445,7 +511,7 @@ def load_sweep(path: str | os.PathLike[str]) -> Sweep:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise SweepError(f"{source}: not valid YAML{where}") from None
-    return parse_sweep(data, source=source, base_dir=p.resolve().parent)
+    return parse_sweep(data, source=source, base_dir=p.resolve().parent, max_runs=max_runs)
 
 
 def _values_around(params: Params, path: str, rel_step: float) -> list[Value]:

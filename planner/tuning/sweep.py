@@ -6,7 +6,7 @@ on a Dask distributed cluster, and ranks the combinations.
 
 Sweep file (YAML; scenario paths are relative to the sweep file)::
 
-    name: seed_example                  # optional; default: the file's stem
+    name: seed_example                  # optional, a plain file name; default: the file's stem
     description: ...                    # optional
     scenarios: [../scenarios/house.yaml, ../scenarios/u_trap.yaml]
     repeats: 2                          # seeds: the scenario's seed + 0 .. repeats-1
@@ -25,7 +25,11 @@ Sweep file (YAML; scenario paths are relative to the sweep file)::
   6 significant digits). ``simulation.seed`` cannot be swept: use ``repeats``.
 * A run's parameters are: the scenario's parameters (with its seed and time limit), then
   ``base_params``, then the combination. Every combination is validated on every scenario
-  (cross-field rules included) when the sweep loads; errors name the combination.
+  (on that scenario's parameters, cross-field rules included) when the sweep loads; errors
+  name the combination and the scenario.
+* The runs (combinations x scenarios x repeats) are counted before any is built: more than
+  :data:`~planner.tuning.spec.MAX_RUNS` need ``--yes``, more than
+  :data:`~planner.tuning.spec.HARD_MAX_RUNS` are refused.
 * ``rank_by`` orders the combinations by summary metrics, first key first. A leading ``-``
   sorts descending (larger is better), no prefix or ``+`` ascending (smaller is better);
   combinations where a metric is undefined (e.g. no run reached the goal, so there is no
@@ -40,7 +44,12 @@ Outputs (in the output folder): ``runs.csv`` (one row per finished run, appended
 finish; re-running the same sweep skips the runs already there, keyed by a hash of the
 scenario, the full parameters and the seed), ``summary.md`` (the ranked table), ``plot.png``
 (success rate and mean minimum clearance against each swept parameter, averaged over the
-others) and ``best.yaml`` (defaults + ``base_params`` + the best combination, ROS 1 layout).
+others) and ``best.yaml`` (defaults + ``base_params`` + the best combination, ROS 1 layout;
+on top of the first scenario's parameters that accept it when the defaults do not).
+
+Ctrl-C (exit 130) and SIGTERM (exit 143) stop the sweep the same way: pending runs
+cancelled, the finished ones kept and the outputs written; local workers exit with the sweep
+process even when it is killed.
 
 With a Dask scheduler the workers need this package installed (same version); the scenarios
 are loaded here and sent to the workers, so they need no shared file system.
@@ -67,6 +76,7 @@ their names importable from ``planner.tuning.sweep``:
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -79,6 +89,8 @@ from planner.tuning.runlog import RUN_COLUMNS_TAIL as RUN_COLUMNS_TAIL
 from planner.tuning.runlog import RunLog, run_columns
 from planner.tuning.spec import (
     DEFAULT_RANK_BY,
+    HARD_MAX_RUNS,
+    MAX_RUNS,
     RANK_METRICS,
     RunSpec,
     Sweep,
@@ -122,15 +134,42 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--out", metavar="DIR", help="output folder (default: ./sweep-NAME); resumes if it exists"
     )
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help=f"run a sweep of more than {MAX_RUNS:,} runs (refused otherwise; at most "
+        f"{HARD_MAX_RUNS:,})",
+    )
     p.set_defaults(func=cmd_sweep)
     return p
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C (the finished runs kept, the outputs written)."""
+
+
+_SIGTERMS: list[int] = []
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    _SIGTERMS.append(signum)
+    raise _Terminated
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """The ``sweep`` subcommand: 0 when done, 130 when interrupted (results kept)."""
-    sweep = load_sweep(args.sweep)
+    """The ``sweep`` subcommand: 0 when done, 130 when interrupted by Ctrl-C (SIGINT), 143
+    by SIGTERM (the finished runs kept and the outputs written in both cases)."""
+    sweep = load_sweep(args.sweep, max_runs=None if getattr(args, "yes", False) else MAX_RUNS)
     out = Path(args.out) if args.out else Path(f"sweep-{sweep.name}")
-    result = execute(sweep, out_dir=out, workers=args.workers, scheduler=args.scheduler)
+    _SIGTERMS.clear()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        result = execute(sweep, out_dir=out, workers=args.workers, scheduler=args.scheduler)
+    except _Terminated:  # before the run log was open: nothing to keep
+        print("terminated", file=sys.stderr)
+        return 143
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     print(
         format_summary_md(
             result.summary, params=sweep.swept, title=f"Sweep {sweep.name}", limit=20
@@ -145,8 +184,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for path in result.files.values():
         print(f"wrote {path}")
     if result.interrupted:
-        print("interrupted: re-run the same command to resume", file=sys.stderr)
-        return 130
+        why = "terminated" if _SIGTERMS else "interrupted"
+        print(f"{why}: re-run the same command to resume", file=sys.stderr)
+        return 143 if _SIGTERMS else 130
     return 0
 
 

@@ -531,3 +531,239 @@ def test_cli_subcommand(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
 
 def test_parameter_error_is_a_hybrid_planner_error() -> None:
     assert issubclass(ParameterError, HybridPlannerError)
+
+
+# ------------------------------------------------------------------------------ issue 16
+
+
+@pytest.mark.parametrize(
+    ("kw", "needle"),
+    [
+        ({"grid": "ten_by_ten"}, "10,000,000,000 combinations"),
+        ({"repeats": 100_000_000}, "100,000,000 repeats"),
+        (
+            {"grid": None, "sample": {"n": 1_000_000_000, "ranges": {"att_gain": [1, 2]}}},
+            "1,000,000,000 combinations",
+        ),
+    ],
+)
+def test_huge_sweeps_are_counted_and_refused_before_building(
+    tmp_path: Path, kw: dict[str, Any], needle: str
+) -> None:
+    if kw.get("grid") == "ten_by_ten":  # 10 parameters x 10 values: 10^10 combinations
+        kw = {"grid": _ten_by_ten()}
+    msg = error_of(tmp_path, **kw)
+    assert needle in msg and "more than" in msg
+
+
+def _ten_by_ten() -> dict[str, list[float]]:
+    from planner.config.params import iter_params
+
+    grid: dict[str, list[float]] = {}
+    for info in iter_params():
+        s = info.spec
+        if s.kind is float and s.choices is None and s.min is not None and s.max is not None:
+            if s.max > s.min:
+                grid[info.path] = [s.min + (s.max - s.min) * (i + 1) / 11 for i in range(10)]
+        if len(grid) == 10:
+            return grid
+    raise AssertionError("fewer than 10 bounded float parameters")
+
+
+def test_large_sweep_needs_yes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from planner.cli.main import main
+    from planner.tuning.spec import MAX_RUNS
+
+    p = tmp_path / "big.yaml"
+    p.write_text(yaml.safe_dump(sweep_data(repeats=MAX_RUNS)), encoding="utf-8")
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "pass --yes" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+    parse_sweep(sweep_data(repeats=3), source="s", base_dir=tmp_path, max_runs=6)
+    with pytest.raises(SweepError, match="pass --yes"):
+        parse_sweep(sweep_data(repeats=4), source="s", base_dir=tmp_path, max_runs=6)
+    args = argparse.Namespace(yes=True)
+    assert args.yes  # the option exists on the command:
+    ap = argparse.ArgumentParser()
+    add_cli(ap.add_subparsers())
+    assert ap.parse_args(["sweep", "x.yaml", "--yes"]).yes is True
+
+
+@pytest.mark.parametrize("name", ["../../../x", "a/b", "/abs", ".hidden", "..", "", "x" * 101])
+def test_sweep_name_must_be_a_plain_file_name(tmp_path: Path, name: str) -> None:
+    msg = error_of(tmp_path, name=name) if name else error_of(tmp_path, name=" ")
+    assert "key 'name'" in msg and "plain file name" in msg
+
+
+def test_combination_is_validated_on_the_scenario_parameters(tmp_path: Path) -> None:
+    """A scenario that raises apf_local.max_vel_x lets the grid use the higher max_speed, as
+    ``run`` of that scenario with the value does; best.yaml says where its values come from."""
+    sc = tmp_path / "fast.yaml"
+    text = WALL_GOAL.read_text(encoding="utf-8")
+    data = yaml.safe_load(text)
+    data["map"] = str((WALL_GOAL.parent / data["map"]).resolve())
+    data.setdefault("params", {}).setdefault("apf_local", {})["max_vel_x"] = 0.5
+    sc.write_text(yaml.safe_dump(data), encoding="utf-8")
+    sw = make(tmp_path, scenarios=[str(sc)], grid={"apf_local.max_speed": [0.5]}, repeats=1)
+    assert len(sw.runs()) == 1
+    params, origin = sw.best_params(0)
+    assert get_value(params, "apf_local.max_speed") == 0.5
+    assert "fast" in origin or "scenario" in origin
+    # on a scenario that does not raise it, the combination is still refused, named
+    msg = error_of(tmp_path, grid={"apf_local.max_speed": [0.5]})
+    assert "combination 0" in msg and "max_speed" in msg
+
+
+def test_bad_scheduler_address_fails_fast_and_creates_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import socket
+    import time
+
+    from planner.cli.main import main
+
+    pytest.importorskip("distributed")
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(sweep_data()), encoding="utf-8")
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        free_port = s.getsockname()[1]
+    for address, needle in (
+        ("bogus", "expected tcp://HOST:PORT"),
+        ("tcp://127.0.0.1:notaport", "expected tcp://HOST:PORT"),
+        ("http://127.0.0.1:8786", "expected tcp://HOST:PORT"),
+        (f"tcp://127.0.0.1:{free_port}", "cannot connect"),
+    ):
+        out = tmp_path / "never"
+        t0 = time.monotonic()
+        rc = main(["sweep", str(p), "--scheduler", address, "--out", str(out)])
+        err = capsys.readouterr().err
+        assert rc == 2 and time.monotonic() - t0 < 10, address
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert len(lines) == 1 and needle in lines[0], err
+        assert "Traceback" not in err and not out.exists()
+
+
+def _children_map() -> dict[int, list[int]]:
+    kids: dict[int, list[int]] = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_bytes()
+        except OSError:
+            continue
+        ppid = int(stat.rsplit(b")", 1)[1].split()[1])
+        kids.setdefault(ppid, []).append(int(d.name))
+    return kids
+
+
+def _descendants(pid: int) -> set[int]:
+    kids, out, todo = _children_map(), set(), [pid]
+    while todo:
+        for c in kids.get(todo.pop(), []):
+            if c not in out:
+                out.add(c)
+                todo.append(c)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    from planner.tuning.execution import _process_gone
+
+    return not _process_gone(pid)
+
+
+def _start_sweep(tmp_path: Path) -> tuple[Any, Path, set[int]]:
+    """A real ``hybrid-planner sweep`` subprocess (2 workers, a few hundred short runs) once
+    it has written its first row; returns it, its output folder and its processes."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    p = tmp_path / "long.yaml"
+    p.write_text(yaml.safe_dump(sweep_data(repeats=150)), encoding="utf-8")
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planner.cli.main", "sweep", str(p), "--workers", "2"]
+        + ["--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    deadline = time.monotonic() + 60
+    procs: set[int] = set()
+    while time.monotonic() < deadline:
+        procs |= _descendants(proc.pid)
+        csv_path = out / "runs.csv"
+        if csv_path.is_file() and csv_path.read_text(encoding="utf-8").count("\n") >= 3:
+            procs |= _descendants(proc.pid)
+            if len(procs) >= 4:  # resource tracker, forkserver, two workers
+                return proc, out, procs
+        if proc.poll() is not None:
+            break
+        time.sleep(0.1)
+    os.killpg(proc.pid, 9)
+    raise AssertionError(f"the sweep did not start: {proc.communicate()}")
+
+
+def _wait_all_gone(pids: set[int], timeout: float = 15.0) -> set[int]:
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        left = {p for p in pids if _alive(p)}
+        if not left:
+            return left
+        time.sleep(0.1)
+    return {p for p in pids if _alive(p)}
+
+
+def _cleanup(proc: Any, pids: set[int]) -> None:
+    import os
+    import signal
+
+    for pid in [proc.pid, *pids]:  # only the processes this test started
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    proc.communicate(timeout=10)  # reaps it and closes its pipes
+
+
+@pytest.mark.slow
+def test_sigkill_of_a_sweep_leaves_no_process(tmp_path: Path) -> None:
+    import signal
+
+    proc, out, procs = _start_sweep(tmp_path)
+    try:
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=10)
+        assert proc.returncode == -signal.SIGKILL
+        assert _wait_all_gone(procs) == set()
+    finally:
+        _cleanup(proc, procs)
+
+
+@pytest.mark.slow
+def test_sigterm_of_a_sweep_keeps_the_runs_and_writes_the_summary(tmp_path: Path) -> None:
+    import signal
+
+    proc, out, procs = _start_sweep(tmp_path)
+    try:
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 143, err
+        assert b"terminated: re-run the same command to resume" in err
+        assert b"Traceback" not in err
+        summary = (out / "summary.md").read_text(encoding="utf-8")
+        assert "Interrupted" in summary
+        rows = read_csv(out / "runs.csv")
+        assert 1 <= len(rows) < 300
+        assert _wait_all_gone(procs) == set()
+    finally:
+        _cleanup(proc, procs)
