@@ -6,6 +6,7 @@ Also runs as ``python -m planner.cli.ros launch ...`` (the same options), e.g. f
 interpreter without the console script::
 
     python -m planner.cli.ros launch wall_goal --free-port --no-sim
+    python -m planner.cli.ros launch house --rviz     # with RViz (rviz/nav.rviz)
 """
 
 from __future__ import annotations
@@ -79,6 +80,12 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     la.add_argument(
         "--python", metavar="EXE", help="interpreter for the nodes (default: .venv-ros)"
     )
+    la.add_argument(
+        "--rviz",
+        action="store_true",
+        help="also start RViz (Debian's rviz, `scripts/setup_ros.sh --rviz`) with the "
+        "package's rviz/nav.rviz on $DISPLAY",
+    )
     la.set_defaults(func=cmd_ros_launch)
     return r
 
@@ -98,6 +105,7 @@ def cmd_ros_launch(args: argparse.Namespace) -> int:
         record=args.record,
         duration=args.duration,
         python=args.python,
+        rviz=args.rviz,
     )
 
 

@@ -43,6 +43,7 @@ LAUNCH_FILE = PACKAGE_DIR / "launch" / "hybrid_planner.launch"
 SCENARIO_DIR = REPO_ROOT / "maps" / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "house.yaml"
 DEFAULT_MASTER_URI = "http://localhost:11311"
+RVIZ_CONFIG = PACKAGE_DIR / "rviz" / "nav.rviz"
 
 #: Topics ``--record`` writes (what ``hybrid-planner bag analyze`` and the seed's analysis
 #: read, plus the stack's own status topics).
@@ -317,6 +318,7 @@ def launch_command(
     publish_goal: bool = True,
     real_time_factor: float = 1.0,
     sim: bool = True,
+    rviz: bool = False,
     extra: Sequence[str] = (),
 ) -> list[str]:
     exe = ros_tool("roslaunch")
@@ -331,9 +333,20 @@ def launch_command(
         f"real_time_factor:={real_time_factor:g}",
         f"sim:={'true' if sim else 'false'}",
     ]
+    if rviz:
+        args.append("rviz:=true")
     if python is not None:
         args.append(f"python:={python}")
     return args + list(extra)
+
+
+def rviz_problem(env: Mapping[str, str] | None = None) -> str | None:
+    """Why ``--rviz`` cannot start RViz (not installed, no display), or None."""
+    if ros_tool("rviz") is None:
+        return "rviz is not installed: run scripts/setup_ros.sh --rviz (apt-get install rviz)"
+    if not (os.environ if env is None else env).get("DISPLAY"):
+        return "--rviz needs an X display and DISPLAY is not set"
+    return None
 
 
 def parse_sets(items: Sequence[str] | None) -> dict[str, str]:
@@ -359,6 +372,7 @@ def run_launch(
     record: str | None = None,
     duration: float | None = None,
     python: str | os.PathLike[str] | None = None,
+    rviz: bool = False,
 ) -> int:
     """Launch the stack on ``scenario`` (a path or a bundled name; None: the house) and wait
     until roslaunch ends, ``duration`` wall seconds pass, Ctrl-C or SIGTERM; then stop every
@@ -374,9 +388,11 @@ def run_launch(
         real_time_factor: simulated seconds per wall second.
         record: also ``rosbag record`` :data:`RECORD_TOPICS` into this file.
         python: the nodes' interpreter (default :func:`ros_python`).
+        rviz: also start RViz with ``ros/hybrid_planner_ros/rviz/nav.rviz`` on ``$DISPLAY``.
 
     Raises:
-        RosLaunchError: no ROS interpreter or tool, an unknown scenario, a bad
+        RosLaunchError: no ROS interpreter or tool (rviz too with ``rviz``, or no
+            ``DISPLAY``), an unknown scenario, a bad
             ``real_time_factor`` or ``sets`` item, a master that cannot be reached or started.
     """
     exe = Path(python) if python else ros_python()
@@ -386,6 +402,10 @@ def run_launch(
             "HYBRID_PLANNER_ROS_PYTHON"
         )
     scenario_path = resolve_scenario(scenario)
+    if rviz:
+        problem = rviz_problem()
+        if problem:
+            raise RosLaunchError(problem)
     if not (real_time_factor > 0 and real_time_factor < float("inf")):
         raise RosLaunchError(f"--real-time-factor must be positive, got {real_time_factor}")
     stop = {"flag": False}
@@ -418,6 +438,7 @@ def run_launch(
                         publish_goal=publish_goal,
                         real_time_factor=real_time_factor,
                         sim=sim,
+                        rviz=rviz,
                     ),
                     env=env,
                     stdin=subprocess.DEVNULL,

@@ -17,6 +17,10 @@
     sim               start the simulated robot (false: bring your own robot, map and TF)
     publish_goal      the simulated robot publishes the scenario's goal on /goal at start
     real_time_factor  simulated seconds per wall second
+    rviz              also start RViz with rviz/nav.rviz (Debian's rviz, which setup_ros.sh
+                      installs on request); it shows the map, costmap, path, laser, forces, robot and goal,
+                      and its "2D Nav Goal" tool (key g) publishes on /move_base_simple/goal
+    rviz_display      the X display RViz opens (default $DISPLAY; only the rviz node gets it)
 -->
 <launch>
   <arg name="params" default="$(dirname)/../config/params.yaml"/>
@@ -27,6 +31,8 @@
   <arg name="publish_goal" default="true"/>
   <arg name="real_time_factor" default="1.0"/>
   <arg name="output" default="screen"/>
+  <arg name="rviz" default="false"/>
+  <arg name="rviz_display" default="$(optenv DISPLAY)"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
   <rosparam command="load" file="$(arg params)"/>
@@ -43,4 +49,9 @@
 
   <node pkg="hybrid_planner_ros" type="apf_local_planner.py" name="apf_local"
         output="$(arg output)" launch-prefix="$(arg python)"/>
+
+  <node pkg="rviz" type="rviz" name="rviz" args="-d $(dirname)/../rviz/nav.rviz"
+        if="$(arg rviz)" output="log">
+    <env name="DISPLAY" value="$(arg rviz_display)"/>
+  </node>
 </launch>
