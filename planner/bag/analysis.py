@@ -199,6 +199,8 @@ def _check_bag_path(p: Path) -> bool:
                 "give the bag directory, a .bag file, or a .mcap / .db3 file"
             )
         return False
+    if not p.is_file():  # a FIFO or a device would block or never end
+        raise BagError(f"{p}: not a bag: not a regular file or directory")
     suffix = p.suffix.lower()
     if suffix in (".mcap", ".db3"):
         return False

@@ -38,7 +38,9 @@ and renamed into place by :meth:`BagRecorder.close`; a recording that fails or i
 output path. A recording killed outright (SIGKILL, power loss) leaves its staging folder; the
 next recorder of the same output removes such stale folders (only folders of exactly that
 name pattern beside the target whose recorder is gone: each live recording holds a lock on
-its folder). An existing output is only replaced with ``overwrite=True``.
+its folder). An existing output is only replaced with ``overwrite=True``, and only if it is
+a bag (a ROS 1 bag file, a ROS 2 bag folder), empty, or a symbolic link (the link is
+replaced).
 
 Example::
 
@@ -60,6 +62,7 @@ import os
 import re
 import shutil
 import signal
+import stat
 import tempfile
 import threading
 import time
@@ -291,6 +294,32 @@ def _oserror(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
+def _check_replaceable(path: Path) -> None:
+    """Raise :class:`BagError` unless ``path`` may be replaced by a new bag: a symbolic link
+    (the link is replaced, not what it points to), an empty file or folder, a ROS 1 bag file
+    or a ROS 2 bag folder (with ``metadata.yaml``). Anything else is not a bag we may delete."""
+    try:
+        st = os.lstat(path)
+        if stat.S_ISLNK(st.st_mode):
+            return
+        if stat.S_ISREG(st.st_mode):
+            if st.st_size == 0:
+                return
+            with path.open("rb") as fh:
+                if fh.read(13) == b"#ROSBAG V2.0\n":
+                    return
+            what = "a file that is not a ROS 1 bag"
+        elif stat.S_ISDIR(st.st_mode):
+            if (path / "metadata.yaml").is_file() or not any(path.iterdir()):
+                return
+            what = "a folder that is not a ROS 2 bag (no metadata.yaml)"
+        else:
+            what = "not a regular file or folder"
+    except OSError as exc:
+        raise BagError(f"{path}: cannot check what is there: {_oserror(exc)}") from exc
+    raise BagError(f"{path}: exists and is {what}; refusing to replace it with a bag")
+
+
 def _remove(path: Path) -> None:
     if path.is_dir() and not path.is_symlink():
         shutil.rmtree(path, ignore_errors=True)
@@ -412,7 +441,8 @@ class BagRecorder:
         path: the output: ``*.bag`` for ROS 1, otherwise a ROS 2 bag directory.
         storage: ``"mcap"`` (default for ROS 2), ``"sqlite3"`` or ``"ros1"``; None infers it
             from ``path``.
-        overwrite: replace an existing ``path`` (otherwise :class:`BagError`).
+        overwrite: replace an existing ``path`` (otherwise :class:`BagError`) if it is a bag,
+            empty, or a symbolic link; anything else is never replaced.
         laser_offset_x: forward offset of the laser from ``base_link`` (m) for
             ``/tf_static``.
         overwrite_hint: how the refusal to replace an existing ``path`` says to allow it
@@ -440,8 +470,10 @@ class BagRecorder:
         self.overwrite = bool(overwrite)
         self.overwrite_hint = overwrite_hint
         self.laser_offset_x = float(laser_offset_x)
-        if os.path.lexists(self.path) and not self.overwrite:
-            raise BagError(f"{self.path}: already exists; {overwrite_hint} to replace it")
+        if os.path.lexists(self.path):
+            if not self.overwrite:
+                raise BagError(f"{self.path}: already exists; {overwrite_hint} to replace it")
+            _check_replaceable(self.path)
         self._lock_fd: int | None = None
         self._last_grid: Any = None
         self._lock = threading.RLock()
@@ -567,6 +599,7 @@ class BagRecorder:
         if target.exists() or target.is_symlink():
             if not self.overwrite:
                 raise BagError(f"{target}: already exists; {self.overwrite_hint} to replace it")
+            _check_replaceable(target)
             old = self._staging / ".replaced"
             os.rename(target, old)
             try:

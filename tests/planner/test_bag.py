@@ -334,13 +334,24 @@ def test_refuses_to_overwrite(tmp_path: Path) -> None:
         record_run(_sim(), target, max_steps=3)
     assert target.read_bytes() == b"precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.bag"]
+    # not a bag: never replaced, not even with overwrite=True
+    with pytest.raises(BagError, match=r"run\.bag: exists and is a file that is not a ROS 1 bag"):
+        record_run(_sim(), target, max_steps=3, overwrite=True)
+    assert target.read_bytes() == b"precious"
+    target.write_bytes(b"")
     record_run(_sim(), target, max_steps=3, overwrite=True)
     assert target.read_bytes().startswith(b"#ROSBAG V2.0\n")
+    record_run(_sim(), target, max_steps=3, overwrite=True)  # a bag replaces a bag
     folder = tmp_path / "dir"
     folder.mkdir()
     (folder / "old.txt").write_text("x")
+    with pytest.raises(BagError, match=r"dir: exists and is a folder that is not a ROS 2 bag"):
+        record_run(_sim(), folder, max_steps=3, overwrite=True)
+    assert (folder / "old.txt").read_text() == "x"
+    (folder / "old.txt").unlink()
     record_run(_sim(), folder, max_steps=3, overwrite=True)
-    assert (folder / "metadata.yaml").is_file() and not (folder / "old.txt").exists()
+    assert (folder / "metadata.yaml").is_file()
+    record_run(_sim(), folder, max_steps=3, overwrite=True)  # a bag replaces a bag
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dir", "run.bag"]
 
 

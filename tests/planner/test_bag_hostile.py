@@ -80,6 +80,7 @@ def test_pattern_is_exactly_ours() -> None:
         assert not pat.fullmatch(other), other
 
 
+@pytest.mark.slow
 def test_stale_staging_removed_and_nothing_else(tmp_path: Path) -> None:
     target = tmp_path / "run.bag"
     stale = [
@@ -206,11 +207,12 @@ def test_overwrite_refusal_names_the_cli_flag(tmp_path: Path) -> None:
     ap = argparse.ArgumentParser()
     add_record_arguments(ap)
     target = tmp_path / "run.bag"
-    target.write_bytes(b"precious")
+    record_run(_sim(), target, max_steps=1)
+    before = target.read_bytes()
     args = ap.parse_args(["--bag", str(target)])
     with pytest.raises(BagError, match=r"already exists; add --bag-overwrite to replace it"):
         record_run(_sim(), args.bag, **record_options(args))
-    assert target.read_bytes() == b"precious"
+    assert target.read_bytes() == before
     args = ap.parse_args(["--bag", str(target), "--bag-overwrite"])
     record_run(_sim(), args.bag, max_steps=2, **record_options(args))
     assert target.read_bytes().startswith(b"#ROSBAG V2.0\n")
@@ -491,3 +493,28 @@ def test_clearance_is_from_the_surface(tmp_path: Path) -> None:
     assert "from the robot's surface" in text and "radius 0.15 m" in text
     # the default radius is the stack's robot_radius
     assert analyze_bag(bag).robot_radius == _sim().params.robot.robot_radius
+
+
+def test_overwrite_never_replaces_what_is_not_a_bag(tmp_path: Path) -> None:
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / "thesis.tex").write_text("years of work")
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    for target in (home, fifo):
+        with pytest.raises(BagError, match="refusing to replace it with a bag"):
+            record_run(_sim(), target, max_steps=2, overwrite=True)
+    assert (home / "thesis.tex").read_text() == "years of work" and fifo.exists()
+    # a symbolic link is replaced by the bag; what it pointed to stays
+    link = tmp_path / "latest.bag"
+    link.symlink_to(home / "thesis.tex")
+    record_run(_sim(), link, max_steps=2, overwrite=True)
+    assert not link.is_symlink() and link.read_bytes().startswith(b"#ROSBAG V2.0\n")
+    assert (home / "thesis.tex").read_text() == "years of work"
+
+
+def test_fifo_is_not_read_as_a_bag(tmp_path: Path) -> None:
+    fifo = tmp_path / "fifo.bag"
+    os.mkfifo(fifo)
+    with pytest.raises(BagError, match=r"fifo\.bag: not a bag: not a regular file"):
+        analyze_bag(fifo)  # used to block forever reading the header
