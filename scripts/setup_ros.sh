@@ -2,7 +2,8 @@
 # Install what the ROS 1 integration needs and create .venv-ros, the interpreter the nodes run
 # with. Idempotent and fast when everything is in place.
 #
-#   bash scripts/setup_ros.sh
+#   bash scripts/setup_ros.sh           # the ROS core and .venv-ros
+#   bash scripts/setup_ros.sh --rviz    # also Debian's RViz 1 (hybrid-planner ros launch --rviz)
 #
 # * Debian's ROS 1 core (python3-rospy, roscore, roslaunch, rosbag, message packages, ...):
 #   installed with apt-get when missing (as root, or through sudo).
@@ -13,6 +14,8 @@
 # * numba's compiled-code cache of that interpreter goes to .venv-ros/numba-cache (a .pth
 #   file sets NUMBA_CACHE_DIR), so it never overwrites the cache of the main .venv, and it is
 #   warmed here so the nodes start in a second or two.
+# * --rviz: also Debian's rviz package (RViz 1.14), for `hybrid-planner ros launch --rviz`
+#   and the launch file's rviz:=true (ros/hybrid_planner_ros/rviz/nav.rviz).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root="$(pwd)"
@@ -24,6 +27,13 @@ PKGS=(
     python3-rosgraph-msgs python3-dynamic-reconfigure python3-actionlib
     python3-move-base-msgs python3-venv
 )
+for arg in "$@"; do
+    case "$arg" in
+        --rviz) PKGS+=(rviz) ;;
+        -h | --help) sed -n '2,20p' "$0"; exit 0 ;;
+        *) echo "setup_ros: unknown option $arg (options: --rviz)" >&2; exit 2 ;;
+    esac
+done
 missing=()
 for p in "${PKGS[@]}"; do
     if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
