@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -114,7 +115,10 @@ class BagAnalysis:
     clearance_from: str = "surface"
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON of ``bag analyze --json``."""
+        """The JSON of ``bag analyze --json`` (strict JSON: a non-finite number is None)."""
+        return _finite(self._dict())
+
+    def _dict(self) -> dict[str, Any]:
         return {
             "path_points": self.path_points,
             "distance": self.distance,
@@ -143,6 +147,16 @@ class BagAnalysis:
             "notes": list(self.notes),
             "topics": {k: {"type": v[0], "count": v[1]} for k, v in self.topics.items()},
         }
+
+
+def _finite(o: Any) -> Any:
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, list):
+        return [_finite(v) for v in o]
+    return o
 
 
 # ---------------------------------------------------------------------------------- reading
@@ -269,7 +283,15 @@ class _Bag:
             raise
         except Exception as exc:  # a truncated or corrupt file
             where = f" (reading {conn.topic})" if conn is not None else ""
-            raise BagError(f"{self.path}: corrupt bag{where}: {_describe(exc)}") from exc
+            raise BagError(f"{self.path}: corrupt bag{where}: {_data_problem(exc)}") from exc
+
+
+def _data_problem(exc: BaseException) -> str:
+    """rosbags' own words for its errors; a bare Python error from decoding garbage (an index
+    or key error, a bad UTF-8 string) as "truncated or corrupt data" with its kind."""
+    if (type(exc).__module__ or "").startswith("rosbags"):
+        return _describe(exc)
+    return f"truncated or corrupt data ({type(exc).__name__}: {_describe(exc)})"
 
 
 def _quat_yaw(q: Any) -> float:
@@ -302,17 +324,20 @@ def analyze_bag(
             read_path.symlink_to(p.resolve())
         bag = _Bag(p, read_path)
         try:
-            return _analyze(
-                bag,
-                odom_topic,
-                path_topic,
-                scan_topic,
-                goal_topic,
-                tf_topic,
-                map_topic,
-                float(goal_tolerance),
-                float(robot_radius),
-            )
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                # garbage in a corrupt bag (NaN, huge values) must not print numpy warnings
+                warnings.simplefilter("ignore", RuntimeWarning)
+                return _analyze(
+                    bag,
+                    odom_topic,
+                    path_topic,
+                    scan_topic,
+                    goal_topic,
+                    tf_topic,
+                    map_topic,
+                    float(goal_tolerance),
+                    float(robot_radius),
+                )
         finally:
             bag.close()
 
@@ -360,7 +385,7 @@ def _analyze(
         good = [c for c in cs if normalize_msgtype(c.msgtype) == want]
         if not cs:
             missing.append(topic)
-            notes.append(f"{topic} ({want}, the {ROLE_NAMES[role]}) missing: {effect}")
+            notes.append(f"{topic} missing: no {want} for the {ROLE_NAMES[role]}; {effect}")
         elif not good:
             found = normalize_msgtype(cs[0].msgtype)
             # a topic given for two roles that fits neither expects either type
@@ -403,69 +428,86 @@ def _analyze(
     # One topic may be given for two roles (--scan-topic /odom): it serves the one its type fits.
     role_of = {roles[r][0]: r for r in roles if use[r]}
     all_conns = [c for cs in use.values() for c in cs] + map_conns + tf_conns
-    for conn, ns, msg in bag.messages(all_conns):
-        topic = conn.topic
-        what = role_of.get(topic)
-        if what == "odom":
-            pos = msg.pose.pose.position
-            odom_ns.append(ns)
-            odom_xy.append((float(pos.x), float(pos.y)))
-            if not odom_frame:
-                odom_frame = _frame(msg.header.frame_id)
-                base_frame = _frame(msg.child_frame_id)
-        elif what == "scan":
-            r = np.asarray(msg.ranges, dtype=np.float64)
-            ok = np.isfinite(r) & (r > 0.0) & (r >= msg.range_min) & (r <= msg.range_max)
-            if np.any(ok):
-                min_range = min(min_range, float(np.min(r[ok])))
-                ang = float(msg.angle_min) + float(msg.angle_increment) * np.arange(r.size)
-                scans.append((_frame(msg.header.frame_id), ang[ok], r[ok]))
-            else:
-                scans.append(("", np.zeros(0), np.zeros(0)))
-        elif what == "path":
-            path_ns.append(ns)
-            pts = np.array(
-                [(pp.pose.position.x, pp.pose.position.y) for pp in msg.poses], dtype=np.float64
-            ).reshape(-1, 2)
-            paths.append(pts)
-            frame = _frame(msg.header.frame_id)
-            if not frame and msg.poses:
-                frame = _frame(msg.poses[0].header.frame_id)
-            path_frame = frame or path_frame
-        elif what == "goal":
-            goals.append(
-                (
-                    ns,
-                    float(msg.pose.position.x),
-                    float(msg.pose.position.y),
-                    _frame(msg.header.frame_id),
-                )
-            )
-        elif topic == map_topic:
-            info = msg.info
-            cells = np.asarray(msg.data, dtype=np.int8)
-            if info.width * info.height == cells.size and cells.size and info.resolution > 0:
-                map_data = cells.reshape(int(info.height), int(info.width))
-                o = info.origin.position
-                map_geometry = (float(o.x), float(o.y), float(info.resolution))
-        else:  # a TF message
-            for tf in msg.transforms:
-                tr = tf.transform.translation
-                tf_rows.append(
+    topic = ""
+    try:
+        for conn, ns, msg in bag.messages(all_conns):
+            topic = conn.topic
+            what = role_of.get(topic)
+            if what == "odom":
+                pos = msg.pose.pose.position
+                odom_ns.append(ns)
+                odom_xy.append((float(pos.x), float(pos.y)))
+                if not odom_frame:
+                    odom_frame = _frame(msg.header.frame_id)
+                    base_frame = _frame(msg.child_frame_id)
+            elif what == "scan":
+                r = np.asarray(msg.ranges, dtype=np.float64)
+                ok = np.isfinite(r) & (r > 0.0) & (r >= msg.range_min) & (r <= msg.range_max)
+                if np.any(ok):
+                    min_range = min(min_range, float(np.min(r[ok])))
+                    ang = float(msg.angle_min) + float(msg.angle_increment) * np.arange(r.size)
+                    scans.append((_frame(msg.header.frame_id), ang[ok], r[ok]))
+                else:
+                    scans.append(("", np.zeros(0), np.zeros(0)))
+            elif what == "path":
+                path_ns.append(ns)
+                pts = np.array(
+                    [(pp.pose.position.x, pp.pose.position.y) for pp in msg.poses], dtype=np.float64
+                ).reshape(-1, 2)
+                paths.append(pts)
+                frame = _frame(msg.header.frame_id)
+                if not frame and msg.poses:
+                    frame = _frame(msg.poses[0].header.frame_id)
+                path_frame = frame or path_frame
+            elif what == "goal":
+                goals.append(
                     (
                         ns,
-                        _frame(tf.header.frame_id),
-                        _frame(tf.child_frame_id),
-                        float(tr.x),
-                        float(tr.y),
-                        _quat_yaw(tf.transform.rotation),
+                        float(msg.pose.position.x),
+                        float(msg.pose.position.y),
+                        _frame(msg.header.frame_id),
                     )
                 )
+            elif topic == map_topic:
+                info = msg.info
+                cells = np.asarray(msg.data, dtype=np.int8)
+                if info.width * info.height == cells.size and cells.size and info.resolution > 0:
+                    map_data = cells.reshape(int(info.height), int(info.width))
+                    o = info.origin.position
+                    map_geometry = (float(o.x), float(o.y), float(info.resolution))
+            else:  # a TF message
+                for tf in msg.transforms:
+                    tr = tf.transform.translation
+                    tf_rows.append(
+                        (
+                            ns,
+                            _frame(tf.header.frame_id),
+                            _frame(tf.child_frame_id),
+                            float(tr.x),
+                            float(tr.y),
+                            _quat_yaw(tf.transform.rotation),
+                        )
+                    )
+    except BagError:
+        raise
+    except Exception as exc:  # a message that decoded to nonsense
+        raise BagError(
+            f"{bag.path}: corrupt bag (a {topic} message): {_data_problem(exc)}"
+        ) from exc
+
     if not odom_ns:
         raise BagError(f"{bag.path}: {odom_topic} has no messages: nothing to analyse")
 
     t_ns = np.asarray(odom_ns, dtype=np.int64)
     xy = np.asarray(odom_xy, dtype=np.float64).reshape(-1, 2)
+    finite = np.all(np.isfinite(xy), axis=1)
+    if not np.all(finite):
+        notes.append(
+            f"{odom_topic}: {int(np.sum(~finite))} messages with a non-finite position ignored"
+        )
+        t_ns, xy = t_ns[finite], xy[finite]
+        if not len(xy):
+            raise BagError(f"{bag.path}: {odom_topic} has no finite positions: nothing to analyse")
     distance = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
     if use["scan"] and not math.isfinite(min_range):
         notes.append(f"{scan_topic}: {len(scans)} scans but no valid range")
@@ -491,10 +533,11 @@ def _analyze(
     goal: tuple[float, float] | None = None
     goal_frame: str | None = None
     goal_set_ns: int | None = None
+    goals = [g for g in goals if math.isfinite(g[1]) and math.isfinite(g[2])]
     if goals:
         goal_set_ns, gx, gy, goal_frame = goals[-1]
         goal = (gx, gy)
-    elif paths and len(paths[-1]):
+    elif paths and len(paths[-1]) and np.all(np.isfinite(paths[-1][-1])):
         goal = (float(paths[-1][-1, 0]), float(paths[-1][-1, 1]))
         goal_frame = path_frame
     time_to_goal: float | None = None

@@ -518,3 +518,68 @@ def test_fifo_is_not_read_as_a_bag(tmp_path: Path) -> None:
     os.mkfifo(fifo)
     with pytest.raises(BagError, match=r"fifo\.bag: not a bag: not a regular file"):
         analyze_bag(fifo)  # used to block forever reading the header
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("storage", ["ros1", "mcap", "sqlite3"])
+def test_bit_flipped_bags_never_traceback(
+    short_bags: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str], storage: str
+) -> None:
+    """Random bytes changed in the data file: a report or one error line, no warnings (this
+    suite turns warnings into errors), never a bare Python error text."""
+    import random
+
+    rng = random.Random(7)
+    src = short_bags[storage]
+    for trial in range(8):
+        bag = _copy_truncated(src, tmp_path / f"{trial}_{src.name}", 1.0)
+        files = [bag] if bag.is_file() else [f for f in bag.iterdir() if f.suffix != ".yaml"]
+        data = bytearray(files[0].read_bytes())
+        for _ in range(rng.choice([1, 20, 300])):
+            data[rng.randrange(len(data))] = rng.randrange(256)
+        files[0].write_bytes(bytes(data))
+        rc = _cli(["bag", "analyze", str(bag), "--json", str(tmp_path / "m.json")])
+        captured = capsys.readouterr()
+        assert "Traceback" not in captured.err
+        if rc == 2:
+            assert captured.err.startswith(f"error: {bag}") and captured.err.count("\n") == 1
+        else:
+            assert rc == 0
+            json.loads((tmp_path / "m.json").read_text())  # strict JSON, also with garbage
+
+
+def test_non_finite_odometry_is_ignored_and_named(tmp_path: Path) -> None:
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    T = ts.types
+    v0 = T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+
+    def odom(x: float) -> Any:
+        header = T["std_msgs/msg/Header"](
+            stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="odom"
+        )
+        pose = T["geometry_msgs/msg/Pose"](
+            position=T["geometry_msgs/msg/Point"](x=x, y=0.0, z=0.0),
+            orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+        )
+        return T["nav_msgs/msg/Odometry"](
+            header=header,
+            child_frame_id="base_link",
+            pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+            twist=T["geometry_msgs/msg/TwistWithCovariance"](
+                twist=T["geometry_msgs/msg/Twist"](linear=v0, angular=v0),
+                covariance=np.zeros(36),
+            ),
+        )
+
+    bag = tmp_path / "nan_odom"
+    with Writer(bag, version=9) as w:
+        c = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=ts)
+        for i, x in enumerate([0.0, float("nan"), 1.0, float("inf")]):
+            w.write(c, 10**9 + i, ts.serialize_cdr(odom(x), "nav_msgs/msg/Odometry"))
+    a = analyze_bag(bag)
+    assert a.distance == pytest.approx(1.0) and len(a.odom_xy) == 2
+    assert any("2 messages with a non-finite position ignored" in n for n in a.notes)
+    render_trajectory_png(a, tmp_path / "t.png")
