@@ -10,15 +10,29 @@ Metrics:
 
 * ``path_points``: poses in the last ``/global_path`` message.
 * ``distance``: sum of the distances between consecutive ``/odom`` positions (m).
-* ``time_to_goal``: from the first ``/global_path`` (or the first ``/odom`` if there is no
-  path) to the first ``/odom`` from then on within 5 cm of the final ``/odom`` position (s).
-* ``min_obstacle_distance``: smallest valid ``/scan`` range over all scans (m); inf, nan,
-  ranges outside ``[range_min, range_max]`` and non-positive ranges are ignored.
+* ``time_to_goal``: only when the robot reached the goal: from the first ``/global_path``
+  for the final goal (or the first ``/odom`` if there is none) to the first ``/odom``
+  position within ``goal_tolerance`` (default 0.1 m, the stack's ``xy_goal_tolerance``) of
+  the goal, compared in the goal's frame through ``/tf`` (s). The goal is the last ``/goal``,
+  else the end of the last path. Otherwise None ("not reached", with
+  ``final_goal_distance``, the last position's distance to the goal); ``goal_reached`` says
+  which (None: no goal in the bag).
+* ``min_obstacle_distance``: smallest valid ``/scan`` range over all scans (m), measured
+  from the laser; inf, nan, ranges outside ``[range_min, range_max]`` and non-positive ranges
+  are ignored.
+* ``min_clearance``: the studio's clearance, from the robot's surface: the smallest distance
+  from the robot's centre (the odometry's child frame) to a valid scan point, the laser
+  placed by ``/tf_static`` (or ``/tf``), minus ``robot_radius`` (default 0.105 m, the stack's
+  ``robot_radius``). Without a laser transform the points are measured from the laser (and
+  a note says so). A scan samples the obstacles, so this is at least the true clearance up
+  to the laser's noise.
 * ``replans``: the number of ``/global_path`` messages after the first.
 
 A missing topic makes the metrics that need it ``None`` (and is listed in
-``missing_topics``); without ``/odom`` there is nothing to analyse and :class:`BagError` is
-raised. So is it for anything that is not a readable bag, with the file and the problem.
+``missing_topics``); a topic with another type than its role needs is listed in
+``wrong_type_topics`` instead. Without ``/odom`` there is nothing to analyse and
+:class:`BagError` is raised. So is it for anything that is not a readable bag (a truncated
+file, a folder without ``metadata.yaml``, a FIFO), with the file and the problem.
 
 The PNG of the driven trajectory over the plans is :mod:`planner.bag.plot`.
 """
