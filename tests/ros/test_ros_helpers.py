@@ -155,7 +155,8 @@ def test_grid_from_msg_round_trip() -> None:
 
 def test_launch_file_names_match_the_exported_yaml() -> None:
     root = ET.parse(LAUNCH_FILE).getroot()
-    nodes = {n.get("name"): n for n in root.iter("node")}
+    # the package's nodes (the optional rviz node: tests/ros/test_rviz_config.py)
+    nodes = {n.get("name"): n for n in root.iter("node") if n.get("pkg") != "rviz"}
     assert set(nodes) == {"astar_global", "apf_local", "sim_robot"}
     # the planners read their launch name's block; the simulated robot the simulation block
     assert {"astar_global", "apf_local", "simulation"} <= set(NODES)
