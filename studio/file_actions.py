@@ -6,6 +6,8 @@ are downloaded and, with an export folder, saved there.
 
 from __future__ import annotations
 
+import dataclasses
+import shutil
 import tempfile
 from concurrent.futures import CancelledError, Future
 from pathlib import Path
@@ -15,7 +17,7 @@ import yaml
 
 from planner.config.params import from_yaml, to_yaml
 from planner.errors import HybridPlannerError
-from planner.sim.scenario import Scenario, scenario_for_map
+from planner.sim.scenario import Scenario, scenario_on_map
 from studio import files as F
 from studio.core import StudioCore
 from studio.scenarios import Scenarios
@@ -47,9 +49,9 @@ class FileActions:
             if kind == "zip":
                 upload = F.split_zip(fname, content, core.max_upload_bytes)
             elif kind == "yaml":
-                F.check_size(fname, content, 1 << 20)
+                doc = F.check_map_yaml_upload(fname, content)  # refuse a bad YAML at once
                 self.pending_uploads[key] = (fname, bytes(content))
-                want = F.image_key(content)
+                want = doc.get("image") if isinstance(doc.get("image"), str) else None
                 core.notify(
                     client,
                     "Map YAML received",
@@ -68,21 +70,49 @@ class FileActions:
                     f"{fname}: expected a map .zip, a map .yaml or its .pgm/.png/.bmp image"
                 )
             loaded = F.load_upload(upload)
-            folder = Path(tempfile.mkdtemp(prefix="upload-", dir=core.temp_dir()))
-            ypath = F.write_uploaded_map(folder, upload)
-            sc = scenario_for_map(ypath, params=core.current_params())
+            # the start and goal first, so that a map without room fails naming the upload
+            yaml_name, img_name = F.saved_names(upload)
+            sc = scenario_on_map(
+                loaded,
+                Path(yaml_name),
+                params=core.current_params(),
+                name=f"{F.base_name(upload.yaml_name)} + {F.base_name(upload.image_name)}",
+            )
+            ypath = self._save_upload(upload)
         except HybridPlannerError as exc:
             core.notify(client, "Map not loaded", str(exc), error=True)
             return False
-        except OSError as exc:
-            core.notify(client, "Map not loaded", f"{fname}: {exc}", error=True)
+        except OSError as exc:  # the server's disk: no server path in the message
+            core.notify(
+                client,
+                "Map not loaded",
+                f"{fname}: cannot save the upload ({exc.strerror})",
+                error=True,
+            )
             return False
+        saved = dataclasses.replace(
+            loaded,
+            yaml_path=ypath,
+            image_path=ypath.parent / img_name,
+            meta={**loaded.meta, "image": img_name},
+        )
+        sc = sc.with_changes(map_path=ypath, map=saved)
         entry = Entry(f"upload: {ypath.stem}", ypath, "upload")
         self.scenarios.add_upload(entry)
         ok = self.scenarios.switch(sc, entry, client)
         if ok and loaded.warnings:
             core.notify(client, "Map warnings", "; ".join(w.message for w in loaded.warnings))
         return ok
+
+    def _save_upload(self, upload: F.MapUpload) -> Path:
+        """Write a validated upload into a new folder of the studio's temp folder; on any
+        failure the folder is removed again (nothing half-written stays)."""
+        folder = Path(tempfile.mkdtemp(prefix="upload-", dir=self.core.temp_dir()))
+        try:
+            return F.write_uploaded_map(folder, upload)
+        except BaseException:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
 
     def import_params(self, name: str, content: bytes, client: Any = None) -> Future[Any] | None:
         """Restore parameters from an uploaded ROS 1 / ROS 2 YAML (over the current values)."""

@@ -16,13 +16,21 @@ from typing import Any
 
 import yaml
 
-from planner.errors import HybridPlannerError
-from planner.fileio import write_bytes_atomic, write_text_atomic
-from planner.world.maps import LoadedMap, load_map_bytes
+from planner.errors import HybridPlannerError, MapLoadError
+from planner.fileio import load_yaml, short_repr, write_bytes_atomic, write_text_atomic
+from planner.world.maps import LoadedMap, check_map_yaml, load_map_bytes
 
 IMAGE_SUFFIXES = (".pgm", ".png", ".bmp", ".ppm", ".pbm", ".pnm")
 YAML_SUFFIXES = (".yaml", ".yml")
 MAX_PARAMS_BYTES = 1_000_000
+#: A map YAML upload is a handful of lines.
+MAX_MAP_YAML_BYTES = 1 << 20
+#: Pixels of an uploaded map image (checked from the header, before decoding): 4 Mpx, a
+#: 2000 x 2000 map (100 m square at 5 cm), far below the command line's 50 Mpx, so an upload
+#: cannot take the server's memory (a 35 KB PNG can declare 25 Mpx).
+MAX_UPLOAD_PIXELS = 4_000_000
+#: Members of an uploaded zip (a map needs two).
+MAX_ZIP_MEMBERS = 100
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.\-]+")
 
 
@@ -65,15 +73,32 @@ def check_size(name: str, content: bytes, max_bytes: int) -> None:
         )
 
 
-def image_key(yaml_bytes: bytes) -> str | None:
-    """The ``image`` value of a map YAML, if it parses and has one (for picking zip members)."""
-    try:
-        doc = yaml.safe_load(yaml_bytes)
-    except yaml.YAMLError:
-        return None
+def check_map_yaml_upload(name: str, yaml_bytes: bytes) -> dict[str, Any]:
+    """The uploaded map YAML parsed and validated (the one bounded loader, the map's key
+    rules); raises MapLoadError naming ``name`` (a scenario YAML is told so)."""
+    check_size(name, yaml_bytes, MAX_MAP_YAML_BYTES)
+    return check_map_yaml(bytes(yaml_bytes), base_name(name))
+
+
+def _image_of(yaml_bytes: bytes, name: str) -> str | None:
+    """The ``image`` value of a map YAML, or None if it has none.
+
+    Raises:
+        UploadError: the YAML does not parse (bad syntax, too deep, an alias bomb, ...).
+    """
+    doc = load_yaml(bytes(yaml_bytes), source=base_name(name), error=UploadError)
     if isinstance(doc, dict) and isinstance(doc.get("image"), str):
-        return doc["image"]
+        return str(doc["image"])
     return None
+
+
+def image_key(yaml_bytes: bytes) -> str | None:
+    """The ``image`` value of a map YAML, if it parses (with the one bounded loader: no
+    traceback, whatever the bytes) and has one; else None."""
+    try:
+        return _image_of(yaml_bytes, "<uploaded YAML>")
+    except UploadError:
+        return None
 
 
 def split_zip(name: str, content: bytes, max_bytes: int) -> MapUpload:
@@ -82,9 +107,14 @@ def split_zip(name: str, content: bytes, max_bytes: int) -> MapUpload:
     zname = base_name(name)
     try:
         zf = zipfile.ZipFile(io.BytesIO(content))
-    except (zipfile.BadZipFile, ValueError, OSError):
+    except Exception:  # BadZipFile, ValueError, OSError, NotImplementedError, ...
         raise UploadError(f"{zname}: not a valid zip archive") from None
     with zf:
+        if len(zf.infolist()) > MAX_ZIP_MEMBERS:
+            raise UploadError(
+                f"{zname}: {len(zf.infolist())} files in the archive, more than "
+                f"{MAX_ZIP_MEMBERS}; put one map YAML and its image in the zip"
+            )
         members = [
             i
             for i in zf.infolist()
@@ -110,23 +140,25 @@ def split_zip(name: str, content: bytes, max_bytes: int) -> MapUpload:
             try:
                 with zf.open(info) as fh:
                     data = fh.read(max_bytes + 1)
-            except (zipfile.BadZipFile, OSError, RuntimeError, EOFError) as exc:
+            except Exception as exc:  # bad CRC, encrypted, unknown method, corrupt deflate
                 raise UploadError(
-                    f"{zname}: cannot read {base_name(info.filename)} ({exc})"
+                    f"{zname}: cannot read {short_repr(base_name(info.filename))} "
+                    f"({' '.join(str(exc).split())[:80]})"
                 ) from None
             if len(data) > max_bytes:
                 raise UploadError(f"{zname}: {base_name(info.filename)} is too large")
             return data
 
         ybytes = read(yamls[0])
-        wanted = image_key(ybytes)
+        wanted = _image_of(ybytes, base_name(yamls[0].filename))
         pick = None
         if wanted is not None:
             wb = base_name(wanted)
             pick = next((i for i in images if base_name(i.filename) == wb), None)
             if pick is None:
                 raise UploadError(
-                    f"{zname}: the map YAML names image {wanted!r}, which is not in the archive"
+                    f"{zname}: the map YAML names image {short_repr(wanted)}, which is not in "
+                    "the archive"
                 )
         elif len(images) == 1:
             pick = images[0]
@@ -139,13 +171,15 @@ def split_zip(name: str, content: bytes, max_bytes: int) -> MapUpload:
         return MapUpload(base_name(yamls[0].filename), ybytes, base_name(pick.filename), read(pick))
 
 
-def load_upload(upload: MapUpload) -> LoadedMap:
-    """Validate an uploaded map with the planner's loader (raises MapLoadError)."""
+def load_upload(upload: MapUpload, *, max_pixels: int = MAX_UPLOAD_PIXELS) -> LoadedMap:
+    """Validate an uploaded map with the planner's loader (raises MapLoadError); images of
+    more than ``max_pixels`` are refused from their header, before decoding."""
     return load_map_bytes(
         upload.yaml_bytes,
         upload.image_bytes,
         image_name=base_name(upload.image_name),
         yaml_name=base_name(upload.yaml_name),
+        max_pixels=max_pixels,
     )
 
 
@@ -165,20 +199,26 @@ def sanitize_filename(name: str, *, default: str = "export", max_len: int = 96) 
     return s
 
 
-def write_uploaded_map(folder: Path, upload: MapUpload) -> Path:
-    """Write an already validated upload into ``folder`` (YAML's ``image`` rewritten to the
-    saved image's name); returns the YAML path."""
-    folder.mkdir(parents=True, exist_ok=True)
+def saved_names(upload: MapUpload) -> tuple[str, str]:
+    """``(yaml name, image name)`` an upload is saved under (sanitised, never equal)."""
     img_name = sanitize_filename(upload.image_name, default="map.pgm")
     yaml_name = sanitize_filename(upload.yaml_name, default="map.yaml")
     if not yaml_name.lower().endswith(YAML_SUFFIXES):
         yaml_name += ".yaml"
     if yaml_name == img_name:
         yaml_name = "map_" + yaml_name
-    doc: Any = yaml.safe_load(upload.yaml_bytes)
-    if not isinstance(doc, dict):
-        raise UploadError(f"{yaml_name}: a map YAML must be a mapping")
-    doc = dict(doc)
+    return yaml_name, img_name
+
+
+def write_uploaded_map(folder: Path, upload: MapUpload) -> Path:
+    """Write an already validated upload into ``folder`` (YAML's ``image`` rewritten to the
+    saved image's name); returns the YAML path."""
+    folder.mkdir(parents=True, exist_ok=True)
+    yaml_name, img_name = saved_names(upload)
+    try:
+        doc = check_map_yaml(upload.yaml_bytes, yaml_name)
+    except MapLoadError as exc:
+        raise UploadError(str(exc)) from None
     doc["image"] = img_name
     write_bytes_atomic(folder / img_name, upload.image_bytes)
     return write_text_atomic(folder / yaml_name, yaml.safe_dump(doc, sort_keys=False))
