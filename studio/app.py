@@ -76,6 +76,7 @@ from studio.render import RenderLoop
 from studio.scenarios import Scenarios
 from studio.scene import Scene, ViewOptions
 from studio.server import (
+    check_port,
     create_server,
     install_upload_cap,
     is_loopback,
@@ -99,7 +100,8 @@ class Studio:
     Args:
         target: a scenario YAML, a bare map YAML, or None for the bundled house scenario.
         host: bind address (loopback by default; anything else exposes the studio).
-        port: TCP port (0 picks a free one; a busy port moves to the next free one).
+        port: TCP port, 0 to 65535 (0 picks a free one; a busy port is refused at
+            :meth:`start` with an OSError, never replaced by another one).
         export_dir: if given, exports are also saved there (atomically, sanitised names).
         real_time_factor: initial simulation speed (0.5 to 20 in the GUI).
         max_upload_bytes: uploads larger than this are refused.
@@ -130,7 +132,7 @@ class Studio:
             entry,
             entries,
             host=str(host),
-            port=int(port),
+            port=check_port(port),
             export_dir=Path(export_dir).expanduser().resolve() if export_dir else None,
             real_time_factor=rtf,
             max_upload_bytes=int(max_upload_bytes),
@@ -253,7 +255,11 @@ class Studio:
         if core.export_dir is not None:
             core.export_dir.mkdir(parents=True, exist_ok=True)
         core.tmpdir = Path(tempfile.mkdtemp(prefix="hybrid-planner-studio-"))
-        server = create_server(core.host, core.requested_port, label="Hybrid Planner Studio")
+        try:
+            server = create_server(core.host, core.requested_port, label="Hybrid Planner Studio")
+        except BaseException:
+            self.stop()
+            raise
         core.server = server
         try:
             install_upload_cap(server, lambda: core.max_upload_bytes, self._upload_refused)

@@ -70,7 +70,8 @@ class RosStudio:
 
     Args:
         host: bind address (loopback by default; anything else exposes the studio).
-        port: TCP port (0 picks a free one; a busy port moves to the next free one).
+        port: TCP port, 0 to 65535 (0 picks a free one; a busy port is refused at
+            :meth:`start` with an OSError, never replaced by another one).
         export_dir: if given, exports are also saved there.
         bridge: a started-or-not :class:`planner.ros1.bridge.RosBridge` (default: a new one;
             tests pass a stand-in with the same methods).

@@ -10,11 +10,13 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import ipaddress
 import logging
 import re
 import signal
+import socket
 import sys
 import threading
 from collections.abc import Callable, Iterable, Iterator
@@ -87,11 +89,16 @@ def origin_guard(bind_host: str) -> Iterator[None]:
         inner = kwargs.get("process_request")
 
         def process_request(connection: Any, request: Any) -> Any:
-            origin = request.headers.get("Origin")
-            if not request_allowed(origin, request.headers.get("Host"), bind_host):
-                log.warning(
-                    "refused request from origin %r (Host %r)", origin, request.headers.get("Host")
-                )
+            origins = request.headers.get_all("Origin")
+            hosts = request.headers.get_all("Host")
+            # a repeated Origin or Host header is ambiguous: refused (never a 500)
+            allowed = (
+                len(origins) <= 1
+                and len(hosts) == 1
+                and request_allowed(origins[0] if origins else None, hosts[0], bind_host)
+            )
+            if not allowed:
+                log.warning("refused request from origin %r (Host %r)", origins, hosts)
                 return connection.respond(403, "Forbidden: foreign origin\n")
             return inner(connection, request) if inner is not None else None
 
@@ -119,11 +126,52 @@ def _quiet_stdout() -> Iterator[None]:
         yield
 
 
+def check_port(port: object) -> int:
+    """``port`` as a TCP port number (0 = any free port); ValueError otherwise."""
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise ValueError(f"port must be an integer from 0 to 65535, got {port!r}")
+    return port
+
+
+def probe_bind(host: str, port: int) -> None:
+    """Bind ``host``:``port`` once (as the server will, SO_REUSEADDR) and let go, so a port in
+    use or an address that is not this machine's fails here with one clear OSError (viser
+    would silently move to the next port, or retry 1000 ports and hang)."""
+    try:
+        infos = socket.getaddrinfo(
+            host or None, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE
+        )
+    except socket.gaierror as exc:
+        raise OSError(f"cannot resolve host {host!r}: {exc.strerror or exc}") from None
+    for family, kind, proto, _name, addr in infos:
+        with socket.socket(family, kind, proto) as sock:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                sock.bind(addr)
+            except OSError as exc:
+                what = exc.strerror or str(exc)
+                if exc.errno == errno.EADDRINUSE:
+                    raise OSError(
+                        f"port {port} on {host} is already in use (choose another with "
+                        "--port, or --port 0 for any free port)"
+                    ) from None
+                raise OSError(f"cannot listen on {host}:{port}: {what}") from None
+
+
 def create_server(host: str, port: int, *, label: str) -> viser.ViserServer:
     """The viser server of a studio (simulator or ROS): foreign origins refused
-    (:func:`origin_guard`), no share link, the studio's theme, no shadows."""
+    (:func:`origin_guard`), no share link, the studio's theme, no shadows.
+
+    Raises ValueError for a port outside 0..65535 and OSError when ``host``:``port`` cannot
+    be bound (a busy port is refused, never replaced by another one)."""
+    port = check_port(port)
+    probe_bind(host, port)
     with origin_guard(host), _quiet_stdout():
         server = viser.ViserServer(host=host, port=port, verbose=False)
+    if port != 0 and server.get_port() != port:  # taken between the probe and the bind
+        got = server.get_port()
+        stop_server(server)
+        raise OSError(f"port {port} on {host} is already in use (the server got {got})")
     try:
         server.request_share_url = lambda *a, **k: None  # type: ignore[method-assign]
         server.gui.configure_theme(
@@ -214,7 +262,7 @@ def run_until_signal(
     """
     try:
         studio.start()
-    except OSError as exc:
+    except (OSError, ValueError) as exc:
         print(f"error: cannot start the studio server: {exc}", file=sys.stderr, flush=True)
         return 2
     stop = threading.Event()

@@ -1,0 +1,188 @@
+"""Regressions from a hostile pass on the studio (issue 16): the command line's port and host,
+websocket / HTTP requests with repeated headers, rapid Record / Stop clicks.
+
+Every server here is a loopback one the test starts (port 0, or a port the test holds).
+"""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from studio import server as S
+from studio.app import Studio, serve
+
+REPO = Path(__file__).resolve().parents[2]
+WALL_GOAL = REPO / "maps" / "scenarios" / "wall_goal.yaml"
+
+
+# ------------------------------------------------------------------ 13: port and host
+
+
+@pytest.mark.parametrize("port", [99999, -1, 65536])
+def test_serve_refuses_a_port_out_of_range_in_one_line(
+    port: int, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert serve(port=port) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == f"error: port must be an integer from 0 to 65535, got {port}"
+
+
+def test_check_port() -> None:
+    assert S.check_port(0) == 0 and S.check_port(65535) == 65535
+    for bad in (-1, 65536, 99999, True, 1.5, "80"):
+        with pytest.raises(ValueError):
+            S.check_port(bad)
+
+
+def test_a_busy_port_is_refused_not_replaced(capsys: pytest.CaptureFixture[str]) -> None:
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        with pytest.raises(OSError, match=f"port {port} on 127.0.0.1 is already in use"):
+            S.probe_bind("127.0.0.1", port)
+        assert serve(WALL_GOAL, port=port) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "already in use" in err[0] and str(port) in err[0]
+
+
+def test_an_address_not_of_this_machine_fails_at_once() -> None:
+    t0 = time.monotonic()
+    with pytest.raises(OSError, match="cannot listen on 10.255.255.1"):
+        S.probe_bind("10.255.255.1", 0)
+    assert time.monotonic() - t0 < 5.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--port", "99999"], "port must be an integer from 0 to 65535, got 99999"),
+        (["--port", "-1"], "port must be an integer from 0 to 65535, got -1"),
+        (["--host", "10.255.255.1", "--port", "0"], "cannot listen on 10.255.255.1:0"),
+    ],
+)
+def test_the_command_exits_2_with_one_line(args: list[str], says: str) -> None:
+    # before: a thread traceback and no exit (99999, -1), or a silent hang (10.255.255.1)
+    r = subprocess.run(
+        [sys.executable, "-m", "planner.cli.main", "studio", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO,
+    )
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], r.stderr
+    assert "Traceback" not in r.stderr
+
+
+# ------------------------------------------------------------------ 20: repeated headers
+
+
+@pytest.fixture(scope="module")
+def studio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Studio]:
+    st = Studio(WALL_GOAL, port=0, export_dir=tmp_path_factory.mktemp("exports"))
+    st.start()
+    yield st
+    st.stop()
+
+
+def _status(port: int, headers: list[tuple[str, str]], *, websocket: bool = True) -> int:
+    """The HTTP status the loopback studio answers a request with these headers."""
+    lines = ["GET / HTTP/1.1"]
+    lines += [f"{k}: {v}" for k, v in headers]
+    if websocket:
+        lines += [
+            "Upgrade: websocket",
+            "Connection: Upgrade",
+            "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==",
+            "Sec-WebSocket-Version: 13",
+            "Sec-WebSocket-Protocol: viser-v1.1.1",
+        ]
+    raw = ("\r\n".join(lines) + "\r\n\r\n").encode()
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as s:
+        s.sendall(raw)
+        head = s.recv(200).decode("latin-1")
+    return int(head.split(" ", 2)[1])
+
+
+@pytest.mark.parametrize("websocket", [True, False])
+def test_repeated_origin_or_host_headers_get_403(studio: Studio, websocket: bool) -> None:
+    port = studio.port
+    host = f"127.0.0.1:{port}"
+    here = f"http://{host}"
+    ok = _status(port, [("Host", host), ("Origin", here)], websocket=websocket)
+    assert ok in (101, 200)
+    cases = [
+        [("Host", host), ("Origin", here), ("Origin", here)],
+        [("Host", host), ("Origin", here), ("Origin", "http://evil.example")],
+        [("Host", host), ("Host", host), ("Origin", here)],
+        [("Host", host), ("Host", "evil.example"), ("Origin", here)],
+        [("Host", host), ("Origin", "http://evil.example")],
+        [("Host", "evil.example"), ("Origin", here)],
+        [("Origin", here)],  # no Host at all
+    ]
+    for headers in cases:
+        assert _status(port, headers, websocket=websocket) == 403, headers
+
+
+# ------------------------------------------------------------------ 23: rapid Record / Stop
+
+
+def test_rapid_record_stop_clicks_all_handled_with_unique_names(studio: Studio) -> None:
+    panels = studio.panels
+    assert panels is not None
+    studio.pause().result(5)
+    before = set(studio.export_dir.iterdir())  # type: ignore[union-attr]
+    results = []
+    for _ in range(3):  # Record / Stop pairs within about a second
+        panels.record.value = True
+        studio.step().result(5)
+        panels.record.value = True
+        results.append(studio.last_recording)
+    outs = [f.result(15) for f in results]  # type: ignore[union-attr]
+    assert all(o is not None for o in outs), list(studio.messages)
+    names = {o.path.name for o in outs}  # type: ignore[union-attr]
+    assert len(names) == 3
+    assert len(set(studio.export_dir.iterdir()) - before) == 3  # type: ignore[union-attr]
+    assert not any("not started" in m or "failed" in m for m in studio.messages)
+
+
+def test_concurrent_record_clicks_are_each_handled(studio: Studio) -> None:
+    # viser runs button callbacks in a thread pool: 4 clicks at once are 4 toggles (an even
+    # number: not recording afterwards), none refused as "already recording"
+    panels = studio.panels
+    assert panels is not None
+    n0 = len(studio.messages)
+    barrier = threading.Barrier(4)
+
+    def click() -> None:
+        barrier.wait(5)
+        panels.record.value = True
+
+    threads = [threading.Thread(target=click) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert not studio.recording
+    last = studio.last_recording
+    assert last is not None and last.result(15) is not None
+    deadline = time.monotonic() + 10
+    while (
+        time.monotonic() < deadline
+        and sum("Recording saved" in m for m in list(studio.messages)[n0:]) < 2
+    ):
+        time.sleep(0.05)
+    new = list(studio.messages)[n0:]
+    assert not any("already recording" in m or "failed" in m for m in new), new
+    assert sum("Recording saved" in m for m in new) == 2, new
