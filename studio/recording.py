@@ -66,16 +66,30 @@ class BagRecording:
         self.core = core
         self.current: Recording | None = None
         self.last: Future[RecordingResult | None] | None = None
+        self._serial = 0
+        self._serial_lock = threading.Lock()
+        self._toggle_lock = threading.Lock()
+
+    def next_name(self, storage: str) -> str:
+        """A new bag name: scenario, time and a per-studio counter (two recordings started in
+        the same second never share a name, even before either file exists)."""
+        with self._serial_lock:
+            self._serial += 1
+            n = self._serial
+        name = f"{self.core.scenario.name}_{time.strftime('%Y%m%d-%H%M%S')}_{n:03d}"
+        return name + ".bag" if storage == "ros1" else name
 
     @property
     def active(self) -> bool:
         return self.current is not None
 
     def toggle(self, fmt: str, client: Any = None) -> Future[Any] | None:
-        """The Record button: start recording in ``fmt`` or stop the recording."""
-        if self.current is not None:
-            return self.stop(client)
-        return self.start(fmt, client)
+        """The Record button: start recording in ``fmt`` or stop the recording (one toggle at a
+        time: concurrent calls are handled one after the other, none is lost)."""
+        with self._toggle_lock:
+            if self.current is not None:
+                return self.stop(client)
+            return self.start(fmt, client)
 
     def start(self, fmt: str = "ROS 2 (mcap)", client: Any = None) -> Future[Any] | None:
         """Record every simulation step into a bag (``fmt``: a :data:`BAG_FORMATS` label or a
@@ -90,9 +104,7 @@ class BagRecording:
             core.notify(client, "Recording not started", f"unknown bag format {fmt!r}", error=True)
             return None
         folder = core.export_dir if core.export_dir is not None else core.temp_dir() / "bags"
-        name = f"{core.scenario.name}_{time.strftime('%Y%m%d-%H%M%S')}"
-        if storage == "ros1":
-            name += ".bag"
+        name = self.next_name(storage)
         try:
             folder.mkdir(parents=True, exist_ok=True)
             target = F.unique_target(folder, name)
