@@ -19,8 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import yaml
-
 from planner.config.params import (
     Params,
     checked_value,
@@ -34,6 +32,7 @@ from planner.config.params import (
     with_values,
 )
 from planner.errors import HybridPlannerError, ParameterError, ScenarioError
+from planner.fileio import load_yaml
 from planner.sim.metrics import NUMERIC_METRICS
 
 if TYPE_CHECKING:
@@ -505,12 +504,8 @@ def load_sweep(path: str | os.PathLike[str], *, max_runs: int | None = MAX_RUNS)
         raise SweepError(f"{source}: no such sweep file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise SweepError(f"{source}: cannot read the file ({exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SweepError(f"{source}: not valid YAML{where}") from None
+    # the one bounded loader: no alias bombs, no deep nesting, no duplicate keys
+    data = load_yaml(text, source=source, error=SweepError)
     return parse_sweep(data, source=source, base_dir=p.resolve().parent, max_runs=max_runs)
 
 

@@ -344,3 +344,17 @@ def test_cli_run_and_studio_tell_map_from_scenario_by_keys(house: Path) -> None:
     (house / "s.yaml").write_text("# image: only a comment\n" + SCEN)
     assert load_run_target(str(house / "s.yaml"), None).goal == (6.6, 3.0)
     assert studio_target(house / "s.yaml")[1] == "scenario"
+
+
+def test_sweep_files_go_through_the_one_loader(tmp_path: Path) -> None:
+    from planner.tuning.spec import SweepError, load_sweep
+
+    for text, want in (
+        ("[" * 100_000, "nested deeper than 64 levels"),
+        (BOMB + "\ngrid: {att_gain: *i}\n", "billion laughs"),
+        ("repeats: 1\nrepeats: 2\n", "duplicate key 'repeats' at line 2"),
+    ):
+        (tmp_path / "s.yaml").write_text(text)
+        with pytest.raises(SweepError) as info:
+            load_sweep(tmp_path / "s.yaml")
+        assert want in one_line(str(info.value))
