@@ -20,9 +20,11 @@ _show = short_repr
 
 
 def _num(value: float | int) -> str:
-    """A number for a message: an int exactly (up to 20 digits), a float with ``:g``."""
+    """A number for a message: an int exactly (up to 15 digits), else ``:g``; bounded."""
     if isinstance(value, int):
-        return str(value) if abs(value) < 10**20 else short_repr(value)
+        if abs(value) < 10**15:
+            return str(value)
+        return f"{float(value):.6g}" if value.bit_length() < 1000 else short_repr(value)
     return f"{value:g}"
 
 
@@ -69,7 +71,9 @@ def coerce_value(info: ParamInfo, value: Any) -> Any:
     except OverflowError:  # an int of hundreds of digits
         raise ParameterError(f"{where} must be a number in range, got {_show(value)}") from None
     if kind is int:
-        if not math.isfinite(num) or num != int(num):
+        if not math.isfinite(num):
+            raise ParameterError(f"{where} must be a finite integer, got {_show(value)}")
+        if num != int(num):
             raise ParameterError(f"{where} must be an integer, got {_show(value)}")
         return int(num)
     return num

@@ -811,3 +811,18 @@ def test_every_bare_key_of_the_tree_is_unique() -> None:
 def test_malformed_names_are_unknown(name: str) -> None:
     with pytest.raises(ParameterError, match="unknown parameter"):
         resolve_name(name)
+
+
+def test_int_parameters_show_numbers_readably() -> None:
+    """Issue 16 (18, 19): ints exactly, huge ones shortened, never 300 digits; inf is named."""
+    from planner.config.params import with_value
+
+    for value, want in (
+        (3_000_000_000, "simulation.seed = 3000000000 is above its maximum 2147483647"),
+        (10**30, "simulation.seed = 1e+30 is above its maximum 2147483647"),
+        (10**400, "simulation.seed = an integer of about 401 digits"),
+        ("1e400", "simulation.seed must be a finite integer, got '1e400'"),
+    ):
+        with pytest.raises(ParameterError) as info:
+            with_value(Params(), "simulation.seed", value)
+        assert want in str(info.value) and "0" * 30 not in str(info.value)
