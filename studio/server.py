@@ -202,6 +202,32 @@ def server_url(host: str, port: int) -> str:
     return f"http://{h}:{port}"
 
 
+def end_upload_in_browser(client: Any, start: Any) -> None:
+    """Tell the browser that started the upload ``start`` (a FileTransferStartUpload) that it
+    is over: without it the refused upload's "Uploading..." spinner stays and the upload
+    button stays disabled until the page is reloaded. The transfer is acknowledged as
+    complete (the button comes back) and its progress notification removed (the studio's
+    "Upload refused" notification says what happened). Only that client is told."""
+    conn = getattr(client, "_websock_connection", None)  # internal (viser 1.1)
+    if conn is None:
+        return
+    try:
+        from viser import _messages
+
+        size = int(start.size_bytes)
+        conn.queue_message(
+            _messages.FileTransferPartAck(
+                source_component_uuid=start.source_component_uuid,
+                transfer_uuid=start.transfer_uuid,
+                transferred_bytes=size,
+                total_bytes=size,
+            )
+        )
+        conn.queue_message(_messages.RemoveNotificationMessage("upload-" + start.transfer_uuid))
+    except (AttributeError, TypeError) as exc:
+        log.warning("viser internals changed: the refused upload's spinner stays (%s)", exc)
+
+
 def install_upload_cap(
     server: viser.ViserServer,
     limit: Callable[[], int],
@@ -225,6 +251,7 @@ def install_upload_cap(
             return
         states.pop(message.transfer_uuid, None)
         client = server.get_clients().get(client_id)
+        end_upload_in_browser(client, message)
         refused(client, str(message.filename), int(message.size_bytes), cap)
 
     ws.register_handler(_messages.FileTransferStartUpload, on_start)

@@ -1,0 +1,118 @@
+"""Hostile pass (issue 16) in Debian's headless Chromium: what the page shows after a refused
+upload, typed numbers, several tabs and a refused goal drop agrees with what the studio uses.
+
+One loopback studio for the module; pages are opened by the tests (bounded: at most 3 tabs).
+Skipped when Playwright or /usr/bin/chromium is missing.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from studio.app import Studio
+
+sync_api = pytest.importorskip("playwright.sync_api")
+CHROMIUM = Path("/usr/bin/chromium")
+pytestmark = [
+    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs /usr/bin/chromium"),
+    pytest.mark.browser,
+    pytest.mark.slow,
+]
+LAUNCH_ARGS = [
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-dev-shm-usage",
+]
+VIEWPORT = {"width": 1024, "height": 680}
+
+
+@pytest.fixture(scope="module")
+def studio() -> Iterator[Studio]:
+    st = Studio(port=0, real_time_factor=1.0)
+    st.start()
+    yield st
+    st.stop()
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=LAUNCH_ARGS)
+        yield b
+        b.close()
+
+
+def open_page(browser: Any, studio: Studio) -> Any:
+    context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+    pg = context.new_page()
+    pg.goto(studio.url)
+    pg.wait_for_function("() => !document.body.innerText.includes('Connecting...')", timeout=60_000)
+    pg.wait_for_function(
+        "() => !!window.__viserMutable?.nodeRefFromName?.['/robot']", timeout=60_000
+    )
+    close_notifications(pg)
+    return pg
+
+
+def close_notifications(pg: Any) -> None:
+    pg.evaluate(
+        "() => document.querySelectorAll('.mantine-Notification-closeButton')"
+        ".forEach((b) => b.click())"
+    )
+
+
+@pytest.fixture(scope="module")
+def page(browser: Any, studio: Studio) -> Iterator[Any]:
+    pg = open_page(browser, studio)
+    yield pg
+    pg.context.close()
+
+
+def wait_for(pred: Any, timeout: float = 20.0, interval: float = 0.1) -> Any:
+    deadline = time.monotonic() + timeout
+    while True:
+        v = pred()
+        if v:
+            return v
+        if time.monotonic() > deadline:
+            raise AssertionError(f"not within {timeout} s")
+        time.sleep(interval)
+
+
+def tab(pg: Any, name: str) -> None:
+    pg.get_by_role("tab", name=name).click()
+    pg.wait_for_timeout(300)
+
+
+def param_box(pg: Any, key: str) -> Any:
+    """The number box of parameter ``key``'s control (a slider's companion box too)."""
+    label = pg.locator("label", has_text=key).first
+    row = label.locator("xpath=ancestor::div[3]")
+    return row.locator("input:not([type=hidden])").first
+
+
+# ------------------------------------------------------------------ 5: refused upload
+
+
+def test_a_refused_upload_gives_the_button_back(page: Any, studio: Studio, tmp_path: Path) -> None:
+    tab(page, "Files")
+    big = tmp_path / "big.zip"
+    big.write_bytes(b"\0" * 50_000)
+    cap = studio.max_upload_bytes
+    studio.max_upload_bytes = 10_000
+    try:
+        page.locator("input[type='file']").first.set_input_files(str(big))
+        wait_for(lambda: page.locator("text=Upload refused").count() > 0, timeout=15)
+    finally:
+        studio.max_upload_bytes = cap
+    button = page.get_by_role("button", name="Upload map")
+    # before: "Uploading big.zip" spun on and the button stayed disabled until a reload
+    wait_for(lambda: button.is_enabled(), timeout=5)
+    wait_for(lambda: page.locator("text=Uploading big.zip").count() == 0, timeout=5)
+    close_notifications(page)
