@@ -8,8 +8,10 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from planner.cli.common import check_outputs, int_option, write_json
+from planner.cli.common import check_input, check_outputs, int_option, write_json
 
+#: The most random start/goal pairs ``--random`` draws.
+MAX_RANDOM = 1_000_000
 #: ``--peers`` without names runs all of these.
 ALL_PEERS = ["heapq", "pyastar2d", "pathfinding", "networkx"]
 
@@ -61,13 +63,15 @@ def cmd_bench_astar(args: argparse.Namespace) -> int:
     from planner.bench.astar import format_table, load_bench_problem, run_bench
 
     int_option(args.limit, "--limit", minimum=1)
-    int_option(args.random, "--random", minimum=1)
+    int_option(args.random, "--random", minimum=1, maximum=MAX_RANDOM)
     int_option(args.peer_limit, "--peer-limit", minimum=1)
     int_option(args.seed, "--seed")
     check_outputs(args.json)
     scen = args.scen
     if scen is None and str(args.map).endswith(".map") and Path(f"{args.map}.scen").is_file():
         scen = f"{args.map}.scen"
+    if scen is not None:
+        check_input(scen, "Moving AI .scen file")
     problem = load_bench_problem(
         args.map, scen, limit=args.limit, n_random=args.random, seed=args.seed
     )

@@ -2,7 +2,8 @@
 ``--set`` overrides, JSON output and the process start time the ``plan`` summary reports.
 
 Every expected failure becomes one ``error: ...`` line on stderr and exit status 2; Ctrl-C
-exits with 130.
+exits with 130, SIGTERM with 143. Output paths are checked before the work
+(:func:`check_outputs`), inputs must be regular files (:func:`check_input`).
 """
 
 from __future__ import annotations
@@ -88,17 +89,77 @@ def check_outputs(*targets: str | None, folder: bool = False) -> None:
             check_writable(t, folder=folder)
 
 
-def int_option(value: int | None, option: str, *, minimum: int = 0) -> None:
-    """Raise ``ValueError("--option must be ...")`` for an integer option below ``minimum``."""
+def int_option(
+    value: int | None, option: str, *, minimum: int = 0, maximum: int | None = None
+) -> None:
+    """Raise ``ValueError("--option must be ...")`` for an integer option outside
+    ``[minimum, maximum]``."""
     if value is not None and value < minimum:
         what = "non-negative" if minimum == 0 else f"at least {minimum}"
         raise ValueError(f"{option} must be {what}, got {value}")
+    if value is not None and maximum is not None and value > maximum:
+        raise ValueError(f"{option} must be at most {maximum:,}, got {value:,}")
+
+
+#: Input files larger than this are refused before reading (parameter and sweep YAML).
+MAX_INPUT_BYTES = 16 * 1024 * 1024
+
+
+def read_input(path: str, what: str) -> bytes:
+    """The bytes of a regular input file of at most :data:`MAX_INPUT_BYTES`; a folder, a
+    device (``/dev/zero`` would never end) or a huge file raise ``ValueError`` naming it."""
+    check_input(path, what)
+    with open(path, "rb") as fh:
+        return fh.read(MAX_INPUT_BYTES + 1)
+
+
+def check_input(path: str, what: str) -> None:
+    """Raise ``ValueError`` naming ``path`` unless it is a regular file of at most
+    :data:`MAX_INPUT_BYTES` (``FileNotFoundError`` when it does not exist)."""
+    import stat
+
+    st = os.stat(path)  # FileNotFoundError: "error: PATH: no such file"
+    if stat.S_ISDIR(st.st_mode):
+        raise ValueError(f"{path}: is a folder, not a {what}")
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError(f"{path}: is not a regular file (a device, FIFO or socket), not a {what}")
+    if st.st_size > MAX_INPUT_BYTES:
+        raise ValueError(f"{path}: {st.st_size:,} bytes is too large for a {what}")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during a command: stopped like Ctrl-C (``terminated``, exit status 143)."""
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    raise Terminated
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """Run a parsed subcommand; its errors become one ``error:`` line and exit status 2."""
+    """Run a parsed subcommand; its errors become one ``error:`` line and exit status 2,
+    Ctrl-C exits with 130 and SIGTERM with 143 (no traceback; outputs are written
+    atomically, so none is half-written)."""
+    import signal
+    import threading
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
+    try:
+        return _run(args)
+    except Terminated:  # raised between _run's handlers and here
+        print("terminated", file=sys.stderr)
+        return 143
+    finally:
+        if main_thread and previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args))
+    except Terminated:
+        print("terminated", file=sys.stderr)
+        return 143
     except (HybridPlannerError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

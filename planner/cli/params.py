@@ -6,10 +6,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import Any
 
-from planner.cli.common import add_set_argument, apply_sets, check_outputs
+from planner.cli.common import add_set_argument, apply_sets, check_outputs, read_input
 
 
 def add_cli(subparsers: Any) -> argparse.ArgumentParser:
@@ -36,7 +35,7 @@ def cmd_params(args: argparse.Namespace) -> int:
     check_outputs(args.out)
     params = Params()
     if args.file:
-        params = from_yaml(Path(args.file).read_bytes(), source=args.file)
+        params = from_yaml(read_input(args.file, "parameter YAML file"), source=args.file)
     params = apply_sets(params, args.set)
     text = to_yaml(params, layout=args.layout, header="Hybrid Planner Studio parameters")
     if args.out:

@@ -20,7 +20,15 @@ def pose_arg(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"expected x,y or x,y,yaw, got {text!r}") from None
     if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
         raise argparse.ArgumentTypeError(f"expected finite x,y or x,y,yaw, got {text!r}")
+    if any(abs(v) > MAX_COORDINATE for v in vals):
+        raise argparse.ArgumentTypeError(
+            f"coordinates beyond {MAX_COORDINATE:g} m are not on any map, got {text!r}"
+        )
     return vals
+
+
+#: Larger ``--start`` / ``--goal`` coordinates are refused (1000 km).
+MAX_COORDINATE = 1e6
 
 
 def add_cli(subparsers: Any) -> argparse.ArgumentParser:

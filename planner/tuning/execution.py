@@ -310,6 +310,8 @@ def execute(
         raise SweepError(f"--workers must be at least 1, got {workers}")
     if workers is not None and workers > MAX_WORKERS:
         raise SweepError(f"--workers {workers} is more than {MAX_WORKERS} local processes")
+    if scheduler is not None and not str(scheduler).strip():
+        raise SweepError("--scheduler needs an address, e.g. tcp://HOST:8786")
     if workers is not None and scheduler:
         raise SweepError("--workers does not apply with --scheduler (the cluster has its own)")
     t_start = time.perf_counter()

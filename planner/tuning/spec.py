@@ -14,6 +14,7 @@ import json
 import math
 import os
 import re
+import stat
 from collections.abc import Container, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,6 +70,8 @@ MAX_RUNS = 20_000
 #: Runs no sweep may have: every run spec is built (and hashed) in memory when the sweep
 #: loads, about 0.5 ms and 1 kB each.
 HARD_MAX_RUNS = 1_000_000
+#: Sweep files larger than this are refused before reading.
+MAX_SWEEP_BYTES = 16 * 1024 * 1024
 #: What ``name`` may be: a plain file name (the default output folder is ``sweep-NAME``).
 NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 
@@ -499,6 +502,12 @@ def load_sweep(path: str | os.PathLike[str], *, max_runs: int | None = MAX_RUNS)
     p = Path(path)
     source = str(p)
     try:
+        st = p.stat()
+        if not stat.S_ISREG(st.st_mode):
+            what = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+            raise SweepError(f"{source}: {what}, not a sweep file")
+        if st.st_size > MAX_SWEEP_BYTES:
+            raise SweepError(f"{source}: {st.st_size:,} bytes is too large for a sweep file")
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise SweepError(f"{source}: no such sweep file") from None

@@ -176,3 +176,69 @@ def test_run_goal_inside_a_wall_is_an_error(
     assert str(sc) in line and "goal" in line and "occupied" in line
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "a goal inside a wall" in readme and "exits with status 1" in readme
+
+
+# ------------------------------------------------------------------ adversarial pass
+
+
+def test_device_and_folder_inputs_are_refused_without_reading(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """/dev/zero as an input would be read forever; a folder is named as one."""
+    tiny = tmp_path / "t.map"
+    tiny.write_text("type octile\nheight 2\nwidth 2\nmap\n..\n..\n")
+    for argv, says in (
+        (["params", "/dev/zero"], "not a regular file"),
+        (["params", str(tmp_path)], "is a folder"),
+        (["sweep", "/dev/zero"], "not a regular file"),
+        (["sweep", str(tmp_path)], "a folder"),
+        (["bench", "astar", "--map", str(tiny), "--scen", "/dev/zero"], "not a regular file"),
+    ):
+        assert main(argv) == 2, argv
+        line = one_error_line(capsys.readouterr().err)
+        assert says in line, (argv, line)
+
+
+def test_huge_and_empty_option_values(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tiny = tmp_path / "t.map"
+    tiny.write_text("type octile\nheight 2\nwidth 2\nmap\n..\n..\n")
+    assert main(["bench", "astar", "--map", str(tiny), "--random", "1000000000"]) == 2
+    assert "--random must be at most 1,000,000" in one_error_line(capsys.readouterr().err)
+    assert main(["sweep", _tiny_sweep(tmp_path), "--scheduler", ""]) == 2
+    assert "--scheduler needs an address" in one_error_line(capsys.readouterr().err)
+    assert main(["sweep", _tiny_sweep(tmp_path), "--workers", "100000"]) == 2
+    assert "more than 256" in one_error_line(capsys.readouterr().err)
+    with pytest.raises(SystemExit):
+        main(["plan", HOUSE, "--start", "1e308,0", "--goal", "1,1"])
+    assert "beyond 1e+06 m" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_sigterm_of_run_is_one_line_and_143(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "r.json"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planner.cli.main", "run", WALL_GOAL, "--repeat", "1000"]
+        + ["--json", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    try:
+        deadline = time.monotonic() + 60
+        assert proc.stdout is not None
+        first = proc.stdout.readline()  # the first run's line: the command is running
+        assert first.startswith(b"run 1/1000") and time.monotonic() < deadline
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 143 and err.decode().strip() == "terminated"
+    assert not out.exists() and not list(tmp_path.glob(".*.tmp"))
