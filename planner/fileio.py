@@ -238,6 +238,8 @@ def read_bytes_limited(
         raise error(f"{src}: is a directory, not a {what}")
     if not stat.S_ISREG(st.st_mode):
         raise error(f"{src}: is not a regular file (a device, FIFO or socket), not a {what}")
+    if st.st_size > limit:  # a shortcut; the read below is the check (/proc says 0 bytes)
+        raise error(f"{src}: {what} is larger than {limit:,} bytes")
     try:
         with open(path, "rb") as fh:
             data = fh.read(limit + 1)

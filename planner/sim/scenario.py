@@ -245,7 +245,8 @@ def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
                     source,
                     key,
                     f"{info.path} is given twice with different values: "
-                    f"{values[info.path]!r} under '{where[info.path]}' and {value!r} under '{key}'",
+                    f"{short_repr(values[info.path])} under '{where[info.path]}' and "
+                    f"{short_repr(value)} under '{key}'",
                 )
             values[info.path] = value
             where[info.path] = key

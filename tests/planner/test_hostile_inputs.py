@@ -358,3 +358,13 @@ def test_sweep_files_go_through_the_one_loader(tmp_path: Path) -> None:
         with pytest.raises(SweepError) as info:
             load_sweep(tmp_path / "s.yaml")
         assert want in one_line(str(info.value))
+
+
+def test_a_sparse_huge_image_is_refused_without_reading_it(tmp_path: Path) -> None:
+    with open(tmp_path / "big.pgm", "wb") as fh:
+        fh.truncate(2 << 30)  # 2 GiB, sparse
+    (tmp_path / "m.yaml").write_text("image: big.pgm\nresolution: 0.05\n")
+    t0 = time.perf_counter()
+    with pytest.raises(MapLoadError, match="larger than 268,435,456 bytes"):
+        load_map_yaml(tmp_path / "m.yaml")
+    assert time.perf_counter() - t0 < 0.5

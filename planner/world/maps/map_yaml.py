@@ -101,8 +101,7 @@ def _parse_params(doc: Mapping[Any, Any], src: str, *, require_image: bool) -> _
         keys = ", ".join(k for k in _SCENARIO_KEYS if k in doc)
         raise _fail(
             src,
-            f"this is a scenario YAML (it has {keys}), not a map YAML (image, resolution, "
-            "origin); give the map YAML the scenario's 'map' names",
+            f"this is a scenario YAML (it has {keys}), not a map YAML (image, resolution, origin)",
         )
     image: str | None = None
     if "image" in doc:
