@@ -538,7 +538,10 @@ def test_bit_flipped_bags_never_traceback(
         for _ in range(rng.choice([1, 20, 300])):
             data[rng.randrange(len(data))] = rng.randrange(256)
         files[0].write_bytes(bytes(data))
-        rc = _cli(["bag", "analyze", str(bag), "--json", str(tmp_path / "m.json")])
+        png = tmp_path / f"{trial}.png"  # never the default beside a bag directory: the cwd
+        rc = _cli(
+            ["bag", "analyze", str(bag), "--json", str(tmp_path / "m.json"), "--png", str(png)]
+        )
         captured = capsys.readouterr()
         assert "Traceback" not in captured.err
         if rc == 2:
