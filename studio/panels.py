@@ -261,7 +261,11 @@ class Panels:
         st = self.actions
         with tab:
             self.params = build_param_controls(
-                self.server.gui, st.current_params(), st.set_param, quiet=self.quiet
+                self.server.gui,
+                st.current_params(),
+                st.set_param,
+                quiet=self.quiet,
+                value_in_force=st.shown_value,
             )
 
     def revert_param(self, path: str) -> None:
@@ -269,8 +273,13 @@ class Panels:
         show_param_value(self.params[path], self.actions.shown_value(path), self.quiet)
 
     def sync_params(self, params: Params, *, skip: set[str] | frozenset[str] = frozenset()) -> None:
-        """Write ``params`` into every control that differs (except those in ``skip``)."""
+        """Write ``params`` into every control that differs (except those in ``skip`` and those
+        being typed in)."""
         sync_param_controls(self.params, params, self.quiet, skip=skip)
+
+    def params_busy(self) -> set[str]:
+        """Controls with a browser's change waiting to be committed."""
+        return {p for p, c in self.params.items() if c.busy}
 
     # ------------------------------------------------------------------ tune tab
 

@@ -228,6 +228,7 @@ class RenderLoop:
             )
         # parameters -> controls (skipping controls with a change in flight)
         skip, in_force = self.params.in_force(runner)
+        skip |= panels.params_busy()
         if in_force is not self._synced_params:
             panels.sync_params(in_force, skip=skip)
             if not skip:

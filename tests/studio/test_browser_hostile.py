@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from studio.app import Studio
@@ -116,3 +117,82 @@ def test_a_refused_upload_gives_the_button_back(page: Any, studio: Studio, tmp_p
     wait_for(lambda: button.is_enabled(), timeout=5)
     wait_for(lambda: page.locator("text=Uploading big.zip").count() == 0, timeout=5)
     close_notifications(page)
+
+
+# ------------------------------------------------------------------ 2: typed numbers
+
+
+def _type(box: Any, text: str, delay: float = 60) -> None:
+    box.click()
+    box.press("Control+A")
+    box.press_sequentially(text, delay=delay)
+    box.press("Enter")
+
+
+def _invalid_count(pg: Any) -> int:
+    return int(pg.locator("text=Invalid parameter").count())
+
+
+def test_typing_a_number_commits_the_final_value(page: Any, studio: Studio) -> None:
+    tab(page, "Parameters")
+    close_notifications(page)
+    box = param_box(page, "rho0")
+    # 0.18 passes through 0 (below rho0's minimum 0.05): before, 0 was refused and its revert
+    # arrived after 0.18 was accepted, so the box showed the old value
+    _type(box, "0.18")
+    wait_for(lambda: studio.runner.params.local_planner.rho0 == pytest.approx(0.18))
+    page.wait_for_timeout(1500)
+    assert box.input_value() == "0.18"
+    assert studio.runner.params.local_planner.rho0 == pytest.approx(0.18)
+    assert _invalid_count(page) == 0
+
+
+def test_a_refused_number_shows_the_value_in_force(page: Any, studio: Studio) -> None:
+    tab(page, "Parameters")
+    close_notifications(page)
+    box = param_box(page, "rho0")
+    _type(box, "0.25")
+    wait_for(lambda: studio.runner.params.local_planner.rho0 == pytest.approx(0.25))
+    page.wait_for_timeout(1000)
+    # 1e308 (the browser box drops the "e": 1308) is out of range: refused with a message,
+    # and the box shows the value in force again; the partial "1" typed on the way was never
+    # applied
+    _type(box, "1e308", delay=40)
+    wait_for(lambda: _invalid_count(page) > 0, timeout=10)
+    wait_for(lambda: box.input_value() == "0.25", timeout=10)
+    assert studio.runner.params.local_planner.rho0 == pytest.approx(0.25)
+    close_notifications(page)
+    # text and NaN are not numbers: the box never takes them, nothing changes
+    for junk in ("nan", "abc"):
+        _type(box, junk)
+        page.wait_for_timeout(1200)
+        assert studio.runner.params.local_planner.rho0 == pytest.approx(0.25)
+        assert box.input_value() in ("0.25", ""), box.input_value()
+        if box.input_value() == "":
+            _type(box, "0.25")
+        wait_for(lambda: box.input_value() == "0.25", timeout=10)
+
+
+# ------------------------------------------------------------------ 3: several tabs
+
+
+def test_tabs_converge_to_the_value_in_force(browser: Any, studio: Studio) -> None:
+    pages = [open_page(browser, studio) for _ in range(3)]
+    try:
+        boxes = []
+        for pg in pages:
+            tab(pg, "Parameters")
+            boxes.append(param_box(pg, "rho0"))
+        rng = np.random.default_rng(3)
+        deadline = time.monotonic() + 8.0
+        while time.monotonic() < deadline:  # three tabs changing the same slider at once
+            for box in boxes:
+                box.fill(f"{rng.uniform(0.3, 1.0):.2f}")
+        wait_for(lambda: not studio.panels.params_busy())
+        pages[0].wait_for_timeout(2500)  # the commits' echoes (ECHO_DELAY) have gone out
+        want = f"{studio.runner.params.local_planner.rho0:g}"
+        shown = [b.input_value() for b in boxes]
+        assert shown == [want] * 3, (shown, want)
+    finally:
+        for pg in pages:
+            pg.context.close()
