@@ -66,7 +66,7 @@ def cmd_bench_astar(args: argparse.Namespace) -> int:
     int_option(args.random, "--random", minimum=1, maximum=MAX_RANDOM)
     int_option(args.peer_limit, "--peer-limit", minimum=1)
     int_option(args.seed, "--seed")
-    check_outputs(args.json)
+    check_outputs(args, "--json")
     scen = args.scen
     if scen is None and str(args.map).endswith(".map") and Path(f"{args.map}.scen").is_file():
         scen = f"{args.map}.scen"
@@ -91,7 +91,7 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     from planner.bench.sim import run_sim_bench
 
     int_option(args.repeat, "--repeat", minimum=1)
-    check_outputs(args.json)
+    check_outputs(args, "--json")
     result = run_sim_bench(args.scenario, repeat=args.repeat, large=not args.no_large)
     print(f"control loop {result['control_hz']:g} Hz, laser {result['laser_beams']} beams")
     print(f"{'map':<18} {'cells':>8} {'steps':>7} {'wall s':>8} {'steps/s':>9} {'x real time':>12}")

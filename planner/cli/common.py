@@ -78,15 +78,20 @@ def json_ready(o: Any) -> Any:
     raise TypeError(f"cannot serialise {type(o).__name__}")
 
 
-def check_outputs(*targets: str | None, folder: bool = False) -> None:
-    """Refuse output paths that cannot be written (a folder, under a file, a read-only
-    place) before the command does its work; raises the ``OSError`` that
-    :func:`run_command` reports as ``error: TARGET: ...``."""
+def check_outputs(args: argparse.Namespace, *options: str, folder: bool = False) -> None:
+    """Refuse the output paths of ``options`` (``"--json"`` reads ``args.json``) that cannot
+    be written (empty, a folder, under a file, a read-only place) before the command does
+    its work; raises the ``OSError`` that :func:`run_command` reports as
+    ``error: TARGET: ...`` (``ValueError`` for an empty path)."""
     from planner.fileio import check_writable
 
-    for t in targets:
-        if t:
-            check_writable(t, folder=folder)
+    for option in options:
+        target = getattr(args, option.lstrip("-").replace("-", "_"), None)
+        if target is None:
+            continue
+        if not str(target).strip():
+            raise ValueError(f"{option} needs a file name, got an empty one")
+        check_writable(target, folder=folder)
 
 
 def int_option(

@@ -18,6 +18,9 @@ from typing import Any
 
 from planner.cli.common import run_command
 
+#: The most runs ``--repeat`` asks for (``run``, ``bench sim``).
+MAX_REPEAT = 100_000
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``hybrid-planner`` parser with every subcommand (plugins last)."""
@@ -78,8 +81,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``hybrid-planner ...`` (the console script): parse, run, return the exit status."""
     raw = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(_join_negative_values(raw))
-    if getattr(args, "repeat", 1) is not None and getattr(args, "repeat", 1) < 1:
-        print("error: --repeat must be at least 1", file=sys.stderr)
+    repeat = getattr(args, "repeat", 1)
+    if repeat is not None and not 1 <= repeat <= MAX_REPEAT:
+        print(f"error: --repeat must be from 1 to {MAX_REPEAT:,}, got {repeat}", file=sys.stderr)
         return 2
     return run_command(args)
 

@@ -29,10 +29,17 @@ def cmd_params(args: argparse.Namespace) -> int:
     """Print or write the parameter YAML (or the table)."""
     from planner.config.params import Params, from_yaml, markdown_table, to_yaml
 
+    check_outputs(args, "--out")
     if args.table:
-        print(markdown_table())
+        text = markdown_table() + "\n"
+        if args.out:
+            from planner.fileio import write_text_atomic
+
+            write_text_atomic(args.out, text)
+            print(f"wrote {args.out}")
+        else:
+            sys.stdout.write(text)
         return 0
-    check_outputs(args.out)
     params = Params()
     if args.file:
         params = from_yaml(read_input(args.file, "parameter YAML file"), source=args.file)

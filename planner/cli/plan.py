@@ -53,7 +53,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from planner.sim.simulator import build_costmap, planner_options
     from planner.world.maps import load_map_yaml
 
-    check_outputs(args.csv, args.json)
+    check_outputs(args, "--csv", "--json")
     t_start = time.perf_counter()
     params = apply_sets(Params(), args.set)
     loaded = load_map_yaml(args.map)

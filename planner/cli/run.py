@@ -48,7 +48,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Run ``--repeat`` times, print one line per run (and the aggregate), write ``--json``."""
     from planner.sim.metrics import aggregate
 
-    check_outputs(args.json)
+    check_outputs(args, "--json")
     sc = load_run_target(args.scenario, args.set)
     runs = []
     base_seed = sc.params.simulation.seed

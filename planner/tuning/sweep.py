@@ -160,6 +160,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """The ``sweep`` subcommand: 0 when done, 130 when interrupted by Ctrl-C (SIGINT), 143
     by SIGTERM (the finished runs kept and the outputs written in both cases)."""
     sweep = load_sweep(args.sweep, max_runs=None if getattr(args, "yes", False) else MAX_RUNS)
+    if args.out is not None and not args.out.strip():
+        raise SweepError("--out needs a folder name, got an empty one")
     out = Path(args.out) if args.out else Path(f"sweep-{sweep.name}")
     _SIGTERMS.clear()
     previous = signal.signal(signal.SIGTERM, _on_sigterm)

@@ -242,3 +242,22 @@ def test_sigterm_of_run_is_one_line_and_143(tmp_path: Path) -> None:
             proc.communicate()
     assert proc.returncode == 143 and err.decode().strip() == "terminated"
     assert not out.exists() and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_empty_output_paths_and_table_out(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An empty --json/--csv/--out was silently ignored; --table ignored --out."""
+    for argv, option in (
+        (["run", WALL_GOAL, "--json", ""], "--json"),
+        ([*PLAN, "--csv", ""], "--csv"),
+        (["params", "--out", " "], "--out"),
+        (["sweep", _tiny_sweep(tmp_path), "--out", ""], "--out"),
+    ):
+        assert main(argv) == 2, argv
+        assert f"{option} needs a f" in one_error_line(capsys.readouterr().err)
+    table = tmp_path / "table.md"
+    assert main(["params", "--table", "--out", str(table)]) == 0
+    assert table.read_text(encoding="utf-8").startswith("|")
+    assert main(["run", WALL_GOAL, "--repeat", "1000000000"]) == 2
+    assert "--repeat must be from 1 to 100,000" in one_error_line(capsys.readouterr().err)
