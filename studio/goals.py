@@ -153,6 +153,10 @@ class Goals:
         self.last_goal: GoalResult | None = None
         self.dragging = False
         self.gizmo_goal: tuple[float, float] | None = None
+        #: The goal in force with an exact path: where a drag started, or the last goal
+        #: planned with the real parameters. A refused drop goes back to it.
+        self.exact_goal: tuple[float, float] | None = None
+        self._previewing = False
         self._queue = LatestWins(self._launch, self._drop)
 
     def wire(self, server: Any, scene: Scene) -> None:
@@ -206,8 +210,19 @@ class Goals:
             return self.add_obstacle(xy, client)
         return self.request_goal(xy, client=client, final=True)
 
+    def last_goal_exact(self) -> bool:
+        """Whether the goal in force was planned with the real parameters (no drag preview)."""
+        with self.core.state_lock:
+            lg = self.last_goal
+        return lg is None or not lg.approximate
+
     def request_goal(
-        self, xy: tuple[float, float], *, client: Any = None, final: bool = True
+        self,
+        xy: tuple[float, float],
+        *,
+        client: Any = None,
+        final: bool = True,
+        restoring: bool = False,
     ) -> Future[GoalResult]:
         """Plan to ``xy`` on the simulation thread and, if a path exists, make it the goal
         (the drag/click code path; at most one in flight, the latest request wins). The
@@ -217,17 +232,26 @@ class Goals:
         if not (math.isfinite(x) and math.isfinite(y)):
             fut.set_result(GoalResult(False, (x, y), "the goal must be a finite position"))
             return fut
+        runner = self.core.runner
+        if final:
+            self._previewing = False
+        elif not self._previewing and runner is not None:
+            # the first preview of a drag: remember the goal in force (exact) to go back to
+            self._previewing = True
+            if self.last_goal_exact():
+                g = runner.latest().goal
+                self.exact_goal = (float(g[0]), float(g[1]))
         gen = self.core.generation
-        self._queue.post((x, y, client, final, fut, time.perf_counter(), gen))
+        self._queue.post((x, y, client, final, fut, time.perf_counter(), gen, restoring))
         return fut
 
     @staticmethod
     def _drop(item: Any) -> None:
-        x, y, _client, _final, outer, _t, _gen = item
+        x, y, _client, _final, outer, _t, _gen, _restoring = item
         outer.set_result(GoalResult(False, (x, y), "superseded by a newer goal"))
 
     def _launch(self, item: Any) -> Future[Any] | None:
-        x, y, client, final, outer, t_post, gen = item
+        x, y, client, final, outer, t_post, gen, restoring = item
         runner = self.core.runner
         if self.core.closing or runner is None:
             outer.cancel()
@@ -265,13 +289,21 @@ class Goals:
                 res = GoalResult(False, (x, y), f"{type(exc).__name__}: {exc}")
             else:
                 res = f.result()
-            self._done(res, client, final, gen, t_post)
+            self._done(res, client, final, gen, t_post, restoring)
             outer.set_result(res)
 
         inner.add_done_callback(done)
         return inner
 
-    def _done(self, res: GoalResult, client: Any, final: bool, gen: int, t_post: float) -> None:
+    def _done(
+        self,
+        res: GoalResult,
+        client: Any,
+        final: bool,
+        gen: int,
+        t_post: float,
+        restoring: bool = False,
+    ) -> None:
         core = self.core
         if gen != core.generation:
             return
@@ -287,8 +319,23 @@ class Goals:
             core.stats.goal_latencies.append(res.latency)
             if final:
                 self.gizmo_goal = None  # re-place the gizmo on the goal
+                if not res.approximate:
+                    self.exact_goal = (float(res.goal[0]), float(res.goal[1]))
         elif final:
-            core.notify(client, "Goal not set", res.message, error=True)
+            back = self.exact_goal
+            if not restoring and back is not None and not self.last_goal_exact():
+                # a refused drop (off the map, into a wall) after drag previews the simulator
+                # adopted: go back to the goal in force before the drag, planned exactly (never
+                # keep the drag's last approximate preview)
+                core.notify(
+                    client,
+                    "Goal not set",
+                    f"{res.message}; the goal stays at ({back[0]:.2f}, {back[1]:.2f})",
+                    error=True,
+                )
+                self.request_goal(back, client=client, final=True, restoring=True)
+            else:
+                core.notify(client, "Goal not set", res.message, error=True)
             self.gizmo_goal = None  # snap the gizmo back to the goal in force
 
     def set_start(self, xy: tuple[float, float], client: Any = None) -> Future[Any]:

@@ -186,3 +186,53 @@ def test_concurrent_record_clicks_are_each_handled(studio: Studio) -> None:
     new = list(studio.messages)[n0:]
     assert not any("already recording" in m or "failed" in m for m in new), new
     assert sum("Recording saved" in m for m in new) == 2, new
+
+
+# ------------------------------------------------------------------ 4: refused goal drops
+
+
+def _wall_point(studio: Studio) -> tuple[float, float]:
+    import numpy as np
+
+    grid = studio.scenario.map.grid
+    iy, ix = np.argwhere(grid.data >= 100)[len(np.argwhere(grid.data >= 100)) // 2]
+    g = grid.geometry
+    return (g.origin_x + (ix + 0.5) * g.resolution, g.origin_y + (iy + 0.5) * g.resolution)
+
+
+@pytest.mark.parametrize("drop", ["off the map", "on a wall"])
+def test_a_refused_drop_restores_the_goal_and_its_exact_path(studio: Studio, drop: str) -> None:
+    import numpy as np
+
+    runner = studio.runner
+    assert runner is not None and studio.scene is not None
+    studio.pause().result(5)
+    g0 = tuple(runner.latest().goal)
+    # a drag: previews the simulator adopts (approximate paths)
+    for dx in (-0.2, -0.4):
+        res = studio.request_goal((g0[0] + dx, g0[1]), final=False).result(10)
+        assert res.ok and res.approximate
+    assert runner.latest().goal[0] == pytest.approx(g0[0] - 0.4)
+    where = (-1000.0, -1000.0) if drop == "off the map" else _wall_point(studio)
+    n0 = len(studio.messages)
+    res = studio.request_goal(where, final=True).result(10)
+    assert not res.ok
+
+    def restored() -> bool:
+        s = runner.latest()
+        return bool(np.allclose(s.goal, g0)) and s.path.shape[0] > 1
+
+    deadline = time.monotonic() + 10
+    while not restored() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    # before: the goal stayed at the drag's last in-map point with its approximate path
+    assert restored()
+    assert studio._goals.last_goal_exact()
+    snap = runner.latest()
+    assert np.allclose(snap.path[-1], g0, atol=runner.params.global_planner.tolerance + 0.05)
+    # the path shown is the simulator's (exact) one
+    shown = studio.scene.path.points
+    assert np.allclose(shown[-1, 1, :2], snap.path[-1], atol=1e-3)
+    new = list(studio.messages)[n0:]
+    assert any(f"the goal stays at ({g0[0]:.2f}, {g0[1]:.2f})" in m for m in new), new
+    assert studio._render.goals.status_note(snap, studio._core.generation) is None
