@@ -190,7 +190,7 @@ class _DaskBackend:
             raise SweepError("--scheduler needs Dask: pip install 'dask[distributed]'") from None
         self._as_completed = distributed.as_completed
         host, port = scheduler_address(address)
-        probe_scheduler(address, host, port)
+        probe_scheduler(address, host, port, expect_greeting=address.strip().startswith("tcp"))
         try:
             self.client = distributed.Client(address, set_as_default=False, timeout="10s")
         except (OSError, TimeoutError, ValueError) as exc:
@@ -239,14 +239,28 @@ def scheduler_address(address: str) -> tuple[str, int]:
     return url.hostname, port
 
 
-def probe_scheduler(address: str, host: str, port: int, timeout: float = 3.0) -> None:
+def probe_scheduler(
+    address: str, host: str, port: int, timeout: float = 3.0, *, expect_greeting: bool = True
+) -> None:
     """One TCP connection to the scheduler, so that a wrong address fails in seconds (and
-    before anything is created) instead of in Dask's own connect timeout."""
+    before anything is created) instead of in Dask's own connect timeout. Over plain TCP a
+    Dask scheduler sends its handshake as soon as it accepts (``expect_greeting``): a
+    server that stays silent is not one (Dask's client would wait on it for minutes)."""
     import socket
 
     try:
-        with socket.create_connection((host, port), timeout=timeout):
-            pass
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            if expect_greeting:
+                sock.settimeout(timeout)
+                try:
+                    greeting = sock.recv(1)
+                except TimeoutError:
+                    greeting = b""
+                if not greeting:
+                    raise SweepError(
+                        f"{address} does not answer as a Dask scheduler (nothing received in "
+                        f"{timeout:g} s)"
+                    )
     except OSError as exc:
         reason = exc.strerror or str(exc) or type(exc).__name__
         raise SweepError(f"cannot connect to the Dask scheduler at {address}: {reason}") from None

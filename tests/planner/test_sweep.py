@@ -615,11 +615,11 @@ def test_combination_is_validated_on_the_scenario_parameters(tmp_path: Path) -> 
     assert "combination 0" in msg and "max_speed" in msg
 
 
+@pytest.mark.slow  # the silent server costs the 3 s probe timeout
 def test_bad_scheduler_address_fails_fast_and_creates_nothing(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     import socket
-    import time
 
     from planner.cli.main import main
 
@@ -629,12 +629,25 @@ def test_bad_scheduler_address_fails_fast_and_creates_nothing(
     with socket.socket() as s:  # a port nobody listens on
         s.bind(("127.0.0.1", 0))
         free_port = s.getsockname()[1]
-    for address, needle in (
+    silent = socket.socket()  # accepts and says nothing: not a Dask scheduler
+    silent.bind(("127.0.0.1", 0))
+    silent.listen(4)
+    silent_port = silent.getsockname()[1]
+    cases = (
         ("bogus", "expected tcp://HOST:PORT"),
         ("tcp://127.0.0.1:notaport", "expected tcp://HOST:PORT"),
         ("http://127.0.0.1:8786", "expected tcp://HOST:PORT"),
         (f"tcp://127.0.0.1:{free_port}", "cannot connect"),
-    ):
+        (f"tcp://127.0.0.1:{silent_port}", "does not answer as a Dask scheduler"),
+    )
+    with silent:
+        _check_scheduler_cases(main, p, tmp_path, capsys, cases)
+
+
+def _check_scheduler_cases(main: Any, p: Path, tmp_path: Path, capsys: Any, cases: Any) -> None:
+    import time
+
+    for address, needle in cases:
         out = tmp_path / "never"
         t0 = time.monotonic()
         rc = main(["sweep", str(p), "--scheduler", address, "--out", str(out)])
