@@ -236,3 +236,75 @@ def test_a_refused_drop_restores_the_goal_and_its_exact_path(studio: Studio, dro
     new = list(studio.messages)[n0:]
     assert any(f"the goal stays at ({g0[0]:.2f}, {g0[1]:.2f})" in m for m in new), new
     assert studio._render.goals.status_note(snap, studio._core.generation) is None
+
+
+# ------------------------------------------------------------------ adversarial pass
+
+
+def test_rapid_play_pause_step_reset_from_several_threads(
+    studio: Studio, caplog: pytest.LogCaptureFixture
+) -> None:
+    import random
+
+    panels = studio.panels
+    assert panels is not None and studio.runner is not None
+    buttons = [panels.play, panels.pause, panels.step, panels.reset]
+
+    def hammer(seed: int) -> None:
+        rnd = random.Random(seed)
+        for _ in range(60):
+            rnd.choice(buttons).value = True
+
+    threads = [threading.Thread(target=hammer, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(30)
+    assert not any(t.is_alive() for t in threads)
+    # the studio still answers, in order: pause, one step, play
+    studio.pause().result(5)
+    t0 = studio.runner.latest().t
+    studio.step().result(5)
+    assert studio.runner.latest().t > t0
+    studio.play().result(5)
+    deadline = time.monotonic() + 10
+    while studio.runner.latest().t <= t0 + 0.2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert studio.runner.latest().t > t0 + 0.2
+    assert not [r for r in caplog.records if r.levelname in ("ERROR", "CRITICAL")]
+    studio.pause().result(5)
+
+
+KILLED_WRITER = """
+import os, sys, time
+from pathlib import Path
+from studio import files as F
+real_fsync = os.fsync
+def slow_fsync(fd):
+    print("writing", flush=True)
+    time.sleep(60)
+os.fsync = slow_fsync
+F.save_export(Path(sys.argv[1]), "run_params_ros1.yaml", b"new: 1\\n" * 200_000)
+"""
+
+
+@pytest.mark.slow
+def test_an_export_killed_mid_write_leaves_the_old_file(tmp_path: Path) -> None:
+    from studio import files as F
+
+    old = F.save_export(tmp_path, "run_params_ros1.yaml", b"old: 1\n")
+    p = subprocess.Popen(
+        [sys.executable, "-c", KILLED_WRITER, str(tmp_path)],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
+    try:
+        assert p.stdout is not None and p.stdout.readline().strip() == "writing"
+    finally:
+        p.kill()
+        p.wait(10)
+        if p.stdout is not None:
+            p.stdout.close()
+    assert old.read_bytes() == b"old: 1\n"  # never a half-written export under its name
+    assert sorted(q.name for q in tmp_path.iterdir() if not q.name.startswith(".")) == [old.name]
