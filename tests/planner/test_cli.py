@@ -251,7 +251,7 @@ def test_ros_launch_options_reach_run_launch(monkeypatch: pytest.MonkeyPatch) ->
     argv = ["ros", "launch", "wall_goal", "--free-port", "--no-goal", "--no-sim"]
     argv += ["--set", "apf_local.att_gain=2", "--real-time-factor", "2", "--record", "r.bag"]
     assert main([*argv, "--duration", "5", "--params", "p.yaml", "--python", "/x/py"]) == 7
-    assert seen == {
+    expected = {
         "scenario": "wall_goal",
         "params": "p.yaml",
         "sets": ["apf_local.att_gain=2"],
@@ -263,6 +263,8 @@ def test_ros_launch_options_reach_run_launch(monkeypatch: pytest.MonkeyPatch) ->
         "duration": 5.0,
         "python": "/x/py",
     }
+    # these options reach run_launch unchanged (ros.py may pass further options, e.g. rviz)
+    assert {k: seen.get(k, "<missing>") for k in expected} == expected
     assert main(["ros", "launch", "--port", "11399"]) == 7
     assert seen["scenario"] is None and seen["port"] == 11399
     assert seen["publish_goal"] and seen["sim"] and seen["sets"] is None
