@@ -67,7 +67,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(
             f"run {i + 1}/{args.repeat} seed {base_seed + i}: {m.status}{msg}; "
             f"time {_fmt(m.time_to_goal, 's')}, distance {m.distance:.2f} m, "
-            f"path {_fmt(m.path_length, 'm')}, min clearance {m.min_clearance:.3f} m, "
+            f"path {_fmt(m.path_length, 'm')}, min clearance {_clearance(m.min_clearance)}, "
             f"replans {m.replans}, stuck {m.stuck_events}, oscillation {m.oscillation:.2f}/m"
         )
     agg = aggregate(runs)
@@ -125,6 +125,10 @@ def _fmt(v: Any, unit: str) -> str:
     if v is None:
         return "-"
     return f"{float(v):.2f}{(' ' + unit) if unit else ''}"
+
+
+def _clearance(v: float) -> str:
+    return f"{v:.3f} m" if math.isfinite(v) else "- (no obstacle)"
 
 
 def _finite_or_none(v: Any) -> Any:

@@ -22,7 +22,9 @@ W_DEADBAND = 0.05
 
 @dataclass(frozen=True)
 class RunMetrics:
-    """Metrics of one run (SI units). ``time_to_goal`` is None unless the goal was reached."""
+    """Metrics of one run (SI units). ``time_to_goal`` is None unless the goal was reached.
+    ``min_clearance`` is ``inf`` when nothing was measured (no obstacle in the map, or a run
+    that never started); the JSON outputs write it as ``null`` (JSON has no infinity)."""
 
     status: str
     success: bool

@@ -141,7 +141,9 @@ def _no_constants(name: str) -> Any:
 
 
 @pytest.mark.slow
-def test_run_json_has_no_infinity_on_an_obstacle_free_map(tmp_path: Path) -> None:
+def test_run_json_has_no_infinity_on_an_obstacle_free_map(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from planner.world.grid import OccupancyGrid
     from planner.world.maps import save_map
 
@@ -158,6 +160,7 @@ def test_run_json_has_no_infinity_on_an_obstacle_free_map(tmp_path: Path) -> Non
     assert data["min_clearance"] is None  # no obstacle anywhere: nothing measured
     assert [r["min_clearance"] for r in data["runs"]] == [None, None]
     assert data["aggregate"]["min_clearance_mean"] is None
+    assert "min clearance - (no obstacle)" in capsys.readouterr().out
 
 
 def test_run_goal_inside_a_wall_is_an_error(
