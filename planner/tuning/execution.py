@@ -275,6 +275,9 @@ def check_output_folder(out: Path) -> None:
     from planner.fileio import check_writable
 
     check_writable(out, folder=True)
+    for name in ("runs.csv", "summary.md", "plot.png", "best.yaml"):
+        if (out / name).exists():
+            check_writable(out / name)  # a folder in its place would fail after the runs
 
 
 @dataclass(frozen=True)

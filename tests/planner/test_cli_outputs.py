@@ -264,3 +264,14 @@ def test_empty_output_paths_and_table_out(
     assert table.read_text(encoding="utf-8").startswith("|")
     assert main(["run", WALL_GOAL, "--repeat", "1000000000"]) == 2
     assert "--repeat must be from 1 to 100,000" in one_error_line(capsys.readouterr().err)
+
+
+def test_sweep_output_file_that_is_a_folder_is_refused_first(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    (out / "summary.md").mkdir(parents=True)
+    assert main(["sweep", _tiny_sweep(tmp_path), "--workers", "1", "--out", str(out)]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert line == f"error: {out / 'summary.md'}: is a folder, not a file"
+    assert not (out / "runs.csv").exists()
