@@ -25,8 +25,12 @@ import viser.uplot
 from planner.config.params import Params, param_info
 from studio import layers as L
 from studio.param_controls import (
+    COMMIT_DELAY,
+    ECHO_DELAY,
     ParamControl,
+    Scheduler,
     build_param_controls,
+    force_show,
     param_hint,
     show_param_value,
     sync_param_controls,
@@ -146,6 +150,7 @@ class Panels:
         #: Control writes the studio makes itself (callbacks ignore them).
         self.quiet = QuietWrites()
         self.params: dict[str, ParamControl] = {}
+        self._commits = Scheduler()
         gui = self.server.gui
         self.tabs = gui.add_tab_group()
         self._build_run(self.tabs.add_tab("Run", viser.Icon.PLAYER_PLAY))
@@ -228,13 +233,31 @@ class Panels:
         self.clear_obstacles.on_click(_calls(lambda e: st.clear_obstacles(e.client)))
         self.record.on_click(_calls(lambda e: st.toggle_recording(self.bag_format.value, e.client)))
 
+        def commit_speed(v: Any, client: Any) -> None:
+            if not st.set_speed(v, client):
+                self.quiet.set(self.speed, float(st.runner_rtf()))
+
+        def echo_speed() -> None:
+            if not self.speed_busy:
+                force_show(self.speed, float(min(max(st.runner_rtf(), SPEED_MIN), SPEED_MAX)))
+
         @self.speed.on_update
         def _(event: Any) -> None:
             if self.quiet.active:
                 return
-            v = event.target.value
-            if not st.set_speed(v, event.client):
-                self.quiet.set(self.speed, float(st.runner_rtf()))
+            v, client = event.target.value, event.client
+            if client is None:  # a write on the server: at once
+                commit_speed(v, client)
+                return
+
+            def commit() -> None:  # the browser's box sends every keystroke: once still
+                try:
+                    commit_speed(v, client)
+                finally:
+                    self._commits.schedule("echo speed", ECHO_DELAY, echo_speed)
+
+            self._commits.cancel("echo speed")
+            self._commits.schedule("speed", COMMIT_DELAY, commit)
 
         @self.click_mode.on_update
         def _(event: Any) -> None:
@@ -242,6 +265,11 @@ class Panels:
                 return
             if event.target.value not in CLICK_MODES:
                 self.quiet.set(self.click_mode, "goal")
+
+    @property
+    def speed_busy(self) -> bool:
+        """A browser's speed change waits to be committed (the render loop leaves it alone)."""
+        return self._commits.pending("speed")
 
     def set_recording(self, active: bool) -> None:
         """The Record button as a toggle: "Stop recording" (red) while a bag is recorded."""

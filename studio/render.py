@@ -283,7 +283,9 @@ class RenderLoop:
                     notes=self._status_notes(snap, gen),
                 )
             )
-            panels.quiet.set(panels.speed, float(min(max(runner.real_time_factor, 0.5), 20.0)))
+            if not panels.speed_busy:
+                rtf = float(min(max(runner.real_time_factor, 0.5), 20.0))
+                panels.quiet.set(panels.speed, rtf)
         done, res, tag = self._plot_slot.take()
         if done and res is not None and tag == gen:
             t, v, c = L.downsample_series((res[:, 0], res[:, 4], res[:, 6]), PLOT_POINTS)

@@ -196,3 +196,18 @@ def test_tabs_converge_to_the_value_in_force(browser: Any, studio: Studio) -> No
     finally:
         for pg in pages:
             pg.context.close()
+
+
+def test_typing_a_speed_commits_the_final_value(page: Any, studio: Studio) -> None:
+    tab(page, "Run")
+    close_notifications(page)
+    box = param_box(page, "speed [x real time]")
+    # 0.5 passes through 0 (below 0.5x): before, 0 was refused and snapped the box back
+    _type(box, "0.5")
+    wait_for(lambda: studio.runner_rtf() == pytest.approx(0.5))
+    page.wait_for_timeout(1500)
+    assert box.input_value() == "0.5"
+    assert studio.runner_rtf() == pytest.approx(0.5)
+    assert page.locator("text=Invalid speed").count() == 0
+    _type(box, "1")
+    wait_for(lambda: studio.runner_rtf() == pytest.approx(1.0))
