@@ -22,6 +22,7 @@ from typing import Any
 from planner.bag.record import BagRecorder
 from planner.errors import HybridPlannerError
 from planner.sim.simulator import Simulator, Snapshot
+from planner.world.grid import OccupancyGrid
 from studio import clients
 from studio import files as F
 from studio.core import StudioCore
@@ -55,6 +56,8 @@ class Recording:
     last_key: tuple[int, float] | None = None
     active: bool = True
     listener: Callable[[Snapshot], None] | None = None
+    #: the map of the run, written to /map (set on the simulation thread when the bag opens)
+    grid: OccupancyGrid | None = None
     future: Future[RecordingResult | None] = dataclasses.field(default_factory=Future)
 
 
@@ -125,6 +128,7 @@ class BagRecording:
 
         def open_bag(s: Simulator) -> None:
             rec.recorder = BagRecorder(target, storage=storage)
+            rec.grid = s.grid
             # the state when recording starts (a step since the listener was added is in it)
             self._record_step(rec, s.snapshot)
 
@@ -151,7 +155,7 @@ class BagRecording:
         if not rec.active or recorder is None:
             return
         try:
-            recorder.record(snap)
+            recorder.record(snap, rec.grid)
         except Exception as exc:  # BagError or anything else: drop the recording
             rec.active = False
             recorder.abort()

@@ -163,6 +163,7 @@ def test_record_button_writes_a_bag_into_the_export_dir(studio: Studio, wait) ->
     assert out.steps == 13  # the state at the start + 12 steps
     counts = _read_counts(out.path)
     assert counts["/odom"] == out.steps and counts["/scan"] == out.steps
+    assert counts["/map"] == 1  # the map, once, so the analysis draws the walls
     assert counts == out.counts
     assert "Recording saved" in studio.messages[-1] and "/odom 13" in studio.messages[-1]
     # offered as a download: the bag folder zipped
@@ -226,7 +227,7 @@ def test_recorder_error_aborts_and_notifies(studio: Studio, wait) -> None:
     rec = studio._recording
     assert rec is not None
 
-    def broken(_snap: Any) -> None:
+    def broken(_snap: Any, _grid: Any = None) -> None:
         raise BagError("disk full (simulated)")
 
     rec.recorder.record = broken  # type: ignore[method-assign]
