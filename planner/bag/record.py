@@ -51,21 +51,20 @@ Example::
     metrics = record_run(sim, "runs/house")                  # ROS 2 bag, mcap storage
     print(analyze_bag("runs/house").to_dict())
 
-The analysis of any bag is :mod:`planner.bag.analysis`; ``hybrid-planner bag analyze`` and the
-``--bag`` options of ``run`` are :mod:`planner.cli.bag`.
+This module holds the recorder (:class:`BagRecorder`, :func:`record_run`); the topics, bag
+time and message building are :mod:`planner.bag.writer`, the storage choice, overwrite checks
+and staging folders :mod:`planner.bag.staging` (their public names are importable from here
+too). The analysis of any bag is :mod:`planner.bag.analysis`; ``hybrid-planner bag analyze``
+and the ``--bag`` options of ``run`` are :mod:`planner.cli.bag`.
 """
 
 from __future__ import annotations
 
-import math
 import os
-import re
 import shutil
 import signal
-import stat
 import tempfile
 import threading
-import time
 import weakref
 from collections.abc import Callable
 from pathlib import Path
@@ -74,355 +73,35 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from planner.bag.staging import STORAGES as STORAGES
+from planner.bag.staging import (
+    _check_replaceable,
+    _fsync_tree,
+    _lock_staging,
+    _oserror,
+    _remove,
+    remove_stale_staging,
+    staging_pattern,
+    storage_for,
+)
+from planner.bag.writer import (
+    CALLERID,
+    EPOCH_NS,
+    FRAME_BASE,
+    FRAME_MAP,
+    FRAME_ODOM,
+    FRAME_SCAN,
+    LATCHED,
+    TOPICS,
+    _Backend,
+    _stamp_ns,
+)
 from planner.errors import BagError
 
 if TYPE_CHECKING:
     from planner.sim.metrics import RunMetrics
     from planner.sim.simulator import Simulator, Snapshot
     from planner.world.grid import OccupancyGrid
-
-
-#: Simulated ``t = 0`` in bag time (ns since the Unix epoch).
-EPOCH_NS = 1_700_000_000 * 1_000_000_000
-
-FRAME_MAP = "map"
-FRAME_ODOM = "odom"
-FRAME_BASE = "base_link"
-FRAME_SCAN = "base_scan"
-
-#: Topic -> message type (ROS 2 spelling; the ROS 1 writer stores ``pkg/Name``).
-TOPICS: dict[str, str] = {
-    "/scan": "sensor_msgs/msg/LaserScan",
-    "/global_path": "nav_msgs/msg/Path",
-    "/goal": "geometry_msgs/msg/PoseStamped",
-    "/cmd_vel": "geometry_msgs/msg/Twist",
-    "/odom": "nav_msgs/msg/Odometry",
-    "/tf": "tf2_msgs/msg/TFMessage",
-    "/tf_static": "tf2_msgs/msg/TFMessage",
-    "/map": "nav_msgs/msg/OccupancyGrid",
-}
-#: Latched topics (ROS 1 ``latching=1``, ROS 2 transient-local durability).
-LATCHED = frozenset({"/tf_static", "/map"})
-STORAGES = ("mcap", "sqlite3", "ros1")
-#: The ROS 1 caller id written into each connection header.
-CALLERID = "/hybrid_planner"
-_ROS1_TFMESSAGE = "geometry_msgs/TransformStamped[] transforms\n"
-
-
-def storage_for(path: str | os.PathLike[str], storage: str | None = None) -> str:
-    """The storage for an output ``path``: ``ros1`` for ``*.bag``, else ``storage`` or
-    ``mcap``. Raises :class:`BagError` for a contradiction (``x.bag`` with ``sqlite3``)."""
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if storage is not None and storage not in STORAGES:
-        raise BagError(f"{p}: unknown bag storage {storage!r} (choose from {', '.join(STORAGES)})")
-    if suffix == ".bag":
-        if storage not in (None, "ros1"):
-            raise BagError(
-                f"{p}: a .bag name means a ROS 1 bag, but storage {storage!r} was asked for; "
-                "give a directory name (no .bag) for a ROS 2 bag"
-            )
-        return "ros1"
-    if storage == "ros1":
-        raise BagError(f"{p}: a ROS 1 bag needs a name ending in .bag")
-    if suffix in (".mcap", ".db3"):
-        raise BagError(
-            f"{p}: a ROS 2 bag is a directory; give its name without {suffix} "
-            f"(storage {suffix[1:] if suffix == '.mcap' else 'sqlite3'} is chosen with storage=)"
-        )
-    return storage or "mcap"
-
-
-def _yaw_quaternion(theta: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation by ``theta`` about +z."""
-    return (0.0, 0.0, math.sin(0.5 * theta), math.cos(0.5 * theta))
-
-
-def _stamp_ns(t: float) -> int:
-    return EPOCH_NS + int(round(t * 1e9))
-
-
-class _Backend:
-    """One open rosbags writer plus the message classes of its typestore."""
-
-    def __init__(self, staged: Path, storage: str) -> None:
-        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-        self.ros1 = storage == "ros1"
-        self.writer: Any
-        if self.ros1:
-            from rosbags.rosbag1 import Writer as Writer1
-
-            ts = get_typestore(Stores.ROS1_NOETIC)
-            if "tf2_msgs/msg/TFMessage" not in ts.types:
-                ts.register(get_types_from_msg(_ROS1_TFMESSAGE, "tf2_msgs/msg/TFMessage"))
-            self.writer = Writer1(staged)
-        else:
-            from rosbags.rosbag2 import StoragePlugin
-            from rosbags.rosbag2 import Writer as Writer2
-
-            ts = get_typestore(Stores.ROS2_HUMBLE)
-            plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-            self.writer = Writer2(staged, version=8, storage_plugin=plugin)
-        self.ts = ts
-        self.T = ts.types
-        self.seq: dict[str, int] = dict.fromkeys(TOPICS, 0)
-        self.writer.open()
-        self.conns: dict[str, Any] = {}
-        try:
-            self._add_connections()
-        except BaseException:
-            self.writer.abort()
-            raise
-
-    def _add_connections(self) -> None:
-        ts = self.ts
-        for topic, msgtype in TOPICS.items():
-            latched = topic in LATCHED
-            if self.ros1:
-                self.conns[topic] = self.writer.add_connection(
-                    topic,
-                    msgtype,
-                    typestore=ts,
-                    callerid=CALLERID,
-                    latching=1 if latched else None,
-                )
-            else:
-                self.conns[topic] = self.writer.add_connection(
-                    topic, msgtype, typestore=ts, offered_qos_profiles=[_qos(latched)]
-                )
-
-    # ------------------------------------------------------------------ message building
-
-    def time(self, ns: int) -> Any:
-        return self.T["builtin_interfaces/msg/Time"](
-            sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
-        )
-
-    def header(self, ns: int, frame: str, topic: str | None = None) -> Any:
-        Header = self.T["std_msgs/msg/Header"]
-        if self.ros1:
-            seq = 0
-            if topic is not None:
-                seq = self.seq[topic]
-                self.seq[topic] += 1
-            return Header(seq=seq, stamp=self.time(ns), frame_id=frame)
-        return Header(stamp=self.time(ns), frame_id=frame)
-
-    def vector3(self, x: float, y: float, z: float) -> Any:
-        return self.T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
-
-    def quaternion(self, theta: float) -> Any:
-        qx, qy, qz, qw = _yaw_quaternion(theta)
-        return self.T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw)
-
-    def pose(self, x: float, y: float, theta: float) -> Any:
-        point = self.T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0)
-        return self.T["geometry_msgs/msg/Pose"](position=point, orientation=self.quaternion(theta))
-
-    def pose_stamped(
-        self, ns: int, frame: str, x: float, y: float, theta: float, topic: str | None = None
-    ) -> Any:
-        return self.T["geometry_msgs/msg/PoseStamped"](
-            header=self.header(ns, frame, topic), pose=self.pose(x, y, theta)
-        )
-
-    def twist(self, v: float, w: float) -> Any:
-        return self.T["geometry_msgs/msg/Twist"](
-            linear=self.vector3(v, 0.0, 0.0), angular=self.vector3(0.0, 0.0, w)
-        )
-
-    def transform(
-        self, ns: int, parent: str, child: str, x: float, y: float, z: float, theta: float
-    ) -> Any:
-        tf = self.T["geometry_msgs/msg/Transform"](
-            translation=self.vector3(x, y, z), rotation=self.quaternion(theta)
-        )
-        return self.T["geometry_msgs/msg/TransformStamped"](
-            header=self.header(ns, parent), child_frame_id=child, transform=tf
-        )
-
-    def tf_message(self, transforms: list[Any]) -> Any:
-        return self.T["tf2_msgs/msg/TFMessage"](transforms=transforms)
-
-    # ------------------------------------------------------------------ writing
-
-    def write(self, topic: str, ns: int, msg: Any) -> None:
-        msgtype = TOPICS[topic]
-        if self.ros1:
-            data = self.ts.serialize_ros1(msg, msgtype)
-        else:
-            data = self.ts.serialize_cdr(msg, msgtype)
-        self.writer.write(self.conns[topic], ns, data)
-
-    def close(self) -> None:
-        self.writer.close()
-
-    def abort(self) -> None:
-        self.writer.abort()
-
-
-def _qos(latched: bool) -> Any:
-    """The offered QoS of a topic: reliable, keep-last; transient-local for ``/tf_static``."""
-    from rosbags.interfaces import (
-        Qos,
-        QosDurability,
-        QosHistory,
-        QosLiveliness,
-        QosReliability,
-        QosTime,
-    )
-
-    zero = QosTime(0, 0)
-    return Qos(
-        history=QosHistory.KEEP_LAST,
-        depth=1 if latched else 10,
-        reliability=QosReliability.RELIABLE,
-        durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
-        deadline=zero,
-        lifespan=zero,
-        liveliness=QosLiveliness.AUTOMATIC,
-        liveliness_lease_duration=zero,
-        avoid_ros_namespace_conventions=False,
-    )
-
-
-def _oserror(exc: OSError) -> str:
-    """An OSError as one short line (its strerror and file, not errno noise)."""
-    if exc.strerror and exc.filename:
-        return f"{exc.strerror}: {exc.filename}"
-    return exc.strerror or str(exc)
-
-
-def _check_replaceable(path: Path) -> None:
-    """Raise :class:`BagError` unless ``path`` may be replaced by a new bag: a symbolic link
-    (the link is replaced, not what it points to), an empty file or folder, a ROS 1 bag file
-    or a ROS 2 bag folder (with ``metadata.yaml``). Anything else is not a bag we may delete."""
-    try:
-        st = os.lstat(path)
-        if stat.S_ISLNK(st.st_mode):
-            return
-        if stat.S_ISREG(st.st_mode):
-            if st.st_size == 0:
-                return
-            with path.open("rb") as fh:
-                if fh.read(13) == b"#ROSBAG V2.0\n":
-                    return
-            what = "a file that is not a ROS 1 bag"
-        elif stat.S_ISDIR(st.st_mode):
-            if (path / "metadata.yaml").is_file() or not any(path.iterdir()):
-                return
-            what = "a folder that is not a ROS 2 bag (no metadata.yaml)"
-        else:
-            what = "not a regular file or folder"
-    except OSError as exc:
-        raise BagError(f"{path}: cannot check what is there: {_oserror(exc)}") from exc
-    raise BagError(f"{path}: exists and is {what}; refusing to replace it with a bag")
-
-
-def _remove(path: Path) -> None:
-    if path.is_dir() and not path.is_symlink():
-        shutil.rmtree(path, ignore_errors=True)
-    else:
-        try:
-            path.unlink()
-        except FileNotFoundError:
-            pass
-
-
-#: The random part ``tempfile.mkdtemp`` puts in a staging folder's name.
-_STAGING_RANDOM = r"[a-z0-9_]{8}"
-#: The file in a staging folder its recorder holds an exclusive ``flock`` on.
-_LOCK_NAME = ".lock"
-#: A staging folder without a lock file is taken for one being created for this long (s).
-_UNLOCKED_GRACE = 10.0
-
-
-def staging_pattern(name: str) -> re.Pattern[str]:
-    """The names of the staging folders of recordings of an output called ``name``:
-    ``.NAME.XXXXXXXX.partial`` (``XXXXXXXX`` as ``tempfile.mkdtemp`` makes it)."""
-    return re.compile(rf"\.{re.escape(name)}\.{_STAGING_RANDOM}\.partial")
-
-
-def _in_use(folder: Path) -> bool:
-    """Whether a staging folder belongs to a live recording (its lock is held), or might
-    (unknown: left alone)."""
-    try:
-        import fcntl
-    except ImportError:  # no flock (Windows): only folders a day old count as stale
-        try:
-            return time.time() - folder.stat().st_mtime < 86400.0
-        except OSError:
-            return True
-    try:
-        fd = os.open(folder / _LOCK_NAME, os.O_RDWR)
-    except FileNotFoundError:
-        # no lock yet: a folder being created this instant, or one killed before its lock
-        try:
-            return time.time() - folder.stat().st_mtime < _UNLOCKED_GRACE
-        except OSError:
-            return True
-    except OSError:
-        return True
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        return True
-    finally:
-        os.close(fd)  # also releases a lock just taken
-    return False
-
-
-def remove_stale_staging(target: str | os.PathLike[str]) -> list[Path]:
-    """Remove the staging folders that killed recordings (SIGKILL, power loss) of
-    ``target`` left beside it; returns the ones removed. Only directories (not links) named
-    exactly like :func:`staging_pattern` in ``target``'s folder whose recorder is gone are
-    touched; anything else, and anything that cannot be removed, is left alone."""
-    target = Path(target).absolute()
-    pattern = staging_pattern(target.name)
-    try:
-        entries = list(os.scandir(target.parent))
-    except OSError:
-        return []
-    removed: list[Path] = []
-    for entry in entries:
-        try:
-            if not pattern.fullmatch(entry.name) or not entry.is_dir(follow_symlinks=False):
-                continue
-        except OSError:
-            continue
-        folder = Path(entry.path)
-        if _in_use(folder):
-            continue
-        shutil.rmtree(folder, ignore_errors=True)
-        if not os.path.lexists(folder):
-            removed.append(folder)
-    return removed
-
-
-def _lock_staging(folder: Path) -> int | None:
-    """Create and lock ``folder``'s lock file; the descriptor (None without flock)."""
-    try:
-        import fcntl
-    except ImportError:
-        return None
-    fd = os.open(folder / _LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o600)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BaseException:
-        os.close(fd)
-        raise
-    return fd
-
-
-def _fsync_tree(path: Path) -> None:
-    files = [path] if path.is_file() else [p for p in path.rglob("*") if p.is_file()]
-    for f in files:
-        fd = os.open(f, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
 
 
 class BagRecorder:
