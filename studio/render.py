@@ -20,8 +20,9 @@ from numpy.typing import NDArray
 
 from planner.config.params import Params
 from planner.errors import PlannerError
+from planner.navigation.setup import planner_options
 from planner.planning.astar import GlobalPlanner
-from planner.sim.simulator import Simulator, Snapshot, planner_options
+from planner.sim.simulator import Simulator, Snapshot
 from studio import layers as L
 from studio.core import StudioCore, goal_tuple
 from studio.goals import Goals

@@ -49,8 +49,8 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plan, print the summary (with the load, inflate and plan times), write the outputs."""
     from planner.config.params import Params
+    from planner.navigation.setup import build_costmap, planner_options
     from planner.planning.astar import GlobalPlanner
-    from planner.sim.simulator import build_costmap, planner_options
     from planner.world.maps import load_map_yaml
 
     check_outputs(args, "--csv", "--json")

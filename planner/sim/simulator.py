@@ -32,7 +32,7 @@ from planner.errors import HybridPlannerError, StartOutsideMapBounds
 from planner.navigation.clearance import StaticClearance
 from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
 from planner.navigation.local_navigator import LocalNavigator
-from planner.navigation.setup import build_costmap, planner_options, robot_limits
+from planner.navigation.setup import robot_limits
 from planner.planning.astar import GlobalPlanner, Plan
 from planner.sim.lidar import LaserConfig, simulate_scan, skip_field
 from planner.sim.metrics import RunMetrics, compute_metrics
@@ -505,7 +505,5 @@ __all__ = [
     "Snapshot",
     "STATUSES",
     "TERMINAL",
-    "build_costmap",
-    "planner_options",
     "with_seed",
 ]

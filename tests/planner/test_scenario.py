@@ -13,9 +13,9 @@ import yaml
 
 from planner.config.params import Params, with_values
 from planner.errors import ScenarioError
+from planner.navigation.setup import build_costmap, planner_options
 from planner.planning.astar import GlobalPlanner
 from planner.sim.scenario import load_scenario, parse_scenario, save_scenario, scenario_for_map
-from planner.sim.simulator import build_costmap, planner_options
 from planner.types import Pose2D
 from planner.world.obstacles import DynamicObstacleSpec
 
