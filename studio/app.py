@@ -50,7 +50,6 @@ import math
 import shutil
 import sys
 import tempfile
-from collections import deque
 from collections.abc import Mapping, Sequence
 from concurrent.futures import CancelledError, Future
 from pathlib import Path
@@ -65,7 +64,7 @@ from planner.sim.scenario import Scenario
 from planner.sim.simulator import Simulator, Snapshot
 from planner.tuning.sweep import SweepResult
 from studio import files as F
-from studio.clients import fit_camera
+from studio.clients import CoreFacade, fit_camera
 from studio.core import RenderStats, StudioCore
 from studio.file_actions import FileActions
 from studio.goals import GoalResult, Goals, plan_goal
@@ -94,7 +93,7 @@ log = logging.getLogger(__name__)
 RECORDING_STOP_TIMEOUT = 15.0
 
 
-class Studio:
+class Studio(CoreFacade):
     """Hybrid Planner Studio: one viser server, one simulation runner, one render loop.
 
     Args:
@@ -109,6 +108,8 @@ class Studio:
     Raises:
         HybridPlannerError: the target cannot be loaded (the message says why).
     """
+
+    _core: StudioCore
 
     def __init__(
         self,
@@ -149,14 +150,6 @@ class Studio:
     # ------------------------------------------------------------------ settings and state
 
     @property
-    def host(self) -> str:
-        return self._core.host
-
-    @property
-    def export_dir(self) -> Path | None:
-        return self._core.export_dir
-
-    @property
     def real_time_factor(self) -> float:
         """The initial simulation speed (the runner's current one: :meth:`runner_rtf`)."""
         return self._core.real_time_factor
@@ -179,10 +172,6 @@ class Studio:
         return self._core.view
 
     @property
-    def server(self) -> viser.ViserServer | None:
-        return self._core.server
-
-    @property
     def runner(self) -> SimRunner | None:
         return self._core.runner
 
@@ -195,34 +184,8 @@ class Studio:
         return self._core.panels
 
     @property
-    def messages(self) -> deque[str]:
-        return self._core.messages
-
-    @property
-    def last_download(self) -> tuple[str, bytes] | None:
-        return self._core.last_download
-
-    @property
-    def last_saved(self) -> Path | None:
-        return self._core.last_saved
-
-    @property
     def stats(self) -> RenderStats:
         return self._core.stats
-
-    @property
-    def port(self) -> int:
-        if self._core.server is None:
-            return self._core.requested_port
-        return int(self._core.server.get_port())
-
-    @property
-    def url(self) -> str:
-        return server_url(self.host, self.port)
-
-    @property
-    def closing(self) -> bool:
-        return self._core.closing
 
     # internals the tests look at
     @property

@@ -17,6 +17,7 @@ import viser
 from planner.world.grid import GridGeometry
 from studio import files as F
 from studio import layers as L
+from studio.server import server_url
 
 log = logging.getLogger(__name__)
 
@@ -45,6 +46,79 @@ class Notifier:
             )
         except Exception:  # the client may be gone
             log.debug("notification to a closed client dropped")
+
+
+class CoreState:
+    """The state both studios' parts share: where the studio serves, the server once
+    started, the notifications, the last download and export, whether it is stopping."""
+
+    def __init__(self, *, host: str, port: int, export_dir: Path | None) -> None:
+        self.host = host
+        self.requested_port = port
+        self.export_dir = export_dir
+        self.server: viser.ViserServer | None = None
+        self.notifier = Notifier()
+        self.last_download: tuple[str, bytes] | None = None
+        self.last_saved: Path | None = None
+        self.stopped = False
+
+    @property
+    def messages(self) -> deque[str]:
+        return self.notifier.messages
+
+    @property
+    def closing(self) -> bool:
+        return self.stopped
+
+    def notify(self, client: Any, title: str, body: str, *, error: bool = False) -> None:
+        """A notification to the client that caused it (None: only the status panel's message
+        list)."""
+        self.notifier.notify(client, title, body, error=error)
+
+
+class CoreFacade:
+    """The read-only views of a :class:`CoreState` that both studio facades expose."""
+
+    _core: CoreState
+
+    @property
+    def host(self) -> str:
+        return self._core.host
+
+    @property
+    def export_dir(self) -> Path | None:
+        return self._core.export_dir
+
+    @property
+    def server(self) -> viser.ViserServer | None:
+        return self._core.server
+
+    @property
+    def messages(self) -> deque[str]:
+        return self._core.messages
+
+    @property
+    def last_download(self) -> tuple[str, bytes] | None:
+        return self._core.last_download
+
+    @property
+    def last_saved(self) -> Path | None:
+        return self._core.last_saved
+
+    @property
+    def port(self) -> int:
+        """The port served on (the requested one until the server has started)."""
+        if self._core.server is None:
+            return self._core.requested_port
+        return int(self._core.server.get_port())
+
+    @property
+    def url(self) -> str:
+        return server_url(self.host, self.port)
+
+    @property
+    def closing(self) -> bool:
+        return self._core.closing
 
 
 def send_download(client: Any, filename: str, data: bytes) -> None:

@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import viser
 from numpy.typing import NDArray
 
 from planner.config.params import Params
@@ -51,7 +50,7 @@ class RenderStats:
         return (len(s) - 1) / (s[-1] - s[0])
 
 
-class StudioCore:
+class StudioCore(clients.CoreState):
     """Settings and shared state of one simulator studio (see the module docstring)."""
 
     def __init__(
@@ -66,40 +65,21 @@ class StudioCore:
         real_time_factor: float,
         max_upload_bytes: int,
     ) -> None:
-        self.host = host
-        self.requested_port = port
-        self.export_dir = export_dir
+        super().__init__(host=host, port=port, export_dir=export_dir)
         self.real_time_factor = real_time_factor
         self.max_upload_bytes = max_upload_bytes
         self.scenario = scenario
         self.entry = entry
         self.entries = entries
         self.view = ViewOptions()
-        self.server: viser.ViserServer | None = None
         self.runner: SimRunner | None = None
         self.scene: Scene | None = None
         self.panels: Panels | None = None
-        self.notifier = clients.Notifier()
-        self.last_download: tuple[str, bytes] | None = None
-        self.last_saved: Path | None = None
         self.stats = RenderStats()
         self.frame_lock = threading.RLock()
         self.state_lock = threading.Lock()
         self.generation = 0  # +1 per map / scenario switch
         self.tmpdir: Path | None = None
-        self.stopped = False
-
-    @property
-    def messages(self) -> deque[str]:
-        return self.notifier.messages
-
-    @property
-    def closing(self) -> bool:
-        return self.stopped
-
-    def notify(self, client: Any, title: str, body: str, *, error: bool = False) -> None:
-        """A notification to the client that caused it (and the status panel's message list)."""
-        self.notifier.notify(client, title, body, error=error)
 
     def sim(self) -> SimRunner:
         """The runner (the studio must be started)."""

@@ -40,7 +40,6 @@ import os
 import sys
 import threading
 import time
-from collections import deque
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -51,6 +50,7 @@ from numpy.typing import NDArray
 
 from planner.config.params import Params
 from planner.types import Pose2D
+from studio.clients import CoreFacade
 from studio.param_controls import ParamControl
 from studio.ros.core import RosCore
 from studio.ros.goals import RosGoals
@@ -60,12 +60,12 @@ from studio.ros.params import RosParams
 from studio.ros.scene import RosScene
 from studio.ros.status import RateMeter, ros_status_markdown
 from studio.ros.view import RosView
-from studio.server import create_server, run_until_signal, server_url, stop_server
+from studio.server import create_server, run_until_signal, stop_server
 
 log = logging.getLogger(__name__)
 
 
-class RosStudio:
+class RosStudio(CoreFacade):
     """The studio on a live ROS graph.
 
     Args:
@@ -83,6 +83,8 @@ class RosStudio:
         use_tf: look up ``map`` -> odometry frame and ``map`` -> laser frame with tf2 (else
             odometry is drawn as if it were in the map frame).
     """
+
+    _core: RosCore
 
     def __init__(
         self,
@@ -127,14 +129,6 @@ class RosStudio:
     # ------------------------------------------------------------------ state
 
     @property
-    def host(self) -> str:
-        return self._core.host
-
-    @property
-    def export_dir(self) -> Path | None:
-        return self._core.export_dir
-
-    @property
     def bridge(self) -> Any:
         return self._core.bridge
 
@@ -143,24 +137,8 @@ class RosStudio:
         return self._core.master_uri
 
     @property
-    def server(self) -> viser.ViserServer | None:
-        return self._core.server
-
-    @property
     def scene(self) -> RosScene | None:
         return self._core.scene
-
-    @property
-    def messages(self) -> deque[str]:
-        return self._core.messages
-
-    @property
-    def last_download(self) -> tuple[str, bytes] | None:
-        return self._core.last_download
-
-    @property
-    def last_saved(self) -> Path | None:
-        return self._core.last_saved
 
     @property
     def params(self) -> Params:
@@ -220,20 +198,6 @@ class RosStudio:
         """The Goal tab's fixed goal yaw slider."""
         assert self._panels is not None, "studio not started"
         return self._panels.goal_yaw_deg
-
-    @property
-    def port(self) -> int:
-        if self._core.server is None:
-            return self._core.requested_port
-        return int(self._core.server.get_port())
-
-    @property
-    def url(self) -> str:
-        return server_url(self.host, self.port)
-
-    @property
-    def closing(self) -> bool:
-        return self._core.closing
 
     @property
     def state(self) -> str:
