@@ -59,6 +59,7 @@ class LocalNavigator:
         self.on_event = on_event
         lp, rp = params.local_planner, params.recovery
         self.controller = ApfController(lp, params.robot)
+        self._limits = robot_limits(params)
         self.goal_checker = GoalChecker(lp.xy_goal_tolerance, lp.yaw_goal_tolerance)
         self.progress_checker = ProgressChecker(
             rp.required_movement_radius, rp.movement_time_allowance
@@ -74,6 +75,7 @@ class LocalNavigator:
         self.params = params
         lp, rp = params.local_planner, params.recovery
         self.controller.set_params(lp, params.robot)
+        self._limits = robot_limits(params)
         self.goal_checker.xy_tol = lp.xy_goal_tolerance
         self.goal_checker.yaw_tol = lp.yaw_goal_tolerance
         self.stuck.speed, self.stuck.window, self.stuck.progress = (
@@ -141,7 +143,7 @@ class LocalNavigator:
             t_now=t,
             goal_checker=self.goal_checker,
         )
-        limited = limit_command(cmd.twist, twist, robot_limits(self.params), period)
+        limited = limit_command(cmd.twist, twist, self._limits, period)
         return replace(cmd, twist=limited)
 
     def goal_reached(self, pose: Pose2D) -> bool:
