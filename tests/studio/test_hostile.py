@@ -219,8 +219,17 @@ def test_a_refused_drop_restores_the_goal_and_its_exact_path(studio: Studio, dro
     assert not res.ok
 
     def restored() -> bool:
+        # the simulator adopts the restored plan on its thread; the studio's bookkeeping (goal
+        # in force, path drawn) follows in the request's completion callback: wait for both
         s = runner.latest()
-        return bool(np.allclose(s.goal, g0)) and s.path.shape[0] > 1
+        shown = studio.scene.path.points if studio.scene is not None else None
+        return (
+            bool(np.allclose(s.goal, g0))
+            and s.path.shape[0] > 1
+            and studio._goals.last_goal_exact()
+            and shown is not None
+            and bool(np.allclose(shown[-1, 1, :2], s.path[-1], atol=1e-3))
+        )
 
     deadline = time.monotonic() + 10
     while not restored() and time.monotonic() < deadline:
