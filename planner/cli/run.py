@@ -17,6 +17,7 @@ from typing import Any
 
 from planner.cli.bag import add_record_arguments, record_options
 from planner.cli.common import add_set_argument, apply_sets, check_outputs, write_json
+from planner.errors import ParameterError
 
 
 def add_cli(subparsers: Any) -> argparse.ArgumentParser:
@@ -52,6 +53,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     sc = load_run_target(args.scenario, args.set)
     runs = []
     base_seed = sc.params.simulation.seed
+    seed_max = 2**31 - 1  # simulation.seed's bound in the parameter tree
+    if base_seed + args.repeat - 1 > seed_max:
+        raise ParameterError(
+            f"--repeat {args.repeat} from simulation.seed {base_seed} would use seeds above "
+            f"{seed_max:,}: lower simulation.seed or --repeat"
+        )
     for i in range(args.repeat):
         sim = sc.make_simulator(seed=base_seed + i)
         if i == 0:

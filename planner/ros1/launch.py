@@ -284,13 +284,15 @@ def write_params_file(
     parameters, with ``--set`` overrides; written in the ROS 1 layout with the simulation block
     (the scenario's seed, time limit and laser unless the file sets them) for sim_robot."""
     from planner.config.params import from_yaml, to_yaml, with_values
+    from planner.fileio import read_bytes_limited
     from planner.sim.scenario import load_scenario
 
     sc = load_scenario(scenario)
     if params_file:
         try:
-            text = Path(params_file).read_text(encoding="utf-8")
-        except OSError as exc:
+            data = read_bytes_limited(params_file, what="parameter file")
+            text = data.decode("utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
             raise RosLaunchError(f"{params_file}: cannot read the parameters: {exc}") from None
         params = from_yaml(text, source=params_file, base=sc.params)  # a robot file: no seed
     else:

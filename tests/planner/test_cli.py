@@ -165,6 +165,13 @@ def test_run_repeat_must_be_positive(capsys: pytest.CaptureFixture[str]) -> None
     one_error_line(capsys.readouterr().err)
 
 
+def test_run_repeat_seeds_stay_within_the_seed_bound(capsys: pytest.CaptureFixture[str]) -> None:
+    top = 2**31 - 1
+    assert main(["run", WALL_GOAL, "--set", f"simulation.seed={top}", "--repeat", "2"]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "--repeat 2" in line and "simulation.seed" in line
+
+
 def test_run_bad_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("map: ../maps/house.yaml\nstart: [0, 0]\ngaol: [1, 1]\n")

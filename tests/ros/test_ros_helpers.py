@@ -191,6 +191,13 @@ def test_write_params_file_applies_the_scenario_file_and_sets(tmp_path: Path) ->
     studio.write_text(to_yaml(default_params(), layout="ros2"))
     data = yaml.safe_load(write_params_file(sc, str(studio), {}, tmp_path).read_text())
     assert data["astar_global"]["weight"] == 1.1  # ROS 2 input, ROS 1 output
+    # a device or an oversized file is refused by reading with a limit (never read to the end)
+    with pytest.raises(RosLaunchError, match="not a regular file"):
+        write_params_file(sc, "/dev/zero", {}, tmp_path)
+    big = tmp_path / "big.yaml"
+    big.write_bytes(b"#" * (2 << 20))
+    with pytest.raises(RosLaunchError, match="big.yaml"):
+        write_params_file(sc, str(big), {}, tmp_path)
     with pytest.raises(RosLaunchError):
         resolve_scenario("no_such_scenario")
     with pytest.raises(RosLaunchError):
