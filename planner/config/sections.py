@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from planner.config.polygon import NO_FOOTPRINT, parse_footprint
 from planner.config.spec import NODE_GLOBAL, NODE_INFLATION, NODE_SIM, param
 
 
@@ -359,7 +360,26 @@ class RobotParams:
     """Differential-drive robot (TurtleBot3 Burger-like)."""
 
     robot_radius: float = param(
-        0.105, doc="circular footprint radius", unit="m", min=0.02, max=1.0, step=0.005
+        0.105,
+        doc="circular footprint radius (used when footprint is [])",
+        unit="m",
+        min=0.02,
+        max=1.0,
+        step=0.005,
+    )
+    footprint: str = param(
+        NO_FOOTPRINT,
+        doc="polygon [[x, y], ...] in the robot frame (m, x forward); [] = the robot_radius disc",
+        unit="m",
+        parse=lambda value, name: parse_footprint(value, key=name),
+    )
+    footprint_padding: float = param(
+        0.0,
+        doc="grow the footprint by this for planning (costmap_2d padFootprint; Nav2 uses 0.01)",
+        unit="m",
+        min=0.0,
+        max=0.5,
+        step=0.005,
     )
     max_vel_x: float = param(
         0.26, doc="hardware forward speed limit", unit="m/s", min=0.01, max=3.0, step=0.01

@@ -8,6 +8,7 @@ node is the top-level key of the exported YAML and, on ROS, the namespace the va
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -33,6 +34,9 @@ class ParamSpec:
     step: float | None = None
     choices: tuple[Any, ...] | None = None
     node: str | None = None
+    #: For a structured value kept as a string (``footprint``): ``parse(value, name)`` turns
+    #: any accepted form into the canonical string, or raises ParameterError naming ``name``.
+    parse: Callable[[Any, str], str] | None = None
 
     @property
     def kind(self) -> type:
@@ -49,6 +53,7 @@ def param(
     step: float | None = None,
     choices: tuple[Any, ...] | None = None,
     node: str | None = None,
+    parse: Callable[[Any, str], str] | None = None,
 ) -> Any:
     """Declare a parameter field (see :class:`ParamSpec` for the metadata)."""
     return field(
@@ -63,6 +68,7 @@ def param(
                 step=step,
                 choices=choices,
                 node=node,
+                parse=parse,
             )
         },
     )

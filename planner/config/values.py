@@ -12,6 +12,12 @@ from collections.abc import Mapping
 from typing import Any
 
 from planner.config.names import resolve
+from planner.config.polygon import (
+    check_simple_polygon,
+    footprint_points,
+    footprint_radii,
+    pad_points,
+)
 from planner.config.tree import BY_ATTR, INFOS, ParamInfo, Params
 from planner.errors import ParameterError
 from planner.fileio import short_repr
@@ -54,6 +60,8 @@ def coerce_value(info: ParamInfo, value: Any) -> Any:
         if isinstance(value, int) and value in (0, 1):
             return bool(value)
         raise ParameterError(f"{where} must be true or false, got {_show(value)}")
+    if spec.parse is not None:
+        return spec.parse(value, info.path)
     if kind is str:
         if not isinstance(value, str):
             raise ParameterError(
@@ -84,6 +92,14 @@ def check_value(info: ParamInfo, value: Any) -> list[str]:
     spec = info.spec
     errs: list[str] = []
     where = f"{info.path}"
+    if spec.parse is not None:
+        if not isinstance(value, str):
+            return [f"{where} must be a string, got {_show(value)}"]
+        try:
+            spec.parse(value, where)
+        except ParameterError as exc:
+            return [str(exc)]
+        return []
     if spec.choices is not None and value not in spec.choices:
         errs.append(f"{where} must be one of {list(spec.choices)}, got {_show(value)}")
         return errs
@@ -150,15 +166,31 @@ def validation_errors(params: Params) -> list[str]:
         errs.extend(check_value(info, getattr(getattr(params, info.section), info.name)))
     if errs:
         return errs
-    r = params.robot.robot_radius
+    rb = params.robot
     lp = params.local_planner
     cm = params.costmap
+    fp_name = _n("robot.footprint")
+    if footprint_points(rb.footprint):
+        try:
+            check_simple_polygon(
+                pad_points(footprint_points(rb.footprint), rb.footprint_padding),
+                f"{fp_name} padded by {_n('robot.footprint_padding')}",
+            )
+        except ParameterError as exc:
+            return [str(exc)]
+        r, _ = footprint_radii(rb.footprint, rb.robot_radius, rb.footprint_padding)
+        r_name = f"the inscribed radius of {fp_name}"
+    else:
+        r = rb.robot_radius + rb.footprint_padding
+        r_name = _n("robot.robot_radius")
+        if rb.footprint_padding > 0.0:
+            r_name += f" + {_n('robot.footprint_padding')}"
     if lp.rho0 <= 0.0:
         errs.append(f"{_n('local_planner.rho0')} must be positive")
     if cm.enabled and cm.inflation_radius < r + cm.safety_margin:
         errs.append(
             f"{_n('costmap.inflation_radius')} ({cm.inflation_radius:g} m) must be at least "
-            f"{_n('robot.robot_radius')} + {_n('costmap.safety_margin')} "
+            f"{r_name} + {_n('costmap.safety_margin')} "
             f"({r + cm.safety_margin:g} m)"
         )
     if lp.max_speed > params.robot.max_vel_x:

@@ -38,6 +38,7 @@ from planner.control.checkers import GoalChecker
 from planner.control.path_tracker import PathTracker
 from planner.control.pid import HeadingPid
 from planner.types import LaserScan, Pose2D, Twist2D, wrap_angle
+from planner.world.footprint import Footprint
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,7 @@ class ApfController:
     def __init__(self, local: LocalPlannerParams, robot: RobotParams) -> None:
         self.local = local
         self.robot = robot
+        self._inscribed = Footprint.from_params(robot).body_inscribed_radius
         self.pid = HeadingPid(
             local.heading_kp, local.heading_ki, local.heading_kd, robot.max_vel_theta
         )
@@ -92,6 +94,8 @@ class ApfController:
     def set_params(self, local: LocalPlannerParams, robot: RobotParams) -> None:
         """Apply new parameters from the next step on (filter and PID state are kept)."""
         self.local = local
+        if robot != self.robot:
+            self._inscribed = Footprint.from_params(robot).body_inscribed_radius
         self.robot = robot
         self.pid.kp, self.pid.ki, self.pid.kd = local.heading_kp, local.heading_ki, local.heading_kd
         self.pid.limit = robot.max_vel_theta
@@ -290,13 +294,13 @@ class ApfController:
 
     def effective_rho0(self) -> float:
         """``rho0``, or the planned clearance at the progress point when that is smaller
-        (``adaptive_rho0``; never below the robot radius plus 2 cm)."""
+        (``adaptive_rho0``; never below the footprint's inscribed radius plus 2 cm)."""
         lp = self.local
         if not lp.adaptive_rho0 or self.tracker is None or self.path_clearance is None:
             return lp.rho0
         tr = self.tracker
         k = min(max(bisect.bisect_right(tr.s_list, tr.progress_s) - 1, 0), len(self._near_min) - 1)
-        return min(lp.rho0, max(self._near_min[k], self.robot.robot_radius + 0.02))
+        return min(lp.rho0, max(self._near_min[k], self._inscribed + 0.02))
 
     def _steer(self, e: float, dt: float) -> float:
         lim = self.robot.max_vel_theta

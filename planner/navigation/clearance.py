@@ -6,6 +6,9 @@
 * :meth:`StaticClearance.at`: distance (m) from a point to the nearest lethal cell taken as a
   square, exact within a window and a lower bound beyond it (the simulator's and the
   simulated robot node's collision test, after subtracting the robot radius);
+* :meth:`StaticClearance.of_footprint`: the same for the robot's body (a disc or a polygon,
+  :class:`~planner.world.footprint.Footprint`) at a pose: distance from its surface to the
+  nearest lethal cell, negative on overlap (the collision test with any footprint);
 * :meth:`StaticClearance.along`: the clearance a path has at each vertex, as a laser on the
   path would measure it (cell boundaries sit half a cell nearer than their centres): what
   ``adaptive_rho0`` shrinks the repulsion range to.
@@ -24,7 +27,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner.types import Pose2D
 from planner.world.edt import distance_to_features
+from planner.world.footprint import Footprint
 from planner.world.geometry import distance_to_cells
 from planner.world.grid import OccupancyGrid
 
@@ -63,6 +68,26 @@ class StaticClearance:
         if d <= window:
             return d
         return max(window, float(self.distance[cy, cx]) - res)
+
+    def of_footprint(self, footprint: Footprint, pose: Pose2D, window: float = 0.5) -> float:
+        """Clearance (m) of the unpadded body ``footprint`` at ``pose`` to the lethal cells:
+        exact within ``window`` m of the body, else a lower bound; negative on overlap (a
+        disc: minus the overlap depth; a polygon: minus a lower bound of it). A robot whose
+        centre leaves the map overlaps it by its radius."""
+        if not footprint.is_polygon:
+            r = footprint.radius
+            return self.at((pose.x, pose.y), r + window) - r
+        geo = self.grid.geometry
+        res = geo.resolution
+        cx = int(math.floor((pose.x - geo.origin_x) / res))
+        cy = int(math.floor((pose.y - geo.origin_y) / res))
+        reach = footprint.body_circumscribed_radius
+        if not (0 <= cx < geo.width and 0 <= cy < geo.height):
+            return -reach
+        c = footprint.clearance_to_cells(self.occupied, geo, pose, window)
+        if math.isfinite(c):
+            return c
+        return max(window, float(self.distance[cy, cx]) - res - reach)
 
     def along(self, path: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N,) static clearance (m) at the vertices of ``path`` (N, 2), as a laser on the

@@ -28,7 +28,7 @@ from planner.errors import PlannerError
 from planner.navigation.events import EventSink, ignore_events
 from planner.navigation.observed import Disc, observed_grid
 from planner.navigation.replan import OBSERVING, ReplanPolicy, path_blocked
-from planner.navigation.setup import build_costmap, planner_options
+from planner.navigation.setup import build_costmap, planner_options, robot_footprint
 from planner.planning.astar import GlobalPlanner, Plan
 from planner.types import Pose2D
 from planner.world.grid import OccupancyGrid
@@ -42,6 +42,12 @@ class PlanOutcome:
     reason: str
     plan: Plan | None = None
     error: PlannerError | None = None
+
+
+def _footprint_keys(params: Params) -> tuple[object, ...]:
+    """What of the robot section the costmap depends on (its footprint)."""
+    r = params.robot
+    return (r.footprint, r.robot_radius, r.footprint_padding)
 
 
 def trap_discs(progress: PathTracker, radius: float) -> list[Disc]:
@@ -67,6 +73,8 @@ class GlobalNavigator:
     ) -> None:
         self.grid = grid
         self.params = params
+        #: the body's inscribed radius, m: a laser hit this near the path blocks it
+        self._inscribed = robot_footprint(params).body_inscribed_radius
         self.on_event = on_event
         self.costmap_version = 0
         self.goal: NDArray[np.float64] | None = None
@@ -105,7 +113,8 @@ class GlobalNavigator:
         changed. Returns the changed sections."""
         old, self.params = self.params, params
         changed = changed_sections(old, params)
-        if "costmap" in changed or old.robot.robot_radius != params.robot.robot_radius:
+        self._inscribed = robot_footprint(params).body_inscribed_radius
+        if "costmap" in changed or _footprint_keys(old) != _footprint_keys(params):
             self._rebuild()
             self.policy.request("params")
         elif "global_planner" in changed:
@@ -179,7 +188,7 @@ class GlobalNavigator:
                 progress,
                 hits,
                 horizon=gp.blocked_path_horizon,
-                radius=self.params.robot.robot_radius,
+                radius=self._inscribed,
             ),
         )
         if reason is None:

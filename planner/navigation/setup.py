@@ -1,8 +1,9 @@
 """From the parameter tree to the objects the navigation core plans and drives with.
 
-One mapping each, used by the simulator, the ROS nodes and the CLI alike: the planning
-costmap (fix 3: costmap_2d inflation, or lethal walls only), the A* options and the robot's
-kinematic limits.
+One mapping each, used by the simulator, the ROS nodes and the CLI alike: the robot's
+footprint, the planning costmap (fix 3: costmap_2d inflation, or lethal walls only; its
+inscribed zone is the padded footprint's inscribed radius plus ``safety_margin``), the A*
+options and the robot's kinematic limits.
 
 Example::
 
@@ -18,7 +19,14 @@ from planner.config.params import Params
 from planner.control.kinematics import RobotLimits
 from planner.planning.astar import PlannerOptions
 from planner.world.costmap import Costmap, inflate
+from planner.world.footprint import Footprint
 from planner.world.grid import OccupancyGrid
+
+
+def robot_footprint(params: Params) -> Footprint:
+    """The robot's footprint: the ``footprint`` polygon, or the ``robot_radius`` disc when it
+    is ``[]``; padded by ``footprint_padding`` (for planning)."""
+    return Footprint.from_params(params.robot)
 
 
 def planner_options(params: Params) -> PlannerOptions:
@@ -42,9 +50,11 @@ def planner_options(params: Params) -> PlannerOptions:
 def build_costmap(grid: OccupancyGrid, params: Params) -> Costmap:
     """The planning costmap for ``params`` (fix 3 off: lethal walls only, no inflation)."""
     cp = params.costmap
+    fp = robot_footprint(params)
     return inflate(
         grid,
-        inscribed_radius=params.robot.robot_radius + cp.safety_margin if cp.enabled else 0.0,
+        inscribed_radius=fp.inscribed_radius + cp.safety_margin if cp.enabled else 0.0,
+        circumscribed_radius=fp.circumscribed_radius + cp.safety_margin if cp.enabled else 0.0,
         inflation_radius=cp.inflation_radius if cp.enabled else 0.0,
         cost_scaling_factor=cp.cost_scaling_factor,
         lethal_threshold=cp.lethal_threshold,
@@ -53,10 +63,11 @@ def build_costmap(grid: OccupancyGrid, params: Params) -> Costmap:
 
 
 def robot_limits(params: Params) -> RobotLimits:
-    """The robot's footprint radius and velocity/acceleration limits."""
+    """The robot's circumscribed footprint radius (unpadded body) and velocity/acceleration
+    limits."""
     r = params.robot
     return RobotLimits(
-        radius=r.robot_radius,
+        radius=robot_footprint(params).body_circumscribed_radius,
         max_vel_x=r.max_vel_x,
         min_vel_x=r.min_vel_x,
         max_vel_theta=r.max_vel_theta,

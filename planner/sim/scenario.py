@@ -418,14 +418,16 @@ def scenario_on_map(
     will be, saved; messages name ``name``, default the path)."""
     import numpy as np
 
+    from planner.navigation.setup import robot_footprint
     from planner.world.costmap import inflate
 
     p = Path(map_path)
     shown = name or str(p)
     prm = params or Params()
+    fp = robot_footprint(prm)
     cm = inflate(
         loaded.grid,
-        inscribed_radius=prm.robot.robot_radius + prm.costmap.safety_margin,
+        inscribed_radius=fp.inscribed_radius + prm.costmap.safety_margin,
         inflation_radius=prm.costmap.inflation_radius,
         cost_scaling_factor=prm.costmap.cost_scaling_factor,
         unknown_mode="lethal",
@@ -441,7 +443,7 @@ def scenario_on_map(
         )
     biggest = int(np.argmax(np.bincount(labels.ravel())[1:])) + 1
     region = labels == biggest
-    roomy = region & (cm.distance >= prm.robot.robot_radius + 0.3)
+    roomy = region & (cm.distance >= fp.circumscribed_radius + 0.3)
     iy, ix = np.nonzero(roomy if roomy.any() else region)
     score = ix + iy
     a, b = int(np.argmin(score)), int(np.argmax(score))

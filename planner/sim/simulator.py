@@ -32,7 +32,7 @@ from planner.errors import HybridPlannerError, StartOutsideMapBounds
 from planner.navigation.clearance import StaticClearance
 from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
 from planner.navigation.local_navigator import LocalNavigator
-from planner.navigation.setup import robot_limits
+from planner.navigation.setup import robot_footprint, robot_limits
 from planner.planning.astar import GlobalPlanner, Plan
 from planner.sim.lidar import LaserConfig, simulate_scan, skip_field
 from planner.sim.metrics import RunMetrics, compute_metrics
@@ -152,6 +152,8 @@ class Simulator:
     ) -> None:
         self.grid = grid
         self.params = validate(params)
+        #: the robot's body (collisions, clearance; padded for planning)
+        self.footprint = robot_footprint(self.params)
         self.obstacles = (
             obstacles if isinstance(obstacles, DynamicObstacles) else DynamicObstacles(obstacles)
         )
@@ -198,7 +200,9 @@ class Simulator:
         self._forces = Forces(z, z, z)
         self._field: FieldState | None = None
         self._lookahead = np.array([self.start.x, self.start.y])
-        self._clearance = self.clearance_at(np.array([self.start.x, self.start.y]))
+        self._clearance = self.clearance_at(
+            np.array([self.start.x, self.start.y]), self.start.theta
+        )
         self.min_clearance = self._clearance
         self.log.append(
             (0.0, self.start.x, self.start.y, self.start.theta, 0.0, 0.0, self._clearance)
@@ -221,6 +225,7 @@ class Simulator:
         self.local.set_params(params)
         if "local_planner" in changed or "robot" in changed:
             self.robot.limits = robot_limits(params)
+            self.footprint = robot_footprint(params)
         if "laser" in changed:
             self.laser = laser_config(params)
         self._event("params", ",".join(sorted(changed)))
@@ -315,14 +320,16 @@ class Simulator:
         (s, m, m, rad, m/s, rad/s, m); a read-only (T, 7) view that later steps never change."""
         return self.log.view()
 
-    def clearance_at(self, xy: NDArray[np.float64]) -> float:
-        """Exact clearance (m) of the robot's disc at ``xy`` to the true static map and the
-        dynamic obstacles at the current time; negative means overlap."""
-        r = self.params.robot.robot_radius
-        c = self.static.at(xy, r + 0.5) - r
+    def clearance_at(self, xy: NDArray[np.float64], theta: float = 0.0) -> float:
+        """Exact clearance (m) of the robot's body (its footprint, unpadded, heading
+        ``theta``) at ``xy`` to the true static map and the dynamic obstacles at the current
+        time: from the robot's surface, negative on overlap."""
+        fp = self.footprint
+        pose = Pose2D(float(xy[0]), float(xy[1]), float(theta))
+        c = self.static.of_footprint(fp, pose)
         if len(self.obstacles):
-            d = np.hypot(*(self.obstacles.positions(self.t) - xy[None, :]).T) - self.obstacles.radii
-            c = min(c, float(np.min(d)) - r)
+            d = fp.clearance_to_discs(pose, self.obstacles.positions(self.t), self.obstacles.radii)
+            c = min(c, d)
         return float(c)
 
     def metrics(self) -> RunMetrics:
@@ -397,7 +404,7 @@ class Simulator:
         self.t = self.k * dt
         self.distance += math.hypot(new.x - prev.x, new.y - prev.y)
         xy = np.array([new.x, new.y])
-        self._clearance = self.clearance_at(xy)
+        self._clearance = self.clearance_at(xy, new.theta)
         self.min_clearance = min(self.min_clearance, self._clearance)
         tw = self.robot.twist
         self.log.append((self.t, new.x, new.y, new.theta, tw.v, tw.w, self._clearance))

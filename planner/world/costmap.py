@@ -54,6 +54,9 @@ class Costmap:
             (``inf`` when the map has none).
         geometry: the grid placement shared with the source occupancy grid.
         inscribed_radius, inflation_radius, cost_scaling_factor: the inflation parameters.
+        circumscribed_radius: the robot's circumscribed radius, m (costmap_2d's
+            ``getCircumscribedRadius``): farther than it from every lethal cell, the robot is
+            free whatever its heading; nearer, only a footprint check tells (0: unknown).
     """
 
     cost: NDArray[np.uint8]
@@ -62,6 +65,21 @@ class Costmap:
     inscribed_radius: float
     inflation_radius: float
     cost_scaling_factor: float
+    circumscribed_radius: float = 0.0
+
+    @property
+    def circumscribed_cost(self) -> int:
+        """The cost at the circumscribed radius (costmap_2d's ``circumscribed_cost``): cells
+        costing at least this may put the footprint on an obstacle at some headings."""
+        r = max(self.circumscribed_radius, self.inscribed_radius)
+        return int(
+            cost_from_distance(
+                max(r, 1e-12),
+                inscribed_radius=self.inscribed_radius,
+                inflation_radius=self.inflation_radius,
+                cost_scaling_factor=self.cost_scaling_factor,
+            )
+        )
 
     @property
     def resolution(self) -> float:
@@ -151,6 +169,7 @@ def inflate(
     cost_scaling_factor: float,
     lethal_threshold: int = 100,
     unknown_mode: UnknownMode = "unknown",
+    circumscribed_radius: float = 0.0,
 ) -> Costmap:
     """Build the inflated costmap of an occupancy grid.
 
@@ -163,6 +182,8 @@ def inflate(
             ``lethal_cost_threshold``, 100 by default).
         unknown_mode: ``"unknown"`` keeps 255 (NO_INFORMATION), ``"lethal"`` treats unknown
             cells as obstacles (and inflates around them), ``"free"`` as free space.
+        circumscribed_radius: the robot's circumscribed radius, m (kept on the costmap for
+            footprint checks; it does not change the costs).
 
     Returns:
         The :class:`Costmap`.
@@ -171,6 +192,7 @@ def inflate(
         ("inscribed_radius", inscribed_radius),
         ("inflation_radius", inflation_radius),
         ("cost_scaling_factor", cost_scaling_factor),
+        ("circumscribed_radius", circumscribed_radius),
     ):
         if not np.isfinite(value) or value < 0:
             raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -201,4 +223,5 @@ def inflate(
         inscribed_radius=float(inscribed_radius),
         inflation_radius=float(inflation_radius),
         cost_scaling_factor=float(cost_scaling_factor),
+        circumscribed_radius=float(circumscribed_radius),
     )

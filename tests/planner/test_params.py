@@ -400,6 +400,17 @@ def _valid_value(draw: st.DrawFn, info: ParamInfo) -> Any:
     s = info.spec
     if s.choices is not None:
         return draw(st.sampled_from(s.choices))
+    if s.parse is not None:  # the footprint: a disc, a rectangle (string or list), a pentagon
+        return draw(
+            st.sampled_from(
+                [
+                    "[]",
+                    "[[0.3, 0.15], [-0.3, 0.15], [-0.3, -0.15], [0.3, -0.15]]",
+                    [[0.21, -0.165], [0.21, 0.165], [-0.21, 0.165], [-0.21, -0.165]],
+                    [[0.2, 0.0], [0.05, 0.15], [-0.15, 0.1], [-0.15, -0.1], [0.05, -0.15]],
+                ]
+            )
+        )
     if s.kind is bool:
         return draw(st.booleans())
     if s.kind is int:

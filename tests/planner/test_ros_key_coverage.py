@@ -182,6 +182,8 @@ def test_the_parameter_watcher_takes_every_key_of_a_node(node: str) -> None:
             new: Any = not old
         elif info.spec.choices:
             new = next(c for c in info.spec.choices if c != old)
+        elif info.spec.parse is not None:  # the footprint: a rectangle instead of the disc
+            new = "[[0.2, 0.1], [-0.2, 0.1], [-0.2, -0.1], [0.2, -0.1]]"
         elif isinstance(old, int):
             new = old + 1 if info.spec.max is None or old + 1 <= info.spec.max else old - 1
         else:

@@ -21,7 +21,7 @@ import numpy as np
 
 from planner.control.kinematics import DiffDriveRobot
 from planner.navigation.clearance import StaticClearance
-from planner.navigation.setup import robot_limits
+from planner.navigation.setup import robot_footprint, robot_limits
 from planner.ros1.conversions import fill_grid_msg, fill_pose, yaw_to_quaternion
 from planner.ros1.params import ParamNode
 from planner.sim.lidar import simulate_scan, skip_field
@@ -224,13 +224,14 @@ class SimRobotNode(ParamNode):
     # ------------------------------------------------------------ the loop
 
     def clearance(self) -> float:
-        """Clearance (m) of the robot's disc to the true map and the obstacles now."""
+        """Clearance (m) of the robot's body (its footprint, unpadded) to the true map and
+        the obstacles now: from its surface, negative on overlap."""
         pose = self.robot.pose
-        r = self.params.robot.robot_radius
-        c = self.static.at((pose.x, pose.y), r + 0.5) - r
+        fp = robot_footprint(self.params)
+        c = self.static.of_footprint(fp, pose)
         if len(self.obstacles):
-            d = np.hypot(*(self.obstacles.positions(self.t) - np.array([pose.x, pose.y])).T)
-            c = min(c, float(np.min(d - self.obstacles.radii)) - r)
+            d = fp.clearance_to_discs(pose, self.obstacles.positions(self.t), self.obstacles.radii)
+            c = min(c, d)
         return float(c)
 
     def scan(self) -> Any:
