@@ -121,12 +121,15 @@ def param_label(info: ParamInfo) -> str:
 
 
 def control_kind(info: ParamInfo) -> str:
-    """``checkbox``, ``dropdown``, ``slider`` or ``number`` for a parameter."""
+    """``checkbox``, ``dropdown``, ``slider``, ``number`` or ``text`` (a structured value
+    kept as a string, such as ``footprint``) for a parameter."""
     s = info.spec
     if s.kind is bool:
         return "checkbox"
     if s.choices is not None:
         return "dropdown"
+    if s.kind is str:
+        return "text"
     if s.min is not None and s.max is not None and s.step:
         if (s.max - s.min) / s.step <= MAX_SLIDER_STEPS:
             return "slider"
@@ -169,6 +172,8 @@ def make_param_handle(gui: Any, info: ParamInfo, value: Any) -> Any:
     if kind == "dropdown":
         opts = tuple(str(c) for c in (s.choices or ()))
         return gui.add_dropdown(label, opts, initial_value=str(value), hint=hint)
+    if kind == "text":
+        return gui.add_text(label, initial_value=str(value), hint=hint)
     num: Any = int if s.kind is int else float
     if kind == "slider":
         assert s.min is not None and s.max is not None and s.step is not None

@@ -58,6 +58,8 @@ apf_local:
   required_movement_radius: 0.5
   movement_time_allowance: 10.0
   robot_radius: 0.105
+  footprint: '[]'
+  footprint_padding: 0.0
   max_vel_x: 0.26
   min_vel_x: -0.1
   max_vel_theta: 2.84
