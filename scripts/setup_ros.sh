@@ -25,7 +25,8 @@ PKGS=(
     python3-rosparam python3-nav-msgs python3-geometry-msgs python3-sensor-msgs
     python3-tf2-msgs python3-tf2-ros python3-visualization-msgs python3-std-msgs
     python3-rosgraph-msgs python3-dynamic-reconfigure python3-actionlib
-    python3-move-base-msgs python3-venv
+    python3-move-base-msgs python3-std-srvs python3-rosnode python3-rosservice tf-tools
+    python3-venv
 )
 for arg in "$@"; do
     case "$arg" in

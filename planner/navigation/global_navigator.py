@@ -143,6 +143,20 @@ class GlobalNavigator:
         self.policy.request("goal_changed", force=True)
         return None
 
+    def clear_goal(self) -> None:
+        """No goal any more (a cancel): forget the plan and any pending replan."""
+        self.goal = None
+        self.goal_yaw = None
+        self.plan = None
+        self._own_tracker = None
+        self.policy.pending = None
+
+    def clear_observations(self) -> None:
+        """Forget the traps marked as obstacles and replan on the map (clear_costmaps)."""
+        self.virtual_obstacles.clear()
+        if self.goal is not None:
+            self.policy.request("map", force=True)
+
     # ------------------------------------------------------------ planning
 
     def track(self, pose: Pose2D) -> PathTracker | None:

@@ -1,11 +1,14 @@
 """``astar_global``: the planning half of the navigation core as a ROS 1 node.
 
 Subscribes ``map`` (latched nav_msgs/OccupancyGrid), ``move_base_simple/goal`` and ``goal``
-(geometry_msgs/PoseStamped), ``replan`` (std_msgs/Empty: the local planner is stuck) and
-``scan``; reads the robot pose from TF (``map`` -> ``base_link``). Publishes ``global_path``
-(nav_msgs/Path in ``map``, latched) and ``global_costmap`` (the inflated costmap as an
-OccupancyGrid through costmap_2d's translation table). Every decision (when to replan, on
-what, traps marked where the robot got stuck) is
+(geometry_msgs/PoseStamped), ``replan`` (std_msgs/Empty: the local planner is stuck),
+``apf/status`` (the local planner's state) and ``scan``; reads the robot pose from TF (``map``
+-> ``base_link``). Publishes ``global_path`` (nav_msgs/Path in ``map``, latched) and
+``global_costmap`` (the inflated costmap as an OccupancyGrid through costmap_2d's translation
+table). Serves move_base's ROS API (the ``move_base`` action, ``move_base/status``,
+``move_base/make_plan``, ``move_base/clear_costmaps``: :mod:`planner.ros1.move_base`); topic
+goals go through the action as in move_base. Every decision (when to replan, on what, traps
+marked where the robot got stuck) is
 :class:`~planner.navigation.global_navigator.GlobalNavigator`'s, exactly as in the simulator.
 """
 
@@ -13,12 +16,14 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planner.config.params import NODE_GLOBAL, Params
+from planner.errors import PlannerError
 from planner.navigation.events import EventSink
 from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
 from planner.ros1.conversions import (
@@ -31,6 +36,7 @@ from planner.ros1.conversions import (
     pose_from_msg,
     scan_from_msg,
 )
+from planner.ros1.move_base import MoveBaseServer, plan_with_tolerance, within
 from planner.ros1.params import ParamNode, ParamUpdate
 from planner.ros1.tf import Tf
 from planner.types import Pose2D
@@ -65,6 +71,11 @@ class GlobalPlannerNode(ParamNode):
         self.goal: tuple[NDArray[np.float64], float | None] | None = None
         self.hits: NDArray[np.float64] | None = None
         self._costmap_sent = -1
+        #: the action goal's state: the planning error of its first plan, the local
+        #: planner's last status and when it came (monotonic s), when the goal started
+        self.goal_error: str | None = None
+        self.apf_status: tuple[str, float] = ("", -math.inf)
+        self.goal_started = math.inf
         self.tf = Tf()
         self.path_pub = rospy.Publisher("global_path", Path, queue_size=1, latch=True)
         self.costmap_pub = rospy.Publisher(
@@ -75,6 +86,11 @@ class GlobalPlannerNode(ParamNode):
         rospy.Subscriber("goal", PoseStamped, self._on_goal, queue_size=1)
         rospy.Subscriber("replan", Empty, self._on_replan, queue_size=5)
         rospy.Subscriber("scan", LaserScanMsg, self._on_scan, queue_size=1)
+        from std_msgs.msg import String
+
+        rospy.Subscriber("apf/status", String, self._on_apf_status, queue_size=5)
+        self.move_base = MoveBaseServer(self, global_frame=self.global_frame)
+        self._advertise_services()
         rospy.Timer(rospy.Duration(0.1), self._tick)
         self._start_poll_thread(self._apply_params)
         rospy.loginfo(
@@ -108,20 +124,71 @@ class GlobalPlannerNode(ParamNode):
             self._update()
 
     def _on_goal(self, msg: Any) -> None:
+        """A topic goal: through the action server, as move_base does."""
+        self.move_base.send_topic_goal(msg)
+
+    def to_global(self, msg: Any) -> Pose2D | None:
+        """A geometry_msgs/PoseStamped in the global frame (None: no transform)."""
         pose = pose_from_msg(msg.pose)
         frame = msg.header.frame_id.lstrip("/")
         if frame and frame != self.global_frame:
             tf = self.tf.lookup(self.global_frame, frame, timeout=0.5)
             if tf is None:
-                self.rospy.logwarn("goal ignored: no transform %s -> %s", frame, self.global_frame)
-                return
+                return None
             pose = compose(tf, pose)
+        return pose
+
+    # ------------------------------------------------------------ the action's goal
+
+    def start_goal(self, msg: Any) -> str | None:
+        """Adopt an action goal (PoseStamped); returns why it cannot be, or None."""
+        pose = self.to_global(msg)
+        if pose is None:
+            frame = msg.header.frame_id
+            return f"no transform from the goal's frame {frame!r} to {self.global_frame!r}"
+        if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.theta)):
+            return f"the goal is not finite: ({pose.x}, {pose.y}, {pose.theta})"
         with self.lock:
             self.goal = (np.array([pose.x, pose.y]), pose.theta)
+            self.goal_error = None
+            self.goal_started = time.monotonic()
             self.rospy.loginfo("new goal (%.2f, %.2f, %.2f rad)", pose.x, pose.y, pose.theta)
             if self.nav is not None:
                 self.nav.set_goal(*self.goal, t=self.rospy.Time.now().to_sec())
                 self._update()
+        return None
+
+    def cancel_goal(self) -> None:
+        """Stop: no goal, an empty path (the local planner stops the robot)."""
+        with self.lock:
+            self.goal = None
+            self.goal_started = math.inf
+            if self.nav is not None:
+                self.nav.clear_goal()
+            self._publish_path(np.zeros((0, 2)))
+
+    def goal_outcome(self) -> tuple[str, str]:
+        """``("active" | "succeeded" | "aborted", text)`` of the current goal."""
+        with self.lock:
+            if self.goal is None:
+                return "aborted", "no goal"
+            if self.goal_error is not None:
+                return "aborted", self.goal_error
+            text, when = self.apf_status
+            state = text.split(":", 1)[0]
+            if state == "stuck" and when >= self.goal_started:
+                return "aborted", f"the local planner gave up ({text})"
+            if state == "reached":
+                pose = self.robot_pose(timeout=0.0)
+                tol = self.params.local_planner.xy_goal_tolerance + 1e-3
+                g = self.goal[0]
+                if pose is not None and within(pose, (float(g[0]), float(g[1])), tol):
+                    return "succeeded", f"goal reached at ({pose.x:.3f}, {pose.y:.3f})"
+            return "active", ""
+
+    def _on_apf_status(self, msg: Any) -> None:
+        with self.lock:
+            self.apf_status = (str(msg.data), time.monotonic())
 
     def _on_replan(self, _msg: Any) -> None:
         with self.lock:
@@ -192,6 +259,8 @@ class GlobalPlannerNode(ParamNode):
             return
         err = out.error
         self.rospy.logwarn("planning (%s) failed: %s: %s", out.reason, type(err).__name__, err)
+        if out.reason == "goal_changed":
+            self.goal_error = f"Failed to find a valid plan: {type(err).__name__}: {err}"
         if out.reason == "goal_changed" or self.nav is None or self.nav.plan is None:
             self._publish_path(np.zeros((0, 2)))
 
@@ -209,15 +278,61 @@ class GlobalPlannerNode(ParamNode):
         )
         self.costmap_pub.publish(msg)
 
-    def _publish_path(self, path: NDArray[np.float64]) -> None:
-        now = self.rospy.Time.now()
+    def _path_msg(self, path: NDArray[np.float64], goal_yaw: float | None) -> Any:
         msg = self.Path()
-        msg.header.stamp = now
+        msg.header.stamp = self.rospy.Time.now()
         msg.header.frame_id = self.global_frame
-        goal_yaw = self.nav.goal_yaw if self.nav is not None else None
         for (x, y), yaw in zip(path, path_yaws(path, goal_yaw), strict=True):
             ps = self.PoseStamped()
             ps.header = msg.header
             fill_pose(ps.pose, x, y, yaw)
             msg.poses.append(ps)
-        self.path_pub.publish(msg)
+        return msg
+
+    def _publish_path(self, path: NDArray[np.float64]) -> None:
+        goal_yaw = self.nav.goal_yaw if self.nav is not None else None
+        self.path_pub.publish(self._path_msg(path, goal_yaw))
+
+    # ------------------------------------------------------------ services
+
+    def _advertise_services(self) -> None:
+        from nav_msgs.srv import GetPlan, GetPlanResponse
+        from std_srvs.srv import Empty as EmptySrv
+        from std_srvs.srv import EmptyResponse
+
+        self._plan_response, self._empty_response = GetPlanResponse, EmptyResponse
+        self.rospy.Service("move_base/make_plan", GetPlan, self._make_plan)
+        self.rospy.Service("move_base/clear_costmaps", EmptySrv, self._clear_costmaps)
+
+    def _make_plan(self, req: Any) -> Any:
+        """nav_msgs/GetPlan: a plan on the current costmap, the robot does not move."""
+        resp = self._plan_response()
+        resp.plan.header.frame_id = self.global_frame
+        resp.plan.header.stamp = self.rospy.Time.now()
+        if req.start.header.frame_id:
+            start = self.to_global(req.start)
+        else:
+            start = self.robot_pose(timeout=0.2)
+        goal = self.to_global(req.goal)
+        with self.lock:
+            nav = self.nav
+            if nav is None or start is None or goal is None:
+                why = "no map yet" if nav is None else "no transform for the start or the goal"
+                self.rospy.logwarn("make_plan: %s", why)
+                return resp
+            try:
+                plan = plan_with_tolerance(nav, start, goal, float(req.tolerance))
+            except PlannerError as exc:
+                self.rospy.logwarn("make_plan failed: %s: %s", type(exc).__name__, exc)
+                return resp
+            resp.plan = self._path_msg(plan.path, goal.theta)
+        return resp
+
+    def _clear_costmaps(self, _req: Any) -> Any:
+        with self.lock:
+            self.hits = None
+            if self.nav is not None:
+                self.nav.clear_observations()
+                self._update()
+        self.rospy.loginfo("costmaps cleared (laser points and marked traps forgotten)")
+        return self._empty_response()

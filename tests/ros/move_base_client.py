@@ -1,0 +1,221 @@
+"""A ROS user's move_base script, run by the system python (/usr/bin/python3) with Debian's
+actionlib and move_base_msgs only (no import of this project).
+
+Drives the stack the usual way (actionlib.SimpleActionClient('move_base', MoveBaseAction)):
+make_plan, an unreachable goal, a goal canceled on the way, a goal preempted by a new one
+which then succeeds, a goal on /move_base_simple/goal seen in /move_base/status, a cancel-all
+on /move_base/cancel, clear_costmaps. Writes what it saw as JSON (the test asserts on it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import threading
+import time
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--goal", required=True, help="x,y,yaw: reachable")
+    ap.add_argument("--far", required=True, help="x,y: reachable, the goal that is canceled")
+    ap.add_argument("--unreachable", required=True, help="x,y")
+    ap.add_argument("--timeout", type=float, default=90.0, help="wall seconds for the goal")
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args()
+    gx, gy, gyaw = (float(v) for v in args.goal.split(","))
+    fx, fy = (float(v) for v in args.far.split(","))
+    ux, uy = (float(v) for v in args.unreachable.split(","))
+
+    import actionlib
+    import rosgraph
+    import rospy
+    from actionlib_msgs.msg import GoalID, GoalStatus, GoalStatusArray
+    from geometry_msgs.msg import PoseStamped
+    from move_base_msgs.msg import MoveBaseAction, MoveBaseActionResult, MoveBaseGoal
+    from nav_msgs.srv import GetPlan, GetPlanRequest
+    from std_srvs.srv import Empty
+
+    master = rosgraph.Master("/move_base_client_setup")
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        try:
+            if master.hasParam("/use_sim_time"):
+                break
+        except OSError:
+            pass
+        time.sleep(0.1)
+    rospy.init_node("move_base_user", anonymous=True, disable_signals=True)
+    out: dict = {"stages": [], "results": [], "statuses": []}
+    lock = threading.Lock()
+
+    def save() -> None:
+        with lock:
+            text = json.dumps(out)
+        with open(args.out + ".tmp", "w") as f:
+            f.write(text)
+        import os
+
+        os.replace(args.out + ".tmp", args.out)
+
+    def on_result(m: MoveBaseActionResult) -> None:
+        with lock:
+            out["results"].append((m.status.goal_id.id, m.status.status, m.status.text))
+
+    def on_status(m: GoalStatusArray) -> None:
+        with lock:
+            out["statuses"].append([(s.goal_id.id, s.status) for s in m.status_list])
+
+    rospy.Subscriber("/move_base/result", MoveBaseActionResult, on_result)
+    rospy.Subscriber("/move_base/status", GoalStatusArray, on_status)
+    client = actionlib.SimpleActionClient("move_base", MoveBaseAction)
+    if not client.wait_for_server(rospy.Duration(60.0)):
+        out["error"] = "no move_base action server"
+        save()
+        return 1
+    out["stages"].append("server")
+
+    def target(x: float, y: float, yaw: float = 0.0, frame: str = "map") -> MoveBaseGoal:
+        g = MoveBaseGoal()
+        g.target_pose.header.frame_id = frame
+        g.target_pose.header.stamp = rospy.Time.now()
+        g.target_pose.pose.position.x = x
+        g.target_pose.pose.position.y = y
+        g.target_pose.pose.orientation.z = math.sin(0.5 * yaw)
+        g.target_pose.pose.orientation.w = math.cos(0.5 * yaw)
+        return g
+
+    feedback: list = []
+
+    def on_feedback(fb) -> None:
+        p = fb.base_position
+        with lock:
+            feedback.append(
+                (time.monotonic(), p.header.frame_id, p.pose.position.x, p.pose.position.y)
+            )
+
+    def wait_result(timeout: float) -> tuple[int, str]:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            st = client.get_state()
+            if st not in (GoalStatus.PENDING, GoalStatus.ACTIVE, GoalStatus.PREEMPTING):
+                return st, client.get_goal_status_text()
+            time.sleep(0.05)
+        return client.get_state(), "timeout"
+
+    # 1. make_plan: the robot's pose as start (empty frame), does not move the robot.
+    rospy.wait_for_service("/move_base/make_plan", 20.0)
+    make_plan = rospy.ServiceProxy("/move_base/make_plan", GetPlan)
+    req = GetPlanRequest()
+    req.goal = target(gx, gy).target_pose
+    req.tolerance = 0.0
+    plan = make_plan(req).plan
+    out["make_plan"] = {
+        "n": len(plan.poses),
+        "frame": plan.header.frame_id,
+        "last": [plan.poses[-1].pose.position.x, plan.poses[-1].pose.position.y]
+        if plan.poses
+        else None,
+    }
+    req.goal = target(ux, uy).target_pose
+    out["make_plan_unreachable"] = len(make_plan(req).plan.poses)
+    out["stages"].append("make_plan")
+    save()
+
+    # 2. An unreachable goal is aborted with the reason.
+    client.send_goal(target(ux, uy))
+    st, text = wait_result(20.0)
+    out["unreachable"] = {"state": st, "text": text}
+    out["stages"].append("unreachable")
+    save()
+
+    # 3. A goal canceled on the way: PREEMPTED, and the robot stops.
+    client.send_goal(target(fx, fy), feedback_cb=on_feedback)
+    end = time.monotonic() + 30.0
+    while time.monotonic() < end and len(feedback) < 15:
+        time.sleep(0.05)
+    moved_from = feedback[0][2:] if feedback else None
+    time.sleep(2.0)
+    client.cancel_goal()
+    st, text = wait_result(10.0)
+    with lock:
+        at_cancel = feedback[-1][2:] if feedback else None
+    time.sleep(3.0)
+    with lock:
+        fb_after = len(feedback)
+    out["cancel"] = {
+        "state": st,
+        "text": text,
+        "feedback": len(feedback),
+        "frame": feedback[0][1] if feedback else None,
+        "moved_from": moved_from,
+        "at_cancel": at_cancel,
+        "feedback_after_cancel": fb_after - len(feedback),
+    }
+    # where the robot is a while after the cancel (make_plan's start is the robot)
+    req.goal = target(gx, gy).target_pose
+    p1 = make_plan(req).plan
+    time.sleep(2.0)
+    p2 = make_plan(req).plan
+    out["cancel"]["still"] = [
+        [p.poses[0].pose.position.x, p.poses[0].pose.position.y] if p.poses else None
+        for p in (p1, p2)
+    ]
+    out["stages"].append("cancel")
+    save()
+
+    # 4. A goal preempted by a new one; the new one succeeds.
+    client.send_goal(target(fx, fy))
+    time.sleep(2.0)
+    first_id = client.gh.comm_state_machine.action_goal.goal_id.id if client.gh else ""
+    feedback.clear()
+    client.send_goal(target(gx, gy, gyaw), feedback_cb=on_feedback)
+    st, text = wait_result(args.timeout)
+    with lock:
+        first = [r for r in out["results"] if r[0] == first_id]
+    out["preempt"] = {"first_id": first_id, "first": first}
+    out["success"] = {
+        "state": st,
+        "text": text,
+        "last_feedback": feedback[-1][2:] if feedback else None,
+        "feedback": len(feedback),
+    }
+    out["stages"].append("success")
+    save()
+
+    # 5. A goal on /move_base_simple/goal becomes an action goal (seen in the status).
+    pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
+    n_before = len(out["statuses"])
+    pub.publish(target(fx, fy).target_pose)
+    end = time.monotonic() + 10.0
+    seen_active = False
+    while time.monotonic() < end and not seen_active:
+        with lock:
+            seen_active = any(
+                s == GoalStatus.ACTIVE for arr in out["statuses"][n_before:] for _i, s in arr
+            )
+        time.sleep(0.05)
+    out["simple_goal_active"] = seen_active
+    with lock:
+        out["statuses"] = out["statuses"][-20:]
+    # 6. Cancel everything (an empty GoalID), as `rostopic pub /move_base/cancel` does.
+    cancel = rospy.Publisher("/move_base/cancel", GoalID, queue_size=1, latch=True)
+    time.sleep(0.5)
+    n_res = len(out["results"])
+    cancel.publish(GoalID())
+    end = time.monotonic() + 10.0
+    while time.monotonic() < end and len(out["results"]) <= n_res:
+        time.sleep(0.05)
+    with lock:
+        out["cancel_all"] = out["results"][n_res:]
+    # 7. clear_costmaps answers.
+    rospy.wait_for_service("/move_base/clear_costmaps", 5.0)
+    rospy.ServiceProxy("/move_base/clear_costmaps", Empty)()
+    out["stages"].append("done")
+    save()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
