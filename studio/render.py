@@ -321,7 +321,7 @@ class RenderLoop:
             pts,
             field=snap.field,
             target=snap.lookahead,
-            obstacles=scan.points_world(snap.scan_pose or snap.pose),
+            obstacles=scan.points_world(snap.sensor_pose or snap.scan_pose or snap.pose),
             angle_increment=scan.angle_increment,
         )
         return pts, forces

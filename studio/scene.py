@@ -398,7 +398,8 @@ class Scene(SceneNodes):
         self.laser_hits.visible = view.laser_hits
         self.laser_beams.visible = view.laser_beams
         if view.laser_hits or view.laser_beams:
-            hits, beams = L.scan_layers(pose, snap.scan, Z_LASER)
+            # from the laser itself (mounting offset, field of view) where it took the scan
+            hits, beams = L.scan_layers(snap.sensor_pose or pose, snap.scan, Z_LASER)
             if view.laser_hits:
                 self.laser_hits.points = hits
             if view.laser_beams:

@@ -124,6 +124,8 @@ class BagRecorder:
             empty, or a symbolic link; anything else is never replaced.
         laser_offset_x: forward offset of the laser from ``base_link`` (m) for
             ``/tf_static``.
+        laser_offset_y: leftward offset of the laser from ``base_link`` (m).
+        laser_offset_yaw: mounting yaw of the laser relative to ``base_link`` (rad).
         overwrite_hint: how the refusal to replace an existing ``path`` says to allow it
             (the command line names its ``--bag-overwrite`` flag).
 
@@ -142,6 +144,8 @@ class BagRecorder:
         storage: str | None = None,
         overwrite: bool = False,
         laser_offset_x: float = 0.0,
+        laser_offset_y: float = 0.0,
+        laser_offset_yaw: float = 0.0,
         overwrite_hint: str = "pass overwrite=True",
     ) -> None:
         self.path = Path(path).absolute()
@@ -149,6 +153,8 @@ class BagRecorder:
         self.overwrite = bool(overwrite)
         self.overwrite_hint = overwrite_hint
         self.laser_offset_x = float(laser_offset_x)
+        self.laser_offset_y = float(laser_offset_y)
+        self.laser_offset_yaw = float(laser_offset_yaw)
         if os.path.lexists(self.path):
             if not self.overwrite:
                 raise BagError(f"{self.path}: already exists; {overwrite_hint} to replace it")
@@ -324,7 +330,15 @@ class BagRecorder:
         t_start = scan.stamp if (scan is not None and new_scan) else s.t
         ns_start = self._ns(t_start)
         if not self._static_written:
-            tf = b.transform(ns_start, FRAME_BASE, FRAME_SCAN, self.laser_offset_x, 0.0, 0.0, 0.0)
+            tf = b.transform(
+                ns_start,
+                FRAME_BASE,
+                FRAME_SCAN,
+                self.laser_offset_x,
+                self.laser_offset_y,
+                0.0,
+                self.laser_offset_yaw,
+            )
             self._write("/tf_static", ns_start, b.tf_message([tf]))
             self._static_written = True
         if grid is not None and grid is not self._last_grid:
@@ -430,14 +444,17 @@ def record_run(
     ``sim`` stands) is recorded first. On any failure, Ctrl-C, SIGTERM or SIGHUP no bag and
     no staging folder is left beside ``path`` (the signals raise :class:`KeyboardInterrupt`
     while recording, on the main thread)."""
-    offset = float(getattr(getattr(sim, "laser", None), "offset_x", 0.0) or 0.0)
+    laser = getattr(sim, "laser", None)
+    offset = [float(getattr(laser, f"offset_{k}", 0.0) or 0.0) for k in ("x", "y", "yaw")]
     with (
         _SignalsInterrupt(),
         BagRecorder(
             path,
             storage=storage,
             overwrite=overwrite,
-            laser_offset_x=offset,
+            laser_offset_x=offset[0],
+            laser_offset_y=offset[1],
+            laser_offset_yaw=offset[2],
             overwrite_hint=overwrite_hint,
         ) as rec,
     ):

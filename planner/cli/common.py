@@ -32,6 +32,18 @@ def add_set_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help=SET_HELP)
 
 
+def add_sensor_argument(parser: argparse.ArgumentParser) -> None:
+    """``--sensor NAME``: a laser preset (:mod:`planner.config.sensor_presets`), applied
+    before ``--set``."""
+    from planner.config.sensor_presets import SENSOR_PRESETS
+
+    parser.add_argument(
+        "--sensor",
+        metavar="NAME",
+        help=f"laser preset ({', '.join(SENSOR_PRESETS)}); --set overrides its values",
+    )
+
+
 def overrides(items: Sequence[str] | None) -> dict[str, str]:
     """``["section.key=value", ...]`` -> ``{section.key: value}``; raises ParameterError."""
     out: dict[str, str] = {}

@@ -16,7 +16,13 @@ from pathlib import Path
 from typing import Any
 
 from planner.cli.bag import add_record_arguments, record_options
-from planner.cli.common import add_set_argument, apply_sets, check_outputs, write_json
+from planner.cli.common import (
+    add_sensor_argument,
+    add_set_argument,
+    apply_sets,
+    check_outputs,
+    write_json,
+)
 from planner.errors import ParameterError
 
 
@@ -27,6 +33,7 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     )
     r.add_argument("scenario", help="scenario YAML (or a map YAML: automatic start/goal)")
     add_set_argument(r)
+    add_sensor_argument(r)
     r.add_argument("--repeat", type=int, default=1, help="runs with seeds seed, seed+1, ...")
     r.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
     add_record_arguments(r)
@@ -34,12 +41,16 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     return r
 
 
-def load_run_target(target: str, sets: Sequence[str] | None) -> Any:
+def load_run_target(target: str, sets: Sequence[str] | None, sensor: str | None = None) -> Any:
     """The scenario at ``target`` (a map YAML gets an automatic start and goal), with the
-    ``--set`` overrides."""
+    ``--sensor`` preset, then the ``--set`` overrides."""
     from planner.sim.scenario import load_target
 
     sc = load_target(Path(target))  # a map or a scenario by its parsed keys, not its text
+    if sensor is not None:
+        from planner.config.sensor_presets import apply_sensor_preset
+
+        sc = sc.with_changes(params=apply_sensor_preset(sc.params, sensor))
     if sets:
         sc = sc.with_changes(params=apply_sets(sc.params, sets))
     return sc
@@ -50,7 +61,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from planner.sim.metrics import aggregate
 
     check_outputs(args, "--json")
-    sc = load_run_target(args.scenario, args.set)
+    sc = load_run_target(args.scenario, args.set, args.sensor)
     runs = []
     base_seed = sc.params.simulation.seed
     seed_max = 2**31 - 1  # simulation.seed's bound in the parameter tree

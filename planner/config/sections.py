@@ -7,6 +7,7 @@ or a field's ``node``) is the YAML block it is written in.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from planner.config.polygon import NO_FOOTPRINT, parse_footprint
@@ -429,6 +430,59 @@ class LaserParams:
         min=0.0,
         max=0.2,
         step=0.005,
+        node=NODE_SIM,
+    )
+    angle_min: float = param(
+        -math.pi,
+        doc="first beam angle, from the sensor's forward axis (LaserScan.angle_min)",
+        unit="rad",
+        min=-math.pi,
+        max=math.pi,
+        step=0.01,
+        node=NODE_SIM,
+    )
+    angle_max: float = param(
+        math.pi,
+        doc="end of the field of view (a beam, or exclusive for a full 2*pi turn)",
+        unit="rad",
+        min=-math.pi,
+        max=math.pi,
+        step=0.01,
+        node=NODE_SIM,
+    )
+    dropout_probability: float = param(
+        0.0,
+        doc="chance that a beam returns nothing (reads NaN, REP 117); 0 draws no random numbers",
+        min=0.0,
+        max=0.9,
+        step=0.01,
+        node=NODE_SIM,
+    )
+    laser_offset_x: float = param(
+        0.0,
+        doc="sensor mounting offset ahead of base_link (base_link -> base_scan)",
+        unit="m",
+        min=-1.0,
+        max=1.0,
+        step=0.005,
+        node=NODE_SIM,
+    )
+    laser_offset_y: float = param(
+        0.0,
+        doc="sensor mounting offset to the left of base_link",
+        unit="m",
+        min=-1.0,
+        max=1.0,
+        step=0.005,
+        node=NODE_SIM,
+    )
+    laser_offset_yaw: float = param(
+        0.0,
+        doc="sensor mounting yaw relative to base_link",
+        unit="rad",
+        min=-math.pi,
+        max=math.pi,
+        step=0.01,
         node=NODE_SIM,
     )
 

@@ -206,6 +206,11 @@ def validation_errors(params: Params) -> list[str]:
         )
     if params.laser.range_min >= params.laser.range_max:
         errs.append(f"{_n('laser.range_min')} must be below {_n('laser.range_max')}")
+    if params.laser.angle_min >= params.laser.angle_max:
+        errs.append(
+            f"{_n('laser.angle_min')} ({params.laser.angle_min:g} rad) must be below "
+            f"{_n('laser.angle_max')} ({params.laser.angle_max:g} rad)"
+        )
     if lp.rho0 >= params.laser.range_max:
         errs.append(
             f"{_n('local_planner.rho0')} ({lp.rho0:g} m) must be below {_n('laser.range_max')} "

@@ -6,7 +6,8 @@ discs analytically; the nearer hit wins. Range conventions follow REP 117: a bea
 nothing within ``range_max`` reads ``+inf``, a reading closer than ``range_min`` reads ``-inf``.
 
 Units: metres and radians. Beam angles are counter-clockwise from the sensor's +x (forward)
-axis; the sensor sits ``offset_x`` metres ahead of the robot's origin along its heading.
+axis; the sensor is mounted at ``(offset_x, offset_y, offset_yaw)`` in the robot's frame
+(:meth:`LaserConfig.sensor_pose`).
 
 Example::
 
@@ -50,6 +51,10 @@ class LaserConfig:
         range_max: readings beyond this are reported as ``+inf``, m (> range_min).
         noise_std: standard deviation of the additive Gaussian range noise, m (>= 0).
         offset_x: forward offset of the sensor from the robot's origin, m.
+        offset_y: leftward offset of the sensor from the robot's origin, m.
+        offset_yaw: yaw of the sensor's forward axis relative to the robot's heading, rad.
+        dropout: probability in [0, 1) that a beam returns nothing (reads NaN, REP 117's
+            "no valid measurement"); 0 draws no random numbers for it.
     """
 
     num_beams: int = 360
@@ -59,16 +64,37 @@ class LaserConfig:
     range_max: float = 3.5
     noise_std: float = 0.01
     offset_x: float = 0.0
+    offset_y: float = 0.0
+    offset_yaw: float = 0.0
+    dropout: float = 0.0
 
     def __post_init__(self) -> None:
         if isinstance(self.num_beams, bool) or not isinstance(self.num_beams, int | np.integer):
             raise ParameterError(f"LaserConfig.num_beams must be an int, got {self.num_beams!r}")
         if self.num_beams < 1:
             raise ParameterError(f"LaserConfig.num_beams must be >= 1, got {self.num_beams!r}")
-        for name in ("angle_min", "angle_max", "range_min", "range_max", "noise_std", "offset_x"):
+        for name in (
+            "angle_min",
+            "angle_max",
+            "range_min",
+            "range_max",
+            "noise_std",
+            "offset_x",
+            "offset_y",
+            "offset_yaw",
+            "dropout",
+        ):
             value = float(getattr(self, name))
             if name != "range_max" and not math.isfinite(value):
                 raise ParameterError(f"LaserConfig.{name} must be finite, got {value!r}")
+        for name in ("angle_min", "angle_max"):
+            value = float(getattr(self, name))
+            if abs(value) > math.pi + _FULL_CIRCLE_EPS:
+                raise ParameterError(
+                    f"LaserConfig.{name} must be within [-pi, pi] rad, got {value!r}"
+                )
+        if not 0.0 <= self.dropout < 1.0:
+            raise ParameterError(f"LaserConfig.dropout must be in [0, 1), got {self.dropout!r}")
         span = self.angle_max - self.angle_min
         if not span > 0:
             raise ParameterError(
@@ -105,6 +131,19 @@ class LaserConfig:
     def angles(self) -> NDArray[np.float64]:
         """(N,) beam angles, rad, relative to the sensor's forward axis."""
         return self.angle_min + np.arange(self.num_beams, dtype=np.float64) * self.angle_increment
+
+    def sensor_pose(self, pose: Pose2D) -> Pose2D:
+        """The sensor's pose in the world (m, m, rad) when the robot is at ``pose``: the
+        mounting offset ``(offset_x, offset_y, offset_yaw)`` composed onto ``pose``."""
+        if self.offset_x == 0.0 and self.offset_y == 0.0 and self.offset_yaw == 0.0:
+            return pose
+        c = math.cos(pose.theta)
+        s = math.sin(pose.theta)
+        return Pose2D(
+            pose.x + c * self.offset_x - s * self.offset_y,
+            pose.y + s * self.offset_x + c * self.offset_y,
+            pose.theta + self.offset_yaw,
+        )
 
 
 #: Sphere-tracing safety margin in cells: a point's cell centre is at least ``d`` from every
@@ -379,12 +418,19 @@ def _finish_ranges(
     noise_std: float,
     range_min: float,
     range_max: float,
+    drop: NDArray[np.float64],
+    dropout: float,
 ) -> NDArray[np.float64]:
-    """Add noise to finite ranges, then map > range_max to +inf and < range_min to -inf."""
+    """Add noise to finite ranges, then map > range_max to +inf and < range_min to -inf; a
+    beam whose ``drop`` sample is below ``dropout`` reads NaN."""
     n = ranges.shape[0]
     use_noise = noise.shape[0] == n
+    use_drop = drop.shape[0] == n
     out = np.empty(n, dtype=np.float64)
     for i in range(n):
+        if use_drop and drop[i] < dropout:
+            out[i] = math.nan
+            continue
         r = ranges[i]
         if use_noise and math.isfinite(r):
             r += noise_std * noise[i]
@@ -417,13 +463,15 @@ def simulate_scan(
 ) -> LaserScan:
     """Simulate one scan of the static grid plus moving discs.
 
-    The sensor sits ``config.offset_x`` ahead of ``pose`` along its heading. The true range of
+    The sensor sits at ``config.sensor_pose(pose)`` (the mounting offset on the robot); beam
+    angles are relative to its forward axis. The true range of
     a beam is the nearer of the grid hit (:func:`cast_rays`) and the disc hit
     (:func:`ray_disc_intersections`). With an ``rng``, exactly N standard normal samples are
     drawn per call (whatever is hit, and even when ``noise_std`` is 0, so random streams stay
     aligned), scaled by ``noise_std`` and added to the finite ranges. The reading is then
     ``+inf`` if it exceeds ``range_max`` (or nothing was hit) and ``-inf`` if it is below
-    ``range_min`` (REP 117). Without an ``rng`` the scan is noise-free.
+    ``range_min`` (REP 117). With ``config.dropout > 0`` another N uniform samples follow and
+    a dropped beam reads NaN (no valid return). Without an ``rng`` the scan is noise-free.
 
     Args:
         occupied: (H, W) bool static obstacles, ``occupied[iy, ix]``.
@@ -438,12 +486,11 @@ def simulate_scan(
     Returns:
         The :class:`LaserScan` (N = ``config.num_beams`` ranges).
     """
-    ct = math.cos(pose.theta)
-    st = math.sin(pose.theta)
-    origin = (pose.x + config.offset_x * ct, pose.y + config.offset_x * st)
+    sensor = config.sensor_pose(pose)
+    origin = (sensor.x, sensor.y)
     if not (math.isfinite(origin[0]) and math.isfinite(origin[1])):
         raise ValueError(f"pose must be finite, got {pose}")
-    ang = pose.theta + _relative_angles(config)
+    ang = sensor.theta + _relative_angles(config)
     occ = occupied
     if occ.dtype != np.bool_ or not occ.flags.c_contiguous:
         occ = np.ascontiguousarray(occ, dtype=np.bool_)
@@ -475,8 +522,15 @@ def simulate_scan(
     elif obstacles_r is not None:
         raise ValueError("obstacles_xy is required when obstacles_r is given")
     noise = rng.standard_normal(config.num_beams) if rng is not None else _NO_NOISE
+    drop = rng.random(config.num_beams) if rng is not None and config.dropout > 0.0 else _NO_NOISE
     ranges = _finish_ranges(
-        ranges, noise, float(config.noise_std), float(config.range_min), float(config.range_max)
+        ranges,
+        noise,
+        float(config.noise_std),
+        float(config.range_min),
+        float(config.range_max),
+        drop,
+        float(config.dropout),
     )
     inc = config.angle_increment
     return LaserScan(

@@ -15,6 +15,8 @@ Format (YAML; ``map`` is relative to the scenario file)::
       apf_local: {att_gain: 1.5}
     dynamic_obstacles:
       - {radius: 0.2, waypoints: [[5, 0.5], [5, 2.5]], speed: 0.3, loop: false}
+    sensor: ust_10                  # optional laser preset (planner.config.sensor_presets);
+                                    # the simulation/params blocks override its values
 
 Older files stay readable: top-level ``seed:`` and ``time_limit:`` are read as
 ``simulation.seed`` / ``simulation.time_limit``, and ``params: {sim_robot: ...}`` (or
@@ -47,6 +49,7 @@ from planner.config.params import (
     to_nested,
     with_values,
 )
+from planner.config.sensor_presets import apply_sensor_preset
 from planner.errors import MapLoadError, ParameterError, ScenarioError
 from planner.fileio import load_yaml, read_bytes_limited, short_repr, write_text_atomic
 from planner.types import Pose2D
@@ -64,6 +67,7 @@ KEYS = (
     "simulation",
     "params",
     "dynamic_obstacles",
+    "sensor",
 )
 #: Old top-level keys, read as ``simulation.<key>``.
 OLD_SIM_KEYS = ("seed", "time_limit")
@@ -215,7 +219,13 @@ def _text(value: Any, source: str, key: str) -> str:
 
 def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
     """``base`` with the scenario's ``params``, ``simulation`` block and old top-level
-    ``seed``/``time_limit``; each problem names the scenario key it is under."""
+    ``seed``/``time_limit``; each problem names the scenario key it is under. A ``sensor:``
+    preset (:mod:`planner.config.sensor_presets`) applies first; the blocks override it."""
+    if data.get("sensor") is not None:
+        try:
+            base = apply_sensor_preset(base, data["sensor"])
+        except ParameterError as exc:
+            raise _err(source, "sensor", str(exc)) from None
     blocks: list[tuple[str, dict[str, Any]]] = []
     try:
         blocks.append(("params", overrides_from_nested(data.get("params"), source="")))

@@ -89,6 +89,9 @@ class Snapshot:
     field: FieldState | None = None
     #: the pose the scan was taken and the command computed at (one step behind ``pose``)
     scan_pose: Pose2D | None = None
+    #: the laser's own pose when the scan was taken (``scan_pose`` plus the mounting offset);
+    #: the scan's beams start here
+    sensor_pose: Pose2D | None = None
 
 
 def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -119,12 +122,19 @@ class _Log:
 
 
 def laser_config(params: Params) -> LaserConfig:
+    """The simulated scanner of ``params`` (the ``simulation`` node's laser keys)."""
     lp = params.laser
     return LaserConfig(
         num_beams=lp.num_beams,
+        angle_min=lp.angle_min,
+        angle_max=lp.angle_max,
         range_min=lp.range_min,
         range_max=lp.range_max,
         noise_std=lp.noise_std,
+        offset_x=lp.laser_offset_x,
+        offset_y=lp.laser_offset_y,
+        offset_yaw=lp.laser_offset_yaw,
+        dropout=lp.dropout_probability,
     )
 
 
@@ -381,7 +391,7 @@ class Simulator:
             distance_cells=self._skip,
         )
         self._scan_pose = pose
-        hits = self.scan.points_world(pose)
+        hits = self.scan.points_world(self.laser.sensor_pose(pose))
         # ---- plan
         if self.nav.plan is None and self.status == "planning":
             self._after_plan(self.nav.plan_initial(self.t, pose))
@@ -478,6 +488,7 @@ class Simulator:
             mode=self._last_cmd_mode,
             field=self._field,
             scan_pose=self._scan_pose,
+            sensor_pose=self.laser.sensor_pose(self._scan_pose),
         )
 
 

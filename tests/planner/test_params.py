@@ -365,6 +365,12 @@ def test_the_robot_file_has_no_simulation_block() -> None:
             "range_min": 0.12,
             "range_max": 3.5,
             "noise_std": 0.0,
+            "angle_min": -math.pi,
+            "angle_max": math.pi,
+            "dropout_probability": 0.0,
+            "laser_offset_x": 0.0,
+            "laser_offset_y": 0.0,
+            "laser_offset_yaw": 0.0,
             "time_limit": 120.0,
             "seed": 7,
         }

@@ -162,7 +162,7 @@ class SimRobotNode(ParamNode):
         self.pubs["map"].publish(
             fill_grid_msg(OccupancyGridMsg(), self.grid.data, self.grid, stamp, f["map"])
         )
-        off = Pose2D(self.laser.offset_x, 0.0, 0.0)
+        off = Pose2D(self.laser.offset_x, self.laser.offset_y, self.laser.offset_yaw)
         self.pubs["tf_static"].publish(
             self.msgs["TFMessage"]([self._transform(f["base"], f["scan"], off, stamp)])
         )
