@@ -70,6 +70,7 @@ from studio.file_actions import FileActions
 from studio.goals import GoalResult, Goals, plan_goal
 from studio.live_params import LiveParams
 from studio.panels import Panels
+from studio.param_history import ParamHistory
 from studio.recording import BagRecording, Recording, RecordingResult
 from studio.render import RenderLoop
 from studio.scenarios import Scenarios
@@ -87,6 +88,7 @@ from studio.server import (
 )
 from studio.targets import DEFAULT_SCENARIO, Entry, bundled_entries, load_target, resolve_target
 from studio.tune import SweepJob, Tuner
+from studio.view_tools import ViewTools
 
 log = logging.getLogger(__name__)
 
@@ -141,10 +143,12 @@ class Studio(CoreFacade):
         self._goals = Goals(core)
         self._params = LiveParams(core)
         self._bags = BagRecording(core)
-        self._tuner = Tuner(core, self._params.set_values)
+        self._history = ParamHistory(self._params.set_values, core.current_params, core.notify)
+        self._tuner = Tuner(core, self._history.set_values)
         self._render = RenderLoop(core, self._goals, self._params, self._bags)
         self._scenarios = Scenarios(core, self._goals, self._bags, self._render)
         self._files = FileActions(core, self._scenarios)
+        self._tools = ViewTools(core, self, undo=self._history.undo, redo=self._history.redo)
         self._started = False
 
     # ------------------------------------------------------------------ settings and state
@@ -236,7 +240,9 @@ class Studio(CoreFacade):
             core.scene = scene = Scene(server)
             scene.set_map(core.scenario.map.grid)
             fit_camera(server, core.scenario.map.grid.geometry)
-            core.panels = Panels(server, self)
+            core.panels = panels = Panels(server, self)
+            self._tools.build(server, panels.view_tab)
+            self._tools.build_history(panels.params_tab, self._history)
             self._goals.wire(server, scene)
             runner.start()
             self._render.start()
@@ -252,6 +258,7 @@ class Studio(CoreFacade):
             return
         core.stopped = True
         self._render.stop()
+        self._tools.stop()
         self._tuner.stop()
         if core.runner is not None:
             fut = self._bags.stop(None)
@@ -361,11 +368,20 @@ class Studio(CoreFacade):
     def set_param(self, path: str, value: Any, client: Any = None) -> Future[Any] | None:
         """Validate one parameter change and post it to the simulation thread. Invalid values
         notify the client and put the control back; returns the command's future (or None)."""
-        return self._params.set_values({path: value}, client)
+        return self._history.set_values({path: value}, client)
 
     def set_values(self, values: Mapping[str, Any], client: Any = None) -> Future[Any] | None:
-        """Validate and post a set of changes together (:meth:`LiveParams.set_values`)."""
-        return self._params.set_values(values, client)
+        """Validate and post a set of changes together (:meth:`LiveParams.set_values`), as one
+        undoable step (:class:`studio.param_history.ParamHistory`)."""
+        return self._history.set_values(values, client)
+
+    @property
+    def history(self) -> ParamHistory:
+        return self._history
+
+    @property
+    def tools(self) -> ViewTools:
+        return self._tools
 
     def shown_value(self, path: str) -> Any:
         """What a parameter's control should show (:meth:`LiveParams.shown_value`)."""

@@ -154,10 +154,12 @@ class Panels:
         gui = self.server.gui
         self.tabs = gui.add_tab_group()
         self._build_run(self.tabs.add_tab("Run", viser.Icon.PLAYER_PLAY))
-        self._build_params(self.tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS))
+        self.params_tab = self.tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS)
+        self._build_params(self.params_tab)
         self._build_tune(self.tabs.add_tab("Tune", viser.Icon.CHART_DOTS))
         self._build_files(self.tabs.add_tab("Files", viser.Icon.FOLDER))
-        self._build_view(self.tabs.add_tab("View", viser.Icon.EYE))
+        self.view_tab = self.tabs.add_tab("View", viser.Icon.EYE)
+        self._build_view(self.view_tab)
 
     # ------------------------------------------------------------------ run tab
 

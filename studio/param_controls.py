@@ -116,8 +116,9 @@ def param_hint(info: ParamInfo) -> str:
 
 
 def param_label(info: ParamInfo) -> str:
-    """The control's label: the parameter's YAML key (the unit is in the hint)."""
-    return info.name
+    """The control's label: the parameter's YAML key and its unit (``max_vel_x [m/s]``)."""
+    unit = info.spec.unit
+    return f"{info.name} [{unit}]" if unit and info.spec.kind is not bool else info.name
 
 
 def control_kind(info: ParamInfo) -> str:

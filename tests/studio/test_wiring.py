@@ -71,7 +71,14 @@ def test_controls_of_every_kind(studio: Studio, wait) -> None:
     kinds = {c.kind for c in studio.panels.params.values()}
     assert kinds >= {"slider", "checkbox", "dropdown", "number"}
     for ctl in studio.panels.params.values():
-        assert ctl.handle.label == ctl.info.name  # label = YAML key
+        # label = YAML key and unit ("max_vel_x [m/s]")
+        unit = ctl.info.spec.unit
+        want = (
+            f"{ctl.info.name} [{unit}]"
+            if unit and ctl.info.spec.kind is not bool
+            else ctl.info.name
+        )
+        assert ctl.handle.label == want
         if ctl.kind == "slider" and ctl.info.spec.kind is float:
             assert isinstance(ctl.handle.value, float)
     _set(studio, "astar_global.connectivity", "4")  # int choices -> dropdown of strings
