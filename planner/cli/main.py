@@ -24,7 +24,7 @@ MAX_REPEAT = 100_000
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``hybrid-planner`` parser with every subcommand (plugins last)."""
-    from planner.cli import bag, bench, params, plan, ros, run, sweep
+    from planner.cli import bag, bench, params, plan, ros, run, sweep, tune
 
     ap = argparse.ArgumentParser(
         prog="hybrid-planner",
@@ -37,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_cli(sub)
     bag.add_cli(sub)
     sweep.add_cli(sub)
+    tune.add_cli(sub)
     ros.add_cli(sub)
     _load_plugins(sub)
     return ap

@@ -196,12 +196,21 @@ class _DaskBackend:
         except (OSError, TimeoutError, ValueError) as exc:
             raise SweepError(f"cannot connect to the Dask scheduler at {address}: {exc}") from None
         self.where = f"Dask scheduler {address}"
+        self._shared: dict[str, Any] = {}
+
+    @property
+    def slots(self) -> int:
+        """The cluster's worker threads (at least 1)."""
+        try:
+            return max(1, sum(self.client.nthreads().values()))
+        except (OSError, TimeoutError, ValueError):
+            return 1
 
     def submit(self, specs: Sequence[RunSpec], scenarios: Mapping[str, Any]) -> dict[Any, RunSpec]:
-        shared = {
-            path: self.client.scatter(sc, broadcast=True, hash=False)
-            for path, sc in scenarios.items()
-        }
+        for path, sc in scenarios.items():  # each scenario is sent to the workers once
+            if path not in self._shared:
+                self._shared[path] = self.client.scatter(sc, broadcast=True, hash=False)
+        shared = self._shared
         return {
             self.client.submit(run_one, s, shared[s.scenario_path], pure=False): s for s in specs
         }

@@ -167,6 +167,9 @@ class Sweep:
     base: Assignment = ()
     description: str = ""
     source: str = "<sweep>"
+    #: Seeds are the scenario's seed + ``seed_offset`` + 0 .. repeats-1 (the held-out runs of
+    #: a tuning study use unseen seeds this way).
+    seed_offset: int = 0
     _cache: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -240,7 +243,7 @@ class Sweep:
                         f"{sc.name}: {exc}"
                     ) from None
                 for r in range(self.repeats):
-                    seed = params.simulation.seed + r
+                    seed = params.simulation.seed + self.seed_offset + r
                     full = to_nested(with_seed(params, seed))
                     key = _run_key(digests[j], full)
                     specs.append(
