@@ -503,3 +503,9 @@ class SimulationParams:
     seed: int = param(
         0, doc="seed of the one RNG (laser noise)", min=0, max=2**31 - 1, step=1, node=NODE_SIM
     )
+    mapless_fill: str = param(
+        "free",
+        doc="a scenario with map: none gives the robot an all-free or an all-unknown map",
+        choices=("free", "unknown"),
+        node=NODE_SIM,
+    )

@@ -18,6 +18,19 @@ Format (YAML; ``map`` is relative to the scenario file)::
     sensor: ust_10                  # optional laser preset (planner.config.sensor_presets);
                                     # the simulation/params blocks override its values
 
+World != map (what the robot knows versus what it drives in)::
+
+    world: ../house_door_closed.yaml  # the ground truth (default: the same as map)
+    map: ../house.yaml                # what the robot knows: the same map, a stale one, or
+                                      # none (mapless: simulation.mapless_fill free/unknown)
+    unmapped_obstacles:               # static shapes in the world only the laser sees (m)
+      - {shape: disc, center: [1.0, 0.5], radius: 0.25}
+      - {shape: box, center: [2.0, 1.0], size: [0.6, 0.4], yaw: 0.3}
+      - {shape: polygon, points: [[0, 0], [0.5, 0], [0.2, 0.4]]}
+
+The world and the map share their resolution and must overlap; a shape must lie inside the
+world; start and goal must lie inside both.
+
 Older files stay readable: top-level ``seed:`` and ``time_limit:`` are read as
 ``simulation.seed`` / ``simulation.time_limit``, and ``params: {sim_robot: ...}`` (or
 ``params: {simulation: ...}``) as the simulation block. One setting given twice with two
@@ -53,10 +66,11 @@ from planner.config.sensor_presets import apply_sensor_preset
 from planner.errors import MapLoadError, ParameterError, ScenarioError
 from planner.fileio import load_yaml, read_bytes_limited, short_repr, write_text_atomic
 from planner.types import Pose2D
-from planner.world.grid import OCC_UNKNOWN
+from planner.world.grid import OCC_UNKNOWN, OccupancyGrid
 from planner.world.maps import LoadedMap, load_map_yaml
 from planner.world.maps.map_yaml import MAX_ORIGIN, is_scenario_doc
 from planner.world.obstacles import DynamicObstacleSpec
+from planner.world.unmapped import UnmappedObstacle, mapless_grid, rasterise_world
 
 KEYS = (
     "name",
@@ -68,7 +82,11 @@ KEYS = (
     "params",
     "dynamic_obstacles",
     "sensor",
+    "world",
+    "unmapped_obstacles",
 )
+#: ``map: none``: the robot has no prior map.
+MAPLESS = "none"
 #: Old top-level keys, read as ``simulation.<key>``.
 OLD_SIM_KEYS = ("seed", "time_limit")
 MAX_SCENARIO_BYTES = 1_000_000
@@ -92,6 +110,34 @@ class Scenario:
     params: Params
     obstacles: tuple[DynamicObstacleSpec, ...]
     path: Path | None = None
+    #: the ground truth (None: the world is the map) and where it is
+    world: LoadedMap | None = None
+    world_path: Path | None = None
+    #: static obstacles in the world but not on the map
+    unmapped: tuple[UnmappedObstacle, ...] = ()
+    #: ``map: none``: ``map`` is a generated grid of the world's size (``mapless_fill``)
+    mapless: bool = False
+
+    @property
+    def world_map(self) -> LoadedMap:
+        """The ground-truth map file (without the unmapped obstacles)."""
+        return self.world if self.world is not None else self.map
+
+    @property
+    def differs(self) -> bool:
+        """True when the world is not the robot's map."""
+        return self.world is not None or bool(self.unmapped) or self.mapless
+
+    def world_grid(self) -> OccupancyGrid:
+        """The world the simulator drives in: the ground truth with the unmapped obstacles."""
+        return rasterise_world(self.world_map.grid, self.unmapped)
+
+    def known_grid(self, params: Params | None = None) -> OccupancyGrid:
+        """The map the robot knows (``map: none``: free or unknown per ``mapless_fill``)."""
+        if self.mapless:
+            fill = (params or self.params).simulation.mapless_fill
+            return mapless_grid(self.world_map.grid, fill=fill)
+        return self.map.grid
 
     def make_simulator(self, *, params: Params | None = None, seed: int | None = None) -> Any:
         """A :class:`~planner.sim.simulator.Simulator` for this scenario (optionally other
@@ -102,7 +148,14 @@ class Scenario:
         if seed is not None:
             p = with_seed(p, seed)
         return Simulator(
-            self.map.grid, start=self.start, goal=self.goal, params=p, obstacles=self.obstacles
+            self.known_grid(p),
+            start=self.start,
+            goal=self.goal,
+            params=p,
+            obstacles=self.obstacles,
+            world=self.world_map.grid if self.differs else None,
+            unmapped=self.unmapped,
+            mapless=self.mapless,
         )
 
     def with_changes(self, **kw: Any) -> Scenario:
@@ -135,14 +188,25 @@ class Scenario:
                 if k not in simulation and defaults[NODE_SIM][k] != v
             }
         )
+
+        def ref(p: Path) -> str:
+            try:
+                return os.path.relpath(p, base)
+            except ValueError:
+                return str(p)
+
         out: dict[str, Any] = {
             "name": self.name,
             "description": self.description,
-            "map": map_ref,
+            "map": MAPLESS if self.mapless else map_ref,
             "start": [self.start.x, self.start.y, self.start.theta],
             "goal": [float(v) for v in self.goal],
             "simulation": simulation,
         }
+        if self.world_path is not None and (self.world is not None or self.mapless):
+            out["world"] = ref(self.world_path)
+        if self.unmapped:
+            out["unmapped_obstacles"] = [o.to_dict() for o in self.unmapped]
         if overrides:
             out["params"] = overrides
         if self.obstacles:
@@ -288,16 +352,20 @@ def parse_scenario(
     for key in ("map", "start", "goal"):
         if key not in data:
             raise _err(source, key, "missing")
-    if not isinstance(data["map"], str) or not data["map"].strip():
-        raise _err(source, "map", f"expected a path to a map YAML, got {short_repr(data['map'])}")
-    try:
-        map_path = (base_dir / data["map"]).resolve()
-    except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, a symlink loop
-        raise _err(source, "map", f"bad path {short_repr(data['map'])} ({exc})") from None
-    try:
-        loaded = load_map_yaml(map_path)
-    except MapLoadError as exc:
-        raise _err(source, "map", str(exc)) from None
+    mapless = isinstance(data["map"], str) and data["map"].strip().lower() == MAPLESS
+    world_loaded: LoadedMap | None = None
+    world_path: Path | None = None
+    if data.get("world") is not None:
+        world_path, world_loaded = _load_map_key(data, "world", source, base_dir)
+    elif mapless:
+        raise _err(source, "world", "map: none (mapless) needs a world: map YAML to drive in")
+    if mapless:
+        assert world_loaded is not None and world_path is not None
+        map_path, loaded = world_path, world_loaded
+    else:
+        map_path, loaded = _load_map_key(data, "map", source, base_dir)
+        if world_loaded is not None:
+            _check_overlap(source, loaded, world_loaded)
     sx, sy, *rest = _numbers(data["start"], source, "start", (2, 3))
     start = Pose2D(sx, sy, rest[0] if rest else 0.0)
     goal = _numbers(data["goal"], source, "goal", (2, 3))
@@ -305,9 +373,20 @@ def parse_scenario(
     for key, (x, y) in (("start", (sx, sy)), ("goal", goal[:2])):
         if not bool(geo.contains_world((x, y))):
             raise _err(source, key, f"({x:g}, {y:g}) is outside the map {map_path.name}")
+        if world_loaded is not None and not bool(world_loaded.grid.geometry.contains_world((x, y))):
+            assert world_path is not None
+            raise _err(source, key, f"({x:g}, {y:g}) is outside the world {world_path.name}")
     params = _parameters(data, source, base_params or Params())
-    for key, (x, y) in (("start", (sx, sy)), ("goal", goal[:2])):
-        _check_cell(loaded, params, source, key, x, y)
+    truth = world_loaded or loaded
+    unmapped = _unmapped(data.get("unmapped_obstacles"), source, truth, world_path or map_path)
+    if not mapless:
+        for key, (x, y) in (("start", (sx, sy)), ("goal", goal[:2])):
+            _check_cell(loaded, params, source, key, x, y)
+    if world_loaded is not None or unmapped:
+        world_grid = rasterise_world(truth.grid, unmapped)
+        world_view = replace(truth, grid=world_grid)
+        for key, (x, y) in (("start", (sx, sy)), ("goal", goal[:2])):
+            _check_cell(world_view, params, source, key, x, y, what_map="the world")
     obstacles = []
     raw_obs = data.get("dynamic_obstacles") or []
     if not isinstance(raw_obs, list):
@@ -353,7 +432,119 @@ def parse_scenario(
         goal=goal,
         params=params,
         obstacles=tuple(obstacles),
+        world=world_loaded if not mapless else None,
+        world_path=world_path,
+        unmapped=unmapped,
+        mapless=mapless,
     )
+
+
+def _load_map_key(
+    data: Mapping[str, Any], key: str, source: str, base_dir: Path
+) -> tuple[Path, LoadedMap]:
+    value = data[key]
+    if not isinstance(value, str) or not value.strip():
+        raise _err(source, key, f"expected a path to a map YAML, got {short_repr(value)}")
+    try:
+        path = (base_dir / value).resolve()
+    except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, a symlink loop
+        raise _err(source, key, f"bad path {short_repr(value)} ({exc})") from None
+    try:
+        return path, load_map_yaml(path)
+    except MapLoadError as exc:
+        raise _err(source, key, str(exc)) from None
+
+
+def _extent(grid: OccupancyGrid) -> tuple[float, float, float, float]:
+    g = grid.geometry
+    w, h = g.size_m
+    return g.origin_x, g.origin_y, g.origin_x + w, g.origin_y + h
+
+
+def _check_overlap(source: str, known: LoadedMap, world: LoadedMap) -> None:
+    """The known map and the world share the resolution and overlap."""
+    rk, rw = known.grid.resolution, world.grid.resolution
+    if abs(rk - rw) > 1e-9 * max(rk, rw):
+        raise _err(source, "map", f"resolution {rk:g} m differs from the world's {rw:g} m (world:)")
+    a, b = _extent(known.grid), _extent(world.grid)
+    if a[0] >= b[2] or b[0] >= a[2] or a[1] >= b[3] or b[1] >= a[3]:
+        raise _err(
+            source,
+            "map",
+            f"the map (x {a[0]:g}..{a[2]:g}, y {a[1]:g}..{a[3]:g} m) does not overlap the "
+            f"world (x {b[0]:g}..{b[2]:g}, y {b[1]:g}..{b[3]:g} m)",
+        )
+
+
+#: At most this many unmapped obstacles in one scenario.
+MAX_UNMAPPED = 1000
+
+
+def _unmapped(
+    raw: Any, source: str, world: LoadedMap, world_path: Path
+) -> tuple[UnmappedObstacle, ...]:
+    """Parse ``unmapped_obstacles``; each shape must lie inside the world."""
+    if raw is None:
+        return ()
+    if not isinstance(raw, list):
+        raise _err(source, "unmapped_obstacles", "expected a list of shapes (disc, box, polygon)")
+    if len(raw) > MAX_UNMAPPED:
+        raise _err(source, "unmapped_obstacles", f"{len(raw)} obstacles, more than {MAX_UNMAPPED}")
+    x0, y0, x1, y1 = _extent(world.grid)
+    out = []
+    for i, o in enumerate(raw):
+        key = f"unmapped_obstacles[{i}]"
+        if not isinstance(o, Mapping):
+            raise _err(
+                source, key, "expected a mapping such as {shape: disc, center: [x, y], radius: r}"
+            )
+        shape = o.get("shape")
+        allowed = {
+            "disc": {"shape", "center", "radius"},
+            "box": {"shape", "center", "size", "yaw"},
+            "polygon": {"shape", "points"},
+        }
+        if shape not in allowed:
+            raise _err(
+                source, f"{key}.shape", f"expected disc, box or polygon, got {short_repr(shape)}"
+            )
+        unknown = set(o) - allowed[shape]
+        if unknown:
+            raise _err(source, key, f"unknown keys {short_repr(sorted(map(str, unknown)))}")
+        for need in allowed[shape] - {"yaw"}:
+            if need not in o:
+                raise _err(source, f"{key}.{need}", "missing")
+        try:
+            if shape == "disc":
+                c = _numbers(o["center"], source, f"{key}.center", (2,))
+                r = _numbers([o["radius"]], source, f"{key}.radius", (1,))[0]
+                ob = UnmappedObstacle.disc(c, r)
+            elif shape == "box":
+                c = _numbers(o["center"], source, f"{key}.center", (2,))
+                size = _numbers(o["size"], source, f"{key}.size", (2,))
+                yaw = _numbers([o.get("yaw", 0.0)], source, f"{key}.yaw", (1,))[0]
+                ob = UnmappedObstacle.box(c, size, yaw=yaw)
+            else:
+                pts = o["points"]
+                if not isinstance(pts, list) or len(pts) > 1000:
+                    raise _err(source, f"{key}.points", "expected a list of at most 1000 [x, y]")
+                ob = UnmappedObstacle.polygon(
+                    [_numbers(p, source, f"{key}.points", (2,)) for p in pts]
+                )
+        except ValueError as exc:
+            if isinstance(exc, ScenarioError):
+                raise
+            raise _err(source, key, str(exc)) from None
+        bx0, by0, bx1, by1 = ob.bounds()
+        if bx0 < x0 or by0 < y0 or bx1 > x1 or by1 > y1:
+            raise _err(
+                source,
+                key,
+                f"the {shape} (x {bx0:g}..{bx1:g}, y {by0:g}..{by1:g} m) is outside the world "
+                f"{world_path.name} (x {x0:g}..{x1:g}, y {y0:g}..{y1:g} m)",
+            )
+        out.append(ob)
+    return tuple(out)
 
 
 def _map_warnings(loaded: LoadedMap) -> str:
@@ -363,7 +554,14 @@ def _map_warnings(loaded: LoadedMap) -> str:
 
 
 def _check_cell(
-    loaded: LoadedMap, params: Params, source: str, key: str, x: float, y: float
+    loaded: LoadedMap,
+    params: Params,
+    source: str,
+    key: str,
+    x: float,
+    y: float,
+    *,
+    what_map: str | None = None,
 ) -> None:
     """Refuse a start or goal on a cell of the map that is occupied, or unknown where the
     parameters treat unknown as an obstacle (naming the map's warnings: an all-unknown map)."""
@@ -383,7 +581,7 @@ def _check_cell(
         what = "an occupied cell"
     else:
         return
-    name = Path(grid.source).name if grid.source else "map"
+    name = what_map or (Path(grid.source).name if grid.source else "map")
     raise _err(source, key, f"({x:g}, {y:g}) is in {what} of {name}{_map_warnings(loaded)}")
 
 

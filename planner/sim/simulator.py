@@ -40,6 +40,7 @@ from planner.types import LaserScan, Pose2D, Twist2D
 from planner.world.costmap import Costmap
 from planner.world.grid import OccupancyGrid
 from planner.world.obstacles import DynamicObstacles, DynamicObstacleSpec
+from planner.world.unmapped import UnmappedObstacle, mapless_grid, rasterise_world
 
 TERMINAL = frozenset({"reached", "stuck", "collision", "timeout", "no_path", "error"})
 STATUSES = ("planning", "running", "paused") + tuple(sorted(TERMINAL))
@@ -92,6 +93,8 @@ class Snapshot:
     #: the laser's own pose when the scan was taken (``scan_pose`` plus the mounting offset);
     #: the scan's beams start here
     sensor_pose: Pose2D | None = None
+    #: bumped when the world's static obstacles change (an unmapped obstacle added)
+    world_version: int = 0
 
 
 def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -141,12 +144,19 @@ def laser_config(params: Params) -> LaserConfig:
 class Simulator:
     """One robot navigating one map towards one goal.
 
+    The robot's navigation knows only ``grid``; the laser and the collision check see the
+    ``world`` (default: ``grid``) with the ``unmapped`` obstacles burnt in.
+
     Args:
-        grid: the true static map (also what the planner plans on).
+        grid: the map the robot knows (what the planner plans on).
         start: start pose (metres, radians).
         goal: ``(x, y)`` or ``(x, y, yaw)`` in metres / radians.
         params: the parameter tree (validated here).
         obstacles: dynamic obstacles (moving discs, not in the map).
+        world: the ground truth static map (None: the world is ``grid``).
+        unmapped: static obstacles in the world but not on the map.
+        mapless: ``grid`` stands for "no prior map" (a new ``simulation.mapless_fill``
+            rebuilds it).
     """
 
     def __init__(
@@ -159,15 +169,23 @@ class Simulator:
         obstacles: DynamicObstacles
         | list[DynamicObstacleSpec]
         | tuple[DynamicObstacleSpec, ...] = (),
+        world: OccupancyGrid | None = None,
+        unmapped: tuple[UnmappedObstacle, ...] | list[UnmappedObstacle] = (),
+        mapless: bool = False,
     ) -> None:
         self.grid = grid
         self.params = validate(params)
         #: the robot's body (collisions, clearance; padded for planning)
         self.footprint = robot_footprint(self.params)
+        self.world_map = world if world is not None else grid
+        self.unmapped: tuple[UnmappedObstacle, ...] = tuple(unmapped)
+        self.mapless = bool(mapless)
+        self.world = rasterise_world(self.world_map, self.unmapped)
+        self.world_version = 0
         self.obstacles = (
             obstacles if isinstance(obstacles, DynamicObstacles) else DynamicObstacles(obstacles)
         )
-        self.start = _check_start(grid, start)
+        self.start = _check_start(grid, start, self.world)
         self.goal, self.goal_yaw = _split_goal(goal)
         self._set_truth()
         self.nav = GlobalNavigator(grid, self.params, on_event=self._event)
@@ -177,10 +195,14 @@ class Simulator:
     # ---------------------------------------------------------------- setup / live changes
 
     def _set_truth(self) -> None:
-        """The true static map's clearance (collisions, metrics, planned clearance) and the
-        laser's skip field."""
-        self.static = StaticClearance(
-            self.grid, lethal_threshold=self.params.costmap.lethal_threshold
+        """The world's clearance (collisions, metrics) and the laser's skip field; the known
+        map's clearance (what the controller knows, ``adaptive_rho0``)."""
+        threshold = self.params.costmap.lethal_threshold
+        self.static = StaticClearance(self.world, lethal_threshold=threshold)
+        self.known = (
+            self.static
+            if self.world is self.grid
+            else StaticClearance(self.grid, lethal_threshold=threshold)
         )
         self._skip = skip_field(self.static.occupied)
 
@@ -193,7 +215,7 @@ class Simulator:
         self.robot = DiffDriveRobot(self.start, limits=robot_limits(p))
         self.events: list[Event] = []
         self.nav.reset()
-        self.local = LocalNavigator(p, clearance=self.static, on_event=self._event)
+        self.local = LocalNavigator(p, clearance=self.known, on_event=self._event)
         self.local.set_goal(self.goal, self.goal_yaw)
         self.laser = laser_config(p)
         self.status = "planning"
@@ -230,7 +252,12 @@ class Simulator:
         self.params = params
         if old.costmap.lethal_threshold != params.costmap.lethal_threshold:
             self._set_truth()
-            self.local.clearance = self.static
+            self.local.clearance = self.known
+        if self.mapless and old.simulation.mapless_fill != params.simulation.mapless_fill:
+            self.grid = mapless_grid(self.world_map, fill=params.simulation.mapless_fill)
+            self._set_truth()
+            self.local.clearance = self.known
+            self.nav.set_map(self.grid)
         self.nav.set_params(params)
         self.local.set_params(params)
         if "local_planner" in changed or "robot" in changed:
@@ -263,12 +290,26 @@ class Simulator:
 
     def set_start(self, start: Pose2D) -> None:
         """Move the start and restart the run (raises :class:`StartOutsideMapBounds`)."""
-        self.start = _check_start(self.grid, start)
+        self.start = _check_start(self.grid, start, self.world)
         self.reset()
 
     def set_obstacles(self, obstacles: DynamicObstacles) -> None:
         self.obstacles = obstacles
         self._snapshot = None
+
+    def set_unmapped(self, unmapped: tuple[UnmappedObstacle, ...] | list[UnmappedObstacle]) -> None:
+        """Replace the static unmapped obstacles of the world (the robot's map is unchanged:
+        only its laser will see them)."""
+        self.unmapped = tuple(unmapped)
+        self.world = rasterise_world(self.world_map, self.unmapped)
+        self.world_version += 1
+        self._set_truth()
+        self._snapshot = None
+
+    @property
+    def world_differs(self) -> bool:
+        """True when the world is not the robot's map."""
+        return self.world is not self.grid
 
     # ---------------------------------------------------------------- queries
 
@@ -381,7 +422,7 @@ class Simulator:
         obs_xy = self.obstacles.positions(self.t)
         self.scan = simulate_scan(
             self.static.occupied,
-            self.grid.geometry,
+            self.world.geometry,
             pose,
             self.laser,
             obstacles_xy=obs_xy,
@@ -489,13 +530,14 @@ class Simulator:
             field=self._field,
             scan_pose=self._scan_pose,
             sensor_pose=self.laser.sensor_pose(self._scan_pose),
+            world_version=self.world_version,
         )
 
 
-def _check_start(grid: OccupancyGrid, start: Pose2D) -> Pose2D:
+def _check_start(grid: OccupancyGrid, start: Pose2D, world: OccupancyGrid | None = None) -> Pose2D:
     xy = (start.x, start.y, start.theta)
-    if not all(math.isfinite(v) for v in xy) or not bool(
-        grid.geometry.contains_world(np.array(xy[:2]))
+    if not all(math.isfinite(v) for v in xy) or not all(
+        bool(g.geometry.contains_world(np.array(xy[:2]))) for g in (grid, world or grid)
     ):
         raise StartOutsideMapBounds(
             f"start ({start.x:g}, {start.y:g}) is outside the map or not a finite pose"
