@@ -145,13 +145,14 @@ class RenderLoop:
         """Keep the pure-APF ghost in lock-step (same simulated time) with ``s``."""
         g = self.ghost_sim
         gp = ghost_params(s.params)
-        if g is None or g.grid is not s.grid:
+        if g is None or g.grid is not s.grid or g.world is not s.world:
             g = Simulator(
                 s.grid,
                 start=s.start,
                 goal=goal_tuple(s.goal, s.goal_yaw),
                 params=gp,
                 obstacles=s.obstacles,
+                world=s.world,
             )
             self.ghost_sim = g
         if g.start != s.start:
