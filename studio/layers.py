@@ -204,6 +204,64 @@ def circle_segments(
     return polyline_segments(pts, z)
 
 
+def polygon_segments(poly: ArrayLike, z: float = 0.0) -> NDArray[np.float32]:
+    """A closed polygon (N, 2) as N line segments (N, 2, 3)."""
+    p = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+    return polyline_segments(np.vstack([p, p[:1]]), z)
+
+
+def _ear_clip(poly: NDArray[np.float64]) -> NDArray[np.uint32]:
+    """Triangles (N-2, 3) of a simple counter-clockwise polygon (N, 2), by ear clipping."""
+    idx = list(range(poly.shape[0]))
+    tris: list[tuple[int, int, int]] = []
+
+    def cross(o: int, a: int, b: int) -> float:
+        return float(
+            (poly[a, 0] - poly[o, 0]) * (poly[b, 1] - poly[o, 1])
+            - (poly[a, 1] - poly[o, 1]) * (poly[b, 0] - poly[o, 0])
+        )
+
+    guard = 0
+    while len(idx) > 3 and guard < 10_000:
+        guard += 1
+        for k in range(len(idx)):
+            i, j, m = idx[k - 1], idx[k], idx[(k + 1) % len(idx)]
+            if cross(i, j, m) <= 0.0:
+                continue  # reflex (or flat) corner: not an ear
+            if any(
+                cross(i, j, q) >= 0.0 and cross(j, m, q) >= 0.0 and cross(m, i, q) >= 0.0
+                for q in idx
+                if q not in (i, j, m)
+            ):
+                continue  # another vertex inside the triangle
+            tris.append((i, j, m))
+            del idx[k]
+            break
+        else:  # numerically degenerate: fan the rest
+            break
+    tris.extend((idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1))
+    return np.asarray(tris, dtype=np.uint32)
+
+
+def prism_mesh(poly: ArrayLike, height: float) -> tuple[NDArray[np.float32], NDArray[np.uint32]]:
+    """A counter-clockwise simple polygon (N, 2) extruded from z = 0 to ``height``:
+    vertices (2N, 3) and outward triangles (4N - 4, 3), for the robot's body."""
+    p = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+    n = p.shape[0]
+    verts = np.zeros((2 * n, 3), dtype=np.float32)
+    verts[:n, :2] = p
+    verts[n:, :2] = p
+    verts[n:, 2] = height
+    cap = _ear_clip(p)
+    faces = [cap[:, ::-1], cap + n]  # bottom faces down, top faces up
+    side = []
+    for i in range(n):
+        j = (i + 1) % n
+        side += [(i, j, j + n), (i, j + n, i + n)]
+    faces.append(np.asarray(side, dtype=np.uint32))
+    return verts, np.ascontiguousarray(np.vstack(faces), dtype=np.uint32)
+
+
 def yaw_wxyz(theta: float) -> tuple[float, float, float, float]:
     """Quaternion (w, x, y, z) of a rotation by ``theta`` about +z."""
     return (math.cos(0.5 * theta), 0.0, 0.0, math.sin(0.5 * theta))

@@ -13,6 +13,7 @@ import math
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -20,7 +21,9 @@ import viser
 from numpy.typing import NDArray
 
 from planner.config.params import Params
+from planner.navigation.setup import robot_footprint
 from planner.sim.simulator import Snapshot
+from planner.world.footprint import Footprint
 from planner.world.grid import OccupancyGrid
 from studio import layers as L
 
@@ -39,6 +42,10 @@ Z_LASER = 0.020
 Z_FIELD = 0.030
 Z_FORCES = 0.16
 TRAJ_MAX_POINTS = 4000
+#: Height (m) of a polygon robot's body (an extruded footprint).
+POLYGON_ROBOT_HEIGHT = 0.16
+#: Colour of a polygon robot's body.
+POLYGON_ROBOT_RGB = (70, 75, 85)
 
 
 def load_robot_mesh(path: Path = ROBOT_MESH_PATH) -> trimesh.Trimesh:
@@ -156,7 +163,8 @@ class SceneNodes:
             head_length=0.1,
             visible=shown,
         )
-        self.robot = sc.add_mesh_trimesh("/robot", self._mesh, scale=0.105, visible=shown)
+        self.robot: Any = sc.add_mesh_trimesh("/robot", self._mesh, scale=0.105, visible=shown)
+        self._fp_key: object = ("disc", 0.105)
         self.footprint = sc.add_line_segments(
             "/footprint",
             L.circle_segments((0.0, 0.0), 1.0, Z_LASER),
@@ -193,6 +201,60 @@ class SceneNodes:
             line_width=3.0,
         )
 
+    def _robot_node(self, name: str, fp: Footprint, old: Any, **style: Any) -> Any:
+        """A robot body node for ``fp`` replacing ``old`` (same place, visibility)."""
+        pos, wxyz, visible = old.position, old.wxyz, old.visible
+        old.remove()
+        sc = self.server.scene
+        if fp.is_polygon:
+            v, f = L.prism_mesh(fp.polygon, POLYGON_ROBOT_HEIGHT)
+            color = style.pop("color", POLYGON_ROBOT_RGB)
+            return sc.add_mesh_simple(
+                name, v, f, color=color, position=pos, wxyz=wxyz, visible=visible, **style
+            )
+        if style:
+            return sc.add_mesh_simple(
+                name,
+                np.asarray(self._mesh.vertices, np.float32),
+                np.asarray(self._mesh.faces, np.uint32),
+                scale=fp.radius,
+                position=pos,
+                wxyz=wxyz,
+                visible=visible,
+                **style,
+            )
+        return sc.add_mesh_trimesh(
+            name, self._mesh, scale=fp.radius, position=pos, wxyz=wxyz, visible=visible
+        )
+
+    def set_footprint(self, fp: Footprint) -> bool:
+        """Draw the robot as ``fp``: the outline follows the footprint (polygon or disc) and
+        the body is the robot model scaled to a disc's radius, or the polygon extruded.
+        True if it changed."""
+        key = ("poly", fp.polygon.tobytes()) if fp.is_polygon else ("disc", fp.radius)
+        if key == self._fp_key:
+            return False
+        kind_changed = key[0] != self._fp_key[0] or fp.is_polygon  # type: ignore[index]
+        self._fp_key = key
+        self.footprint.points = L.polygon_segments(fp.outline(), Z_LASER)
+        if kind_changed:
+            self.robot = self._robot_node("/robot", fp, self.robot)
+        else:
+            self.robot.scale = fp.radius
+        self._footprint_changed(fp, kind_changed)
+        return True
+
+    def _footprint_changed(self, fp: Footprint, kind_changed: bool) -> None:
+        """Hook for subclasses drawing more robots (the ghost)."""
+
+    def place_robot(self, x: float, y: float, theta: float) -> None:
+        """Put the robot (body and outline) at a pose."""
+        wxyz = L.yaw_wxyz(theta)
+        self.robot.position = _pose_xyz(x, y)
+        self.robot.wxyz = wxyz
+        self.footprint.position = _pose_xyz(x, y)
+        self.footprint.wxyz = wxyz
+
 
 class Scene(SceneNodes):
     """Scene handles of one simulator studio server (the shared nodes and the simulator's
@@ -206,7 +268,7 @@ class Scene(SceneNodes):
         self._costmap_key: object = None
         self._expanded_key: object = None
         self._n_obstacles = -1
-        self._radius = -1.0
+        self._fp_params: object = None
         self._goal_tol = -1.0
         self._traj_len = -1
         self._ghost_traj_len = -1
@@ -246,7 +308,7 @@ class Scene(SceneNodes):
             head_length=0.05,
             visible=False,
         )
-        self.ghost_robot = sc.add_mesh_simple(
+        self.ghost_robot: Any = sc.add_mesh_simple(
             "/ghost/robot",
             np.asarray(self._mesh.vertices, np.float32),
             np.asarray(self._mesh.faces, np.uint32),
@@ -350,6 +412,14 @@ class Scene(SceneNodes):
         with self._lock:
             self.path.points = L.polyline_segments(path, Z_PATH)
 
+    def _footprint_changed(self, fp: Footprint, kind_changed: bool) -> None:
+        if kind_changed:
+            self.ghost_robot = self._robot_node(
+                "/ghost/robot", fp, self.ghost_robot, color=L.GHOST_RGB, opacity=0.45
+            )
+        else:
+            self.ghost_robot.scale = fp.radius
+
     def update(
         self, snap: Snapshot, params: Params, view: ViewOptions, extras: Extras | None = None
     ) -> None:
@@ -359,18 +429,12 @@ class Scene(SceneNodes):
             self._update_locked(snap, params, view, ex)
 
     def _update_locked(self, snap: Snapshot, params: Params, view: ViewOptions, ex: Extras) -> None:
-        r = float(params.robot.robot_radius)
         pose = snap.pose
-        wxyz = L.yaw_wxyz(pose.theta)
         # robot, footprint, lookahead
-        self.robot.position = _pose_xyz(pose.x, pose.y)
-        self.robot.wxyz = wxyz
-        if r != self._radius:
-            self.robot.scale = r
-            self.ghost_robot.scale = r
-            self.footprint.points = L.circle_segments((0.0, 0.0), r, Z_LASER)
-            self._radius = r
-        self.footprint.position = _pose_xyz(pose.x, pose.y)
+        if params.robot != self._fp_params:
+            self.set_footprint(robot_footprint(params))
+            self._fp_params = params.robot
+        self.place_robot(pose.x, pose.y, pose.theta)
         la = snap.lookahead
         self.lookahead.position = _pose_xyz(la[0], la[1], Z_LASER)
         # start / goal

@@ -17,6 +17,9 @@ Maps (keys of :func:`build_maps`):
 * ``corridor``: 20 m x 2.4 m map, a closed corridor with a 1.6 m wide interior.
 * ``dynamic_corridor``: 12 m x 3.2 m map, a closed corridor with a 2.4 m wide interior for a
   crossing dynamic obstacle.
+* ``narrow_gap``: 6 m x 4 m room split by a 0.2 m wall with one 0.5 m gap: a 0.5 m x 0.24 m
+  rectangular robot passes it aligned with the gap's axis (not diagonally), the disc around
+  it (0.55 m across) cannot.
 
 :data:`SUGGESTED_POSES` gives a start and goal (world metres) for each map.
 """
@@ -40,6 +43,7 @@ SUGGESTED_POSES: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
     "wall_goal": ((0.9, 2.0), (5.3, 2.0)),
     "corridor": ((1.0, 1.2), (19.0, 1.2)),
     "dynamic_corridor": ((1.0, 1.6), (11.0, 1.6)),
+    "narrow_gap": ((1.5, 1.0), (4.8, 3.0)),
 }
 
 
@@ -151,6 +155,14 @@ def _dynamic_corridor() -> OccupancyGrid:
     return _Canvas(12.0, 3.2).grid("dynamic_corridor")
 
 
+def _narrow_gap() -> OccupancyGrid:
+    c = _Canvas(6.0, 4.0)
+    # the wall x in [3.0, 3.2) spans the room but for the gap y in [1.75, 2.25)
+    c.rect(3.0, _INNER, 3.2, 1.75)
+    c.rect(3.0, 2.25, 3.2, 4.0 - _INNER)
+    return c.grid("narrow_gap")
+
+
 def build_maps() -> dict[str, OccupancyGrid]:
     """Build every bundled map; returns name -> grid (int8, 0.05 m/cell). Deterministic."""
     return {
@@ -159,6 +171,7 @@ def build_maps() -> dict[str, OccupancyGrid]:
         "wall_goal": _wall_goal(),
         "corridor": _corridor(),
         "dynamic_corridor": _dynamic_corridor(),
+        "narrow_gap": _narrow_gap(),
     }
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import viser
 
 from planner.types import Pose2D
+from planner.world.footprint import Footprint
 from planner.world.grid import OccupancyGrid
 from studio import layers as L
 from studio.ros.graph import occupancy_to_cost
@@ -23,7 +24,6 @@ class RosScene(SceneNodes):
         super().__init__(server, hidden=True)
         self._map_key: Any = None
         self._cost_key: Any = None
-        self._radius = -1.0
         self._tol = -1.0
 
     def set_map(self, grid: OccupancyGrid) -> bool:
@@ -67,14 +67,10 @@ class RosScene(SceneNodes):
     def has_costmap(self) -> bool:
         return self._cost_key is not None
 
-    def set_robot(self, pose: Pose2D, radius: float) -> None:
-        if radius != self._radius:
-            self.robot.scale = radius
-            self.footprint.points = L.circle_segments((0.0, 0.0), radius, Z_LASER)
-            self._radius = radius
-        self.robot.position = (pose.x, pose.y, 0.0)
-        self.robot.wxyz = L.yaw_wxyz(pose.theta)
-        self.footprint.position = (pose.x, pose.y, 0.0)
+    def set_robot(self, pose: Pose2D, footprint: Footprint) -> None:
+        """Show the robot (body and outline following ``footprint``) at ``pose``."""
+        self.set_footprint(footprint)
+        self.place_robot(pose.x, pose.y, pose.theta)
         self.robot.visible = True
         self.footprint.visible = True
 

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.navigation.setup import robot_footprint
 from planner.ros1.conversions import compose
 from studio import layers as L
 from studio.clients import fit_camera
@@ -118,14 +119,14 @@ class RosView:
                 gx, gy = float(path[-1, 0]), float(path[-1, 1])
                 sc.set_goal(gx, gy, float(params.local_planner.xy_goal_tolerance))
                 sc.move_gizmo(gx, gy)
-        radius = float(params.robot.robot_radius)
+        footprint = robot_footprint(params)
         if self._changed(snap, "odom") and snap.odom is not None:
             od = snap.odom
             frame = core.global_frame
             offset = core.tf.pose(frame, od.frame_id) if core.tf is not None else None
             pose = compose(offset, od.pose) if offset is not None else od.pose
             core.robot_pose = pose
-            sc.set_robot(pose, radius)
+            sc.set_robot(pose, footprint)
             if od.stamp + 1.0 < self._last_odom_stamp:
                 self.clear_trajectory()  # the clock went back: a new run
             self._last_odom_stamp = od.stamp

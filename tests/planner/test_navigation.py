@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from planner.config.params import with_values
@@ -147,3 +148,34 @@ def test_hybrid_stack_crosses_real_ros_maps(rel: str) -> None:
     m = sim.run()
     assert m.status == "reached", sim.message
     assert m.collisions == 0 and m.min_clearance > 0.0
+
+
+def test_a_rectangular_robot_turns_to_pass_a_gap_its_circumscribed_disc_cannot() -> None:
+    import math
+
+    from planner.navigation.setup import robot_footprint
+
+    poly, sim = run("narrow_gap")
+    fp = robot_footprint(sim.params)
+    assert fp.is_polygon and fp.inscribed_radius == pytest.approx(0.12)
+    assert poly.status == "reached", sim.message
+    assert poly.collisions == 0 and poly.min_clearance > 0.0
+    hist = sim.history()  # t, x, y, theta, ...
+    # it went through the gap (the wall is x in [3.0, 3.2), the gap y in [1.75, 2.25))
+    inside = (hist[:, 1] > 2.9) & (hist[:, 1] < 3.3)
+    assert inside.any()
+    assert np.all((hist[inside, 2] > 1.75) & (hist[inside, 2] < 2.25))
+    # ... aligned with the gap's axis (+x): it started facing +y and had to turn
+    assert abs(hist[0, 3] - math.pi / 2) < 1e-3
+    assert np.all(np.abs(hist[inside, 3]) < 0.5)
+    # diagonally (45 deg) in the gap's middle the rectangle would touch the wall
+    assert sim.clearance_at(np.array([3.1, 2.0]), math.pi / 4) < 0.0
+    assert sim.clearance_at(np.array([3.1, 2.0]), 0.0) > 0.1
+    # the disc around the rectangle (its circumscribed radius) does not fit the gap: the
+    # planner (inscribed zone = that radius + safety_margin) finds no path at all
+    disc, dsim = run(
+        "narrow_gap",
+        **{"apf_local.footprint": "[]", "apf_local.robot_radius": fp.circumscribed_radius},
+    )
+    assert disc.status == "no_path", dsim.message
+    assert dsim.clearance_at(np.array([3.1, 2.0])) < 0.0

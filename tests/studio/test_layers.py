@@ -255,3 +255,25 @@ def test_legend_lists_the_colours() -> None:
     for label, (r, g, b), _a in L.LEGEND:
         assert label in md
         assert f"rgba({r},{g},{b}," in md
+
+
+def test_polygon_outline_and_prism_body() -> None:
+    import trimesh
+
+    rect = [[0.25, 0.12], [-0.25, 0.12], [-0.25, -0.12], [0.25, -0.12]]
+    seg = L.polygon_segments(rect, 0.02)
+    assert seg.shape == (4, 2, 3)
+    assert np.allclose(seg[-1, 1, :2], rect[0])  # closed
+    # a non-convex (arrow-like) footprint: the ear clipper must not fill the notch
+    arrow = [[0.2, 0.0], [0.05, 0.15], [-0.15, 0.1], [-0.05, 0.0], [-0.15, -0.1], [0.05, -0.15]]
+    for poly, area in ((rect, 0.5 * 0.24), (arrow, None)):
+        v, f = L.prism_mesh(poly, 0.16)
+        mesh = trimesh.Trimesh(v, f, process=False)
+        assert mesh.is_watertight and mesh.is_winding_consistent
+        p = np.asarray(poly)
+        shoelace = 0.5 * abs(
+            np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
+        )
+        assert mesh.volume == pytest.approx(shoelace * 0.16, rel=1e-5)
+        if area is not None:
+            assert shoelace == pytest.approx(area)

@@ -69,7 +69,7 @@ def test_slider_changes_runner_params(studio: Studio, wait) -> None:
 
 def test_controls_of_every_kind(studio: Studio, wait) -> None:
     kinds = {c.kind for c in studio.panels.params.values()}
-    assert kinds >= {"slider", "checkbox", "dropdown", "number"}
+    assert kinds >= {"slider", "checkbox", "dropdown", "number", "text"}
     for ctl in studio.panels.params.values():
         # label = YAML key and unit ("max_vel_x [m/s]")
         unit = ctl.info.spec.unit
@@ -114,6 +114,31 @@ def test_invalid_value_reverts_the_control(studio: Studio, path: str, bad: objec
     assert _params(studio) == before
     assert len(studio.messages) > n_msgs
     assert "Invalid parameter" in studio.messages[-1]
+
+
+def test_the_footprint_box_changes_the_robot_and_its_outline(studio: Studio, wait) -> None:
+    rect = "[[0.25, 0.12], [-0.25, 0.12], [-0.25, -0.12], [0.25, -0.12]]"
+    ctl = studio.panels.params["apf_local.footprint"]
+    assert ctl.kind == "text" and ctl.handle.value == "[]"
+    scene = studio.scene
+    assert scene is not None
+    disc_body = scene.robot
+    _set(studio, "apf_local.footprint", rect)
+    wait(lambda: _params(studio).robot.footprint == rect)
+    # the render loop redraws: the outline is the rectangle (4 segments), the body a prism
+    wait(lambda: len(scene.footprint.points) == 4)
+    seg = np.asarray(scene.footprint.points)
+    assert np.allclose(np.abs(seg[..., :2]).max(axis=(0, 1)), [0.25, 0.12], atol=1e-6)
+    assert scene.robot is not disc_body
+    assert np.allclose(np.asarray(scene.robot.vertices)[:, 2].max(), 0.16, atol=1e-6)
+    # a bow tie is refused with one line naming the key, and the box shows the value in force
+    n_msgs = len(studio.messages)
+    ctl.handle.value = "[[1, 1], [-1, -1], [1, -1], [-1, 1]]"
+    assert ctl.handle.value == rect
+    assert len(studio.messages) > n_msgs and "apf_local.footprint" in studio.messages[-1]
+    _set(studio, "apf_local.footprint", "[]")
+    wait(lambda: _params(studio).robot.footprint == "[]")
+    wait(lambda: len(scene.footprint.points) == 32)
 
 
 def test_params_change_updates_every_control(studio: Studio, wait) -> None:
