@@ -201,7 +201,10 @@ def test_seed_example_is_shipped() -> None:
         "lookahead",
         "weight",
     }
-    assert {p.name for p in sw.scenarios} == {p.name for p in SCENARIOS.glob("*.yaml")}
+    # the seed's five scenarios (later bundled ones show other features)
+    seed_five = {"house", "u_trap", "wall_goal", "corridor", "dynamic_corridor"}
+    assert {p.name for p in sw.scenarios} == {f"{n}.yaml" for n in seed_five}
+    assert seed_five <= {p.stem for p in SCENARIOS.glob("*.yaml")}
     assert all(2 <= len({dict(c)[p] for c in sw.combos}) <= 3 for p in sw.swept)
     for p in sw.swept:  # the defaults are among the values
         assert get_value(Params(), p) in {dict(c)[p] for c in sw.combos}
