@@ -388,7 +388,7 @@ def test_view_layers_ghost_field_expansions(studio: Studio, wait) -> None:
     pts, forces = studio._field
     assert pts.shape == forces.shape and pts.shape[0] > 100
     wait(lambda: studio.scene._expanded_key is not None)
-    assert studio.scene.ghost_robot.visible
+    wait(lambda: studio.scene.ghost_robot.visible)  # drawn by the next frame
     for attr in ("ghost", "force_field", "expansions", "laser_beams"):
         studio.panels.toggles[attr].value = False
     wait(lambda: not studio.scene.ghost_robot.visible)
