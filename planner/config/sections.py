@@ -277,6 +277,138 @@ class LocalPlannerParams:
         step=0.01,
     )
 
+    # ---- speed regulation (Nav2 Regulated Pure Pursuit's names; planner/control/regulation)
+    use_regulated_linear_velocity_scaling: bool = param(
+        True, doc="slow down in tight turns: radius of the arc to the lookahead point"
+    )
+    regulated_linear_scaling_min_radius: float = param(
+        0.9,
+        doc="below this turning radius the speed scales by radius / min_radius",
+        unit="m",
+        min=0.05,
+        max=5.0,
+        step=0.05,
+    )
+    regulated_linear_scaling_min_speed: float = param(
+        0.25,
+        doc="the curvature and proximity scalings never go below this speed",
+        unit="m/s",
+        min=0.0,
+        max=2.0,
+        step=0.01,
+    )
+    use_cost_regulated_linear_velocity_scaling: bool = param(
+        True, doc="slow down near obstacles (laser distance to the footprint)"
+    )
+    cost_scaling_dist: float = param(
+        0.6,
+        doc="below this obstacle distance the speed scales by gain * d / cost_scaling_dist",
+        unit="m",
+        min=0.01,
+        max=3.0,
+        step=0.05,
+    )
+    cost_scaling_gain: float = param(
+        1.0, doc="gain of the proximity scaling (<= 1)", min=0.0, max=1.0, step=0.05
+    )
+    use_approach_linear_velocity_scaling: bool = param(
+        True, doc="slow down when the goal is near"
+    )
+    approach_velocity_scaling_dist: float = param(
+        0.6,
+        doc="within this remaining path length the speed scales by d_goal / dist",
+        unit="m",
+        min=0.01,
+        max=5.0,
+        step=0.05,
+    )
+    min_approach_linear_velocity: float = param(
+        0.1,
+        doc="the approach scaling never goes below this speed (keep it above stuck_speed)",
+        unit="m/s",
+        min=0.0,
+        max=1.0,
+        step=0.01,
+    )
+    # ---- collision prediction (planner/control/collision)
+    use_collision_detection: bool = param(
+        True, doc="forward-simulate each command; slow down or stop before a contact"
+    )
+    max_allowed_time_to_collision_up_to_carrot: float = param(
+        1.5,
+        doc="horizon of the forward simulation",
+        unit="s",
+        min=0.1,
+        max=5.0,
+        step=0.1,
+    )
+    simulation_time_step: float = param(
+        0.1, doc="step of the forward simulation", unit="s", min=0.02, max=0.5, step=0.01
+    )
+    collision_margin: float = param(
+        0.03,
+        doc="a predicted footprint clearance below this is a contact (stop / approach)",
+        unit="m",
+        min=0.0,
+        max=0.5,
+        step=0.01,
+    )
+    slowdown_margin: float = param(
+        0.15,
+        doc="a predicted clearance below this slows the robot by slowdown_ratio",
+        unit="m",
+        min=0.0,
+        max=1.0,
+        step=0.01,
+    )
+    slowdown_ratio: float = param(
+        0.6, doc="speed factor of the slowdown behaviour", min=0.0, max=1.0, step=0.05
+    )
+    # ---- moving obstacles (planner/navigation/tracking)
+    use_obstacle_tracking: bool = param(
+        True, doc="track moving laser clusters and avoid their predicted positions"
+    )
+    cluster_tolerance: float = param(
+        0.15,
+        doc="laser hits closer than this (plus 2% of the range) form one cluster",
+        unit="m",
+        min=0.01,
+        max=1.0,
+        step=0.01,
+    )
+    max_obstacle_size: float = param(
+        1.0,
+        doc="wider clusters are not tracked (walls)",
+        unit="m",
+        min=0.1,
+        max=5.0,
+        step=0.05,
+    )
+    min_obstacle_speed: float = param(
+        0.15,
+        doc="tracks slower than this count as static",
+        unit="m/s",
+        min=0.0,
+        max=2.0,
+        step=0.01,
+    )
+    max_obstacle_speed: float = param(
+        1.5,
+        doc="fastest obstacle the tracker follows (association gate)",
+        unit="m/s",
+        min=0.1,
+        max=5.0,
+        step=0.1,
+    )
+    track_timeout: float = param(
+        0.5,
+        doc="a track unseen for this long is dropped",
+        unit="s",
+        min=0.05,
+        max=5.0,
+        step=0.05,
+    )
+
     @property
     def dt(self) -> float:
         """The control period, s (``1 / controller_frequency``)."""

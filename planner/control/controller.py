@@ -15,7 +15,10 @@
    heading PID with anti-windup (fix 4; off = bang-bang steering);
 4. a first-order low-pass on ``(v, w)`` (fix 4);
 5. inside ``final_approach_radius`` of the goal: a direct servo onto the goal (fix 2); once
-   the goal checker has the position, align the goal's yaw.
+   the goal checker has the position, align the goal's yaw;
+6. speed regulation (:mod:`planner.control.regulation`, Nav2 RPP's curvature, proximity and
+   approach scalings, each switchable): the forward speed of steps 3 and 5 is clipped to the
+   regulated limit, reported in :attr:`Command.speed_limit`.
 
 The returned :class:`Command` carries the twist, the forces and the :class:`FieldState` that
 produced them, so a drawn field is the applied one. The escape state changes only in
@@ -35,8 +38,10 @@ from numpy.typing import NDArray
 from planner.config.params import LocalPlannerParams, RobotParams
 from planner.control.apf import FieldState, Forces, beam_weights, field_forces
 from planner.control.checkers import GoalChecker
+from planner.control.collision import Prediction, footprint_clearance
 from planner.control.path_tracker import PathTracker
 from planner.control.pid import HeadingPid
+from planner.control.regulation import RegulationOptions, SpeedLimit, regulated_speed_limit
 from planner.types import LaserScan, Pose2D, Twist2D, wrap_angle
 from planner.world.footprint import Footprint
 
@@ -52,6 +57,9 @@ class Command:
         mode: ``"apf"``, ``"rotate"``, ``"final_approach"``, ``"align_yaw"`` or ``"idle"``.
         heading_error: rad, of the force (or of the goal direction in the servo modes).
         field: the field that produced ``forces`` (None when idle).
+        speed_limit: the regulated forward speed limit of this step, m/s, and its parts.
+        prediction: the collision predictor's decision on the twist (set by the navigator).
+        movers: (K, 5) the moving obstacles tracked this step, ``x, y, vx, vy, r``.
     """
 
     twist: Twist2D
@@ -60,6 +68,24 @@ class Command:
     mode: str
     heading_error: float
     field: FieldState | None = None
+    speed_limit: SpeedLimit | None = None
+    prediction: Prediction | None = None
+    movers: NDArray[np.float64] | None = None
+
+
+def regulation_options(local: LocalPlannerParams) -> RegulationOptions:
+    """The regulation parameters of ``apf_local``."""
+    return RegulationOptions(
+        use_curvature=local.use_regulated_linear_velocity_scaling,
+        min_radius=local.regulated_linear_scaling_min_radius,
+        min_speed=local.regulated_linear_scaling_min_speed,
+        use_proximity=local.use_cost_regulated_linear_velocity_scaling,
+        cost_scaling_dist=local.cost_scaling_dist,
+        cost_scaling_gain=local.cost_scaling_gain,
+        use_approach=local.use_approach_linear_velocity_scaling,
+        approach_dist=local.approach_velocity_scaling_dist,
+        min_approach_speed=local.min_approach_linear_velocity,
+    )
 
 
 class ApfController:
@@ -90,6 +116,7 @@ class ApfController:
         self.escape_rep_scale = 1.0
         self.lookahead_gain = 1.0
         self.gain_until = -math.inf
+        self.regulation = regulation_options(local)
 
     def set_params(self, local: LocalPlannerParams, robot: RobotParams) -> None:
         """Apply new parameters from the next step on (filter and PID state are kept)."""
@@ -99,6 +126,7 @@ class ApfController:
         self.robot = robot
         self.pid.kp, self.pid.ki, self.pid.kd = local.heading_kp, local.heading_ki, local.heading_kd
         self.pid.limit = robot.max_vel_theta
+        self.regulation = regulation_options(local)
 
     def set_plan(
         self,
@@ -244,6 +272,7 @@ class ApfController:
         target = self.lookahead_point(pose, t_now)
         field = self.field_state(t_now)
         forces = field_forces(xy, target, obstacle_points, weights, field)
+        limit = self.speed_limit(pose, target, obstacle_points, d_goal)
         max_vel_x = min(lp.max_speed, self.robot.max_vel_x)
         mode = "apf"
         xy_reached = goal_checker is not None and goal_checker.xy_reached
@@ -260,6 +289,7 @@ class ApfController:
                 if abs(e) > lp.rotate_in_place_angle
                 else min(max_vel_x, 1.0 * d_goal) * math.cos(e)
             )
+            v_t = min(v_t, limit.limit)
         else:
             f = forces.total
             if lp.use_lowpass:
@@ -282,6 +312,7 @@ class ApfController:
                 else:
                     nominal = max(lp.att_gain * lp.lookahead, 1e-6)
                     v_t = max_vel_x * max(0.0, math.cos(e)) * min(1.0, fn / nominal)
+                    v_t = min(v_t, limit.limit)
         if lp.use_lowpass:
             a = lp.alpha
             v_out = a * v_t + (1.0 - a) * self.prev.v
@@ -290,7 +321,42 @@ class ApfController:
             v_out, w_out = v_t, w_t
         twist = Twist2D(float(v_out), float(w_out))
         self.prev = twist
-        return Command(twist, forces, target, mode, e, field)
+        return Command(twist, forces, target, mode, e, field, limit)
+
+    def speed_limit(
+        self,
+        pose: Pose2D,
+        target: NDArray[np.float64],
+        obstacle_points: NDArray[np.float64],
+        d_goal: float,
+    ) -> SpeedLimit:
+        """The regulated forward speed limit (m/s) at ``pose``, towards the lookahead point
+        ``target`` (2,), with the obstacles ``obstacle_points`` (M, 2) and the goal
+        ``d_goal`` metres away (see :mod:`planner.control.regulation`)."""
+        o = self.regulation
+        top = min(self.local.max_speed, self.robot.max_vel_x)
+        if not (o.use_curvature or o.use_proximity or o.use_approach):
+            return SpeedLimit(top)
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        dx, dy = float(target[0]) - pose.x, float(target[1]) - pose.y
+        local_xy = (c * dx + s * dy, -s * dx + c * dy)
+        nearest = (
+            footprint_clearance(pose, obstacle_points, radius=self.robot.robot_radius)
+            if o.use_proximity
+            else math.inf
+        )
+        tr = self.tracker
+        remaining = (
+            d_goal if tr is None or not self.local.follow_path else tr.length - tr.progress_s
+        )
+        return regulated_speed_limit(
+            top,
+            lookahead_xy=local_xy,
+            nearest=nearest,
+            remaining=max(remaining, d_goal),
+            d_goal=d_goal,
+            options=o,
+        )
 
     def effective_rho0(self) -> float:
         """``rho0``, or the planned clearance at the progress point when that is smaller

@@ -2,10 +2,13 @@
 
 :class:`LocalNavigator` owns the APF controller and the checkers of one goal: it hands the
 controller each new plan with the clearance the planner left along it (``adaptive_rho0``),
-computes the commands, and after each step tells whether the goal is reached (Nav2's goal
-checker), whether the robot is stuck (fix 1: it then starts an escape; the caller asks the
-planning half for a replan) or has given up, and whether the progress checker still sees
-movement.
+computes the commands, tracks the moving obstacles in the laser
+(:mod:`planner.navigation.tracking`), checks each command by forward simulation
+(:mod:`planner.control.collision`: slow down or stop before a predicted contact, moving
+obstacles at their predicted positions), and after each step tells whether the goal is
+reached (Nav2's goal checker), whether the robot is stuck (fix 1: it then starts an escape;
+the caller asks the planning half for a replan) or has given up, and whether the progress
+checker still sees movement.
 
 Example::
 
@@ -27,15 +30,78 @@ from numpy.typing import NDArray
 
 from planner.config.params import Params
 from planner.control.checkers import GoalChecker, ProgressChecker, StuckDetector
+from planner.control.collision import CollisionPredictor, PredictionOptions
 from planner.control.controller import ApfController, Command
 from planner.control.kinematics import limit_command
 from planner.control.path_tracker import PathTracker
 from planner.navigation.clearance import StaticClearance
 from planner.navigation.events import EventSink, ignore_events
 from planner.navigation.setup import robot_limits
+from planner.navigation.tracking import ObstacleTracker, TrackerOptions
 from planner.types import LaserScan, Pose2D, Twist2D
 
 StuckState = Literal["ok", "stuck", "gave_up"]
+
+_EMPTY_MOVERS = np.zeros((0, 5))
+#: points on the rim of each moving obstacle's predicted disc, for the repulsion
+_RIM = np.stack(
+    [
+        np.cos(np.linspace(0, 2 * np.pi, 12, endpoint=False)),
+        np.sin(np.linspace(0, 2 * np.pi, 12, endpoint=False)),
+    ],
+    axis=1,
+)
+
+
+def prediction_options(params: Params) -> PredictionOptions:
+    """The collision prediction parameters of ``apf_local``."""
+    lp = params.local_planner
+    return PredictionOptions(
+        enabled=lp.use_collision_detection,
+        horizon=lp.max_allowed_time_to_collision_up_to_carrot,
+        time_step=lp.simulation_time_step,
+        collision_margin=lp.collision_margin,
+        slowdown_margin=lp.slowdown_margin,
+        slowdown_ratio=lp.slowdown_ratio,
+    )
+
+
+def tracker_options(params: Params) -> TrackerOptions:
+    """The moving-obstacle tracker parameters of ``apf_local``."""
+    lp = params.local_planner
+    return TrackerOptions(
+        enabled=lp.use_obstacle_tracking,
+        cluster_tolerance=lp.cluster_tolerance,
+        max_obstacle_size=lp.max_obstacle_size,
+        min_obstacle_speed=lp.min_obstacle_speed,
+        max_obstacle_speed=lp.max_obstacle_speed,
+        track_timeout=lp.track_timeout,
+    )
+
+
+def predicted_rims(
+    movers: NDArray[np.float64], xy: tuple[float, float], vel: tuple[float, float], horizon: float
+) -> NDArray[np.float64]:
+    """(12 K, 2) points on the rim of each moving disc (K, 5) where it will be at its
+    closest approach to a robot at ``xy`` moving at ``vel`` (m, m/s), within ``horizon`` s:
+    what the controller repels from (time-to-closest-approach repulsion)."""
+    if movers.shape[0] == 0:
+        return np.zeros((0, 2))
+    px = movers[:, 0] - xy[0]
+    py = movers[:, 1] - xy[1]
+    ux = movers[:, 2] - vel[0]
+    uy = movers[:, 3] - vel[1]
+    uu = ux * ux + uy * uy
+    t = np.where(uu > 1e-9, -(px * ux + py * uy) / np.maximum(uu, 1e-9), 0.0)
+    t = np.clip(t, 0.0, horizon)
+    cx = movers[:, 0] + movers[:, 2] * t
+    cy = movers[:, 1] + movers[:, 3] * t
+    r = movers[:, 4]
+    pts = np.stack(
+        [cx[:, None] + r[:, None] * _RIM[None, :, 0], cy[:, None] + r[:, None] * _RIM[None, :, 1]],
+        axis=2,
+    )
+    return pts.reshape(-1, 2)
 
 
 class LocalNavigator:
@@ -65,6 +131,8 @@ class LocalNavigator:
             rp.required_movement_radius, rp.movement_time_allowance
         )
         self.stuck = StuckDetector(rp.stuck_speed, rp.stuck_time, rp.stuck_progress)
+        self.predictor = CollisionPredictor(prediction_options(params))
+        self.tracker = ObstacleTracker(tracker_options(params))
         self.stuck_events = 0
         self.no_progress_reported = False
         self.goal: NDArray[np.float64] | None = None
@@ -76,6 +144,8 @@ class LocalNavigator:
         lp, rp = params.local_planner, params.recovery
         self.controller.set_params(lp, params.robot)
         self._limits = robot_limits(params)
+        self.predictor.options = prediction_options(params)
+        self.tracker.options = tracker_options(params)
         self.goal_checker.xy_tol = lp.xy_goal_tolerance
         self.goal_checker.yaw_tol = lp.yaw_goal_tolerance
         self.stuck.speed, self.stuck.window, self.stuck.progress = (
@@ -132,19 +202,65 @@ class LocalNavigator:
             t: time, s.
             dt: the control period, s (None: ``1 / controller_frequency``).
         """
-        period = self.params.local_planner.dt if dt is None else dt
+        lp = self.params.local_planner
+        period = lp.dt if dt is None else dt
+        if hits is None and scan is not None:
+            hits = scan.points_world(pose)
+        movers = _EMPTY_MOVERS
+        static_pts = hits
+        apf_pts = hits
+        inc = None if scan is None else scan.angle_increment
+        if self.tracker.options.enabled and hits is not None:
+            cl = self.clearance
+            movers = self.tracker.update(
+                hits,
+                sensor_xy=(pose.x, pose.y),
+                t=t,
+                static_distance=None if cl is None else cl.distance,
+                origin=(0.0, 0.0) if cl is None else (cl.grid.origin[0], cl.grid.origin[1]),
+                resolution=1.0 if cl is None else cl.grid.resolution,
+            )
+            if movers.shape[0]:
+                static_pts = hits[~self.tracker.moving_mask]
+                c = np.cos(pose.theta)
+                s = np.sin(pose.theta)
+                rims = predicted_rims(
+                    movers,
+                    (pose.x, pose.y),
+                    (twist.v * c, twist.v * s),
+                    self.predictor.options.horizon,
+                )
+                apf_pts = np.concatenate([hits, rims])
         cmd = self.controller.compute_velocity_commands(
             pose,
             twist,
-            scan,
-            obstacle_points=hits,
-            beam_increment=None if scan is None else scan.angle_increment,
+            None if apf_pts is not None else scan,
+            obstacle_points=apf_pts,
+            beam_increment=inc,
             dt=period,
             t_now=t,
             goal_checker=self.goal_checker,
         )
         limited = limit_command(cmd.twist, twist, self._limits, period)
-        return replace(cmd, twist=limited)
+        lim = self._limits
+        cl = self.clearance
+        pred = self.predictor.check(
+            pose,
+            twist,
+            limited,
+            np.zeros((0, 2)) if static_pts is None else static_pts,
+            radius=lim.radius,
+            acc=(lim.acc_lim_x, lim.decel_lim_x, lim.acc_lim_theta),
+            movers=movers,
+            distance=None if cl is None else cl.distance,
+            origin=(0.0, 0.0) if cl is None else (cl.grid.origin[0], cl.grid.origin[1]),
+            resolution=1.0 if cl is None else cl.grid.resolution,
+        )
+        if pred.twist is not limited:
+            limited = limit_command(pred.twist, twist, self._limits, period)
+            # the low-pass goes on from what is sent
+            self.controller.prev = limited
+        return replace(cmd, twist=limited, prediction=pred, movers=movers)
 
     def goal_reached(self, pose: Pose2D) -> bool:
         """Nav2's goal checker on ``pose`` (stateful: once the position is in, only the yaw

@@ -95,6 +95,14 @@ class Snapshot:
     sensor_pose: Pose2D | None = None
     #: bumped when the world's static obstacles change (an unmapped obstacle added)
     world_version: int = 0
+    #: the regulated forward speed limit of the last command, m/s (inf: none)
+    speed_limit: float = math.inf
+    #: (N, 3) the collision predictor's rollout of the last command (x, y, theta)
+    predicted: NDArray[np.float64] | None = None
+    #: the predictor's behaviour (free, slowdown, approach, stop, off)
+    prediction: str = ""
+    #: (K, 5) the moving obstacles the laser tracker saw: x, y, vx, vy, r (m, m/s)
+    tracked: NDArray[np.float64] | None = None
 
 
 def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -240,6 +248,13 @@ class Simulator:
             (0.0, self.start.x, self.start.y, self.start.theta, 0.0, 0.0, self._clearance)
         )
         self._snapshot: Snapshot | None = None
+        self._speed_limit = math.inf
+        self._predicted: NDArray[np.float64] | None = None
+        self._prediction = ""
+        self._tracked: NDArray[np.float64] | None = None
+        #: who caused the collision: "static" (a wall), "robot" (it drove into a moving
+        #: obstacle) or "obstacle" (it was run into while stopped or moving away); "" if none
+        self.collision_cause = ""
 
     def set_params(self, params: Params) -> set[str]:
         """Apply new parameters mid-run; recompute only what they affect. Returns the changed
@@ -449,6 +464,11 @@ class Simulator:
         self._field = cmd.field
         self._lookahead = cmd.lookahead_point
         self._last_cmd_mode = cmd.mode
+        self._speed_limit = math.inf if cmd.speed_limit is None else cmd.speed_limit.limit
+        if cmd.prediction is not None:
+            self._predicted = cmd.prediction.trail
+            self._prediction = cmd.prediction.behaviour
+        self._tracked = cmd.movers
         prev = self.robot.pose
         new = self.robot.step(twist_cmd, dt)
         self.k += 1
@@ -462,6 +482,7 @@ class Simulator:
         # ---- checks
         if self._clearance < 0.0:
             self.collisions += 1
+            self.collision_cause = self._collision_cause(xy)
             self._set_status("collision", f"collision at ({new.x:.2f}, {new.y:.2f})")
             return
         if self.local.goal_reached(new):
@@ -477,6 +498,25 @@ class Simulator:
         self.local.check_progress(self.t, new)
         if self.t >= p.simulation.time_limit - 1e-9:
             self._set_status("timeout", f"time limit {p.simulation.time_limit:g} s reached")
+
+    def _collision_cause(self, xy: NDArray[np.float64]) -> str:
+        """``"static"`` when the contact is with the map; with a moving obstacle
+        ``"robot"`` when the robot drove towards it (its own velocity's component towards
+        the obstacle above 0.05 m/s), else ``"obstacle"`` (run into while stopped, or from
+        behind while moving away)."""
+        r = self.params.robot.robot_radius
+        static = self.static.at(xy, r + 0.5) - r
+        if not len(self.obstacles) or static < 0.0:
+            return "static"
+        pos = self.obstacles.positions(self.t)
+        d = np.hypot(*(pos - xy[None, :]).T) - self.obstacles.radii - r
+        k = int(np.argmin(d))
+        n = pos[k] - xy
+        n = n / max(float(np.hypot(n[0], n[1])), 1e-9)
+        tw = self.robot.twist
+        th = self.robot.pose.theta
+        closing = tw.v * (math.cos(th) * n[0] + math.sin(th) * n[1])
+        return "robot" if closing > 0.05 else "obstacle"
 
     def _after_plan(self, out: PlanOutcome) -> None:
         """Hand a new plan to the local navigator; a first plan that failed ends the run."""
@@ -531,6 +571,10 @@ class Simulator:
             scan_pose=self._scan_pose,
             sensor_pose=self.laser.sensor_pose(self._scan_pose),
             world_version=self.world_version,
+            speed_limit=self._speed_limit,
+            predicted=None if self._predicted is None else _readonly(self._predicted),
+            prediction=self._prediction,
+            tracked=None if self._tracked is None else _readonly(self._tracked),
         )
 
 

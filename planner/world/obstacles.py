@@ -257,3 +257,96 @@ class DynamicObstacles:
 
     def __repr__(self) -> str:
         return f"DynamicObstacles({list(self._specs)!r})"
+
+
+# ============================================================================ behaviours
+# Obstacle motions that make the moving-obstacle tests hard (the robot drives along a line
+# from ``a`` to ``b``); each returns specs for :class:`DynamicObstacles`. Speeds in m/s.
+
+
+def _unit(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float, float]:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    n = math.hypot(dx, dy)
+    if n <= 0:
+        raise ParameterError("a behaviour needs two distinct points")
+    return dx / n, dy / n, n
+
+
+def crossing(
+    point: tuple[float, float],
+    heading: float,
+    *,
+    speed: float,
+    radius: float = 0.2,
+    meet_time: float,
+    span: float = 3.0,
+) -> DynamicObstacleSpec:
+    """A disc that crosses ``point`` at ``meet_time`` (s) moving along ``heading`` (rad),
+    from ``speed * meet_time`` before it to ``span`` beyond it, then back (ping-pong)."""
+    ux, uy = math.cos(heading), math.sin(heading)
+    back = speed * meet_time
+    start = (point[0] - ux * back, point[1] - uy * back)
+    end = (point[0] + ux * span, point[1] + uy * span)
+    return DynamicObstacleSpec(radius, (start, end), speed, loop=False)
+
+
+def head_on(
+    robot_start: tuple[float, float],
+    robot_goal: tuple[float, float],
+    *,
+    speed: float,
+    radius: float = 0.2,
+    lateral: float = 0.0,
+) -> DynamicObstacleSpec:
+    """A disc that walks from the robot's goal towards its start (``lateral`` metres to
+    the left of the line), e.g. down a corridor the robot drives up."""
+    ux, uy, _ = _unit(robot_start, robot_goal)
+    ox, oy = -uy * lateral, ux * lateral
+    a = (robot_goal[0] + ox, robot_goal[1] + oy)
+    b = (robot_start[0] + ox, robot_start[1] + oy)
+    return DynamicObstacleSpec(radius, (a, b), speed, loop=False)
+
+
+def overtaking(
+    robot_start: tuple[float, float],
+    robot_goal: tuple[float, float],
+    *,
+    speed: float,
+    radius: float = 0.2,
+    behind: float = 1.5,
+    lateral: float = 0.0,
+) -> DynamicObstacleSpec:
+    """A disc that starts ``behind`` metres behind the robot and walks its way, faster than
+    it (it overtakes, and the robot must not drive into it once it is ahead)."""
+    ux, uy, n = _unit(robot_start, robot_goal)
+    ox, oy = -uy * lateral, ux * lateral
+    a = (robot_start[0] - ux * behind + ox, robot_start[1] - uy * behind + oy)
+    b = (robot_goal[0] + ux * 1.0 + ox, robot_goal[1] + uy * 1.0 + oy)
+    return DynamicObstacleSpec(radius, (a, b), speed, loop=False)
+
+
+def crowd(
+    n: int,
+    area: tuple[float, float, float, float],
+    *,
+    rng: np.random.Generator,
+    speed: tuple[float, float] = (0.3, 1.0),
+    radius: float = 0.2,
+    waypoints: int = 5,
+    keep_out: Sequence[tuple[float, float, float]] = (),
+) -> list[DynamicObstacleSpec]:
+    """``n`` discs walking closed loops through random waypoints in ``area``
+    ``(x_min, y_min, x_max, y_max)`` (m) at random speeds in ``speed`` (m/s). No waypoint
+    lies inside a ``keep_out`` disc ``(x, y, r)`` (e.g. the robot's start)."""
+    x0, y0, x1, y1 = area
+    out: list[DynamicObstacleSpec] = []
+    for _ in range(n):
+        pts: list[tuple[float, float]] = []
+        while len(pts) < waypoints:
+            p = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
+            if all(math.hypot(p[0] - kx, p[1] - ky) > kr + radius for kx, ky, kr in keep_out):
+                pts.append(p)
+        out.append(
+            DynamicObstacleSpec(radius, tuple(pts), float(rng.uniform(*speed)), loop=True)
+        )
+    return out

@@ -1,0 +1,380 @@
+"""Collision prediction: forward-simulate a command and slow down or stop before a contact.
+
+Before a command is sent, :class:`CollisionPredictor` rolls the unicycle forward from the
+measured twist towards the command under the robot's acceleration limits, for a horizon
+``max_allowed_time_to_collision_up_to_carrot`` (RPP's name; about 1-2 s) in steps of
+``simulation_time_step``, and checks the footprint at each step against
+
+* the latest laser points (world frame), held where they are,
+* the known map's lethal cells (its distance field; none in mapless mode),
+* moving obstacles at their predicted positions ``p + v t`` (discs, from the tracker).
+
+A *contact* is a footprint clearance below ``collision_margin``; a robot already closer than
+that only counts as colliding when it would get closer still (so it can drive out of a tight
+spot). The behaviours follow Nav2's collision monitor:
+
+* **approach**: when the command is predicted to touch within the horizon, the forward speed
+  is scaled by the largest factor in [0, 1] (bisection, 1/64 resolution) whose own rollout
+  (the robot braking or slowing from its present speed) stays clear: the braking distance is
+  part of the check;
+* **stop**: when even braking at once is predicted to touch, ``v = 0`` (the turn is kept, so
+  the APF and the replanning can find a way around);
+* **slowdown**: when the rollout comes within ``slowdown_margin`` but not within the
+  collision margin, the speed is multiplied by ``slowdown_ratio``.
+
+The rollout and the clearance tests are compiled (numba); a polygon footprint (robot frame,
+(P, 2)) is used when given, else the circle of ``radius``.
+
+Example::
+
+    pred = CollisionPredictor(PredictionOptions(horizon=1.5))
+    wall = np.array([[0.7, y] for y in np.linspace(-1, 1, 41)])
+    out = pred.check(Pose2D(0, 0, 0), Twist2D(0.5, 0), Twist2D(0.5, 0), wall, radius=0.1,
+                     acc=(2.5, 2.5, 3.2))
+    assert out.behaviour == "approach" and out.scale < 1.0
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from planner.types import Pose2D, Twist2D
+
+_EMPTY_2 = np.zeros((0, 2))
+_EMPTY_5 = np.zeros((0, 5))
+_EMPTY_GRID = np.zeros((0, 0))
+
+
+@dataclass(frozen=True)
+class PredictionOptions:
+    """Collision prediction parameters (``apf_local``; s, m)."""
+
+    enabled: bool = True
+    horizon: float = 1.5
+    time_step: float = 0.1
+    collision_margin: float = 0.03
+    slowdown_margin: float = 0.15
+    slowdown_ratio: float = 0.6
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """What the predictor decided for one command.
+
+    Attributes:
+        twist: the command to send (m/s, rad/s).
+        scale: the factor applied to the forward speed.
+        behaviour: ``"free"``, ``"slowdown"``, ``"approach"``, ``"stop"`` or ``"off"``.
+        time_to_collision: s, of the original command (inf: none within the horizon).
+        trail: (N, 3) predicted poses ``x, y, theta`` of the sent command (m, rad).
+    """
+
+    twist: Twist2D
+    scale: float
+    behaviour: str
+    time_to_collision: float
+    trail: NDArray[np.float64]
+
+
+@njit(cache=True)
+def _point_clearance(px, py, x, y, c, s, radius, poly):  # type: ignore[no-untyped-def]
+    """Clearance (m) from the footprint at (x, y, heading cos c / sin s) to a point;
+    negative inside. Polygon (P, 2) in the robot frame when P >= 3, else the circle."""
+    dx = px - x
+    dy = py - y
+    n = poly.shape[0]
+    if n < 3:
+        return math.sqrt(dx * dx + dy * dy) - radius
+    # the point in the robot frame
+    lx = c * dx + s * dy
+    ly = -s * dx + c * dy
+    best = 1e300
+    inside = False
+    j = n - 1
+    for i in range(n):
+        ax = poly[j, 0]
+        ay = poly[j, 1]
+        bx = poly[i, 0]
+        by = poly[i, 1]
+        ex = bx - ax
+        ey = by - ay
+        ll = ex * ex + ey * ey
+        t = 0.0 if ll <= 0.0 else ((lx - ax) * ex + (ly - ay) * ey) / ll
+        t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+        qx = ax + t * ex - lx
+        qy = ay + t * ey - ly
+        d = qx * qx + qy * qy
+        if d < best:
+            best = d
+        if (ay > ly) != (by > ly):
+            xc = ax + (ly - ay) * (bx - ax) / (by - ay)
+            if lx < xc:
+                inside = not inside
+        j = i
+    d = math.sqrt(best)
+    return -d if inside else d
+
+
+@njit(cache=True)
+def _clearance_at(x, y, th, pts, idx, n_idx, radius, poly, circ, dist, ox, oy, res, movers, t):  # type: ignore[no-untyped-def]
+    c = math.cos(th)
+    s = math.sin(th)
+    best = 1e300
+    for k in range(n_idx):
+        i = idx[k]
+        d = _point_clearance(pts[i, 0], pts[i, 1], x, y, c, s, radius, poly)
+        if d < best:
+            best = d
+    for k in range(movers.shape[0]):
+        mx = movers[k, 0] + movers[k, 2] * t
+        my = movers[k, 1] + movers[k, 3] * t
+        d = _point_clearance(mx, my, x, y, c, s, radius, poly) - movers[k, 4]
+        if d < best:
+            best = d
+    if dist.shape[0] > 0:
+        ix = int(math.floor((x - ox) / res))
+        iy = int(math.floor((y - oy) / res))
+        if 0 <= ix < dist.shape[1] and 0 <= iy < dist.shape[0]:
+            # the nearest lethal cell as a square, the robot anywhere in its own cell
+            d = dist[iy, ix] - 1.2072 * res - circ
+        else:
+            d = -1.0
+        if d < best:
+            best = d
+    return best
+
+
+@njit(cache=True)
+def _rollout(  # type: ignore[no-untyped-def]
+    x,
+    y,
+    th,
+    v,
+    w,
+    v_cmd,
+    w_cmd,
+    acc,
+    dec,
+    accw,
+    step,
+    n_steps,
+    pts,
+    idx,
+    n_idx,
+    radius,
+    poly,
+    circ,
+    dist,
+    ox,
+    oy,
+    res,
+    movers,
+    stop_margin,
+    slow_margin,
+    trail,
+):
+    """Roll the unicycle forward; returns (t_contact, t_slow) (inf when none) and fills
+    ``trail`` (n_steps + 1, 3)."""
+    c0 = _clearance_at(
+        x, y, th, pts, idx, n_idx, radius, poly, circ, dist, ox, oy, res, movers, 0.0
+    )
+    stop_th = min(stop_margin, c0 - 0.005)
+    slow_th = min(slow_margin, c0 - 0.005)
+    t_stop = math.inf
+    t_slow = math.inf
+    trail[0, 0] = x
+    trail[0, 1] = y
+    trail[0, 2] = th
+    for k in range(1, n_steps + 1):
+        dv = v_cmd - v
+        lo = -dec * step
+        hi = acc * step
+        v += lo if dv < lo else hi if dv > hi else dv
+        dw = w_cmd - w
+        lw = accw * step
+        w += -lw if dw < -lw else lw if dw > lw else dw
+        mid = th + 0.5 * w * step
+        x += v * step * math.cos(mid)
+        y += v * step * math.sin(mid)
+        th += w * step
+        trail[k, 0] = x
+        trail[k, 1] = y
+        trail[k, 2] = th
+        t = k * step
+        cl = _clearance_at(
+            x, y, th, pts, idx, n_idx, radius, poly, circ, dist, ox, oy, res, movers, t
+        )
+        if cl < slow_th and t_slow == math.inf:
+            t_slow = t
+        if cl < stop_th:
+            t_stop = t
+            for j in range(k + 1, n_steps + 1):
+                trail[j, 0] = x
+                trail[j, 1] = y
+                trail[j, 2] = th
+            break
+    return t_stop, t_slow
+
+
+@njit(cache=True)
+def _near(pts, x, y, reach):  # type: ignore[no-untyped-def]
+    idx = np.empty(pts.shape[0], dtype=np.int64)
+    n = 0
+    r2 = reach * reach
+    for i in range(pts.shape[0]):
+        dx = pts[i, 0] - x
+        dy = pts[i, 1] - y
+        if dx * dx + dy * dy <= r2:
+            idx[n] = i
+            n += 1
+    return idx, n
+
+
+def footprint_clearance(
+    pose: Pose2D,
+    points: NDArray[np.float64],
+    *,
+    radius: float,
+    polygon: NDArray[np.float64] | None = None,
+) -> float:
+    """Distance (m) from the footprint at ``pose`` to the nearest of ``points`` (M, 2)
+    (inf when there are none; negative inside the footprint)."""
+    if points.shape[0] == 0:
+        return math.inf
+    poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    idx = np.arange(pts.shape[0], dtype=np.int64)
+    return float(
+        _clearance_at(
+            pose.x,
+            pose.y,
+            pose.theta,
+            pts,
+            idx,
+            pts.shape[0],
+            radius,
+            poly,
+            radius,
+            _EMPTY_GRID,
+            0.0,
+            0.0,
+            1.0,
+            _EMPTY_5,
+            0.0,
+        )
+    )
+
+
+class CollisionPredictor:
+    """Checks commands by rolling them out (see the module doc)."""
+
+    def __init__(self, options: PredictionOptions) -> None:
+        self.options = options
+
+    def check(
+        self,
+        pose: Pose2D,
+        twist: Twist2D,
+        cmd: Twist2D,
+        points: NDArray[np.float64],
+        *,
+        radius: float,
+        acc: tuple[float, float, float],
+        polygon: NDArray[np.float64] | None = None,
+        movers: NDArray[np.float64] | None = None,
+        distance: NDArray[np.float64] | None = None,
+        origin: tuple[float, float] = (0.0, 0.0),
+        resolution: float = 1.0,
+    ) -> Prediction:
+        """The command to send instead of ``cmd``.
+
+        Args:
+            pose, twist: the robot's pose and measured twist (m, rad, m/s, rad/s).
+            cmd: the controller's command.
+            points: (M, 2) laser points in the world, m.
+            radius: the footprint's circumscribed radius (the circle when no polygon), m.
+            acc: ``(acc_lim_x, decel_lim_x, acc_lim_theta)``, m/s^2 and rad/s^2.
+            polygon: (P, 2) footprint polygon in the robot frame, m (None: the circle).
+            movers: (K, 5) moving discs ``x, y, vx, vy, r`` (m, m/s), predicted ``p + v t``.
+            distance: (H, W) distance (m) from each cell centre to the nearest lethal cell
+                of the known map (None: no map); with ``origin`` (m) and ``resolution`` (m).
+        """
+        o = self.options
+        n_steps = max(1, int(math.ceil(o.horizon / o.time_step)))
+        trail = np.empty((n_steps + 1, 3))
+        if not o.enabled:
+            trail[:] = (pose.x, pose.y, pose.theta)
+            return Prediction(cmd, 1.0, "off", math.inf, trail)
+        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
+        mv = _EMPTY_5 if movers is None else np.ascontiguousarray(movers, dtype=np.float64)
+        dist = _EMPTY_GRID if distance is None else distance
+        vmax = max(abs(twist.v), abs(cmd.v))
+        reach = vmax * o.horizon + radius + o.slowdown_margin + 0.05
+        idx, n_idx = _near(pts, pose.x, pose.y, reach)
+        a, d, aw = acc
+
+        def roll(v_cmd: float, out: NDArray[np.float64]) -> tuple[float, float]:
+            ts, tl = _rollout(
+                pose.x,
+                pose.y,
+                pose.theta,
+                twist.v,
+                twist.w,
+                v_cmd,
+                cmd.w,
+                a,
+                d,
+                aw,
+                o.time_step,
+                n_steps,
+                pts,
+                idx,
+                n_idx,
+                radius,
+                poly,
+                radius,
+                dist,
+                origin[0],
+                origin[1],
+                resolution,
+                mv,
+                o.collision_margin,
+                o.slowdown_margin,
+                out,
+            )
+            return float(ts), float(tl)
+
+        t_stop, t_slow = roll(cmd.v, trail)
+        if math.isinf(t_stop):
+            if math.isinf(t_slow) or cmd.v <= 0.0:
+                return Prediction(cmd, 1.0, "free", math.inf, trail)
+            s = o.slowdown_ratio
+            tw = Twist2D(cmd.v * s, cmd.w)
+            roll(tw.v, trail)
+            return Prediction(tw, s, "slowdown", math.inf, trail)
+        if cmd.v <= 0.0:
+            # reversing or turning in place into something: stop the translation
+            roll(0.0, trail)
+            return Prediction(Twist2D(0.0, cmd.w), 0.0, "stop", t_stop, trail)
+        scratch = np.empty_like(trail)
+        ts0, _ = roll(0.0, scratch)
+        if not math.isinf(ts0):
+            trail[:] = scratch
+            return Prediction(Twist2D(0.0, cmd.w), 0.0, "stop", t_stop, trail)
+        lo, hi = 0.0, 1.0  # lo is clear, hi touches
+        best = scratch.copy()
+        for _ in range(6):
+            mid = 0.5 * (lo + hi)
+            ts, _ = roll(cmd.v * mid, scratch)
+            if math.isinf(ts):
+                lo = mid
+                best[:] = scratch
+            else:
+                hi = mid
+        return Prediction(Twist2D(cmd.v * lo, cmd.w), lo, "approach", t_stop, best)
