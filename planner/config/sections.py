@@ -311,9 +311,7 @@ class LocalPlannerParams:
     cost_scaling_gain: float = param(
         1.0, doc="gain of the proximity scaling (<= 1)", min=0.0, max=1.0, step=0.05
     )
-    use_approach_linear_velocity_scaling: bool = param(
-        True, doc="slow down when the goal is near"
-    )
+    use_approach_linear_velocity_scaling: bool = param(True, doc="slow down when the goal is near")
     approach_velocity_scaling_dist: float = param(
         0.6,
         doc="within this remaining path length the speed scales by d_goal / dist",

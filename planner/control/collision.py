@@ -19,6 +19,11 @@ spot). The behaviours follow Nav2's collision monitor:
   part of the check;
 * **stop**: when even braking at once is predicted to touch, ``v = 0`` (the turn is kept, so
   the APF and the replanning can find a way around);
+* **evade**: when braking is predicted to touch *and* a moving obstacle is involved (it is
+  coming at the robot), a few escape twists (full, half and reverse speed, each straight and
+  turning either way) are rolled out and the one with the latest contact (none best) is sent:
+  a velocity-obstacle style choice, so a stopped robot steps out of a crossing obstacle's
+  way rather than waiting to be hit;
 * **slowdown**: when the rollout comes within ``slowdown_margin`` but not within the
   collision margin, the speed is multiplied by ``slowdown_ratio``.
 
@@ -69,7 +74,8 @@ class Prediction:
     Attributes:
         twist: the command to send (m/s, rad/s).
         scale: the factor applied to the forward speed.
-        behaviour: ``"free"``, ``"slowdown"``, ``"approach"``, ``"stop"`` or ``"off"``.
+        behaviour: ``"free"``, ``"slowdown"``, ``"approach"``, ``"stop"``, ``"evade"`` or
+            ``"off"``.
         time_to_collision: s, of the original command (inf: none within the horizon).
         trail: (N, 3) predicted poses ``x, y, theta`` of the sent command (m, rad).
     """
@@ -82,7 +88,7 @@ class Prediction:
 
 
 @njit(cache=True)
-def _point_clearance(px, py, x, y, c, s, radius, poly):  # type: ignore[no-untyped-def]
+def _point_clearance(px, py, x, y, c, s, radius, poly):
     """Clearance (m) from the footprint at (x, y, heading cos c / sin s) to a point;
     negative inside. Polygon (P, 2) in the robot frame when P >= 3, else the circle."""
     dx = px - x
@@ -121,7 +127,7 @@ def _point_clearance(px, py, x, y, c, s, radius, poly):  # type: ignore[no-untyp
 
 
 @njit(cache=True)
-def _clearance_at(x, y, th, pts, idx, n_idx, radius, poly, circ, dist, ox, oy, res, movers, t):  # type: ignore[no-untyped-def]
+def _clearance_at(x, y, th, pts, idx, n_idx, radius, poly, circ, dist, ox, oy, res, movers, t):
     c = math.cos(th)
     s = math.sin(th)
     best = 1e300
@@ -150,7 +156,7 @@ def _clearance_at(x, y, th, pts, idx, n_idx, radius, poly, circ, dist, ox, oy, r
 
 
 @njit(cache=True)
-def _rollout(  # type: ignore[no-untyped-def]
+def _rollout(
     x,
     y,
     th,
@@ -222,7 +228,7 @@ def _rollout(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _near(pts, x, y, reach):  # type: ignore[no-untyped-def]
+def _near(pts, x, y, reach):
     idx = np.empty(pts.shape[0], dtype=np.int64)
     n = 0
     r2 = reach * reach
@@ -290,6 +296,8 @@ class CollisionPredictor:
         distance: NDArray[np.float64] | None = None,
         origin: tuple[float, float] = (0.0, 0.0),
         resolution: float = 1.0,
+        v_range: tuple[float, float] = (0.0, 0.0),
+        w_max: float = 0.0,
     ) -> Prediction:
         """The command to send instead of ``cmd``.
 
@@ -303,6 +311,8 @@ class CollisionPredictor:
             movers: (K, 5) moving discs ``x, y, vx, vy, r`` (m, m/s), predicted ``p + v t``.
             distance: (H, W) distance (m) from each cell centre to the nearest lethal cell
                 of the known map (None: no map); with ``origin`` (m) and ``resolution`` (m).
+            v_range, w_max: the robot's speed range (m/s) and turn-rate limit (rad/s), for
+                the escape twists of the evade behaviour (zeros: no evading).
         """
         o = self.options
         n_steps = max(1, int(math.ceil(o.horizon / o.time_step)))
@@ -314,12 +324,14 @@ class CollisionPredictor:
         poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
         mv = _EMPTY_5 if movers is None else np.ascontiguousarray(movers, dtype=np.float64)
         dist = _EMPTY_GRID if distance is None else distance
-        vmax = max(abs(twist.v), abs(cmd.v))
+        vmax = max(abs(twist.v), abs(cmd.v), abs(v_range[0]), abs(v_range[1]))
         reach = vmax * o.horizon + radius + o.slowdown_margin + 0.05
         idx, n_idx = _near(pts, pose.x, pose.y, reach)
         a, d, aw = acc
 
-        def roll(v_cmd: float, out: NDArray[np.float64]) -> tuple[float, float]:
+        def roll(
+            v_cmd: float, out: NDArray[np.float64], w_cmd: float = cmd.w
+        ) -> tuple[float, float]:
             ts, tl = _rollout(
                 pose.x,
                 pose.y,
@@ -327,7 +339,7 @@ class CollisionPredictor:
                 twist.v,
                 twist.w,
                 v_cmd,
-                cmd.w,
+                w_cmd,
                 a,
                 d,
                 aw,
@@ -366,6 +378,16 @@ class CollisionPredictor:
         ts0, _ = roll(0.0, scratch)
         if not math.isinf(ts0):
             trail[:] = scratch
+            if mv.shape[0] and (v_range[1] > 0 or v_range[0] < 0):
+                best_t, best_tw = ts0, Twist2D(0.0, cmd.w)
+                for vc in (v_range[1], 0.5 * v_range[1], v_range[0]):
+                    for wc in (cmd.w, 0.0, 0.5 * w_max, -0.5 * w_max):
+                        tc, _ = roll(vc, scratch, wc)
+                        if tc > best_t + 1e-9:
+                            best_t, best_tw = tc, Twist2D(vc, wc)
+                            trail[:] = scratch
+                if best_tw.v != 0.0:
+                    return Prediction(best_tw, 1.0, "evade", t_stop, trail)
             return Prediction(Twist2D(0.0, cmd.w), 0.0, "stop", t_stop, trail)
         lo, hi = 0.0, 1.0  # lo is clear, hi touches
         best = scratch.copy()

@@ -255,6 +255,8 @@ class LocalNavigator:
             distance=None if cl is None else cl.distance,
             origin=(0.0, 0.0) if cl is None else (cl.grid.origin[0], cl.grid.origin[1]),
             resolution=1.0 if cl is None else cl.grid.resolution,
+            v_range=(lim.min_vel_x, min(lp.max_speed, lim.max_vel_x)),
+            w_max=lim.max_vel_theta,
         )
         if pred.twist is not limited:
             limited = limit_command(pred.twist, twist, self._limits, period)

@@ -84,7 +84,7 @@ class Clusters:
 
 
 @njit(cache=True)
-def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):  # type: ignore[no-untyped-def]
+def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
     """Compiled clustering (see :func:`cluster_points`): labels (M,), centres (C, 2), radii."""
     m = pts.shape[0]
     labels = np.full(m, -1, dtype=np.int64)
@@ -94,7 +94,7 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):  # type: ignore[no
     if m < 2:
         return labels, centres[:0], radii[:0]
 
-    def brk(i, j):  # type: ignore[no-untyped-def]
+    def brk(i, j):
         ri = math.hypot(pts[i, 0] - sx, pts[i, 1] - sy)
         rj = math.hypot(pts[j, 0] - sx, pts[j, 1] - sy)
         g = math.hypot(pts[j, 0] - pts[i, 0], pts[j, 1] - pts[i, 1])

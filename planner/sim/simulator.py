@@ -501,8 +501,8 @@ class Simulator:
 
     def _collision_cause(self, xy: NDArray[np.float64]) -> str:
         """``"static"`` when the contact is with the map; with a moving obstacle
-        ``"robot"`` when the robot drove towards it (its own velocity's component towards
-        the obstacle above 0.05 m/s), else ``"obstacle"`` (run into while stopped, or from
+        ``"robot"`` when the robot was moving (above 0.05 m/s) with any component of its
+        velocity towards the obstacle, else ``"obstacle"`` (run into while stopped, or from
         behind while moving away)."""
         r = self.params.robot.robot_radius
         static = self.static.at(xy, r + 0.5) - r
@@ -516,7 +516,7 @@ class Simulator:
         tw = self.robot.twist
         th = self.robot.pose.theta
         closing = tw.v * (math.cos(th) * n[0] + math.sin(th) * n[1])
-        return "robot" if closing > 0.05 else "obstacle"
+        return "robot" if abs(tw.v) > 0.05 and closing > 0.0 else "obstacle"
 
     def _after_plan(self, out: PlanOutcome) -> None:
         """Hand a new plan to the local navigator; a first plan that failed ends the run."""

@@ -346,7 +346,5 @@ def crowd(
             p = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
             if all(math.hypot(p[0] - kx, p[1] - ky) > kr + radius for kx, ky, kr in keep_out):
                 pts.append(p)
-        out.append(
-            DynamicObstacleSpec(radius, tuple(pts), float(rng.uniform(*speed)), loop=True)
-        )
+        out.append(DynamicObstacleSpec(radius, tuple(pts), float(rng.uniform(*speed)), loop=True))
     return out

@@ -1,0 +1,221 @@
+"""Speed regulation, collision prediction and the moving-obstacle tracker (issue 12).
+
+Each fix is shown on and off: unit checks of the formulas, then scenarios built to need
+them (a crossing obstacle timed to meet the robot, an obstacle walking head-on down a
+corridor)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.bench.dynamic import dynamic_world
+from planner.config.params import default_params, with_values
+from planner.control.collision import CollisionPredictor, PredictionOptions, footprint_clearance
+from planner.control.regulation import RegulationOptions, curvature_to, regulated_speed_limit
+from planner.navigation.tracking import ObstacleTracker, TrackerOptions, cluster_points, disc_points
+from planner.sim.simulator import Simulator
+from planner.types import Pose2D, Twist2D
+
+ACC = (2.5, 2.5, 3.2)
+WALL = np.array([[1.0, y] for y in np.linspace(-1.0, 1.0, 81)])
+
+# ---------------------------------------------------------------------------- regulation
+
+
+def limit(**kw: float) -> float:
+    args = {"lookahead_xy": (1.0, 0.0), "nearest": 5.0, "remaining": 10.0, "d_goal": 10.0}
+    args.update(kw)
+    opts = RegulationOptions(min_speed=0.1, min_approach_speed=0.05)
+    return regulated_speed_limit(2.0, options=opts, **args).limit  # type: ignore[arg-type]
+
+
+def test_curvature_of_the_arc_to_the_lookahead_point() -> None:
+    assert curvature_to((1.0, 0.0)) == 0.0
+    assert curvature_to((0.0, 1.0)) == pytest.approx(2.0)  # a half circle of radius 0.5
+    assert curvature_to((1.0, 1.0)) == pytest.approx(1.0)
+
+
+def test_tight_turns_scale_by_radius_over_min_radius() -> None:
+    assert limit() == 2.0
+    # radius 1 / 1.0 = 1.0 >= 0.9: no scaling; radius 0.5: 2.0 * 0.5 / 0.9
+    assert limit(lookahead_xy=(1.0, 1.0)) == 2.0
+    assert limit(lookahead_xy=(0.0, 1.0)) == pytest.approx(2.0 * 0.5 / 0.9)
+
+
+def test_proximity_scales_by_distance_and_keeps_a_minimum_speed() -> None:
+    assert limit(nearest=0.3) == pytest.approx(2.0 * 0.3 / 0.6)
+    assert limit(nearest=0.0) == pytest.approx(0.1)  # never below min_speed
+
+
+def test_approach_scaling_near_the_goal() -> None:
+    assert limit(remaining=0.3, d_goal=0.3) == pytest.approx(1.0)
+    assert limit(remaining=0.01, d_goal=0.01) == pytest.approx(0.05)
+    off = RegulationOptions(use_curvature=False, use_proximity=False, use_approach=False)
+    got = regulated_speed_limit(
+        2.0, lookahead_xy=(0.0, 1.0), nearest=0.0, remaining=0.0, d_goal=0.0, options=off
+    )
+    assert got.limit == 2.0
+
+
+# ---------------------------------------------------------------------------- prediction
+
+
+def check(v: float, pts: np.ndarray = WALL, **kw: object):  # type: ignore[no-untyped-def]
+    pred = CollisionPredictor(PredictionOptions(horizon=1.5))
+    return pred.check(
+        Pose2D(0.0, 0.0, 0.0), Twist2D(v, 0.0), Twist2D(v, 0.0), pts, radius=0.1, acc=ACC, **kw
+    )
+
+
+def test_free_space_is_free_and_the_trail_is_the_rollout() -> None:
+    out = check(0.5, np.zeros((0, 2)))
+    assert out.behaviour == "free" and out.twist == Twist2D(0.5, 0.0)
+    assert out.trail[-1, 0] == pytest.approx(0.75)
+
+
+def test_approach_keeps_the_braking_distance() -> None:
+    out = check(1.0)  # wall 0.9 m from the robot's surface, 1.5 m of travel predicted
+    assert out.behaviour == "approach" and 0.0 < out.scale < 1.0
+    assert out.time_to_collision < 1.5
+    # the chosen command's rollout (braking/slowing from 1 m/s) stays clear of the wall
+    assert np.max(out.trail[:, 0]) < 1.0 - 0.1 - 0.03 + 1e-9
+
+
+def test_stop_when_even_braking_touches() -> None:
+    out = check(2.0, WALL - [0.3, 0.0])  # 0.6 m away at 2 m/s: braking needs 0.8 m
+    assert out.behaviour == "stop" and out.twist.v == 0.0
+
+
+def test_a_robot_already_close_may_drive_away() -> None:
+    pts = np.array([[-0.12, 0.0]])  # 2 cm behind the robot's surface
+    assert check(0.5, pts).behaviour == "free"
+
+
+def test_disabled_predictor_passes_the_command() -> None:
+    pred = CollisionPredictor(PredictionOptions(enabled=False))
+    out = pred.check(Pose2D(0, 0, 0), Twist2D(2, 0), Twist2D(2, 0), WALL, radius=0.1, acc=ACC)
+    assert out.behaviour == "off" and out.twist == Twist2D(2.0, 0.0)
+
+
+def test_a_crossing_mover_is_seen_where_it_will_be() -> None:
+    # a disc 1 m ahead and 1 m to the side, walking into the robot's way at 1 m/s
+    mover = np.array([[1.0, -1.0, 0.0, 1.0, 0.2]])
+    out = check(0.8, np.zeros((0, 2)), movers=mover)
+    assert out.behaviour in ("approach", "stop") and out.twist.v < 0.8
+    # static, where it is now, it would not be in the way
+    still = mover.copy()
+    still[0, 3] = 0.0
+    assert check(0.8, np.zeros((0, 2)), movers=still).behaviour == "free"
+
+
+def test_evade_steps_out_of_the_way_of_a_mover() -> None:
+    # standing still, a disc comes straight at the robot from the side
+    pred = CollisionPredictor(PredictionOptions(horizon=1.5))
+    mover = np.array([[0.0, -1.0, 0.0, 1.0, 0.2]])
+    args = dict(radius=0.1, acc=ACC, movers=mover)
+    stop = pred.check(Pose2D(0, 0, 0), Twist2D(), Twist2D(0.1, 0.0), np.zeros((0, 2)), **args)
+    assert stop.behaviour == "stop"  # no speed range: it cannot evade
+    out = pred.check(
+        Pose2D(0, 0, 0), Twist2D(), Twist2D(0.1, 0.0), np.zeros((0, 2)),
+        v_range=(-0.1, 0.5), w_max=2.0, **args,
+    )  # fmt: skip
+    assert out.behaviour == "evade" and out.twist.v != 0.0
+
+
+def test_polygon_footprint_clearance() -> None:
+    square = np.array([[0.2, 0.2], [-0.2, 0.2], [-0.2, -0.2], [0.2, -0.2]])
+    pts = np.array([[0.5, 0.0]])
+    assert footprint_clearance(Pose2D(0, 0, 0), pts, radius=0.3, polygon=square) == (
+        pytest.approx(0.3)
+    )
+    rotated = footprint_clearance(Pose2D(0, 0, math.pi / 4), pts, radius=0.3, polygon=square)
+    assert rotated == pytest.approx(0.5 - 0.2 * math.sqrt(2))
+    assert (
+        footprint_clearance(Pose2D(0, 0, 0), np.array([[0.1, 0.0]]), radius=0.3, polygon=square) < 0
+    )
+
+
+# ---------------------------------------------------------------------------- tracking
+
+
+def test_clusters_keep_small_things_and_drop_walls() -> None:
+    wall = np.array([[3.0, y] for y in np.linspace(-2.0, 2.0, 60)])
+    disc = disc_points(1.5, 0.0, 0.2)
+    cl = cluster_points(np.concatenate([disc, wall]), (0.0, 0.0), tolerance=0.15, max_size=1.0)
+    assert cl.centres.shape == (1, 2)
+    np.testing.assert_allclose(cl.centres[0], [1.5, 0.0], atol=0.05)
+    assert np.all(cl.labels[: len(disc)] == 0) and np.all(cl.labels[len(disc) :] == -1)
+
+
+def test_tracker_estimates_the_velocity_of_a_moving_disc() -> None:
+    tr = ObstacleTracker(TrackerOptions())
+    rng = np.random.default_rng(0)
+    for k in range(40):
+        t = 0.05 * k
+        pts = disc_points(1.0 + 0.8 * t, 2.0 - 0.4 * t, 0.2) + rng.normal(0, 0.01, (9, 2))
+        movers = tr.update(pts, sensor_xy=(0.0, 0.0), t=t)
+    assert movers.shape == (1, 5)
+    np.testing.assert_allclose(movers[0, 2:4], [0.8, -0.4], atol=0.12)
+    assert tr.moving_mask.all()
+
+
+def test_a_static_disc_is_not_a_mover() -> None:
+    tr = ObstacleTracker(TrackerOptions())
+    rng = np.random.default_rng(1)
+    for k in range(40):
+        pts = disc_points(1.0, 1.0, 0.2) + rng.normal(0, 0.01, (9, 2))
+        movers = tr.update(pts, sensor_xy=(0.0, 0.0), t=0.05 * k)
+    assert movers.shape == (0, 5) and len(tr.tracks) == 1
+
+
+# ---------------------------------------------------------------------------- scenarios
+
+ALL_OFF = {
+    "use_regulated_linear_velocity_scaling": False,
+    "use_cost_regulated_linear_velocity_scaling": False,
+    "use_approach_linear_velocity_scaling": False,
+    "use_collision_detection": False,
+    "use_obstacle_tracking": False,
+}
+
+
+def run_dynamic(kind: str, seed: int, **overrides: object) -> Simulator:
+    base = {"max_speed": 0.5, "max_vel_x": 0.5, "time_limit": 100.0, "xy_goal_tolerance": 0.3}
+    p = with_values(default_params(), {**base, **overrides})
+    w = dynamic_world(kind, seed)
+    sim = Simulator(w.grid, start=w.start, goal=w.goal, params=p, obstacles=w.obstacles)
+    sim.run()
+    return sim
+
+
+@pytest.mark.parametrize(("kind", "seed"), [("crossing", 0), ("head_on", 0)])
+def test_tracking_and_prediction_let_the_robot_yield(kind: str, seed: int) -> None:
+    off = run_dynamic(kind, seed, **ALL_OFF)
+    assert off.status == "collision"  # the scenario needs the fix: it is hit
+    no_tracking = run_dynamic(kind, seed, use_obstacle_tracking=False)
+    assert no_tracking.status == "collision"  # prediction alone sees only where it is now
+    on = run_dynamic(kind, seed)
+    assert on.status == "reached" and on.collisions == 0
+
+
+def test_collision_cause_separates_being_run_into() -> None:
+    from planner.bench.dynamic import _box
+    from planner.world.obstacles import DynamicObstacleSpec
+
+    p = with_values(
+        default_params(),
+        {**ALL_OFF, "rep_gain": 0.0, "replan_on_block": False, "time_limit": 30.0},
+    )
+    grid = _box(12.0, 2.4)
+    start, goal = Pose2D(1.0, 1.2, 0.0), (11.0, 1.2)
+    ahead = DynamicObstacleSpec(0.2, ((2.0, 1.2),), 0.0)  # standing in the way
+    sim = Simulator(grid, start=start, goal=goal, params=p, obstacles=[ahead])
+    sim.run()
+    assert sim.status == "collision" and sim.collision_cause == "robot"
+    behind = DynamicObstacleSpec(0.2, ((0.4, 1.2), (11.0, 1.2)), 1.0, loop=False)
+    sim = Simulator(grid, start=start, goal=goal, params=p, obstacles=[behind])
+    sim.run()
+    assert sim.status == "collision" and sim.collision_cause == "obstacle"
