@@ -48,6 +48,27 @@ apf_local:
   rotate_in_place_angle: 0.785
   xy_goal_tolerance: 0.1
   yaw_goal_tolerance: 0.25
+  use_regulated_linear_velocity_scaling: true
+  regulated_linear_scaling_min_radius: 0.9
+  regulated_linear_scaling_min_speed: 0.25
+  use_cost_regulated_linear_velocity_scaling: true
+  cost_scaling_dist: 0.6
+  cost_scaling_gain: 1.0
+  use_approach_linear_velocity_scaling: true
+  approach_velocity_scaling_dist: 0.6
+  min_approach_linear_velocity: 0.1
+  use_collision_detection: true
+  max_allowed_time_to_collision_up_to_carrot: 1.5
+  simulation_time_step: 0.1
+  collision_margin: 0.03
+  slowdown_margin: 0.15
+  slowdown_ratio: 0.6
+  use_obstacle_tracking: true
+  cluster_tolerance: 0.15
+  max_obstacle_size: 1.0
+  min_obstacle_speed: 0.15
+  max_obstacle_speed: 1.5
+  track_timeout: 0.5
   stuck_detection: true
   stuck_speed: 0.05
   stuck_time: 2.0
