@@ -292,6 +292,7 @@ class CollisionPredictor:
         radius: float,
         acc: tuple[float, float, float],
         polygon: NDArray[np.float64] | None = None,
+        inscribed: float | None = None,
         movers: NDArray[np.float64] | None = None,
         distance: NDArray[np.float64] | None = None,
         origin: tuple[float, float] = (0.0, 0.0),
@@ -308,6 +309,9 @@ class CollisionPredictor:
             radius: the footprint's circumscribed radius (the circle when no polygon), m.
             acc: ``(acc_lim_x, decel_lim_x, acc_lim_theta)``, m/s^2 and rad/s^2.
             polygon: (P, 2) footprint polygon in the robot frame, m (None: the circle).
+            inscribed: the polygon's inscribed radius, m: the disc checked against the map's
+                distance field (the laser points get the exact polygon; the map check is
+                a cheap one for what the laser does not see). None: ``radius``.
             movers: (K, 5) moving discs ``x, y, vx, vy, r`` (m, m/s), predicted ``p + v t``.
             distance: (H, W) distance (m) from each cell centre to the nearest lethal cell
                 of the known map (None: no map); with ``origin`` (m) and ``resolution`` (m).
@@ -327,6 +331,7 @@ class CollisionPredictor:
         vmax = max(abs(twist.v), abs(cmd.v), abs(v_range[0]), abs(v_range[1]))
         reach = vmax * o.horizon + radius + o.slowdown_margin + 0.05
         idx, n_idx = _near(pts, pose.x, pose.y, reach)
+        map_radius = radius if inscribed is None or polygon is None else inscribed
         a, d, aw = acc
 
         def roll(
@@ -350,7 +355,7 @@ class CollisionPredictor:
                 n_idx,
                 radius,
                 poly,
-                radius,
+                map_radius,
                 dist,
                 origin[0],
                 origin[1],

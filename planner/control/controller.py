@@ -102,6 +102,7 @@ class ApfController:
         self.local = local
         self.robot = robot
         self._inscribed = Footprint.from_params(robot).body_inscribed_radius
+        self._set_body(robot)
         self.pid = HeadingPid(
             local.heading_kp, local.heading_ki, local.heading_kd, robot.max_vel_theta
         )
@@ -118,11 +119,19 @@ class ApfController:
         self.gain_until = -math.inf
         self.regulation = regulation_options(local)
 
+    def _set_body(self, robot: RobotParams) -> None:
+        fp = Footprint.from_params(robot)
+        #: the body for the proximity scaling: its polygon (None: the disc) and radius
+        self.body_polygon = fp.polygon if fp.is_polygon else None
+        self.body_radius = fp.body_circumscribed_radius
+        self.body_inscribed = fp.body_inscribed_radius
+
     def set_params(self, local: LocalPlannerParams, robot: RobotParams) -> None:
         """Apply new parameters from the next step on (filter and PID state are kept)."""
         self.local = local
         if robot != self.robot:
             self._inscribed = Footprint.from_params(robot).body_inscribed_radius
+            self._set_body(robot)
         self.robot = robot
         self.pid.kp, self.pid.ki, self.pid.kd = local.heading_kp, local.heading_ki, local.heading_kd
         self.pid.limit = robot.max_vel_theta
@@ -341,7 +350,9 @@ class ApfController:
         dx, dy = float(target[0]) - pose.x, float(target[1]) - pose.y
         local_xy = (c * dx + s * dy, -s * dx + c * dy)
         nearest = (
-            footprint_clearance(pose, obstacle_points, radius=self.robot.robot_radius)
+            footprint_clearance(
+                pose, obstacle_points, radius=self.body_radius, polygon=self.body_polygon
+            )
             if o.use_proximity
             else math.inf
         )

@@ -250,6 +250,8 @@ class LocalNavigator:
             limited,
             np.zeros((0, 2)) if static_pts is None else static_pts,
             radius=lim.radius,
+            polygon=self.controller.body_polygon,
+            inscribed=self.controller.body_inscribed,
             acc=(lim.acc_lim_x, lim.decel_lim_x, lim.acc_lim_theta),
             movers=movers,
             distance=None if cl is None else cl.distance,

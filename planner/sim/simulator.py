@@ -504,12 +504,12 @@ class Simulator:
         ``"robot"`` when the robot was moving (above 0.05 m/s) with any component of its
         velocity towards the obstacle, else ``"obstacle"`` (run into while stopped, or from
         behind while moving away)."""
-        r = self.params.robot.robot_radius
-        static = self.static.at(xy, r + 0.5) - r
+        pose = self.robot.pose
+        static = self.static.of_footprint(self.footprint, pose)
         if not len(self.obstacles) or static < 0.0:
             return "static"
         pos = self.obstacles.positions(self.t)
-        d = np.hypot(*(pos - xy[None, :]).T) - self.obstacles.radii - r
+        d = np.hypot(*(pos - xy[None, :]).T) - self.obstacles.radii
         k = int(np.argmin(d))
         n = pos[k] - xy
         n = n / max(float(np.hypot(n[0], n[1])), 1e-9)
