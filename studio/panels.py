@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import html
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -23,6 +23,7 @@ import viser
 import viser.uplot
 
 from planner.config.params import Params, param_info
+from planner.config.robot_presets import ROBOT_PRESETS, matching_robot_preset, robot_preset_values
 from studio import layers as L
 from studio.param_controls import (
     COMMIT_DELAY,
@@ -70,6 +71,10 @@ def _calls(fn: Callable[[Any], object]) -> Callable[[Any], None]:
     return cb
 
 
+#: The robot menu's entry when the parameters match no preset.
+CUSTOM_ROBOT = "custom"
+
+
 class PanelActions(Protocol):
     """What the panels' controls call: the simulator studio (:class:`studio.app.Studio`)
     implements it. Methods that post a command return its future (or None if refused); the
@@ -110,6 +115,8 @@ class PanelActions(Protocol):
     def current_params(self) -> Params: ...
 
     def set_param(self, path: str, value: Any, client: Any = None) -> object: ...
+
+    def set_values(self, values: Mapping[str, Any], client: Any = None) -> object: ...
 
     def shown_value(self, path: str) -> Any: ...
 
@@ -290,6 +297,24 @@ class Panels:
     def _build_params(self, tab: Any) -> None:
         st = self.actions
         with tab:
+            current = matching_robot_preset(st.current_params()) or CUSTOM_ROBOT
+            self.robot = self.server.gui.add_dropdown(
+                "robot",
+                (*ROBOT_PRESETS, CUSTOM_ROBOT),
+                initial_value=current,
+                hint="robot preset: footprint, limits, laser and its mount "
+                + "; ".join(f"{p.name}: {p.description}" for p in ROBOT_PRESETS.values())
+                + f" ({CUSTOM_ROBOT}: the values differ from every preset)",
+            )
+            self._robot_params: Params | None = None
+
+            @self.robot.on_update
+            def _(event: Any) -> None:
+                name = event.target.value
+                if self.quiet.active or name not in ROBOT_PRESETS:
+                    return
+                st.set_values(robot_preset_values(name), event.client)
+
             self.params = build_param_controls(
                 self.server.gui,
                 st.current_params(),
@@ -306,6 +331,11 @@ class Panels:
         """Write ``params`` into every control that differs (except those in ``skip`` and those
         being typed in)."""
         sync_param_controls(self.params, params, self.quiet, skip=skip)
+        if params is not self._robot_params:
+            self._robot_params = params
+            shown = matching_robot_preset(params) or CUSTOM_ROBOT
+            if self.robot.value != shown:
+                self.quiet.set(self.robot, shown)
 
     def params_busy(self) -> set[str]:
         """Controls with a browser's change waiting to be committed."""

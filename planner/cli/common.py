@@ -44,6 +44,18 @@ def add_sensor_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_robot_argument(parser: argparse.ArgumentParser) -> None:
+    """``--robot NAME``: a robot preset (:mod:`planner.config.robot_presets`: footprint,
+    limits, laser mount and its laser), applied before ``--sensor`` and ``--set``."""
+    from planner.config.robot_presets import ROBOT_PRESETS
+
+    parser.add_argument(
+        "--robot",
+        metavar="NAME",
+        help=f"robot preset ({', '.join(ROBOT_PRESETS)}); --sensor and --set override it",
+    )
+
+
 def overrides(items: Sequence[str] | None) -> dict[str, str]:
     """``["section.key=value", ...]`` -> ``{section.key: value}``; raises ParameterError."""
     out: dict[str, str] = {}

@@ -17,6 +17,7 @@ from typing import Any
 
 from planner.cli.bag import add_record_arguments, record_options
 from planner.cli.common import (
+    add_robot_argument,
     add_sensor_argument,
     add_set_argument,
     apply_sets,
@@ -33,6 +34,7 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     )
     r.add_argument("scenario", help="scenario YAML (or a map YAML: automatic start/goal)")
     add_set_argument(r)
+    add_robot_argument(r)
     add_sensor_argument(r)
     r.add_argument("--repeat", type=int, default=1, help="runs with seeds seed, seed+1, ...")
     r.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
@@ -41,12 +43,23 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     return r
 
 
-def load_run_target(target: str, sets: Sequence[str] | None, sensor: str | None = None) -> Any:
+def load_run_target(
+    target: str,
+    sets: Sequence[str] | None,
+    sensor: str | None = None,
+    robot: str | None = None,
+) -> Any:
     """The scenario at ``target`` (a map YAML gets an automatic start and goal), with the
-    ``--sensor`` preset, then the ``--set`` overrides."""
+    ``--robot`` preset, the ``--sensor`` preset, then the ``--set`` overrides."""
     from planner.sim.scenario import load_target
 
     sc = load_target(Path(target))  # a map or a scenario by its parsed keys, not its text
+    if robot is not None:
+        from planner.config.params import with_values
+        from planner.config.robot_presets import robot_preset_values
+
+        values = robot_preset_values(robot)
+        sc = sc.with_changes(params=with_values(sc.params, values, check=not (sensor or sets)))
     if sensor is not None:
         from planner.config.sensor_presets import apply_sensor_preset
 
@@ -61,7 +74,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from planner.sim.metrics import aggregate
 
     check_outputs(args, "--json")
-    sc = load_run_target(args.scenario, args.set, args.sensor)
+    sc = load_run_target(args.scenario, args.set, args.sensor, args.robot)
     runs = []
     base_seed = sc.params.simulation.seed
     seed_max = 2**31 - 1  # simulation.seed's bound in the parameter tree

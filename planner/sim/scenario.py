@@ -15,6 +15,8 @@ Format (YAML; ``map`` is relative to the scenario file)::
       apf_local: {att_gain: 1.5}
     dynamic_obstacles:
       - {radius: 0.2, waypoints: [[5, 0.5], [5, 2.5]], speed: 0.3, loop: false}
+    robot: jackal                   # optional robot preset (planner.config.robot_presets):
+                                    # footprint, limits, laser mount and its laser preset
     sensor: ust_10                  # optional laser preset (planner.config.sensor_presets);
                                     # the simulation/params blocks override its values
 
@@ -62,6 +64,7 @@ from planner.config.params import (
     to_nested,
     with_values,
 )
+from planner.config.robot_presets import robot_preset_values
 from planner.config.sensor_presets import apply_sensor_preset
 from planner.errors import MapLoadError, ParameterError, ScenarioError
 from planner.fileio import load_yaml, read_bytes_limited, short_repr, write_text_atomic
@@ -82,6 +85,7 @@ KEYS = (
     "params",
     "dynamic_obstacles",
     "sensor",
+    "robot",
     "world",
     "unmapped_obstacles",
 )
@@ -283,8 +287,14 @@ def _text(value: Any, source: str, key: str) -> str:
 
 def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
     """``base`` with the scenario's ``params``, ``simulation`` block and old top-level
-    ``seed``/``time_limit``; each problem names the scenario key it is under. A ``sensor:``
-    preset (:mod:`planner.config.sensor_presets`) applies first; the blocks override it."""
+    ``seed``/``time_limit``; each problem names the scenario key it is under. A ``robot:``
+    preset (:mod:`planner.config.robot_presets`, with its laser) applies first, then a
+    ``sensor:`` preset (:mod:`planner.config.sensor_presets`); the blocks override them."""
+    if data.get("robot") is not None:
+        try:
+            base = with_values(base, robot_preset_values(data["robot"]), check=False)
+        except ParameterError as exc:
+            raise _err(source, "robot", str(exc)) from None
     if data.get("sensor") is not None:
         try:
             base = apply_sensor_preset(base, data["sensor"])

@@ -141,6 +141,26 @@ def test_the_footprint_box_changes_the_robot_and_its_outline(studio: Studio, wai
     wait(lambda: len(scene.footprint.points) == 32)
 
 
+def test_the_robot_menu_applies_a_preset(studio: Studio, wait) -> None:
+    from planner.config.robot_presets import apply_robot_preset
+
+    menu = studio.panels.robot
+    assert set(menu.options) == {"burger", "jackal", "custom"}
+    wait(lambda: menu.value == "burger")
+    before = _params(studio)
+    menu.value = "jackal"
+    wait(lambda: _params(studio) == apply_robot_preset(before, "jackal"))
+    fp = studio.panels.params["apf_local.footprint"].handle
+    wait(lambda: fp.value == _params(studio).robot.footprint)
+    wait(lambda: len(studio.scene.footprint.points) == 4)  # type: ignore[union-attr]
+    # a value of its own: the menu says custom
+    _set(studio, "apf_local.max_speed", 0.4)
+    wait(lambda: menu.value == "custom")
+    menu.value = "burger"
+    wait(lambda: _params(studio) == before)
+    wait(lambda: menu.value == "burger")
+
+
 def test_params_change_updates_every_control(studio: Studio, wait) -> None:
     new = Params()
     new = from_yaml(
