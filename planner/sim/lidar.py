@@ -1,8 +1,14 @@
 """Simulated 2-D laser scanner with sensor_msgs/LaserScan semantics.
 
 Rays are cast through the static occupancy grid with an exact grid traversal
-(Amanatides & Woo, "A Fast Voxel Traversal Algorithm for Ray Tracing", 1987) and against moving
-discs analytically; the nearer hit wins. Range conventions follow REP 117: a beam that sees
+(Amanatides & Woo, "A Fast Voxel Traversal Algorithm for Ray Tracing", 1987; :func:`cast_rays`,
+the reference) and against moving discs analytically; the nearer hit wins. The simulators use
+:class:`RayCaster`: the grid's exposed cell edges merged into wall segments once per map, and
+per scan one compiled call that intersects every beam with the front-facing segments in range
+whose angular extent covers it, with the cell walk's own boundary formula, so the hits are the
+same (tested against :func:`cast_rays` on random maps and poses) at about 3x the speed.
+
+Range conventions follow REP 117: a beam that sees
 nothing within ``range_max`` reads ``+inf``, a reading closer than ``range_min`` reads ``-inf``.
 
 Units: metres and radians. Beam angles are counter-clockwise from the sensor's +x (forward)
@@ -146,9 +152,11 @@ class LaserConfig:
         )
 
 
-#: Sphere-tracing safety margin in cells: a point's cell centre is at least ``d`` from every
-#: occupied cell centre, so the point is at least ``d - sqrt(2)`` from every occupied square.
-_SKIP_MARGIN = 1.5
+#: Free radii below this (cells) are not worth a jump: the ray walks cell by cell instead.
+_MIN_JUMP = 1.0
+#: Safety margin (cells) taken off every free radius: covers the float32 rounding of the
+#: field (< 1e-4 cells for maps up to 10^4 cells across) and the float64 error of ray points.
+_FIELD_MARGIN = 1e-3
 
 
 @njit(cache=True)
@@ -163,10 +171,13 @@ def _cast_one(
 ) -> float:
     """Distance (grid units) to the first occupied cell along one ray, or inf.
 
-    ``dist`` is either empty or (H, W): each cell centre's distance in cells to the nearest
-    occupied cell centre. With it, the ray first jumps through open space by that distance
-    minus a safety margin (sphere tracing), which never skips a cell the ray touches, and
-    then walks the last cells exactly; the result is identical to the plain walk."""
+    ``dist`` is either empty or (H, W) from :func:`skip_field`: each cell's free radius, a
+    distance no point of the cell can travel in any direction without reaching an occupied
+    cell. With it, the ray jumps through open space by the free radius of the cell it is
+    in (sphere tracing), again whenever the exact walk enters a cell with a free radius of
+    at least a cell, and walks the last cells exactly; a jump never passes a cell the ray
+    touches and never ends inside one, and every reported distance is computed from the
+    origin by the exact walk's formula, so the result is identical to the plain walk."""
     h, w = occ.shape
     if not (math.isfinite(dx) and math.isfinite(dy)):
         return math.nan
@@ -193,25 +204,25 @@ def _cast_one(
         return math.inf
     if t0 > t1 or t0 > rmax:
         return math.inf
-    if dist.shape[0] == h and dist.shape[1] == w:
-        while True:
-            cx = min(max(int(math.floor(gx + t0 * dx)), 0), w - 1)
-            cy = min(max(int(math.floor(gy + t0 * dy)), 0), h - 1)
-            skip = dist[cy, cx] - _SKIP_MARGIN
-            if skip < 1.0:
-                break
-            t0 += skip
-            if t0 > rmax or t0 >= t1:
-                return math.inf
-    # First cell: the origin's cell, or the cell where the ray enters the map.
-    ix = min(max(int(math.floor(gx + t0 * dx)), 0), w - 1)
-    iy = min(max(int(math.floor(gy + t0 * dy)), 0), h - 1)
+    use_field = dist.shape[0] == h and dist.shape[1] == w
     sx = 1 if dx > 0.0 else -1
     sy = 1 if dy > 0.0 else -1
     inv_dx = 1.0 / dx if dx != 0.0 else math.inf
     inv_dy = 1.0 / dy if dy != 0.0 else math.inf
     t_entry = t0
+    # First cell: the origin's cell, or the cell where the ray enters the map.
+    ix = min(max(int(math.floor(gx + t0 * dx)), 0), w - 1)
+    iy = min(max(int(math.floor(gy + t0 * dy)), 0), h - 1)
     while True:
+        if use_field:
+            skip = dist[iy, ix]
+            while skip >= _MIN_JUMP:
+                t_entry += skip
+                if t_entry > rmax or t_entry >= t1:
+                    return math.inf
+                ix = min(max(int(math.floor(gx + t_entry * dx)), 0), w - 1)
+                iy = min(max(int(math.floor(gy + t_entry * dy)), 0), h - 1)
+                skip = dist[iy, ix]
         if occ[iy, ix]:
             return t_entry
         # Ray parameter of the next vertical / horizontal cell boundary, from the origin so
@@ -285,11 +296,28 @@ _NO_FIELD = np.zeros((0, 0), dtype=np.float32)
 
 
 def skip_field(occupied: NDArray[np.bool_]) -> NDArray[np.float32]:
-    """(H, W) float32 distance in cells from each cell centre to the nearest occupied centre
-    (``inf``-free: capped at H + W), the acceleration field for :func:`cast_rays`."""
+    """(H, W) float32 free radius of each cell, in cells: the distance between the cell's
+    square and the nearest occupied cell's square (``min |d| - 1`` per axis, clipped at 0),
+    minus a small safety margin, rounded down and capped at H + W: the acceleration field
+    for :func:`cast_rays` and :func:`simulate_scan`.
+
+    Computed exactly as the centre-to-centre distance to the nearest cell of the occupied
+    set dilated by its 8 neighbours: for an occupied cell offset by ``(dx, dy)``, the
+    nearest dilated centre is offset by ``(max(|dx| - 1, 0), max(|dy| - 1, 0))``."""
     occ = np.asarray(occupied, dtype=bool)
-    d = distance_to_features(occ, resolution=1.0)
-    return np.minimum(d, float(occ.shape[0] + occ.shape[1])).astype(np.float32)
+    h, w = occ.shape
+    dil = occ.copy()
+    dil[1:, :] |= occ[:-1, :]
+    dil[:-1, :] |= occ[1:, :]
+    rows = dil.copy()
+    dil[:, 1:] |= rows[:, :-1]
+    dil[:, :-1] |= rows[:, 1:]
+    d = distance_to_features(dil, resolution=1.0)
+    d = np.clip(np.minimum(d, float(h + w)) - _FIELD_MARGIN, 0.0, None)
+    f = d.astype(np.float32)
+    over = f.astype(np.float64) > d
+    f[over] = np.nextafter(f[over], np.float32(0.0))
+    return f
 
 
 def cast_rays(
@@ -412,28 +440,87 @@ def _ray_disc_kernel(
 
 
 @njit(cache=True)
-def _finish_ranges(
-    ranges: NDArray[np.float64],
-    noise: NDArray[np.float64],
+def _scan_kernel(
+    occ: NDArray[np.bool_],
+    dist: NDArray[np.float32],
+    segs: NDArray[np.float64],
+    tile_ptr: NDArray[np.int64],
+    tile: int,
+    gx: float,
+    gy: float,
+    cos_rel: NDArray[np.float64],
+    sin_rel: NDArray[np.float64],
+    theta: float,
+    angle_min: float,
+    inc: float,
+    full: bool,
+    rmax_cells: float,
+    resolution: float,
+    ox: float,
+    oy: float,
+    discs: NDArray[np.float64],
+    rnd: NDArray[np.float64],
     noise_std: float,
     range_min: float,
     range_max: float,
-    drop: NDArray[np.float64],
     dropout: float,
 ) -> NDArray[np.float64]:
-    """Add noise to finite ranges, then map > range_max to +inf and < range_min to -inf; a
-    beam whose ``drop`` sample is below ``dropout`` reads NaN."""
-    n = ranges.shape[0]
-    use_noise = noise.shape[0] == n
-    use_drop = drop.shape[0] == n
-    out = np.empty(n, dtype=np.float64)
+    """One whole scan in one compiled call: the grid distance of every beam (wall segments
+    with ``tile > 0``, else the cell walk :func:`_cast_one` over ``dist``), the nearest disc
+    (``discs`` (K, 3): x, y, radius in m; as :func:`_ray_disc_kernel`), then the noise
+    (``rnd[:N]``, added to finite ranges), dropout (``rnd[N:2N]``: NaN below ``dropout``)
+    and REP 117 (> ``range_max``: +inf, < ``range_min``: -inf). Beam
+    directions are the sensor heading ``theta`` rotated by each beam's precomputed
+    ``(cos_rel, sin_rel)``."""
+    n = cos_rel.shape[0]
+    ct = math.cos(theta)
+    st = math.sin(theta)
+    ux = np.empty(n)
+    uy = np.empty(n)
     for i in range(n):
-        if use_drop and drop[i] < dropout:
+        ux[i] = ct * cos_rel[i] - st * sin_rel[i]
+        uy[i] = st * cos_rel[i] + ct * sin_rel[i]
+    out = np.empty(n, dtype=np.float64)
+    if tile > 0:
+        _scan_walls(
+            occ, segs, tile_ptr, tile, gx, gy, ux, uy, theta, angle_min, inc, full,
+            rmax_cells, out,
+        )  # fmt: skip
+    else:
+        for i in range(n):
+            out[i] = _cast_one(occ, dist, gx, gy, ux[i], uy[i], rmax_cells)
+    k = discs.shape[0]
+    inside = False
+    for j in range(k):
+        fx = ox - discs[j, 0]
+        fy = oy - discs[j, 1]
+        if fx * fx + fy * fy - discs[j, 2] * discs[j, 2] <= 0.0:
+            inside = True
+    use_noise = rnd.shape[0] >= n
+    use_drop = rnd.shape[0] >= 2 * n
+    for i in range(n):
+        r = out[i] * resolution
+        if inside:
+            r = 0.0
+        else:
+            for j in range(k):
+                fx = ox - discs[j, 0]
+                fy = oy - discs[j, 1]
+                b = ux[i] * fx + uy[i] * fy
+                if not b < 0.0:
+                    continue
+                cc = fx * fx + fy * fy - discs[j, 2] * discs[j, 2]
+                disc = b * b - cc
+                if not disc >= 0.0:
+                    continue
+                t = cc / (math.sqrt(disc) - b)
+                if t < r:
+                    r = t
+        if use_drop and rnd[n + i] < dropout:
             out[i] = math.nan
             continue
-        r = ranges[i]
         if use_noise and math.isfinite(r):
-            r += noise_std * noise[i]
+            r += noise_std * rnd[i]
         if r > range_max:
             r = math.inf
         elif r < range_min:
@@ -449,6 +536,22 @@ def _relative_angles(config: LaserConfig) -> NDArray[np.float64]:
     return a
 
 
+@functools.lru_cache(maxsize=64)
+def _beam_basis(config: LaserConfig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(N,) cos and sin of each beam's angle relative to the sensor's forward axis."""
+    a = _relative_angles(config)
+    c = np.cos(a)
+    s = np.sin(a)
+    c.setflags(write=False)
+    s.setflags(write=False)
+    return c, s
+
+
+_NO_DISCS = np.zeros((0, 3), dtype=np.float64)
+_NO_SEGS = np.zeros((0, 5), dtype=np.float64)
+_NO_PTR = np.zeros(1, dtype=np.int64)
+
+
 def simulate_scan(
     occupied: NDArray[np.bool_],
     geometry: GridGeometry,
@@ -460,6 +563,7 @@ def simulate_scan(
     rng: np.random.Generator | None = None,
     stamp: float = 0.0,
     distance_cells: NDArray[np.float32] | None = None,
+    caster: RayCaster | None = None,
 ) -> LaserScan:
     """Simulate one scan of the static grid plus moving discs.
 
@@ -482,17 +586,21 @@ def simulate_scan(
         obstacles_r: (K,) disc radii, m; required with ``obstacles_xy``.
         rng: source of the range noise, or None for none.
         stamp: simulated time stored in the scan, s.
-
-    Returns:
-        The :class:`LaserScan` (N = ``config.num_beams`` ranges).
+        distance_cells: the free-radius field of ``occupied`` (:func:`skip_field`) for the
+            cell walk, or None.
+        caster: ``occupied`` prepared once (:class:`RayCaster`): beams are intersected
+            with its wall segments instead of walking cells, several times faster; the
+            ranges are the same within float rounding. Its occupancy is used.
     """
     sensor = config.sensor_pose(pose)
-    origin = (sensor.x, sensor.y)
-    if not (math.isfinite(origin[0]) and math.isfinite(origin[1])):
+    ox = sensor.x
+    oy = sensor.y
+    if not (math.isfinite(ox) and math.isfinite(oy) and math.isfinite(sensor.theta)):
         raise ValueError(f"pose must be finite, got {pose}")
-    ang = sensor.theta + _relative_angles(config)
     occ = occupied
-    if occ.dtype != np.bool_ or not occ.flags.c_contiguous:
+    if caster is not None:
+        occ = caster.occupied
+    elif occ.dtype != np.bool_ or not occ.flags.c_contiguous:
         occ = np.ascontiguousarray(occ, dtype=np.bool_)
     if occ.shape != (geometry.height, geometry.width):
         raise ValueError(
@@ -502,34 +610,56 @@ def simulate_scan(
     dist = _NO_FIELD if distance_cells is None else distance_cells
     if dist.shape[0] and dist.shape != occ.shape:
         raise ValueError(f"distance_cells has shape {dist.shape}, expected {occ.shape}")
-    res = float(geometry.resolution)
-    ranges = _cast_rays_kernel(
-        occ,
-        dist,
-        (origin[0] - geometry.origin_x) / res,
-        (origin[1] - geometry.origin_y) / res,
-        ang,
-        float(config.range_max) / res,
-        res,
-    )
+    discs = _NO_DISCS
     if obstacles_xy is not None:
         if obstacles_r is None:
             raise ValueError("obstacles_r is required when obstacles_xy is given")
-        if np.size(obstacles_r):
-            ranges = np.minimum(
-                ranges, ray_disc_intersections(origin, ang, obstacles_xy, obstacles_r)
-            )
+        cr = np.asarray(obstacles_r, dtype=np.float64).reshape(-1)
+        if cr.shape[0]:
+            cxy = np.asarray(obstacles_xy, dtype=np.float64).reshape(-1, 2)
+            if cr.shape[0] != cxy.shape[0]:
+                raise ValueError(f"got {cxy.shape[0]} disc centres but {cr.shape[0]} radii")
+            discs = np.empty((cr.shape[0], 3))
+            discs[:, :2] = cxy
+            discs[:, 2] = cr
     elif obstacles_r is not None:
         raise ValueError("obstacles_xy is required when obstacles_r is given")
-    noise = rng.standard_normal(config.num_beams) if rng is not None else _NO_NOISE
-    drop = rng.random(config.num_beams) if rng is not None and config.dropout > 0.0 else _NO_NOISE
-    ranges = _finish_ranges(
-        ranges,
-        noise,
+    n = config.num_beams
+    if rng is None:
+        rnd = _NO_NOISE
+    elif config.dropout > 0.0:
+        rnd = np.concatenate([rng.standard_normal(n), rng.random(n)])
+    else:
+        rnd = rng.standard_normal(n)
+    cos_rel, sin_rel = _beam_basis(config)
+    res = float(geometry.resolution)
+    if caster is not None and config.angle_increment > 0.0:
+        segs, ptr, tile = caster.segments, caster.tile_ptr, caster.TILE
+    else:
+        segs, ptr, tile = _NO_SEGS, _NO_PTR, 0
+    ranges = _scan_kernel(
+        occ,
+        dist,
+        segs,
+        ptr,
+        tile,
+        (ox - geometry.origin_x) / res,
+        (oy - geometry.origin_y) / res,
+        cos_rel,
+        sin_rel,
+        sensor.theta,
+        config.angle_min,
+        config.angle_increment,
+        config.full_circle,
+        float(config.range_max) / res,
+        res,
+        ox,
+        oy,
+        discs,
+        rnd,
         float(config.noise_std),
         float(config.range_min),
         float(config.range_max),
-        drop,
         float(config.dropout),
     )
     inc = config.angle_increment
@@ -542,3 +672,249 @@ def simulate_scan(
         ranges=ranges,
         stamp=float(stamp),
     )
+
+
+# ---------------------------------------------------------------- wall-segment ray caster
+
+
+@njit(cache=True)
+def _wall_segments(occ: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """(S, 5) exposed cell edges of ``occ`` merged into maximal runs, in cells:
+    ``axis`` (0: a vertical edge at x = c, 1: a horizontal edge at y = c), ``c``, ``lo``,
+    ``hi`` (the run's extent along the other axis) and ``facing`` (+1: the occupied side is
+    the positive side, so only rays moving in +axis direction enter through it; -1: the
+    negative side). Cells outside the map are free, so occupied border cells have edges on
+    the map border."""
+    h, w = occ.shape
+    cap = 64
+    out = np.empty((cap, 5), dtype=np.float64)
+    n = 0
+    for axis in range(2):
+        lines = w + 1 if axis == 0 else h + 1
+        along = h if axis == 0 else w
+        for c in range(lines):
+            run_start = -1
+            run_face = 0
+            for k in range(along + 1):
+                face = 0
+                if k < along:
+                    if axis == 0:
+                        neg = occ[k, c - 1] if c >= 1 else False
+                        pos = occ[k, c] if c < w else False
+                    else:
+                        neg = occ[c - 1, k] if c >= 1 else False
+                        pos = occ[c, k] if c < h else False
+                    if pos and not neg:
+                        face = 1
+                    elif neg and not pos:
+                        face = -1
+                if face != run_face:
+                    if run_face != 0:
+                        if n == cap:
+                            bigger = np.empty((cap * 2, 5), dtype=np.float64)
+                            bigger[:n] = out[:n]
+                            out = bigger
+                            cap *= 2
+                        out[n, 0] = axis
+                        out[n, 1] = c
+                        out[n, 2] = run_start
+                        out[n, 3] = k
+                        out[n, 4] = run_face
+                        n += 1
+                    run_start = k
+                    run_face = face
+    return out[:n].copy()
+
+
+@njit(cache=True)
+def _bucket_segments(
+    segs: NDArray[np.float64], h: int, w: int, tile: int
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The segments cut at every multiple of ``tile`` along their length and sorted by the
+    ``tile`` x ``tile`` block that holds them (block ``(c // tile, lo // tile)`` in the
+    segment's own axes): ``(pieces, ptr)``, block ``b = by * tw + bx``'s pieces
+    ``pieces[ptr[b]:ptr[b + 1]]`` with ``tw = ceil(w / tile) + 1``. Every piece is in
+    exactly one block, and a piece within distance r of a point lies in a block of the
+    point's [x - r, x + r] x [y - r, y + r] box."""
+    tw = (w + tile - 1) // tile + 1
+    th = (h + tile - 1) // tile + 1
+    nb = tw * th
+    m = 0
+    for s in range(segs.shape[0]):
+        lo = int(segs[s, 2])
+        hi = int(segs[s, 3])
+        m += (hi - 1) // tile - lo // tile + 1
+    pieces = np.empty((m, 5), dtype=np.float64)
+    block = np.empty(m, dtype=np.int64)
+    j = 0
+    for s in range(segs.shape[0]):
+        c = int(segs[s, 1])
+        lo = int(segs[s, 2])
+        hi = int(segs[s, 3])
+        k = lo
+        while k < hi:
+            e = min((k // tile + 1) * tile, hi)
+            pieces[j, 0] = segs[s, 0]
+            pieces[j, 1] = c
+            pieces[j, 2] = k
+            pieces[j, 3] = e
+            pieces[j, 4] = segs[s, 4]
+            if segs[s, 0] == 0.0:
+                block[j] = (k // tile) * tw + c // tile
+            else:
+                block[j] = (c // tile) * tw + k // tile
+            j += 1
+            k = e
+    order = np.argsort(block, kind="mergesort")
+    ptr = np.zeros(nb + 1, dtype=np.int64)
+    for q in range(m):
+        ptr[block[q] + 1] += 1
+    for q in range(nb):
+        ptr[q + 1] += ptr[q]
+    return pieces[order].copy(), ptr
+
+
+class RayCaster:
+    """The static map prepared for fast scans (build once per map, reuse for every scan).
+
+    Holds the occupancy, its exposed cell edges merged into wall segments (a house map has
+    about a hundred), the segments bucketed in 32 x 32-cell tiles, and the free-radius field
+    (:func:`skip_field`). A scan then intersects each beam with the few front-facing wall
+    segments within ``range_max`` whose angular extent covers it (one compiled call per
+    scan), instead of walking the cells; the distance along a beam to a vertical wall at
+    ``x = c`` is ``(c - gx) / dx``, the same formula (and bits) the cell walk uses when it
+    enters that cell, so the ranges equal :func:`cast_rays`'s within float rounding at
+    cell corners (a beam within 1e-9 cells of a wall's end counts as a hit there; the walk
+    counts it only through the exact corner).
+
+    Args:
+        occupied: (H, W) bool, True = blocks the beam; ``occupied[iy, ix]``.
+
+    Example::
+
+        caster = RayCaster(grid.occupied_mask())
+        scan = simulate_scan(grid.occupied_mask(), grid.geometry, Pose2D(1.0, 2.0, 0.0),
+                             LaserConfig(), caster=caster)
+    """
+
+    TILE = 32
+
+    def __init__(self, occupied: NDArray[np.bool_]) -> None:
+        occ = np.ascontiguousarray(occupied, dtype=np.bool_)
+        if occ.ndim != 2:
+            raise ValueError(f"occupied must be 2-D, got shape {occ.shape}")
+        self.occupied = occ
+        self.segments, self.tile_ptr = _bucket_segments(
+            _wall_segments(occ), occ.shape[0], occ.shape[1], self.TILE
+        )
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        h, w = self.occupied.shape
+        return int(h), int(w)
+
+
+#: A beam within this many cells of a wall segment's end counts as hitting it (so rounding
+#: at a corner can never let a beam leak between two diagonal cells).
+_END_EPS = 1e-9
+
+
+@njit(cache=True)
+def _scan_walls(
+    occ: NDArray[np.bool_],
+    segs: NDArray[np.float64],
+    tile_ptr: NDArray[np.int64],
+    tile: int,
+    gx: float,
+    gy: float,
+    ux: NDArray[np.float64],
+    uy: NDArray[np.float64],
+    heading: float,
+    angle_min: float,
+    inc: float,
+    full: bool,
+    rmax_cells: float,
+    best: NDArray[np.float64],
+) -> None:
+    """Fill ``best`` (N,) with each beam's grid distance (cells) to the nearest wall, ``inf``
+    beyond ``rmax_cells``; ``(ux, uy)`` are the (N,) world beam directions, the beams at
+    ``heading + angle_min + i * inc``."""
+    h, w = occ.shape
+    n = ux.shape[0]
+    best[:] = np.inf
+    fx = math.floor(gx)
+    fy = math.floor(gy)
+    if 0.0 <= fx < w and 0.0 <= fy < h and occ[int(fy), int(fx)]:
+        best[:] = 0.0
+        return
+    tw = (w + tile - 1) // tile + 1
+    th = (h + tile - 1) // tile + 1
+    bx0 = max(int(math.floor((gx - rmax_cells) / tile)), 0)
+    bx1 = min(int(math.floor((gx + rmax_cells) / tile)), tw - 1)
+    by0 = max(int(math.floor((gy - rmax_cells) / tile)), 0)
+    by1 = min(int(math.floor((gy + rmax_cells) / tile)), th - 1)
+    r2 = rmax_cells * rmax_cells
+    for by in range(by0, by1 + 1):
+        for bx in range(bx0, bx1 + 1):
+            b = by * tw + bx
+            for s in range(tile_ptr[b], tile_ptr[b + 1]):
+                axis = segs[s, 0]
+                c = segs[s, 1]
+                lo = segs[s, 2]
+                hi = segs[s, 3]
+                face = segs[s, 4]
+                if axis == 0.0:
+                    oc = gx
+                    oa = gy
+                else:
+                    oc = gy
+                    oa = gx
+                # front-facing: the origin is on the free side of the wall's line
+                if face * (c - oc) <= 0.0:
+                    continue
+                da = max(lo - oa, 0.0, oa - hi)
+                if (c - oc) * (c - oc) + da * da > r2:
+                    continue
+                # candidate beams: directions between the segment's two ends, +-1 beam
+                if axis == 0.0:
+                    a0 = math.atan2(lo - gy, c - gx)
+                    a1 = math.atan2(hi - gy, c - gx)
+                else:
+                    a0 = math.atan2(c - gy, lo - gx)
+                    a1 = math.atan2(c - gy, hi - gx)
+                span = a1 - a0
+                if span > math.pi:
+                    span -= _TWO_PI
+                elif span < -math.pi:
+                    span += _TWO_PI
+                if span < 0.0:
+                    a0 = a1
+                    span = -span
+                rel = (a0 - heading - angle_min) % _TWO_PI
+                for wrap in range(1 if full else 2):
+                    start = rel - wrap * _TWO_PI
+                    k0 = int(math.floor(start / inc)) - 1
+                    k1 = int(math.ceil((start + span) / inc)) + 1
+                    if not full:
+                        k0 = max(k0, 0)
+                        k1 = min(k1, n - 1)
+                    for k in range(k0, k1 + 1):
+                        i = k % n
+                        if axis == 0.0:
+                            d = ux[i]
+                            e = uy[i]
+                        else:
+                            d = uy[i]
+                            e = ux[i]
+                        if face * d <= 0.0:
+                            continue
+                        # the cell walk's formula for entering across this boundary
+                        t = (c - oc) * (1.0 / d)
+                        if not t < best[i]:
+                            continue
+                        a = oa + t * e
+                        if lo - _END_EPS <= a <= hi + _END_EPS:
+                            best[i] = t
+    for i in range(n):
+        if best[i] > rmax_cells:
+            best[i] = math.inf

@@ -34,7 +34,7 @@ from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
 from planner.navigation.local_navigator import LocalNavigator
 from planner.navigation.setup import robot_footprint, robot_limits
 from planner.planning.astar import GlobalPlanner, Plan
-from planner.sim.lidar import LaserConfig, simulate_scan, skip_field
+from planner.sim.lidar import LaserConfig, RayCaster, simulate_scan
 from planner.sim.metrics import RunMetrics, compute_metrics
 from planner.types import LaserScan, Pose2D, Twist2D
 from planner.world.costmap import Costmap
@@ -203,7 +203,7 @@ class Simulator:
     # ---------------------------------------------------------------- setup / live changes
 
     def _set_truth(self) -> None:
-        """The world's clearance (collisions, metrics) and the laser's skip field; the known
+        """The world's clearance (collisions, metrics) and the laser's ray caster; the known
         map's clearance (what the controller knows, ``adaptive_rho0``)."""
         threshold = self.params.costmap.lethal_threshold
         self.static = StaticClearance(self.world, lethal_threshold=threshold)
@@ -212,7 +212,7 @@ class Simulator:
             if self.world is self.grid
             else StaticClearance(self.grid, lethal_threshold=threshold)
         )
-        self._skip = skip_field(self.static.occupied)
+        self._caster = RayCaster(self.static.occupied)
 
     def reset(self) -> None:
         """Back to t = 0 at the start pose, RNG reseeded, a fresh plan on the next step."""
@@ -444,7 +444,7 @@ class Simulator:
             obstacles_r=self.obstacles.radii,
             rng=self.rng,
             stamp=self.t,
-            distance_cells=self._skip,
+            caster=self._caster,
         )
         self._scan_pose = pose
         hits = self.scan.points_world(self.laser.sensor_pose(pose))

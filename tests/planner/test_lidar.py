@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from planner.sim.lidar import (
     _NO_FIELD,
     LaserConfig,
+    RayCaster,
     _cast_one,
     cast_rays,
     ray_disc_intersections,
@@ -512,3 +513,101 @@ def test_skip_field_shape_is_checked() -> None:
         cast_rays(
             occ, geo, (0.2, 0.2), np.zeros(3), 3.5, distance_cells=np.zeros((3, 3), np.float32)
         )
+
+
+# --- RayCaster (wall segments): the same ranges as the cell walk ------------------------------
+
+
+def _random_laser(rng: np.random.Generator) -> LaserConfig:
+    n = int(rng.choice([2, 7, 90, 360, 1081]))
+    rmax = float(rng.uniform(0.3, 30.0))
+    if rng.random() < 0.5:
+        return LaserConfig(num_beams=n, noise_std=0.0, range_min=0.0, range_max=rmax)
+    a0 = float(rng.uniform(-math.pi, 0.0))
+    a1 = float(rng.uniform(a0 + 0.01, math.pi))
+    return LaserConfig(
+        num_beams=n, noise_std=0.0, range_min=0.0, range_max=rmax, angle_min=a0, angle_max=a1
+    )
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    density=st.sampled_from([0.0, 0.002, 0.02, 0.1, 0.3, 0.7]),
+    h=st.integers(1, 90),
+    w=st.integers(1, 90),
+    walls=st.booleans(),
+)
+def test_ray_caster_matches_the_cell_walk(
+    seed: int, density: float, h: int, w: int, walls: bool
+) -> None:
+    """Random maps (noise, or rooms with walls), poses in and around the map (also inside
+    walls), full and partial fields of view: the hits equal :func:`cast_rays`'s plain walk."""
+    rng = np.random.default_rng(seed)
+    occ = rng.random((h, w)) < density
+    if walls:
+        occ[:, rng.integers(0, w)] = True
+        occ[rng.integers(0, h), :] = True
+    res = float(rng.choice([0.05, 0.1, 1.0]))
+    geo = GridGeometry(w, h, res, *rng.uniform(-3.0, 3.0, 2))
+    caster = RayCaster(occ)
+    cfg = _random_laser(rng)
+    for _ in range(4):
+        pose = Pose2D(
+            geo.origin_x + rng.uniform(-0.2, 1.2) * w * res,
+            geo.origin_y + rng.uniform(-0.2, 1.2) * h * res,
+            rng.uniform(-10.0, 10.0),
+        )
+        ref = cast_rays(occ, geo, (pose.x, pose.y), pose.theta + cfg.angles(), cfg.range_max)
+        got = simulate_scan(occ, geo, pose, cfg, caster=caster).ranges
+        assert np.array_equal(np.isinf(ref), np.isinf(got))
+        np.testing.assert_allclose(got, ref, rtol=0.0, atol=1e-9)
+
+
+def test_ray_caster_on_the_house_with_discs_and_noise() -> None:
+    """The whole scan (discs, noise, REP 117) equals the cell walk's on the bundled house,
+    and the comparison is not vacuous."""
+    from planner.world.maps import load_map_yaml
+
+    grid = load_map_yaml("maps/house.yaml").grid
+    occ = grid.data >= 65
+    caster = RayCaster(occ)
+    rng = np.random.default_rng(3)
+    g = grid.geometry
+    finite = 0
+    for _ in range(200):
+        pose = Pose2D(
+            g.origin_x + rng.uniform(0, g.width * g.resolution),
+            g.origin_y + rng.uniform(0, g.height * g.resolution),
+            rng.uniform(-math.pi, math.pi),
+        )
+        xy = pose.x + rng.uniform(-2, 2, (3, 1)), pose.y + rng.uniform(-2, 2, (3, 1))
+        discs = np.hstack(xy)
+        radii = rng.uniform(0.05, 0.4, 3)
+        kw = {"obstacles_xy": discs, "obstacles_r": radii}
+        a = simulate_scan(occ, g, pose, LaserConfig(), rng=np.random.default_rng(9), **kw)
+        b = simulate_scan(
+            occ, g, pose, LaserConfig(), rng=np.random.default_rng(9), caster=caster, **kw
+        )
+        assert np.array_equal(np.isinf(a.ranges), np.isinf(b.ranges))
+        np.testing.assert_allclose(b.ranges, a.ranges, rtol=0.0, atol=1e-9)
+        finite += int(np.isfinite(a.ranges).sum())
+    assert finite > 20_000
+
+
+def test_ray_caster_corners_origin_inside_and_outside() -> None:
+    occ = np.zeros((6, 6), dtype=bool)
+    for i in range(4):
+        occ[3 - i, i] = True  # a diagonal staircase touching only at corners
+    geom = GridGeometry(6, 6, RES)
+    caster = RayCaster(occ)
+    one = LaserConfig(num_beams=2, angle_min=0.0, angle_max=0.1, noise_std=0.0, range_min=0.0)
+    scan = simulate_scan(occ, geom, Pose2D(0.05, 0.05, math.pi / 4), one, caster=caster)
+    assert scan.ranges[0] == pytest.approx(1.5 * math.sqrt(2) * RES, abs=1e-12)  # no leak
+    inside = simulate_scan(occ, geom, Pose2D(0.35, 0.05, 0.0), EXACT, caster=caster)
+    assert np.all(inside.ranges == -np.inf)  # 0 m, below range_min
+    # outside the map, looking back at it: the first wall crossed on the map border
+    occ2 = _wall_x(0)
+    out = simulate_scan(occ2, GEOM, Pose2D(-0.5, 1.05, 0.0), EXACT, caster=RayCaster(occ2)).ranges
+    assert out[FORWARD] == pytest.approx(0.5) and out[0] == math.inf
+    assert RayCaster(np.zeros((4, 4), bool)).segments.shape == (0, 5)

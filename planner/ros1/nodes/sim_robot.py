@@ -24,7 +24,7 @@ from planner.navigation.clearance import StaticClearance
 from planner.navigation.setup import robot_footprint, robot_limits
 from planner.ros1.conversions import fill_grid_msg, fill_pose, yaw_to_quaternion
 from planner.ros1.params import ParamNode
-from planner.sim.lidar import simulate_scan, skip_field
+from planner.sim.lidar import RayCaster, simulate_scan
 from planner.sim.scenario import load_scenario
 from planner.sim.simulator import laser_config
 from planner.types import Pose2D, Twist2D
@@ -79,7 +79,7 @@ class SimRobotNode(ParamNode):
         }
         self.grid = sc.map.grid
         self.static = StaticClearance(self.grid, lethal_threshold=p.costmap.lethal_threshold)
-        self.skip = skip_field(self.static.occupied)
+        self.caster = RayCaster(self.static.occupied)
         self.obstacles = DynamicObstacles(sc.obstacles)
         self.laser = laser_config(p)
         self.robot = DiffDriveRobot(sc.start, limits=robot_limits(p))
@@ -244,7 +244,7 @@ class SimRobotNode(ParamNode):
             obstacles_r=self.obstacles.radii,
             rng=self.rng,
             stamp=self.t,
-            distance_cells=self.skip,
+            caster=self.caster,
         )
 
     def step(self) -> None:
