@@ -51,6 +51,7 @@ from planner.config.sections import (
 from planner.config.spec import (
     NODE_GLOBAL,
     NODE_INFLATION,
+    NODE_OBSTACLE,
     NODE_LOCAL,
     NODE_SIM,
     NODES,
@@ -99,6 +100,7 @@ __all__ = [
     "NODE_ALIASES",
     "NODE_GLOBAL",
     "NODE_INFLATION",
+    "NODE_OBSTACLE",
     "NODE_LOCAL",
     "NODE_SIM",
     "RENAMED_KEYS",

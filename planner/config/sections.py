@@ -152,6 +152,67 @@ class CostmapParams:
 
 
 @dataclass(frozen=True)
+class ObstacleLayerParams:
+    """Laser obstacle layer of the global costmap (Nav2 / costmap_2d ``ObstacleLayer``)."""
+
+    enabled: bool = param(
+        False,
+        doc="keep a laser obstacle layer in the planning costmap (marks hits, clears by ray "
+        "tracing); off = plan on the map, plus this scan on a blocked path",
+    )
+    combination_method: int = param(
+        1,
+        doc="into the map: 0 overwrite (seen free clears a map wall), 1 max, "
+        "2 max without overwriting unknown",
+        choices=(0, 1, 2),
+    )
+    footprint_clearing_enabled: bool = param(
+        True, doc="clear the layer's cells under the robot's footprint"
+    )
+    marking: bool = param(True, doc="laser hits mark obstacles")
+    clearing: bool = param(True, doc="laser beams clear the cells they pass through")
+    obstacle_max_range: float = param(
+        2.5,
+        doc="mark hits nearer than this to the sensor",
+        unit="m",
+        min=0.0,
+        max=50.0,
+        step=0.1,
+    )
+    obstacle_min_range: float = param(
+        0.0, doc="mark hits at least this far", unit="m", min=0.0, max=10.0, step=0.05
+    )
+    raytrace_max_range: float = param(
+        3.0,
+        doc="clear along each beam up to this distance",
+        unit="m",
+        min=0.0,
+        max=50.0,
+        step=0.1,
+    )
+    raytrace_min_range: float = param(
+        0.0, doc="clear from this distance on", unit="m", min=0.0, max=10.0, step=0.05
+    )
+    inf_is_valid: bool = param(
+        False, doc="a reading of +inf (nothing hit) clears its beam to range_max"
+    )
+    track_unknown_space: bool = param(
+        False,
+        doc="unseen layer cells stay unknown (255), so an unknown map stays unknown until "
+        "seen; off = the layer starts free",
+    )
+    rolling_window: bool = param(
+        False, doc="the layer remembers only a window of width x height around the robot"
+    )
+    width: float = param(
+        5.0, doc="rolling window width", unit="m", min=0.5, max=100.0, step=0.5
+    )
+    height: float = param(
+        5.0, doc="rolling window height", unit="m", min=0.5, max=100.0, step=0.5
+    )
+
+
+@dataclass(frozen=True)
 class LocalPlannerParams:
     """APF local controller (the seed's ``apf_local`` node)."""
 

@@ -14,12 +14,14 @@ from typing import Any
 
 NODE_GLOBAL = "astar_global"
 NODE_INFLATION = "inflation_layer"
+#: The laser obstacle layer of the global costmap (read by astar_global).
+NODE_OBSTACLE = "obstacle_layer"
 NODE_LOCAL = "apf_local"
 #: Simulation-only settings (laser model, time limit, seed): never in the file a robot loads.
 NODE_SIM = "simulation"
-NODES = (NODE_GLOBAL, NODE_INFLATION, NODE_LOCAL, NODE_SIM)
+NODES = (NODE_GLOBAL, NODE_INFLATION, NODE_OBSTACLE, NODE_LOCAL, NODE_SIM)
 #: The nodes of the file a robot loads.
-ROBOT_NODES = (NODE_GLOBAL, NODE_INFLATION, NODE_LOCAL)
+ROBOT_NODES = (NODE_GLOBAL, NODE_INFLATION, NODE_OBSTACLE, NODE_LOCAL)
 
 
 @dataclass(frozen=True)

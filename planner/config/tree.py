@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 from planner.config.sections import (
     CostmapParams,
+    ObstacleLayerParams,
     GlobalPlannerParams,
     LaserParams,
     LocalPlannerParams,
@@ -23,7 +24,15 @@ from planner.config.sections import (
     RobotParams,
     SimulationParams,
 )
-from planner.config.spec import NODE_GLOBAL, NODE_INFLATION, NODE_LOCAL, NODE_SIM, NODES, ParamSpec
+from planner.config.spec import (
+    NODE_GLOBAL,
+    NODE_INFLATION,
+    NODE_LOCAL,
+    NODE_OBSTACLE,
+    NODE_SIM,
+    NODES,
+    ParamSpec,
+)
 
 
 @dataclass(frozen=True)
@@ -32,6 +41,7 @@ class Params:
 
     global_planner: GlobalPlannerParams = field(default_factory=GlobalPlannerParams)
     costmap: CostmapParams = field(default_factory=CostmapParams)
+    obstacle_layer: ObstacleLayerParams = field(default_factory=ObstacleLayerParams)
     local_planner: LocalPlannerParams = field(default_factory=LocalPlannerParams)
     recovery: RecoveryParams = field(default_factory=RecoveryParams)
     robot: RobotParams = field(default_factory=RobotParams)
@@ -43,6 +53,7 @@ class Params:
 SECTION_NODES: dict[str, str] = {
     "global_planner": NODE_GLOBAL,
     "costmap": NODE_INFLATION,
+    "obstacle_layer": NODE_OBSTACLE,
     "local_planner": NODE_LOCAL,
     "recovery": NODE_LOCAL,
     "robot": NODE_LOCAL,

@@ -1,0 +1,416 @@
+"""The laser obstacle layer of the costmap, with costmap_2d / Nav2 ``ObstacleLayer`` semantics.
+
+One uint8 grid on the map's cells holding FREE_SPACE (0), LETHAL_OBSTACLE (254) or
+NO_INFORMATION (255). Each scan (``ObstacleLayer::updateBounds``, then ``updateCosts``):
+
+1. *clearing* (``raytraceFreespace``): every beam with a reading is traced from the sensor's
+   cell with Bresenham's line (costmap_2d ``raytraceLine``: the cells from
+   ``raytrace_min_range`` up to the end cell, the end cell included, the line cut at
+   ``raytrace_max_range``); the cells it crosses become FREE_SPACE, so an obstacle that moved
+   away is forgotten once a beam passes through where it was;
+2. *marking*: every hit nearer than ``obstacle_max_range`` (and at least
+   ``obstacle_min_range``) from the sensor marks its cell LETHAL_OBSTACLE (after the
+   clearing, so a hit is never cleared by its own beam);
+3. *footprint clearing* (``footprint_clearing_enabled``): the cells under the robot's
+   footprint (a disc here) become FREE_SPACE.
+
+Readings follow REP 117 and the LaserScan projector: NaN and -inf (too near) are dropped;
++inf (nothing within range) is dropped, unless ``inf_is_valid``, then it clears its beam to
+``range_max`` (``laserScanValidInfCallback``). Cells start NO_INFORMATION with
+``track_unknown_space`` and FREE_SPACE without (``default_value_``). With ``rolling_window``
+the layer keeps only a ``width`` x ``height`` window centred on the robot: cells that leave the
+window return to the default (the rolling local costmap, on the global grid's cells).
+
+The layer writes into the master grid (:func:`combine_cell`, ``combination_method``:
+0 Overwrite, 1 Max, 2 MaxWithoutUnknownOverwrite of ``CostmapLayer``) as it changes, and
+lists the master cells that changed (with their old values), so the inflation above it is
+redone only around them (:mod:`planner.world.layered_costmap`).
+
+Example::
+
+    geo = GridGeometry(100, 80, 0.05)
+    layer = ObstacleLayer(geo, ObstacleLayerOptions(obstacle_max_range=2.5))
+    static = np.zeros((80, 100), np.uint8)
+    master = static.copy()
+    ranges = np.full(360, np.inf)
+    ranges[0] = 1.0                                      # one hit 1 m ahead
+    changed = layer.update(static, master, ranges, angle_min=0.0, angle_increment=np.pi / 180,
+                           range_min=0.12, range_max=3.5, sensor=(1.0, 2.0, 0.0),
+                           robot=(1.0, 2.0))
+    int(layer.data[40, 40])                              # 254: the hit at (2.0, 2.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.world.grid import GridGeometry
+
+FREE_SPACE = 0
+LETHAL_OBSTACLE = 254
+NO_INFORMATION = 255
+#: Room for this many master changes per update (more: the caller recomputes everything).
+MAX_CHANGES = 1 << 18
+OVERWRITE, MAX, MAX_WITHOUT_UNKNOWN_OVERWRITE = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class ObstacleLayerOptions:
+    """The layer's settings (Nav2 ``obstacle_layer`` names; metres).
+
+    ``footprint_radius``: the disc cleared under the robot (m).
+    """
+
+    combination_method: int = MAX
+    footprint_clearing_enabled: bool = True
+    marking: bool = True
+    clearing: bool = True
+    obstacle_max_range: float = 2.5
+    obstacle_min_range: float = 0.0
+    raytrace_max_range: float = 3.0
+    raytrace_min_range: float = 0.0
+    inf_is_valid: bool = False
+    track_unknown_space: bool = False
+    rolling_window: bool = False
+    width: float = 5.0
+    height: float = 5.0
+    footprint_radius: float = 0.105
+
+    def __post_init__(self) -> None:
+        if self.combination_method not in (OVERWRITE, MAX, MAX_WITHOUT_UNKNOWN_OVERWRITE):
+            raise ValueError(
+                f"combination_method must be 0, 1 or 2, got {self.combination_method!r}"
+            )
+
+    @property
+    def default_value(self) -> int:
+        return NO_INFORMATION if self.track_unknown_space else FREE_SPACE
+
+
+@nb.njit(cache=True, inline="always")
+def combine_cell(static: int, layer: int, method: int) -> int:
+    """The master value of one cell from the static layer's and this layer's values
+    (``CostmapLayer::updateWithOverwrite / updateWithMax /
+    updateWithMaxWithoutUnknownOverwrite``)."""
+    if layer == NO_INFORMATION:
+        return static
+    if method == OVERWRITE:
+        return layer
+    if method == MAX:
+        if static == NO_INFORMATION or static < layer:
+            return layer
+        return static
+    if static != NO_INFORMATION and static < layer:
+        return layer
+    return static
+
+
+@nb.njit(cache=True, inline="always")
+def _set(
+    layer: NDArray[np.uint8],
+    static: NDArray[np.uint8],
+    master: NDArray[np.uint8],
+    changes: NDArray[np.int64],
+    x: int,
+    y: int,
+    value: int,
+    method: int,
+) -> None:
+    if layer[y, x] == value:
+        return
+    layer[y, x] = value
+    m = combine_cell(static[y, x], value, method)
+    old = master[y, x]
+    if old != m:
+        master[y, x] = m
+        n = changes[0]
+        if 2 * n + 2 < changes.shape[0]:
+            changes[2 * n + 1] = y * layer.shape[1] + x
+            changes[2 * n + 2] = old
+        changes[0] = n + 1
+
+
+@nb.njit(cache=True)
+def _update_kernel(
+    layer: NDArray[np.uint8],
+    static: NDArray[np.uint8],
+    master: NDArray[np.uint8],
+    changes: NDArray[np.int64],
+    ranges: NDArray[np.float64],
+    angle0: float,
+    dangle: float,
+    range_min: float,
+    range_max: float,
+    ox: float,
+    oy: float,
+    rx: float,
+    ry: float,
+    mark_min: float,
+    mark_max: float,
+    ray_min: float,
+    ray_max: float,
+    inf_is_valid: bool,
+    marking: bool,
+    clearing: bool,
+    method: int,
+    clear_radius: float,
+    win: NDArray[np.int64],
+    new_win: NDArray[np.int64],
+    default: int,
+) -> None:
+    """One scan; coordinates in cells (continuous, the cell (i, j) spans [i, i+1)).
+    ``win``/``new_win``: the rolling window's old and new (x0, y0, x1, y1) cells, inclusive
+    (x1 < x0: none). ``changes``: [count, idx0, old0, idx1, old1, ...] of the master."""
+    h, w = layer.shape
+    n = ranges.shape[0]
+    # rolling window: cells of the old window outside the new one go back to the default
+    if win[2] >= win[0]:
+        for y in range(max(win[1], 0), min(win[3], h - 1) + 1):
+            for x in range(max(win[0], 0), min(win[2], w - 1) + 1):
+                if x < new_win[0] or x > new_win[2] or y < new_win[1] or y > new_win[3]:
+                    _set(layer, static, master, changes, x, y, default, method)
+    x0 = int(math.floor(ox))
+    y0 = int(math.floor(oy))
+    inside0 = 0 <= x0 < w and 0 <= y0 < h
+    for i in range(n):
+        r = ranges[i]
+        if r != r:  # NaN: dropped
+            continue
+        valid_hit = r >= range_min and r < range_max
+        if not valid_hit:
+            if inf_is_valid and math.isinf(r) and r > 0.0:  # +inf: clear to range_max
+                r = range_max - 1e-4
+            else:
+                continue
+        a = angle0 + i * dangle
+        ca = math.cos(a)
+        sa = math.sin(a)
+        # ---- clearing (raytraceLine from the sensor's cell to the end cell)
+        if clearing and inside0:
+            ex = ox + r * ca
+            ey = oy + r * sa
+            # stay on the map (raytraceFreespace clips the end point to the map's edge)
+            t = 1.0
+            if ex < 0.0:
+                t = min(t, (0.0 - ox) / (ex - ox))
+            if ey < 0.0:
+                t = min(t, (0.0 - oy) / (ey - oy))
+            if ex > w - 1e-3:
+                t = min(t, (w - 1e-3 - ox) / (ex - ox))
+            if ey > h - 1e-3:
+                t = min(t, (h - 1e-3 - oy) / (ey - oy))
+            ex = ox + (ex - ox) * t
+            ey = oy + (ey - oy) * t
+            x1 = int(math.floor(ex))
+            y1 = int(math.floor(ey))
+            dx = x1 - x0
+            dy = y1 - y0
+            adx = abs(dx)
+            ady = abs(dy)
+            dist = math.sqrt(dx * dx + dy * dy)
+            if dist >= ray_min:
+                sx = 1 if dx > 0 else -1
+                sy = 1 if dy > 0 else -1
+                cx = x0
+                cy = y0
+                # start at raytrace_min_range along the line
+                if ray_min > 0.0 and dist > 0.0:
+                    f = ray_min / dist
+                    cx = x0 + int(dx * f)
+                    cy = y0 + int(dy * f)
+                    dx = x1 - cx
+                    dy = y1 - cy
+                    adx = abs(dx)
+                    ady = abs(dy)
+                scale = 1.0 if dist <= 0.0 else min(1.0, ray_max / dist)
+                if adx >= ady:
+                    err = adx // 2
+                    steps = int(scale * adx)
+                    for _ in range(steps):
+                        _set(layer, static, master, changes, cx, cy, FREE_SPACE, method)
+                        cx += sx
+                        err += ady
+                        if err >= adx:
+                            cy += sy
+                            err -= adx
+                else:
+                    err = ady // 2
+                    steps = int(scale * ady)
+                    for _ in range(steps):
+                        _set(layer, static, master, changes, cx, cy, FREE_SPACE, method)
+                        cy += sy
+                        err += adx
+                        if err >= ady:
+                            cx += sx
+                            err -= ady
+                if 0 <= cx < w and 0 <= cy < h:
+                    _set(layer, static, master, changes, cx, cy, FREE_SPACE, method)
+    # ---- marking (after every beam's clearing)
+    if marking:
+        for i in range(n):
+            r = ranges[i]
+            if not (r >= range_min and r < range_max):
+                continue
+            if r >= mark_max or r < mark_min:
+                continue
+            a = angle0 + i * dangle
+            px = int(math.floor(ox + r * math.cos(a)))
+            py = int(math.floor(oy + r * math.sin(a)))
+            if 0 <= px < w and 0 <= py < h:
+                _set(layer, static, master, changes, px, py, LETHAL_OBSTACLE, method)
+    # ---- footprint clearing
+    if clear_radius > 0.0:
+        rr = clear_radius * clear_radius
+        k = int(math.ceil(clear_radius))
+        bx = int(math.floor(rx))
+        by = int(math.floor(ry))
+        for y in range(max(by - k, 0), min(by + k, h - 1) + 1):
+            for x in range(max(bx - k, 0), min(bx + k, w - 1) + 1):
+                ddx = x + 0.5 - rx
+                ddy = y + 0.5 - ry
+                if ddx * ddx + ddy * ddy <= rr:
+                    _set(layer, static, master, changes, x, y, FREE_SPACE, method)
+
+
+@nb.njit(cache=True)
+def _recombine(
+    layer: NDArray[np.uint8], static: NDArray[np.uint8], master: NDArray[np.uint8], method: int
+) -> None:
+    h, w = layer.shape
+    for y in range(h):
+        for x in range(w):
+            master[y, x] = combine_cell(static[y, x], layer[y, x], method)
+
+
+class ObstacleLayer:
+    """The layer's grid and its update (see the module doc).
+
+    Attributes:
+        data: (H, W) uint8, FREE_SPACE / LETHAL_OBSTACLE / NO_INFORMATION.
+        changes: the last update's master changes: ``changes[0]`` = count K, then K pairs
+            (flat index ``iy * W + ix``, old master value); K above the room means "too
+            many, recompute all" (see :meth:`changed_cells`).
+        version: bumped whenever a master cell changed.
+    """
+
+    def __init__(self, geometry: GridGeometry, options: ObstacleLayerOptions) -> None:
+        self.geometry = geometry
+        self.options = options
+        shape = (geometry.height, geometry.width)
+        self.data: NDArray[np.uint8] = np.full(shape, options.default_value, dtype=np.uint8)
+        self.changes: NDArray[np.int64] = np.zeros(2 * MAX_CHANGES + 1, dtype=np.int64)
+        self.version = 0
+        self._win = np.array([0, 0, -1, -1], dtype=np.int64)
+
+    def reset(self, static: NDArray[np.uint8], master: NDArray[np.uint8]) -> None:
+        """Forget every observation (``ObstacleLayer::reset``); ``master`` recombined."""
+        self.data.fill(self.options.default_value)
+        self._win[:] = (0, 0, -1, -1)
+        self.recombine(static, master)
+
+    def set_options(
+        self, options: ObstacleLayerOptions, static: NDArray[np.uint8], master: NDArray[np.uint8]
+    ) -> None:
+        """New options; a new default value (``track_unknown_space``) resets the layer."""
+        old, self.options = self.options, options
+        if old.default_value != options.default_value or (
+            old.rolling_window and not options.rolling_window
+        ):
+            self.reset(static, master)
+        elif old.combination_method != options.combination_method:
+            self.recombine(static, master)
+
+    def recombine(self, static: NDArray[np.uint8], master: NDArray[np.uint8]) -> None:
+        """Rewrite ``master`` from ``static`` and the layer (all cells)."""
+        _recombine(self.data, static, master, self.options.combination_method)
+        self.changes[0] = MAX_CHANGES + 1  # everything may have changed
+        self.version += 1
+
+    def changed_cells(self) -> tuple[NDArray[np.int64], NDArray[np.int64]] | None:
+        """The last update's changed master cells: (flat indices, old values), or None when
+        they were too many to list (recompute everything)."""
+        n = int(self.changes[0])
+        if n > MAX_CHANGES:
+            return None
+        pairs = self.changes[1 : 2 * n + 1].reshape(n, 2)
+        return pairs[:, 0], pairs[:, 1]
+
+    def update(
+        self,
+        static: NDArray[np.uint8],
+        master: NDArray[np.uint8],
+        ranges: NDArray[np.float64],
+        *,
+        angle_min: float,
+        angle_increment: float,
+        range_min: float,
+        range_max: float,
+        sensor: tuple[float, float, float],
+        robot: tuple[float, float],
+    ) -> int:
+        """Clear, mark and clear the footprint for one scan; write the changes into
+        ``master`` (H, W uint8, combined over ``static``). ``ranges`` (N,) m with beam angles
+        ``angle_min + i * angle_increment`` relative to the sensor's heading; ``sensor`` the
+        sensor's (x, y, yaw) and ``robot`` the robot's (x, y), world metres. Returns the
+        number of master cells that changed."""
+        o = self.options
+        g = self.geometry
+        res = g.resolution
+        ox = (sensor[0] - g.origin_x) / res
+        oy = (sensor[1] - g.origin_y) / res
+        rx = (robot[0] - g.origin_x) / res
+        ry = (robot[1] - g.origin_y) / res
+        new_win = np.array([0, 0, -1, -1], dtype=np.int64)
+        if o.rolling_window:
+            hw, hh = 0.5 * o.width / res, 0.5 * o.height / res
+            new_win[:] = (
+                math.floor(rx - hw),
+                math.floor(ry - hh),
+                math.floor(rx + hw),
+                math.floor(ry + hh),
+            )
+        r = np.ascontiguousarray(ranges, dtype=np.float64) / res
+        self.changes[0] = 0
+        _update_kernel(
+            self.data,
+            static,
+            master,
+            self.changes,
+            r,
+            float(angle_min + sensor[2]),
+            float(angle_increment),
+            float(range_min) / res,
+            float(range_max) / res,
+            ox,
+            oy,
+            rx,
+            ry,
+            o.obstacle_min_range / res,
+            o.obstacle_max_range / res,
+            o.raytrace_min_range / res,
+            o.raytrace_max_range / res,
+            bool(o.inf_is_valid),
+            bool(o.marking),
+            bool(o.clearing),
+            int(o.combination_method),
+            (o.footprint_radius / res) if o.footprint_clearing_enabled else 0.0,
+            self._win,
+            new_win,
+            int(o.default_value),
+        )
+        changed = int(self.changes[0])
+        if o.rolling_window:
+            self._win[:] = new_win
+        if changed:
+            self.version += 1
+        return changed
+
+    def marked(self) -> NDArray[np.int64]:
+        """(K,) flat indices (``iy * W + ix``) of the cells marked LETHAL_OBSTACLE."""
+        out: NDArray[np.int64] = np.flatnonzero(self.data == LETHAL_OBSTACLE)
+        return out
