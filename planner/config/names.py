@@ -63,6 +63,8 @@ RENAMED_KEYS: dict[str, str] = {
 MOVED_KEYS: dict[str, str] = {
     "apf_local.mark_traps": "astar_global.mark_traps",
     "apf_local.trap_radius": "astar_global.trap_radius",
+    # Nav2's spelling (a bare ``enabled`` would clash with inflation_layer.enabled)
+    "obstacle_layer.enabled": "obstacle_layer.use_obstacle_layer",
 }
 
 #: The old control period: ``dt`` seconds -> ``controller_frequency`` = 1/dt Hz.

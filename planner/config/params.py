@@ -51,8 +51,8 @@ from planner.config.sections import (
 from planner.config.spec import (
     NODE_GLOBAL,
     NODE_INFLATION,
-    NODE_OBSTACLE,
     NODE_LOCAL,
+    NODE_OBSTACLE,
     NODE_SIM,
     NODES,
     ROBOT_NODES,

@@ -155,10 +155,20 @@ class CostmapParams:
 class ObstacleLayerParams:
     """Laser obstacle layer of the global costmap (Nav2 / costmap_2d ``ObstacleLayer``)."""
 
-    enabled: bool = param(
+    use_obstacle_layer: bool = param(
         False,
         doc="keep a laser obstacle layer in the planning costmap (marks hits, clears by ray "
-        "tracing); off = plan on the map, plus this scan on a blocked path",
+        "tracing; Nav2's obstacle_layer.enabled); off = plan on the map, plus this scan on "
+        "a blocked path",
+    )
+    update_frequency: float = param(
+        5.0,
+        doc="costmap update rate: the latest scan goes into the layer this often "
+        "(Nav2's update_frequency, observation_persistence 0); 0 = every scan",
+        unit="Hz",
+        min=0.0,
+        max=100.0,
+        step=0.5,
     )
     combination_method: int = param(
         1,
@@ -204,12 +214,8 @@ class ObstacleLayerParams:
     rolling_window: bool = param(
         False, doc="the layer remembers only a window of width x height around the robot"
     )
-    width: float = param(
-        5.0, doc="rolling window width", unit="m", min=0.5, max=100.0, step=0.5
-    )
-    height: float = param(
-        5.0, doc="rolling window height", unit="m", min=0.5, max=100.0, step=0.5
-    )
+    width: float = param(5.0, doc="rolling window width", unit="m", min=0.5, max=100.0, step=0.5)
+    height: float = param(5.0, doc="rolling window height", unit="m", min=0.5, max=100.0, step=0.5)
 
 
 @dataclass(frozen=True)

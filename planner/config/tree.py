@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 
 from planner.config.sections import (
     CostmapParams,
-    ObstacleLayerParams,
     GlobalPlannerParams,
     LaserParams,
     LocalPlannerParams,
+    ObstacleLayerParams,
     RecoveryParams,
     RobotParams,
     SimulationParams,

@@ -17,7 +17,8 @@ Example::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,10 +29,18 @@ from planner.errors import PlannerError
 from planner.navigation.events import EventSink, ignore_events
 from planner.navigation.observed import Disc, observed_grid
 from planner.navigation.replan import OBSERVING, ReplanPolicy, path_blocked
-from planner.navigation.setup import build_costmap, planner_options, robot_footprint
+from planner.navigation.setup import (
+    build_costmap,
+    build_layered_costmap,
+    obstacle_layer_options,
+    planner_options,
+    robot_footprint,
+)
 from planner.planning.astar import GlobalPlanner, Plan
-from planner.types import Pose2D
+from planner.types import LaserScan, Pose2D
+from planner.world.costmap import Costmap
 from planner.world.grid import OccupancyGrid
+from planner.world.layered_costmap import LayeredCostmap
 
 
 @dataclass(frozen=True)
@@ -76,7 +85,12 @@ class GlobalNavigator:
         #: the body's inscribed radius, m: a laser hit this near the path blocks it
         self._inscribed = robot_footprint(params).body_inscribed_radius
         self.on_event = on_event
-        self.costmap_version = 0
+        self._version = 0
+        #: the static + laser obstacle layer costmap (``use_obstacle_layer``), or None
+        self.layered: LayeredCostmap | None = None
+        self._layered_planner: tuple[int, GlobalPlanner] | None = None
+        #: stamp of the last scan that went into the obstacle layer, s
+        self._layer_t: float = -math.inf
         self.goal: NDArray[np.float64] | None = None
         self.goal_yaw: float | None = None
         self._rebuild()
@@ -85,9 +99,63 @@ class GlobalNavigator:
     # ------------------------------------------------------------ setup
 
     def _rebuild(self) -> None:
-        self.costmap = build_costmap(self.grid, self.params)
-        self.planner = GlobalPlanner(self.costmap, planner_options(self.params))
-        self.costmap_version += 1
+        self._static_costmap = build_costmap(self.grid, self.params)
+        self._static_planner = GlobalPlanner(self._static_costmap, planner_options(self.params))
+        old = self.layered
+        self.layered = None
+        self._layer_options = obstacle_layer_options(self.params)
+        if self.params.obstacle_layer.use_obstacle_layer:
+            self.layered = build_layered_costmap(self.grid, self.params)
+            if old is not None:
+                self.layered.adopt_layer(old)
+        self._layered_planner = None
+        self._version += 1
+
+    @property
+    def costmap(self) -> Costmap:
+        """The costmap the robot plans on: the map's, or with the obstacle layer the
+        combined layers' as of the last scan."""
+        if self.layered is not None:
+            return self.layered.costmap()
+        return self._static_costmap
+
+    @property
+    def planner(self) -> GlobalPlanner:
+        """The A* planner on :attr:`costmap` (rebuilt when the layers changed)."""
+        if self.layered is None:
+            return self._static_planner
+        v = self.layered.version
+        if self._layered_planner is None or self._layered_planner[0] != v:
+            planner = GlobalPlanner(self.layered.costmap(), planner_options(self.params))
+            self._layered_planner = (v, planner)
+        return self._layered_planner[1]
+
+    @property
+    def costmap_version(self) -> int:
+        """Changes whenever :attr:`costmap` does."""
+        return self._version + (self.layered.version if self.layered is not None else 0)
+
+    def observe(self, scan: LaserScan, sensor: Pose2D, robot: Pose2D) -> int:
+        """Feed one scan (taken with the sensor at ``sensor``, the robot at ``robot``) to
+        the obstacle layer, at most ``update_frequency`` times per second of the scans'
+        stamps; returns the number of costmap cells it changed (0 without the layer or
+        when no update was due)."""
+        if self.layered is None:
+            return 0
+        f = self._layer_options.update_frequency
+        if f > 0 and scan.stamp - self._layer_t < 1.0 / f - 1e-9:
+            return 0
+        self._layer_t = scan.stamp
+        return self.layered.update_scan(
+            scan.ranges,
+            angle_min=scan.angle_min,
+            angle_increment=scan.angle_increment,
+            range_min=scan.range_min,
+            range_max=scan.range_max,
+            sensor=(sensor.x, sensor.y, sensor.theta),
+            robot=(robot.x, robot.y),
+        )
+
 
     def reset(self) -> None:
         """Forget the plan, the traps and the replan history (the goal stays)."""
@@ -100,6 +168,9 @@ class GlobalNavigator:
         #: new goal or reset).
         self.virtual_obstacles: list[Disc] = []
         self._own_tracker: PathTracker | None = None
+        self._layer_t = -math.inf
+        if self.layered is not None:
+            self.layered.reset_layer()
 
     def set_map(self, grid: OccupancyGrid) -> None:
         """A new map: rebuild the costmap and replan at once (if there is a goal)."""
@@ -114,11 +185,21 @@ class GlobalNavigator:
         old, self.params = self.params, params
         changed = changed_sections(old, params)
         self._inscribed = robot_footprint(params).body_inscribed_radius
-        if "costmap" in changed or _footprint_keys(old) != _footprint_keys(params):
+        if (
+            "costmap" in changed
+            or _footprint_keys(old) != _footprint_keys(params)
+            or old.obstacle_layer.use_obstacle_layer != params.obstacle_layer.use_obstacle_layer
+        ):
             self._rebuild()
             self.policy.request("params")
-        elif "global_planner" in changed:
-            self.planner = self.planner.with_options(planner_options(params))
+        elif "obstacle_layer" in changed:
+            self._layer_options = obstacle_layer_options(params)
+            if self.layered is not None:
+                self.layered.set_layer_options(self._layer_options)
+                self.policy.request("params")
+        if "global_planner" in changed and "costmap" not in changed:
+            self._static_planner = self._static_planner.with_options(planner_options(params))
+            self._layered_planner = None
             self.policy.request("params")
         return changed
 
@@ -152,8 +233,11 @@ class GlobalNavigator:
         self.policy.pending = None
 
     def clear_observations(self) -> None:
-        """Forget the traps marked as obstacles and replan on the map (clear_costmaps)."""
+        """Forget the traps marked as obstacles and what the obstacle layer has seen, and
+        replan on the map (clear_costmaps)."""
         self.virtual_obstacles.clear()
+        if self.layered is not None:
+            self.layered.reset_layer()
         if self.goal is not None:
             self.policy.request("map", force=True)
 
@@ -195,19 +279,21 @@ class GlobalNavigator:
         if self.goal is None:
             return None
         gp = self.params.global_planner
-        reason = self.policy.due(
-            t,
-            gp,
-            blocked=lambda: path_blocked(
-                progress,
-                hits,
-                horizon=gp.blocked_path_horizon,
-                radius=self._inscribed,
-            ),
-        )
+        reason = self.policy.due(t, gp, blocked=lambda: self._blocked(progress, hits))
         if reason is None:
             return None
         return self._replan(reason, t, pose, hits if reason in OBSERVING else None)
+
+    def _blocked(self, progress: PathTracker | None, hits: NDArray[np.float64] | None) -> bool:
+        """The path ahead is blocked: a lethal cell of the combined layers (with the obstacle
+        layer) or a laser hit of this scan (without) within the body's inscribed radius."""
+        gp = self.params.global_planner
+        if self.layered is not None:
+            if progress is None:
+                return False
+            ahead = progress.remaining(gp.blocked_path_horizon)
+            return self.layered.lethal_near(ahead, self._inscribed)
+        return path_blocked(progress, hits, horizon=gp.blocked_path_horizon, radius=self._inscribed)
 
     def _replan(
         self, reason: str, t: float, pose: Pose2D, hits: NDArray[np.float64] | None
@@ -215,6 +301,8 @@ class GlobalNavigator:
         if self.goal is None:
             raise ValueError("no goal to plan to")
         planner = self.planner
+        if self.layered is not None:
+            hits = None  # the layer holds what the laser saw
         if (hits is not None and hits.shape[0]) or self.virtual_obstacles:
             planner = self._observing_planner(hits, pose)
         self.policy.planned(t)
@@ -249,8 +337,14 @@ class GlobalNavigator:
             self.on_event("replan", reason, f"path {plan.length:.2f} m")
 
     def _observing_planner(self, hits: NDArray[np.float64] | None, pose: Pose2D) -> GlobalPlanner:
-        """A planner on the map plus the laser points and the marked traps."""
-        seen = observed_grid(
-            self.grid, hits, discs=self.virtual_obstacles, keep_xy=(pose.x, pose.y)
-        )
+        """A planner on the map (or the combined layers) plus the laser points and the marked
+        traps."""
+        base = self.layered.master_grid() if self.layered is not None else self.grid
+        seen = observed_grid(base, hits, discs=self.virtual_obstacles, keep_xy=(pose.x, pose.y))
+        if self.layered is not None:
+            # the master grid is already lethal / unknown / free: no second threshold
+            params = replace(
+                self.params, costmap=replace(self.params.costmap, unknown_mode="unknown")
+            )
+            return GlobalPlanner(build_costmap(seen, params), planner_options(params))
         return GlobalPlanner(build_costmap(seen, self.params), planner_options(self.params))

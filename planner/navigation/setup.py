@@ -21,6 +21,8 @@ from planner.planning.astar import PlannerOptions
 from planner.world.costmap import Costmap, inflate
 from planner.world.footprint import Footprint
 from planner.world.grid import OccupancyGrid
+from planner.world.layered_costmap import LayeredCostmap
+from planner.world.obstacle_layer import ObstacleLayerOptions
 
 
 def robot_footprint(params: Params) -> Footprint:
@@ -59,6 +61,46 @@ def build_costmap(grid: OccupancyGrid, params: Params) -> Costmap:
         cost_scaling_factor=cp.cost_scaling_factor,
         lethal_threshold=cp.lethal_threshold,
         unknown_mode=cp.unknown_mode,  # type: ignore[arg-type]
+    )
+
+
+def obstacle_layer_options(params: Params) -> ObstacleLayerOptions:
+    """The obstacle layer's options of ``params`` (obstacle_layer; the footprint clearing
+    disc is the padded footprint's inscribed radius)."""
+    ol = params.obstacle_layer
+    return ObstacleLayerOptions(
+        combination_method=ol.combination_method,
+        footprint_clearing_enabled=ol.footprint_clearing_enabled,
+        marking=ol.marking,
+        clearing=ol.clearing,
+        obstacle_max_range=ol.obstacle_max_range,
+        obstacle_min_range=ol.obstacle_min_range,
+        raytrace_max_range=ol.raytrace_max_range,
+        raytrace_min_range=ol.raytrace_min_range,
+        inf_is_valid=ol.inf_is_valid,
+        track_unknown_space=ol.track_unknown_space,
+        rolling_window=ol.rolling_window,
+        width=ol.width,
+        height=ol.height,
+        footprint_radius=robot_footprint(params).inscribed_radius,
+        update_frequency=ol.update_frequency,
+    )
+
+
+def build_layered_costmap(grid: OccupancyGrid, params: Params) -> LayeredCostmap:
+    """The static + obstacle layer costmap for ``params`` (inflation as
+    :func:`build_costmap`)."""
+    cp = params.costmap
+    fp = robot_footprint(params)
+    return LayeredCostmap(
+        grid,
+        inscribed_radius=fp.inscribed_radius + cp.safety_margin if cp.enabled else 0.0,
+        circumscribed_radius=fp.circumscribed_radius + cp.safety_margin if cp.enabled else 0.0,
+        inflation_radius=cp.inflation_radius if cp.enabled else 0.0,
+        cost_scaling_factor=cp.cost_scaling_factor,
+        lethal_threshold=cp.lethal_threshold,
+        unknown_mode=cp.unknown_mode,  # type: ignore[arg-type]
+        layer=obstacle_layer_options(params),
     )
 
 

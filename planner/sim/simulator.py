@@ -447,7 +447,9 @@ class Simulator:
             caster=self._caster,
         )
         self._scan_pose = pose
-        hits = self.scan.points_world(self.laser.sensor_pose(pose))
+        sensor = self.laser.sensor_pose(pose)
+        hits = self.scan.points_world(sensor)
+        self.nav.observe(self.scan, sensor, pose)
         # ---- plan
         if self.nav.plan is None and self.status == "planning":
             self._after_plan(self.nav.plan_initial(self.t, pose))

@@ -53,7 +53,7 @@ from planner.world.grid import OccupancyGrid
 from planner.world.obstacle_layer import FREE_SPACE, ObstacleLayer, ObstacleLayerOptions
 
 #: Squared distance (cells^2) standing for "farther than the inflation radius".
-FAR = np.int32(2**30)
+FAR = 2**30
 
 
 def static_costs(
@@ -225,6 +225,45 @@ def _incremental(
     return touched
 
 
+@nb.njit(cache=True)
+def _lethal_near_polyline(
+    master: NDArray[np.uint8],
+    path: NDArray[np.float64],
+    ox: float,
+    oy: float,
+    res: float,
+    radius: float,
+) -> bool:
+    """True if a lethal master cell's centre lies within ``radius`` (m) of the polyline
+    ``path`` (K, 2), m."""
+    h, w = master.shape
+    k = int(math.ceil(radius / res)) + 1
+    r2 = radius * radius
+    n = path.shape[0]
+    for i in range(max(n - 1, 1)):
+        ax = path[i, 0]
+        ay = path[i, 1]
+        bx = path[min(i + 1, n - 1), 0]
+        by = path[min(i + 1, n - 1), 1]
+        seg = math.hypot(bx - ax, by - ay)
+        steps = max(1, int(math.ceil(seg / (0.5 * res))))
+        for s in range(steps + 1):
+            t = s / steps
+            px = ax + (bx - ax) * t
+            py = ay + (by - ay) * t
+            cx = int(math.floor((px - ox) / res))
+            cy = int(math.floor((py - oy) / res))
+            for y in range(max(cy - k, 0), min(cy + k, h - 1) + 1):
+                for x in range(max(cx - k, 0), min(cx + k, w - 1) + 1):
+                    if master[y, x] != LETHAL_OBSTACLE:
+                        continue
+                    dx = ox + (x + 0.5) * res - px
+                    dy = oy + (y + 0.5) * res - py
+                    if dx * dx + dy * dy <= r2:
+                        return True
+    return False
+
+
 class LayeredCostmap:
     """Static + obstacle layers and their inflation (see the module doc).
 
@@ -248,6 +287,7 @@ class LayeredCostmap:
         inscribed_radius: float,
         inflation_radius: float,
         cost_scaling_factor: float,
+        circumscribed_radius: float = 0.0,
         lethal_threshold: int = 100,
         unknown_mode: UnknownMode = "unknown",
         layer: ObstacleLayerOptions | None = None,
@@ -257,6 +297,7 @@ class LayeredCostmap:
         self.inscribed_radius = float(inscribed_radius)
         self.inflation_radius = float(inflation_radius)
         self.cost_scaling_factor = float(cost_scaling_factor)
+        self.circumscribed_radius = float(circumscribed_radius)
         res = grid.resolution
         self.static = static_costs(
             grid, lethal_threshold=lethal_threshold, unknown_mode=unknown_mode
@@ -388,8 +429,36 @@ class LayeredCostmap:
                 inscribed_radius=self.inscribed_radius,
                 inflation_radius=self.inflation_radius,
                 cost_scaling_factor=self.cost_scaling_factor,
+                circumscribed_radius=self.circumscribed_radius,
             )
         return self._snapshot
+
+    def adopt_layer(self, other: LayeredCostmap) -> None:
+        """Take over ``other``'s observations (same grid shape): new inflation or static
+        parameters keep what the laser has seen."""
+        if other.layer.data.shape != self.layer.data.shape:
+            return
+        if other.layer.options.default_value == self.layer.options.default_value:
+            self.layer.data[...] = other.layer.data
+            self.layer.recombine(self.static, self.master)
+            self.refresh_all()
+
+    def lethal_near(self, path: NDArray[np.float64], radius: float) -> bool:
+        """True if a lethal cell of the combined layers lies within ``radius`` (m) of the
+        polyline ``path`` (K, 2), m: the blocked-path test on what the robot knows."""
+        if path.shape[0] == 0:
+            return False
+        g = self.geometry
+        return bool(
+            _lethal_near_polyline(
+                self.master,
+                np.ascontiguousarray(path, dtype=np.float64),
+                float(g.origin_x),
+                float(g.origin_y),
+                float(g.resolution),
+                float(radius),
+            )
+        )
 
     def master_grid(self) -> OccupancyGrid:
         """The combined layers as an occupancy grid (254 -> 100, 255 -> -1, else 0)."""

@@ -80,6 +80,8 @@ class ObstacleLayerOptions:
     width: float = 5.0
     height: float = 5.0
     footprint_radius: float = 0.105
+    #: updates per second of scan time (0: every scan); the owner applies it
+    update_frequency: float = 0.0
 
     def __post_init__(self) -> None:
         if self.combination_method not in (OVERWRITE, MAX, MAX_WITHOUT_UNKNOWN_OVERWRITE):

@@ -334,7 +334,7 @@ def test_layouts() -> None:
     ros2 = yaml.safe_load(to_yaml(Params(), layout="ros2", simulation=True))
     assert list(ros1) == list(NODES)
     assert list(ros2) == list(NODES)
-    assert NODES == ("astar_global", "inflation_layer", "apf_local", "simulation")
+    assert NODES == ("astar_global", "inflation_layer", "obstacle_layer", "apf_local", "simulation")
     for node in NODES:
         assert set(ros2[node]) == {"ros__parameters"}
         assert ros2[node]["ros__parameters"] == ros1[node]
@@ -352,7 +352,7 @@ def test_layouts() -> None:
 def test_the_robot_file_has_no_simulation_block() -> None:
     """Laser model, time limit and seed are simulation-only: the default export (the file a
     robot loads) has the three planner nodes; ``simulation=True`` adds the fourth."""
-    assert ROBOT_NODES == ("astar_global", "inflation_layer", "apf_local")
+    assert ROBOT_NODES == ("astar_global", "inflation_layer", "obstacle_layer", "apf_local")
     p = with_values(Params(), {"simulation.seed": 7, "simulation.noise_std": 0.0})
     for layout in ("ros1", "ros2"):
         robot = yaml.safe_load(to_yaml(p, layout=layout))  # type: ignore[arg-type]

@@ -27,6 +27,7 @@ from planner.config.params import (
     NODE_GLOBAL,
     NODE_INFLATION,
     NODE_LOCAL,
+    NODE_OBSTACLE,
     Params,
     default_params,
     iter_params,
@@ -123,6 +124,7 @@ def drive(params: Params) -> tuple[Reads, Reads]:
         pose = robot.pose
         scan = simulate_scan(occupied, grid.geometry, pose, laser, rng=rng, stamp=t)
         hits = scan.points_world(pose)
+        gnav.observe(scan, pose, pose)  # what the node does with each /scan
         out = gnav.update(t, pose, hits, progress=gnav.track(pose))
         if out is not None and out.plan is not None:
             lnav.set_plan(out.plan.path)
@@ -166,12 +168,12 @@ def reads() -> tuple[Reads, Reads]:
 
 def test_the_robot_file_has_exactly_the_three_nodes_keys() -> None:
     keys = exported_keys()
-    assert set(keys) == {NODE_GLOBAL, NODE_INFLATION, NODE_LOCAL}
+    assert set(keys) == {NODE_GLOBAL, NODE_INFLATION, NODE_OBSTACLE, NODE_LOCAL}
     for node, names in keys.items():
         assert names == {name for _, name in belongs(node)}, node
 
 
-@pytest.mark.parametrize("node", [NODE_GLOBAL, NODE_INFLATION, NODE_LOCAL])
+@pytest.mark.parametrize("node", [NODE_GLOBAL, NODE_INFLATION, NODE_OBSTACLE, NODE_LOCAL])
 def test_the_parameter_watcher_takes_every_key_of_a_node(node: str) -> None:
     base = default_params()
     for info in iter_params():
@@ -198,7 +200,7 @@ def test_the_parameter_watcher_takes_every_key_of_a_node(node: str) -> None:
 
 def test_astar_global_reads_every_key_of_its_nodes(reads: tuple[Reads, Reads]) -> None:
     g_reads, _ = reads
-    missing = (belongs(NODE_GLOBAL) | belongs(NODE_INFLATION)) - g_reads
+    missing = (belongs(NODE_GLOBAL) | belongs(NODE_INFLATION) | belongs(NODE_OBSTACLE)) - g_reads
     assert not missing, f"astar_global never reads {sorted(missing)}"
 
 

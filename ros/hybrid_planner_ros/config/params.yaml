@@ -24,6 +24,22 @@ inflation_layer:
   safety_margin: 0.05
   lethal_threshold: 65
   unknown_mode: lethal
+obstacle_layer:
+  use_obstacle_layer: false
+  update_frequency: 5.0
+  combination_method: 1
+  footprint_clearing_enabled: true
+  marking: true
+  clearing: true
+  obstacle_max_range: 2.5
+  obstacle_min_range: 0.0
+  raytrace_max_range: 3.0
+  raytrace_min_range: 0.0
+  inf_is_valid: false
+  track_unknown_space: false
+  rolling_window: false
+  width: 5.0
+  height: 5.0
 apf_local:
   controller_frequency: 20.0
   att_gain: 1.5
