@@ -12,6 +12,7 @@
 :mod:`studio.goals`         goal drag and click, start, obstacles, drag previews
 :mod:`studio.live_params`   parameter changes from the controls
 :mod:`studio.tune`          the Tune tab's background sweep
+:mod:`studio.autotune`      the Tune tab's Auto-tune (a background Optuna study)
 :mod:`studio.recording`     the Record bag button
 :mod:`studio.render`        the render loop (scene, status, plots)
 :mod:`studio.file_actions`  upload, import, export
@@ -27,6 +28,8 @@ Threads:
 * viser's event loop and its callback pool; callbacks validate, post and return;
 * a sweep thread while a Tune-tab sweep runs (:func:`planner.tuning.sweep.execute` with local worker
   processes; progress through ``on_row``, cancel by raising KeyboardInterrupt from it);
+* an auto-tune thread while a study runs (:func:`planner.tuning.tune.tune`; progress through
+  ``on_trial``, cancel through ``should_stop``);
 * a bag recorder lives on the simulation thread (a step listener); a short-lived thread
   zips / delivers a finished bag.
 
@@ -64,6 +67,7 @@ from planner.sim.scenario import Scenario
 from planner.sim.simulator import Simulator, Snapshot
 from planner.tuning.sweep import SweepResult
 from studio import files as F
+from studio.autotune import AutoTuner
 from studio.clients import CoreFacade, fit_camera
 from studio.core import RenderStats, StudioCore
 from studio.file_actions import FileActions
@@ -145,6 +149,7 @@ class Studio(CoreFacade):
         self._bags = BagRecording(core)
         self._history = ParamHistory(self._params.set_values, core.current_params, core.notify)
         self._tuner = Tuner(core, self._history.set_values)
+        self._autotune = AutoTuner(core, self._history.set_values)
         self._render = RenderLoop(core, self._goals, self._params, self._bags)
         self._scenarios = Scenarios(core, self._goals, self._bags, self._render)
         self._files = FileActions(core, self._scenarios)
@@ -242,6 +247,7 @@ class Studio(CoreFacade):
             fit_camera(server, core.scenario.map.grid.geometry)
             core.panels = panels = Panels(server, self)
             self._tools.build(server, panels.view_tab)
+            self._autotune.build(server, panels.tune_tab)
             self._tools.build_history(panels.params_tab, self._history)
             self._goals.wire(server, scene)
             runner.start()
@@ -260,6 +266,7 @@ class Studio(CoreFacade):
         self._render.stop()
         self._tools.stop()
         self._tuner.stop()
+        self._autotune.stop()
         if core.runner is not None:
             fut = self._bags.stop(None)
             if fut is not None:
@@ -429,6 +436,11 @@ class Studio(CoreFacade):
 
     def apply_best(self, client: Any = None) -> Future[Any] | None:
         return self._tuner.apply_best(client)
+
+    @property
+    def autotune(self) -> AutoTuner:
+        """The Tune tab's Auto-tune (:class:`studio.autotune.AutoTuner`)."""
+        return self._autotune
 
     # ------------------------------------------------------------------ bags (studio.recording)
 

@@ -55,6 +55,7 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     bs.add_argument("--no-large", action="store_true", help="skip the large tiled map")
     bs.add_argument("--json", metavar="OUT")
     bs.set_defaults(func=cmd_bench_sim)
+    _add_bench_tune(bsub)
     return b
 
 
@@ -104,3 +105,18 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
         write_json(args.json, result)
         print(f"wrote {args.json}")
     return 0
+
+
+def _add_bench_tune(bsub: Any) -> None:
+    """``bench tune``: auto-tuning against a sweep's full grid (planner.tuning.bench_tune)."""
+    from planner.tuning.bench_tune import SEED_EXAMPLE, main_bench
+
+    bt = bsub.add_parser("tune", help="auto-tuning against the full grid of a sweep")
+    bt.add_argument("sweep", nargs="?", default=str(SEED_EXAMPLE), help="grid sweep YAML")
+    bt.add_argument("--out", required=True, metavar="DIR", help="folder for both runs")
+    bt.add_argument("--workers", type=int, metavar="N", help="local processes (default: all)")
+    bt.add_argument("--fraction", type=float, default=1 / 3, help="run budget (default 1/3)")
+    bt.add_argument("--space", choices=["grid", "ranges"], default="grid")
+    bt.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    bt.add_argument("--json", metavar="OUT")
+    bt.set_defaults(func=main_bench)

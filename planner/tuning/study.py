@@ -94,7 +94,10 @@ def _pruner(spec: TuneSpec) -> Any:
     optuna = _optuna()
     if spec.pruner == "none" or spec.objective.kind == "multi":
         return optuna.pruners.NopPruner()
-    return optuna.pruners.MedianPruner(n_startup_trials=spec.startup_trials, n_warmup_steps=0)
+    # step k is reported after k + 1 scenarios: no pruning before prune_after scenarios
+    return optuna.pruners.MedianPruner(
+        n_startup_trials=spec.startup_trials, n_warmup_steps=spec.prune_after - 1
+    )
 
 
 def _storage(url: str | None, out: Path) -> Any:
@@ -262,6 +265,7 @@ def run_study(
     progress: TextIO | Literal["stderr"] | None = "stderr",
     on_trial: Callable[[TrialRecord, Any], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    max_runs: int | None = None,
 ) -> StudyRun:
     """Run the study until it holds ``trials`` finished trials (resuming what the storage
     holds) or ``timeout`` seconds pass (no new trial then; those in flight finish).
@@ -269,6 +273,8 @@ def run_study(
     ``on_trial(record, study)`` is called after each trial finishes; ``should_stop()``
     (polled) or a KeyboardInterrupt stops it like Ctrl-C: runs in progress are waited for
     (local) or cancelled (Dask), trials in flight marked interrupted and queued again.
+    ``max_runs`` caps the simulations this call runs: a trial starts only if it cannot
+    take the total past the cap (counting every trial in flight as if it ran to the end).
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or not 1 <= trials <= MAX_TRIALS:
         raise TuneError(f"--trials must be from 1 to {MAX_TRIALS:,}, got {trials!r}")
@@ -432,12 +438,21 @@ def run_study(
         def pending_runs() -> int:
             return sum(len(t.pending) for t in inflight)
 
+        def within_budget() -> bool:
+            if max_runs is None:
+                return True
+            committed = sum(sum(len(s) for s in t.steps[t.step :]) for t in inflight)
+            return result.executed + committed + spec.runs_per_trial <= max_runs
+
         while True:
             if should_stop is not None and should_stop():
                 raise KeyboardInterrupt
             expired = deadline is not None and time.monotonic() >= deadline
             while (
-                not expired and pending_runs() < slots and _counted(study) + len(inflight) < trials
+                not expired
+                and pending_runs() < slots
+                and _counted(study) + len(inflight) < trials
+                and within_budget()
             ):
                 start_trial()
             if not inflight:

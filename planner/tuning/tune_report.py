@@ -104,7 +104,7 @@ def candidates(study: Any, spec: TuneSpec) -> list[Candidate]:
     return out
 
 
-def _entries(
+def candidate_entries(
     rows: Sequence[Row], cands: Sequence[Candidate], spec: TuneSpec
 ) -> dict[int, dict[str, Any]]:
     """Summary entries by candidate index (after the clearance floor), with the score."""
@@ -367,7 +367,7 @@ def write_outputs(
     ]
     files["trials.csv"] = write_text_atomic(out / "trials.csv", trials_csv(rows, columns))
     cands = list(cands) if cands is not None else candidates(study, spec)
-    t_entries = _entries(tuning_rows, cands, spec)
+    t_entries = candidate_entries(tuning_rows, cands, spec)
     for i, c in enumerate(cands):  # best trials without evaluation rows: their trial summary
         if i not in t_entries and c.number is not None:
             t = study.trials[c.number]
@@ -376,7 +376,7 @@ def write_outputs(
                 summ["failures"] = {}
                 summ["score"] = tuple(t.values) if len(t.values) > 1 else t.values[0]
                 t_entries[i] = summ
-    h_entries = _entries(held_rows, cands, spec) if held_rows is not None else None
+    h_entries = candidate_entries(held_rows, cands, spec) if held_rows is not None else None
     md = summary_md(study, spec, cands, t_entries, h_entries, notes=notes)
     files["summary.md"] = write_text_atomic(out / "summary.md", md)
     files["history.png"] = write_bytes_atomic(out / "history.png", history_png(study, spec))

@@ -23,6 +23,7 @@ shares the sweep file's vocabulary (scenario paths relative to the file, ``repea
     seed: 0                              # the sampler's seed
     startup_trials: 8                    # random trials before TPE models the space
     pruner: median                       # median (default) or none
+    prune_after: 2                       # scenarios a trial runs before it may be pruned
     base_params: {apf_local: {max_speed: 0.25}}
 
 Objectives (all computed after the clearance floor, see :mod:`planner.tuning.objective`):
@@ -93,6 +94,7 @@ TUNE_KEYS = (
     "seed",
     "startup_trials",
     "pruner",
+    "prune_after",
     "base_params",
 )
 RANGE_KEYS = ("low", "high", "log", "step")
@@ -170,6 +172,7 @@ class TuneSpec:
     seed: int = 0
     startup_trials: int = 8
     pruner: str = "median"
+    prune_after: int = 2
     description: str = ""
     source: str = "<tune>"
     #: The values the study compares against (the defaults + base_params, or the studio's
@@ -366,6 +369,7 @@ def parse_tune(data: Any, *, source: str, base_dir: Path) -> TuneSpec:
     pruner = _choice_key(source, data, "pruner", PRUNERS)
     seed = _int_key(source, data, "seed", 0, 0)
     startup = _int_key(source, data, "startup_trials", 8, 1)
+    prune_after = _int_key(source, data, "prune_after", 2, 1)
     try:
         over = overrides_from_nested(data.get("base_params"), source="base_params")
         base = tuple((p, _checked_value(p, v)) for p, v in over.items())
@@ -414,6 +418,7 @@ def parse_tune(data: Any, *, source: str, base_dir: Path) -> TuneSpec:
         seed=seed,
         startup_trials=startup,
         pruner=pruner,
+        prune_after=prune_after,
         description=str(data.get("description") or ""),
         source=source,
     )

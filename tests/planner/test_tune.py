@@ -203,7 +203,7 @@ def test_cli_study_writes_outputs_and_resumes(
 @pytest.mark.slow
 def test_pruning_failed_trials_and_interrupted_trials(tmp_path: Path) -> None:
     space = {"apf_local.max_speed": {"low": 0.03, "high": 0.26}}
-    spec = load_tune(write_spec(tmp_path, startup_trials=2, space=space))
+    spec = load_tune(write_spec(tmp_path, startup_trials=2, prune_after=1, space=space))
     out = tmp_path / "out"
     out.mkdir()
     study = open_study(spec, out=out)

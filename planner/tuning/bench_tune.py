@@ -1,0 +1,208 @@
+"""``bench tune``: auto-tuning against the full grid of a sweep, in one process.
+
+Runs the sweep's whole grid (:func:`planner.tuning.execution.execute`), then a tuning study
+over the same scenarios, repeats, base parameters and parameters (``space="grid"``: each
+parameter's grid values as choices, the very space the grid covers; ``"ranges"``: the
+interval between its smallest and largest grid value), with the sweep's ``rank_by`` as the
+objective (lexicographic-like, no clearance floor: the grid's own ranking) and at most
+``fraction`` of the grid's runs. Reports whether the study's best trial is at least as good
+as the grid's best under that ranking (same ``rank_by`` order, metric by metric), where it
+would rank in the grid's table, and both wall times (same machine, same process).
+
+Example (not run)::
+
+    report = bench_tune(out_dir="/tmp/bench_tune", workers=2)
+    print(format_report(report))
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Literal, TextIO
+
+from planner.tuning.execution import execute
+from planner.tuning.spec import Sweep, _fmt_value, describe, load_sweep
+from planner.tuning.study import assignment, run_study
+from planner.tuning.summary import _rank_key
+from planner.tuning.tune_spec import MAX_TRIALS, Dimension, Objective, TuneError, TuneSpec
+
+SEED_EXAMPLE = Path(__file__).resolve().parents[2] / "maps" / "sweeps" / "seed_example.yaml"
+
+
+def spec_from_sweep(
+    sweep: Sweep,
+    *,
+    space: Literal["grid", "ranges"] = "grid",
+    seed: int = 0,
+    startup_trials: int = 8,
+) -> TuneSpec:
+    """A tuning spec over a grid sweep's scenarios, repeats, base parameters and swept
+    parameters, ranked like the sweep (no clearance floor)."""
+    values: dict[str, list[Any]] = {p: [] for p in sweep.swept}
+    for combo in sweep.combos:
+        for p, v in combo:
+            if v not in values[p]:
+                values[p].append(v)
+    dims = []
+    for p, vals in values.items():
+        numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals)
+        if space == "ranges" and numeric and len(vals) > 1:
+            kind: Literal["int", "float"] = (
+                "int" if all(isinstance(v, int) for v in vals) else "float"
+            )
+            dims.append(Dimension(p, kind, low=float(min(vals)), high=float(max(vals))))
+        elif len(vals) > 1:
+            dims.append(Dimension(p, "choice", choices=tuple(vals)))
+    if not dims:
+        raise TuneError(f"{sweep.source}: no swept parameter takes two values")
+    shared = {k: v for k, v in sweep._cache.items() if k.startswith("scenario:")}
+    tuning = replace(sweep, combos=((),), swept=tuple(d.path for d in dims), _cache=shared)
+    return TuneSpec(
+        name=f"{sweep.name}-tune",
+        tuning=tuning,
+        held_out=None,
+        space=tuple(dims),
+        objective=Objective(kind="rank", rank_by=sweep.rank_by),
+        clearance_floor=-math.inf,
+        seed=seed,
+        startup_trials=startup_trials,
+        source=sweep.source,
+    )
+
+
+def bench_tune(
+    sweep_path: str | os.PathLike[str] = SEED_EXAMPLE,
+    *,
+    out_dir: str | os.PathLike[str],
+    workers: int | None = None,
+    fraction: float = 1 / 3,
+    space: Literal["grid", "ranges"] = "grid",
+    seed: int = 0,
+    progress: TextIO | None = None,
+) -> dict[str, Any]:
+    """Run the grid, then the study within ``fraction`` of the grid's runs; returns the
+    comparison (see :func:`format_report`)."""
+    if not (math.isfinite(fraction) and 0 < fraction <= 1):
+        raise TuneError(f"--fraction must be in (0, 1], got {fraction!r}")
+    out = Path(out_dir)
+    sweep = load_sweep(sweep_path)
+    t0 = time.perf_counter()
+    grid = execute(sweep, out_dir=out / "grid", workers=workers, progress=progress)
+    grid_wall = time.perf_counter() - t0
+    if not grid.summary:
+        raise TuneError("the grid finished no run")
+    spec = spec_from_sweep(sweep, space=space, seed=seed)
+    budget = int(grid.total * fraction)
+    t1 = time.perf_counter()
+    run = run_study(
+        spec,
+        out_dir=out / f"tune-{space}-seed{seed}",
+        trials=MAX_TRIALS,
+        workers=workers,
+        max_runs=budget,
+        progress=progress,
+    )
+    tune_wall = time.perf_counter() - t1
+    rank_by = sweep.rank_by
+    best_trial = run.study.best_trial
+    best = dict(best_trial.user_attrs["summary"], combo=-1)
+    grid_best = grid.summary[0]
+    key_t = _rank_key(best, rank_by)[:-1]
+    key_g = _rank_key(grid_best, rank_by)[:-1]
+    would_rank = 1 + sum(1 for e in grid.summary if _rank_key(e, rank_by)[:-1] < key_t)
+    values = assignment(spec.space, best_trial.params)
+    in_grid = None
+    for e in grid.summary:
+        if dict(sweep.combos[int(e["combo"])]) == dict(values):
+            in_grid = int(e["rank"])
+    states: dict[str, int] = {}
+    for tr in run.study.trials:
+        states[tr.state.name] = states.get(tr.state.name, 0) + 1
+    return {
+        "sweep": str(sweep_path),
+        "space": space,
+        "seed": seed,
+        "rank_by": list(rank_by),
+        "grid": {
+            "combinations": len(sweep.combos),
+            "runs": grid.executed,
+            "total": grid.total,
+            "wall_s": grid_wall,
+            "best": _brief(grid_best, rank_by),
+            "best_values": describe(sweep.combos[int(grid_best["combo"])]),
+        },
+        "tune": {
+            "budget_runs": budget,
+            "runs": run.executed,
+            "reused_runs": run.reused,
+            "trials": states,
+            "wall_s": tune_wall,
+            "best_trial": best_trial.number,
+            "best": _brief(best, rank_by),
+            "best_values": describe(values),
+            "grid_rank_of_its_combination": in_grid,
+        },
+        "at_least_as_good": key_t <= key_g,
+        "would_rank": would_rank,
+        "runs_ratio": run.executed / grid.total,
+    }
+
+
+def _brief(entry: Mapping[str, Any], rank_by: Any) -> dict[str, Any]:
+    keys = ["success_rate", *(k.lstrip("+-") for k in rank_by)]
+    return {k: entry.get(k) for k in dict.fromkeys(keys)}
+
+
+def format_report(r: Mapping[str, Any]) -> str:
+    """The comparison as a few lines of text."""
+    g, t = r["grid"], r["tune"]
+
+    def metrics(b: Mapping[str, Any]) -> str:
+        return ", ".join(f"{k} {_fmt_value(v) if v is not None else '-'}" for k, v in b.items())
+
+    trials = ", ".join(f"{n} {s.lower()}" for s, n in sorted(t["trials"].items()))
+    in_grid = t["grid_rank_of_its_combination"]
+    lines = [
+        f"bench tune: {r['sweep']} (space {r['space']}, seed {r['seed']}; ranked by "
+        f"{', '.join(r['rank_by'])})",
+        f"grid : {g['combinations']} combinations, {g['total']} runs ({g['runs']} run now) in "
+        f"{g['wall_s']:.1f} s; "
+        f"best {g['best_values']}: {metrics(g['best'])}",
+        f"tune : {t['runs']} runs (budget {t['budget_runs']}; {t['reused_runs']} repeated runs "
+        f"reused) in {t['wall_s']:.1f} s, trials: {trials}; best trial {t['best_trial']} "
+        f"{t['best_values']}: {metrics(t['best'])}",
+        f"tuned best vs grid best: {'at least as good' if r['at_least_as_good'] else 'WORSE'} "
+        f"(would rank {r['would_rank']} of {g['combinations'] + 1} in the grid's table"
+        + (f"; its combination is the grid's rank {in_grid}" if in_grid is not None else "")
+        + f"), with {100 * (r['runs_ratio'] or 0):.0f}% of the grid's runs; wall time ratio "
+        f"tune/grid {t['wall_s'] / g['wall_s']:.2f} (one process, shared machine)",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main_bench(args: Any) -> int:
+    """``hybrid-planner bench tune`` (the CLI glue; see :func:`bench_tune`)."""
+    import json
+
+    from planner.fileio import write_text_atomic
+
+    report = bench_tune(
+        args.sweep,
+        out_dir=args.out,
+        workers=args.workers,
+        fraction=args.fraction,
+        space=args.space,
+        seed=args.seed,
+        progress=sys.stderr,
+    )
+    print(format_report(report), end="")
+    if args.json:
+        write_text_atomic(args.json, json.dumps(report, indent=2, default=str) + "\n")
+        print(f"wrote {args.json}")
+    return 0 if report["at_least_as_good"] else 1
