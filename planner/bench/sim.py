@@ -1,18 +1,36 @@
-"""Simulation speed benchmark: simulated steps per wall second and the real-time factor.
+"""Simulation speed benchmark: steps per wall second and the real-time factor, for the whole
+step and for the laser alone, with the spread over repeats.
 
-Runs a scenario headless (20 Hz control loop, 360-beam laser by default) after one warm-up
-run (JIT caches loaded), times whole runs and reports ``steps_per_second`` and
-``real_time_factor`` (simulated seconds per wall second). Also runs the house route across a
-large tiled map (:func:`planner.world.mapgen.tiled_house`).
+For each map (a scenario, by default the house; and the house route across a large tiled map,
+:func:`planner.world.mapgen.tiled_house`) it
+
+- runs the scenario once untimed (compiled kernels loaded, caches built), then ``repeat``
+  timed runs of the whole step (sense, plan when needed, control, integrate, check; the
+  simulator's construction excluded and timed apart as ``setup_s``);
+- replays the laser alone on the poses of the last run (the simulator's own laser model,
+  ray caster, dynamic obstacles at their times and seeded noise), ``repeat`` times, and the
+  same scans with the reference cell walk (:func:`planner.sim.lidar.cast_rays`'s exact
+  traversal, no acceleration) in the same process, so the speed-up is a ratio measured
+  side by side.
+
+Each figure is reported as the median with the min and max over the repeats. The real-time
+factor is simulated seconds per wall second (steps/s times the control period). One process,
+one thread: it is a single-core figure.
 """
 
 from __future__ import annotations
 
+import statistics
 import time
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from planner.config.params import Params
+from planner.sim.lidar import RayCaster, simulate_scan
 from planner.sim.scenario import Scenario, load_scenario
 from planner.sim.simulator import Simulator
 from planner.types import Pose2D
@@ -20,76 +38,164 @@ from planner.world.mapgen import SUGGESTED_POSES, tiled_house
 
 
 @dataclass(frozen=True)
+class Spread:
+    """Median, min and max of one figure over the repeats."""
+
+    median: float
+    min: float
+    max: float
+
+    @classmethod
+    def of(cls, values: Sequence[float]) -> Spread:
+        return cls(float(statistics.median(values)), float(min(values)), float(max(values)))
+
+    def to_dict(self) -> dict[str, float]:
+        return {"median": self.median, "min": self.min, "max": self.max}
+
+
+@dataclass(frozen=True)
 class SimBenchResult:
+    """One map's figures. ``steps_per_second`` and ``real_time_factor`` are the medians
+    over the repeats of the whole step; ``laser_*`` the laser alone (scans/s, and scans/s
+    times the control period); ``reference_scans_per_second`` the reference cell walk on
+    the same scans."""
+
     name: str
-    steps: int
-    sim_time: float
-    wall_time: float
+    steps: int  # steps of one run
+    sim_time: float  # simulated seconds of one run
+    wall_times: tuple[float, ...]  # one per timed run, s
     status: str
     map_cells: int
+    dt: float
+    setup_s: Spread  # building the simulator (costmap, clearance, ray caster, planner), s
+    laser_scans_per_second: Spread
+    reference_scans_per_second: Spread
+    laser_beams: int
 
     @property
     def steps_per_second(self) -> float:
-        return self.steps / self.wall_time if self.wall_time > 0 else float("inf")
+        return self.steps_spread.median
+
+    @property
+    def steps_spread(self) -> Spread:
+        return Spread.of([self.steps / w if w > 0 else float("inf") for w in self.wall_times])
 
     @property
     def real_time_factor(self) -> float:
-        return self.sim_time / self.wall_time if self.wall_time > 0 else float("inf")
+        return self.steps_per_second * self.dt
+
+    @property
+    def laser_real_time_factor(self) -> float:
+        return self.laser_scans_per_second.median * self.dt
+
+    @property
+    def laser_speedup(self) -> float:
+        """The laser's median scans/s over the reference cell walk's."""
+        return self.laser_scans_per_second.median / self.reference_scans_per_second.median
 
     def to_dict(self) -> dict[str, object]:
+        sp = self.steps_spread
+        rtf = Spread(sp.median * self.dt, sp.min * self.dt, sp.max * self.dt)
+        ls = self.laser_scans_per_second
         return {
             "name": self.name,
             "steps": self.steps,
             "sim_time": self.sim_time,
-            "wall_time": self.wall_time,
+            "repeats": len(self.wall_times),
+            "wall_times": list(self.wall_times),
             "status": self.status,
             "map_cells": self.map_cells,
-            "steps_per_second": self.steps_per_second,
-            "real_time_factor": self.real_time_factor,
+            "control_period": self.dt,
+            "steps_per_second": sp.median,
+            "real_time_factor": rtf.median,
+            "whole_step": {"steps_per_second": sp.to_dict(), "real_time_factor": rtf.to_dict()},
+            "laser": {
+                "beams": self.laser_beams,
+                "scans_per_second": ls.to_dict(),
+                "real_time_factor": {
+                    "median": ls.median * self.dt,
+                    "min": ls.min * self.dt,
+                    "max": ls.max * self.dt,
+                },
+                "reference_scans_per_second": self.reference_scans_per_second.to_dict(),
+                "speedup_vs_reference": self.laser_speedup,
+            },
+            "setup_s": self.setup_s.to_dict(),
         }
 
 
-def _time_runs(name: str, make: object, repeat: int) -> SimBenchResult:
-    assert callable(make)
-    warm: Simulator = make()
+def _laser_replay(sim: Simulator, *, reference: bool) -> float:
+    """Scans per wall second over the poses of ``sim``'s run (its laser, caster, obstacles
+    and a fresh seeded RNG); ``reference``: the plain cell walk instead of the caster."""
+    hist = sim.history()
+    poses = [Pose2D(float(r[1]), float(r[2]), float(r[3])) for r in hist[:-1]]
+    times = hist[:-1, 0]
+    obstacles = sim.obstacles
+    xy = [obstacles.positions(float(t)) for t in times]
+    radii = obstacles.radii
+    occ = sim.static.occupied
+    geo = sim.world.geometry
+    laser = sim.laser
+    rng = np.random.default_rng(sim.params.simulation.seed)
+    caster: RayCaster | None = None if reference else sim._caster
+    t0 = time.perf_counter()
+    for pose, oxy in zip(poses, xy, strict=True):
+        simulate_scan(
+            occ, geo, pose, laser, obstacles_xy=oxy, obstacles_r=radii, rng=rng, caster=caster
+        )
+    wall = time.perf_counter() - t0
+    return len(poses) / wall if wall > 0 else float("inf")
+
+
+def _bench(name: str, make: Callable[[], Simulator], repeat: int) -> SimBenchResult:
+    warm = make()
     warm.run()  # loads the compiled kernels, builds caches
-    steps = 0
-    sim_time = 0.0
-    wall = 0.0
-    status = ""
-    cells = 0
+    walls: list[float] = []
+    setups: list[float] = []
+    sim = warm
     for _ in range(repeat):
-        sim: Simulator = make()
         t0 = time.perf_counter()
+        sim = make()
+        t1 = time.perf_counter()
         sim.run()
-        wall += time.perf_counter() - t0
-        steps += sim.k
-        sim_time += sim.t
-        status = sim.status
-        cells = sim.grid.width * sim.grid.height
-    return SimBenchResult(name, steps, sim_time, wall, status, cells)
+        walls.append(time.perf_counter() - t1)
+        setups.append(t1 - t0)
+    _laser_replay(sim, reference=True)  # warm both paths
+    lasers = [_laser_replay(sim, reference=False) for _ in range(repeat)]
+    refs = [_laser_replay(sim, reference=True) for _ in range(repeat)]
+    return SimBenchResult(
+        name=name,
+        steps=sim.k,
+        sim_time=sim.t,
+        wall_times=tuple(walls),
+        status=sim.status,
+        map_cells=sim.static.occupied.size,
+        dt=sim.params.local_planner.dt,
+        setup_s=Spread.of(setups),
+        laser_scans_per_second=Spread.of(lasers),
+        reference_scans_per_second=Spread.of(refs),
+        laser_beams=sim.laser.num_beams,
+    )
 
 
-def bench_scenario(scenario: Scenario, *, repeat: int = 3) -> SimBenchResult:
-    """Time ``repeat`` full runs of a scenario (simulator construction excluded)."""
-    return _time_runs(scenario.name, scenario.make_simulator, repeat)
+def bench_scenario(scenario: Scenario, *, repeat: int = 5) -> SimBenchResult:
+    """Time ``repeat`` full runs of a scenario and its laser alone."""
+    return _bench(scenario.name, scenario.make_simulator, repeat)
 
 
-def bench_large_map(*, params: Params | None = None, repeat: int = 1) -> SimBenchResult:
+def bench_large_map(*, params: Params | None = None, repeat: int = 3) -> SimBenchResult:
     """The house route stretched over a 4 x 4 tiled house (800 x 640 cells, 40 x 32 m)."""
     grid = tiled_house(4, 4)
     (sx, sy), (gx, gy) = SUGGESTED_POSES["house"]
     tw = 10.0
     th = 8.0
     p = params or Params()
-    from dataclasses import replace
-
     p = replace(p, simulation=replace(p.simulation, time_limit=900.0))
 
     def make() -> Simulator:
         return Simulator(grid, start=Pose2D(sx, sy, 0.0), goal=(gx + 3 * tw, gy + 3 * th), params=p)
 
-    return _time_runs("tiled_house_4x4", make, repeat)
+    return _bench("tiled_house_4x4", make, repeat)
 
 
 def default_scenario_path() -> Path:
@@ -97,19 +203,30 @@ def default_scenario_path() -> Path:
 
 
 def run_sim_bench(
-    scenario_path: str | None = None, *, repeat: int = 3, large: bool = True
-) -> dict[str, object]:
+    scenario: str | Scenario | None = None,
+    *,
+    repeat: int = 5,
+    large: bool = True,
+) -> dict[str, Any]:
     """The ``hybrid-planner bench sim`` result: one entry per map, plus the headline keys
-    ``steps_per_second`` and ``real_time_factor`` of the first (the scenario)."""
-    sc = load_scenario(scenario_path or default_scenario_path())
+    ``steps_per_second`` and ``real_time_factor`` (medians of the first map, the scenario,
+    whole step) and ``laser_scans_per_second`` (its laser alone). ``scenario``: a path, a
+    loaded scenario (the CLI's ``--robot`` / ``--sensor`` / ``--set`` applied), or None
+    for the house. The large map runs the house route with the scenario's parameters."""
+    if isinstance(scenario, Scenario):
+        sc = scenario
+    else:
+        sc = load_scenario(scenario or default_scenario_path())
     results = [bench_scenario(sc, repeat=repeat)]
     if large:
-        results.append(bench_large_map(params=sc.params, repeat=1))
+        results.append(bench_large_map(params=sc.params, repeat=max(1, min(repeat, 3))))
     head = results[0]
     return {
         "steps_per_second": head.steps_per_second,
         "real_time_factor": head.real_time_factor,
+        "laser_scans_per_second": head.laser_scans_per_second.median,
         "control_hz": 1.0 / sc.params.local_planner.dt,
         "laser_beams": sc.params.laser.num_beams,
+        "repeat": repeat,
         "results": [r.to_dict() for r in results],
     }

@@ -8,7 +8,15 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from planner.cli.common import check_input, check_outputs, int_option, write_json
+from planner.cli.common import (
+    add_robot_argument,
+    add_sensor_argument,
+    add_set_argument,
+    check_input,
+    check_outputs,
+    int_option,
+    write_json,
+)
 
 #: The most random start/goal pairs ``--random`` draws.
 MAX_RANDOM = 1_000_000
@@ -51,7 +59,10 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     ba.set_defaults(func=cmd_bench_astar)
     bs = bsub.add_parser("sim", help="simulation steps per second and real-time factor")
     bs.add_argument("scenario", nargs="?", help="scenario YAML (default: the house)")
-    bs.add_argument("--repeat", type=int, default=3)
+    bs.add_argument("--repeat", type=int, default=5, help="timed runs per map (default 5)")
+    add_set_argument(bs)
+    add_robot_argument(bs)
+    add_sensor_argument(bs)
     bs.add_argument("--no-large", action="store_true", help="skip the large tiled map")
     bs.add_argument("--json", metavar="OUT")
     bs.set_defaults(func=cmd_bench_sim)
@@ -88,18 +99,39 @@ def cmd_bench_astar(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_sim(args: argparse.Namespace) -> int:
-    """Run the simulation benchmark, print one row per map, write ``--json``."""
-    from planner.bench.sim import run_sim_bench
+    """Run the simulation benchmark, print one row per map (whole step, laser alone), write
+    ``--json``."""
+    from planner.bench.sim import default_scenario_path, run_sim_bench
+    from planner.cli.run import load_run_target
 
     int_option(args.repeat, "--repeat", minimum=1)
     check_outputs(args, "--json")
-    result = run_sim_bench(args.scenario, repeat=args.repeat, large=not args.no_large)
-    print(f"control loop {result['control_hz']:g} Hz, laser {result['laser_beams']} beams")
-    print(f"{'map':<18} {'cells':>8} {'steps':>7} {'wall s':>8} {'steps/s':>9} {'x real time':>12}")
-    for r in result["results"]:  # type: ignore[attr-defined]
+    sc = load_run_target(
+        args.scenario or str(default_scenario_path()), args.set, args.sensor, args.robot
+    )
+    result = run_sim_bench(sc, repeat=args.repeat, large=not args.no_large)
+    print(
+        f"control loop {result['control_hz']:g} Hz, laser {result['laser_beams']} beams, "
+        f"{result['repeat']} timed runs per map: median [min - max], one process, one thread"
+    )
+    for r in result["results"]:
+        w = r["whole_step"]
+        las = r["laser"]
+        sp, rtf = w["steps_per_second"], w["real_time_factor"]
+        ls, lrtf = las["scans_per_second"], las["real_time_factor"]
         print(
-            f"{r['name']:<18} {r['map_cells']:>8} {r['steps']:>7} {r['wall_time']:>8.2f} "
-            f"{r['steps_per_second']:>9.0f} {r['real_time_factor']:>12.1f}  ({r['status']})"
+            f"{r['name']} ({r['map_cells']} cells, {r['steps']} steps, {r['status']}, "
+            f"setup {r['setup_s']['median'] * 1e3:.0f} ms)"
+        )
+        print(
+            f"  whole step  {sp['median']:>8.0f} steps/s [{sp['min']:.0f} - {sp['max']:.0f}]"
+            f"  {rtf['median']:>7.0f}x real time [{rtf['min']:.0f} - {rtf['max']:.0f}]"
+        )
+        print(
+            f"  laser alone {ls['median']:>8.0f} scans/s [{ls['min']:.0f} - {ls['max']:.0f}]"
+            f"  {lrtf['median']:>7.0f}x real time [{lrtf['min']:.0f} - {lrtf['max']:.0f}]"
+            f"  ({las['speedup_vs_reference']:.1f}x the cell walk: "
+            f"{las['reference_scans_per_second']['median']:.0f} scans/s)"
         )
     if args.json:
         write_json(args.json, result)

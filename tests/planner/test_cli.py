@@ -238,8 +238,26 @@ def test_bench_sim(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     r = data["results"][0]
     assert r["name"] == "wall_goal" and r["status"] == "reached"
     assert r["steps_per_second"] == pytest.approx(data["steps_per_second"])
-    assert r["real_time_factor"] == pytest.approx(r["sim_time"] / r["wall_time"])
-    assert "steps/s" in capsys.readouterr().out
+    assert r["repeats"] == 1 and len(r["wall_times"]) == 1
+    assert r["steps_per_second"] == pytest.approx(r["steps"] / r["wall_times"][0])
+    assert r["real_time_factor"] == pytest.approx(r["sim_time"] / r["wall_times"][0])
+    for block, key in (("whole_step", "steps_per_second"), ("laser", "scans_per_second")):
+        spread = r[block][key]
+        assert 0 < spread["min"] <= spread["median"] <= spread["max"]
+    laser = r["laser"]
+    assert laser["beams"] == 360 and data["laser_scans_per_second"] > 0
+    assert laser["real_time_factor"]["median"] == pytest.approx(
+        laser["scans_per_second"]["median"] * 0.05
+    )
+    ref = laser["reference_scans_per_second"]["median"]
+    assert laser["speedup_vs_reference"] == pytest.approx(laser["scans_per_second"]["median"] / ref)
+    out = capsys.readouterr().out
+    assert "steps/s" in out and "scans/s" in out and "the cell walk" in out
+    # the presets and overrides of run apply
+    js2 = tmp_path / "b2.json"
+    argv = ["bench", "sim", WALL_GOAL, "--no-large", "--repeat", "1", "--sensor", "ust_10"]
+    assert main([*argv, "--set", "simulation.num_beams=541", "--json", str(js2)]) == 0
+    assert json.loads(js2.read_text())["results"][0]["laser"]["beams"] == 541
 
 
 # --------------------------------------------------------------------------------------- ros
