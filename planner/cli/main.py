@@ -22,25 +22,36 @@ from planner.cli.common import run_command
 MAX_REPEAT = 100_000
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``hybrid-planner`` parser with every subcommand (plugins last)."""
-    from planner.cli import bag, bench, params, plan, ros, run, sweep, tune
+#: The built-in subcommands, one module of :mod:`planner.cli` each, in help order.
+COMMANDS = ("plan", "run", "params", "bench", "bag", "sweep", "tune", "ros")
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``hybrid-planner`` parser with every subcommand (plugins last), or with just the
+    built-in subcommand ``only`` (what :func:`main` builds to run it: a command's options
+    can import its heavy modules, e.g. ``sweep``'s pull in the tuning package, so ``run``
+    does not pay for them)."""
+    import importlib
 
     ap = argparse.ArgumentParser(
         prog="hybrid-planner",
         description="Plan, simulate and tune a hybrid A* + APF navigation stack.",
     )
     sub = ap.add_subparsers(dest="command", required=True)
-    plan.add_cli(sub)
-    run.add_cli(sub)
-    params.add_cli(sub)
-    bench.add_cli(sub)
-    bag.add_cli(sub)
-    sweep.add_cli(sub)
-    tune.add_cli(sub)
-    ros.add_cli(sub)
-    _load_plugins(sub)
+    for name in COMMANDS:
+        if only is None or name == only:
+            importlib.import_module(f"planner.cli.{name}").add_cli(sub)
+    if only is None:
+        _load_plugins(sub)
     return ap
+
+
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The built-in subcommand ``argv`` names (its first word, no option before it), else
+    None."""
+    if argv and argv[0] in COMMANDS:
+        return argv[0]
+    return None
 
 
 def _load_plugins(sub: Any) -> None:
@@ -81,7 +92,7 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """``hybrid-planner ...`` (the console script): parse, run, return the exit status."""
     raw = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(_join_negative_values(raw))
+    args = build_parser(_command_of(raw)).parse_args(_join_negative_values(raw))
     repeat = getattr(args, "repeat", 1)
     if repeat is not None and not 1 <= repeat <= MAX_REPEAT:
         print(f"error: --repeat must be from 1 to {MAX_REPEAT:,}, got {repeat}", file=sys.stderr)

@@ -206,13 +206,12 @@ class Simulator:
         """The world's clearance (collisions, metrics) and the laser's ray caster; the known
         map's clearance (what the controller knows, ``adaptive_rho0``)."""
         threshold = self.params.costmap.lethal_threshold
-        self.static = StaticClearance(self.world, lethal_threshold=threshold)
+        self.static, self._caster = _world_truth(self.world, threshold)
         self.known = (
             self.static
             if self.world is self.grid
             else StaticClearance(self.grid, lethal_threshold=threshold)
         )
-        self._caster = RayCaster(self.static.occupied)
 
     def reset(self) -> None:
         """Back to t = 0 at the start pose, RNG reseeded, a fresh plan on the next step."""
@@ -578,6 +577,38 @@ class Simulator:
             prediction=self._prediction,
             tracked=None if self._tracked is None else _readonly(self._tracked),
         )
+
+
+#: The world's clearance and ray caster of the last few worlds: a sweep or benchmark worker
+#: runs many simulators on one map and builds them once. Keyed by the grid's placement, the
+#: lethal threshold and a hash of its cells (so a grid edited in place is not served stale).
+_TRUTH_CACHE: dict[tuple[object, ...], tuple[StaticClearance, RayCaster]] = {}
+_TRUTH_CACHE_SIZE = 4
+
+
+def _world_truth(world: OccupancyGrid, threshold: int) -> tuple[StaticClearance, RayCaster]:
+    """``(StaticClearance, RayCaster)`` of ``world`` at ``threshold``, built once per map
+    content (both are read-only once built)."""
+    g = world.geometry
+    data = np.ascontiguousarray(world.data)
+    key = (
+        g.width,
+        g.height,
+        g.resolution,
+        g.origin_x,
+        g.origin_y,
+        int(threshold),
+        hash(data.tobytes()),
+    )
+    hit = _TRUTH_CACHE.get(key)
+    if hit is not None and np.array_equal(hit[0].grid.data, data):
+        return hit
+    static = StaticClearance(world, lethal_threshold=threshold)
+    built = (static, RayCaster(static.occupied))
+    if len(_TRUTH_CACHE) >= _TRUTH_CACHE_SIZE:
+        _TRUTH_CACHE.pop(next(iter(_TRUTH_CACHE)))
+    _TRUTH_CACHE[key] = built
+    return built
 
 
 def _check_start(grid: OccupancyGrid, start: Pose2D, world: OccupancyGrid | None = None) -> Pose2D:

@@ -9,7 +9,6 @@ from typing import IO
 
 import numpy as np
 from numpy.typing import NDArray
-from PIL import Image, UnidentifiedImageError
 
 from planner.errors import MapLoadError
 from planner.world.maps.diagnostics import _fail
@@ -36,6 +35,8 @@ def _decode_image(fp: IO[bytes], name: str, max_pixels: int) -> NDArray[np.uint8
     C == 1 is greyscale, 3 is RGB, 4 is RGBA (LA is widened to RGBA, P and 1 are converted).
     The pixel count is checked against ``max_pixels`` from the header, before decoding.
     """
+    from PIL import Image, UnidentifiedImageError  # only when a map image is decoded
+
     with _quiet_pil():
         try:
             im = Image.open(fp, formats=IMAGE_FORMATS)
