@@ -77,6 +77,7 @@ from studio.panels import Panels
 from studio.param_history import ParamHistory
 from studio.recording import BagRecording, Recording, RecordingResult
 from studio.render import RenderLoop
+from studio.replay import Replay, RunHistory
 from studio.scenarios import Scenarios
 from studio.scene import Scene, ViewOptions
 from studio.server import (
@@ -154,6 +155,8 @@ class Studio(CoreFacade):
         self._scenarios = Scenarios(core, self._goals, self._bags, self._render)
         self._files = FileActions(core, self._scenarios)
         self._tools = ViewTools(core, self, undo=self._history.undo, redo=self._history.redo)
+        self._runs = RunHistory(core)
+        self._replay = Replay(core, self._runs)
         self._started = False
 
     # ------------------------------------------------------------------ settings and state
@@ -249,6 +252,9 @@ class Studio(CoreFacade):
             self._tools.build(server, panels.view_tab)
             self._autotune.build(server, panels.tune_tab)
             self._tools.build_history(panels.params_tab, self._history)
+            runner.add_step_listener(self._runs.on_step)
+            self._replay.build(server, panels.tabs)
+            core.replay_frame = self._replay.frame
             self._goals.wire(server, scene)
             runner.start()
             self._render.start()
@@ -265,6 +271,7 @@ class Studio(CoreFacade):
         core.stopped = True
         self._render.stop()
         self._tools.stop()
+        self._replay.stop()
         self._tuner.stop()
         self._autotune.stop()
         if core.runner is not None:
@@ -314,7 +321,8 @@ class Studio(CoreFacade):
     # ------------------------------------------------------------------ run controls
 
     def play(self) -> Future[Any]:
-        """Resume (a finished run restarts from the start)."""
+        """Resume (a finished run restarts from the start; a replay goes back to live)."""
+        self._replay.back_to_live()
         r = self._core.sim()
         r.call(lambda s: s.reset() if s.done else None)
         return r.resume()
@@ -329,6 +337,7 @@ class Studio(CoreFacade):
         return r.step(1)
 
     def reset(self, client: Any = None) -> Future[Any]:
+        self._replay.back_to_live()
         self._bags.stop(client)  # finalised before the run restarts
         self._goals.clear_preview()
         return self._core.sim().reset()
@@ -389,6 +398,14 @@ class Studio(CoreFacade):
     @property
     def tools(self) -> ViewTools:
         return self._tools
+
+    @property
+    def replay(self) -> Replay:
+        return self._replay
+
+    @property
+    def runs(self) -> RunHistory:
+        return self._runs
 
     def shown_value(self, path: str) -> Any:
         """What a parameter's control should show (:meth:`LiveParams.shown_value`)."""

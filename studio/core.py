@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import threading
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +80,8 @@ class StudioCore(clients.CoreState):
         self.frame_lock = threading.RLock()
         self.state_lock = threading.Lock()
         self.generation = 0  # +1 per map / scenario switch
+        #: the frame to draw instead of the live one (studio.replay), or None
+        self.replay_frame: Callable[[ViewOptions], Any] | None = None
         self.tmpdir: Path | None = None
 
     def sim(self) -> SimRunner:

@@ -215,8 +215,13 @@ class RenderLoop:
         view = core.view
         gen = core.generation
         snap = runner.latest()
-        version = runner.version
+        version: Any = runner.version
         params = runner.params
+        # a replayed frame (studio.replay) is drawn instead of the live one
+        rp = core.replay_frame(view) if core.replay_frame is not None else None
+        if rp is not None:
+            snap, version = rp.snap, ("replay", rp.key)
+            view = rp.view if rp.view is not None else view
         # costmap overlay: fetch the cost array when (map, costmap_version) changed
         want_key = (gen, snap.costmap_version)
         done, res, tag = self._costmap_slot.take()

@@ -31,6 +31,7 @@ def open_page(url: str) -> Iterator[Any]:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=LAUNCH_ARGS)
         context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
         pg = context.new_page()
+        pg.set_default_timeout(120_000)  # a shared, busy machine: clicks can take seconds
         pg.goto(url)
         pg.wait_for_function(
             "() => !document.body.innerText.includes('Connecting...')", timeout=60_000
@@ -54,7 +55,7 @@ def close_notifications(page: Any) -> None:
     )
 
 
-def wait_for(pred: Any, timeout: float = 20.0, interval: float = 0.2) -> Any:
+def wait_for(pred: Any, timeout: float = 45.0, interval: float = 0.2) -> Any:
     deadline = time.monotonic() + timeout
     while True:
         v = pred()

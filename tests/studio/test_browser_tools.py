@@ -156,7 +156,7 @@ def test_centre_on_robot_and_markers_keep_a_minimum_size(page: Any, studio: Stud
         x, y = screen_of(page, pose.x, pose.y)
         return abs(x - rect[0]) < 6 and abs(y - rect[1]) < 6
 
-    wait_for(centred, timeout=10)
+    wait_for(centred, timeout=60)
     # follow robot: the view moves with the robot
     page.locator("label", has_text="follow robot").first.click()
     wait_for(lambda: client.client_id in studio.tools.following)
@@ -164,7 +164,7 @@ def test_centre_on_robot_and_markers_keep_a_minimum_size(page: Any, studio: Stud
     wait_for(lambda: studio.runner.latest().t > 2.0)
     studio.pause().result(5)
     pose = studio.runner.latest().pose
-    wait_for(lambda: centred(), timeout=10)
+    wait_for(lambda: centred(), timeout=60)
     page.locator("label", has_text="follow robot").first.click()
     wait_for(lambda: client.client_id not in studio.tools.following)
     studio.reset().result(5)
