@@ -1,6 +1,7 @@
 """``hybrid-planner bench astar`` (A* speed and exactness against peer path finders, see
-:mod:`planner.bench.astar`) and ``hybrid-planner bench sim`` (simulation steps per second,
-see :mod:`planner.bench.sim`)."""
+:mod:`planner.bench.astar`), ``hybrid-planner bench sim`` (simulation steps per second,
+see :mod:`planner.bench.sim`) and ``hybrid-planner bench nav`` (the navigation benchmark,
+see :mod:`planner.tuning.navbench`)."""
 
 from __future__ import annotations
 
@@ -67,6 +68,28 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     bs.add_argument("--json", metavar="OUT")
     bs.set_defaults(func=cmd_bench_sim)
     _add_bench_tune(bsub)
+    bn = bsub.add_parser(
+        "nav", help="navigation benchmark: generated BARN-style, dynamic and real-map suites"
+    )
+    bn.add_argument(
+        "--suite", default="barn", help="comma list of barn, dynamic, scenarios (default barn)"
+    )
+    bn.add_argument(
+        "--modes", default="known,stale,mapless", help="comma list of known, stale, mapless"
+    )
+    bn.add_argument("--speeds", default="0.5,1.0,2.0", help="speed caps, m/s (comma list)")
+    bn.add_argument("--fixes", default="on,off", help="on, off or on,off (this issue's fixes)")
+    bn.add_argument("--worlds", type=int, default=300, help="barn worlds (default 300)")
+    bn.add_argument("--seed", type=int, default=0, help="suite seed (default 0)")
+    bn.add_argument(
+        "--dynamic-seeds", type=int, default=20, help="seeds per dynamic behaviour (default 20)"
+    )
+    bn.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    bn.add_argument("--scheduler", help="Dask scheduler tcp://HOST:PORT instead of processes")
+    bn.add_argument("--batch", type=int, default=10, help="runs per task (default 10)")
+    bn.add_argument("--out", help="folder for nav.json, nav.md and nav.png")
+    bn.add_argument("--json", metavar="OUT", help="also write the summary rows here")
+    bn.set_defaults(func=cmd_bench_nav)
     return b
 
 
@@ -152,3 +175,84 @@ def _add_bench_tune(bsub: Any) -> None:
     bt.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
     bt.add_argument("--json", metavar="OUT")
     bt.set_defaults(func=main_bench)
+
+
+def _csv(text: str, what: str) -> list[str]:
+    items = [t.strip() for t in str(text).split(",") if t.strip()]
+    if not items:
+        raise ValueError(f"{what}: give at least one value")
+    return items
+
+
+def cmd_bench_nav(args: argparse.Namespace) -> int:
+    """Run the navigation benchmark, print its table, write the outputs."""
+    import sys
+    import time
+
+    from planner.tuning.navbench import (
+        execute,
+        format_table,
+        make_cases,
+        summarize,
+        write_outputs,
+    )
+
+    int_option(args.worlds, "--worlds", minimum=1, maximum=100_000)
+    int_option(args.dynamic_seeds, "--dynamic-seeds", minimum=1, maximum=10_000)
+    int_option(args.batch, "--batch", minimum=1, maximum=10_000)
+    int_option(args.seed, "--seed")
+    if args.workers is not None:
+        int_option(args.workers, "--workers", minimum=1, maximum=256)
+    check_outputs(args, "--json")
+    if args.out:
+        check_outputs(argparse.Namespace(out=args.out), "--out", folder=True)
+    try:
+        speeds = [float(v) for v in _csv(args.speeds, "--speeds")]
+    except ValueError:
+        raise ValueError(f"--speeds {args.speeds!r}: expected numbers like 0.5,1.0,2.0") from None
+    for v in speeds:
+        if not 0.01 <= v <= 2.0:
+            raise ValueError(f"--speeds: {v:g} m/s is outside 0.01-2.0 (max_speed's bounds)")
+    fixes = []
+    for f in _csv(args.fixes, "--fixes"):
+        if f not in ("on", "off"):
+            raise ValueError(f"--fixes {f!r}: expected on, off or on,off")
+        fixes.append(f == "on")
+    cases = make_cases(
+        _csv(args.suite, "--suite"),
+        modes=_csv(args.modes, "--modes"),
+        speeds=speeds,
+        fixes=fixes,
+        worlds=args.worlds,
+        seed=args.seed,
+        dynamic_seeds=args.dynamic_seeds,
+    )
+    t0 = time.perf_counter()
+
+    def progress(done: int, total: int) -> None:
+        el = time.perf_counter() - t0
+        print(f"\r{done}/{total} runs, {el:.0f} s", end="", file=sys.stderr, flush=True)
+
+    runs = execute(
+        cases, workers=args.workers, scheduler=args.scheduler, batch=args.batch, progress=progress
+    )
+    wall = time.perf_counter() - t0
+    print(file=sys.stderr)
+    rows = summarize(runs)
+    where = f"Dask {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} workers"
+    notes = [
+        f"{len(runs)} runs in {wall:.1f} s wall on {where}; suite seed {args.seed}.",
+        "success: within 1 m of the goal in 100 s without collision; metric: BARN's "
+        "success x OT / clip(T, 2 OT, 8 OT), OT = reference path length / 2 m/s.",
+        "timeout: neither reached nor collided (timed out, stuck, no path); robot_hits: "
+        "collisions where the robot was moving towards the obstacle.",
+    ]
+    print(format_table(rows))
+    print(notes[0])
+    if args.out:
+        files = write_outputs(Path(args.out), rows, runs, notes)
+        print("wrote " + ", ".join(str(p) for p in files.values()))
+    if args.json:
+        write_json(args.json, rows)
+        print(f"wrote {args.json}")
+    return 0

@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from planner.bench.dynamic import dynamic_world
 from planner.config.params import default_params, with_values
 from planner.control.collision import CollisionPredictor, PredictionOptions, footprint_clearance
 from planner.control.regulation import RegulationOptions, curvature_to, regulated_speed_limit
 from planner.navigation.tracking import ObstacleTracker, TrackerOptions, cluster_points, disc_points
+from planner.sim.dynamic_worlds import dynamic_world
 from planner.sim.simulator import Simulator
 from planner.types import Pose2D, Twist2D
 
@@ -202,7 +202,7 @@ def test_tracking_and_prediction_let_the_robot_yield(kind: str, seed: int) -> No
 
 
 def test_collision_cause_separates_being_run_into() -> None:
-    from planner.bench.dynamic import _box
+    from planner.sim.dynamic_worlds import _box
     from planner.world.obstacles import DynamicObstacleSpec
 
     p = with_values(
