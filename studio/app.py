@@ -91,6 +91,7 @@ from studio.server import (
     server_url,
     stop_server,
 )
+from studio.sessions import Sessions
 from studio.targets import DEFAULT_SCENARIO, Entry, bundled_entries, load_target, resolve_target
 from studio.tune import SweepJob, Tuner
 from studio.view_tools import ViewTools
@@ -157,6 +158,8 @@ class Studio(CoreFacade):
         self._tools = ViewTools(core, self, undo=self._history.undo, redo=self._history.redo)
         self._runs = RunHistory(core)
         self._replay = Replay(core, self._runs)
+        self._sessions = Sessions(core)
+        self._scenarios.sessions = self._files.sessions = self._sessions
         self._started = False
 
     # ------------------------------------------------------------------ settings and state
@@ -337,10 +340,21 @@ class Studio(CoreFacade):
         return r.step(1)
 
     def reset(self, client: Any = None) -> Future[Any]:
+        """Back to t = 0, paused, with the scenario's goal (a dragged goal is dropped) and its
+        path planned, so the paused run shows where it will go. Parameters stay."""
         self._replay.back_to_live()
         self._bags.stop(client)  # finalised before the run restarts
         self._goals.clear_preview()
-        return self._core.sim().reset()
+        r = self._core.sim()
+        r.pause()
+        goal = self._core.scenario.goal
+
+        def restart(s: Simulator) -> None:
+            s.set_goal(goal)
+            s.reset()
+            s.plan_now()
+
+        return r.call(restart)
 
     def set_speed(self, value: Any, client: Any = None) -> bool:
         try:
@@ -508,6 +522,19 @@ class Studio(CoreFacade):
 
     def export_scenario(self, client: Any = None) -> tuple[str, bytes] | None:
         return self._files.export_scenario(client)
+
+    # ------------------------------------------------------------------ sessions
+
+    def export_session(self, client: Any = None) -> tuple[str, bytes] | None:
+        """Download the session zip (:meth:`studio.sessions.Sessions.export_session`)."""
+        return self._sessions.export_session(client)
+
+    def set_keep_params(self, choice: str) -> bool:
+        """What a switch does with the tuned parameters (:data:`studio.sessions.SWITCH_CHOICES`)."""
+        return self._sessions.set_keep_params(choice)
+
+    def use_scenario_params(self, client: Any = None) -> Future[Any]:
+        return self._sessions.use_scenario_params(client)
 
 
 # ============================================================================================

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -29,10 +30,19 @@ class Notifier:
 
     def __init__(self, maxlen: int = MESSAGES_KEPT) -> None:
         self.messages: deque[str] = deque(maxlen=maxlen)
+        #: when each of ``messages`` came (time.monotonic s)
+        self.stamps: deque[float] = deque(maxlen=maxlen)
+
+    def recent(self, *, max_age: float = 30.0, n: int = 3) -> list[str]:
+        """The last ``n`` messages of the last ``max_age`` seconds (oldest first)."""
+        now = time.monotonic()
+        fresh = [m for m, t in zip(self.messages, self.stamps, strict=False) if now - t <= max_age]
+        return fresh[-n:]
 
     def notify(self, client: Any, title: str, body: str, *, error: bool = False) -> None:
         """A notification to ``client`` (None: only the message list and the log)."""
         self.messages.append(f"{title}: {body}")
+        self.stamps.append(time.monotonic())
         (log.warning if error else log.info)("%s: %s", title, body)
         if client is None:
             return

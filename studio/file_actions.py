@@ -21,6 +21,7 @@ from planner.sim.scenario import Scenario, scenario_on_map
 from studio import files as F
 from studio.core import StudioCore
 from studio.scenarios import Scenarios
+from studio.sessions import Sessions, is_session_zip
 from studio.targets import Entry
 
 
@@ -32,6 +33,8 @@ class FileActions:
         self.core = core
         self.scenarios = scenarios
         self.pending_uploads: dict[Any, tuple[str, bytes]] = {}
+        #: session zips (:mod:`studio.sessions`), once wired
+        self.sessions: Sessions | None = None
 
     def forget_client(self, client_id: Any) -> None:
         self.pending_uploads.pop(client_id, None)
@@ -46,9 +49,16 @@ class FileActions:
         try:
             F.check_size(fname, content, core.max_upload_bytes)
             kind = F.kind_of(fname)
+            if (
+                kind == "zip"
+                and self.sessions is not None
+                and is_session_zip(content, max_bytes=core.max_upload_bytes)
+            ):
+                return self._open_session(fname, content, client)
             if kind == "zip":
                 upload = F.split_zip(fname, content, core.max_upload_bytes)
             elif kind == "yaml":
+                F.refuse_scenario_yaml(fname, content)
                 doc = F.check_map_yaml_upload(fname, content)  # refuse a bad YAML at once
                 self.pending_uploads[key] = (fname, bytes(content))
                 want = doc.get("image") if isinstance(doc.get("image"), str) else None
@@ -103,6 +113,25 @@ class FileActions:
         if ok and loaded.warnings:
             core.notify(client, "Map warnings", "; ".join(w.message for w in loaded.warnings))
         return ok
+
+    def _open_session(self, fname: str, content: bytes, client: Any) -> bool:
+        """An uploaded session zip: its map, scenario and parameters replace the current."""
+        assert self.sessions is not None
+        try:
+            sc, entry = self.sessions.open_session(fname, content)
+        except HybridPlannerError as exc:
+            self.core.notify(client, "Session not opened", str(exc), error=True)
+            return False
+        except OSError as exc:
+            self.core.notify(
+                client,
+                "Session not opened",
+                f"{fname}: cannot save it ({exc.strerror})",
+                error=True,
+            )
+            return False
+        self.scenarios.add_upload(entry)
+        return self.scenarios.switch(sc, entry, client)
 
     def _save_upload(self, upload: F.MapUpload) -> Path:
         """Write a validated upload into a new folder of the studio's temp folder; on any

@@ -207,6 +207,8 @@ class Goals:
         if mode == "start":
             return self.set_start(xy, client)
         if mode == "obstacle":
+            if panels is not None:
+                panels.obstacle_placed()  # Add obstacle is one click: the mode returns
             return self.add_obstacle(xy, client)
         return self.request_goal(xy, client=client, final=True)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import html
 import math
+import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -76,6 +77,51 @@ def tune_table_markdown(
     return "\n".join(lines)
 
 
+_MD_SPECIAL = re.compile(r"([\\`*_\[\]~|])")
+
+
+def md(text: str) -> str:
+    """``text`` shown literally in viser's markdown: HTML-escaped, and the markdown
+    specials backslash-escaped ("A*" stays "A*", never italics)."""
+    return html.escape(_MD_SPECIAL.sub(r"\\\1", str(text)), quote=False)
+
+
+def _collapse(events: Sequence[Any]) -> list[tuple[Any, int]]:
+    """Consecutive events of one kind and reason as one ``(last event, count)`` (a goal
+    drag's updates are one line, not 49)."""
+    out: list[tuple[Any, int]] = []
+    for ev in events:
+        if out and (out[-1][0].kind, out[-1][0].reason) == (ev.kind, ev.reason):
+            out[-1] = (ev, out[-1][1] + 1)
+        else:
+            out.append((ev, 1))
+    return out
+
+
+def speed_text(rtf: float, steps_per_second: float, *, running: bool) -> str:
+    """``"10x, 200 steps/s"`` while the simulation runs; ``"10x"`` otherwise (paused or
+    finished: no steps is not a measurement)."""
+    if running and steps_per_second > 0:
+        return f"{rtf:g}x, {steps_per_second:.0f} steps/s"
+    return f"{rtf:g}x"
+
+
+def goal_clock_text(snap: Snapshot) -> str:
+    """``"12.3 s of 312 s"``: the current goal's clock against its time limit."""
+    used = max(snap.t - snap.goal_t0, 0.0)
+    limit = snap.time_limit
+    return f"{used:.1f} s of {limit:.0f} s" if math.isfinite(limit) else f"{used:.1f} s"
+
+
+def outcome_text(snap: Snapshot) -> str:
+    """``"reached in 12.30 s"`` or ``"not reached, 2.10 m short"`` (time to goal only when
+    reached)."""
+    if snap.status == "reached":
+        return f"reached in {snap.t - snap.goal_t0:.2f} s"
+    d = snap.goal_distance
+    return f"not reached, {d:.2f} m short" if math.isfinite(d) else "not reached"
+
+
 def _num(x: float, fmt: str = ".2f") -> str:
     return format(x, fmt) if math.isfinite(x) else "-"
 
@@ -91,18 +137,22 @@ def status_markdown(
     ghost: Snapshot | None = None,
     notes: list[str] | None = None,
 ) -> str:
-    """The status panel (all dynamic text HTML-escaped: markdown renders raw HTML)."""
-    e = html.escape
-    state = "paused" if paused and snap.status in ("running", "planning") else snap.status
+    """The status panel (all dynamic text escaped: markdown renders raw HTML, and "A*" must
+    not turn into italics)."""
+    e = md
+    live = snap.status in ("running", "planning")
+    state = "paused" if paused and live else snap.status
+    speed = speed_text(rtf, steps_per_second, running=live and not paused)
     lines = [
-        f"**{e(state)}** &nbsp; t = {snap.t:.2f} s &nbsp; "
-        f"({rtf:g}x, {steps_per_second:.0f} steps/s)",
+        f"**{e(state)}** &nbsp; t = {snap.t:.2f} s &nbsp; ({e(speed)})",
         "",
         "| | |",
         "|---|---|",
         f"| scenario | {e(scenario)} |",
+        f"| goal | {e(outcome_text(snap))}; clock {e(goal_clock_text(snap))} |",
         f"| distance | {_num(snap.distance)} m |",
-        f"| clearance | {_num(snap.clearance)} m (min {_num(snap.min_clearance)} m) |",
+        f"| clearance (robot surface to obstacle) | {_num(snap.clearance)} m "
+        f"(min {_num(snap.min_clearance)} m) |",
         f"| speed | {snap.twist.v:.2f} m/s, {snap.twist.w:.2f} rad/s |",
         f"| replans | {snap.replans} (stuck events {snap.stuck_events}) |",
         f"| mode | {e(snap.mode)} |",
@@ -116,12 +166,13 @@ def status_markdown(
         lines += ["", f"*{e(snap.message)}*"]
     for note in notes or ():
         lines += ["", f"*{e(note)}*"]
-    events = [ev for ev in snap.events if ev.kind != "params"][-5:]
+    events = _collapse([ev for ev in snap.events if ev.kind != "params"])[-5:]
     if events:
         lines += ["", "**events**", ""]
-        for ev in reversed(events):
+        for ev, n in reversed(events):
             text = ev.message or ev.reason
-            lines.append(f"- {ev.t:.1f} s {e(ev.kind)}: {e(text)}")
+            times = f" (x{n})" if n > 1 else ""
+            lines.append(f"- {ev.t:.1f} s {e(ev.kind)}{times}: {e(text)}")
     if messages:
         lines += ["", "**messages**", ""]
         lines += [f"- {e(m)}" for m in messages[-3:]]

@@ -38,6 +38,7 @@ from studio.param_controls import (
 )
 from studio.quiet import QuietWrites
 from studio.scene import ViewOptions
+from studio.session_panel import SessionActions, SessionPanel
 
 CLICK_MODES = ("goal", "start", "obstacle")
 #: Bag formats of the Record button: label -> BagRecorder storage.
@@ -75,7 +76,7 @@ def _calls(fn: Callable[[Any], object]) -> Callable[[Any], None]:
 CUSTOM_ROBOT = "custom"
 
 
-class PanelActions(Protocol):
+class PanelActions(SessionActions, Protocol):
     """What the panels' controls call: the simulator studio (:class:`studio.app.Studio`)
     implements it. Methods that post a command return its future (or None if refused); the
     panels ignore what they return."""
@@ -158,6 +159,8 @@ class Panels:
         self.quiet = QuietWrites()
         self.params: dict[str, ParamControl] = {}
         self._commits = Scheduler()
+        #: the click mode an armed Add obstacle returns to
+        self.mode_before_obstacle: str | None = None
         gui = self.server.gui
         self.tabs = gui.add_tab_group()
         self._build_run(self.tabs.add_tab("Run", viser.Icon.PLAYER_PLAY))
@@ -273,8 +276,15 @@ class Panels:
         def _(event: Any) -> None:
             if self.quiet.active:
                 return
+            self.mode_before_obstacle = None  # the user chose a mode: it stays
             if event.target.value not in CLICK_MODES:
                 self.quiet.set(self.click_mode, "goal")
+
+    def obstacle_placed(self) -> None:
+        """An obstacle was placed: an armed Add obstacle returns the click mode."""
+        before, self.mode_before_obstacle = self.mode_before_obstacle, None
+        if before is not None and self.click_mode.value == "obstacle":
+            self.quiet.set(self.click_mode, before)
 
     @property
     def speed_busy(self) -> bool:
@@ -290,6 +300,10 @@ class Panels:
             self.bag_format.disabled = active
 
     def _arm_obstacle(self, client: Any) -> None:
+        """Add obstacle: the next click places one, then the click mode returns to what it
+        was (:meth:`obstacle_placed`)."""
+        if self.click_mode.value != "obstacle":
+            self.mode_before_obstacle = str(self.click_mode.value)
         self.quiet.set(self.click_mode, "obstacle")
         self.actions.notify(client, "Add obstacle", "Click on the map to place a moving obstacle.")
 
@@ -437,8 +451,9 @@ class Panels:
                 initial_value=st.current_entry_label(),
                 hint="bundled scenarios (maps/scenarios) and bare maps (maps/)",
             )
+            self.session = SessionPanel(gui, st)
             self.upload_map = gui.add_upload_button(
-                "Upload map (.zip, or .yaml then image)",
+                "Upload map or session (.zip, or .yaml then image)",
                 icon=viser.Icon.UPLOAD,
                 hint=f"map_server YAML + PGM/PNG/BMP, at most {st.max_upload_bytes:,} bytes",
             )
@@ -450,6 +465,7 @@ class Panels:
                     "Parameters (ROS 2 YAML)", icon=viser.Icon.DOWNLOAD
                 )
                 self.export_scenario = gui.add_button("Scenario (YAML)", icon=viser.Icon.DOWNLOAD)
+                self.session.add_export(gui, st)
             self.import_params = gui.add_upload_button(
                 "Import parameters (YAML)",
                 icon=viser.Icon.FILE,

@@ -285,7 +285,7 @@ class RenderLoop:
                     rtf=runner.real_time_factor,
                     steps_per_second=runner.steps_per_second,
                     scenario=core.entry.label,
-                    messages=list(core.messages),
+                    messages=core.notifier.recent(max_age=30.0, n=3),
                     ghost=self.ghost_snap if view.ghost else None,
                     notes=self._status_notes(snap, gen),
                 )

@@ -15,6 +15,7 @@ from studio.core import StudioCore
 from studio.goals import Goals
 from studio.recording import BagRecording
 from studio.render import RenderLoop
+from studio.sessions import Sessions
 from studio.targets import Entry, load_target
 
 
@@ -28,6 +29,8 @@ class Scenarios:
         self.goals = goals
         self.recording = recording
         self.render = render
+        #: the parameter choice on a switch (:mod:`studio.sessions`), once wired
+        self.sessions: Sessions | None = None
 
     def entry_labels(self) -> tuple[str, ...]:
         return tuple(e.label for e in self.core.entries)
@@ -47,11 +50,13 @@ class Scenarios:
         try:
             if entry.kind == "upload":
                 sc = scenario_for_map(entry.path, params=core.current_params())
-            else:
+            else:  # a scenario, a bare map or a session zip
                 sc, _ = load_target(entry.path)
         except HybridPlannerError as exc:
             core.notify(client, "Map not loaded", str(exc), error=True)
             return False
+        if self.sessions is not None and entry.kind != "upload":
+            sc = self.sessions.params_for(sc, client)
         return self.switch(sc, entry, client)
 
     def add_upload(self, entry: Entry) -> None:

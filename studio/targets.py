@@ -25,7 +25,7 @@ class Entry:
 
     label: str
     path: Path
-    kind: str  # "scenario", "map" or "upload"
+    kind: str  # "scenario", "map", "upload" or "session"
 
 
 def bundled_entries() -> list[Entry]:
@@ -37,14 +37,21 @@ def bundled_entries() -> list[Entry]:
 
 
 def load_target(path: Path, *, params: Params | None = None) -> tuple[Scenario, str]:
-    """A scenario YAML or a bare map YAML -> (scenario, kind). Raises HybridPlannerError."""
+    """A scenario YAML, a bare map YAML or a session zip -> (scenario, kind). Raises
+    HybridPlannerError."""
     p = Path(path)
     if not p.exists():
         raise ScenarioError(f"{p}: no such file")
     if p.is_dir():
         raise ScenarioError(f"{p}: is a directory, expected a map or scenario YAML")
+    if p.suffix.lower() == ".zip":
+        from planner.sim.session import load_session
+
+        return load_session(p, base_params=params), "session"
     if p.suffix.lower() not in F.YAML_SUFFIXES:
-        raise ScenarioError(f"{p}: expected a map YAML or a scenario YAML (.yaml)")
+        raise ScenarioError(
+            f"{p}: expected a map YAML, a scenario YAML (.yaml) or a session zip (.zip)"
+        )
     sc = load_map_or_scenario(p, params=params)  # told apart by the parsed keys, not the text
     return sc, ("scenario" if sc.path is not None else "map")
 

@@ -56,6 +56,31 @@ def add_robot_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+PARAMS_HELP = (
+    "a parameter YAML (ROS 1 or ROS 2 layout, e.g. the studio's export) applied over the "
+    "scenario's parameters (before --set)"
+)
+
+
+def add_params_argument(parser: argparse.ArgumentParser) -> None:
+    """``--params FILE``: a parameter YAML, read with :func:`apply_params_file`."""
+    parser.add_argument("--params", metavar="FILE", help=PARAMS_HELP)
+
+
+def apply_params_file(params: Any, path: str | None) -> Any:
+    """``params`` with the parameter file ``path`` applied (validated); unchanged for None."""
+    if path is None:
+        return params
+    from planner.config.params import with_values
+    from planner.config.yaml_io import overrides_from_file
+
+    try:
+        return with_values(params, overrides_from_file(path))
+    except ParameterError as exc:
+        msg = str(exc)
+        raise ParameterError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
+
+
 def overrides(items: Sequence[str] | None) -> dict[str, str]:
     """``["section.key=value", ...]`` -> ``{section.key: value}``; raises ParameterError."""
     out: dict[str, str] = {}

@@ -17,9 +17,11 @@ from typing import Any
 
 from planner.cli.bag import add_record_arguments, record_options
 from planner.cli.common import (
+    add_params_argument,
     add_robot_argument,
     add_sensor_argument,
     add_set_argument,
+    apply_params_file,
     apply_sets,
     check_outputs,
     write_json,
@@ -32,7 +34,12 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     r: argparse.ArgumentParser = subparsers.add_parser(
         "run", help="run a scenario headless and print its metrics"
     )
-    r.add_argument("scenario", help="scenario YAML (or a map YAML: automatic start/goal)")
+    r.add_argument(
+        "scenario",
+        help="scenario YAML, session zip (the studio's Export session) or a map YAML "
+        "(automatic start/goal)",
+    )
+    add_params_argument(r)
     add_set_argument(r)
     add_robot_argument(r)
     add_sensor_argument(r)
@@ -48,22 +55,27 @@ def load_run_target(
     sets: Sequence[str] | None,
     sensor: str | None = None,
     robot: str | None = None,
+    params_file: str | None = None,
 ) -> Any:
-    """The scenario at ``target`` (a map YAML gets an automatic start and goal), with the
-    ``--robot`` preset, the ``--sensor`` preset, then the ``--set`` overrides."""
-    from planner.sim.scenario import load_target
+    """The scenario at ``target`` (a session zip, a scenario YAML, or a map YAML with an
+    automatic start and goal), with the ``--robot`` preset, the ``--sensor`` preset, then the
+    ``--params`` file, then the ``--set`` overrides."""
+    from planner.sim.session import load_any
 
-    sc = load_target(Path(target))  # a map or a scenario by its parsed keys, not its text
+    sc = load_any(Path(target))  # a map or a scenario by its parsed keys, not its text
     if robot is not None:
         from planner.config.params import with_values
         from planner.config.robot_presets import robot_preset_values
 
         values = robot_preset_values(robot)
-        sc = sc.with_changes(params=with_values(sc.params, values, check=not (sensor or sets)))
+        check = not (sensor or sets or params_file)
+        sc = sc.with_changes(params=with_values(sc.params, values, check=check))
     if sensor is not None:
         from planner.config.sensor_presets import apply_sensor_preset
 
         sc = sc.with_changes(params=apply_sensor_preset(sc.params, sensor))
+    if params_file is not None:
+        sc = sc.with_changes(params=apply_params_file(sc.params, params_file))
     if sets:
         sc = sc.with_changes(params=apply_sets(sc.params, sets))
     return sc
@@ -74,7 +86,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from planner.sim.metrics import aggregate
 
     check_outputs(args, "--json")
-    sc = load_run_target(args.scenario, args.set, args.sensor, args.robot)
+    sc = load_run_target(
+        args.scenario, args.set, args.sensor, args.robot, getattr(args, "params", None)
+    )
     runs = []
     base_seed = sc.params.simulation.seed
     seed_max = 2**31 - 1  # simulation.seed's bound in the parameter tree
@@ -97,7 +111,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         msg = f" ({sim.message})" if sim.message and m.status != "reached" else ""
         print(
             f"run {i + 1}/{args.repeat} seed {base_seed + i}: {m.status}{msg}; "
-            f"time {_fmt(m.time_to_goal, 's')}, distance {m.distance:.2f} m, "
+            f"time {_time_to_goal(m)}, distance {m.distance:.2f} m, "
             f"path {_fmt(m.path_length, 'm')}, min clearance {_clearance(m.min_clearance)}, "
             f"replans {m.replans}, stuck {m.stuck_events}, oscillation {m.oscillation:.2f}/m"
         )
@@ -150,6 +164,15 @@ def check_start_and_goal(sim: Any, source: str) -> None:
         raise ScenarioError(f"{source}: {exc}") from None
     except Exception:  # noqa: BLE001 - anything else is the run's to report
         return
+
+
+def _time_to_goal(m: Any) -> str:
+    """``12.34 s`` when reached, else ``not reached, 2.10 m short``."""
+    if m.time_to_goal is not None:
+        return _fmt(m.time_to_goal, "s")
+    if m.goal_distance is None:
+        return "not reached"
+    return f"not reached, {m.goal_distance:.2f} m short"
 
 
 def _fmt(v: Any, unit: str) -> str:

@@ -690,11 +690,21 @@ class SimulationParams:
 
     time_limit: float = param(
         120.0,
-        doc="status timeout after this much simulated time",
+        doc="time limit per goal (a new goal restarts the clock); with time_limit_factor "
+        "above 0 the floor of the plan-scaled limit",
         unit="s",
         min=1.0,
         max=3600.0,
         step=1.0,
+        node=NODE_SIM,
+    )
+    time_limit_factor: float = param(
+        3.0,
+        doc="per goal, time limit = max(time_limit, factor x planned path length / "
+        "max speed); 0 = time_limit alone",
+        min=0.0,
+        max=100.0,
+        step=0.5,
         node=NODE_SIM,
     )
     seed: int = param(

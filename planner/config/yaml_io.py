@@ -178,6 +178,22 @@ def from_yaml(text: str | bytes, *, base: Params | None = None, source: str = "<
     return from_nested(data, base=base, source=source)
 
 
+#: The largest parameter file read from disk.
+MAX_PARAMS_FILE_BYTES = 1_000_000
+
+
+def overrides_from_file(path: str) -> dict[str, Any]:
+    """The ``{node.key: value}`` overrides of a ROS 1 / ROS 2 parameter YAML file (e.g. the
+    studio's export); raises :class:`ParameterError` naming the file."""
+    from planner.fileio import read_bytes_limited
+
+    raw = read_bytes_limited(
+        path, limit=MAX_PARAMS_FILE_BYTES, what="parameter file", error=ParameterError
+    )
+    data = load_yaml(raw, source=str(path), error=ParameterError)
+    return overrides_from_nested(data, source=str(path))
+
+
 def _num(info: ParamInfo, x: float) -> str:
     return str(int(x)) if info.spec.kind is int else f"{x:g}"
 

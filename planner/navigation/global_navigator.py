@@ -330,7 +330,7 @@ class GlobalNavigator:
         self._own_tracker = PathTracker(plan.path) if len(plan.path) else None
         if self.first_plan_length is None:
             self.first_plan_length = plan.length
-        if first or reason == "initial":
+        if first or reason in ("initial", "goal_changed"):  # a new goal is not a replan
             self.on_event("plan", reason, f"path {plan.length:.2f} m, {plan.expansions} expansions")
         else:
             self.replans += 1

@@ -39,6 +39,8 @@ class RunMetrics:
     collisions: int
     oscillation: float
     mean_abs_dw: float
+    #: straight-line distance (m) from the last position to the goal (None: not measured)
+    goal_distance: float | None = None
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -60,6 +62,7 @@ def compute_metrics(
     replans: int,
     stuck_events: int,
     collisions: int,
+    goal_distance: float | None = None,
 ) -> RunMetrics:
     """Metrics from a log with columns ``t, x, y, theta, v, w, clearance`` (T, 7)."""
     t = log[:, 0]
@@ -84,6 +87,7 @@ def compute_metrics(
         collisions=collisions,
         oscillation=oscillation_per_metre(w, dist),
         mean_abs_dw=float(np.mean(dw)) if dw.size else 0.0,
+        goal_distance=goal_distance,
     )
 
 

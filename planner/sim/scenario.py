@@ -343,9 +343,16 @@ def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
 
 
 def parse_scenario(
-    data: Any, *, source: str, base_dir: Path, base_params: Params | None = None
+    data: Any,
+    *,
+    source: str,
+    base_dir: Path,
+    base_params: Params | None = None,
+    loaded_maps: Mapping[str, LoadedMap] | None = None,
 ) -> Scenario:
-    """Build a :class:`Scenario` from a parsed mapping (``base_dir`` resolves ``map``)."""
+    """Build a :class:`Scenario` from a parsed mapping (``base_dir`` resolves ``map`` and
+    ``world``; ``loaded_maps``: maps already loaded, e.g. from a session zip, by the value of
+    the key that names them, used instead of reading files)."""
     if not isinstance(data, Mapping):
         what = "an empty file" if data is None else type(data).__name__
         raise ScenarioError(f"{source}: a scenario must be a mapping, got {what}")
@@ -366,14 +373,14 @@ def parse_scenario(
     world_loaded: LoadedMap | None = None
     world_path: Path | None = None
     if data.get("world") is not None:
-        world_path, world_loaded = _load_map_key(data, "world", source, base_dir)
+        world_path, world_loaded = _load_map_key(data, "world", source, base_dir, loaded_maps)
     elif mapless:
         raise _err(source, "world", "map: none (mapless) needs a world: map YAML to drive in")
     if mapless:
         assert world_loaded is not None and world_path is not None
         map_path, loaded = world_path, world_loaded
     else:
-        map_path, loaded = _load_map_key(data, "map", source, base_dir)
+        map_path, loaded = _load_map_key(data, "map", source, base_dir, loaded_maps)
         if world_loaded is not None:
             _check_overlap(source, loaded, world_loaded)
     sx, sy, *rest = _numbers(data["start"], source, "start", (2, 3))
@@ -450,11 +457,19 @@ def parse_scenario(
 
 
 def _load_map_key(
-    data: Mapping[str, Any], key: str, source: str, base_dir: Path
+    data: Mapping[str, Any],
+    key: str,
+    source: str,
+    base_dir: Path,
+    loaded_maps: Mapping[str, LoadedMap] | None = None,
 ) -> tuple[Path, LoadedMap]:
     value = data[key]
     if not isinstance(value, str) or not value.strip():
         raise _err(source, key, f"expected a path to a map YAML, got {short_repr(value)}")
+    if loaded_maps is not None:
+        if value not in loaded_maps:
+            raise _err(source, key, f"{short_repr(value)} is not in the archive")
+        return base_dir / value, loaded_maps[value]
     try:
         path = (base_dir / value).resolve()
     except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, a symlink loop

@@ -103,6 +103,12 @@ class Snapshot:
     prediction: str = ""
     #: (K, 5) the moving obstacles the laser tracker saw: x, y, vx, vy, r (m, m/s)
     tracked: NDArray[np.float64] | None = None
+    #: the current goal's time limit (s, see :func:`goal_time_limit`) and when its clock
+    #: started (simulated s: t = 0, or when the goal was set)
+    time_limit: float = math.inf
+    goal_t0: float = 0.0
+    #: straight-line distance (m) from the robot to the goal
+    goal_distance: float = math.nan
 
 
 def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -130,6 +136,28 @@ class _Log:
 
     def view(self) -> NDArray[np.float64]:
         return _readonly(self.buf[: self.n])
+
+
+def goal_time_limit(params: Params, path_length: float | None) -> float:
+    """The time limit (s) for one goal: ``max(time_limit, time_limit_factor * L / v_max)`` for
+    a plan of length ``L`` (m), ``v_max`` the lower of the command limit ``max_speed`` and the
+    robot's ``max_vel_x`` (m/s); ``time_limit`` alone while there is no plan or with a factor
+    of 0. A long plan on a big map gets the time it needs; a short one keeps the floor.
+
+    Example::
+
+        from planner.config.params import default_params
+
+        p = default_params()
+        assert goal_time_limit(p, None) == p.simulation.time_limit
+        assert goal_time_limit(p, 1000.0) > p.simulation.time_limit
+    """
+    sp = params.simulation
+    if sp.time_limit_factor <= 0.0 or path_length is None or not math.isfinite(path_length):
+        return float(sp.time_limit)
+    v_max = min(params.robot.max_vel_x, params.local_planner.max_speed)
+    scaled = sp.time_limit_factor * float(path_length) / max(v_max, 1e-6)
+    return float(max(sp.time_limit, scaled))
 
 
 def laser_config(params: Params) -> LaserConfig:
@@ -232,6 +260,8 @@ class Simulator:
         self.distance = 0.0
         self.min_clearance = math.inf
         self.reached_t: float | None = None
+        self.goal_t0 = 0.0
+        self._goal_plan_length: float | None = None
         self.scan: LaserScan | None = None
         self._scan_pose = self.start
         self._last_cmd_mode = "idle"
@@ -254,6 +284,13 @@ class Simulator:
         #: who caused the collision: "static" (a wall), "robot" (it drove into a moving
         #: obstacle) or "obstacle" (it was run into while stopped or moving away); "" if none
         self.collision_cause = ""
+
+    def plan_now(self) -> None:
+        """Make the first plan at once, without a step (a paused run at t = 0 shows its
+        path); nothing if there is a plan already or the run is over."""
+        if self.nav.plan is None and self.status == "planning":
+            self._after_plan(self.nav.plan_initial(self.t, self.robot.pose))
+            self._snapshot = None
 
     def set_params(self, params: Params) -> set[str]:
         """Apply new parameters mid-run; recompute only what they affect. Returns the changed
@@ -280,7 +317,7 @@ class Simulator:
         if "laser" in changed:
             self.laser = laser_config(params)
         self._event("params", ",".join(sorted(changed)))
-        if self.status == "timeout" and self.t < params.simulation.time_limit:
+        if self.status == "timeout" and self.t - self.goal_t0 < self.time_limit:
             self.status = "running"
         self._snapshot = None
         return changed
@@ -294,8 +331,11 @@ class Simulator:
         self.goal, self.goal_yaw = _split_goal(goal)
         self.local.set_goal(self.goal, self.goal_yaw)
         self.reached_t = None
+        self.goal_t0 = self.t  # a new goal restarts the clock
+        self._goal_plan_length = None
         if self.status in ("reached", "stuck", "no_path", "timeout"):
             self.status = "running" if self.plan is not None else "planning"
+            self.message = ""  # the last goal's outcome is not this one's
         self._event("goal_changed", "", f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f})")
         out = self.nav.set_goal(self.goal, self.goal_yaw, t=self.t, plan=plan)
         if out is not None:
@@ -370,6 +410,17 @@ class Simulator:
         return self.nav.virtual_obstacles
 
     @property
+    def time_limit(self) -> float:
+        """The current goal's time limit (s; counted from :attr:`goal_t0`)."""
+        return goal_time_limit(self.params, self._goal_plan_length)
+
+    @property
+    def goal_distance(self) -> float:
+        """Straight-line distance (m) from the robot's position to the goal."""
+        pose = self.robot.pose
+        return float(math.hypot(self.goal[0] - pose.x, self.goal[1] - pose.y))
+
+    @property
     def stuck_events(self) -> int:
         return self.local.stuck_events
 
@@ -402,11 +453,12 @@ class Simulator:
         return compute_metrics(
             self.log.view(),
             status=self.status,
-            reached_t=self.reached_t,
+            reached_t=None if self.reached_t is None else self.reached_t - self.goal_t0,
             path_length=self.initial_plan_length,
             replans=self.replans,
             stuck_events=self.stuck_events,
             collisions=self.collisions,
+            goal_distance=self.goal_distance,
         )
 
     # ---------------------------------------------------------------- the loop
@@ -488,7 +540,7 @@ class Simulator:
             return
         if self.local.goal_reached(new):
             self.reached_t = self.t
-            self._set_status("reached", f"goal reached in {self.t:.2f} s")
+            self._set_status("reached", f"goal reached in {self.t - self.goal_t0:.2f} s")
             return
         stuck = self.local.check_stuck(self.t, new, tw.v)
         if stuck == "gave_up":
@@ -497,8 +549,13 @@ class Simulator:
         if stuck == "stuck":
             self.nav.report_stuck(self.local.progress)
         self.local.check_progress(self.t, new)
-        if self.t >= p.simulation.time_limit - 1e-9:
-            self._set_status("timeout", f"time limit {p.simulation.time_limit:g} s reached")
+        limit = self.time_limit
+        if self.t - self.goal_t0 >= limit - 1e-9:
+            self._set_status(
+                "timeout",
+                f"time limit {limit:.0f} s for this goal reached; not reached, "
+                f"{self.goal_distance:.2f} m short",
+            )
 
     def _collision_cause(self, xy: NDArray[np.float64]) -> str:
         """``"static"`` when the contact is with the map; with a moving obstacle
@@ -522,6 +579,8 @@ class Simulator:
     def _after_plan(self, out: PlanOutcome) -> None:
         """Hand a new plan to the local navigator; a first plan that failed ends the run."""
         if out.plan is not None:
+            if self._goal_plan_length is None:  # the goal's first plan sets its time limit
+                self._goal_plan_length = _path_length(out.plan.path)
             self.local.set_plan(out.plan.path)
             if self.status in ("planning", "no_path"):
                 self._set_status("running", "")
@@ -576,6 +635,9 @@ class Simulator:
             predicted=None if self._predicted is None else _readonly(self._predicted),
             prediction=self._prediction,
             tracked=None if self._tracked is None else _readonly(self._tracked),
+            time_limit=self.time_limit,
+            goal_t0=self.goal_t0,
+            goal_distance=self.goal_distance,
         )
 
 
@@ -611,6 +673,12 @@ def _world_truth(world: OccupancyGrid, threshold: int) -> tuple[StaticClearance,
     return built
 
 
+def _path_length(path: NDArray[np.float64]) -> float:
+    """Length (m) of an (N, 2) polyline."""
+    p = np.asarray(path, dtype=np.float64)
+    return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+
+
 def _check_start(grid: OccupancyGrid, start: Pose2D, world: OccupancyGrid | None = None) -> Pose2D:
     xy = (start.x, start.y, start.theta)
     if not all(math.isfinite(v) for v in xy) or not all(
@@ -642,5 +710,6 @@ __all__ = [
     "Snapshot",
     "STATUSES",
     "TERMINAL",
+    "goal_time_limit",
     "with_seed",
 ]

@@ -46,9 +46,9 @@ def run_one(spec: RunSpec, scenario: Scenario | None = None) -> Row:
     if scenario is None:
         scenario = _SCENARIOS.get(spec.scenario_path)
         if scenario is None:
-            from planner.sim.scenario import load_scenario
+            from planner.sim.session import load_any
 
-            scenario = _SCENARIOS[spec.scenario_path] = load_scenario(spec.scenario_path)
+            scenario = _SCENARIOS[spec.scenario_path] = load_any(spec.scenario_path)
     message = ""
     try:
         params = with_values(scenario.params, dict(spec.overrides))

@@ -16,7 +16,7 @@ import os
 import re
 import stat
 from collections.abc import Container, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -178,17 +178,28 @@ class Sweep:
 
     def scenario(self, i: int) -> Scenario:
         """The ``i``-th scenario, loaded once."""
-        from planner.sim.scenario import load_scenario
+        from planner.sim.session import load_any
 
         key = f"scenario:{i}"
         if key not in self._cache:
             path = self.scenarios[i]
             try:
-                self._cache[key] = load_scenario(path)
+                self._cache[key] = load_any(path)
             except ScenarioError as exc:
                 raise SweepError(f"{self.source}: key 'scenarios': {exc}") from None
         sc: Scenario = self._cache[key]
         return sc
+
+    def with_base(self, overrides: Mapping[str, Any], *, source: str) -> Sweep:
+        """This sweep with ``overrides`` (e.g. a ``--params`` file's) under its own base
+        parameters: scenario, then ``overrides``, then ``base_params``, then the combination.
+        Validated (raises SweepError naming ``source``)."""
+        try:
+            extra = [(p, _checked_value(p, v)) for p, v in overrides.items()]
+        except ParameterError as exc:
+            raise SweepError(f"{source}: {exc}") from None
+        merged = dict(extra) | dict(self.base)
+        return replace(self, base=tuple(merged.items()), _cache={}).check()
 
     def combo_params(self, combo: int) -> Params:
         """Defaults + base parameters + combination ``combo`` (what best.yaml exports)."""

@@ -140,6 +140,12 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
         help=f"run a sweep of more than {MAX_RUNS:,} runs (refused otherwise; at most "
         f"{HARD_MAX_RUNS:,})",
     )
+    p.add_argument(
+        "--params",
+        metavar="FILE",
+        help="a parameter YAML (ROS 1 or ROS 2 layout, e.g. the studio's export) applied "
+        "over each scenario's parameters, under the sweep's base_params and combinations",
+    )
     p.set_defaults(func=cmd_sweep)
     return p
 
@@ -160,6 +166,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """The ``sweep`` subcommand: 0 when done, 130 when interrupted by Ctrl-C (SIGINT), 143
     by SIGTERM (the finished runs kept and the outputs written in both cases)."""
     sweep = load_sweep(args.sweep, max_runs=None if getattr(args, "yes", False) else MAX_RUNS)
+    if getattr(args, "params", None):
+        from planner.config.yaml_io import overrides_from_file
+
+        sweep = sweep.with_base(overrides_from_file(args.params), source=args.params)
     if args.out is not None and not args.out.strip():
         raise SweepError("--out needs a folder name, got an empty one")
     out = Path(args.out) if args.out else Path(f"sweep-{sweep.name}")

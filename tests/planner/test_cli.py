@@ -134,11 +134,23 @@ def test_run_repeat_adds_the_aggregate(tmp_path: Path, capsys: pytest.CaptureFix
 
 def test_run_failure_exit_code(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     js = tmp_path / "run.json"
-    rc = main(["run", WALL_GOAL, "--set", "simulation.time_limit=1", "--json", str(js)])
+    rc = main(
+        [
+            "run",
+            WALL_GOAL,
+            "--set",
+            "simulation.time_limit=1",
+            "--set",
+            "simulation.time_limit_factor=0",
+            "--json",
+            str(js),
+        ]
+    )
     assert rc == 1
     data = json.loads(js.read_text())
     assert data["status"] == "timeout" and data["time_to_goal"] is None
-    assert "timeout" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "timeout" in out and "not reached, " in out and " m short" in out
 
 
 def test_run_on_a_bare_map() -> None:

@@ -85,6 +85,7 @@ def test_to_dict() -> None:
         "collisions",
         "oscillation",
         "mean_abs_dw",
+        "goal_distance",
     }
 
 

@@ -372,6 +372,7 @@ def test_the_robot_file_has_no_simulation_block() -> None:
             "laser_offset_y": 0.0,
             "laser_offset_yaw": 0.0,
             "time_limit": 120.0,
+            "time_limit_factor": 3.0,
             "seed": 7,
             "mapless_fill": "free",
         }

@@ -242,7 +242,9 @@ def test_set_goal_mid_run_replans_and_reaches_the_new_goal(wall_goal: Scenario) 
     assert sim.snapshot.goal == (1.5, 3.0)
     sim.step()
     assert ("goal_changed", "") in events_of(sim, "goal_changed")
-    assert ("replan", "goal_changed") in events_of(sim, "replan")
+    # a new goal is planned, not counted as a replan (a goal drag is not 49 replans)
+    assert ("plan", "goal_changed") in events_of(sim, "plan")
+    assert sim.replans == 0
     m = sim.run()
     assert m.status == "reached"
     pose = sim.robot.pose
@@ -331,19 +333,26 @@ def test_collision_with_a_dynamic_obstacle() -> None:
     assert sim.k == k  # terminal: no more steps
 
 
+def _fixed_limit(sc: Scenario, seconds: float) -> Scenario:
+    """``sc`` with a fixed time limit (not scaled to the plan)."""
+    p = with_value(sc.params, "simulation.time_limit_factor", 0.0)
+    return sc.with_changes(params=with_value(p, "simulation.time_limit", seconds))
+
+
 def test_timeout(wall_goal: Scenario) -> None:
-    sc = wall_goal.with_changes(params=with_value(wall_goal.params, "simulation.time_limit", 1.0))
+    sc = _fixed_limit(wall_goal, 1.0)
     sim = sc.make_simulator()
     m = sim.run(max_steps=1000)
     assert m.status == "timeout"
     assert sim.k == 20 and sim.t == pytest.approx(1.0)
-    assert sim.message == "time limit 1 s reached"
+    assert sim.message.startswith("time limit 1 s for this goal reached; not reached, ")
+    assert m.goal_distance is not None and sim.message.endswith(f"{m.goal_distance:.2f} m short")
     assert m.time_to_goal is None and not m.success
     assert "timeout" in TERMINAL
 
 
 def test_raising_the_time_limit_resumes_a_timed_out_run(wall_goal: Scenario) -> None:
-    sc = wall_goal.with_changes(params=with_value(wall_goal.params, "simulation.time_limit", 1.0))
+    sc = _fixed_limit(wall_goal, 1.0)
     sim = sc.make_simulator()
     sim.run()
     assert sim.status == "timeout"

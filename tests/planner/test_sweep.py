@@ -43,7 +43,7 @@ SCENARIOS = ROOT / "maps" / "scenarios"
 WALL_GOAL = SCENARIOS / "wall_goal.yaml"
 SEED_EXAMPLE = ROOT / "maps" / "sweeps" / "seed_example.yaml"
 #: Short runs: the wall_goal robot needs ~19 s of simulated time, so most time out.
-FAST = {"sim_robot": {"time_limit": 4.0}}
+FAST = {"sim_robot": {"time_limit": 4.0, "time_limit_factor": 0.0}}
 
 
 def sweep_data(**kw: Any) -> dict[str, Any]:
@@ -250,7 +250,7 @@ def executed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Sweep, Any, Path
         tmp,
         grid={"max_speed": [0.1, 0.25]},
         repeats=1,
-        base_params={"sim_robot": {"time_limit": 25.0}},
+        base_params={"sim_robot": {"time_limit": 25.0, "time_limit_factor": 0.0}},
     )
     out = tmp / "out"
     stream = io.StringIO()

@@ -195,9 +195,11 @@ def test_recording_stops_cleanly_on_reset(studio: Studio, wait) -> None:
         counts = _read_counts(out.path)
         assert counts["/odom"] == out.steps >= 5
         assert studio.last_download[0] == out.path.name
-        # the studio runs on
-        t0 = studio.runner.latest().t
-        wait(lambda: studio.runner.latest().t > t0)
+        # reset leaves the run paused at t = 0 with its path drawn; Play runs on
+        wait(lambda: studio.runner.latest().t == 0.0 and len(studio.runner.latest().path) > 1)
+        assert studio.runner.paused
+        studio.play().result(5)
+        wait(lambda: studio.runner.latest().t > 0.0)
     finally:
         panels.bag_format.value = "ROS 2 (mcap)"
         studio.pause().result(5)

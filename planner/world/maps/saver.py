@@ -200,3 +200,14 @@ def save_map(
             except OSError:
                 pass
     return yaml_p, image_p
+
+
+def encode_map(grid: OccupancyGrid, *, image_name: str) -> tuple[bytes, bytes]:
+    """``(yaml bytes, pgm bytes)`` of ``grid`` in map_saver format (default thresholds), in
+    memory: what :func:`save_map` writes, for an archive (the YAML's ``image`` is
+    ``image_name``)."""
+    if not _SAFE_YAML_NAME.fullmatch(image_name):
+        raise ParameterError(f"image_name must be a plain file name, got {image_name!r}")
+    occ, free = DEFAULT_OCCUPIED_THRESH, DEFAULT_FREE_THRESH
+    text = _yaml_text(image_name, grid, occ, free).encode("utf-8")
+    return text, _pgm_bytes(grid, occ, free)
