@@ -10,6 +10,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+import yaml
 
 from planner.cli.main import main
 from planner.config.params import to_yaml, with_values
@@ -156,3 +157,24 @@ def test_incomplete_session_names_what_is_missing() -> None:
         read_session(_zip({k: v for k, v in members.items() if k != "scenario.yaml"}), source="s")
     with pytest.raises(SessionError, match="u_trap.pgm"):
         read_session(_zip({k: v for k, v in members.items() if k != "u_trap.pgm"}), source="s")
+
+
+def test_session_keeps_the_world_and_unmapped_obstacles(tmp_path: Path) -> None:
+    doc = {
+        "name": "w",
+        "map": str(ROOT / "maps/u_trap.yaml"),
+        "world": str(ROOT / "maps/u_trap.yaml"),
+        "start": [1.2, 3.0, 0.0],
+        "goal": [6.6, 3.0],
+        "unmapped_obstacles": [{"shape": "disc", "center": [4.0, 1.0], "radius": 0.2}],
+    }
+    f = tmp_path / "w.yaml"
+    f.write_text(yaml.safe_dump(doc))
+    sc = load_scenario(f)
+    z = session_bytes(sc)
+    names = zipfile.ZipFile(io.BytesIO(z)).namelist()
+    assert len([n for n in names if n.endswith(".pgm")]) == 2  # the map's and the world's
+    back = read_session(z, source="w.zip")
+    assert back.world is not None
+    assert [o.to_dict() for o in back.unmapped] == [o.to_dict() for o in sc.unmapped]
+    assert (back.world_grid().data == sc.world_grid().data).all()
