@@ -68,11 +68,13 @@ from planner.sim.simulator import Simulator, Snapshot
 from planner.tuning.sweep import SweepResult
 from studio import files as F
 from studio.autotune import AutoTuner
+from studio.big_map import DetailViews
 from studio.clients import CoreFacade, fit_camera
 from studio.core import RenderStats, StudioCore
 from studio.file_actions import FileActions
 from studio.goals import GoalResult, Goals, plan_goal
 from studio.live_params import LiveParams
+from studio.obstacle_drag import ObstacleDrag
 from studio.panels import Panels
 from studio.param_history import ParamHistory
 from studio.recording import BagRecording, Recording, RecordingResult
@@ -161,6 +163,8 @@ class Studio(CoreFacade):
         self._sessions = Sessions(core)
         self._scenarios.sessions = self._files.sessions = self._sessions
         self._started = False
+        self._detail: DetailViews | None = None
+        self._obstacle_drag: ObstacleDrag | None = None
 
     # ------------------------------------------------------------------ settings and state
 
@@ -250,6 +254,9 @@ class Studio(CoreFacade):
             core.runner = runner = SimRunner(sim, real_time_factor=core.real_time_factor)
             core.scene = scene = Scene(server)
             scene.set_map(core.scenario.map.grid)
+            # big maps: full resolution where a client zooms in (studio.big_map)
+            self._detail = DetailViews(server, lambda: scene.grid)
+            self._scenarios.on_switch.append(self._detail.forget)
             fit_camera(server, core.scenario.map.grid.geometry)
             core.panels = panels = Panels(server, self)
             self._tools.build(server, panels.view_tab)
@@ -259,6 +266,14 @@ class Studio(CoreFacade):
             self._replay.build(server, panels.tabs)
             core.replay_frame = self._replay.frame
             self._goals.wire(server, scene)
+            # obstacle mode: a click-drag on the map draws a moving obstacle's waypoints
+            self._obstacle_drag = drag = ObstacleDrag(core, [scene.map_image, scene.costmap_image])
+            click_mode = core.panels.click_mode
+
+            @click_mode.on_update
+            def _(event: Any) -> None:
+                drag.arm(event.target.value == "obstacle")
+
             runner.start()
             self._render.start()
         except BaseException:

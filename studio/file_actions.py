@@ -58,7 +58,6 @@ class FileActions:
             if kind == "zip":
                 upload = F.split_zip(fname, content, core.max_upload_bytes)
             elif kind == "yaml":
-                F.refuse_scenario_yaml(fname, content)
                 doc = F.check_map_yaml_upload(fname, content)  # refuse a bad YAML at once
                 self.pending_uploads[key] = (fname, bytes(content))
                 want = doc.get("image") if isinstance(doc.get("image"), str) else None

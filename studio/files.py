@@ -19,7 +19,6 @@ import yaml
 from planner.errors import HybridPlannerError, MapLoadError
 from planner.fileio import load_yaml, short_repr, write_bytes_atomic, write_text_atomic
 from planner.world.maps import LoadedMap, check_map_yaml, load_map_bytes
-from planner.world.maps.map_yaml import is_scenario_doc
 
 IMAGE_SUFFIXES = (".pgm", ".png", ".bmp", ".ppm", ".pbm", ".pnm")
 YAML_SUFFIXES = (".yaml", ".yml")
@@ -74,26 +73,23 @@ def check_size(name: str, content: bytes, max_bytes: int) -> None:
         )
 
 
+SCENARIO_UPLOAD_HINT = (
+    "; its map is a path on your machine: upload a session zip instead (Files > Export > "
+    "Session (zip) holds the map, scenario and parameters), or a map .zip / .yaml + image"
+)
+
+
 def check_map_yaml_upload(name: str, yaml_bytes: bytes) -> dict[str, Any]:
     """The uploaded map YAML parsed and validated (the one bounded loader, the map's key
-    rules); raises MapLoadError naming ``name`` (a scenario YAML is told so)."""
+    rules); raises MapLoadError naming ``name`` (a scenario YAML is told so, and what to
+    upload instead)."""
     check_size(name, yaml_bytes, MAX_MAP_YAML_BYTES)
-    return check_map_yaml(bytes(yaml_bytes), base_name(name))
-
-
-def refuse_scenario_yaml(name: str, yaml_bytes: bytes) -> None:
-    """Refuse an uploaded scenario YAML with what to do instead: its ``map`` is a path on
-    the uploader's machine (the studio never reads server paths)."""
     try:
-        doc = load_yaml(bytes(yaml_bytes), source=base_name(name), error=UploadError)
-    except UploadError:
-        return  # the map YAML check reports the syntax
-    if is_scenario_doc(doc) and not (isinstance(doc, dict) and "resolution" in doc):
-        raise UploadError(
-            f"{base_name(name)}: this is a scenario YAML, not a map YAML: its map is a path "
-            "on your machine; upload a session zip instead (Files > Export > Session (zip) "
-            "holds the map, scenario and parameters), or a map .zip / .yaml + image"
-        )
+        return check_map_yaml(bytes(yaml_bytes), base_name(name))
+    except MapLoadError as exc:
+        if "this is a scenario YAML" in str(exc):
+            raise MapLoadError(str(exc) + SCENARIO_UPLOAD_HINT) from None
+        raise
 
 
 def _image_of(yaml_bytes: bytes, name: str) -> str | None:

@@ -105,8 +105,8 @@ def upsample(img: NDArray[np.uint8], k: int) -> NDArray[np.uint8]:
     return np.ascontiguousarray(np.repeat(np.repeat(img, k, axis=0), k, axis=1))
 
 
-def occupancy_rgb(data: ArrayLike) -> NDArray[np.uint8]:
-    """Occupancy grid (H, W) int (0..100, -1 unknown) -> (H, W, 3) uint8, row 0 = map origin."""
+def _occupancy_formula(data: ArrayLike) -> NDArray[np.uint8]:
+    """The colour rule of :func:`occupancy_rgb` (evaluated once per value for its table)."""
     occ = np.asarray(data)
     if occ.ndim != 2:
         raise ValueError(f"occupancy data must be 2-D, got shape {occ.shape}")
@@ -118,9 +118,8 @@ def occupancy_rgb(data: ArrayLike) -> NDArray[np.uint8]:
     return np.rint(rgb).astype(np.uint8)
 
 
-def costmap_rgba(cost: ArrayLike) -> NDArray[np.uint8]:
-    """Costmap (H, W) uint8 (0 free .. 252 decaying, 253 inscribed, 254 lethal, 255 unknown)
-    -> translucent (H, W, 4) uint8 overlay; free cells are fully transparent."""
+def _costmap_formula(cost: ArrayLike) -> NDArray[np.uint8]:
+    """The colour rule of :func:`costmap_rgba` (evaluated once per value for its table)."""
     c = np.asarray(cost)
     if c.ndim != 2:
         raise ValueError(f"cost must be 2-D, got shape {c.shape}")
@@ -139,6 +138,30 @@ def costmap_rgba(cost: ArrayLike) -> NDArray[np.uint8]:
     out[c == LETHAL_OBSTACLE] = LETHAL_RGBA
     out[c == NO_INFORMATION] = UNKNOWN_RGBA
     return out
+
+
+_OCC_LUT = _occupancy_formula(np.arange(-1, 101, dtype=np.int16)[None, :])[0]  # (102, 3)
+_COST_LUT = _costmap_formula(np.arange(256, dtype=np.uint8)[None, :])[0]  # (256, 4)
+
+
+def occupancy_rgb(data: ArrayLike) -> NDArray[np.uint8]:
+    """Occupancy grid (H, W) int (0..100, -1 unknown) -> (H, W, 3) uint8, row 0 = map origin
+    (a table lookup: a 2000 x 2000 map in milliseconds)."""
+    occ = np.asarray(data)
+    if occ.ndim != 2:
+        raise ValueError(f"occupancy data must be 2-D, got shape {occ.shape}")
+    idx = np.clip(occ, -1, 100).astype(np.intp) + 1
+    return _OCC_LUT[idx]
+
+
+def costmap_rgba(cost: ArrayLike) -> NDArray[np.uint8]:
+    """Costmap (H, W) uint8 (0 free .. 252 decaying, 253 inscribed, 254 lethal, 255 unknown)
+    -> translucent (H, W, 4) uint8 overlay; free cells are fully transparent (a table
+    lookup)."""
+    c = np.asarray(cost)
+    if c.ndim != 2:
+        raise ValueError(f"cost must be 2-D, got shape {c.shape}")
+    return _COST_LUT[np.clip(c, 0, 255).astype(np.intp)]
 
 
 def expansions_rgba(expanded: ArrayLike | None, shape: tuple[int, int]) -> NDArray[np.uint8]:

@@ -5,6 +5,7 @@ current map stays (and the client is told why).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from concurrent.futures import CancelledError
 from typing import Any
 
@@ -31,6 +32,8 @@ class Scenarios:
         self.render = render
         #: the parameter choice on a switch (:mod:`studio.sessions`), once wired
         self.sessions: Sessions | None = None
+        #: called (under the frame lock) after a new map is drawn
+        self.on_switch: list[Callable[[], None]] = []
 
     def entry_labels(self) -> tuple[str, ...]:
         return tuple(e.label for e in self.core.entries)
@@ -89,6 +92,8 @@ class Scenarios:
             self.render.forget_map()
             assert core.scene is not None and core.server is not None
             core.scene.set_map(sc.map.grid)
+            for hook in self.on_switch:
+                hook()
             fit_camera(core.server, sc.map.grid.geometry)
             if core.panels is not None:
                 core.panels.set_entries(self.entry_labels(), entry.label)

@@ -25,6 +25,7 @@ from planner.navigation.setup import robot_footprint
 from planner.sim.simulator import Snapshot
 from planner.world.footprint import Footprint
 from planner.world.grid import OccupancyGrid
+from studio import big_map as BM
 from studio import layers as L
 
 log = logging.getLogger(__name__)
@@ -265,6 +266,7 @@ class Scene(SceneNodes):
         self._lock = threading.RLock()
         self._grid: OccupancyGrid | None = None
         self._k = 1
+        self._f = 1  # cells per overview texel (studio.big_map)
         self._costmap_key: object = None
         self._expanded_key: object = None
         self._n_obstacles = -1
@@ -365,9 +367,11 @@ class Scene(SceneNodes):
         with self._lock:
             self._grid = grid
             g = grid.geometry
-            self._k = L.upsample_factor(g.height, g.width)
+            # a big map: a downsampled overview (studio.big_map), detail patches per client
+            self._f = BM.overview_factor(g.height, g.width)
+            self._k = L.upsample_factor(g.height, g.width) if self._f == 1 else 1
             cx, cy, wm, hm = L.map_extent(g.width, g.height, g.resolution, g.origin_x, g.origin_y)
-            img = L.upsample(L.occupancy_rgb(grid.data), self._k)
+            img = L.upsample(L.occupancy_rgb(BM.reduce_occupancy(grid.data, self._f)), self._k)
             with self.server.atomic():
                 self.map_image.image = img
                 self.map_image.render_width = wm
@@ -383,6 +387,11 @@ class Scene(SceneNodes):
             self._traj_len = -1
             self._ghost_traj_len = -1
 
+    @property
+    def grid(self) -> OccupancyGrid | None:
+        """The map shown (None before :meth:`set_map`)."""
+        return self._grid
+
     def costmap_key(self) -> object:
         return self._costmap_key
 
@@ -393,7 +402,9 @@ class Scene(SceneNodes):
                 return
             if cost.shape != self._grid.data.shape:
                 return
-            self.costmap_image.image = L.upsample(L.costmap_rgba(cost), self._k)
+            self.costmap_image.image = L.upsample(
+                L.costmap_rgba(BM.reduce_cost(cost, self._f)), self._k
+            )
             self._costmap_key = key
 
     def set_expanded(self, expanded: NDArray[np.int64] | None, key: object) -> None:
@@ -401,7 +412,8 @@ class Scene(SceneNodes):
             if key == self._expanded_key or self._grid is None:
                 return
             self.expanded_image.image = L.upsample(
-                L.expansions_rgba(expanded, self._grid.data.shape), self._k
+                BM.overview_rgba_max(L.expansions_rgba(expanded, self._grid.data.shape), self._f),
+                self._k,
             )
             self._expanded_key = key
 
