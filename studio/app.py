@@ -473,9 +473,10 @@ class Studio(CoreFacade):
         rel_step: Any = 0.2,
         repeats: Any = 2,
         client: Any = None,
+        rank_by: Sequence[str] | None = None,
     ) -> SweepJob | None:
         """Start a small sweep in the background (:meth:`studio.tune.Tuner.start`)."""
-        return self._tuner.start(names, rel_step, repeats, client)
+        return self._tuner.start(names, rel_step, repeats, client, rank_by=rank_by)
 
     def cancel_sweep(self, client: Any = None) -> bool:
         return self._tuner.cancel(client)

@@ -43,15 +43,55 @@ def _cell(v: Any, fmt: str) -> str:
     return format(f, fmt) if math.isfinite(f) else "-"
 
 
+#: How the ranking's summary keys read in the Tune tab.
+RANK_WORDS = {
+    "success_rate": "success",
+    "time_to_goal_mean": "time to goal",
+    "min_clearance_mean": "clearance",
+    "replans_mean": "replans",
+    "oscillation_mean": "oscillation",
+}
+
+
+def ranking_text(rank_by: Sequence[str]) -> str:
+    """``"success (higher first), then time to goal (lower first), ..."``."""
+    parts = []
+    for r in rank_by:
+        key = r.lstrip("-")
+        word = RANK_WORDS.get(key, key)
+        parts.append(f"{word} ({'higher' if r.startswith('-') else 'lower'} first)")
+    return ", then ".join(parts)
+
+
+def best_text(entry: Mapping[str, Any], combo: Sequence[tuple[str, Any]]) -> str:
+    """``"att_gain 1.8, rep_gain 9.6: success 100%, time 25.10 s, clearance 0.212 m"``: the
+    values, then the trade-off (no combination numbers)."""
+    names = [p.rsplit(".", 1)[-1] for p, _ in combo]
+    if len(set(names)) != len(names):
+        names = [p for p, _ in combo]
+    values = ", ".join(f"{n} {_cell(v, 'g')}" for n, (_, v) in zip(names, combo, strict=True))
+    t = entry.get("time_to_goal_mean")
+    c = entry.get("min_clearance_mean")
+    return (
+        f"{values}: success {100 * float(entry['success_rate']):.0f}%, "
+        f"time {_cell(t, '.2f')} s, clearance {_cell(c, '.3f')} m"
+    )
+
+
 def tune_table_markdown(
-    summary: Sequence[Mapping[str, Any]], swept: Sequence[str], *, limit: int = 10
+    summary: Sequence[Mapping[str, Any]],
+    swept: Sequence[str],
+    *,
+    limit: int = 10,
+    rank_by: Sequence[str] | None = None,
 ) -> str:
     """The ranked sweep summary as a table narrow enough for the control panel: rank, the
-    swept values, success, mean time to goal, mean minimum clearance and replans."""
+    swept values and the trade-off columns (success, mean time to goal, mean minimum
+    clearance, replans)."""
     names = [p.rsplit(".", 1)[-1] for p in swept]
     if len(set(names)) != len(names):
         names = list(swept)
-    head = ["#", *(html.escape(n) for n in names), "success", "time s", "clear m", "replans"]
+    head = ["rank", *(html.escape(n) for n in names), "success", "time s", "clear m", "replans"]
     lines = [
         "| " + " | ".join(head) + " |",
         "|" + "|".join("---:" for _ in head) + "|",
@@ -69,6 +109,8 @@ def tune_table_markdown(
         lines.append("| " + " | ".join(cells) + " |")
     if len(summary) > limit:
         lines += ["", f"({len(summary) - limit} more combinations in summary.md)"]
+    if rank_by:
+        lines += ["", f"ranked by {html.escape(ranking_text(rank_by))}."]
     lines += [
         "",
         "time: mean time to goal of the runs that reached it; clear: mean of each run's "

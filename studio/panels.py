@@ -39,6 +39,7 @@ from studio.param_controls import (
 from studio.quiet import QuietWrites
 from studio.scene import ViewOptions
 from studio.session_panel import SessionActions, SessionPanel
+from studio.tune_panel import TuneChoices
 
 CLICK_MODES = ("goal", "start", "obstacle")
 #: Bag formats of the Record button: label -> BagRecorder storage.
@@ -123,7 +124,12 @@ class PanelActions(SessionActions, Protocol):
 
     # tune tab
     def start_sweep(
-        self, names: Sequence[str], rel_step: Any = 0.2, repeats: Any = 2, client: Any = None
+        self,
+        names: Sequence[str],
+        rel_step: Any = 0.2,
+        repeats: Any = 2,
+        client: Any = None,
+        rank_by: Sequence[str] | None = None,
     ) -> object: ...
 
     def cancel_sweep(self, client: Any = None) -> object: ...
@@ -368,12 +374,13 @@ class Panels:
                 "background process; rank the combinations and apply the best."
             )
             self.tune_params: dict[str, Any] = {}
-            with gui.add_folder("Parameters to sweep"):
+            with gui.add_folder("Parameters to sweep") as sweep_folder:
                 for path in TUNE_PARAMS:
                     info = param_info(path)
                     self.tune_params[path] = gui.add_checkbox(
                         info.name, path in TUNE_DEFAULT, hint=param_hint(info)
                     )
+            self.tune_choices = TuneChoices(gui, sweep_folder, self.tune_params)
             self.tune_step = gui.add_slider(
                 "relative step",
                 min=TUNE_STEP_MIN,
@@ -420,6 +427,7 @@ class Panels:
             "names": [p for p, h in self.tune_params.items() if bool(h.value)],
             "rel_step": self.tune_step.value,
             "repeats": self.tune_repeats.value,
+            "rank_by": self.tune_choices.rank_by(),
         }
 
     def set_sweep_running(self, running: bool) -> None:

@@ -24,10 +24,11 @@ from typing import Any
 
 from planner.errors import HybridPlannerError
 from planner.sim.scenario import Scenario, save_scenario
+from planner.tuning.spec import RANK_METRICS
 from planner.tuning.sweep import Sweep, SweepResult, describe, execute, small_sweep_around
 from studio import files as F
 from studio.core import StudioCore
-from studio.panel_text import sweep_progress_text, tune_table_markdown
+from studio.panel_text import best_text, sweep_progress_text, tune_table_markdown
 from studio.panels import TUNE_REPEATS_MAX, TUNE_STEP_MAX, TUNE_STEP_MIN, TUNE_TABLE_ROWS
 
 log = logging.getLogger(__name__)
@@ -53,6 +54,8 @@ class SweepJob:
     thread: threading.Thread | None = None
     result: SweepResult | None = None
     error: str | None = None
+    #: the ranking (summary keys, ``-`` = higher is better); None: the sweep's default
+    rank_by: tuple[str, ...] | None = None
 
 
 class Tuner:
@@ -78,6 +81,8 @@ class Tuner:
         rel_step: Any = 0.2,
         repeats: Any = 2,
         client: Any = None,
+        *,
+        rank_by: Sequence[str] | None = None,
     ) -> SweepJob | None:
         """Start a small sweep around the current parameters on the current scenario, in a
         background thread (returns at once; None if refused). Progress, the ranked table and
@@ -107,7 +112,11 @@ class Tuner:
         if err:
             core.notify(client, "Sweep not started", err, error=True)
             return None
-        job = SweepJob(picked, step, int(reps), client)
+        ranking = tuple(str(r) for r in rank_by) if rank_by else None
+        if ranking is not None and not all(r.lstrip("-") in RANK_METRICS for r in ranking):
+            core.notify(client, "Sweep not started", f"unknown ranking {ranking!r}", error=True)
+            return None
+        job = SweepJob(picked, step, int(reps), client, rank_by=ranking)
         with core.state_lock:
             if self.running is not None:
                 busy = True
@@ -219,6 +228,8 @@ class Tuner:
                 rel_step=job.rel_step,
                 repeats=job.repeats,
             )
+            if job.rank_by is not None:
+                sweep = dataclasses.replace(sweep, rank_by=job.rank_by)
             job.sweep, job.total = sweep, sweep.total_runs
             job.out_dir = self._out_dir(sc.name)
             job.started = time.perf_counter()
@@ -286,12 +297,12 @@ class Tuner:
             "them)"
         )
         if panels is not None:
-            table = tune_table_markdown(res.summary, res.sweep.swept, limit=TUNE_TABLE_ROWS)
+            table = tune_table_markdown(
+                res.summary, res.sweep.swept, limit=TUNE_TABLE_ROWS, rank_by=res.sweep.rank_by
+            )
             head = ""
             if best is not None:
-                combo = describe(res.sweep.combos[best["combo"]])
-                rate = 100 * float(best["success_rate"])
-                head = f"**Best**: combination {best['combo']} ({combo}), success {rate:.0f}%\n\n"
+                head = f"**Best** (rank 1): {best_text(best, res.sweep.combos[best['combo']])}\n\n"
             panels.set_sweep_running(False)
             panels.set_sweep_progress(len(res.rows) / res.total if res.total else 1.0, text)
             panels.set_sweep_table(
@@ -300,5 +311,5 @@ class Tuner:
             )
         body = f"{len(res.rows)} of {res.total} runs in {res.wall_time:.1f} s"
         if best is not None:
-            body += f"; best: {describe(res.sweep.combos[best['combo']])}"
+            body += f"; best (rank 1): {best_text(best, res.sweep.combos[best['combo']])}"
         core.notify(job.client, f"Sweep {state}", f"{body}; {where}")

@@ -78,7 +78,8 @@ def test_sweep_shows_the_table_and_apply_best_sets_the_params(studio: Studio, wa
     assert panels.sweep_progress.value == pytest.approx(100.0)
     assert "done" in panels.sweep_status.content and "3 / 3 runs" in panels.sweep_status.content
     table = panels.sweep_table.content
-    assert "| # | att_gain | success |" in table and "**Best**" in table
+    assert "| rank | att_gain | success |" in table and "**Best** (rank 1): att_gain " in table
+    assert "combination" not in table.split("\n")[0]
     assert table.count("\n| ") >= 3  # header + three ranked rows
     # outputs in the export folder
     assert res.out_dir.parent == studio.export_dir
@@ -117,7 +118,7 @@ def test_sweep_cancel_keeps_the_finished_runs(studio: Studio, wait) -> None:
     assert r is not None and r.interrupted
     assert 1 <= len(r.rows) < r.total == 18
     assert "cancelled" in panels.sweep_status.content
-    assert "| # | att_gain | rep_gain |" in panels.sweep_table.content
+    assert "| rank | att_gain | rep_gain |" in panels.sweep_table.content
     assert not panels.run_sweep.disabled and not studio.sweep_running
     assert "Sweep cancelled" in studio.messages[-1]
     sc_path = r.sweep.scenarios[0]
