@@ -205,7 +205,8 @@ class Panels:
             self.add_obstacle = gui.add_button(
                 "Add obstacle",
                 icon=viser.Icon.CIRCLE_PLUS,
-                hint="then click on the map: a small disc moving back and forth",
+                hint="then click on the map (a small disc moving back and forth) or click-drag "
+                "its path; the click mode returns afterwards",
             )
             self.clear_obstacles = gui.add_button("Clear obstacles", icon=viser.Icon.TRASH)
             with gui.add_folder("Record"):
@@ -215,11 +216,18 @@ class Panels:
                     initial_value=next(iter(BAG_FORMATS)),
                     hint="ROS 2 bag directory (downloaded as a zip) or a ROS 1 .bag file",
                 )
+                self.record_from_start = gui.add_checkbox(
+                    "record from the run's start",
+                    True,
+                    hint="Record restarts the run (t = 0, same goal and parameters) so the bag "
+                    "holds the whole run; off: from now on",
+                )
                 self.record = gui.add_button(
                     "Record bag",
                     icon=viser.Icon.PLAYER_RECORD,
                     hint="record every simulation step (/scan, /odom, /tf, /cmd_vel, "
-                    "/global_path, /goal) until Stop recording; reset or a map switch stops it",
+                    "/global_path, /goal; /map latched) until Stop recording; reset or a map "
+                    "switch stops it",
                 )
             self.status = gui.add_markdown("*starting...*")
             with gui.add_folder("Plots"):

@@ -126,7 +126,13 @@ class BagRecording:
         if core.panels is not None:
             core.panels.set_recording(True)
 
+        panels = core.panels
+        from_start = bool(panels.record_from_start.value) if panels is not None else False
+
         def open_bag(s: Simulator) -> None:
+            if from_start and s.t > 0.0:  # the whole run: back to t = 0 (goal, params kept)
+                s.reset()
+                s.plan_now()
             rec.recorder = BagRecorder(target, storage=storage)
             rec.grid = s.grid
             # the state when recording starts (a step since the listener was added is in it)

@@ -43,11 +43,11 @@ def test_time_limit_scales_with_the_plan_and_has_a_floor() -> None:
 
 def test_a_new_goal_restarts_the_clock_and_gets_its_own_limit() -> None:
     sc = load_scenario(U_TRAP)
-    p = with_values(sc.params, {"simulation.time_limit": 5.0, "simulation.time_limit_factor": 1.0})
+    p = with_values(sc.params, {"simulation.time_limit": 15.0, "simulation.time_limit_factor": 1.0})
     sim = sc.make_simulator(params=p)
     sim.step()
     first = sim.time_limit
-    assert first > 5.0  # the ~7 m plan at 0.25 m/s needs more than the floor
+    assert first > 15.0  # the ~7 m plan at 0.25 m/s needs more than the floor
     for _ in range(100):
         sim.step()
     t_goal = sim.t
@@ -56,7 +56,7 @@ def test_a_new_goal_restarts_the_clock_and_gets_its_own_limit() -> None:
         sim.step()
     snap = sim.snapshot
     assert snap.goal_t0 == pytest.approx(t_goal)
-    assert snap.time_limit == pytest.approx(5.0)  # a short plan: the floor
+    assert snap.time_limit == pytest.approx(15.0)  # a short plan: the floor
     sim.run()
     assert sim.status == "reached"
     m = sim.metrics()

@@ -24,8 +24,13 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
-def studio() -> Iterator[Studio]:
-    st = Studio(ROOT / "maps/scenarios/house.yaml", port=0, real_time_factor=5.0)
+def studio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Studio]:
+    st = Studio(
+        ROOT / "maps/scenarios/house.yaml",
+        port=0,
+        real_time_factor=5.0,
+        export_dir=tmp_path_factory.mktemp("exports"),
+    )
     st.start()
     st.pause().result(5)
     yield st
@@ -142,3 +147,36 @@ def test_status_text_is_honest(studio: Studio) -> None:
         messages=[],
     )
     assert text.count("goal\\_changed") == 1 and "(x49)" in text
+
+
+def _first_odom_ns(path: Path) -> int:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as r:
+        return min(ts for conn, ts, _raw in r.messages() if conn.topic == "/odom")
+
+
+@pytest.mark.parametrize("from_start", [True, False])
+def test_recording_starts_at_the_runs_start_by_default(
+    studio: Studio, wait: Any, from_start: bool
+) -> None:
+    from planner.bag.writer import EPOCH_NS
+
+    studio.clear_obstacles().result(5)
+    studio.play().result(5)
+    wait(lambda: studio.runner.latest().t > 1.0)
+    studio.panels.record_from_start.value = from_start
+    try:
+        studio.start_recording("mcap").result(10)
+        wait(lambda: studio._recording is not None and studio._recording.steps >= 5)
+        out = studio.stop_recording().result(20)
+    finally:
+        studio.panels.record_from_start.value = True
+        studio.pause().result(5)
+    assert out is not None and out.path is not None
+    first = _first_odom_ns(out.path) - EPOCH_NS
+    if from_start:
+        assert first == 0  # t = 0: the whole run
+    else:
+        assert first > 0.9e9

@@ -161,9 +161,10 @@ def test_record_button_writes_a_bag_into_the_export_dir(studio: Studio, wait) ->
     out = studio.last_recording.result(10)
     assert out is not None and out.path is not None
     assert out.path.parent == studio.export_dir and out.path.is_dir()
-    assert out.steps == 13  # the state at the start + 12 steps
+    assert out.steps == 13  # the state at the run's start (t = 0) + 12 steps
     counts = _read_counts(out.path)
-    assert counts["/odom"] == out.steps and counts["/scan"] == out.steps
+    # recorded from the run's start: t = 0 has no scan yet (the first is taken by step 1)
+    assert counts["/odom"] == out.steps and counts["/scan"] == out.steps - 1
     assert counts["/map"] == 1  # the map, once, so the analysis draws the walls
     assert counts == out.counts
     assert "Recording saved" in studio.messages[-1] and "/odom 13" in studio.messages[-1]
