@@ -156,7 +156,6 @@ class GlobalNavigator:
             robot=(robot.x, robot.y),
         )
 
-
     def reset(self) -> None:
         """Forget the plan, the traps and the replan history (the goal stays)."""
         self.plan: Plan | None = None
