@@ -140,15 +140,19 @@ def open_study(spec: TuneSpec, *, out: Path, storage: str | None = None) -> optu
             f"the study {spec.name} in this storage optimises {len(have)} objective(s), the spec "
             f"{len(want)}: use another --out folder or --storage"
         )
-    stored = study.user_attrs.get("space")
-    mine = [d.describe() for d in spec.space]
-    if stored is None:
-        study.set_user_attr("space", mine)
-    elif stored != mine:
-        raise TuneError(
-            f"the study {spec.name} in this storage searched another space ({'; '.join(stored)})"
-            ": use another --out folder or --storage"
-        )
+    for key, mine in (
+        ("space", "; ".join(d.describe() for d in spec.space)),
+        ("objective", f"{spec.objective.describe()}, floor {spec.clearance_floor:g} m"),
+        ("suite", f"{spec.runs_per_trial} runs: " + ", ".join(map(str, spec.tuning.scenarios))),
+    ):
+        stored = study.user_attrs.get(key)
+        if stored is None:
+            study.set_user_attr(key, mine)
+        elif stored != mine:
+            raise TuneError(
+                f"the study {spec.name} in this storage has another {key} ({stored}): use "
+                "another --out folder or --storage"
+            )
     return study
 
 
@@ -538,14 +542,21 @@ def evaluate(
     suite) with the sweep's :func:`~planner.tuning.execution.execute` (its own run log,
     resumable); returns the rows."""
     from planner.tuning.execution import execute
+    from planner.tuning.tune_spec import _with_combos
 
-    sweep = spec.held_out_sweep(combos) if held_out else spec.tuning
-    if sweep is None:
+    unique: list[Assignment] = []
+    index: list[int] = []  # combination i is unique[index[i]] (a best trial may equal another)
+    for c in combos:
+        key = tuple(sorted(c))
+        found = next((j for j, u in enumerate(unique) if tuple(sorted(u)) == key), None)
+        if found is None:
+            unique.append(c)
+            found = len(unique) - 1
+        index.append(found)
+    base = spec.held_out if held_out else spec.tuning
+    if base is None:
         return []
-    if not held_out:
-        from planner.tuning.tune_spec import _with_combos
-
-        sweep = _with_combos(spec.tuning, tuple(combos))
+    sweep = _with_combos(base, tuple(unique))
     name = "held_out" if held_out else "reference"
     res = execute(
         sweep,
@@ -554,4 +565,4 @@ def evaluate(
         scheduler=scheduler,
         progress=None,
     )
-    return res.rows
+    return [dict(r, combo=i) for i, j in enumerate(index) for r in res.rows if r["combo"] == j]

@@ -257,11 +257,16 @@ def history_png(study: Any, spec: TuneSpec) -> bytes:
     hi = max(vals, default=1.0)
     pad = (hi - lo) * 0.08 or 0.05
     rng = (lo - pad, hi + pad)
+    digits = max(0, 2 - math.floor(math.log10(rng[1] - rng[0])))  # ticks that differ
+
+    def fmt(v: float) -> str:
+        return f"{v:.{digits}f}"
+
     panel = Panel(
         title=f"{what} per trial",
         x=xs,
-        left=Series(what, vals, BLUE, "circle"),
-        right=Series("best so far", best, ORANGE, "square"),
+        left=Series(what, vals, BLUE, "circle", fmt),
+        right=Series("best so far", best, ORANGE, "square", fmt),
         x_title="trial",
         left_range=rng,
         right_range=rng,

@@ -304,3 +304,39 @@ def test_spec_around_current_values() -> None:
     assert spec.held_out is not None and spec.held_out.seed_offset == spec.tuning.repeats
     with pytest.raises(TuneError, match="at least one"):
         spec_around(params, WALL_GOAL, names=[])
+
+
+@pytest.mark.slow
+def test_bench_tune_compares_with_the_grid(tmp_path: Path) -> None:
+    from planner.tuning.bench_tune import bench_tune, format_report
+
+    sweep = tmp_path / "grid.yaml"
+    sweep.write_text(
+        yaml.safe_dump(
+            {
+                "name": "tinygrid",
+                "scenarios": [str(WALL_GOAL)],
+                "grid": {"apf_local.max_speed": [0.1, 0.2, 0.25], "att_gain": [1.0, 2.0]},
+                "base_params": LIMIT,
+            }
+        ),
+        encoding="utf-8",
+    )
+    r = bench_tune(sweep, out_dir=tmp_path / "b", workers=2, fraction=0.5)
+    assert r["grid"]["total"] == 6 and r["tune"]["runs"] <= 3
+    assert r["grid"]["best"]["success_rate"] == 1.0
+    # the report is the truth of the comparison: rank 1 iff at least as good
+    assert r["at_least_as_good"] == (r["would_rank"] == 1)
+    text = format_report(r)
+    assert "grid : 6 combinations" in text and "of the grid's runs" in text
+
+
+@pytest.mark.slow
+def test_a_best_trial_equal_to_the_defaults_is_scored_once(tmp_path: Path) -> None:
+    from planner.tuning.study import evaluate
+
+    spec = load_tune(write_spec(tmp_path, held_out=[str(WALL_GOAL)], held_out_seed_offset=1))
+    same = spec.reference
+    rows = evaluate(spec, [same, same], held_out=True, out_dir=tmp_path / "o", workers=1)
+    assert sorted(r["combo"] for r in rows) == [0, 1]
+    assert rows[0]["key"] == rows[1]["key"]  # one run, reported for both candidates
