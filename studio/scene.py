@@ -27,6 +27,7 @@ from planner.world.footprint import Footprint
 from planner.world.grid import OccupancyGrid
 from studio import big_map as BM
 from studio import layers as L
+from studio.safety_layer import SafetyLayer
 
 log = logging.getLogger(__name__)
 
@@ -275,6 +276,7 @@ class Scene(SceneNodes):
         self._traj_len = -1
         self._ghost_traj_len = -1
         self._create_nodes()
+        self.safety = SafetyLayer(server)
 
     # ------------------------------------------------------------------ construction
 
@@ -447,6 +449,7 @@ class Scene(SceneNodes):
             self.set_footprint(robot_footprint(params))
             self._fp_params = params.robot
         self.place_robot(pose.x, pose.y, pose.theta)
+        self.safety.update(snap, robot_footprint(params).outline())
         la = snap.lookahead
         self.lookahead.position = _pose_xyz(la[0], la[1], Z_LASER)
         # start / goal
