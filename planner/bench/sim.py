@@ -207,21 +207,38 @@ def run_sim_bench(
     *,
     repeat: int = 5,
     large: bool = True,
+    footprint: str | None = None,
 ) -> dict[str, Any]:
     """The ``hybrid-planner bench sim`` result: one entry per map, plus the headline keys
     ``steps_per_second`` and ``real_time_factor`` (medians of the first map, the scenario,
     whole step) and ``laser_scans_per_second`` (its laser alone). ``scenario``: a path, a
     loaded scenario (the CLI's ``--robot`` / ``--sensor`` / ``--set`` applied), or None
-    for the house. The large map runs the house route with the scenario's parameters."""
+    for the house. The large map runs the house route with the scenario's parameters.
+
+    ``footprint`` (a ``footprint`` parameter value): also time the scenario with that
+    polygon footprint, right after the scenario as it is (same process), and report
+    ``footprint_speed_ratio`` = its median steps per second over the reference's."""
     if isinstance(scenario, Scenario):
         sc = scenario
     else:
         sc = load_scenario(scenario or default_scenario_path())
     results = [bench_scenario(sc, repeat=repeat)]
+    ratio: float | None = None
+    if footprint is not None:
+        from planner.config.params import with_values
+
+        poly = sc.with_changes(
+            name=f"{sc.name}+footprint",
+            params=with_values(sc.params, {"apf_local.footprint": footprint}),
+        )
+        results.append(bench_scenario(poly, repeat=repeat))
+        ratio = results[-1].steps_per_second / results[0].steps_per_second
     if large:
         results.append(bench_large_map(params=sc.params, repeat=max(1, min(repeat, 3))))
     head = results[0]
+    extra: dict[str, object] = {} if ratio is None else {"footprint_speed_ratio": ratio}
     return {
+        **extra,
         "steps_per_second": head.steps_per_second,
         "real_time_factor": head.real_time_factor,
         "laser_scans_per_second": head.laser_scans_per_second.median,

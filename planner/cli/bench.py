@@ -65,6 +65,13 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     add_robot_argument(bs)
     add_sensor_argument(bs)
     bs.add_argument("--no-large", action="store_true", help="skip the large tiled map")
+    bs.add_argument(
+        "--footprint",
+        metavar="POLYGON",
+        help="also run the scenario with this footprint, e.g. "
+        "'[[0.041, 0.105], [-0.105, 0.105], [-0.105, -0.105], [0.041, -0.105]]', "
+        "and print its speed relative to the scenario as it is",
+    )
     bs.add_argument("--json", metavar="OUT")
     bs.set_defaults(func=cmd_bench_sim)
     _add_bench_tune(bsub)
@@ -132,7 +139,9 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     sc = load_run_target(
         args.scenario or str(default_scenario_path()), args.set, args.sensor, args.robot
     )
-    result = run_sim_bench(sc, repeat=args.repeat, large=not args.no_large)
+    result = run_sim_bench(
+        sc, repeat=args.repeat, large=not args.no_large, footprint=args.footprint
+    )
     print(
         f"control loop {result['control_hz']:g} Hz, laser {result['laser_beams']} beams, "
         f"{result['repeat']} timed runs per map: median [min - max], one process, one thread"
@@ -156,6 +165,8 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
             f"  ({las['speedup_vs_reference']:.1f}x the cell walk: "
             f"{las['reference_scans_per_second']['median']:.0f} scans/s)"
         )
+    if "footprint_speed_ratio" in result:
+        print(f"polygon footprint / disc: {result['footprint_speed_ratio']:.2f} x the steps/s")
     if args.json:
         write_json(args.json, result)
         print(f"wrote {args.json}")

@@ -27,6 +27,7 @@ from planner.config.params import Params, changed_sections
 from planner.control.path_tracker import PathTracker
 from planner.errors import PlannerError
 from planner.navigation.events import EventSink, ignore_events
+from planner.navigation.footprint_check import plan_footprint_conflict
 from planner.navigation.observed import Disc, observed_grid
 from planner.navigation.replan import OBSERVING, ReplanPolicy, path_blocked
 from planner.navigation.setup import (
@@ -170,6 +171,8 @@ class GlobalNavigator:
         self._layer_t = -math.inf
         if self.layered is not None:
             self.layered.reset_layer()
+        #: where the footprint heading along the plan touches an obstacle (None: it fits)
+        self.footprint_conflict: tuple[float, float] | None = None
 
     def set_map(self, grid: OccupancyGrid) -> None:
         """A new map: rebuild the costmap and replan at once (if there is a goal)."""
@@ -314,15 +317,16 @@ class GlobalNavigator:
                 # The marked traps close every way: forget them and plan on what is seen.
                 self.virtual_obstacles.clear()
                 self.on_event("escape", "traps_cleared", "no path around the marked traps")
-                plan = self._observing_planner(hits, pose).create_plan(pose, self.goal)
+                planner = self._observing_planner(hits, pose)
+                plan = planner.create_plan(pose, self.goal)
         except PlannerError as exc:
             if self.plan is not None:
                 self.on_event("replan_failed", reason, f"{type(exc).__name__}: {exc}")
             return PlanOutcome(reason, error=exc)
-        self._adopt(plan, reason)
+        self._adopt(plan, reason, planner.costmap)
         return PlanOutcome(reason, plan)
 
-    def _adopt(self, plan: Plan, reason: str) -> None:
+    def _adopt(self, plan: Plan, reason: str, costmap: Costmap | None = None) -> None:
         first = self.plan is None
         self.plan = plan
         self.plan_version += 1
@@ -334,6 +338,28 @@ class GlobalNavigator:
         else:
             self.replans += 1
             self.on_event("replan", reason, f"path {plan.length:.2f} m")
+        self._check_footprint(plan, self.costmap if costmap is None else costmap)
+
+    def _check_footprint(self, plan: Plan, costmap: Costmap) -> None:
+        """The planner's footprint check (:mod:`planner.navigation.footprint_check`): where
+        the padded polygon heading along the plan would touch a lethal cell, if anywhere."""
+        k = plan_footprint_conflict(costmap, robot_footprint(self.params), plan.path)
+        self.footprint_conflict = (
+            None
+            if k is None
+            else (
+                float(plan.path[k, 0]),
+                float(plan.path[k, 1]),
+            )
+        )
+        if self.footprint_conflict is not None:
+            x, y = self.footprint_conflict
+            self.on_event(
+                "footprint",
+                "",
+                f"heading along the plan, the footprint touches an obstacle at ({x:.2f}, {y:.2f})"
+                " (the robot must turn to fit there)",
+            )
 
     def _observing_planner(self, hits: NDArray[np.float64] | None, pose: Pose2D) -> GlobalPlanner:
         """A planner on the map (or the combined layers) plus the laser points and the marked

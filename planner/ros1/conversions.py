@@ -130,6 +130,17 @@ def fill_pose(pose_msg: Any, x: float, y: float, yaw: float) -> Any:
     return pose_msg
 
 
+def fill_polygon_stamped(
+    msg: Any, points: NDArray[np.float64], stamp: Any, frame: str, point_cls: Any
+) -> Any:
+    """Fill a geometry_msgs/PolygonStamped with ``points`` (N, 2), m, in ``frame``
+    (``point_cls`` is geometry_msgs/Point32)."""
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame
+    msg.polygon.points = [point_cls(float(x), float(y), 0.0) for x, y in points]
+    return msg
+
+
 def pose_from_msg(pose_msg: Any) -> Pose2D:
     """geometry_msgs/Pose -> :class:`Pose2D`."""
     q = pose_msg.orientation

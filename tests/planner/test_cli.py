@@ -272,6 +272,22 @@ def test_bench_sim(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert json.loads(js2.read_text())["results"][0]["laser"]["beams"] == 541
 
 
+def test_bench_sim_with_a_polygon_footprint(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    js = tmp_path / "bench.json"
+    rect = "[[0.041, 0.105], [-0.105, 0.105], [-0.105, -0.105], [0.041, -0.105]]"
+    argv = ["bench", "sim", WALL_GOAL, "--no-large", "--repeat", "1", "--footprint", rect]
+    assert main([*argv, "--json", str(js)]) == 0
+    data = json.loads(js.read_text())
+    names = [r["name"] for r in data["results"]]
+    assert names == ["wall_goal", "wall_goal+footprint"]
+    assert data["results"][1]["status"] == "reached"
+    ratio = data["results"][1]["steps_per_second"] / data["results"][0]["steps_per_second"]
+    assert data["footprint_speed_ratio"] == pytest.approx(ratio)
+    assert "polygon footprint / disc" in capsys.readouterr().out
+    assert main([*argv[:-1], "[[0, 1], [1, 0]]"]) == 2
+    assert "apf_local.footprint needs at least 3 points" in capsys.readouterr().err
+
+
 # --------------------------------------------------------------------------------------- ros
 
 

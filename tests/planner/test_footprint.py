@@ -220,3 +220,45 @@ def test_the_simulator_collides_with_the_polygon_not_the_disc() -> None:
     assert sim.clearance_at(np.array([1.7, 1.0]), 0.0) == pytest.approx(0.0, abs=1e-9)
     assert sim.clearance_at(np.array([1.7, 1.0]), math.pi / 4) < 0.0
     assert sim.clearance_at(np.array([1.7, 1.0]), math.pi / 2) == pytest.approx(0.15)
+
+
+def _l_corridor() -> OccupancyGrid:
+    """A 0.6 m corridor along +x (y in [0.4, 1.0)) turning up along +y (x in [3.4, 4.0))."""
+    data = np.full((100, 100), 100, dtype=np.int8)
+    data[8:20, 4:80] = 0  # the x leg
+    data[8:90, 68:80] = 0  # the y leg
+    return OccupancyGrid(data, resolution=0.05)
+
+
+def test_the_planner_checks_the_polygon_heading_along_the_plan() -> None:
+    from planner.navigation.global_navigator import GlobalNavigator
+
+    events: list[tuple[str, str]] = []
+    grid = _l_corridor()
+    long_thin = [[0.5, 0.1], [-0.5, 0.1], [-0.5, -0.1], [0.5, -0.1]]  # 1.0 m x 0.2 m
+    p = with_values(default_params(), {"footprint": long_thin, "inflation_radius": 0.6})
+    nav = GlobalNavigator(grid, p, on_event=lambda k, r, m: events.append((k, m)))
+    nav.set_goal(np.array([3.7, 4.0]), None)
+    out = nav.plan_initial(0.0, Pose2D(1.0, 0.7, 0.0))
+    assert out.plan is not None  # the point planner finds the way (0.15 m inscribed zone)
+    # ... but a 1 m robot heading along it does not fit round the corner
+    assert nav.footprint_conflict is not None
+    x, y = nav.footprint_conflict
+    assert 2.6 < x < 4.0 and 0.4 < y < 1.8  # near the corner
+    assert any(k == "footprint" for k, _ in events)
+    # the check agrees with the kernel: the padded polygon there overlaps a wall
+    from planner.navigation.footprint_check import path_headings, plan_footprint_conflict
+
+    k = plan_footprint_conflict(nav.costmap, robot_footprint(p), out.plan.path)
+    assert k is not None and tuple(out.plan.path[k]) == (x, y)
+    sc = StaticClearance(grid, lethal_threshold=65)
+    th = float(path_headings(out.plan.path)[k])
+    assert sc.of_footprint(robot_footprint(p), Pose2D(x, y, th)) < 0.0
+    # a short robot (or a disc) fits: no conflict, no event
+    for fp in ("[[0.15, 0.1], [-0.15, 0.1], [-0.15, -0.1], [0.15, -0.1]]", "[]"):
+        events.clear()
+        nav.set_params(with_values(p, {"footprint": fp}))
+        nav.set_goal(np.array([3.7, 4.0]), None)
+        assert nav.plan_initial(0.0, Pose2D(1.0, 0.7, 0.0)).plan is not None
+        assert nav.footprint_conflict is None
+        assert not any(k == "footprint" for k, _ in events)

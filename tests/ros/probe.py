@@ -51,6 +51,7 @@ def main() -> int:
         "apf_status": [],
         "paths": 0,
         "costmap": None,
+        "footprint": None,
         "events": {},
     }
 
@@ -96,6 +97,16 @@ def main() -> int:
     rospy.Subscriber("/apf/status", String, on_apf, queue_size=10)
     rospy.Subscriber("/global_path", Path, on_path, queue_size=10)
     rospy.Subscriber("/global_costmap", OccupancyGrid, on_costmap, queue_size=1)
+    from geometry_msgs.msg import PolygonStamped
+
+    def on_footprint(m: PolygonStamped) -> None:
+        with lock:
+            out["footprint"] = {
+                "frame": m.header.frame_id,
+                "points": [(p.x, p.y) for p in m.polygon.points],
+            }
+
+    rospy.Subscriber("/footprint", PolygonStamped, on_footprint, queue_size=1)
     goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
 
     t0 = time.monotonic()

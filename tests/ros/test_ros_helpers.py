@@ -153,6 +153,36 @@ def test_grid_from_msg_round_trip() -> None:
     assert np.array_equal(g.data, data)
 
 
+def test_the_footprint_message_is_the_padded_polygon_at_the_pose() -> None:
+    import math
+
+    from planner.config.params import with_values
+    from planner.navigation.setup import robot_footprint
+    from planner.ros1.conversions import fill_polygon_stamped
+    from planner.types import Pose2D
+
+    p = with_values(
+        default_params(),
+        {
+            "footprint": [[0.2, 0.1], [-0.2, 0.1], [-0.2, -0.1], [0.2, -0.1]],
+            "footprint_padding": 0.05,
+        },
+    )
+    fp = robot_footprint(p)
+    msg = SimpleNamespace(
+        header=SimpleNamespace(stamp=None, frame_id=""), polygon=SimpleNamespace()
+    )
+    point = lambda x, y, z: SimpleNamespace(x=x, y=y, z=z)  # noqa: E731 - Point32's signature
+    fill_polygon_stamped(msg, fp.at(Pose2D(1.0, 2.0, math.pi / 2), padded=True), 7, "map", point)
+    assert msg.header.frame_id == "map" and msg.header.stamp == 7
+    got = [(round(q.x, 9), round(q.y, 9)) for q in msg.polygon.points]
+    # (0.25, 0.15) padded, turned 90 degrees about (1, 2)
+    assert got[0] == (round(1.0 - 0.15, 9), round(2.0 + 0.25, 9))
+    assert len(got) == 4
+    disc = robot_footprint(default_params())
+    assert len(disc.at(Pose2D(0.0, 0.0, 0.0), padded=True)) == 32
+
+
 def test_launch_file_names_match_the_exported_yaml() -> None:
     root = ET.parse(LAUNCH_FILE).getroot()
     # the package's nodes (the optional rviz node: tests/ros/test_rviz_config.py)

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from planner.ros1.launch import RECORD_TOPICS, REPO_ROOT, ros_tool, stop_process
@@ -153,6 +154,19 @@ def test_robot_reaches_the_goal_without_collision(run: dict[str, Any]) -> None:
         f"wall {run['wall']:.1f} s for the whole test run, stack ready after "
         f"{run['events']['ready_wall']:.1f} s"
     )
+
+
+def test_the_planner_publishes_the_footprint_at_the_robot(run: dict[str, Any]) -> None:
+    fp = run["footprint"]
+    assert fp is not None and fp["frame"] == "map"
+    pts = np.asarray(fp["points"])
+    assert pts.shape == (32, 2)  # the disc of robot_radius, as a polygon
+    t, x, y, _v = run["odom"][-1]
+    r = load_scenario(SCENARIO).params.robot.robot_radius
+    # around the robot (published 10 Hz while it moves: within a step or so of the last odom)
+    centre = pts.mean(axis=0)
+    assert np.allclose(np.hypot(*(pts - centre).T), r, atol=1e-5)
+    assert math.hypot(pts[:, 0].mean() - x, pts[:, 1].mean() - y) < 0.1
 
 
 def test_global_costmap_uses_the_costmap_2d_translation(run: dict[str, Any]) -> None:

@@ -32,6 +32,7 @@ def test_nav_rviz_shows_the_stack_in_the_map_frame() -> None:
     assert maps == {"/map": "map", "/global_costmap": "costmap"}
     assert [d["Topic"] for d in by_class["rviz/Path"]] == ["/global_path"]
     assert [d["Topic"] for d in by_class["rviz/LaserScan"]] == ["/scan"]
+    assert [d["Topic"] for d in by_class["rviz/Polygon"]] == ["/footprint"]
     assert "/apf/forces" in [d["Marker Topic"] for d in by_class["rviz/MarkerArray"]]
     assert [d["Topic"] for d in by_class["rviz/Odometry"]] == ["/odom"]
     assert [d["Topic"] for d in by_class["rviz/Pose"]] == ["/move_base_simple/goal"]

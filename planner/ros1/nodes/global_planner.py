@@ -3,11 +3,14 @@
 Subscribes ``map`` (latched nav_msgs/OccupancyGrid), ``move_base_simple/goal`` and ``goal``
 (geometry_msgs/PoseStamped), ``replan`` (std_msgs/Empty: the local planner is stuck),
 ``apf/status`` (the local planner's state) and ``scan``; reads the robot pose from TF (``map``
--> ``base_link``). Publishes ``global_path`` (nav_msgs/Path in ``map``, latched) and
+-> ``base_link``). Publishes ``global_path`` (nav_msgs/Path in ``map``, latched),
 ``global_costmap`` (the inflated costmap as an OccupancyGrid through costmap_2d's translation
-table). Serves move_base's ROS API (the ``move_base`` action, ``move_base/status``,
-``move_base/make_plan``, ``move_base/clear_costmaps``: :mod:`planner.ros1.move_base`); topic
-goals go through the action as in move_base. Every decision (when to replan, on what, traps
+table) and ``footprint`` (geometry_msgs/PolygonStamped: the padded footprint the costmap is
+inflated for, placed at the robot's pose in ``map``, 10 Hz, as move_base's costmap publishes
+its ``footprint``; a disc footprint as a polygon). Serves move_base's ROS API (the
+``move_base`` action, ``move_base/status``, ``move_base/make_plan``,
+``move_base/clear_costmaps``: :mod:`planner.ros1.move_base`); topic goals go through the
+action as in move_base. Every decision (when to replan, on what, traps
 marked where the robot got stuck) is
 :class:`~planner.navigation.global_navigator.GlobalNavigator`'s, exactly as in the simulator.
 """
@@ -26,10 +29,12 @@ from planner.config.params import NODE_GLOBAL, Params
 from planner.errors import PlannerError
 from planner.navigation.events import EventSink
 from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
+from planner.navigation.setup import robot_footprint
 from planner.ros1.conversions import (
     compose,
     costmap_to_occupancy,
     fill_grid_msg,
+    fill_polygon_stamped,
     fill_pose,
     grid_from_msg,
     path_yaws,
@@ -81,6 +86,11 @@ class GlobalPlannerNode(ParamNode):
         self.costmap_pub = rospy.Publisher(
             "global_costmap", OccupancyGridMsg, queue_size=1, latch=True
         )
+        from geometry_msgs.msg import Point32, PolygonStamped
+
+        self.Point32, self.PolygonStamped = Point32, PolygonStamped
+        self.footprint_pub = rospy.Publisher("footprint", PolygonStamped, queue_size=1)
+        self.footprint = robot_footprint(self.params)
         rospy.Subscriber("map", OccupancyGridMsg, self._on_map, queue_size=1)
         rospy.Subscriber("move_base_simple/goal", PoseStamped, self._on_goal, queue_size=1)
         rospy.Subscriber("goal", PoseStamped, self._on_goal, queue_size=1)
@@ -208,6 +218,7 @@ class GlobalPlannerNode(ParamNode):
     def _apply_params(self, upd: ParamUpdate) -> None:
         with self.lock:
             self.params = upd.params
+            self.footprint = robot_footprint(upd.params)
             if self.nav is None:
                 return
             self.nav.set_params(upd.params)
@@ -223,6 +234,21 @@ class GlobalPlannerNode(ParamNode):
     def _tick(self, _event: Any) -> None:
         with self.lock:
             self._update()
+            self._publish_footprint()
+
+    def _publish_footprint(self) -> None:
+        """The padded footprint at the robot's pose (nothing before the pose is known)."""
+        pose = self.robot_pose(timeout=0.0)
+        if pose is None:
+            return
+        msg = fill_polygon_stamped(
+            self.PolygonStamped(),
+            self.footprint.at(pose, padded=True),
+            self.rospy.Time.now(),
+            self.global_frame,
+            self.Point32,
+        )
+        self.footprint_pub.publish(msg)
 
     def _update(self) -> None:
         """Plan if the navigator says it is time (called under the lock)."""
