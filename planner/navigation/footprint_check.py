@@ -17,7 +17,7 @@ and reports a conflict as a ``footprint`` event (the studio and the ROS log show
 path is kept (the robot may turn to fit where the tangent heading does not), but the user
 knows where the plan asks more than the inscribed radius guarantees.
 
-Example::
+Example (not run)::
 
     hit = plan_footprint_conflict(costmap, fp, plan.path)
     if hit is not None:
