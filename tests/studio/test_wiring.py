@@ -132,10 +132,11 @@ def test_the_footprint_box_changes_the_robot_and_its_outline(studio: Studio, wai
     assert scene.robot is not disc_body
     assert np.allclose(np.asarray(scene.robot.vertices)[:, 2].max(), 0.16, atol=1e-6)
     # a bow tie is refused with one line naming the key, and the box shows the value in force
+    studio.runner.call(lambda s: None).result(5)  # drain pending commands
     n_msgs = len(studio.messages)
     ctl.handle.value = "[[1, 1], [-1, -1], [1, -1], [-1, 1]]"
     assert ctl.handle.value == rect
-    assert len(studio.messages) > n_msgs and "apf_local.footprint" in studio.messages[-1]
+    assert any("apf_local.footprint" in m for m in list(studio.messages)[n_msgs:])
     _set(studio, "apf_local.footprint", "[]")
     wait(lambda: _params(studio).robot.footprint == "[]")
     wait(lambda: len(scene.footprint.points) == 32)
