@@ -184,6 +184,13 @@ def _add_bench_tune(bsub: Any) -> None:
     bt.add_argument("--fraction", type=float, default=1 / 3, help="run budget (default 1/3)")
     bt.add_argument("--space", choices=["grid", "ranges"], default="grid")
     bt.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    bt.add_argument(
+        "--nav", action="store_true", help="tune on bench nav's BARN worlds, score held-out ones"
+    )
+    bt.add_argument("--trials", type=int, default=12, help="trials with --nav (default 12)")
+    bt.add_argument(
+        "--worlds", type=int, default=6, help="--nav: worlds to tune on, as many held out"
+    )
     bt.add_argument("--json", metavar="OUT")
     bt.set_defaults(func=main_bench)
 

@@ -72,6 +72,7 @@ def spec_from_sweep(
         clearance_floor=-math.inf,
         seed=seed,
         startup_trials=startup_trials,
+        start_at_reference=False,  # a pure search against the grid: no hint from the defaults
         source=sweep.source,
     )
 
@@ -186,12 +187,57 @@ def format_report(r: Mapping[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def format_nav_report(r: Mapping[str, Any]) -> str:
+    """The bench nav comparison as a few lines of text."""
+
+    def line(label: str, e: Mapping[str, Any]) -> str:
+        if not e:
+            return f"{label}: -"
+        t, c = e.get("time_to_goal_mean"), e.get("min_clearance_mean")
+        return (
+            f"{label}: success {100 * float(e['success_rate']):.0f}% of {e['runs']}, time "
+            f"{'-' if t is None else f'{t:.2f} s'}, clearance {'-' if c is None else f'{c:.3f} m'}"
+            f", score {float(e['score']):.4f}"
+        )
+
+    w = r["worlds"]
+    return (
+        "\n".join(
+            [
+                f"bench tune --nav: {w['tuning']} BARN worlds to tune on, "
+                f"{w['held_out']} held out, "
+                f"max_speed {w['max_speed']:g} m/s; {r['trials']} trials, {r['runs']} runs in "
+                f"{r['wall_s']:.1f} s; best {r['best']}",
+                line("tuning suite, defaults", r["tuning_defaults"]),
+                line("held out, defaults    ", r["held_out_defaults"]),
+                line("held out, tuned best  ", r["held_out_best"]),
+                f"see {r['summary']}",
+            ]
+        )
+        + "\n"
+    )
+
+
 def main_bench(args: Any) -> int:
     """``hybrid-planner bench tune`` (the CLI glue; see :func:`bench_tune`)."""
     import json
 
     from planner.fileio import write_text_atomic
 
+    if args.nav:
+        nav = bench_tune_nav(
+            out_dir=args.out,
+            workers=args.workers,
+            trials=args.trials,
+            tuning_worlds=args.worlds,
+            held_out_worlds=args.worlds,
+            seed=args.seed,
+            progress=sys.stderr,
+        )
+        print(format_nav_report(nav), end="")
+        if args.json:
+            write_text_atomic(args.json, json.dumps(nav, indent=2, default=str) + "\n")
+        return 0
     report = bench_tune(
         args.sweep,
         out_dir=args.out,
@@ -206,3 +252,111 @@ def main_bench(args: Any) -> int:
         write_text_atomic(args.json, json.dumps(report, indent=2, default=str) + "\n")
         print(f"wrote {args.json}")
     return 0 if report["at_least_as_good"] else 1
+
+
+# ============================================================================ a bench nav suite
+
+
+def export_barn_suite(
+    folder: str | os.PathLike[str], *, suite_seed: int = 0, indices: range | list[int]
+) -> list[Path]:
+    """Write BARN-style worlds of ``bench nav``'s generator (:mod:`planner.world.barn`) as
+    scenario files (map YAML + PGM + scenario YAML each, the map known); returns the
+    scenario paths."""
+    import yaml
+
+    from planner.fileio import write_text_atomic
+    from planner.world.barn import generate_world
+    from planner.world.maps.saver import save_map
+
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for i in indices:
+        w = generate_world(suite_seed, i)
+        save_map(w.grid, out / f"{w.name}_map.yaml")
+        data = {
+            "name": w.name,
+            "description": f"bench nav's BARN world {i} of suite {suite_seed} (known map)",
+            "map": f"{w.name}_map.yaml",
+            "start": [float(w.start.x), float(w.start.y), float(w.start.theta)],
+            "goal": [float(w.goal[0]), float(w.goal[1])],
+            "simulation": {"seed": 0},
+        }
+        paths.append(
+            write_text_atomic(out / f"{w.name}.yaml", yaml.safe_dump(data, sort_keys=False))
+        )
+    return paths
+
+
+def bench_tune_nav(
+    *,
+    out_dir: str | os.PathLike[str],
+    workers: int | None = None,
+    tuning_worlds: int = 6,
+    held_out_worlds: int = 6,
+    trials: int = 12,
+    max_speed: float = 0.5,
+    seed: int = 0,
+    progress: TextIO | None = None,
+) -> dict[str, Any]:
+    """Tune the seed's five parameters on ``tuning_worlds`` BARN worlds of ``bench nav``
+    (its speed cap, 1 m goal tolerance and 100 s limit) and score the best trial and the
+    defaults on ``held_out_worlds`` other worlds."""
+    from planner.tuning.navbench import GOAL_TOLERANCE, TIME_LIMIT
+    from planner.tuning.tune import tune
+    from planner.tuning.tune_report import candidate_entries
+    from planner.tuning.tune_spec import parse_tune
+
+    out = Path(out_dir)
+    n = tuning_worlds + held_out_worlds
+    paths = export_barn_suite(out / "worlds", indices=range(n))
+    data = {
+        "name": "barn_tune",
+        "scenarios": [str(p) for p in paths[:tuning_worlds]],
+        "held_out": [str(p) for p in paths[tuning_worlds:]],
+        "repeats": 1,
+        "space": {
+            "apf_local.att_gain": {"low": 0.5, "high": 3.0},
+            "apf_local.rep_gain": {"low": 2.0, "high": 20.0, "log": True},
+            "apf_local.rho0": {"low": 0.25, "high": 0.6},
+            "apf_local.lookahead": {"low": 0.4, "high": 1.2},
+            "astar_global.weight": {"low": 1.0, "high": 1.5},
+        },
+        "seed": seed,
+        "startup_trials": max(2, trials // 3),
+        "base_params": {
+            "apf_local": {
+                "max_speed": max_speed,
+                "max_vel_x": max_speed,
+                "xy_goal_tolerance": GOAL_TOLERANCE,
+            },
+            "simulation": {"time_limit": TIME_LIMIT},
+        },
+    }
+    spec = parse_tune(data, source="bench tune --nav", base_dir=out)
+    t0 = time.perf_counter()
+    res = tune(spec, out_dir=out / "study", trials=trials, workers=workers, progress=progress)
+    wall = time.perf_counter() - t0
+    held = (
+        candidate_entries(res.held_rows, res.candidates, spec) if res.held_rows is not None else {}
+    )
+    tuned = candidate_entries(res.tuning_rows, res.candidates[:1], spec)
+
+    def brief(e: Mapping[str, Any] | None) -> dict[str, Any]:
+        if e is None:
+            return {}
+        keys = ("runs", "success_rate", "time_to_goal_mean", "min_clearance_mean", "score")
+        return {k: e.get(k) for k in keys}
+
+    return {
+        "worlds": {"tuning": tuning_worlds, "held_out": held_out_worlds, "max_speed": max_speed},
+        "trials": trials,
+        "runs": res.run.executed,
+        "wall_s": wall,
+        "best": describe(res.best.values) if res.best is not None else None,
+        "tuning_defaults": brief(tuned.get(0)),
+        "held_out_defaults": brief(held.get(0)),
+        "held_out_best": brief(held.get(1)),
+        "summary": str(res.files.get("summary.md", "")),
+    }

@@ -311,6 +311,8 @@ def run_study(
 
     result = StudyRun(spec=spec, study=study, out_dir=out)
     requeued = _requeue_stale(study)
+    if spec.start_at_reference and not study.trials and spec.in_space(spec.reference):
+        study.enqueue_trial(dict(spec.reference))  # trial 0: the values to beat
     dists = distributions(spec.space)
     backend: Any = None
     inflight: list[_Trial] = []

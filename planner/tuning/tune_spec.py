@@ -24,6 +24,7 @@ shares the sweep file's vocabulary (scenario paths relative to the file, ``repea
     startup_trials: 8                    # random trials before TPE models the space
     pruner: median                       # median (default) or none
     prune_after: 2                       # scenarios a trial runs before it may be pruned
+    start_at_reference: true             # trial 0 = the defaults (when inside the space)
     base_params: {apf_local: {max_speed: 0.25}}
 
 Objectives (all computed after the clearance floor, see :mod:`planner.tuning.objective`):
@@ -95,6 +96,7 @@ TUNE_KEYS = (
     "startup_trials",
     "pruner",
     "prune_after",
+    "start_at_reference",
     "base_params",
 )
 RANGE_KEYS = ("low", "high", "log", "step")
@@ -173,6 +175,8 @@ class TuneSpec:
     startup_trials: int = 8
     pruner: str = "median"
     prune_after: int = 2
+    #: Trial 0 of a new study is the reference values when the space holds them.
+    start_at_reference: bool = True
     description: str = ""
     source: str = "<tune>"
     #: The values the study compares against (the defaults + base_params, or the studio's
@@ -198,6 +202,23 @@ class TuneSpec:
         if self.held_out is None:
             return None
         return _with_combos(self.held_out, tuple(assignments))
+
+    def in_space(self, values: Assignment) -> bool:
+        """Whether every searched parameter's value in ``values`` lies in its dimension."""
+        v = dict(values)
+        for d in self.space:
+            x = v.get(d.path)
+            if d.kind == "choice":
+                if x not in d.choices:
+                    return False
+            elif x is None or isinstance(x, bool) or not d.low <= float(x) <= d.high:
+                return False
+            elif (
+                d.step is not None
+                and abs((float(x) - d.low) / d.step - round((float(x) - d.low) / d.step)) > 1e-9
+            ):
+                return False
+        return True
 
     def defaults(self) -> Params:
         """Defaults + ``base_params`` (what best.yaml starts from)."""
@@ -370,6 +391,9 @@ def parse_tune(data: Any, *, source: str, base_dir: Path) -> TuneSpec:
     seed = _int_key(source, data, "seed", 0, 0)
     startup = _int_key(source, data, "startup_trials", 8, 1)
     prune_after = _int_key(source, data, "prune_after", 2, 1)
+    start_ref = data.get("start_at_reference", True)
+    if not isinstance(start_ref, bool):
+        raise _err(source, "start_at_reference", f"expected true or false, got {start_ref!r}")
     try:
         over = overrides_from_nested(data.get("base_params"), source="base_params")
         base = tuple((p, _checked_value(p, v)) for p, v in over.items())
@@ -419,6 +443,7 @@ def parse_tune(data: Any, *, source: str, base_dir: Path) -> TuneSpec:
         startup_trials=startup,
         pruner=pruner,
         prune_after=prune_after,
+        start_at_reference=start_ref,
         description=str(data.get("description") or ""),
         source=source,
     )
