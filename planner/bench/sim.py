@@ -15,7 +15,8 @@ For each map (a scenario, by default the house; and the house route across a lar
 
 Each figure is reported as the median with the min and max over the repeats. The real-time
 factor is simulated seconds per wall second (steps/s times the control period). One process,
-one thread: it is a single-core figure.
+one thread: it is a single-core figure. Per CPU second figures (this process's CPU time) are
+reported too: on a shared machine wall time also counts the waits for a core.
 """
 
 from __future__ import annotations
@@ -64,12 +65,14 @@ class SimBenchResult:
     steps: int  # steps of one run
     sim_time: float  # simulated seconds of one run
     wall_times: tuple[float, ...]  # one per timed run, s
+    cpu_times: tuple[float, ...]  # this process's CPU time of each timed run, s
     status: str
     map_cells: int
     dt: float
     setup_s: Spread  # building the simulator (costmap, clearance, ray caster, planner), s
     laser_scans_per_second: Spread
     reference_scans_per_second: Spread
+    laser_scans_per_cpu_second: Spread
     laser_beams: int
 
     @property
@@ -83,6 +86,12 @@ class SimBenchResult:
     @property
     def real_time_factor(self) -> float:
         return self.steps_per_second * self.dt
+
+    @property
+    def cpu_spread(self) -> Spread:
+        """Steps per second of this process's CPU time (what one core does when the
+        machine is shared and wall time includes waiting for a core)."""
+        return Spread.of([self.steps / c if c > 0 else float("inf") for c in self.cpu_times])
 
     @property
     def laser_real_time_factor(self) -> float:
@@ -108,7 +117,11 @@ class SimBenchResult:
             "control_period": self.dt,
             "steps_per_second": sp.median,
             "real_time_factor": rtf.median,
-            "whole_step": {"steps_per_second": sp.to_dict(), "real_time_factor": rtf.to_dict()},
+            "whole_step": {
+                "steps_per_second": sp.to_dict(),
+                "real_time_factor": rtf.to_dict(),
+                "steps_per_cpu_second": self.cpu_spread.to_dict(),
+            },
             "laser": {
                 "beams": self.laser_beams,
                 "scans_per_second": ls.to_dict(),
@@ -118,15 +131,17 @@ class SimBenchResult:
                     "max": ls.max * self.dt,
                 },
                 "reference_scans_per_second": self.reference_scans_per_second.to_dict(),
+                "scans_per_cpu_second": self.laser_scans_per_cpu_second.to_dict(),
                 "speedup_vs_reference": self.laser_speedup,
             },
             "setup_s": self.setup_s.to_dict(),
         }
 
 
-def _laser_replay(sim: Simulator, *, reference: bool) -> float:
-    """Scans per wall second over the poses of ``sim``'s run (its laser, caster, obstacles
-    and a fresh seeded RNG); ``reference``: the plain cell walk instead of the caster."""
+def _laser_replay(sim: Simulator, *, reference: bool) -> tuple[float, float]:
+    """Scans per wall second and per CPU second over the poses of ``sim``'s run (its laser,
+    caster, obstacles and a fresh seeded RNG); ``reference``: the plain cell walk instead of
+    the caster."""
     hist = sim.history()
     poses = [Pose2D(float(r[1]), float(r[2]), float(r[3])) for r in hist[:-1]]
     times = hist[:-1, 0]
@@ -139,41 +154,49 @@ def _laser_replay(sim: Simulator, *, reference: bool) -> float:
     rng = np.random.default_rng(sim.params.simulation.seed)
     caster: RayCaster | None = None if reference else sim._caster
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for pose, oxy in zip(poses, xy, strict=True):
         simulate_scan(
             occ, geo, pose, laser, obstacles_xy=oxy, obstacles_r=radii, rng=rng, caster=caster
         )
+    cpu = time.process_time() - c0
     wall = time.perf_counter() - t0
-    return len(poses) / wall if wall > 0 else float("inf")
+    n = len(poses)
+    return (n / wall if wall > 0 else float("inf"), n / cpu if cpu > 0 else float("inf"))
 
 
 def _bench(name: str, make: Callable[[], Simulator], repeat: int) -> SimBenchResult:
     warm = make()
     warm.run()  # loads the compiled kernels, builds caches
     walls: list[float] = []
+    cpus: list[float] = []
     setups: list[float] = []
     sim = warm
     for _ in range(repeat):
         t0 = time.perf_counter()
         sim = make()
         t1 = time.perf_counter()
+        c1 = time.process_time()
         sim.run()
+        cpus.append(time.process_time() - c1)
         walls.append(time.perf_counter() - t1)
         setups.append(t1 - t0)
     _laser_replay(sim, reference=True)  # warm both paths
     lasers = [_laser_replay(sim, reference=False) for _ in range(repeat)]
-    refs = [_laser_replay(sim, reference=True) for _ in range(repeat)]
+    refs = [_laser_replay(sim, reference=True)[0] for _ in range(repeat)]
     return SimBenchResult(
         name=name,
         steps=sim.k,
         sim_time=sim.t,
         wall_times=tuple(walls),
+        cpu_times=tuple(cpus),
         status=sim.status,
         map_cells=sim.static.occupied.size,
         dt=sim.params.local_planner.dt,
         setup_s=Spread.of(setups),
-        laser_scans_per_second=Spread.of(lasers),
+        laser_scans_per_second=Spread.of([w for w, _ in lasers]),
         reference_scans_per_second=Spread.of(refs),
+        laser_scans_per_cpu_second=Spread.of([c for _, c in lasers]),
         laser_beams=sim.laser.num_beams,
     )
 

@@ -155,14 +155,18 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
             f"{r['name']} ({r['map_cells']} cells, {r['steps']} steps, {r['status']}, "
             f"setup {r['setup_s']['median'] * 1e3:.0f} ms)"
         )
+        cpu = w["steps_per_cpu_second"]
+        lcpu = las["scans_per_cpu_second"]
         print(
             f"  whole step  {sp['median']:>8.0f} steps/s [{sp['min']:.0f} - {sp['max']:.0f}]"
             f"  {rtf['median']:>7.0f}x real time [{rtf['min']:.0f} - {rtf['max']:.0f}]"
+            f"  ({cpu['median']:.0f} per CPU second)"
         )
         print(
             f"  laser alone {ls['median']:>8.0f} scans/s [{ls['min']:.0f} - {ls['max']:.0f}]"
             f"  {lrtf['median']:>7.0f}x real time [{lrtf['min']:.0f} - {lrtf['max']:.0f}]"
-            f"  ({las['speedup_vs_reference']:.1f}x the cell walk: "
+            f"  ({lcpu['median']:.0f} per CPU second; "
+            f"{las['speedup_vs_reference']:.1f}x the cell walk: "
             f"{las['reference_scans_per_second']['median']:.0f} scans/s)"
         )
     if "footprint_speed_ratio" in result:

@@ -256,7 +256,9 @@ def test_bench_sim(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     for block, key in (("whole_step", "steps_per_second"), ("laser", "scans_per_second")):
         spread = r[block][key]
         assert 0 < spread["min"] <= spread["median"] <= spread["max"]
+    assert r["whole_step"]["steps_per_cpu_second"]["median"] > 0
     laser = r["laser"]
+    assert laser["scans_per_cpu_second"]["median"] > 0
     assert laser["beams"] == 360 and data["laser_scans_per_second"] > 0
     assert laser["real_time_factor"]["median"] == pytest.approx(
         laser["scans_per_second"]["median"] * 0.05
