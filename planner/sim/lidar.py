@@ -44,6 +44,19 @@ _NO_NOISE = np.zeros(0, dtype=np.float64)
 
 
 @dataclass(frozen=True)
+class _ScanConsts:
+    """Per-model constants of a scan (see :attr:`LaserConfig._consts`)."""
+
+    angles: NDArray[np.float64]  # (N,) beam angles from the sensor's forward axis, rad
+    cos_rel: NDArray[np.float64]  # (N,)
+    sin_rel: NDArray[np.float64]  # (N,)
+    inc: float
+    full: bool
+    angle_max_beam: float  # the last beam's angle, rad
+    mounted: bool  # a non-zero mounting offset
+
+
+@dataclass(frozen=True)
 class LaserConfig:
     """Scanner model. Defaults resemble the TurtleBot3's LDS-01 (360 beams, 0.12-3.5 m).
 
@@ -138,10 +151,29 @@ class LaserConfig:
         """(N,) beam angles, rad, relative to the sensor's forward axis."""
         return self.angle_min + np.arange(self.num_beams, dtype=np.float64) * self.angle_increment
 
+    @functools.cached_property
+    def _consts(self) -> _ScanConsts:
+        """What every scan with this model needs, computed once (the config is frozen)."""
+        a = self.angles()
+        c = np.cos(a)
+        s = np.sin(a)
+        for arr in (a, c, s):
+            arr.setflags(write=False)
+        inc = self.angle_increment
+        return _ScanConsts(
+            angles=a,
+            cos_rel=c,
+            sin_rel=s,
+            inc=inc,
+            full=self.full_circle,
+            angle_max_beam=self.angle_min + (self.num_beams - 1) * inc,
+            mounted=not (self.offset_x == 0.0 and self.offset_y == 0.0 and self.offset_yaw == 0.0),
+        )
+
     def sensor_pose(self, pose: Pose2D) -> Pose2D:
         """The sensor's pose in the world (m, m, rad) when the robot is at ``pose``: the
         mounting offset ``(offset_x, offset_y, offset_yaw)`` composed onto ``pose``."""
-        if self.offset_x == 0.0 and self.offset_y == 0.0 and self.offset_yaw == 0.0:
+        if not self._consts.mounted:
             return pose
         c = math.cos(pose.theta)
         s = math.sin(pose.theta)
@@ -529,24 +561,6 @@ def _scan_kernel(
     return out
 
 
-@functools.lru_cache(maxsize=64)
-def _relative_angles(config: LaserConfig) -> NDArray[np.float64]:
-    a = config.angles()
-    a.setflags(write=False)
-    return a
-
-
-@functools.lru_cache(maxsize=64)
-def _beam_basis(config: LaserConfig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(N,) cos and sin of each beam's angle relative to the sensor's forward axis."""
-    a = _relative_angles(config)
-    c = np.cos(a)
-    s = np.sin(a)
-    c.setflags(write=False)
-    s.setflags(write=False)
-    return c, s
-
-
 _NO_DISCS = np.zeros((0, 3), dtype=np.float64)
 _NO_SEGS = np.zeros((0, 5), dtype=np.float64)
 _NO_PTR = np.zeros(1, dtype=np.int64)
@@ -624,6 +638,7 @@ def simulate_scan(
             discs[:, 2] = cr
     elif obstacles_r is not None:
         raise ValueError("obstacles_xy is required when obstacles_r is given")
+    k = config._consts
     n = config.num_beams
     if rng is None:
         rnd = _NO_NOISE
@@ -631,9 +646,8 @@ def simulate_scan(
         rnd = np.concatenate([rng.standard_normal(n), rng.random(n)])
     else:
         rnd = rng.standard_normal(n)
-    cos_rel, sin_rel = _beam_basis(config)
     res = float(geometry.resolution)
-    if caster is not None and config.angle_increment > 0.0:
+    if caster is not None and k.inc > 0.0:
         segs, ptr, tile = caster.segments, caster.tile_ptr, caster.TILE
     else:
         segs, ptr, tile = _NO_SEGS, _NO_PTR, 0
@@ -645,12 +659,12 @@ def simulate_scan(
         tile,
         (ox - geometry.origin_x) / res,
         (oy - geometry.origin_y) / res,
-        cos_rel,
-        sin_rel,
+        k.cos_rel,
+        k.sin_rel,
         sensor.theta,
         config.angle_min,
-        config.angle_increment,
-        config.full_circle,
+        k.inc,
+        k.full,
         float(config.range_max) / res,
         res,
         ox,
@@ -662,11 +676,10 @@ def simulate_scan(
         float(config.range_max),
         float(config.dropout),
     )
-    inc = config.angle_increment
     return LaserScan(
         angle_min=config.angle_min,
-        angle_max=config.angle_min + (config.num_beams - 1) * inc,
-        angle_increment=inc,
+        angle_max=k.angle_max_beam,
+        angle_increment=k.inc,
         range_min=config.range_min,
         range_max=config.range_max,
         ranges=ranges,
