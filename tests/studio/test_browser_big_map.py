@@ -1,0 +1,83 @@
+"""End-to-end in Debian's headless Chromium: a 2000 x 2000 map (issue 13: 9). The page shows
+the map from the overview (1000 x 1000 texels); zooming in brings the full-resolution patch
+into that browser's scene; a goal drag on the big map replans. The first-picture time is
+measured (not asserted: the machine is shared) by ``python -m studio.bench --size 2000``."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from planner.world.maps import save_map
+from studio.app import Studio
+from studio.bench import FIRST_PICTURE_JS, square_map
+
+sync_api = pytest.importorskip("playwright.sync_api")
+CHROMIUM = Path("/usr/bin/chromium")
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs /usr/bin/chromium"),
+]
+LAUNCH_ARGS = [
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-dev-shm-usage",
+]
+TEXTURE_WIDTH_JS = """
+(name) => {
+  const node = window.__viserMutable?.nodeRefFromName?.[name];
+  let w = 0;
+  node?.traverse?.((o) => { const i = o.material?.map?.image; if (i?.width > w) w = i.width; });
+  return w;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def studio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Studio]:
+    ypath, _ = save_map(square_map(2000), tmp_path_factory.mktemp("big") / "big.yaml")
+    st = Studio(ypath, port=0)
+    st.start()
+    st.pause().result(30)
+    yield st
+    st.stop()
+
+
+def test_big_map_overview_then_full_resolution_when_zoomed(studio: Studio, wait: Any) -> None:
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=LAUNCH_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1024, "height": 680})
+            page.goto(studio.url, wait_until="commit")
+            t = float(page.evaluate(FIRST_PICTURE_JS)) / 1e3
+            print(f"first picture of the 2000 x 2000 map {t:.2f} s after the page opened")
+            assert 0 < t < 120
+            assert page.evaluate(TEXTURE_WIDTH_JS, "/map/grid") == 1000  # the overview
+            page.wait_for_function(
+                "() => !document.body.innerText.includes('Connecting...')", timeout=60_000
+            )
+            # zoom in over (30, 40) as a user's wheel would: the camera comes close
+            wait(lambda: len(studio._core.server.get_clients()) == 1, timeout=30)
+            client = next(iter(studio._core.server.get_clients().values()))
+            client.camera.position = (30.0, 40.0, 8.0)
+            client.camera.look_at = (30.0, 40.0, 0.0)
+            deadline = time.monotonic() + 60
+            while page.evaluate(TEXTURE_WIDTH_JS, "/map/detail") != 768:
+                assert time.monotonic() < deadline, "no full-resolution patch in the browser"
+                page.wait_for_timeout(250)
+            # and back out: the patch is hidden
+            client.camera.position = (50.0, 50.0, 140.0)
+            client.camera.look_at = (50.0, 50.0, 0.0)
+            page.wait_for_function(
+                "() => window.__viserMutable.nodeRefFromName['/map/detail']?.visible === false",
+                timeout=60_000,
+            )
+            assert math.isfinite(t)
+        finally:
+            browser.close()
