@@ -81,6 +81,27 @@ def apply_params_file(params: Any, path: str | None) -> Any:
         raise ParameterError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
 
 
+def add_map_semantics_argument(parser: argparse.ArgumentParser, *, strict: bool = False) -> None:
+    """``--map-semantics`` (and ``--strict-map``): which real map loader's rules apply."""
+    from planner.world.maps.semantics import DEFAULT_SEMANTICS, SEMANTICS
+
+    parser.add_argument(
+        "--map-semantics",
+        choices=SEMANTICS,
+        default=None,
+        help="read map images as this real loader does: ros1 (map_server noetic), "
+        f"nav2-humble, nav2-jazzy (>= 1.3.7, kilted, rolling); default {DEFAULT_SEMANTICS} "
+        "or the scenario's map_semantics",
+    )
+    if strict:
+        parser.add_argument(
+            "--strict-map",
+            action="store_true",
+            help="refuse a map YAML without a key the real loaders require (image, "
+            "resolution, origin, negate, occupied_thresh, free_thresh)",
+        )
+
+
 def overrides(items: Sequence[str] | None) -> dict[str, str]:
     """``["section.key=value", ...]`` -> ``{section.key: value}``; raises ParameterError."""
     out: dict[str, str] = {}

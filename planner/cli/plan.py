@@ -9,7 +9,14 @@ import sys
 import time
 from typing import Any
 
-from planner.cli.common import T0, add_set_argument, apply_sets, check_outputs, write_json
+from planner.cli.common import (
+    T0,
+    add_map_semantics_argument,
+    add_set_argument,
+    apply_sets,
+    check_outputs,
+    write_json,
+)
 
 
 def pose_arg(text: str) -> tuple[float, ...]:
@@ -40,6 +47,7 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--start", type=pose_arg, required=True, metavar="X,Y")
     p.add_argument("--goal", type=pose_arg, required=True, metavar="X,Y")
     add_set_argument(p)
+    add_map_semantics_argument(p, strict=True)
     p.add_argument("--csv", metavar="OUT", help="write the path as CSV (x,y)")
     p.add_argument("--json", metavar="OUT", help="write the plan as JSON")
     p.set_defaults(func=cmd_plan)
@@ -52,11 +60,16 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from planner.navigation.setup import build_costmap, planner_options
     from planner.planning.astar import GlobalPlanner
     from planner.world.maps import load_map_yaml
+    from planner.world.maps.semantics import DEFAULT_SEMANTICS
 
     check_outputs(args, "--csv", "--json")
     t_start = time.perf_counter()
     params = apply_sets(Params(), args.set)
-    loaded = load_map_yaml(args.map)
+    loaded = load_map_yaml(
+        args.map,
+        semantics=args.map_semantics or DEFAULT_SEMANTICS,
+        strict=args.strict_map,
+    )
     t_load = time.perf_counter()
     costmap = build_costmap(loaded.grid, params)
     t_inflate = time.perf_counter()

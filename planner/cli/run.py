@@ -17,6 +17,7 @@ from typing import Any
 
 from planner.cli.bag import add_record_arguments, record_options
 from planner.cli.common import (
+    add_map_semantics_argument,
     add_params_argument,
     add_robot_argument,
     add_sensor_argument,
@@ -43,6 +44,7 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     add_set_argument(r)
     add_robot_argument(r)
     add_sensor_argument(r)
+    add_map_semantics_argument(r)
     r.add_argument("--repeat", type=int, default=1, help="runs with seeds seed, seed+1, ...")
     r.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
     add_record_arguments(r)
@@ -56,13 +58,20 @@ def load_run_target(
     sensor: str | None = None,
     robot: str | None = None,
     params_file: str | None = None,
+    map_semantics: str | None = None,
 ) -> Any:
     """The scenario at ``target`` (a session zip, a scenario YAML, or a map YAML with an
-    automatic start and goal), with the ``--robot`` preset, the ``--sensor`` preset, then the
-    ``--params`` file, then the ``--set`` overrides."""
-    from planner.sim.session import load_any
+    automatic start and goal; ``--map-semantics`` reads its maps as that loader does), with
+    the ``--robot`` preset, the ``--sensor`` preset, then the ``--params`` file, then the
+    ``--set`` overrides."""
+    from planner.sim.scenario import load_target
+    from planner.sim.session import is_session_path, load_any
 
-    sc = load_any(Path(target))  # a map or a scenario by its parsed keys, not its text
+    # a map or a scenario by its parsed keys, not its text
+    if map_semantics is not None and not is_session_path(target):
+        sc = load_target(Path(target), map_semantics=map_semantics)
+    else:
+        sc = load_any(Path(target))
     if robot is not None:
         from planner.config.params import with_values
         from planner.config.robot_presets import robot_preset_values
@@ -87,7 +96,12 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     check_outputs(args, "--json")
     sc = load_run_target(
-        args.scenario, args.set, args.sensor, args.robot, getattr(args, "params", None)
+        args.scenario,
+        args.set,
+        args.sensor,
+        args.robot,
+        getattr(args, "params", None),
+        getattr(args, "map_semantics", None),
     )
     runs = []
     base_seed = sc.params.simulation.seed

@@ -6,6 +6,8 @@ Format (YAML; ``map`` is relative to the scenario file)::
     name: u_trap
     description: pure APF is trapped by the U; the hybrid goes round it
     map: ../u_trap.yaml
+    map_semantics: ros1             # optional: ros1 | nav2-humble | nav2-jazzy (default)
+    map_strict: true                # optional: refuse a map YAML the real loaders refuse
     start: [1.2, 3.0, 0.0]          # x, y, yaw (m, m, rad)
     goal: [6.6, 3.0]                # x, y  or  x, y, yaw
     simulation:                     # the simulation block: simulation.* parameters
@@ -72,6 +74,7 @@ from planner.types import Pose2D
 from planner.world.grid import OCC_UNKNOWN, OccupancyGrid
 from planner.world.maps import LoadedMap, load_map_yaml
 from planner.world.maps.map_yaml import MAX_ORIGIN, is_scenario_doc
+from planner.world.maps.semantics import DEFAULT_SEMANTICS, resolve_semantics
 from planner.world.obstacles import DynamicObstacleSpec
 from planner.world.unmapped import UnmappedObstacle, mapless_grid, rasterise_world
 
@@ -79,6 +82,8 @@ KEYS = (
     "name",
     "description",
     "map",
+    "map_semantics",
+    "map_strict",
     "start",
     "goal",
     "simulation",
@@ -203,6 +208,11 @@ class Scenario:
             "name": self.name,
             "description": self.description,
             "map": MAPLESS if self.mapless else map_ref,
+            **(
+                {"map_semantics": self.map.meta["semantics"]}
+                if self.map.meta.get("semantics", DEFAULT_SEMANTICS) != DEFAULT_SEMANTICS
+                else {}
+            ),
             "start": [self.start.x, self.start.y, self.start.theta],
             "goal": [float(v) for v in self.goal],
             "simulation": simulation,
@@ -349,10 +359,12 @@ def parse_scenario(
     base_dir: Path,
     base_params: Params | None = None,
     loaded_maps: Mapping[str, LoadedMap] | None = None,
+    map_semantics: str | None = None,
 ) -> Scenario:
     """Build a :class:`Scenario` from a parsed mapping (``base_dir`` resolves ``map`` and
     ``world``; ``loaded_maps``: maps already loaded, e.g. from a session zip, by the value of
-    the key that names them, used instead of reading files)."""
+    the key that names them, used instead of reading files; ``map_semantics`` overrides the
+    file's ``map_semantics``)."""
     if not isinstance(data, Mapping):
         what = "an empty file" if data is None else type(data).__name__
         raise ScenarioError(f"{source}: a scenario must be a mapping, got {what}")
@@ -369,18 +381,27 @@ def parse_scenario(
     for key in ("map", "start", "goal"):
         if key not in data:
             raise _err(source, key, "missing")
+    try:
+        semantics = resolve_semantics(map_semantics or data.get("map_semantics", DEFAULT_SEMANTICS))
+    except ValueError as exc:
+        raise _err(source, "map_semantics", str(exc)) from None
+    strict = _flag(data.get("map_strict", False), source, "map_strict")
     mapless = isinstance(data["map"], str) and data["map"].strip().lower() == MAPLESS
     world_loaded: LoadedMap | None = None
     world_path: Path | None = None
     if data.get("world") is not None:
-        world_path, world_loaded = _load_map_key(data, "world", source, base_dir, loaded_maps)
+        world_path, world_loaded = _load_map_key(
+            data, "world", source, base_dir, loaded_maps, semantics=semantics, strict=strict
+        )
     elif mapless:
         raise _err(source, "world", "map: none (mapless) needs a world: map YAML to drive in")
     if mapless:
         assert world_loaded is not None and world_path is not None
         map_path, loaded = world_path, world_loaded
     else:
-        map_path, loaded = _load_map_key(data, "map", source, base_dir, loaded_maps)
+        map_path, loaded = _load_map_key(
+            data, "map", source, base_dir, loaded_maps, semantics=semantics, strict=strict
+        )
         if world_loaded is not None:
             _check_overlap(source, loaded, world_loaded)
     sx, sy, *rest = _numbers(data["start"], source, "start", (2, 3))
@@ -462,6 +483,9 @@ def _load_map_key(
     source: str,
     base_dir: Path,
     loaded_maps: Mapping[str, LoadedMap] | None = None,
+    *,
+    semantics: str = DEFAULT_SEMANTICS,
+    strict: bool = False,
 ) -> tuple[Path, LoadedMap]:
     value = data[key]
     if not isinstance(value, str) or not value.strip():
@@ -475,7 +499,7 @@ def _load_map_key(
     except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, a symlink loop
         raise _err(source, key, f"bad path {short_repr(value)} ({exc})") from None
     try:
-        return path, load_map_yaml(path)
+        return path, load_map_yaml(path, semantics=semantics, strict=strict)
     except MapLoadError as exc:
         raise _err(source, key, str(exc)) from None
 
@@ -610,16 +634,28 @@ def _check_cell(
     raise _err(source, key, f"({x:g}, {y:g}) is in {what} of {name}{_map_warnings(loaded)}")
 
 
-def load_target(path: str | os.PathLike[str], *, params: Params | None = None) -> Scenario:
+def load_target(
+    path: str | os.PathLike[str],
+    *,
+    params: Params | None = None,
+    map_semantics: str | None = None,
+) -> Scenario:
     """A scenario YAML, or a bare map YAML (automatic start and goal): told apart by the parsed
-    keys (``map``/``start``/``goal`` make a scenario), never by searching the text."""
+    keys (``map``/``start``/``goal`` make a scenario), never by searching the text.
+    ``map_semantics`` (ros1 | nav2-humble | nav2-jazzy) overrides the scenario's."""
     p = Path(path)
     source = str(p)
     raw = read_bytes_limited(p, limit=MAX_SCENARIO_BYTES, what="scenario file", error=ScenarioError)
     data = load_yaml(raw, source=source, error=ScenarioError)
     if isinstance(data, Mapping) and "image" in data and not is_scenario_doc(data):
-        return scenario_for_map(p, params=params)
-    sc = parse_scenario(data, source=source, base_dir=p.resolve().parent, base_params=params)
+        return scenario_for_map(p, params=params, map_semantics=map_semantics)
+    sc = parse_scenario(
+        data,
+        source=source,
+        base_dir=p.resolve().parent,
+        base_params=params,
+        map_semantics=map_semantics,
+    )
     return replace(sc, path=p.resolve())
 
 
@@ -633,12 +669,19 @@ def load_scenario(path: str | os.PathLike[str], *, base_params: Params | None = 
     return replace(sc, path=p.resolve())
 
 
-def scenario_for_map(map_path: str | os.PathLike[str], *, params: Params | None = None) -> Scenario:
+def scenario_for_map(
+    map_path: str | os.PathLike[str],
+    *,
+    params: Params | None = None,
+    map_semantics: str | None = None,
+) -> Scenario:
     """A scenario on a bare map: start and goal at the two free cells farthest apart along
     the map's main diagonal direction (deterministic)."""
     p = Path(map_path).resolve()
     try:
-        loaded = load_map_yaml(p)
+        loaded = load_map_yaml(p, semantics=resolve_semantics(map_semantics or DEFAULT_SEMANTICS))
+    except ValueError as exc:
+        raise ScenarioError(f"{p}: {exc}") from None
     except MapLoadError as exc:
         raise ScenarioError(str(exc)) from None
     return scenario_on_map(loaded, p, params=params)

@@ -55,7 +55,14 @@ def write_image(path: Path, pixels: np.ndarray, mode: str | None = None) -> Path
 def write_yaml(
     folder: Path, image: str = "map.pgm", name: str = "map.yaml", **fields: object
 ) -> Path:
-    doc: dict[str, object] = {"image": image, "resolution": 0.05, "origin": [0.0, 0.0, 0.0]}
+    doc: dict[str, object] = {
+        "image": image,
+        "resolution": 0.05,
+        "origin": [0.0, 0.0, 0.0],
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+    }
     doc.update(fields)
     doc = {k: v for k, v in doc.items() if v is not _DROP}
     path = folder / name
@@ -67,7 +74,12 @@ _DROP = object()
 
 
 def load_pixels(
-    tmp_path: Path, pixels: np.ndarray, *, semantics: str = "nav2", suffix: str = ".png", **fields
+    tmp_path: Path,
+    pixels: np.ndarray,
+    *,
+    semantics: str = "nav2-jazzy",
+    suffix: str = ".png",
+    **fields,
 ) -> LoadedMap:
     img = write_image(tmp_path / f"map{suffix}", pixels)
     return load_map_yaml(write_yaml(tmp_path, image=img.name, **fields), semantics=semantics)
@@ -181,33 +193,60 @@ def test_scale_mode_alpha(tmp_path: Path, semantics: str, expected: list[int]) -
     np.testing.assert_array_equal(loaded.grid.data, [expected])
 
 
-@pytest.mark.parametrize("semantics", ["ros1", "nav2"])
-def test_trinary_averages_alpha_in(tmp_path: Path, semantics: str) -> None:
-    # transparent white: avg (3*255 + 0)/4 = 191.25 -> occ 0.25 -> unknown
-    # transparent black: avg 0 -> occupied; opaque black: avg 63.75 -> occ 0.75 -> occupied
+@pytest.mark.parametrize(
+    ("semantics", "expected"),
+    [
+        ("ros1", [-1, 100, 100, 0]),
+        ("nav2-humble", [-1, 100, 100, 0]),
+        ("nav2-jazzy", [-1, -1, 100, 0]),
+    ],
+)
+def test_trinary_alpha(tmp_path: Path, semantics: str, expected: list[int]) -> None:
+    # ROS 1 and Humble average alpha in: transparent white: avg (3*255 + 0)/4 = 191.25 ->
+    # occ 0.25 -> unknown; transparent black: avg 0 -> occupied; opaque black: avg 63.75 ->
+    # occ 0.75 -> occupied. Jazzy: any alpha < 255 is unknown.
     pixels = np.array([[[255, 255, 255, 0], [0, 0, 0, 0], [0, 0, 0, 255], [255] * 4]], np.uint8)
     loaded = load_pixels(tmp_path, pixels, semantics=semantics)
-    np.testing.assert_array_equal(loaded.grid.data, [[-1, 100, 100, 0]])
+    np.testing.assert_array_equal(loaded.grid.data, [expected])
 
 
-@pytest.mark.parametrize("semantics", ["ros1", "nav2"])
-def test_raw_mode(tmp_path: Path, semantics: str) -> None:
-    pixels = np.array([[0, 50, 100, 101, 255]], np.uint8)
+@pytest.mark.parametrize(
+    ("semantics", "expected", "negated", "n_odd"),
+    [
+        # ROS 1 keeps 101..127, wraps 128..255 negative (255 -> -1) and applies negate
+        ("ros1", [0, 50, 100, 101, 127, -128, -1], [0, 50, 100, -1], 3),
+        # Nav2: outside 0..100 -> unknown; negate is ignored in raw mode
+        ("nav2-humble", [0, 50, 100, -1, -1, -1, -1], [-1, -1, -1, 0], 4),
+        ("nav2-jazzy", [0, 50, 100, -1, -1, -1, -1], [-1, -1, -1, 0], 4),
+    ],
+)
+def test_raw_mode(
+    tmp_path: Path, semantics: str, expected: list[int], negated: list[int], n_odd: int
+) -> None:
+    pixels = np.array([[0, 50, 100, 101, 127, 128, 255]], np.uint8)
     loaded = load_pixels(tmp_path, pixels, semantics=semantics, mode="raw")
-    np.testing.assert_array_equal(loaded.grid.data, [[0, 50, 100, -1, -1]])
+    np.testing.assert_array_equal(loaded.grid.data, [expected])
     assert "raw_out_of_range" in codes(loaded)
     msg = next(w.message for w in loaded.warnings if w.code == "raw_out_of_range")
-    assert "2 pixel" in msg
-    neg = load_pixels(tmp_path, np.array([[255, 205, 155, 0]], np.uint8), mode="raw", negate=1)
-    np.testing.assert_array_equal(neg.grid.data, [[0, 50, 100, -1]])
+    assert f"{n_odd} pixel" in msg
+    neg = load_pixels(
+        tmp_path,
+        np.array([[255, 205, 155, 0]], np.uint8),
+        semantics=semantics,
+        mode="raw",
+        negate=1,
+    )
+    np.testing.assert_array_equal(neg.grid.data, [negated])
 
 
 def test_raw_mode_rounding_differs(tmp_path: Path) -> None:
     pixels = np.array([[[10, 11, 11]]], np.uint8)  # avg 10.67
     ros1 = load_pixels(tmp_path, pixels, semantics="ros1", mode="raw")
-    nav2 = load_pixels(tmp_path, pixels, semantics="nav2", mode="raw")
-    assert ros1.grid.data[0, 0] == 10
-    assert nav2.grid.data[0, 0] == 11
+    humble = load_pixels(tmp_path, pixels, semantics="nav2-humble", mode="raw")
+    jazzy = load_pixels(tmp_path, pixels, semantics="nav2-jazzy", mode="raw")
+    assert ros1.grid.data[0, 0] == 10  # mean truncated
+    assert humble.grid.data[0, 0] == 11  # mean rounded
+    assert jazzy.grid.data[0, 0] == 10  # Rec. 601 luma in Q16, truncated
 
 
 def test_rgb_grey_averaging_and_colour_warning(tmp_path: Path) -> None:
@@ -261,10 +300,13 @@ def test_defaults_and_meta(tmp_path: Path) -> None:
         "occupied_thresh": 0.65,
         "free_thresh": 0.196,
         "mode": "trinary",
-        "semantics": "nav2",
+        "semantics": "nav2-jazzy",
     }
     assert loaded.grid.origin == (1.0, -2.0, 0.0)
-    assert loaded.warnings == ()
+    assert codes(loaded) == ["missing_keys"]
+    assert "'negate', 'occupied_thresh', 'free_thresh'" in loaded.warnings[0].message
+    with pytest.raises(MapLoadError, match="missing required key.*'negate'"):
+        load_map_yaml(path, strict=True)
     assert str(path) in loaded.grid.source
 
 

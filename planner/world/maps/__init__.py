@@ -2,13 +2,14 @@
 
 One module per idea; every public name is importable from ``planner.world.maps``:
 
-* :mod:`planner.world.maps.map_server` - load map_server maps (YAML + PGM/PNG/BMP) under
-  ``nav2`` or ``ros1`` semantics (``load_map_yaml``, ``load_map_bytes``, ``LoadedMap``);
-  its docstring gives the pixel -> occupancy rules
+* :mod:`planner.world.maps.map_server` - load map_server maps (YAML + PGM/PNG/BMP) as a
+  chosen real loader does (``load_map_yaml``, ``load_map_bytes``, ``LoadedMap``)
+* :mod:`planner.world.maps.loader_rules` - pixel -> occupancy of ROS 1 map_server
+  (``ros1``), Nav2 Humble (``nav2-humble``) and Nav2 Jazzy >= 1.3.7 (``nav2-jazzy``)
 * :mod:`planner.world.maps.map_yaml` - the map YAML's keys parsed and validated
   (``check_map_yaml``; ``is_scenario_doc`` tells a scenario from a map by its keys)
 * :mod:`planner.world.maps.image` - map images decoded to pixels
-* :mod:`planner.world.maps.semantics` - the ``nav2``/``ros1`` threshold tests, defaults and
+* :mod:`planner.world.maps.semantics` - the semantics names, default thresholds and
   map_saver's grey levels
 * :mod:`planner.world.maps.saver` - ``save_map`` (map_saver's PGM + YAML, atomically)
 * :mod:`planner.world.maps.movingai` - Moving AI ``.map`` and ``.scen`` files
@@ -36,8 +37,10 @@ from planner.world.maps.semantics import (
     SAVER_FREE,
     SAVER_OCCUPIED,
     SAVER_UNKNOWN,
+    SEMANTICS,
     MapMode,
     Semantics,
+    resolve_semantics,
 )
 
 __all__ = [
@@ -49,6 +52,7 @@ __all__ = [
     "SAVER_FREE",
     "SAVER_OCCUPIED",
     "SAVER_UNKNOWN",
+    "SEMANTICS",
     "LoadedMap",
     "MapMode",
     "MapWarning",
@@ -62,5 +66,6 @@ __all__ = [
     "load_movingai_scen_text",
     "check_map_yaml",
     "is_scenario_doc",
+    "resolve_semantics",
     "save_map",
 ]

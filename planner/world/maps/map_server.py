@@ -10,18 +10,12 @@ A YAML file names an image (PGM, PNG or BMP) and says how to read it::
     free_thresh: 0.196
     mode: trinary             # or scale, raw
 
-Pixel -> occupancy (see ``shared/notes/navigation-formulas.md``)::
-
-    avg = mean of the colour channels (alpha averaged in for trinary, or if there is no alpha)
-    if negate: avg = 255 - avg
-    raw:  value = avg (ros1 truncates, nav2 rounds); values > 100 become -1 (unknown)
-    occ = (255 - avg) / 255
-    ros1: occ >  occupied_thresh -> 100; occ <  free_thresh -> 0; else -1 / scaled
-    nav2: occ >= occupied_thresh -> 100; occ <= free_thresh -> 0; else -1 / scaled
-    scale, between the thresholds: ros1 int(1 + 98 * r), nav2 rint(100 * r),
-        r = (occ - free_thresh) / (occupied_thresh - free_thresh)
-    scale + alpha: nav2 -> any pixel with alpha < 255 is unknown;
-                   ros1 -> a pixel between the thresholds with alpha == 0 is unknown
+Pixel -> occupancy follows one real loader, chosen by ``semantics``: ``ros1`` (ROS 1
+map_server, noetic), ``nav2-humble`` or ``nav2-jazzy`` (Nav2 Jazzy >= 1.3.7, Kilted, Rolling);
+the rules, read from each loader's source, are in :mod:`planner.world.maps.loader_rules`.
+``strict=True`` refuses a YAML without a key both real loaders require (``image``,
+``resolution``, ``origin`` with 3 numbers, ``negate``, ``occupied_thresh``, ``free_thresh``);
+otherwise a missing key takes its usual default and a ``missing_keys`` warning says so.
 
 Image row 0 is the TOP of the map; grid row 0 is the BOTTOM, so rows are flipped on load
 and on save. Problems the user should know about but that do not stop loading are returned
@@ -44,6 +38,7 @@ from planner.fileio import read_bytes_limited
 from planner.world.grid import OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN, OccupancyGrid
 from planner.world.maps.diagnostics import MapWarning, _fail, _show
 from planner.world.maps.image import DEFAULT_MAX_PIXELS, MAX_IMAGE_BYTES, _decode_image
+from planner.world.maps.loader_rules import pixels_to_occupancy
 from planner.world.maps.map_yaml import (
     MAX_EXTENT,
     MAX_YAML_BYTES,
@@ -52,11 +47,10 @@ from planner.world.maps.map_yaml import (
     _parse_yaml_doc,
 )
 from planner.world.maps.semantics import (
-    _SEMANTICS,
+    DEFAULT_SEMANTICS,
     SAVER_UNKNOWN,
     Semantics,
-    _is_free,
-    _is_occupied,
+    resolve_semantics,
 )
 
 _RES_MIN_OK = 0.005
@@ -84,71 +78,56 @@ class LoadedMap:
     meta: dict[str, Any]
 
 
-def _check_options(semantics: str, max_pixels: int) -> None:
-    if semantics not in _SEMANTICS:
-        raise ValueError(f"semantics must be 'nav2' or 'ros1', got {semantics!r}")
+def _check_options(semantics: str, max_pixels: int) -> Semantics:
+    sem = resolve_semantics(semantics)
     if isinstance(max_pixels, bool) or not isinstance(max_pixels, int) or max_pixels <= 0:
         raise ValueError(f"max_pixels must be a positive integer, got {max_pixels!r}")
+    return sem
 
 
 def _pixels_to_occupancy(
-    pixels: NDArray[np.uint8], params: _MapParams, semantics: str, name: str
+    pixels: NDArray[np.uint8], params: _MapParams, semantics: Semantics, name: str
 ) -> tuple[NDArray[np.int8], list[MapWarning]]:
-    """(H, W, C) uint8 pixels -> (H, W) int8 occupancy, still top row first, plus warnings.
-
-    Every possible channel sum is classified once in float64 (a lookup table), so the
-    arithmetic is exactly the note's per-pixel formula without (H, W) float temporaries.
-    """
+    """(H, W, C) uint8 pixels -> (H, W) int8 occupancy, still top row first, plus warnings
+    (the rules: :mod:`planner.world.maps.loader_rules`)."""
     found: list[MapWarning] = []
-    n_chan = pixels.shape[2]
-    has_alpha = n_chan == 4
-    n_colour = 1 if n_chan == 1 else 3
-    n_avg = n_chan if (params.mode == "trinary" or not has_alpha) else n_colour
+    n_colour = 1 if pixels.shape[2] == 1 else 3
 
-    sums = pixels[:, :, :n_avg].sum(axis=2, dtype=np.uint16)
-    avg = np.arange(255 * n_avg + 1, dtype=np.float64) / n_avg
-    if params.negate:
-        avg = 255.0 - avg
+    def classify(px: NDArray[np.uint8]) -> NDArray[np.int8]:
+        return pixels_to_occupancy(
+            px,
+            mode=params.mode,
+            negate=params.negate,
+            occupied_thresh=params.occupied_thresh,
+            free_thresh=params.free_thresh,
+            semantics=semantics,
+        )
 
-    mid_lut: NDArray[np.bool_] | None = None
+    data = classify(pixels)
+
     if params.mode == "raw":
-        value = np.floor(avg) if semantics == "ros1" else np.floor(avg + 0.5)
-        out_of_range = value > OCC_OCCUPIED
-        lut = np.where(out_of_range, OCC_UNKNOWN, value).astype(np.int8)
-        n_bad = int(np.count_nonzero(out_of_range[sums]))
-        if n_bad:
+        n_odd = int(np.count_nonzero((data > OCC_OCCUPIED) | (data < OCC_UNKNOWN)))
+        if n_odd:
             found.append(
                 MapWarning(
                     "raw_out_of_range",
-                    f"{name}: {n_bad} pixel(s) have raw values above 100 and were loaded as "
-                    "unknown (-1)",
+                    f"{name}: {n_odd} pixel(s) have raw values outside -1..100, kept as "
+                    f"{semantics} does (ROS 1 keeps 101..127 and wraps 128..255 negative)",
                 )
             )
-    else:
-        occ = (255.0 - avg) / 255.0
-        occupied = _is_occupied(occ, params.occupied_thresh, semantics)
-        free = _is_free(occ, params.free_thresh, semantics) & ~occupied
-        lut = np.where(occupied, OCC_OCCUPIED, np.where(free, OCC_FREE, OCC_UNKNOWN)).astype(
-            np.int8
-        )
-        if params.mode == "scale":
-            mid_lut = ~occupied & ~free
-            ratio = (occ - params.free_thresh) / (params.occupied_thresh - params.free_thresh)
-            if semantics == "ros1":
-                scaled = np.trunc(1.0 + 98.0 * ratio)
-            else:
-                scaled = np.rint(ratio * 100.0)
-            scaled = np.clip(scaled, 0, 100)
-            lut = np.where(mid_lut, scaled, lut).astype(np.int8)
-
-    data = lut[sums]
-
-    if params.mode == "scale" and has_alpha:
-        alpha = pixels[:, :, 3]
-        if semantics == "nav2":
-            data[alpha != 255] = OCC_UNKNOWN
-        elif mid_lut is not None:
-            data[mid_lut[sums] & (alpha == 0)] = OCC_UNKNOWN
+        elif semantics != "ros1":
+            grey = pixels[:, :, :n_colour].mean(axis=2)
+            if params.negate:
+                grey = 255.0 - grey
+            n_unk = int(np.count_nonzero((data == OCC_UNKNOWN) & (np.rint(grey) > 100)))
+            if n_unk:
+                found.append(
+                    MapWarning(
+                        "raw_out_of_range",
+                        f"{name}: {n_unk} pixel(s) have raw values above 100 and were loaded "
+                        "as unknown (-1)",
+                    )
+                )
 
     if n_colour == 3:
         rgb = pixels[:, :, :3]
@@ -156,22 +135,18 @@ def _pixels_to_occupancy(
             np.count_nonzero((rgb[:, :, 0] != rgb[:, :, 1]) | (rgb[:, :, 1] != rgb[:, :, 2]))
         )
         if n_colour_px:
+            how = "luma-weighted" if semantics == "nav2-jazzy" else "averaged"
             found.append(
                 MapWarning(
                     "colour_image",
                     f"{name}: {n_colour_px} pixel(s) are coloured (channels differ); the "
-                    "channels are averaged, so colours load as shades of grey",
+                    f"channels are {how}, so colours load as shades of grey",
                 )
             )
 
     if params.mode != "raw":
         grey = SAVER_UNKNOWN if not params.negate else 255 - SAVER_UNKNOWN
-        occ_grey = np.array([(255.0 - grey) / 255.0])
-        grey_is_free = bool(
-            _is_free(occ_grey, params.free_thresh, semantics)[0]
-            and not _is_occupied(occ_grey, params.occupied_thresh, semantics)[0]
-        )
-        if grey_is_free:
+        if int(classify(np.array([[[grey]]], dtype=np.uint8))[0, 0]) == OCC_FREE:
             colour_sum = pixels[:, :, :n_colour].sum(axis=2, dtype=np.uint16)
             affected = int(
                 np.count_nonzero((colour_sum == SAVER_UNKNOWN * n_colour) & (data == OCC_FREE))
@@ -191,7 +166,7 @@ def _pixels_to_occupancy(
 def _finish(
     pixels: NDArray[np.uint8],
     params: _MapParams,
-    semantics: str,
+    semantics: Semantics,
     *,
     src: str,
     image_name: str,
@@ -213,6 +188,15 @@ def _finish(
     found: list[MapWarning] = []
     if not params.origin_given:
         found.append(MapWarning("origin_missing", f"{src}: no 'origin' key; using [0, 0, 0]"))
+    missing = [k for k in params.missing if k != "origin"]
+    if missing:
+        found.append(
+            MapWarning(
+                "missing_keys",
+                f"{src}: no {', '.join(repr(k) for k in missing)} (defaults used); ROS 1 "
+                "map_server and Nav2 refuse such a map (strict loading does too)",
+            )
+        )
     if params.origin[2] != 0.0:
         found.append(
             MapWarning(
@@ -263,15 +247,17 @@ def _finish(
 def load_map_yaml(
     path: str | os.PathLike[str],
     *,
-    semantics: Semantics = "nav2",
+    semantics: Semantics | str = DEFAULT_SEMANTICS,
+    strict: bool = False,
     max_pixels: int = DEFAULT_MAX_PIXELS,
 ) -> LoadedMap:
     """Load a ROS map_server map (YAML + PGM/PNG/BMP image).
 
     Args:
         path: the YAML file. Its ``image`` is relative to the YAML's folder (or absolute).
-        semantics: ``"nav2"`` (inclusive thresholds, ``rint`` scaling) or ``"ros1"``
-            (strict thresholds, ``1 + 98 * r`` scaling); see the module docstring.
+        semantics: the loader whose rules apply: ``"ros1"``, ``"nav2-humble"`` or
+            ``"nav2-jazzy"`` (``"nav2"`` means ``"nav2-jazzy"``); see the module docstring.
+        strict: refuse a YAML that lacks a key the real loaders require.
         max_pixels: refuse images with more pixels than this (checked from the header).
 
     Returns:
@@ -282,13 +268,13 @@ def load_map_yaml(
         MapLoadError: any problem with the files; the message names the file.
         ValueError: invalid ``semantics`` or ``max_pixels`` argument.
     """
-    _check_options(semantics, max_pixels)
+    sem = _check_options(semantics, max_pixels)
     yaml_path = Path(path)
     src = str(yaml_path)
     raw = read_bytes_limited(
         yaml_path, limit=MAX_YAML_BYTES, what="map YAML file", error=MapLoadError
     )
-    params = _parse_params(_parse_yaml_doc(raw, src), src, require_image=True)
+    params = _parse_params(_parse_yaml_doc(raw, src), src, require_image=True, strict=strict)
     assert params.image is not None
     image_path = Path(params.image)
     if not image_path.is_absolute():
@@ -303,7 +289,7 @@ def load_map_yaml(
     return _finish(
         pixels,
         params,
-        semantics,
+        sem,
         src=src,
         image_name=str(image_path),
         yaml_path=yaml_path,
@@ -317,7 +303,8 @@ def load_map_bytes(
     *,
     image_name: str,
     yaml_name: str = "<uploaded YAML>",
-    semantics: Semantics = "nav2",
+    semantics: Semantics | str = DEFAULT_SEMANTICS,
+    strict: bool = False,
     max_pixels: int = DEFAULT_MAX_PIXELS,
 ) -> LoadedMap:
     """Load an uploaded map: YAML bytes plus image bytes (same rules as :func:`load_map_yaml`).
@@ -326,19 +313,19 @@ def load_map_bytes(
     ``image_name`` and ``yaml_name`` are only used in messages and as the grid's source.
     ``yaml_path`` and ``image_path`` of the result are None.
     """
-    _check_options(semantics, max_pixels)
+    sem = _check_options(semantics, max_pixels)
     if not isinstance(yaml_bytes, bytes | bytearray | memoryview):
         raise _fail(yaml_name, f"expected YAML bytes, got {type(yaml_bytes).__name__}")
     if not isinstance(image_bytes, bytes | bytearray | memoryview):
         raise _fail(image_name, f"expected image bytes, got {type(image_bytes).__name__}")
     params = _parse_params(
-        _parse_yaml_doc(bytes(yaml_bytes), yaml_name), yaml_name, require_image=False
+        _parse_yaml_doc(bytes(yaml_bytes), yaml_name), yaml_name, require_image=False, strict=strict
     )
     pixels = _decode_image(io.BytesIO(bytes(image_bytes)), image_name, max_pixels)
     return _finish(
         pixels,
         params,
-        semantics,
+        sem,
         src=f"{yaml_name} + {image_name}",
         image_name=image_name,
         yaml_path=None,

@@ -36,6 +36,8 @@ class _MapParams:
     mode: str
     width: int | None
     height: int | None
+    #: keys the real loaders require that the YAML lacks (defaults were used)
+    missing: tuple[str, ...] = ()
 
 
 def _as_float(value: object, key: str, src: str) -> float:
@@ -81,11 +83,17 @@ def _parse_yaml_doc(raw: bytes, src: str) -> Mapping[Any, Any]:
     return doc
 
 
-def check_map_yaml(raw: bytes, src: str, *, require_image: bool = False) -> dict[str, Any]:
+#: Keys both ROS 1 map_server and Nav2's map_io require (``mode`` is optional in both).
+REQUIRED_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
+
+
+def check_map_yaml(
+    raw: bytes, src: str, *, require_image: bool = False, strict: bool = False
+) -> dict[str, Any]:
     """Parse and validate map YAML bytes without an image (an upload's YAML, before its image
     arrives); returns the parsed mapping. Raises MapLoadError as the loaders do."""
     doc = _parse_yaml_doc(raw, src)
-    _parse_params(doc, src, require_image=require_image)
+    _parse_params(doc, src, require_image=require_image, strict=strict)
     return dict(doc)
 
 
@@ -95,8 +103,12 @@ def is_scenario_doc(doc: object) -> bool:
     return isinstance(doc, Mapping) and any(k in doc for k in _SCENARIO_KEYS)
 
 
-def _parse_params(doc: Mapping[Any, Any], src: str, *, require_image: bool) -> _MapParams:
-    """Validate the map_server keys of a YAML mapping (the one parser of the YAML dict)."""
+def _parse_params(
+    doc: Mapping[Any, Any], src: str, *, require_image: bool, strict: bool = False
+) -> _MapParams:
+    """Validate the map_server keys of a YAML mapping (the one parser of the YAML dict).
+    ``strict``: every key of :data:`REQUIRED_KEYS` must be there (``image`` only with
+    ``require_image``) and ``origin`` must have 3 numbers, as the real loaders demand."""
     if is_scenario_doc(doc) and ("resolution" not in doc or "image" not in doc):
         keys = ", ".join(k for k in _SCENARIO_KEYS if k in doc)
         raise _fail(
@@ -124,6 +136,15 @@ def _parse_params(doc: Mapping[Any, Any], src: str, *, require_image: bool) -> _
             f"{MAX_RESOLUTION:g} m/pixel",
         )
 
+    missing = tuple(k for k in REQUIRED_KEYS if k not in doc and (k != "image" or require_image))
+    if strict and missing:
+        raise _fail(
+            src,
+            f"missing required key(s) {', '.join(repr(k) for k in missing)} (ROS 1 map_server "
+            "and Nav2 require image, resolution, origin, negate, occupied_thresh, free_thresh)",
+        )
+    if strict and isinstance(doc.get("origin"), list | tuple) and len(doc["origin"]) != 3:
+        raise _fail(src, f"'origin' must have 3 elements [x, y, yaw], got {_show(doc['origin'])}")
     origin_given = "origin" in doc
     origin = (0.0, 0.0, 0.0)
     if origin_given:
@@ -186,4 +207,5 @@ def _parse_params(doc: Mapping[Any, Any], src: str, *, require_image: bool) -> _
         mode=mode,
         width=width,
         height=height,
+        missing=missing,
     )

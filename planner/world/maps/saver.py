@@ -15,6 +15,7 @@ import numpy as np
 
 from planner.errors import ParameterError
 from planner.world.grid import OccupancyGrid
+from planner.world.maps.loader_rules import pixels_to_occupancy
 from planner.world.maps.semantics import (
     _SEMANTICS,
     DEFAULT_FREE_THRESH,
@@ -22,8 +23,6 @@ from planner.world.maps.semantics import (
     SAVER_FREE,
     SAVER_OCCUPIED,
     SAVER_UNKNOWN,
-    _is_free,
-    _is_occupied,
 )
 
 _SAFE_YAML_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*")
@@ -39,13 +38,20 @@ def _yaml_float(x: float) -> str:
 
 
 def _saver_thresholds_ok(occupied_thresh: float, free_thresh: float) -> str | None:
-    """None if 254/0/205 read back as free/occupied/unknown under both semantics, else why."""
+    """None if 254/0/205 read back as free/occupied/unknown under every loader's semantics,
+    else why."""
     for semantics in _SEMANTICS:
         for grey, want in ((SAVER_FREE, 0), (SAVER_OCCUPIED, 100), (SAVER_UNKNOWN, -1)):
-            occ = np.array([(255.0 - grey) / 255.0])
-            is_occ = bool(_is_occupied(occ, occupied_thresh, semantics)[0])
-            is_free = bool(_is_free(occ, free_thresh, semantics)[0]) and not is_occ
-            got = 100 if is_occ else (0 if is_free else -1)
+            got = int(
+                pixels_to_occupancy(
+                    np.array([[[grey]]], dtype=np.uint8),
+                    mode="trinary",
+                    negate=False,
+                    occupied_thresh=occupied_thresh,
+                    free_thresh=free_thresh,
+                    semantics=semantics,  # type: ignore[arg-type]
+                )[0, 0]
+            )
             if got != want:
                 return f"grey {grey} would load as {got} instead of {want} ({semantics})"
     return None

@@ -1,14 +1,19 @@
-"""ROS map semantics shared by loading and saving: the ``nav2`` / ``ros1`` threshold tests,
-the default thresholds, the map modes and map_saver's grey levels."""
+"""ROS map semantics shared by loading and saving: which real loader's rules apply
+(:mod:`planner.world.maps.loader_rules`), the default thresholds, the map modes and
+map_saver's grey levels."""
 
 from __future__ import annotations
 
 from typing import Literal
 
-import numpy as np
-from numpy.typing import NDArray
+from planner.world.maps.loader_rules import (
+    DEFAULT_SEMANTICS,
+    SEMANTICS,
+    SEMANTICS_ALIASES,
+    Semantics,
+    resolve_semantics,
+)
 
-Semantics = Literal["nav2", "ros1"]
 MapMode = Literal["trinary", "scale", "raw"]
 
 DEFAULT_OCCUPIED_THRESH = 0.65
@@ -19,20 +24,18 @@ SAVER_OCCUPIED = 0
 SAVER_UNKNOWN = 205
 
 _MODES: tuple[str, ...] = ("trinary", "scale", "raw")
-_SEMANTICS: tuple[str, ...] = ("nav2", "ros1")
+_SEMANTICS: tuple[str, ...] = SEMANTICS
 
-
-def _is_free(occ: NDArray[np.float64], free_thresh: float, semantics: str) -> NDArray[np.bool_]:
-    """The free test of the note: ros1 strict ``<``, nav2 inclusive ``<=``."""
-    if semantics == "ros1":
-        return occ < free_thresh
-    return occ <= free_thresh
-
-
-def _is_occupied(
-    occ: NDArray[np.float64], occupied_thresh: float, semantics: str
-) -> NDArray[np.bool_]:
-    """The occupied test of the note: ros1 strict ``>``, nav2 inclusive ``>=``."""
-    if semantics == "ros1":
-        return occ > occupied_thresh
-    return occ >= occupied_thresh
+__all__ = [
+    "DEFAULT_FREE_THRESH",
+    "DEFAULT_OCCUPIED_THRESH",
+    "DEFAULT_SEMANTICS",
+    "SAVER_FREE",
+    "SAVER_OCCUPIED",
+    "SAVER_UNKNOWN",
+    "SEMANTICS",
+    "SEMANTICS_ALIASES",
+    "MapMode",
+    "Semantics",
+    "resolve_semantics",
+]
