@@ -14,6 +14,11 @@
 # * numba's compiled-code cache of that interpreter goes to .venv-ros/numba-cache (a .pth
 #   file sets NUMBA_CACHE_DIR), so it never overwrites the cache of the main .venv, and it is
 #   warmed here so the nodes start in a second or two.
+# * move_base's action (python3-actionlib, python3-move-base-msgs, std_srvs) and
+#   dynamic_reconfigure; Debian's dynparam (/usr/lib/dynamic_reconfigure/dynparam) finds its
+#   package through /usr/share/dynamic_reconfigure/package.xml, which only
+#   libdynamic-reconfigure-config-init-mutex-dev ships (and it imports roslib). rosnode, rosservice and tf-tools
+#   (tf_monitor, view_frames, tf_echo) are there for debugging.
 # * --rviz: also Debian's rviz package (RViz 1.14), for `hybrid-planner ros launch --rviz`
 #   and the launch file's rviz:=true (ros/hybrid_planner_ros/rviz/nav.rviz).
 set -euo pipefail
@@ -26,7 +31,7 @@ PKGS=(
     python3-tf2-msgs python3-tf2-ros python3-visualization-msgs python3-std-msgs
     python3-rosgraph-msgs python3-dynamic-reconfigure python3-actionlib
     python3-move-base-msgs python3-std-srvs python3-rosnode python3-rosservice tf-tools
-    python3-venv
+    libdynamic-reconfigure-config-init-mutex-dev python3-roslib python3-venv
 )
 for arg in "$@"; do
     case "$arg" in

@@ -314,23 +314,55 @@ class RosBridge:
         self._goal_pub.publish(ps)
 
     def set_params(
-        self, values: Mapping[str, Any], *, node_names: Mapping[str, str] | None = None
+        self,
+        values: Mapping[str, Any],
+        *,
+        node_names: Mapping[str, str] | None = None,
+        timeout: float = 5.0,
     ) -> dict[str, str]:
-        """Set ``{section.name: value}`` on the parameter server under each parameter's node
-        (``/apf_local/max_speed``, ...); the nodes pick them up within 0.5 s. Values are checked
-        here first (type and bounds). Returns ``{section.name: server name}``."""
+        """Set ``{section.name: value}`` through each parameter's dynamic_reconfigure server
+        (``/apf_local``, ``/astar_global``, ``/inflation_layer``, ``/simulation``; the node
+        applies the change at once). Values are checked here first (type and bounds).
+        Returns ``{section.name: server/key}``.
+
+        Raises:
+            ParameterError: a value the tree refuses, or one the node refused (its log has
+                the tree's message).
+            RuntimeError: no server answers within ``timeout`` seconds.
+        """
         from planner.config.params import checked_value
+        from planner.errors import ParameterError
 
         names = dict(node_names or {})
+        by_server: dict[str, dict[str, Any]] = {}
         done: dict[str, str] = {}
         for path, value in values.items():
             info = param_info(path)
             v = checked_value(info, value)
-            node = names.get(info.node, info.node)
-            name = f"/{node.strip('/')}/{info.name}"
-            self._rospy.set_param(name, v)
-            done[path] = name
+            server = "/" + names.get(info.node, info.node).strip("/")
+            by_server.setdefault(server, {})[info.name] = v
+            done[path] = f"{server}/{info.name}"
+        for server, changes in by_server.items():
+            result = self._reconfigure_client(server, timeout).update_configuration(changes)
+            refused = [k for k, v in changes.items() if result.get(k) != v]
+            if refused:
+                raise ParameterError(
+                    f"{server} refused {', '.join(refused)} (the node logs the reason)"
+                )
         return done
+
+    def _reconfigure_client(self, server: str, timeout: float) -> Any:
+        import dynamic_reconfigure.client
+
+        clients = self.__dict__.setdefault("_reconf_clients", {})
+        client = clients.get(server)
+        if client is None:
+            try:
+                client = dynamic_reconfigure.client.Client(server, timeout=timeout)
+            except Exception as exc:  # rospy.ROSException: no server within the timeout
+                raise RuntimeError(f"no dynamic_reconfigure server {server}: {exc}") from None
+            clients[server] = client
+        return client
 
 
 __all__ = [

@@ -1,10 +1,12 @@
-"""The parameter server side of the nodes: every exported key in, validated, polled live.
+"""The parameter server side of the nodes: every exported key in, validated; live changes
+through dynamic_reconfigure.
 
 Each node reads the whole parameter tree from the exported ROS 1 layout loaded at the launch
 root: its own node's keys from its private namespace (``~att_gain``), the others by relative
 name (``inflation_layer/inflation_radius``). :class:`ParamWatcher` applies only what changed
-since the last poll (a rejected value is reported once and the previous value stays);
-:class:`ParamNode` polls every :data:`PARAM_POLL_PERIOD` seconds in wall time.
+(a rejected value is reported once and the previous value stays). After start-up, changes
+come through the dynamic_reconfigure servers generated from the tree
+(:mod:`planner.ros1.reconfigure`): :class:`ParamNode` hosts its servers and follows the others.
 
 Example::
 
@@ -15,8 +17,6 @@ Example::
 
 from __future__ import annotations
 
-import threading
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -30,9 +30,6 @@ from planner.config.params import (
     with_values,
 )
 from planner.errors import ParameterError
-
-#: Seconds between two parameter polls.
-PARAM_POLL_PERIOD = 0.5
 
 
 def _node_keys() -> dict[str, dict[str, str]]:
@@ -129,9 +126,12 @@ def read_namespaces(rospy: Any, own: str) -> dict[str, Any]:
 
 
 class ParamNode:
-    """Parameter reading and polling shared by the nodes."""
+    """Parameter reading and dynamic_reconfigure shared by the nodes."""
 
     own: str = NODE_GLOBAL
+    #: tree nodes whose dynamic_reconfigure server this node hosts -> namespace (``"~"``: the
+    #: node's private namespace; otherwise a name relative to the node's namespace)
+    hosted: Mapping[str, str] = {NODE_GLOBAL: "~"}
 
     def _init_params(self, rospy: Any, base: Params) -> Params:
         self._rospy = rospy
@@ -141,26 +141,11 @@ class ParamNode:
             rospy.logwarn("parameter %s", r)
         return upd.params
 
-    def _poll(self) -> ParamUpdate:
-        upd = self._watch.update(read_namespaces(self._rospy, self.own))
-        for r in upd.rejected:
-            self._rospy.logwarn("parameter %s (keeping the previous value)", r)
-        if upd.changed:
-            shown = ", ".join(f"{k.rsplit('.', 1)[-1]}={v!r}" for k, v in upd.applied.items())
-            self._rospy.loginfo("parameters changed: %s", shown)
-        return upd
+    def _start_reconfigure(self, apply: Any) -> None:
+        """Serve this node's dynamic_reconfigure servers and follow the others; ``apply`` gets
+        each :class:`ParamUpdate` that changed something (refused values are logged)."""
+        from planner.ros1.reconfigure import Reconfigure
 
-    def _start_poll_thread(self, apply: Any) -> None:
-        """Poll in wall time (a paused simulation must not stop parameter changes)."""
-
-        def loop() -> None:
-            while not self._rospy.is_shutdown():
-                time.sleep(PARAM_POLL_PERIOD)
-                try:
-                    upd = self._poll()
-                    if upd.changed:
-                        apply(upd)
-                except Exception as exc:  # noqa: BLE001 - keep polling whatever happens
-                    self._rospy.logwarn_throttle(5.0, "parameter poll failed: %s", exc)
-
-        threading.Thread(target=loop, name="param-poll", daemon=True).start()
+        rospy = self._rospy
+        hosted = {n: ns if ns == "~" else rospy.resolve_name(ns) for n, ns in self.hosted.items()}
+        self._reconfigure = Reconfigure(rospy, self._watch.params, hosted, apply).start()

@@ -34,9 +34,9 @@ class RosPanels:
         tabs = gui.add_tab_group()
         with tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS):
             gui.add_markdown(
-                "Changes are written to the nodes' private parameters "
-                "(`/apf_local/...`, `/astar_global/...`, `/inflation_layer/...`); the nodes "
-                "apply them within 0.5 s."
+                "Changes go through the nodes' dynamic_reconfigure servers "
+                "(`/apf_local`, `/astar_global`, `/inflation_layer`, `/simulation`), "
+                "generated from the parameter tree; the nodes apply them at once."
             )
             params.build_controls(gui)
             reload_btn = gui.add_button(

@@ -310,7 +310,10 @@ def test_obstacle_loop_must_be_a_boolean(house: Path) -> None:
 
 def test_all_unknown_map_names_its_warnings(tmp_path: Path) -> None:
     Image.fromarray(np.full((40, 40), 205, np.uint8)).save(tmp_path / "m.pgm")
-    (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n")
+    (tmp_path / "m.yaml").write_text(
+        "image: m.pgm\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
     (tmp_path / "s.yaml").write_text("map: m.yaml\nstart: [1.0, 1.0]\ngoal: [3.0, 3.0]\n")
     with pytest.raises(ScenarioError) as info:
         load_scenario(tmp_path / "s.yaml")

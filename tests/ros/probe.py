@@ -2,8 +2,9 @@
 
 Waits for the stack (the planner's latched /global_costmap, /odom, a goal subscriber), sends a
 goal on /move_base_simple/goal as RViz does, records /odom, /sim/status and /apf/status,
-lowers ``/apf_local/max_speed`` once the robot drives at speed and restores it a while later,
-and stops at a terminal sim status (or the timeout). Writes what it saw as JSON.
+lowers ``max_speed`` through ``/apf_local``'s dynamic_reconfigure server once the robot
+drives at speed and restores it a while later, and stops at a terminal sim status (or the
+timeout). Writes what it saw as JSON.
 """
 
 from __future__ import annotations
@@ -134,7 +135,10 @@ def main() -> int:
     goal_pub.publish(ps)
     out["events"]["goal_sent"] = rospy.Time.now().to_sec()
     out["events"]["goal_sent_wall"] = wall()
-    original = rospy.get_param("/apf_local/max_speed")
+    import dynamic_reconfigure.client
+
+    reconf = dynamic_reconfigure.client.Client("/apf_local", timeout=30.0)
+    original = reconf.get_configuration(timeout=10.0)["max_speed"]
     out["events"]["max_speed_original"] = original
     phase = "wait_speed"
     while time.monotonic() < deadline:
@@ -144,11 +148,11 @@ def main() -> int:
             v = out["odom"][-1][3] if out["odom"] else 0.0
             statuses = [s for _, s in out["sim_status"]]
         if phase == "wait_speed" and v >= args.trigger_speed:
-            rospy.set_param("/apf_local/max_speed", args.slow_speed)
+            reconf.update_configuration({"max_speed": args.slow_speed})
             out["events"]["slow_set"] = now
             phase = "slow"
         elif phase == "slow" and now >= out["events"]["slow_set"] + args.slow_for:
-            rospy.set_param("/apf_local/max_speed", original)
+            reconf.update_configuration({"max_speed": original})
             out["events"]["speed_restored"] = now
             phase = "drive"
         if any(s.startswith(("reached", "collision")) for s in statuses) and phase == "drive":

@@ -1,8 +1,9 @@
-"""move_base's ROS API, driven as a ROS user does: actionlib.SimpleActionClient from the
-system python (Debian's actionlib and move_base_msgs, no import of this project) against
-`hybrid-planner ros launch` on a bundled scenario.
+"""move_base's ROS API and dynamic_reconfigure, driven as a ROS user does: an
+actionlib.SimpleActionClient from the system python (Debian's actionlib and move_base_msgs,
+no import of this project) and Debian's ``dynparam`` against `hybrid-planner ros launch` on a
+bundled scenario.
 
-One launch and one client run serve the module; the tests assert on what the client saw.
+One launch serves the module; the tests assert on what the client and dynparam saw.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 import pytest
 
 from planner.ros1.launch import REPO_ROOT, stop_process
+from planner.sim.scenario import load_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -60,15 +62,100 @@ def client_run(ros_graph: Any) -> dict[str, Any]:
     except subprocess.TimeoutExpired:
         pass
     stop_process(client, grace=2.0)
+    dyn = _dynparam_session(g) if launch.poll() is None else {}
     stop_process(launch, grace=15.0)
     log = g.procs.log("launch")
     assert out.exists(), f"{g.procs.log('client')[-3000:]}\n{log[-3000:]}"
     data: dict[str, Any] = json.loads(out.read_text())
     data["log"] = log
     data["client_log"] = g.procs.log("client")
+    data["dynparam"] = dyn
     assert "error" not in data, f"{data['error']}\n{log[-3000:]}"
     assert data["stages"][-1] == "done", f"{data['stages']}\n{data['client_log'][-3000:]}"
     return data
+
+
+DYNPARAM = "/usr/lib/dynamic_reconfigure/dynparam"  # Debian's `rosrun dynamic_reconfigure dynparam`
+
+
+def _dynparam(g: Any, *args: str) -> str:
+    r = subprocess.run(
+        [SYSTEM_PYTHON, DYNPARAM, *args],
+        env=g.env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        stdin=subprocess.DEVNULL,
+    )
+    return r.stdout + r.stderr
+
+
+def _get(g: Any, server: str) -> dict[str, Any]:
+    import yaml
+
+    text = _dynparam(g, "get", server)
+    try:
+        out = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return {"unparsed": text}
+    return out if isinstance(out, dict) else {"unparsed": text}
+
+
+def _dynparam_session(g: Any) -> dict[str, Any]:
+    """What a user does with dynparam: list, get, set a value, set an invalid one, set a
+    value another node follows."""
+    out: dict[str, Any] = {"list": _dynparam(g, "list")}
+    out["before"] = _get(g, "/apf_local")
+    out["set"] = _dynparam(g, "set", "/apf_local", "max_speed", "0.15")
+    out["after"] = _get(g, "/apf_local")
+    out["set_bad"] = _dynparam(g, "set", "/apf_local", "max_speed", "99.0")
+    out["after_bad"] = _get(g, "/apf_local")
+    out["set_inflation"] = _dynparam(g, "set", "/inflation_layer", "inflation_radius", "0.4")
+    out["inflation"] = _get(g, "/inflation_layer")
+    out["simulation"] = _get(g, "/simulation")
+    return out
+
+
+def test_dynparam_lists_gets_and_sets(client_run: dict[str, Any]) -> None:
+    d = client_run["dynparam"]
+    for server in ("/astar_global", "/apf_local", "/inflation_layer", "/simulation"):
+        assert server in d["list"], d["list"]
+    before, after = d["before"], d["after"]
+    scenario_speed = load_scenario(SCENARIO).params.local_planner.max_speed
+    assert before["max_speed"] == pytest.approx(scenario_speed), before
+    assert after["max_speed"] == pytest.approx(0.15), (d["set"], after)
+    assert "parameters changed: max_speed=0.15" in client_run["log"]
+    # the tree's bounds refuse 99 with its message; the value stays
+    assert d["after_bad"]["max_speed"] == pytest.approx(0.15), d["after_bad"]
+    assert "max_speed = 99.0 rejected" in client_run["log"], client_run["log"][-3000:]
+    # inflation_layer is served by astar_global and followed by apf_local
+    assert d["inflation"]["inflation_radius"] == pytest.approx(0.4)
+    assert client_run["log"].count("inflation_radius=0.4") >= 2, client_run["log"][-3000:]
+    assert "time_limit" in d["simulation"], d["simulation"]
+
+
+def test_dynparam_description_comes_from_the_tree(ros_python_exe: Any) -> None:
+    """The generated description: types, bounds, defaults, groups, the enum of a choice."""
+    from planner.config.params import param_info
+    from planner.ros1.reconfigure import config_type
+
+    t = config_type("apf_local")
+    info = param_info("apf_local.max_speed")
+    assert t.type["max_speed"] == "double"
+    assert (t.min["max_speed"], t.max["max_speed"]) == (info.spec.min, info.spec.max)
+    assert t.defaults["max_speed"] == info.spec.default
+    groups = {g["name"]: g for g in t.config_description["groups"]}
+    assert "max_speed" in [p["name"] for p in groups[info.section]["parameters"]]
+    (desc,) = [p for p in groups[info.section]["parameters"] if p["name"] == "max_speed"]
+    assert desc["description"].startswith(info.spec.doc)
+    g = config_type("astar_global")
+    (heur,) = [
+        p
+        for grp in g.config_description["groups"]
+        for p in grp["parameters"]
+        if p["name"] == "heuristic"
+    ]
+    assert heur["type"] == "str" and "octile" in heur["edit_method"]
 
 
 def test_make_plan_plans_from_the_robot_without_moving_it(client_run: dict[str, Any]) -> None:

@@ -182,7 +182,7 @@ def test_live_max_speed_change_slows_the_robot(run: dict[str, Any]) -> None:
     assert "slow_set" in ev and "speed_restored" in ev, ev
     odom = run["odom"]
     before = [v for t, _x, _y, v in odom if t <= ev["slow_set"]]
-    # The node polls every 0.5 s and the low-pass filter needs a moment: skip 1.5 s.
+    # The low-pass filter needs a moment after the change: skip 1.5 s.
     during = [v for t, _x, _y, v in odom if ev["slow_set"] + 1.5 <= t <= ev["speed_restored"]]
     after = [v for t, _x, _y, v in odom if t > ev["speed_restored"] + 1.5]
     assert max(before) >= 0.19

@@ -441,7 +441,7 @@ def live(ros_graph: Any) -> dict[str, Any]:
     result: dict[str, Any] = {}
     data = _wait_for_stage(out, "data", probe, 60.0)
     if "data" in data["stages"]:
-        # the node applies the slider's value at its next poll (0.5 s)
+        # the node applies the slider's value (dynamic_reconfigure) at once
         _wait(lambda: APPLIED.search(procs.log("launch")), 5.0, 0.1)
     result["launch_log"] = procs.log("launch")
     stop_process(launch, grace=15.0)

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.config.params import NODE_GLOBAL, Params
+from planner.config.params import NODE_GLOBAL, NODE_INFLATION, Params
 from planner.errors import PlannerError
 from planner.navigation.events import EventSink
 from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
@@ -52,6 +52,7 @@ class GlobalPlannerNode(ParamNode):
     """The A* global planner node (see the module doc)."""
 
     own = NODE_GLOBAL
+    hosted = {NODE_GLOBAL: "~", NODE_INFLATION: "inflation_layer"}
 
     @staticmethod
     def make_navigator(grid: OccupancyGrid, params: Params, on_event: EventSink) -> GlobalNavigator:
@@ -102,7 +103,7 @@ class GlobalPlannerNode(ParamNode):
         self.move_base = MoveBaseServer(self, global_frame=self.global_frame)
         self._advertise_services()
         rospy.Timer(rospy.Duration(0.1), self._tick)
-        self._start_poll_thread(self._apply_params)
+        self._start_reconfigure(self._apply_params)
         rospy.loginfo(
             "astar_global ready: weight %.2f, inflation %.2f m, replan interval %.1f s",
             self.params.global_planner.weight,

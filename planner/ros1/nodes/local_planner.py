@@ -39,6 +39,7 @@ class LocalPlannerNode(ParamNode):
     """The APF local planner node (see the module doc)."""
 
     own = NODE_LOCAL
+    hosted = {NODE_LOCAL: "~"}
 
     @staticmethod
     def make_navigator(params: Params, on_event: EventSink) -> LocalNavigator:
@@ -80,7 +81,7 @@ class LocalPlannerNode(ParamNode):
         rospy.Subscriber("odom", Odometry, self._on_odom, queue_size=1)
         rospy.Subscriber("scan", LaserScanMsg, self._on_scan, queue_size=1)
         self._set_state("idle")
-        self._start_poll_thread(self._apply_params)
+        self._start_reconfigure(self._apply_params)
         lp = p.local_planner
         rospy.loginfo(
             "apf_local ready: att_gain %.2f, rep_gain %.2f, rho0 %.2f m, max_speed %.2f m/s",

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from planner.config.params import NODE_SIM
 from planner.control.kinematics import DiffDriveRobot
 from planner.navigation.clearance import StaticClearance
 from planner.navigation.setup import robot_footprint, robot_limits
@@ -37,6 +38,7 @@ class SimRobotNode(ParamNode):
     #: The ROS node's private namespace (``~scenario``, ...); the tree's simulation block is
     #: read from ``/simulation`` by relative name, like the other nodes' blocks.
     own = "sim_robot"
+    hosted = {NODE_SIM: "simulation"}
 
     def __init__(self) -> None:
         import rospy
@@ -105,6 +107,7 @@ class SimRobotNode(ParamNode):
             "obstacles": rospy.Publisher("sim/obstacles", MarkerArray, queue_size=1),
             "goal": rospy.Publisher("goal", PoseStamped, queue_size=1, latch=True),
         }
+        self._start_reconfigure(self._apply_params)
         rospy.Subscriber("cmd_vel", Twist, self._on_cmd, queue_size=1)
         rospy.Subscriber("goal", PoseStamped, self._on_goal, queue_size=1)
         rospy.Subscriber("move_base_simple/goal", PoseStamped, self._on_goal, queue_size=1)
@@ -118,6 +121,12 @@ class SimRobotNode(ParamNode):
             self.dt,
             self.rtf,
         )
+
+    def _apply_params(self, upd: Any) -> None:
+        """A live parameter change (dynamic_reconfigure): the time limit, laser model and the
+        goal tolerance apply from the next step."""
+        self.params = upd.params
+        self.laser = laser_config(upd.params)
 
     # ------------------------------------------------------------ inputs
 

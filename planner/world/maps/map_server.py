@@ -193,8 +193,8 @@ def _finish(
         found.append(
             MapWarning(
                 "missing_keys",
-                f"{src}: no {', '.join(repr(k) for k in missing)} (defaults used); ROS 1 "
-                "map_server and Nav2 refuse such a map (strict loading does too)",
+                f"{src}: no {', '.join(repr(k) for k in missing)} (defaults used; the real "
+                "loaders refuse this)",
             )
         )
     if params.origin[2] != 0.0:
