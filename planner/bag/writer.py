@@ -11,6 +11,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from planner.bag.msgdefs import ros1_definition
+
 #: Simulated ``t = 0`` in bag time (ns since the Unix epoch).
 EPOCH_NS = 1_700_000_000 * 1_000_000_000
 
@@ -84,10 +86,15 @@ class _Backend:
         for topic, msgtype in TOPICS.items():
             latched = topic in LATCHED
             if self.ros1:
+                msgdef, md5 = ts.generate_msgdef(msgtype)
+                installed = ros1_definition(msgtype)
+                if installed is not None and installed[1] == md5:
+                    msgdef = installed[0]  # genmsg's full text, as `rosbag record` writes it
                 self.conns[topic] = self.writer.add_connection(
                     topic,
                     msgtype,
-                    typestore=ts,
+                    msgdef=msgdef,
+                    md5sum=md5,
                     callerid=CALLERID,
                     latching=1 if latched else None,
                 )

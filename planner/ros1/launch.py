@@ -46,8 +46,9 @@ DEFAULT_MASTER_URI = "http://localhost:11311"
 RVIZ_CONFIG = PACKAGE_DIR / "rviz" / "nav.rviz"
 
 #: Topics ``--record`` writes (what ``hybrid-planner bag analyze`` and the seed's analysis
-#: read, plus the stack's own status topics).
+#: read, plus the stack's own status topics; ``/map`` is latched, so the bag has it).
 RECORD_TOPICS = (
+    "/map",
     "/odom",
     "/scan",
     "/global_path",
