@@ -140,12 +140,3 @@ class ParamNode:
         for r in upd.rejected:
             rospy.logwarn("parameter %s", r)
         return upd.params
-
-    def _start_reconfigure(self, apply: Any) -> None:
-        """Serve this node's dynamic_reconfigure servers and follow the others; ``apply`` gets
-        each :class:`ParamUpdate` that changed something (refused values are logged)."""
-        from planner.ros1.reconfigure import Reconfigure
-
-        rospy = self._rospy
-        hosted = {n: ns if ns == "~" else rospy.resolve_name(ns) for n, ns in self.hosted.items()}
-        self._reconfigure = Reconfigure(rospy, self._watch.params, hosted, apply).start()

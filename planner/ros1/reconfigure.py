@@ -261,3 +261,12 @@ class Reconfigure:
             self._handle(node, values, announce=True)
         except Exception as exc:  # noqa: BLE001
             self.rospy.logerr("parameter update from %s failed: %s", node, exc)
+
+
+def start_reconfigure(node: Any, apply: Callable[[ParamUpdate], None]) -> Reconfigure:
+    """Serve a :class:`~planner.ros1.params.ParamNode`'s dynamic_reconfigure servers (its
+    ``hosted`` mapping) and follow the others; ``apply`` gets each update that changed
+    something (refused values are logged)."""
+    rospy = node._rospy
+    hosted = {n: ns if ns == "~" else rospy.resolve_name(ns) for n, ns in node.hosted.items()}
+    return Reconfigure(rospy, node._watch.params, hosted, apply).start()

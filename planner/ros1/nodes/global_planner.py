@@ -43,6 +43,7 @@ from planner.ros1.conversions import (
 )
 from planner.ros1.move_base import MoveBaseServer, plan_with_tolerance, within
 from planner.ros1.params import ParamNode, ParamUpdate
+from planner.ros1.reconfigure import start_reconfigure
 from planner.ros1.tf import Tf
 from planner.types import Pose2D
 from planner.world.grid import OccupancyGrid
@@ -103,7 +104,7 @@ class GlobalPlannerNode(ParamNode):
         self.move_base = MoveBaseServer(self, global_frame=self.global_frame)
         self._advertise_services()
         rospy.Timer(rospy.Duration(0.1), self._tick)
-        self._start_reconfigure(self._apply_params)
+        self._reconfigure = start_reconfigure(self, self._apply_params)
         rospy.loginfo(
             "astar_global ready: weight %.2f, inflation %.2f m, replan interval %.1f s",
             self.params.global_planner.weight,

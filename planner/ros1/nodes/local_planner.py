@@ -30,6 +30,7 @@ from planner.ros1.conversions import (
     scan_from_msg,
 )
 from planner.ros1.params import ParamNode, ParamUpdate
+from planner.ros1.reconfigure import start_reconfigure
 from planner.ros1.tf import Tf
 from planner.types import Pose2D, Twist2D
 from planner.world.grid import OccupancyGrid
@@ -81,7 +82,7 @@ class LocalPlannerNode(ParamNode):
         rospy.Subscriber("odom", Odometry, self._on_odom, queue_size=1)
         rospy.Subscriber("scan", LaserScanMsg, self._on_scan, queue_size=1)
         self._set_state("idle")
-        self._start_reconfigure(self._apply_params)
+        self._reconfigure = start_reconfigure(self, self._apply_params)
         lp = p.local_planner
         rospy.loginfo(
             "apf_local ready: att_gain %.2f, rep_gain %.2f, rho0 %.2f m, max_speed %.2f m/s",

@@ -25,6 +25,7 @@ from planner.navigation.clearance import StaticClearance
 from planner.navigation.setup import robot_footprint, robot_limits
 from planner.ros1.conversions import fill_grid_msg, fill_pose, yaw_to_quaternion
 from planner.ros1.params import ParamNode
+from planner.ros1.reconfigure import start_reconfigure
 from planner.sim.lidar import RayCaster, simulate_scan
 from planner.sim.scenario import load_scenario
 from planner.sim.simulator import laser_config
@@ -107,7 +108,7 @@ class SimRobotNode(ParamNode):
             "obstacles": rospy.Publisher("sim/obstacles", MarkerArray, queue_size=1),
             "goal": rospy.Publisher("goal", PoseStamped, queue_size=1, latch=True),
         }
-        self._start_reconfigure(self._apply_params)
+        self._reconfigure = start_reconfigure(self, self._apply_params)
         rospy.Subscriber("cmd_vel", Twist, self._on_cmd, queue_size=1)
         rospy.Subscriber("goal", PoseStamped, self._on_goal, queue_size=1)
         rospy.Subscriber("move_base_simple/goal", PoseStamped, self._on_goal, queue_size=1)
