@@ -104,6 +104,23 @@ def main() -> int:
             time.sleep(0.05)
         return client.get_state(), "timeout"
 
+    # 0. The map as map_server serves it: /map and /map_metadata latched, static_map.
+    from nav_msgs.msg import MapMetaData, OccupancyGrid
+    from nav_msgs.srv import GetMap
+
+    grid = rospy.wait_for_message("/map", OccupancyGrid, timeout=20.0)
+    meta = rospy.wait_for_message("/map_metadata", MapMetaData, timeout=20.0)
+    rospy.wait_for_service("/static_map", 20.0)
+    served = rospy.ServiceProxy("/static_map", GetMap)().map
+    out["map"] = {
+        "stamp": grid.header.stamp.to_sec(),
+        "size": [grid.info.width, grid.info.height],
+        "meta_size": [meta.width, meta.height],
+        "meta_resolution": meta.resolution,
+        "served_size": [served.info.width, served.info.height],
+        "served_same": list(served.data) == list(grid.data),
+    }
+
     # 1. make_plan: the robot's pose as start (empty frame), does not move the robot.
     rospy.wait_for_service("/move_base/make_plan", 20.0)
     make_plan = rospy.ServiceProxy("/move_base/make_plan", GetPlan)

@@ -158,6 +158,15 @@ def test_dynparam_description_comes_from_the_tree(ros_python_exe: Any) -> None:
     assert heur["type"] == "str" and "octile" in heur["edit_method"]
 
 
+def test_map_is_served_as_map_server_does(client_run: dict[str, Any]) -> None:
+    """/map stamped with a valid sim time, /map_metadata latched, the static_map service."""
+    m = client_run["map"]
+    assert m["stamp"] > 0.0, m
+    assert m["size"] == m["meta_size"] == m["served_size"] == [120, 80], m
+    assert m["meta_resolution"] == pytest.approx(0.05)
+    assert m["served_same"]
+
+
 def test_make_plan_plans_from_the_robot_without_moving_it(client_run: dict[str, Any]) -> None:
     mp = client_run["make_plan"]
     assert mp["frame"] == "map" and mp["n"] > 10, mp

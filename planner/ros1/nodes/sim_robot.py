@@ -4,10 +4,14 @@ Integrates the received ``cmd_vel`` with :class:`~planner.control.kinematics.Dif
 (velocity and acceleration limits; a command older than ``~cmd_timeout`` stops the robot),
 moves the dynamic obstacles, ray-casts the laser and checks collisions against the true map
 and the obstacles (the simulator's :class:`~planner.navigation.clearance.StaticClearance`).
-Publishes ``clock`` (so ``use_sim_time`` works), ``map`` (latched), ``scan``, ``odom``,
+Publishes ``clock`` (so ``use_sim_time`` works), ``map`` and ``map_metadata`` (latched,
+stamped after the first step so the stamp is a valid sim time; the ``static_map`` service
+(nav_msgs/GetMap) returns the same map), ``scan``, ``odom``,
 ``tf`` (``map`` -> ``odom`` -> ``base_link``), ``tf_static`` (``base_link`` -> ``base_scan``),
 ``sim/obstacles`` (MarkerArray) and ``sim/status`` (std_msgs/String, latched: ``running:
-...``, ``reached: ...``, ``collision: ...``, ``timeout: ...``). It never runs the APF itself.
+...``, ``reached: ...``, ``collision: ...``, ``timeout: ...``; the time limit counts from each
+goal, and goals given in another frame (``odom``, ``base_link``, anything TF knows) are
+transformed to ``map``). It never runs the APF itself.
 """
 
 from __future__ import annotations
@@ -44,8 +48,9 @@ class SimRobotNode(ParamNode):
     def __init__(self) -> None:
         import rospy
         from geometry_msgs.msg import PoseStamped, TransformStamped, Twist
+        from nav_msgs.msg import MapMetaData, Odometry
         from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
-        from nav_msgs.msg import Odometry
+        from nav_msgs.srv import GetMap, GetMapResponse
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import LaserScan as LaserScanMsg
         from std_msgs.msg import String
@@ -94,6 +99,10 @@ class SimRobotNode(ParamNode):
         self.cmd_t = -math.inf
         self.cmd_lock = threading.Lock()
         self.goal: tuple[float, float] | None = None
+        #: simulated time the current goal came (the time limit counts from it)
+        self.goal_t = 0.0
+        self.tf: Any = None
+        self.map_msg: Any = None
         self.status = ""
         self.collided = False
         self.reached_reported = False
@@ -107,9 +116,11 @@ class SimRobotNode(ParamNode):
             "status": rospy.Publisher("sim/status", String, queue_size=5, latch=True),
             "obstacles": rospy.Publisher("sim/obstacles", MarkerArray, queue_size=1),
             "goal": rospy.Publisher("goal", PoseStamped, queue_size=1, latch=True),
+            "map_metadata": rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True),
         }
         self._reconfigure = start_reconfigure(self, self._apply_params)
         rospy.Subscriber("cmd_vel", Twist, self._on_cmd, queue_size=1)
+        rospy.Service("static_map", GetMap, lambda _req: GetMapResponse(map=self.map_msg))
         rospy.Subscriber("goal", PoseStamped, self._on_goal, queue_size=1)
         rospy.Subscriber("move_base_simple/goal", PoseStamped, self._on_goal, queue_size=1)
         rospy.loginfo(
@@ -137,8 +148,38 @@ class SimRobotNode(ParamNode):
             self.cmd_t = self.t
 
     def _on_goal(self, msg: Any) -> None:
-        self.goal = (float(msg.pose.position.x), float(msg.pose.position.y))
+        """A goal (PoseStamped in any frame TF knows): the reached check and the time limit
+        (counted from now) apply to it."""
+        pose = self._goal_in_map(msg)
+        if pose is None:
+            self.rospy.logwarn(
+                "sim_robot: goal ignored, no transform from %r to %r",
+                msg.header.frame_id,
+                self.frames["map"],
+            )
+            return
+        self.goal = (pose.x, pose.y)
+        self.goal_t = self.t
         self.reached_reported = False
+        if self.status in ("reached", "timeout"):
+            self._set_status("running", f"new goal ({pose.x:.2f}, {pose.y:.2f})")
+
+    def _goal_in_map(self, msg: Any) -> Pose2D | None:
+        from planner.ros1.conversions import compose, pose_from_msg
+
+        pose = pose_from_msg(msg.pose)
+        frame = msg.header.frame_id.lstrip("/")
+        f = self.frames
+        if frame in ("", f["map"], f["odom"]):  # map -> odom is the identity here
+            return pose
+        if frame == f["base"]:
+            return compose(self.robot.pose, pose)
+        if self.tf is None:
+            from planner.ros1.tf import Tf
+
+            self.tf = Tf()
+        tf = self.tf.lookup(f["map"], frame, timeout=0.5)
+        return None if tf is None else compose(tf, pose)
 
     # ------------------------------------------------------------ outputs
 
@@ -169,9 +210,9 @@ class SimRobotNode(ParamNode):
 
         stamp = self._stamp()
         f = self.frames
-        self.pubs["map"].publish(
-            fill_grid_msg(OccupancyGridMsg(), self.grid.data, self.grid, stamp, f["map"])
-        )
+        self.map_msg = fill_grid_msg(OccupancyGridMsg(), self.grid.data, self.grid, stamp, f["map"])
+        self.pubs["map"].publish(self.map_msg)
+        self.pubs["map_metadata"].publish(self.map_msg.info)
         off = Pose2D(self.laser.offset_x, self.laser.offset_y, self.laser.offset_yaw)
         self.pubs["tf_static"].publish(
             self.msgs["TFMessage"]([self._transform(f["base"], f["scan"], off, stamp)])
@@ -289,10 +330,14 @@ class SimRobotNode(ParamNode):
             )
         if (
             not self.collided
-            and self.t >= self.params.simulation.time_limit
+            and self.t - self.goal_t >= self.params.simulation.time_limit
             and (self.status not in ("timeout", "reached"))
         ):
-            self._set_status("timeout", f"time limit {self.params.simulation.time_limit:g} s")
+            self._set_status(
+                "timeout",
+                f"time limit {self.params.simulation.time_limit:g} s since the goal "
+                f"(t={self.t:.2f} s)",
+            )
         self._publish_state(self.scan())
         if self.k % max(1, round(0.2 / self.dt)) == 0:
             self._publish_obstacles()
@@ -300,9 +345,10 @@ class SimRobotNode(ParamNode):
     def spin(self) -> None:
         """Run in (scaled) wall time until shutdown."""
         rospy = self.rospy
-        self.pubs["clock"].publish(self.msgs["Clock"](clock=self._stamp()))
+        # one step first: /clock is then past 0 (time 0 means "no time" under use_sim_time),
+        # and /map, /map_metadata and /tf_static carry a valid stamp
+        self.step()
         self._publish_static()
-        self._publish_state(self.scan())
         self._set_status("running", f"scenario {self.scenario.name}")
         if self.publish_goal:
             g = self.scenario.goal
@@ -327,4 +373,5 @@ class SimRobotNode(ParamNode):
         ps.header.frame_id = self.frames["map"]
         fill_pose(ps.pose, x, y, yaw)
         self.goal = (x, y)
+        self.goal_t = self.t
         self.pubs["goal"].publish(ps)
