@@ -3,7 +3,14 @@ README's parameter table.
 
 * ROS 1 rosparam: ``{astar_global: {...}, inflation_layer: {...}, apf_local: {...}}``, loaded
   with ``<rosparam command="load" file=...>``;
-* ROS 2: ``{astar_global: {ros__parameters: {...}}, ...}``.
+* ROS 2: ``{astar_global: {ros__parameters: {...}}, ...}``, plus the parameters whose names
+  are Nav2's nested the way Nav2 reads them (:data:`NAV2_COSTMAP`): ``global_costmap:
+  global_costmap: ros__parameters:`` with the footprint (``robot_radius``, ``footprint``,
+  ``footprint_padding``), ``plugins: [static_layer, inflation_layer]`` and ``inflation_layer:
+  {plugin: nav2_costmap_2d::InflationLayer, enabled, inflation_radius, cost_scaling_factor}``
+  (what a Nav2 user pastes into nav2_params.yaml). Our own nodes' blocks keep every key
+  (``astar_global``, ``apf_local`` are this project's nodes; ``inflation_layer`` keeps the
+  keys Nav2 has no such name for: ``safety_margin``, ``lethal_threshold``, ``unknown_mode``).
 
 The file a robot loads has those three nodes only (:func:`to_yaml`'s default). The
 simulation-only settings (laser model, time limit, seed) form a fourth block, ``simulation:``,
@@ -27,6 +34,23 @@ from planner.errors import ParameterError
 from planner.fileio import load_yaml, short_repr
 
 Layout = Literal["ros1", "ros2"]
+
+#: Nav2 ``global_costmap`` parameters with exactly our names: Nav2 key -> our canonical name.
+#: Costmap level (nav2_costmap_2d::Costmap2DROS) and the InflationLayer plugin's keys.
+NAV2_COSTMAP: dict[str, str] = {
+    "robot_radius": "apf_local.robot_radius",
+    "footprint": "apf_local.footprint",
+    "footprint_padding": "apf_local.footprint_padding",
+}
+NAV2_INFLATION: dict[str, str] = {
+    "enabled": "inflation_layer.enabled",
+    "inflation_radius": "inflation_layer.inflation_radius",
+    "cost_scaling_factor": "inflation_layer.cost_scaling_factor",
+}
+NAV2_INFLATION_PLUGIN = "nav2_costmap_2d::InflationLayer"
+NAV2_STATIC_PLUGIN = "nav2_costmap_2d::StaticLayer"
+#: Nav2 InflationLayer keys we read from a pasted block but do not model (ignored).
+_NAV2_INFLATION_OTHER = frozenset({"plugin", "inflate_unknown", "inflate_around_unknown"})
 
 
 def _by_node() -> dict[str, dict[str, ParamInfo]]:
@@ -54,6 +78,7 @@ def to_nested(
     """The parameters as a nested mapping: every node, or without ``simulation`` only the
     nodes a robot loads (see the module doc)."""
     out: dict[str, Any] = {}
+    values: dict[str, Any] = {}
     for node in NODES if simulation else ROBOT_NODES:
         keys = _NODE_KEYS[node]
         # Write by the declared type: floats always with a decimal point, ints as ints.
@@ -61,7 +86,49 @@ def to_nested(
             name: _as_kind(info, getattr(getattr(params, info.section), info.name))
             for name, info in keys.items()
         }
+        values.update({f"{node}.{k}": v for k, v in body.items()})
+        if layout == "ros2" and node == "inflation_layer":
+            nav2_names = {p.split(".", 1)[1] for p in NAV2_INFLATION.values()}
+            body = {k: v for k, v in body.items() if k not in nav2_names}
         out[node] = {"ros__parameters": body} if layout == "ros2" else body
+    if layout == "ros2":
+        costmap: dict[str, Any] = {k: values[p] for k, p in NAV2_COSTMAP.items()}
+        costmap["plugins"] = ["static_layer", "inflation_layer"]
+        costmap["static_layer"] = {"plugin": NAV2_STATIC_PLUGIN}
+        costmap["inflation_layer"] = {
+            "plugin": NAV2_INFLATION_PLUGIN,
+            **{k: values[p] for k, p in NAV2_INFLATION.items()},
+        }
+        out = {"global_costmap": {"global_costmap": {"ros__parameters": costmap}}, **out}
+    return out
+
+
+def _nav2_costmap_overrides(body: Any, source: str) -> list[tuple[str, str, Any]]:
+    """``global_costmap:`` as Nav2 nests it -> ``[(where, canonical name, value)]`` for the
+    keys with our names; Nav2's other costmap keys are ignored (we do not model them)."""
+    where = "global_costmap"
+    if isinstance(body, Mapping) and "global_costmap" in body:
+        body, where = body["global_costmap"], "global_costmap/global_costmap"
+    if isinstance(body, Mapping) and "ros__parameters" in body:
+        body = body["ros__parameters"]
+    if body is None:
+        return []
+    if not isinstance(body, Mapping):
+        raise ParameterError(f"{_at(source)}{where} must be a mapping of parameters")
+    out = [(f"{where}/{k}", NAV2_COSTMAP[k], v) for k, v in body.items() if k in NAV2_COSTMAP]
+    layer = body.get("inflation_layer")
+    if layer is not None:
+        if not isinstance(layer, Mapping):
+            raise ParameterError(f"{_at(source)}{where}/inflation_layer must be a mapping")
+        for k, v in layer.items():
+            if k in NAV2_INFLATION:
+                out.append((f"{where}/inflation_layer/{k}", NAV2_INFLATION[k], v))
+            elif k not in _NAV2_INFLATION_OTHER:
+                known = ", ".join((*NAV2_INFLATION, *sorted(_NAV2_INFLATION_OTHER)))
+                raise ParameterError(
+                    f"{_at(source)}{where}/inflation_layer: unknown key {short_repr(k)} "
+                    f"(Nav2's InflationLayer keys: {known})"
+                )
     return out
 
 
@@ -126,6 +193,18 @@ def overrides_from_nested(data: Any, *, source: str = "<yaml>") -> dict[str, Any
     out: dict[str, Any] = {}
     given: dict[str, str] = {}
     for raw_node, raw_body in data.items():
+        if str(raw_node) == "global_costmap":
+            for where, path, value in _nav2_costmap_overrides(raw_body, source):
+                r = NAMES.resolve(path)
+                v = r.convert(value) if r.convert is not None else value
+                if path in out and out[path] != v:
+                    raise ParameterError(
+                        f"{_at(source)}{path} is given twice with different values: "
+                        f"{given[path]} = {short_repr(out[path])} and {where} = {short_repr(v)}"
+                    )
+                out[path] = v
+                given[path] = where
+            continue
         try:
             node = NAMES.node_of(str(raw_node))
         except ParameterError as exc:

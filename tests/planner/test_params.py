@@ -333,11 +333,25 @@ def test_layouts() -> None:
     ros1 = yaml.safe_load(to_yaml(Params(), layout="ros1", simulation=True))
     ros2 = yaml.safe_load(to_yaml(Params(), layout="ros2", simulation=True))
     assert list(ros1) == list(NODES)
-    assert list(ros2) == list(NODES)
+    assert list(ros2) == ["global_costmap", *NODES]
     assert NODES == ("astar_global", "inflation_layer", "obstacle_layer", "apf_local", "simulation")
+    nav2_inflation = {"enabled", "inflation_radius", "cost_scaling_factor"}
     for node in NODES:
         assert set(ros2[node]) == {"ros__parameters"}
-        assert ros2[node]["ros__parameters"] == ros1[node]
+        ours = ros2[node]["ros__parameters"]
+        if node == "inflation_layer":  # the keys with Nav2's names live in global_costmap
+            assert ours == {k: v for k, v in ros1[node].items() if k not in nav2_inflation}
+        else:
+            assert ours == ros1[node]
+    # Nav2's nesting: global_costmap: global_costmap: ros__parameters: inflation_layer: ...
+    cm = ros2["global_costmap"]["global_costmap"]["ros__parameters"]
+    assert cm["plugins"] == ["static_layer", "inflation_layer"]
+    assert cm["inflation_layer"]["plugin"] == "nav2_costmap_2d::InflationLayer"
+    assert {k: cm["inflation_layer"][k] for k in nav2_inflation} == {
+        k: ros1["inflation_layer"][k] for k in nav2_inflation
+    }
+    assert cm["robot_radius"] == ros1["apf_local"]["robot_radius"]
+    assert from_yaml(to_yaml(Params(), layout="ros2")) == Params()
     assert ros1["apf_local"]["att_gain"] == 1.5
     assert ros1["inflation_layer"]["inflation_radius"] == 0.55
     assert ros1["inflation_layer"]["cost_scaling_factor"] == 10.0
@@ -355,10 +369,11 @@ def test_the_robot_file_has_no_simulation_block() -> None:
     assert ROBOT_NODES == ("astar_global", "inflation_layer", "obstacle_layer", "apf_local")
     p = with_values(Params(), {"simulation.seed": 7, "simulation.noise_std": 0.0})
     for layout in ("ros1", "ros2"):
+        nav2 = ["global_costmap"] if layout == "ros2" else []
         robot = yaml.safe_load(to_yaml(p, layout=layout))  # type: ignore[arg-type]
-        assert list(robot) == list(ROBOT_NODES)
+        assert list(robot) == [*nav2, *ROBOT_NODES]
         full = yaml.safe_load(to_yaml(p, layout=layout, simulation=True))  # type: ignore[arg-type]
-        assert list(full) == list(NODES)
+        assert list(full) == [*nav2, *NODES]
         body = full["simulation"]["ros__parameters"] if layout == "ros2" else full["simulation"]
         assert body == {
             "num_beams": 360,
@@ -392,8 +407,13 @@ def test_the_robot_file_has_no_simulation_block() -> None:
 
 
 def test_ros2_values_are_ros_parameter_types() -> None:
-    for body in to_nested(Params(), layout="ros2").values():
-        for v in body["ros__parameters"].values():
+    nested = to_nested(Params(), layout="ros2")
+    cm = nested.pop("global_costmap")["global_costmap"]["ros__parameters"]
+    bodies = [b["ros__parameters"] for b in nested.values()]
+    bodies += [{k: v for k, v in cm.items() if not isinstance(v, dict | list)}]
+    bodies += [cm["inflation_layer"]]
+    for body in bodies:
+        for v in body.values():
             assert type(v) in (bool, int, float, str)
 
 
@@ -460,6 +480,8 @@ def test_yaml_round_trip(values: dict[str, Any], layout: str) -> None:
             node = ln.rstrip(":")
             continue
         key, _, raw = ln.strip().partition(": ")
+        if node == "global_costmap":  # Nav2's nesting: the same values under Nav2's names
+            continue
         if raw and BY_NODE_KEY[(node, key)].spec.kind is float:
             assert "." in raw, ln
 
@@ -845,3 +867,21 @@ def test_int_parameters_show_numbers_readably() -> None:
         with pytest.raises(ParameterError) as info:
             with_value(Params(), "simulation.seed", value)
         assert want in str(info.value) and "0" * 30 not in str(info.value)
+
+
+def test_ros2_nav2_costmap_block_is_read_and_checked() -> None:
+    """A Nav2 global_costmap block pasted from nav2_params.yaml: the keys with our names are
+    read, Nav2's other costmap keys ignored, a typo in the inflation layer refused."""
+    text = (
+        "global_costmap:\n  global_costmap:\n    ros__parameters:\n"
+        "      update_frequency: 1.0\n      robot_radius: 0.2\n"
+        "      inflation_layer:\n        plugin: nav2_costmap_2d::InflationLayer\n"
+        "        inflation_radius: 0.7\n        inflate_unknown: false\n"
+    )
+    p = from_yaml(text)
+    assert p.costmap.inflation_radius == 0.7 and p.robot.robot_radius == 0.2
+    with pytest.raises(ParameterError, match="inflation_layer: unknown key 'inflation_radus'"):
+        from_yaml(text.replace("inflation_radius", "inflation_radus"))
+    clash = text + "apf_local:\n  ros__parameters:\n    robot_radius: 0.3\n"
+    with pytest.raises(ParameterError, match="given twice with different values"):
+        from_yaml(clash)
