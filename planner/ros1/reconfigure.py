@@ -13,7 +13,8 @@ A node also follows the servers it does not host (their latched ``parameter_upda
 ``astar_global`` sees ``apf_local/robot_radius`` change and ``apf_local`` sees
 ``inflation_layer`` change.
 
-Servers per node: ``astar_global`` hosts ``/astar_global`` and ``/inflation_layer``,
+Servers per node: ``astar_global`` hosts ``/astar_global``, ``/inflation_layer`` and
+``/obstacle_layer``,
 ``apf_local`` hosts ``/apf_local``, ``sim_robot`` hosts ``/simulation`` (names relative to
 the node's namespace).
 

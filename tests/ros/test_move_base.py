@@ -118,7 +118,13 @@ def _dynparam_session(g: Any) -> dict[str, Any]:
 
 def test_dynparam_lists_gets_and_sets(client_run: dict[str, Any]) -> None:
     d = client_run["dynparam"]
-    for server in ("/astar_global", "/apf_local", "/inflation_layer", "/simulation"):
+    for server in (
+        "/astar_global",
+        "/apf_local",
+        "/inflation_layer",
+        "/obstacle_layer",
+        "/simulation",
+    ):
         assert server in d["list"], d["list"]
     before, after = d["before"], d["after"]
     scenario_speed = load_scenario(SCENARIO).params.local_planner.max_speed

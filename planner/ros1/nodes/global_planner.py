@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.config.params import NODE_GLOBAL, NODE_INFLATION, Params
+from planner.config.params import NODE_GLOBAL, NODE_INFLATION, NODE_OBSTACLE, Params
 from planner.errors import PlannerError
 from planner.navigation.events import EventSink
 from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
@@ -53,7 +53,7 @@ class GlobalPlannerNode(ParamNode):
     """The A* global planner node (see the module doc)."""
 
     own = NODE_GLOBAL
-    hosted = {NODE_GLOBAL: "~", NODE_INFLATION: "inflation_layer"}
+    hosted = {NODE_GLOBAL: "~", NODE_INFLATION: "inflation_layer", NODE_OBSTACLE: "obstacle_layer"}
 
     @staticmethod
     def make_navigator(grid: OccupancyGrid, params: Params, on_event: EventSink) -> GlobalNavigator:
