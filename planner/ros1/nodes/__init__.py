@@ -19,10 +19,11 @@ Parameters: each node reads the whole parameter tree from the exported ROS 1 YAM
 (``inflation_layer/inflation_radius``, ``apf_local/robot_radius``). Keys that are not in the
 tree are ignored (extras such as ``~scenario``). Live changes go through dynamic_reconfigure
 servers generated from the tree (:mod:`planner.ros1.reconfigure`): ``astar_global`` serves
-``/astar_global`` and ``/inflation_layer``, ``apf_local`` ``/apf_local``, ``sim_robot``
-``/simulation``; each node follows the servers it does not host. A refused value (out of
-range, wrong type, against a cross-field rule) is logged with the tree's message and the
-previous value stays. So ``dynparam set /apf_local max_speed 0.1`` takes effect at once.
+``/astar_global``, ``/inflation_layer`` and ``/obstacle_layer``, ``apf_local``
+``/apf_local``, ``sim_robot`` ``/simulation``; each node follows the servers it does not
+host. A refused value (out of range, wrong type, against a cross-field rule) is logged with
+the tree's message and the previous value stays. So ``dynparam set /apf_local max_speed
+0.1`` takes effect at once.
 """
 
 from __future__ import annotations
