@@ -108,9 +108,10 @@ def main() -> int:
     from nav_msgs.msg import MapMetaData, OccupancyGrid
     from nav_msgs.srv import GetMap
 
-    grid = rospy.wait_for_message("/map", OccupancyGrid, timeout=20.0)
-    meta = rospy.wait_for_message("/map_metadata", MapMetaData, timeout=20.0)
-    rospy.wait_for_service("/static_map", 20.0)
+    # (a busy machine can take a while to start sim_robot: generous timeouts)
+    grid = rospy.wait_for_message("/map", OccupancyGrid, timeout=90.0)
+    meta = rospy.wait_for_message("/map_metadata", MapMetaData, timeout=30.0)
+    rospy.wait_for_service("/static_map", 30.0)
     served = rospy.ServiceProxy("/static_map", GetMap)().map
     out["map"] = {
         "stamp": grid.header.stamp.to_sec(),

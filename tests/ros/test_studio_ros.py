@@ -239,10 +239,11 @@ def test_fake_sliders_write_the_nodes_parameters(fake: tuple[RosStudio, FakeBrid
     assert doc["apf_local"]["ros__parameters"]["max_speed"] == 0.15
     assert doc["astar_global"]["ros__parameters"]["weight"] == 1.3
     assert st.last_saved is not None and st.last_saved.read_bytes() == data
-    # only the robot's three nodes (what the planners poll) get controls
+    # only the robot's nodes (what the planners read) get controls
     assert {p.split(".")[0] for p in st.param_controls} == {
         "astar_global",
         "inflation_layer",
+        "obstacle_layer",
         "apf_local",
     }
     # a change made elsewhere (rosparam set) shows up on the next refresh
