@@ -46,7 +46,7 @@ def _drag(st: Studio, points: list[tuple[float, float]], period: float) -> list[
     for i, p in enumerate(points):
         futs.append(st.request_goal(p, final=i == len(points) - 1))
         time.sleep(period)
-    futs[-1].result(30)
+    futs[-1].result(120)
     done = [f.result() for f in futs if f.done() and f.result().ok]
     if done:
         plan = [r.planning_time for r in done]
@@ -197,10 +197,10 @@ def main(argv: list[str]) -> int:
         try:
             g = grid.geometry
             print(f"map {g.width} x {g.height} cells, {g.size_m[0]:.0f} x {g.size_m[1]:.0f} m")
-            time.sleep(2.0)  # JIT warm-up, first plan
+            runner.call(lambda s: s.plan_now()).result(120)  # JIT warm-up, first plan
             snap = runner.latest()
             sx, sy = snap.pose.x, snap.pose.y
-            free = runner.call(lambda s: s.planner.is_traversable).result(10)
+            free = runner.call(lambda s: s.planner.is_traversable).result(120)
 
             def free_points(cx: float, cy: float, r: float, n: int) -> list[tuple[float, float]]:
                 out = []
@@ -230,8 +230,8 @@ def main(argv: list[str]) -> int:
                     f"whole-map drag (goal ~60 m away): {len(lat)} updates, latency median "
                     f"{1e3 * statistics.median(lat):.1f} ms, p95 {1e3 * _pct(lat, 95):.1f} ms"
                 )
-            st.reset().result(10)
-            st.play().result(10)
+            st.reset().result(120)
+            st.play().result(120)
             time.sleep(1.0)
             st.stats.frame_times.clear()
             f0, t0 = st.stats.frames, time.perf_counter()
