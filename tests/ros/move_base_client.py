@@ -230,6 +230,40 @@ def main() -> int:
     # 7. clear_costmaps answers.
     rospy.wait_for_service("/move_base/clear_costmaps", 5.0)
     rospy.ServiceProxy("/move_base/clear_costmaps", Empty)()
+    out["stages"].append("clear")
+    save()
+
+    # 8. sim_robot: a goal in base_link (0.5 m behind the robot) is judged in map; the time
+    # limit counts from each goal (lowered to 2 s through dynamic_reconfigure).
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import String
+
+    sim_status: list = []
+    rospy.Subscriber("/sim/status", String, lambda m: sim_status.append(m.data))
+    od = rospy.wait_for_message("/odom", Odometry, timeout=30.0)
+    q = od.pose.pose.orientation
+    yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    px, py = od.pose.pose.position.x, od.pose.pose.position.y
+    expect = (px - 0.5 * math.cos(yaw), py - 0.5 * math.sin(yaw))
+    time.sleep(0.5)
+    del sim_status[:]
+    behind = target(-0.5, 0.0, 0.0, frame="base_link").target_pose
+    pub.publish(behind)
+    end = time.monotonic() + 60.0
+    while time.monotonic() < end and not any(x.startswith("reached") for x in sim_status):
+        time.sleep(0.1)
+    out["frame_goal"] = {"expect": list(expect), "status": list(sim_status[-3:])}
+    import dynamic_reconfigure.client
+
+    sim_conf = dynamic_reconfigure.client.Client("/simulation", timeout=30.0)
+    sim_conf.update_configuration({"time_limit": 2.0})
+    del sim_status[:]
+    pub.publish(target(2.3, 2.0).target_pose)
+    end = time.monotonic() + 60.0
+    while time.monotonic() < end and not any(x.startswith("timeout") for x in sim_status):
+        time.sleep(0.1)
+    out["goal_timeout"] = list(sim_status[-3:])
+    cancel.publish(GoalID())
     out["stages"].append("done")
     save()
     return 0

@@ -214,3 +214,18 @@ def test_simple_goal_topic_and_cancel_all(client_run: dict[str, Any]) -> None:
     assert client_run["simple_goal_active"]
     assert [r[1] for r in client_run["cancel_all"]] == [PREEMPTED], client_run["cancel_all"]
     assert "costmaps cleared" in client_run["log"]
+
+
+def test_sim_robot_goal_frames_and_time_limit_per_goal(client_run: dict[str, Any]) -> None:
+    """A goal 0.5 m behind the robot in base_link is reached where map says it is; with the
+    time limit lowered to 2 s, the next goal times out 2 s after it was given."""
+    fg = client_run["frame_goal"]
+    reached = [s for s in fg["status"] if s.startswith("reached")]
+    assert reached, fg
+    x, y = (float(v) for v in reached[-1].split("(")[1].split(")")[0].split(","))
+    timeout = [s for s in client_run["goal_timeout"] if s.startswith("timeout")]
+    assert timeout and "since the goal" in timeout[-1], client_run["goal_timeout"]
+    # "reached" means within xy_goal_tolerance of the goal; the robot may still have been
+    # rolling (a few cm) between the /odom sample and the goal's arrival
+    tol = load_scenario(SCENARIO).params.local_planner.xy_goal_tolerance
+    assert math.dist((x, y), fg["expect"]) <= tol + 0.08, fg
