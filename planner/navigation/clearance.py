@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from planner.types import Pose2D
+from planner.world.costmap import Costmap
 from planner.world.edt import distance_to_features
 from planner.world.footprint import Footprint
 from planner.world.geometry import distance_to_cells
@@ -97,4 +98,26 @@ class StaticClearance:
         ix = np.clip(ix, 0, g.width - 1)
         iy = np.clip(iy, 0, g.height - 1)
         out: NDArray[np.float64] = self.distance[iy, ix] - 0.5 * g.resolution
+        return out
+
+
+class CostmapClearance:
+    """:meth:`StaticClearance.along` on a costmap's distance field: the clearance a plan has
+    on what the robot knew when it planned (the combined static and obstacle layers; exact up
+    to the inflation radius, at least that radius beyond)."""
+
+    def __init__(self, costmap: Costmap, grid: OccupancyGrid) -> None:
+        self.costmap = costmap
+        #: the known map (same placement as the costmap)
+        self.grid = grid
+        #: (H, W) m, the costmap's distance to its nearest lethal cell
+        self.distance = costmap.distance
+
+    def along(self, path: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(N,) clearance (m) at the vertices of ``path`` (N, 2), less half a cell."""
+        geo = self.costmap.geometry
+        ix, iy = geo.world_to_grid(path)
+        ix = np.clip(ix, 0, geo.width - 1)
+        iy = np.clip(iy, 0, geo.height - 1)
+        out: NDArray[np.float64] = self.costmap.distance[iy, ix] - 0.5 * geo.resolution
         return out

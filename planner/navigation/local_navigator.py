@@ -34,7 +34,7 @@ from planner.control.collision import CollisionPredictor, PredictionOptions
 from planner.control.controller import ApfController, Command
 from planner.control.kinematics import limit_command
 from planner.control.path_tracker import PathTracker
-from planner.navigation.clearance import StaticClearance
+from planner.navigation.clearance import CostmapClearance, StaticClearance
 from planner.navigation.events import EventSink, ignore_events
 from planner.navigation.setup import robot_limits
 from planner.navigation.tracking import ObstacleTracker, TrackerOptions
@@ -117,7 +117,7 @@ class LocalNavigator:
         self,
         params: Params,
         *,
-        clearance: StaticClearance | None = None,
+        clearance: StaticClearance | CostmapClearance | None = None,
         on_event: EventSink = ignore_events,
     ) -> None:
         self.params = params

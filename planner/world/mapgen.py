@@ -21,6 +21,11 @@ Maps (keys of :func:`build_maps`):
   rectangular robot passes it aligned with the gap's axis (not diagonally), the disc around
   it (0.55 m across) cannot.
 
+* ``house_door_closed``: the house with the kitchen <-> living room door closed (the world of
+  the ``door_closed`` scenario, whose robot still has the house map).
+* ``clutter``: 12 m x 6 m walled field of random discs and boxes (7 % cover, seed 1, see
+  :mod:`planner.world.clutter`): the world of the mapless scenario.
+
 :data:`SUGGESTED_POSES` gives a start and goal (world metres) for each map.
 """
 
@@ -44,6 +49,8 @@ SUGGESTED_POSES: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
     "corridor": ((1.0, 1.2), (19.0, 1.2)),
     "dynamic_corridor": ((1.0, 1.6), (11.0, 1.6)),
     "narrow_gap": ((1.5, 1.0), (4.8, 3.0)),
+    "house_door_closed": ((-3.8, -0.4), (3.3, -1.8)),
+    "clutter": ((1.0, 3.0), (11.0, 3.0)),
 }
 
 
@@ -103,7 +110,7 @@ class _Canvas:
         )
 
 
-def _house() -> OccupancyGrid:
+def _house(*, kitchen_door: bool = True) -> OccupancyGrid:
     # Local coordinates: the map spans 0..10 x 0..8 m, the free interior 0.4..9.6 x 0.4..7.6.
     c = _Canvas(10.0, 8.0, origin=(-5.0, -4.0))
     lo, hi_x, hi_y = _INNER, 10.0 - _INNER, 8.0 - _INNER
@@ -114,7 +121,8 @@ def _house() -> OccupancyGrid:
     c.local(7.0, lo, 7.1, 3.0)  # office | bathroom
     # doors, 1.0 m wide
     c.local(1.5, 4.5, 2.5, 4.6, OCC_FREE)  # kitchen <-> bedroom
-    c.local(4.0, 3.4, 4.1, 4.4, OCC_FREE)  # kitchen <-> living room
+    if kitchen_door:
+        c.local(4.0, 3.4, 4.1, 4.4, OCC_FREE)  # kitchen <-> living room
     c.local(4.0, 6.0, 4.1, 7.0, OCC_FREE)  # bedroom <-> living room
     c.local(5.0, 3.0, 6.0, 3.1, OCC_FREE)  # living room <-> office
     c.local(8.0, 3.0, 9.0, 3.1, OCC_FREE)  # living room <-> bathroom
@@ -128,7 +136,7 @@ def _house() -> OccupancyGrid:
     c.local(8.9, 4.4, 9.3, 6.2)  # TV stand
     c.local(4.5, lo, 6.5, 1.0)  # office desk
     c.local(7.8, lo, hi_x, 1.2)  # bathtub
-    return c.grid("house")
+    return c.grid("house" if kitchen_door else "house_door_closed")
 
 
 def _u_trap() -> OccupancyGrid:
@@ -163,10 +171,18 @@ def _narrow_gap() -> OccupancyGrid:
     return c.grid("narrow_gap")
 
 
+def _clutter() -> OccupancyGrid:
+    from planner.world.clutter import cluttered_field
+
+    return cluttered_field(12.0, 6.0, density=0.07, seed=1).grid
+
+
 def build_maps() -> dict[str, OccupancyGrid]:
     """Build every bundled map; returns name -> grid (int8, 0.05 m/cell). Deterministic."""
     return {
         "house": _house(),
+        "house_door_closed": _house(kitchen_door=False),
+        "clutter": _clutter(),
         "u_trap": _u_trap(),
         "wall_goal": _wall_goal(),
         "corridor": _corridor(),

@@ -970,7 +970,16 @@ def test_real_movingai(name: str, size: tuple[int, int], count: int) -> None:
 
 def test_mapgen_is_deterministic() -> None:
     a, b = build_maps(), build_maps()
-    assert set(a) == {"house", "u_trap", "wall_goal", "corridor", "dynamic_corridor", "narrow_gap"}
+    assert set(a) == {
+        "house",
+        "u_trap",
+        "wall_goal",
+        "corridor",
+        "dynamic_corridor",
+        "narrow_gap",
+        "house_door_closed",
+        "clutter",
+    }
     for name in a:
         np.testing.assert_array_equal(a[name].data, b[name].data)
         assert a[name].origin == b[name].origin

@@ -24,12 +24,27 @@ def run(name: str, **overrides: object):
     return sim.run(), sim
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.yaml")))
+#: ``<name>_off.yaml`` shows ``<name>.yaml`` with its fix switched off (the obstacle layer):
+#: it need not reach its goal.
+FIX_OFF = sorted(p.stem for p in SCENARIOS.glob("*_off.yaml"))
+
+
+@pytest.mark.parametrize(
+    "name", sorted(p.stem for p in SCENARIOS.glob("*.yaml") if p.stem not in FIX_OFF)
+)
 def test_every_bundled_scenario_reaches_its_goal(name: str) -> None:
     m, sim = run(name)
     assert m.status == "reached", sim.message
     assert m.collisions == 0
     assert m.min_clearance > 0.0
+
+
+@pytest.mark.parametrize("name", FIX_OFF)
+def test_a_fix_off_scenario_runs_to_an_end_without_collision(name: str) -> None:
+    assert (SCENARIOS / f"{name.removesuffix('_off')}.yaml").is_file()
+    m, sim = run(name)
+    assert m.status in ("reached", "stuck", "timeout"), sim.message
+    assert m.collisions == 0
 
 
 def test_fix1_pure_apf_is_trapped_by_the_u_but_the_hybrid_goes_round() -> None:

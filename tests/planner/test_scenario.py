@@ -201,7 +201,8 @@ def test_dt_in_an_old_scenario_is_the_control_rate() -> None:
 def test_bundled_scenarios_use_the_new_form(path: Path) -> None:
     data = yaml.safe_load(path.read_text())
     assert "seed" not in data and "time_limit" not in data
-    assert set(data["simulation"]) == {"seed", "time_limit"}
+    # seed and time_limit always; other simulation settings only where a scenario needs them
+    assert {"seed", "time_limit"} <= set(data["simulation"])
     assert "sim_robot" not in data.get("params", {}) and "simulation" not in data.get("params", {})
     # and saving one reproduces that form
     saved = load_scenario(path).to_dict(relative_to=path.parent)
