@@ -27,12 +27,15 @@ from planner.planning.astar import Plan
 from planner.sim.simulator import Simulator, Snapshot
 from planner.types import Pose2D
 from planner.world.obstacles import DynamicObstacleSpec
+from planner.world.unmapped import UnmappedObstacle
 from studio import layers as L
 from studio.core import StudioCore, goal_tuple
 from studio.scene import Scene
 
 MAX_OBSTACLES = 50
 DEFAULT_OBSTACLE = {"radius": 0.2, "half_travel": 0.75, "speed": 0.3}
+#: what a click in "unmapped box" / "unmapped disc" mode adds: box side, disc radius (m)
+DEFAULT_UNMAPPED = {"box": 0.4, "radius": 0.2}
 # Goal-drag previews ("update" phase): weighted A* with an expansion budget, so a drag on a
 # 1000 x 1000 map replans within ~50 ms; a second, greedier try if the first one runs out of
 # budget. The drag's "end" (and a click) plans once with the real parameters.
@@ -210,6 +213,8 @@ class Goals:
             if panels is not None:
                 panels.obstacle_placed()  # Add obstacle is one click: the mode returns
             return self.add_obstacle(xy, client)
+        if mode in ("unmapped box", "unmapped disc"):
+            return self.add_unmapped(xy, mode.split()[1], client)
         return self.request_goal(xy, client=client, final=True)
 
     def last_goal_exact(self) -> bool:
@@ -386,8 +391,46 @@ class Goals:
         fut.add_done_callback(done)
         return fut
 
+    def add_unmapped(self, xy: tuple[float, float], shape: str, client: Any = None) -> Future[Any]:
+        """A static obstacle in the world at ``xy`` that the robot's map lacks (only its laser
+        will see it): a 0.4 m box or a 0.2 m radius disc."""
+        x, y = float(xy[0]), float(xy[1])
+        d = DEFAULT_UNMAPPED
+        ob = (
+            UnmappedObstacle.box((x, y), (d["box"], d["box"]))
+            if shape == "box"
+            else UnmappedObstacle.disc((x, y), d["radius"])
+        )
+
+        def fn(s: Simulator) -> str:
+            if len(s.unmapped) >= MAX_OBSTACLES:
+                return f"at most {MAX_OBSTACLES} unmapped obstacles"
+            x0, y0, x1, y1 = ob.bounds()
+            g = s.world.geometry
+            inside = g.contains_world(np.array([[x0, y0], [x1, y1]]))
+            if not bool(np.all(inside)):
+                return f"the {shape} at ({x:.2f}, {y:.2f}) would stick out of the world"
+            s.set_unmapped((*s.unmapped, ob))
+            return ""
+
+        fut = self.core.sim().call(fn)
+
+        def done(f: Future[Any]) -> None:
+            if not f.cancelled() and f.exception() is None and f.result():
+                self.core.notify(client, "Obstacle not added", f.result(), error=True)
+
+        fut.add_done_callback(done)
+        return fut
+
     def clear_obstacles(self, client: Any = None) -> Future[Any]:
-        return self.core.sim().call(lambda s: s.set_obstacles(s.obstacles.cleared()))
+        """Remove the moving obstacles and the unmapped ones added in the studio."""
+
+        def fn(s: Simulator) -> None:
+            s.set_obstacles(s.obstacles.cleared())
+            if s.unmapped:
+                s.set_unmapped(())
+
+        return self.core.sim().call(fn)
 
     # ------------------------------------------------------------------ for the render loop
 

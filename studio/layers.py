@@ -58,6 +58,10 @@ FIELD_RGB: Rgb = (95, 45, 160)
 START_RGB: Rgb = (40, 180, 70)
 GOAL_RGB: Rgb = (220, 30, 30)
 OBSTACLE_RGB: Rgb = (255, 140, 0)
+#: the world's static obstacles the robot's map lacks (unmapped, a closed door)
+WORLD_EXTRA_RGB: Rgb = (0, 170, 170)
+#: cells the obstacle layer has marked from the laser
+OBSERVED_RGB: Rgb = (140, 40, 200)
 FOOTPRINT_RGB: Rgb = (20, 60, 140)
 
 #: (label, rgb, alpha 0..1) rows of the legend, in display order.
@@ -83,7 +87,20 @@ LEGEND: tuple[tuple[str, Rgb, float], ...] = (
     ("start", START_RGB, 1.0),
     ("goal and goal tolerance", GOAL_RGB, 1.0),
     ("dynamic obstacle", OBSTACLE_RGB, 1.0),
+    ("world only: obstacle not on the robot's map", WORLD_EXTRA_RGB, 0.75),
+    ("obstacle layer: marked by the laser", OBSERVED_RGB, 0.8),
 )
+
+
+def mask_rgba(mask: ArrayLike, rgb: Rgb, alpha: float) -> NDArray[np.uint8]:
+    """(H, W) bool -> (H, W, 4) uint8 overlay: ``rgb`` at ``alpha`` where True, transparent
+    elsewhere."""
+    m = np.asarray(mask, dtype=bool)
+    if m.ndim != 2:
+        raise ValueError(f"mask must be 2-D, got shape {m.shape}")
+    out = np.zeros((*m.shape, 4), dtype=np.uint8)
+    out[m] = (*rgb, int(round(255 * alpha)))
+    return out
 
 
 # ---------------------------------------------------------------------------------- images

@@ -41,7 +41,7 @@ from studio.scene import ViewOptions
 from studio.session_panel import SessionActions, SessionPanel
 from studio.tune_panel import TuneChoices
 
-CLICK_MODES = ("goal", "start", "obstacle")
+CLICK_MODES = ("goal", "start", "obstacle", "unmapped box", "unmapped disc")
 #: Bag formats of the Record button: label -> BagRecorder storage.
 BAG_FORMATS: dict[str, str] = {
     "ROS 2 (mcap)": "mcap",

@@ -23,6 +23,7 @@ from planner.errors import PlannerError
 from planner.navigation.setup import planner_options
 from planner.planning.astar import GlobalPlanner
 from planner.sim.simulator import Simulator, Snapshot
+from planner.world.unmapped import unmapped_cells
 from studio import layers as L
 from studio.core import StudioCore, goal_tuple
 from studio.goals import Goals
@@ -45,6 +46,18 @@ def ghost_params(params: Params) -> Params:
     return dataclasses.replace(
         params, local_planner=dataclasses.replace(params.local_planner, follow_path=False)
     )
+
+
+def world_overlays(s: Simulator) -> tuple[NDArray[np.bool_] | None, NDArray[np.bool_] | None]:
+    """On the simulation thread: the world's obstacles the robot's map lacks and the obstacle
+    layer's marked cells, (H, W) bool on the map's cells (None when there are none to show)."""
+    extra = None
+    if s.world_differs and s.world.data.shape == s.grid.data.shape:
+        extra = unmapped_cells(s.grid, s.world, threshold=s.params.costmap.lethal_threshold)
+    marked = None
+    if s.nav.layered is not None:
+        marked = s.nav.layered.layer.data == 254
+    return extra, marked
 
 
 class _Slot:
@@ -94,6 +107,7 @@ class RenderLoop:
         self._ghost_slot = _Slot()
         self._expand_slot = _Slot()
         self._expand_key: Any = None
+        self._world_pending: object = None
         self.ghost_snap: Snapshot | None = None
         self.ghost_sim: Simulator | None = None  # touched only on the simulation thread
         self._expand_planner: tuple[Any, GlobalPlanner] | None = None  # simulation thread
@@ -133,6 +147,7 @@ class RenderLoop:
         self.field = None
         self.ghost_snap = None
         self._expand_key = None
+        self._world_pending: object = None
         self._last_version = -1
         self.view_dirty = True
 
@@ -233,6 +248,25 @@ class RenderLoop:
             self._costmap_slot.post(
                 runner.call(lambda s: (s.costmap.cost, s.snapshot.costmap_version)), (gen,)
             )
+            # the obstacle layer's marks, drawn live with the costmap
+            fut = runner.call(lambda s: (world_overlays(s)[1], s.snapshot.costmap_version))
+
+            def observed(f: Future[Any]) -> None:
+                if not f.cancelled() and f.exception() is None:
+                    mask, cv = f.result()
+                    scene.set_observed(mask, (gen, cv))
+
+            fut.add_done_callback(observed)
+        # the world's extra obstacles (unmapped, a closed door): on a new world
+        wkey = (gen, snap.world_version)
+        if scene.world_key() != wkey and wkey != self._world_pending:
+            self._world_pending = wkey
+
+            def extra(f: Future[Any], k: object = wkey) -> None:
+                if not f.cancelled() and f.exception() is None:
+                    scene.set_world_extra(f.result(), k)
+
+            runner.call(lambda s: world_overlays(s)[0]).add_done_callback(extra)
         # parameters -> controls (skipping controls with a change in flight)
         skip, in_force = self.params.in_force(runner)
         skip |= panels.params_busy()

@@ -142,6 +142,31 @@ class SceneNodes:
             cast_shadow=False,
             receive_shadow=False,
         )
+        # the world's extra obstacles and the obstacle layer's marks (world != map)
+        self.world_extra_image = sc.add_image(
+            "/map/world_extra",
+            blank,
+            1.0,
+            1.0,
+            position=(0.0, 0.0, Z_COSTMAP + 0.002),
+            format="png",
+            visible=False,
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        self.observed_image = sc.add_image(
+            "/map/obstacle_layer",
+            blank,
+            1.0,
+            1.0,
+            position=(0.0, 0.0, Z_COSTMAP + 0.004),
+            format="png",
+            visible=False,
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        self._world_key: object = None
+        self._observed_key: object = None
         self.trajectory = sc.add_line_segments(
             "/trajectory", empty_seg, L.TRAJECTORY_RGB, thickness=2.5, thickness_units="screen"
         )
@@ -379,12 +404,19 @@ class Scene(SceneNodes):
                 self.map_image.render_width = wm
                 self.map_image.render_height = hm
                 self.map_image.position = (cx, cy, Z_MAP)
-                for h in (self.costmap_image, self.expanded_image):
+                for h in (
+                    self.costmap_image,
+                    self.expanded_image,
+                    self.world_extra_image,
+                    self.observed_image,
+                ):
                     h.render_width = wm
                     h.render_height = hm
                     h.position = (cx, cy, h.position[2])
                 self.goal_gizmo.scale = float(np.clip(0.08 * max(wm, hm), 0.4, 6.0))
             self._costmap_key = None
+            self._world_key = None
+            self._observed_key = None
             self._expanded_key = None
             self._traj_len = -1
             self._ghost_traj_len = -1
@@ -408,6 +440,43 @@ class Scene(SceneNodes):
                 L.costmap_rgba(BM.reduce_cost(cost, self._f)), self._k
             )
             self._costmap_key = key
+
+    def _set_mask(self, handle: Any, mask: NDArray[np.bool_] | None, rgb: L.Rgb) -> None:
+        if mask is None or self._grid is None or mask.shape != self._grid.data.shape:
+            handle.visible = False
+            return
+        if not mask.any():
+            handle.visible = False
+            return
+        f = self._f
+        if f > 1:  # a big map's overview: a cell of the overview is set if any of its cells is
+            h, w = mask.shape
+            hh, ww = -(-h // f), -(-w // f)
+            pad = np.zeros((hh * f, ww * f), dtype=bool)
+            pad[:h, :w] = mask
+            mask = np.asarray(pad.reshape(hh, f, ww, f).any(axis=(1, 3)), dtype=bool)
+        handle.image = L.upsample(L.mask_rgba(mask, rgb, 0.75), self._k)
+        handle.visible = True
+
+    def world_key(self) -> object:
+        return self._world_key
+
+    def set_world_extra(self, mask: NDArray[np.bool_] | None, key: object) -> None:
+        """The world's obstacles the robot's map lacks, (H, W) bool on the map's cells (None:
+        the world is the map)."""
+        with self._lock:
+            if key == self._world_key:
+                return
+            self._set_mask(self.world_extra_image, mask, L.WORLD_EXTRA_RGB)
+            self._world_key = key
+
+    def set_observed(self, mask: NDArray[np.bool_] | None, key: object) -> None:
+        """The obstacle layer's marked cells, (H, W) bool (None: no obstacle layer)."""
+        with self._lock:
+            if key == self._observed_key:
+                return
+            self._set_mask(self.observed_image, mask, L.OBSERVED_RGB)
+            self._observed_key = key
 
     def set_expanded(self, expanded: NDArray[np.int64] | None, key: object) -> None:
         with self._lock:
