@@ -74,6 +74,19 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     )
     bs.add_argument("--json", metavar="OUT")
     bs.set_defaults(func=cmd_bench_sim)
+    bl = bsub.add_parser(
+        "layer",
+        help="world != map: obstacle-layer update per scan, simulator speed with the layer, "
+        "mapless and stale-map runs (fix on/off)",
+    )
+    bl.add_argument("--size", type=int, default=1000, help="map side in cells (default 1000)")
+    bl.add_argument("--scans", type=int, default=400, help="timed scans (default 400)")
+    bl.add_argument("--repeat", type=int, default=3, help="timed house runs (default 3)")
+    bl.add_argument("--worlds", type=int, default=10, help="worlds per kind (default 10)")
+    bl.add_argument("--seed", type=int, default=0, help="first world seed (default 0)")
+    bl.add_argument("--parts", default="layer,sim,worlds", help="comma list of layer, sim, worlds")
+    bl.add_argument("--json", metavar="OUT")
+    bl.set_defaults(func=cmd_bench_layer)
     _add_bench_tune(bsub)
     bn = bsub.add_parser(
         "nav", help="navigation benchmark: generated BARN-style, dynamic and real-map suites"
@@ -125,6 +138,37 @@ def cmd_bench_astar(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, result)
         print(f"wrote {args.json}")
+    return 0
+
+
+def cmd_bench_layer(args: argparse.Namespace) -> int:
+    """Run the world != map benchmark (:mod:`planner.bench.world_map`), print it, write
+    ``--json``."""
+    from planner.bench.world_map import bench_layer, bench_sim, bench_worlds, format_report
+
+    int_option(args.size, "--size", minimum=100, maximum=4000)
+    int_option(args.scans, "--scans", minimum=1, maximum=100_000)
+    int_option(args.repeat, "--repeat", minimum=1, maximum=100)
+    int_option(args.worlds, "--worlds", minimum=1, maximum=1000)
+    int_option(args.seed, "--seed")
+    check_outputs(args, "--json")
+    parts = [p.strip() for p in str(args.parts).split(",") if p.strip()]
+    bad = [p for p in parts if p not in ("layer", "sim", "worlds")]
+    if bad or not parts:
+        raise ValueError(
+            f"--parts: expected a comma list of layer, sim, worlds, got {args.parts!r}"
+        )
+    result: dict[str, Any] = {}
+    if "layer" in parts:
+        result["layer"] = bench_layer(size=args.size, scans=args.scans, seed=args.seed)
+    if "sim" in parts:
+        result["sim"] = bench_sim(repeat=args.repeat)
+    if "worlds" in parts:
+        result["worlds"] = bench_worlds(n=args.worlds, seed=args.seed)
+    print(format_report(result))
+    print("(one process, one thread; timings depend on the machine's load)")
+    if args.json:
+        write_json(args.json, result)
     return 0
 
 

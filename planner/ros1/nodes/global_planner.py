@@ -213,9 +213,13 @@ class GlobalPlannerNode(ParamNode):
         sensor = self.tf.lookup(self.global_frame, msg.header.frame_id, msg.header.stamp, 0.05)
         if sensor is None:
             return
-        hits = scan_from_msg(msg).points_world(sensor)
+        scan = scan_from_msg(msg)
+        hits = scan.points_world(sensor)
+        robot = self.tf.lookup(self.global_frame, self.robot_frame, msg.header.stamp, 0.05)
         with self.lock:
             self.hits = hits
+            if self.nav is not None:  # the obstacle layer keeps what /scan sees
+                self.nav.observe(scan, sensor, robot if robot is not None else sensor)
 
     def _apply_params(self, upd: ParamUpdate) -> None:
         with self.lock:

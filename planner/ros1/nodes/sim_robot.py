@@ -2,11 +2,13 @@
 
 Integrates the received ``cmd_vel`` with :class:`~planner.control.kinematics.DiffDriveRobot`
 (velocity and acceleration limits; a command older than ``~cmd_timeout`` stops the robot),
-moves the dynamic obstacles, ray-casts the laser and checks collisions against the true map
-and the obstacles (the simulator's :class:`~planner.navigation.clearance.StaticClearance`).
-Publishes ``clock`` (so ``use_sim_time`` works), ``map`` and ``map_metadata`` (latched,
-stamped after the first step so the stamp is a valid sim time; the ``static_map`` service
-(nav_msgs/GetMap) returns the same map), ``scan``, ``odom``,
+moves the dynamic obstacles, ray-casts the laser and checks collisions against the world
+(the scenario's ``world:`` with its ``unmapped_obstacles``; the simulator's
+:class:`~planner.navigation.clearance.StaticClearance`) and the obstacles. Publishes
+``clock`` (so ``use_sim_time`` works), ``map`` and ``map_metadata`` (latched: the map the
+robot knows, the scenario's ``map:``, all free or unknown for ``map: none``; stamped after
+the first step so the stamp is a valid sim time; the ``static_map`` service (nav_msgs/GetMap)
+returns the same map), ``scan``, ``odom``,
 ``tf`` (``map`` -> ``odom`` -> ``base_link``), ``tf_static`` (``base_link`` -> ``base_scan``),
 ``sim/obstacles`` (MarkerArray) and ``sim/status`` (std_msgs/String, latched: ``running:
 ...``, ``reached: ...``, ``collision: ...``, ``timeout: ...``; the time limit counts from each
@@ -85,8 +87,11 @@ class SimRobotNode(ParamNode):
             "base": str(rospy.get_param("~base_frame", "base_link")),
             "scan": str(rospy.get_param("~scan_frame", "base_scan")),
         }
-        self.grid = sc.map.grid
-        self.static = StaticClearance(self.grid, lethal_threshold=p.costmap.lethal_threshold)
+        #: the map the robot knows (published on ``map``); the world (``world:``, the
+        #: unmapped obstacles) is what the laser sees and the robot collides with
+        self.grid = sc.known_grid(p)
+        self.world = sc.world_grid()
+        self.static = StaticClearance(self.world, lethal_threshold=p.costmap.lethal_threshold)
         self.caster = RayCaster(self.static.occupied)
         self.obstacles = DynamicObstacles(sc.obstacles)
         self.laser = laser_config(p)
@@ -288,7 +293,7 @@ class SimRobotNode(ParamNode):
     def scan(self) -> Any:
         return simulate_scan(
             self.static.occupied,
-            self.grid.geometry,
+            self.world.geometry,
             self.robot.pose,
             self.laser,
             obstacles_xy=self.obstacles.positions(self.t),
