@@ -147,7 +147,7 @@ class RenderLoop:
         self.field = None
         self.ghost_snap = None
         self._expand_key = None
-        self._world_pending: object = None
+        self._world_pending = None
         self._last_version = -1
         self.view_dirty = True
 
