@@ -96,6 +96,7 @@ from studio.server import (
 from studio.sessions import Sessions
 from studio.targets import DEFAULT_SCENARIO, Entry, bundled_entries, load_target, resolve_target
 from studio.tune import SweepJob, Tuner
+from studio.video_panel import VideoExport
 from studio.view_tools import ViewTools
 
 log = logging.getLogger(__name__)
@@ -162,6 +163,7 @@ class Studio(CoreFacade):
         self._replay = Replay(core, self._runs)
         self._sessions = Sessions(core)
         self._scenarios.sessions = self._files.sessions = self._sessions
+        self._video = VideoExport(core, self._replay)
         self._started = False
         self._detail: DetailViews | None = None
         self._obstacle_drag: ObstacleDrag | None = None
@@ -264,6 +266,7 @@ class Studio(CoreFacade):
             self._tools.build_history(panels.params_tab, self._history)
             runner.add_step_listener(self._runs.on_step)
             self._replay.build(server, panels.tabs)
+            self._video.build(server)
             core.replay_frame = self._replay.frame
             self._goals.wire(server, scene)
             # obstacle mode: a click-drag on the map draws a moving obstacle's waypoints
@@ -290,6 +293,7 @@ class Studio(CoreFacade):
         self._render.stop()
         self._tools.stop()
         self._replay.stop()
+        self._video.stop()
         self._tuner.stop()
         self._autotune.stop()
         if core.runner is not None:
@@ -435,6 +439,10 @@ class Studio(CoreFacade):
     @property
     def runs(self) -> RunHistory:
         return self._runs
+
+    @property
+    def video(self) -> VideoExport:
+        return self._video
 
     def shown_value(self, path: str) -> Any:
         """What a parameter's control should show (:meth:`LiveParams.shown_value`)."""

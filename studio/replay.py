@@ -312,7 +312,8 @@ class Replay:
 
     def build(self, server: viser.ViserServer, tabs: Any) -> None:
         gui = server.gui
-        with tabs.add_tab("Replay", viser.Icon.HISTORY):
+        self.tab = tabs.add_tab("Replay", viser.Icon.HISTORY)
+        with self.tab:
             self.source_dd = gui.add_dropdown(
                 "replay",
                 (CURRENT, PREVIOUS),
