@@ -74,6 +74,7 @@ from studio.core import RenderStats, StudioCore
 from studio.file_actions import FileActions
 from studio.goals import GoalResult, Goals, plan_goal
 from studio.live_params import LiveParams
+from studio.map_edit import MapEditor
 from studio.obstacle_drag import ObstacleDrag
 from studio.panels import Panels
 from studio.param_history import ParamHistory
@@ -164,6 +165,7 @@ class Studio(CoreFacade):
         self._sessions = Sessions(core)
         self._scenarios.sessions = self._files.sessions = self._sessions
         self._video = VideoExport(core, self._replay)
+        self._map_edit = MapEditor(core, self._scenarios.switch)
         self._started = False
         self._detail: DetailViews | None = None
         self._obstacle_drag: ObstacleDrag | None = None
@@ -267,6 +269,8 @@ class Studio(CoreFacade):
             runner.add_step_listener(self._runs.on_step)
             self._replay.build(server, panels.tabs)
             self._video.build(server)
+            assert self._tools.bridge is not None
+            self._map_edit.build(server, panels.tabs, self._tools.bridge)
             core.replay_frame = self._replay.frame
             self._goals.wire(server, scene)
             # obstacle mode: a click-drag on the map draws a moving obstacle's waypoints
@@ -443,6 +447,10 @@ class Studio(CoreFacade):
     @property
     def video(self) -> VideoExport:
         return self._video
+
+    @property
+    def map_editor(self) -> MapEditor:
+        return self._map_edit
 
     def shown_value(self, path: str) -> Any:
         """What a parameter's control should show (:meth:`LiveParams.shown_value`)."""
