@@ -23,7 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from planner.errors import HybridPlannerError
+from planner.fileio import write_bytes_atomic
 from planner.sim.scenario import Scenario, save_scenario
+from planner.sim.session import session_bytes
 from planner.tuning.spec import RANK_METRICS
 from planner.tuning.sweep import Sweep, SweepResult, describe, execute, small_sweep_around
 from studio import files as F
@@ -193,6 +195,11 @@ class Tuner:
         ):
             return src.path
         folder = Path(tempfile.mkdtemp(prefix="sweep-scenario-", dir=core.temp_dir()))
+        if sc.map.yaml_path is None or not Path(sc.map_path).is_file():
+            # a map held in memory (an opened session): the sweep reads a session zip
+            target = folder / F.sanitize_filename(f"{sc.name}_session.zip")
+            write_bytes_atomic(target, session_bytes(sc))
+            return target
         return save_scenario(sc, folder / F.sanitize_filename(f"{sc.name}.yaml"))
 
     def _out_dir(self, name: str) -> Path:

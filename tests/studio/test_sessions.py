@@ -180,3 +180,18 @@ def test_recording_starts_at_the_runs_start_by_default(
         assert first == 0  # t = 0: the whole run
     else:
         assert first > 0.9e9
+
+
+def test_tune_sweeps_an_opened_session(studio: Studio, wait: Any) -> None:
+    """A session's map lives in memory: the Tune tab's sweep runs it from a session zip."""
+    if not studio.current_entry_label().startswith("session: "):
+        studio.panels.scenario.value = "scenario: u_trap"
+        wait(lambda: studio.scenario.name == "u_trap")
+        out = studio.export_session()
+        assert out is not None and studio.upload_map(*out)
+    studio.sweep_workers = 1
+    job = studio.start_sweep(["apf_local.att_gain"], 0.2, 1)
+    assert job is not None and job.finished.wait(120), "sweep did not finish"
+    assert job.error is None, job.error
+    assert job.result is not None and len(job.result.rows) == 3
+    assert str(job.result.sweep.scenarios[0]).endswith("_session.zip")
