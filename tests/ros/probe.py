@@ -161,7 +161,14 @@ def main() -> int:
             break
     out["events"]["end"] = rospy.Time.now().to_sec()
     out["events"]["end_wall"] = wall()
-    time.sleep(0.3)  # the last /apf/status
+    # the last /apf/status: the local planner sees the arrival on its next scan, later than
+    # the simulator under load
+    t_end = time.monotonic() + 3.0
+    while time.monotonic() < t_end:
+        with lock:
+            if any(st.startswith(("reached", "stuck")) for _, st in out["apf_status"]):
+                break
+        time.sleep(0.05)
     return finish(out, args.out)
 
 
