@@ -221,6 +221,38 @@ def bench_large_map(*, params: Params | None = None, repeat: int = 3) -> SimBenc
     return _bench("tiled_house_4x4", make, repeat)
 
 
+def collision_check_cost(
+    scenario: Scenario, footprint: str, *, rounds: int = 5
+) -> dict[str, float]:
+    """Median time (s) of one collision check (the simulator's clearance of the body to the
+    world), disc versus polygon, over the poses of one run of the scenario (same poses,
+    same process, compiled kernels warmed up): ``disc_s``, ``polygon_s`` and their ratio."""
+    from planner.config.params import with_values
+
+    sim = scenario.make_simulator()
+    sim.run()
+    poses = [Pose2D(float(x), float(y), float(th)) for _t, x, y, th, *_ in sim.history()]
+    disc = sim.footprint
+    poly = with_values(sim.params, {"apf_local.footprint": footprint})
+    from planner.navigation.setup import robot_footprint
+
+    fp = robot_footprint(poly)
+    static = sim.static
+
+    def per_call(f: Any) -> float:
+        static.of_footprint(f, poses[0])  # compile / warm
+        times = []
+        for _ in range(rounds):
+            t0 = time.perf_counter()
+            for q in poses:
+                static.of_footprint(f, q)
+            times.append((time.perf_counter() - t0) / len(poses))
+        return statistics.median(times)
+
+    d, p = per_call(disc), per_call(fp)
+    return {"disc_s": d, "polygon_s": p, "polygon_over_disc": p / d, "poses": len(poses)}
+
+
 def default_scenario_path() -> Path:
     return Path(__file__).resolve().parents[2] / "maps" / "scenarios" / "house.yaml"
 
@@ -256,10 +288,13 @@ def run_sim_bench(
         )
         results.append(bench_scenario(poly, repeat=repeat))
         ratio = results[-1].steps_per_second / results[0].steps_per_second
+        check = collision_check_cost(sc, footprint)
     if large:
         results.append(bench_large_map(params=sc.params, repeat=max(1, min(repeat, 3))))
     head = results[0]
-    extra: dict[str, object] = {} if ratio is None else {"footprint_speed_ratio": ratio}
+    extra: dict[str, object] = (
+        {} if ratio is None else {"footprint_speed_ratio": ratio, "collision_check": check}
+    )
     return {
         **extra,
         "steps_per_second": head.steps_per_second,

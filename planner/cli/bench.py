@@ -215,6 +215,12 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
         )
     if "footprint_speed_ratio" in result:
         print(f"polygon footprint / disc: {result['footprint_speed_ratio']:.2f} x the steps/s")
+        cc = result["collision_check"]
+        print(
+            f"collision check per step: disc {cc['disc_s'] * 1e6:.1f} us, polygon "
+            f"{cc['polygon_s'] * 1e6:.1f} us ({cc['polygon_over_disc']:.2f} x, "
+            f"{cc['poses']} poses of one run)"
+        )
     if args.json:
         write_json(args.json, result)
         print(f"wrote {args.json}")

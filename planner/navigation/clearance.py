@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from planner.types import Pose2D
 from planner.world.costmap import Costmap
 from planner.world.edt import distance_to_features
-from planner.world.footprint import Footprint
+from planner.world.footprint import Footprint, polygon_pose_clearance
 from planner.world.geometry import distance_to_cells
 from planner.world.grid import OccupancyGrid
 
@@ -79,16 +79,20 @@ class StaticClearance:
             r = footprint.radius
             return self.at((pose.x, pose.y), r + window) - r
         geo = self.grid.geometry
-        res = geo.resolution
-        cx = int(math.floor((pose.x - geo.origin_x) / res))
-        cy = int(math.floor((pose.y - geo.origin_y) / res))
-        reach = footprint.body_circumscribed_radius
-        if not (0 <= cx < geo.width and 0 <= cy < geo.height):
-            return -reach
-        c = footprint.clearance_to_cells(self.occupied, geo, pose, window)
-        if math.isfinite(c):
-            return c
-        return max(window, float(self.distance[cy, cx]) - res - reach)
+        c = polygon_pose_clearance(
+            self.occupied,
+            self.distance,
+            geo.origin_x,
+            geo.origin_y,
+            geo.resolution,
+            footprint.polygon,
+            float(pose.x),
+            float(pose.y),
+            float(pose.theta),
+            float(window),
+            footprint.body_circumscribed_radius,
+        )
+        return float(c)
 
     def along(self, path: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N,) static clearance (m) at the vertices of ``path`` (N, 2), as a laser on the

@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numba as nb
@@ -128,7 +129,7 @@ class Footprint:
     def is_polygon(self) -> bool:
         return self.polygon.shape[0] > 0
 
-    @property
+    @cached_property
     def padded_polygon(self) -> NDArray[np.float64]:
         """(N, 2) the padded polygon (costmap_2d ``padFootprint``); (0, 2) for a disc."""
         if not self.is_polygon:
@@ -157,25 +158,37 @@ class Footprint:
         return self._radii(padded=False)[1]
 
     def _radii(self, *, padded: bool) -> tuple[float, float]:
+        return self._all_radii[1 if padded else 0]
+
+    @cached_property
+    def _all_radii(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """((body inscribed, body circumscribed), (padded ...)), computed once."""
         if not self.is_polygon:
-            r = self.radius + (self.padding if padded else 0.0)
-            return r, r
-        poly = self.padded_polygon if padded else self.polygon
-        return min_max_distances([(float(x), float(y)) for x, y in poly])
+            r, p = self.radius, self.radius + self.padding
+            return (r, r), (p, p)
+        body = min_max_distances([(float(x), float(y)) for x, y in self.polygon])
+        pad = min_max_distances([(float(x), float(y)) for x, y in self.padded_polygon])
+        return body, pad
 
     def outline(self, *, padded: bool = False) -> NDArray[np.float64]:
         """(N, 2) outline in the robot frame, m: the polygon, or the disc as a
         :data:`DISC_OUTLINE_POINTS`-gon (for drawing and for ROS footprint messages)."""
         if self.is_polygon:
             return self.padded_polygon if padded else self.polygon
-        r = self.radius + (self.padding if padded else 0.0)
+        return self._disc_outlines[1 if padded else 0]
+
+    @cached_property
+    def _disc_outlines(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         a = np.linspace(0.0, 2.0 * math.pi, DISC_OUTLINE_POINTS, endpoint=False)
-        return _frozen(np.stack([r * np.cos(a), r * np.sin(a)], axis=1))
+        unit = np.stack([np.cos(a), np.sin(a)], axis=1)
+        return _frozen(self.radius * unit), _frozen((self.radius + self.padding) * unit)
 
     def at(self, pose: Pose2D, *, padded: bool = False) -> NDArray[np.float64]:
         """(N, 2) the polygon placed at ``pose`` in the world (costmap_2d
         ``transformFootprint``); for a disc, its outline polygon."""
-        return transform_points(self.outline(padded=padded), pose.x, pose.y, pose.theta)
+        return transform_points(
+            self.outline(padded=padded), float(pose.x), float(pose.y), float(pose.theta)
+        )
 
     # ---------------------------------------------------------------- collision queries
 
@@ -250,14 +263,17 @@ def _check_padding(padding: float) -> float:
     return p
 
 
+@nb.njit(cache=True)
 def transform_points(
     local: NDArray[np.float64], x: float, y: float, theta: float
 ) -> NDArray[np.float64]:
     """(N, 2) robot-frame points placed at pose ``(x, y, theta)`` in the world."""
-    c, s = math.cos(theta), math.sin(theta)
-    out = np.empty_like(local, dtype=np.float64)
-    out[:, 0] = x + local[:, 0] * c - local[:, 1] * s
-    out[:, 1] = y + local[:, 0] * s + local[:, 1] * c
+    c = math.cos(theta)
+    s = math.sin(theta)
+    out = np.empty((local.shape[0], 2), dtype=np.float64)
+    for i in range(local.shape[0]):
+        out[i, 0] = x + local[i, 0] * c - local[i, 1] * s
+        out[i, 1] = y + local[i, 0] * s + local[i, 1] * c
     return out
 
 
@@ -457,3 +473,34 @@ def polygon_cell_clearance(
             if d < best:
                 best = d
     return best
+
+
+@nb.njit(cache=True)
+def polygon_pose_clearance(
+    occupied: NDArray[np.bool_],
+    distance: NDArray[np.float64],
+    origin_x: float,
+    origin_y: float,
+    res: float,
+    local: NDArray[np.float64],
+    x: float,
+    y: float,
+    theta: float,
+    window: float,
+    reach: float,
+) -> float:
+    """The robot-frame polygon ``local`` (N, 2) placed at pose ``(x, y, theta)``: its signed
+    clearance (m) to the ``occupied`` cells, exact within ``window`` m, else the lower bound
+    ``max(window, distance[centre] - res - reach)`` from the cell-centre distance field
+    ``distance`` (H, W) and the polygon's ``reach`` (circumscribed radius); ``-reach`` when
+    the pose is off the grid (one compiled call: the simulator's collision check)."""
+    h, w = occupied.shape
+    cx = int(math.floor((x - origin_x) / res))
+    cy = int(math.floor((y - origin_y) / res))
+    if not (0 <= cx < w and 0 <= cy < h):
+        return -reach
+    world = transform_points(local, x, y, theta)
+    c = polygon_cell_clearance(occupied, origin_x, origin_y, res, world, window)
+    if c < math.inf:
+        return c
+    return max(window, distance[cy, cx] - res - reach)
