@@ -181,8 +181,16 @@ class FileActions:
         except (CancelledError, TimeoutError) as exc:
             core.notify(client, "Scenario not exported", f"simulator busy ({exc!r})", error=True)
             return None
-        uploaded = core.entry.kind == "upload"
-        if core.export_dir is not None and uploaded:
+        if core.entry.kind == "session" or sc.map.yaml_path is None:
+            # the map lives in memory (an opened session): only the session zip holds it
+            core.notify(
+                client,
+                "Scenario YAML without its map",
+                "this map came in a session zip: Export > Session (zip) keeps the map, "
+                "scenario and parameters together",
+            )
+        uploaded = core.entry.kind in ("upload", "session")
+        if core.export_dir is not None and uploaded and sc.map.yaml_path is not None:
             # keep the uploaded map next to the exported scenario
             for src in (sc.map_path, *_map_images(sc)):
                 try:

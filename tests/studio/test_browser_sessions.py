@@ -103,9 +103,9 @@ def _number_box(page: Any, label: str) -> Any:
 
 
 def _status(page: Any) -> str:
-    return str(
-        page.locator("text=/t = [0-9.]+ s/").first.locator("xpath=ancestor::div[2]").inner_text()
-    )
+    """The status panel's text (the markdown block with the clearance row)."""
+    block = page.locator("div:visible", has_text="robot surface to obstacle").last
+    return str(block.inner_text()) if block.count() else ""
 
 
 def _notified(page: Any, text: str) -> bool:

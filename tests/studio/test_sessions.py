@@ -195,3 +195,6 @@ def test_tune_sweeps_an_opened_session(studio: Studio, wait: Any) -> None:
     assert job.error is None, job.error
     assert job.result is not None and len(job.result.rows) == 3
     assert str(job.result.sweep.scenarios[0]).endswith("_session.zip")
+    # the YAML export of an opened session says that only the session zip holds the map
+    assert studio.export_scenario() is not None
+    assert any("Session (zip) keeps the map" in m for m in list(studio.messages)[-3:])
