@@ -102,10 +102,19 @@ def _number_box(page: Any, label: str) -> Any:
     return row.locator("input:not([type=hidden])").first
 
 
+STATUS_JS = """
+() => {
+  const cells = [...document.querySelectorAll('td')];
+  const td = cells.find((c) => c.innerText.includes('robot surface to obstacle'));
+  const table = td?.closest('table');
+  return table?.parentElement?.innerText ?? '';
+}
+"""
+
+
 def _status(page: Any) -> str:
-    """The status panel's text (the markdown block with the clearance row)."""
-    block = page.locator("div:visible", has_text="robot surface to obstacle").last
-    return str(block.inner_text()) if block.count() else ""
+    """The status panel's text (the markdown block around the table with the clearance row)."""
+    return str(page.evaluate(STATUS_JS))
 
 
 def _notified(page: Any, text: str) -> bool:
