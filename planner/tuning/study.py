@@ -239,6 +239,25 @@ def _interrupt(study: Any, trials: Sequence[tuple[int, dict[str, Any]]]) -> None
         study.enqueue_trial(params, skip_if_exists=False)
 
 
+#: How long an interrupted study waits for the runs in progress (s).
+STOP_WAIT = 120.0
+
+
+def _stop_local(backend: _LocalBackend, futures: Sequence[Any]) -> list[Any]:
+    """Ctrl-C on local processes: cancel what has not started, wait (bounded, and a second
+    Ctrl-C ends the wait) for the runs in progress; returns the futures that finished. An
+    interrupt while the pool was starting its workers cannot hang here."""
+    for f in futures:
+        f.cancel()
+    backend.pool.shutdown(wait=False, cancel_futures=True)
+    running = [f for f in futures if not f.cancelled()]
+    try:
+        cf.wait(running, timeout=STOP_WAIT)
+    except KeyboardInterrupt:
+        pass
+    return [f for f in running if f.done() and not f.cancelled() and f.exception() is None]
+
+
 def _wait_any(backend: Any, futures: Sequence[Any], timeout: float) -> list[Any]:
     if isinstance(backend, _LocalBackend):
         finished, _ = cf.wait(list(futures), timeout=timeout, return_when=cf.FIRST_COMPLETED)
@@ -496,7 +515,11 @@ def run_study(
         result.interrupted = True
         if backend is not None:
             futs = [f for t in inflight for f in t.pending]
-            for fut in backend.stop(futs):
+            if isinstance(backend, _LocalBackend):
+                finished = _stop_local(backend, futs)
+            else:
+                finished = backend.stop(futs)
+            for fut in finished:
                 try:
                     row = fut.result()
                 except Exception:
@@ -512,7 +535,9 @@ def run_study(
             "command again to resume)"
         ) from None
     finally:
-        if backend is not None:
+        if isinstance(backend, _LocalBackend) and result.interrupted:
+            backend.pool.shutdown(wait=False, cancel_futures=True)  # stopped above, bounded
+        elif backend is not None:
             backend.close()
         if dask is not None:
             dask.close()

@@ -111,15 +111,22 @@ def tune(
         except KeyboardInterrupt:
             run.interrupted = True
             notes.append("Interrupted while scoring the best trial(s): re-run to finish.")
-    res.files = write_outputs(
-        run.study,
-        spec,
-        out,
-        cands=cands,
-        tuning_rows=res.tuning_rows,
-        held_rows=res.held_rows,
-        notes=notes,
-    )
+    for attempt in (1, 2):  # a Ctrl-C while writing: write them again (each file atomic)
+        try:
+            res.files = write_outputs(
+                run.study,
+                spec,
+                out,
+                cands=cands,
+                tuning_rows=res.tuning_rows,
+                held_rows=res.held_rows,
+                notes=notes,
+            )
+            break
+        except KeyboardInterrupt:
+            run.interrupted = True
+            if attempt == 2:
+                raise
     return res
 
 
