@@ -17,7 +17,8 @@ from planner.ros1.launch import REPO_ROOT, stop_process
 pytestmark = pytest.mark.ros
 
 SCENARIO = REPO_ROOT / "maps" / "scenarios" / "unmapped_box.yaml"
-BOX = (10.0, 0.8)
+#: a point on the face of the box the robot sees first (the box spans x 9.7..10.3)
+BOX = (9.72, 0.8)
 WALL_TIMEOUT = 150.0
 
 

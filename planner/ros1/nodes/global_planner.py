@@ -78,6 +78,7 @@ class GlobalPlannerNode(ParamNode):
         self.goal: tuple[NDArray[np.float64], float | None] | None = None
         self.hits: NDArray[np.float64] | None = None
         self._costmap_sent = -1
+        self._layer_pub_t = 0.0
         #: the action goal's state: the planning error of its first plan, the local
         #: planner's last status and when it came (monotonic s), when the goal started
         self.goal_error: str | None = None
@@ -241,6 +242,12 @@ class GlobalPlannerNode(ParamNode):
         with self.lock:
             self._update()
             self._publish_footprint()
+            # the obstacle layer changes the costmap with every scan: publish it at 1 Hz
+            # (Nav2's publish_frequency)
+            now = time.monotonic()
+            if self.nav is not None and self.nav.layered is not None and now >= self._layer_pub_t:
+                self._layer_pub_t = now + 1.0
+                self._publish_costmap()
 
     def _publish_footprint(self) -> None:
         """The padded footprint at the robot's pose (nothing before the pose is known)."""
