@@ -68,6 +68,7 @@ def main(argv: list[str]) -> int:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
             page = browser.new_page(viewport={"width": args.width, "height": args.height})
+            page.set_default_timeout(180_000)
             page.goto(studio.url)
             page.wait_for_function(
                 "() => !document.body.innerText.includes('Connecting...')", timeout=60_000
