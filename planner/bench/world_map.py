@@ -15,7 +15,9 @@ match (mapless and stale), with the obstacle layer on and off.
   (12 x 6 m, 7 % cover, seeds ``seed..``): ``mapless`` (``map: none``, all unknown) and
   ``stale`` (the map has the world's clutter minus a second layer of boxes the world has, plus
   a third layer the world no longer has). Each runs with the fix on (obstacle layer; for
-  mapless also track_unknown_space, inf_is_valid, allow_unknown) and off; success, collisions,
+  mapless also track_unknown_space, inf_is_valid, allow_unknown; for stale maps
+  combination_method 0, overwrite, so seen-free cells clear the walls that are gone, and
+  ``on_max``, the default max combination, for comparison) and off; success, collisions,
   time to goal (reached runs only) and wall time per run.
 """
 
@@ -47,6 +49,7 @@ MAPLESS_FIX = {
     "obstacle_layer.inf_is_valid": True,
 }
 MAPLESS_BASE = {"astar_global.allow_unknown": True, "inflation_layer.unknown_mode": "unknown"}
+STALE_FIX = {"obstacle_layer.use_obstacle_layer": True}
 
 
 def _boxes(size: int, seed: int, n: int) -> np.ndarray:
@@ -215,19 +218,27 @@ def bench_worlds(*, n: int = 10, seed: int = 0) -> dict[str, Any]:
     """Mapless and stale-map runs on ``n`` generated worlds per kind, fix on and off."""
     out: dict[str, Any] = {}
     for kind in ("mapless", "stale"):
-        tallies = {"on": _Tally(), "off": _Tally()}
+        labels = ("on", "off") if kind == "mapless" else ("on", "on_max", "off")
+        tallies = {k: _Tally() for k in labels}
         for i in range(n):
             s = seed + i
             if kind == "mapless":
                 w = cluttered_field(12.0, 6.0, density=0.07, seed=s)
                 world, known = w.grid, mapless_grid(w.grid, fill="unknown")
                 start, goal = w.start, w.goal
-                base = MAPLESS_BASE
-                fix: dict[str, Any] = MAPLESS_FIX
+                variants: list[tuple[str, dict[str, Any]]] = [
+                    ("on", {**MAPLESS_BASE, **MAPLESS_FIX}),
+                    ("off", dict(MAPLESS_BASE)),
+                ]
             else:
                 world, known, start, goal = _stale(s)
-                base, fix = {}, {"obstacle_layer.use_obstacle_layer": True}
-            for label, vals in (("on", {**base, **fix}), ("off", dict(base))):
+                # a stale map's walls that are gone are cleared only by combination_method 0
+                variants = [
+                    ("on", {**STALE_FIX, "obstacle_layer.combination_method": 0}),
+                    ("on_max", dict(STALE_FIX)),
+                    ("off", {}),
+                ]
+            for label, vals in variants:
                 p = with_values(Params(), {**vals, "simulation.time_limit": 120.0})
                 sim = Simulator(
                     known,
@@ -282,12 +293,12 @@ def format_report(result: dict[str, Any]) -> str:
     if worlds:
         lines.append("")
         head = f"{'kind':<9}{'fix':<5}{'runs':>5}{'success':>9}{'collisions':>11}"
-        lines.append(head + f"{'t goal s':>10}{'wall s':>8}")
+        lines.append(head.replace("fix  ", "fix     ") + f"{'t goal s':>10}{'wall s':>8}")
         for kind, rows in worlds.items():
             for fix, r in rows.items():
                 tg = r["time_to_goal_median_s"]
                 lines.append(
-                    f"{kind:<9}{fix:<5}{r['runs']:>5}{r['success']:>9.0%}{r['collisions']:>11}"
+                    f"{kind:<9}{fix:<8}{r['runs']:>5}{r['success']:>9.0%}{r['collisions']:>11}"
                     f"{'-' if tg is None else f'{tg:.1f}':>10}{r['wall_s_per_run']:>8.2f}"
                 )
     return "\n".join(lines)
