@@ -87,6 +87,13 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     bl.add_argument("--parts", default="layer,sim,worlds", help="comma list of layer, sim, worlds")
     bl.add_argument("--json", metavar="OUT")
     bl.set_defaults(func=cmd_bench_layer)
+    bu = bsub.add_parser(
+        "startup", help="cold start of run: fresh processes to the first step, and whole"
+    )
+    bu.add_argument("scenario", nargs="?", help="scenario YAML (default: the house)")
+    bu.add_argument("--repeat", type=int, default=5, help="fresh processes each way (default 5)")
+    bu.add_argument("--json", metavar="OUT")
+    bu.set_defaults(func=cmd_bench_startup)
     _add_bench_tune(bsub)
     bn = bsub.add_parser(
         "nav", help="navigation benchmark: generated BARN-style, dynamic and real-map suites"
@@ -221,6 +228,35 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
             f"{cc['polygon_s'] * 1e6:.1f} us ({cc['polygon_over_disc']:.2f} x, "
             f"{cc['poses']} poses of one run)"
         )
+    if args.json:
+        write_json(args.json, result)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def cmd_bench_startup(args: argparse.Namespace) -> int:
+    """Time ``run``'s cold start in fresh processes, print median [min - max], write ``--json``."""
+    from planner.bench.sim import default_scenario_path
+    from planner.bench.startup import measure_startup
+
+    int_option(args.repeat, "--repeat", minimum=1)
+    check_outputs(args, "--json")
+    path = Path(args.scenario) if args.scenario else default_scenario_path()
+    check_input(str(path), "scenario")
+    result = measure_startup(path, repeat=args.repeat)
+
+    def row(label: str, fig: dict[str, Any]) -> str:
+        c, w = fig["cpu_s"], fig["wall_s"]
+        return (
+            f"  {label:<16} CPU {c['median']:.3f} s [{c['min']:.3f} - {c['max']:.3f}]"
+            f"  wall {w['median']:.3f} s [{w['min']:.3f} - {w['max']:.3f}]"
+        )
+
+    print(f"{path.name}: cold start of run, {args.repeat} fresh processes each, median [min - max]")
+    print(row("to first step", result["first_step"]))
+    print(row("whole run", result["run"]))
+    if result["forbidden_modules"]:
+        print(f"  imported but never needed by run: {', '.join(result['forbidden_modules'])}")
     if args.json:
         write_json(args.json, result)
         print(f"wrote {args.json}")

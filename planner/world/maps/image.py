@@ -29,12 +29,67 @@ def _quiet_pil() -> Iterator[None]:
         yield
 
 
+_PGM_SPACE = frozenset(b" \t\n\r\v\f")
+
+
+def _decode_binary_pgm(data: bytes, max_pixels: int) -> NDArray[np.uint8] | None:
+    """A binary 8-bit PGM (``P5``, maxval 255) decoded with numpy -> (H, W, 1) uint8, or None.
+
+    The format (netpbm's pgm(5)): ``P5``, then width, height and maxval as ASCII decimals
+    separated by whitespace (``#`` comments to the end of a line allowed between them), one
+    whitespace byte, then ``width * height`` bytes, row 0 first. These are the values Pillow
+    decodes (tested). Anything else (ASCII ``P2``, maxval other than 255, short data, a
+    header this reader does not take, more pixels than ``max_pixels``) returns None and goes
+    to Pillow, which also words the errors. Saves importing Pillow for the bundled maps.
+    """
+    if data[:2] != b"P5":
+        return None
+    pos, n = 2, len(data)
+    fields: list[int] = []
+    while len(fields) < 3:
+        start = pos
+        while pos < n and (data[pos] in _PGM_SPACE or data[pos] == 35):  # 35: '#'
+            if data[pos] == 35:
+                end = data.find(b"\n", pos)
+                if end < 0:
+                    return None
+                pos = end
+            pos += 1
+        if pos == start:
+            return None  # fields must be separated
+        start = pos
+        while pos < n and 48 <= data[pos] <= 57:  # ASCII digits
+            pos += 1
+        if pos == start or pos - start > 9:
+            return None
+        fields.append(int(data[start:pos]))
+    width, height, maxval = fields
+    if pos >= n or data[pos] not in _PGM_SPACE or maxval != 255:
+        return None
+    pos += 1
+    if width <= 0 or height <= 0 or width * height > max_pixels:
+        return None
+    if n - pos < width * height:
+        return None
+    pixels = np.frombuffer(data, dtype=np.uint8, count=width * height, offset=pos)
+    return pixels.reshape(height, width, 1).copy()
+
+
 def _decode_image(fp: IO[bytes], name: str, max_pixels: int) -> NDArray[np.uint8]:
     """Decode an 8-bit image (the one image decoder) -> (H, W, C) uint8, C in {1, 3, 4}.
 
     C == 1 is greyscale, 3 is RGB, 4 is RGBA (LA is widened to RGBA, P and 1 are converted).
     The pixel count is checked against ``max_pixels`` from the header, before decoding.
+    A binary 8-bit PGM is decoded with numpy (:func:`_decode_binary_pgm`); the rest with
+    Pillow.
     """
+    start = fp.tell()
+    if fp.read(2) == b"P5":
+        fp.seek(start)
+        fast = _decode_binary_pgm(fp.read(), max_pixels)
+        if fast is not None:
+            return fast
+    fp.seek(start)
     from PIL import Image, UnidentifiedImageError  # only when a map image is decoded
 
     with _quiet_pil():
