@@ -80,15 +80,6 @@ class RobotLimits:
                 raise ParameterError(f"RobotLimits.{name} must be > 0, got {getattr(self, name)!r}")
 
 
-def _finite_or_zero(x: float) -> float:
-    x = float(x)
-    return x if math.isfinite(x) else 0.0
-
-
-def _clamp(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else hi if x > hi else x
-
-
 def limit_command(cmd: Twist2D, prev: Twist2D, limits: RobotLimits, dt: float) -> Twist2D:
     """Clamp a command to the robot's velocity and rate limits.
 
@@ -116,14 +107,23 @@ def limit_command(cmd: Twist2D, prev: Twist2D, limits: RobotLimits, dt: float) -
     dt = float(dt)
     if not math.isfinite(dt) or dt < 0:
         raise ValueError(f"dt must be a finite number >= 0, got {dt!r}")
-    v_prev = _finite_or_zero(prev.v)
-    w_prev = _finite_or_zero(prev.w)
-    v = _clamp(_finite_or_zero(cmd.v), limits.min_vel_x, limits.max_vel_x)
-    w = _clamp(_finite_or_zero(cmd.w), -limits.max_vel_theta, limits.max_vel_theta)
-    v = _clamp(v, v_prev - limits.decel_lim_x * dt, v_prev + limits.acc_lim_x * dt)
-    w = _clamp(w, w_prev - limits.acc_lim_theta * dt, w_prev + limits.acc_lim_theta * dt)
-    v = _clamp(v, limits.min_vel_x, limits.max_vel_x)
-    w = _clamp(w, -limits.max_vel_theta, limits.max_vel_theta)
+    # non-finite components read as 0, then clamps written out (this runs twice per step)
+    isfinite = math.isfinite
+    v_prev, w_prev, v, w = float(prev.v), float(prev.w), float(cmd.v), float(cmd.w)
+    v_prev = v_prev if isfinite(v_prev) else 0.0
+    w_prev = w_prev if isfinite(w_prev) else 0.0
+    v = v if isfinite(v) else 0.0
+    w = w if isfinite(w) else 0.0
+    v_lo, v_hi, w_hi = limits.min_vel_x, limits.max_vel_x, limits.max_vel_theta
+    w_lo = -w_hi
+    v = v_lo if v < v_lo else v_hi if v > v_hi else v
+    w = w_lo if w < w_lo else w_hi if w > w_hi else w
+    lo, hi = v_prev - limits.decel_lim_x * dt, v_prev + limits.acc_lim_x * dt
+    v = lo if v < lo else hi if v > hi else v
+    lo, hi = w_prev - limits.acc_lim_theta * dt, w_prev + limits.acc_lim_theta * dt
+    w = lo if w < lo else hi if w > hi else w
+    v = v_lo if v < v_lo else v_hi if v > v_hi else v
+    w = w_lo if w < w_lo else w_hi if w > w_hi else w
     return Twist2D(v=v, w=w)
 
 
