@@ -62,9 +62,9 @@ def refused(st: Studio, name: str, content: bytes, *want: str, title: str = "Map
     """Upload ``content``; it must be refused with one line containing every ``want``."""
     before = (st.scenario, uploads_on_disk(st))
     n = len(st.messages)
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU seconds of this process: an expansion would burn them
     assert st.upload_map(name, content) is False
-    assert time.perf_counter() - t0 < 3.0, name
+    assert time.process_time() - t0 < 3.0, name
     assert len(st.messages) > n, name
     msg = st.messages[-1]
     assert title in msg, (name, msg)
@@ -94,9 +94,9 @@ def test_import_parameters_bomb_and_garbage(studio: Studio) -> None:
         (b"apf_local: {stuck_speed: 0.4}\n", "must be below apf_local.max_speed"),
     ):
         n = len(studio.messages)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         assert studio.import_params("p.yaml", content) is None
-        assert time.perf_counter() - t0 < 3.0
+        assert time.process_time() - t0 < 3.0
         assert len(studio.messages) > n
         msg = studio.messages[-1]
         assert "Parameters not imported" in msg and want in msg, msg
