@@ -8,6 +8,7 @@ import csv
 import dataclasses
 import io
 import pickle
+import re
 import shutil
 from pathlib import Path
 from typing import Any
@@ -281,7 +282,9 @@ def test_local_execution_writes_every_output(executed: tuple[Sweep, Any, Path]) 
         winner, simulation=Params().simulation, laser=Params().laser
     )
     assert loaded == with_values(Params(), {"apf_local.max_speed": 0.25})
-    assert "simulation" not in (out / "best.yaml").read_text(encoding="utf-8")
+    best_text = (out / "best.yaml").read_text(encoding="utf-8")
+    assert not re.search(r"^simulation:", best_text, re.M)  # no simulation block
+    assert "time_limit" not in best_text and "seed:" not in best_text
 
 
 def test_resume_runs_nothing_new(executed: tuple[Sweep, Any, Path], tmp_path: Path) -> None:
