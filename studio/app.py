@@ -542,9 +542,11 @@ class Studio(CoreFacade):
         """Replace the simulator with one for ``sc`` (the current map stays on any error)."""
         return self._scenarios.switch(sc, entry, client)
 
-    def upload_map(self, name: str, content: bytes, client: Any = None) -> bool:
+    def upload_map(
+        self, name: str, content: bytes, client: Any = None, *, map_semantics: str | None = None
+    ) -> bool:
         """One uploaded file (:meth:`studio.file_actions.FileActions.upload_map`)."""
-        return self._files.upload_map(name, content, client)
+        return self._files.upload_map(name, content, client, map_semantics=map_semantics)
 
     def import_params(self, name: str, content: bytes, client: Any = None) -> Future[Any] | None:
         return self._files.import_params(name, content, client)

@@ -18,6 +18,7 @@ import yaml
 from planner.config.params import from_yaml, to_yaml
 from planner.errors import HybridPlannerError
 from planner.sim.scenario import Scenario, scenario_on_map
+from planner.world.maps.semantics import DEFAULT_SEMANTICS
 from studio import files as F
 from studio.core import StudioCore
 from studio.scenarios import Scenarios
@@ -39,10 +40,13 @@ class FileActions:
     def forget_client(self, client_id: Any) -> None:
         self.pending_uploads.pop(client_id, None)
 
-    def upload_map(self, name: str, content: bytes, client: Any = None) -> bool:
+    def upload_map(
+        self, name: str, content: bytes, client: Any = None, *, map_semantics: str | None = None
+    ) -> bool:
         """Handle one uploaded file: a zip (YAML + image), a YAML (kept until its image
         arrives) or an image (paired with the YAML uploaded before). A bad upload notifies
-        the client and leaves the current map untouched."""
+        the client and leaves the current map untouched. ``map_semantics`` is the map
+        loader's (ros1 | nav2-humble | nav2-jazzy; None: the default, nav2-jazzy)."""
         core = self.core
         fname = F.base_name(name)
         key = getattr(client, "client_id", None)
@@ -78,7 +82,7 @@ class FileActions:
                 raise F.UploadError(
                     f"{fname}: expected a map .zip, a map .yaml or its .pgm/.png/.bmp image"
                 )
-            loaded = F.load_upload(upload)
+            loaded = F.load_upload(upload, semantics=map_semantics or DEFAULT_SEMANTICS)
             # the start and goal first, so that a map without room fails naming the upload
             yaml_name, img_name = F.saved_names(upload)
             sc = scenario_on_map(

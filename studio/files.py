@@ -19,6 +19,7 @@ import yaml
 from planner.errors import HybridPlannerError, MapLoadError
 from planner.fileio import load_yaml, short_repr, write_bytes_atomic, write_text_atomic
 from planner.world.maps import LoadedMap, check_map_yaml, load_map_bytes
+from planner.world.maps.semantics import DEFAULT_SEMANTICS, resolve_semantics
 
 IMAGE_SUFFIXES = (".pgm", ".png", ".bmp", ".ppm", ".pbm", ".pnm")
 YAML_SUFFIXES = (".yaml", ".yml")
@@ -183,15 +184,22 @@ def split_zip(name: str, content: bytes, max_bytes: int) -> MapUpload:
         return MapUpload(base_name(yamls[0].filename), ybytes, base_name(pick.filename), read(pick))
 
 
-def load_upload(upload: MapUpload, *, max_pixels: int = MAX_UPLOAD_PIXELS) -> LoadedMap:
-    """Validate an uploaded map with the planner's loader (raises MapLoadError); images of
-    more than ``max_pixels`` are refused from their header, before decoding."""
+def load_upload(
+    upload: MapUpload,
+    *,
+    max_pixels: int = MAX_UPLOAD_PIXELS,
+    semantics: str = DEFAULT_SEMANTICS,
+) -> LoadedMap:
+    """Validate an uploaded map with the planner's loader (raises MapLoadError), read with
+    the loader ``semantics`` (ros1 | nav2-humble | nav2-jazzy); images of more than
+    ``max_pixels`` are refused from their header, before decoding."""
     return load_map_bytes(
         upload.yaml_bytes,
         upload.image_bytes,
         image_name=base_name(upload.image_name),
         yaml_name=base_name(upload.yaml_name),
         max_pixels=max_pixels,
+        semantics=resolve_semantics(semantics),
     )
 
 

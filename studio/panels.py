@@ -24,6 +24,7 @@ import viser.uplot
 
 from planner.config.params import Params, param_info
 from planner.config.robot_presets import ROBOT_PRESETS, matching_robot_preset, robot_preset_values
+from planner.world.maps.semantics import DEFAULT_SEMANTICS, SEMANTICS
 from studio import layers as L
 from studio.param_controls import (
     COMMIT_DELAY,
@@ -143,7 +144,9 @@ class PanelActions(SessionActions, Protocol):
 
     def load_entry(self, label: str, client: Any = None) -> bool: ...
 
-    def upload_map(self, name: str, content: bytes, client: Any = None) -> bool: ...
+    def upload_map(
+        self, name: str, content: bytes, client: Any = None, *, map_semantics: str | None = None
+    ) -> bool: ...
 
     def import_params(self, name: str, content: bytes, client: Any = None) -> object: ...
 
@@ -468,6 +471,13 @@ class Panels:
                 hint="bundled scenarios (maps/scenarios) and bare maps (maps/)",
             )
             self.session = SessionPanel(gui, st)
+            self.map_semantics = gui.add_dropdown(
+                "map semantics",
+                SEMANTICS,
+                initial_value=DEFAULT_SEMANTICS,
+                hint="how an uploaded map's image is read: as ROS 1 map_server, Nav2 Humble "
+                "or Nav2 Jazzy (1.3.7+) does (see the README's map semantics)",
+            )
             self.upload_map = gui.add_upload_button(
                 "Upload map or session (.zip, or .yaml then image)",
                 icon=viser.Icon.UPLOAD,
@@ -505,7 +515,9 @@ class Panels:
         @self.upload_map.on_upload
         def _(event: Any) -> None:
             f = event.target.value
-            st.upload_map(f.name, f.content, event.client)
+            st.upload_map(
+                f.name, f.content, event.client, map_semantics=str(self.map_semantics.value)
+            )
 
         @self.import_params.on_upload
         def _(event: Any) -> None:

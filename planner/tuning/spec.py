@@ -64,6 +64,9 @@ RANK_METRICS = (
     *(f"{m}_{s}" for m in RUN_METRICS for s in ("mean", "std")),
 )
 DEFAULT_RANK_BY = ("-success_rate", "time_to_goal_mean", "-min_clearance_mean")
+#: The largest seed (``simulation.seed``'s bound in the parameter tree).
+SEED_MAX = 2**31 - 1
+
 #: Runs a sweep may have without ``--yes`` (``max_runs`` of :func:`parse_sweep`): 28 times
 #: the seed's example, about 1.6 hours on two cores.
 MAX_RUNS = 20_000
@@ -253,6 +256,13 @@ class Sweep:
                         f"{self.source}: combination {c} ({describe(assignment)}) on scenario "
                         f"{sc.name}: {exc}"
                     ) from None
+                top = params.simulation.seed + self.seed_offset + self.repeats - 1
+                if top > SEED_MAX:
+                    raise SweepError(
+                        f"{self.source}: scenario {sc.name}'s simulation.seed "
+                        f"{params.simulation.seed} with {self.repeats} repeats would use seeds "
+                        f"above {SEED_MAX:,}: lower the seed or 'repeats'"
+                    )
                 for r in range(self.repeats):
                     seed = params.simulation.seed + self.seed_offset + r
                     full = to_nested(with_seed(params, seed))

@@ -786,3 +786,13 @@ def test_sigterm_of_a_sweep_keeps_the_runs_and_writes_the_summary(tmp_path: Path
         assert _wait_all_gone(procs) == set()
     finally:
         _cleanup(proc, procs)
+
+
+def test_repeats_keep_seeds_within_the_seed_bound(tmp_path: Path) -> None:
+    with pytest.raises(HybridPlannerError, match="would use seeds above") as exc:
+        make(
+            tmp_path,
+            grid={"apf_local.att_gain": [1.0]},
+            base_params={"simulation": {"seed": 2**31 - 1}},
+        ).runs()  # refused when the sweep is loaded, before any run
+    assert "\n" not in str(exc.value) and "wall_goal" in str(exc.value)

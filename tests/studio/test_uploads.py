@@ -194,6 +194,25 @@ def test_yaml_then_image_upload(studio: Studio) -> None:
     assert "image: room.pgm" in studio.scenario.map_path.read_text()
 
 
+def test_upload_reads_the_map_with_the_chosen_loader_semantics(studio: Studio) -> None:
+    """Raw mode, value 120: ROS 1's map_server keeps it (101..127 stay), Nav2 makes it
+    unknown; the Files tab's "map semantics" choice decides, and the export says which."""
+    raw = np.where(ROOM == 0, 100, 0).astype(np.uint8)  # raw mode: the values themselves
+    raw[20:30, 20:30] = 120
+    yaml_raw = MAP_YAML.replace(b"m.pgm", b"raw.pgm") + b"mode: raw\n"
+    content = make_zip({"m.yaml": yaml_raw, "raw.pgm": pgm(raw)})
+    assert studio.upload_map("raw.zip", content, map_semantics="ros1") is True, studio.messages[-1]
+    grid = studio.scenario.map.grid.data
+    assert (grid == 120).sum() == 100 and studio.scenario.map.meta["semantics"] == "ros1"
+    assert "map_semantics: ros1" in studio.export_scenario()[1].decode()
+    assert studio.upload_map("raw.zip", content, map_semantics="nav2-humble") is True
+    grid = studio.scenario.map.grid.data
+    assert (grid == 120).sum() == 0 and (grid[30:40, 20:30] == -1).all()  # row 0 at the origin
+    assert studio.panels is not None
+    assert set(studio.panels.map_semantics.options) == {"ros1", "nav2-humble", "nav2-jazzy"}
+    assert studio.panels.map_semantics.value == "nav2-jazzy"  # the default
+
+
 def test_image_key_and_split_zip_on_bad_yaml() -> None:
     assert F.image_key(b"[" * 1000) is None  # no RecursionError
     assert F.image_key(BOMB.encode()) is None
