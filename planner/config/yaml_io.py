@@ -6,11 +6,15 @@ README's parameter table.
 * ROS 2: ``{astar_global: {ros__parameters: {...}}, ...}``, plus the parameters whose names
   are Nav2's nested the way Nav2 reads them (:data:`NAV2_COSTMAP`): ``global_costmap:
   global_costmap: ros__parameters:`` with the footprint (``robot_radius``, ``footprint``,
-  ``footprint_padding``), ``plugins: [static_layer, inflation_layer]`` and ``inflation_layer:
-  {plugin: nav2_costmap_2d::InflationLayer, enabled, inflation_radius, cost_scaling_factor}``
-  (what a Nav2 user pastes into nav2_params.yaml). Our own nodes' blocks keep every key
+  ``footprint_padding``), ``plugins: [static_layer, obstacle_layer, inflation_layer]``,
+  ``obstacle_layer: {plugin: nav2_costmap_2d::ObstacleLayer, enabled, ..., observation_sources:
+  scan, scan: {marking, clearing, obstacle_max_range, ...}}`` (:data:`NAV2_OBSTACLE`,
+  :data:`NAV2_OBSTACLE_SOURCE`) and ``inflation_layer: {plugin:
+  nav2_costmap_2d::InflationLayer, enabled, inflation_radius, cost_scaling_factor}`` (what a
+  Nav2 user pastes into nav2_params.yaml). Our own nodes' blocks keep every other key
   (``astar_global``, ``apf_local`` are this project's nodes; ``inflation_layer`` keeps the
-  keys Nav2 has no such name for: ``safety_margin``, ``lethal_threshold``, ``unknown_mode``).
+  keys Nav2 has no such name for: ``safety_margin``, ``lethal_threshold``, ``unknown_mode``;
+  ``obstacle_layer`` its update rate, unknown tracking and rolling window).
 
 The file a robot loads has those three nodes only (:func:`to_yaml`'s default). The
 simulation-only settings (laser model, time limit, seed) form a fourth block, ``simulation:``,
@@ -47,6 +51,39 @@ NAV2_INFLATION: dict[str, str] = {
     "inflation_radius": "inflation_layer.inflation_radius",
     "cost_scaling_factor": "inflation_layer.cost_scaling_factor",
 }
+#: Nav2 ObstacleLayer keys with our names: the layer's own, and its laser source's.
+NAV2_OBSTACLE: dict[str, str] = {
+    "enabled": "obstacle_layer.use_obstacle_layer",
+    "footprint_clearing_enabled": "obstacle_layer.footprint_clearing_enabled",
+    "combination_method": "obstacle_layer.combination_method",
+}
+NAV2_OBSTACLE_SOURCE: dict[str, str] = {
+    "marking": "obstacle_layer.marking",
+    "clearing": "obstacle_layer.clearing",
+    "obstacle_max_range": "obstacle_layer.obstacle_max_range",
+    "obstacle_min_range": "obstacle_layer.obstacle_min_range",
+    "raytrace_max_range": "obstacle_layer.raytrace_max_range",
+    "raytrace_min_range": "obstacle_layer.raytrace_min_range",
+    "inf_is_valid": "obstacle_layer.inf_is_valid",
+}
+#: The one observation source we write (our laser), as Nav2 configures a LaserScan source.
+NAV2_SCAN_SOURCE = "scan"
+NAV2_OBSTACLE_PLUGIN = "nav2_costmap_2d::ObstacleLayer"
+#: Nav2 ObstacleLayer / source keys we read from a pasted block but do not model (ignored).
+_NAV2_OBSTACLE_OTHER = frozenset(
+    {"plugin", "observation_sources", "min_obstacle_height", "max_obstacle_height"}
+)
+_NAV2_SOURCE_OTHER = frozenset(
+    {
+        "topic",
+        "sensor_frame",
+        "data_type",
+        "observation_persistence",
+        "expected_update_rate",
+        "min_obstacle_height",
+        "max_obstacle_height",
+    }
+)
 NAV2_INFLATION_PLUGIN = "nav2_costmap_2d::InflationLayer"
 NAV2_STATIC_PLUGIN = "nav2_costmap_2d::StaticLayer"
 #: Nav2 InflationLayer keys we read from a pasted block but do not model (ignored).
@@ -87,14 +124,30 @@ def to_nested(
             for name, info in keys.items()
         }
         values.update({f"{node}.{k}": v for k, v in body.items()})
-        if layout == "ros2" and node == "inflation_layer":
-            nav2_names = {p.split(".", 1)[1] for p in NAV2_INFLATION.values()}
+        if layout == "ros2" and node in ("inflation_layer", "obstacle_layer"):
+            # the keys Nav2 names the same live in global_costmap (below), not twice
+            nested = (
+                *NAV2_INFLATION.values(),
+                *NAV2_OBSTACLE.values(),
+                *NAV2_OBSTACLE_SOURCE.values(),
+            )
+            nav2_names = {p.split(".", 1)[1] for p in nested if p.startswith(f"{node}.")}
             body = {k: v for k, v in body.items() if k not in nav2_names}
         out[node] = {"ros__parameters": body} if layout == "ros2" else body
     if layout == "ros2":
         costmap: dict[str, Any] = {k: values[p] for k, p in NAV2_COSTMAP.items()}
-        costmap["plugins"] = ["static_layer", "inflation_layer"]
+        costmap["plugins"] = ["static_layer", "obstacle_layer", "inflation_layer"]
         costmap["static_layer"] = {"plugin": NAV2_STATIC_PLUGIN}
+        costmap["obstacle_layer"] = {
+            "plugin": NAV2_OBSTACLE_PLUGIN,
+            **{k: values[p] for k, p in NAV2_OBSTACLE.items()},
+            "observation_sources": NAV2_SCAN_SOURCE,
+            NAV2_SCAN_SOURCE: {
+                "topic": "/scan",
+                "data_type": "LaserScan",
+                **{k: values[p] for k, p in NAV2_OBSTACLE_SOURCE.items()},
+            },
+        }
         costmap["inflation_layer"] = {
             "plugin": NAV2_INFLATION_PLUGIN,
             **{k: values[p] for k, p in NAV2_INFLATION.items()},
@@ -129,6 +182,46 @@ def _nav2_costmap_overrides(body: Any, source: str) -> list[tuple[str, str, Any]
                     f"{_at(source)}{where}/inflation_layer: unknown key {short_repr(k)} "
                     f"(Nav2's InflationLayer keys: {known})"
                 )
+    out.extend(
+        _nav2_obstacle_overrides(body.get("obstacle_layer"), f"{where}/obstacle_layer", source)
+    )
+    return out
+
+
+def _nav2_obstacle_overrides(layer: Any, where: str, source: str) -> list[tuple[str, str, Any]]:
+    """A pasted Nav2 ``obstacle_layer`` block (the layer's keys and those of the sources its
+    ``observation_sources`` lists) -> ``[(where, canonical name, value)]``; Nav2 keys we do
+    not model are ignored, others refused (a typo)."""
+    if layer is None:
+        return []
+    if not isinstance(layer, Mapping):
+        raise ParameterError(f"{_at(source)}{where} must be a mapping")
+    raw_sources = layer.get("observation_sources", "")
+    if not isinstance(raw_sources, str):
+        raise ParameterError(f"{_at(source)}{where}/observation_sources must be a string")
+    sources = raw_sources.split()
+    out: list[tuple[str, str, Any]] = []
+    for k, v in layer.items():
+        if k in NAV2_OBSTACLE:
+            out.append((f"{where}/{k}", NAV2_OBSTACLE[k], v))
+        elif k in sources:
+            if not isinstance(v, Mapping):
+                raise ParameterError(f"{_at(source)}{where}/{k} must be a mapping")
+            for sk, sv in v.items():
+                if sk in NAV2_OBSTACLE_SOURCE:
+                    out.append((f"{where}/{k}/{sk}", NAV2_OBSTACLE_SOURCE[sk], sv))
+                elif sk not in _NAV2_SOURCE_OTHER:
+                    known = ", ".join((*NAV2_OBSTACLE_SOURCE, *sorted(_NAV2_SOURCE_OTHER)))
+                    raise ParameterError(
+                        f"{_at(source)}{where}/{k}: unknown key {short_repr(sk)} "
+                        f"(Nav2's observation source keys: {known})"
+                    )
+        elif k not in _NAV2_OBSTACLE_OTHER:
+            known = ", ".join((*NAV2_OBSTACLE, *sorted(_NAV2_OBSTACLE_OTHER), *sources))
+            raise ParameterError(
+                f"{_at(source)}{where}: unknown key {short_repr(k)} "
+                f"(Nav2's ObstacleLayer keys: {known})"
+            )
     return out
 
 

@@ -341,11 +341,24 @@ def test_layouts() -> None:
         ours = ros2[node]["ros__parameters"]
         if node == "inflation_layer":  # the keys with Nav2's names live in global_costmap
             assert ours == {k: v for k, v in ros1[node].items() if k not in nav2_inflation}
+        elif node == "obstacle_layer":
+            nav2_obstacle = {"use_obstacle_layer", "footprint_clearing_enabled"}
+            nav2_obstacle |= {"combination_method", "marking", "clearing", "inf_is_valid"}
+            nav2_obstacle |= {
+                f"{a}_{b}_range" for a in ("obstacle", "raytrace") for b in ("min", "max")
+            }
+            assert ours == {k: v for k, v in ros1[node].items() if k not in nav2_obstacle}
         else:
             assert ours == ros1[node]
     # Nav2's nesting: global_costmap: global_costmap: ros__parameters: inflation_layer: ...
     cm = ros2["global_costmap"]["global_costmap"]["ros__parameters"]
-    assert cm["plugins"] == ["static_layer", "inflation_layer"]
+    assert cm["plugins"] == ["static_layer", "obstacle_layer", "inflation_layer"]
+    ol = cm["obstacle_layer"]
+    assert ol["plugin"] == "nav2_costmap_2d::ObstacleLayer" and ol["observation_sources"] == "scan"
+    assert ol["enabled"] is ros1["obstacle_layer"]["use_obstacle_layer"]
+    assert ol["scan"]["obstacle_max_range"] == ros1["obstacle_layer"]["obstacle_max_range"]
+    assert "obstacle_max_range" not in ros2["obstacle_layer"]["ros__parameters"]  # not twice
+    assert "rolling_window" in ros2["obstacle_layer"]["ros__parameters"]  # ours, not Nav2's
     assert cm["inflation_layer"]["plugin"] == "nav2_costmap_2d::InflationLayer"
     assert {k: cm["inflation_layer"][k] for k in nav2_inflation} == {
         k: ros1["inflation_layer"][k] for k in nav2_inflation
@@ -885,3 +898,31 @@ def test_ros2_nav2_costmap_block_is_read_and_checked() -> None:
     clash = text + "apf_local:\n  ros__parameters:\n    robot_radius: 0.3\n"
     with pytest.raises(ParameterError, match="given twice with different values"):
         from_yaml(clash)
+
+
+def test_ros2_nav2_obstacle_layer_block_is_read_and_checked() -> None:
+    """Nav2's ObstacleLayer as nav2_params.yaml writes it: the layer's keys and its listed
+    observation source's are read; Nav2 keys we do not model are ignored; typos refused."""
+    text = (
+        "global_costmap:\n  global_costmap:\n    ros__parameters:\n"
+        "      obstacle_layer:\n        plugin: nav2_costmap_2d::ObstacleLayer\n"
+        "        enabled: true\n        combination_method: 0\n"
+        "        observation_sources: scan\n        scan:\n          topic: /scan\n"
+        "          max_obstacle_height: 2.0\n          clearing: true\n"
+        "          marking: true\n          data_type: LaserScan\n"
+        "          raytrace_max_range: 3.0\n          obstacle_max_range: 2.5\n"
+    )
+    p = from_yaml(text)
+    assert p.obstacle_layer.use_obstacle_layer is True
+    assert p.obstacle_layer.combination_method == 0
+    assert p.obstacle_layer.obstacle_max_range == 2.5
+    assert p.obstacle_layer.raytrace_max_range == 3.0
+    with pytest.raises(ParameterError, match="scan: unknown key 'obstacle_max_rang'"):
+        from_yaml(text.replace("obstacle_max_range", "obstacle_max_rang"))
+    with pytest.raises(ParameterError, match="obstacle_layer: unknown key 'enabeld'"):
+        from_yaml(text.replace("enabled", "enabeld"))
+    # our own ROS 2 export reads back to the same parameters
+    q = with_values(
+        Params(), {"obstacle_layer.use_obstacle_layer": True, "raytrace_max_range": 4.0}
+    )
+    assert from_yaml(to_yaml(q, layout="ros2")) == q

@@ -200,7 +200,9 @@ def test_export_equals_to_yaml_and_is_saved(studio: Studio, wait) -> None:
         saved = studio.last_saved
         assert saved is not None and saved.parent == studio.export_dir
         assert saved.read_bytes() == data
-        assert from_yaml(data) == _params(studio)
+        # a robot file: the robot's nodes, no simulation block (that stays the scenario's)
+        assert from_yaml(data, base=_params(studio)) == _params(studio)
+        assert "time_limit" not in data.decode()
 
 
 def test_export_button_path(studio: Studio) -> None:
