@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bag.frames import _frame, _laser_pose, _quat_yaw, _to_frame
+from planner.bag.frames import _frame, _laser_pose, _tf_rows, _to_frame
 from planner.bag.reader import (
     _Bag,
     _check_bag_path,
@@ -349,18 +349,7 @@ def _analyze(
                     o = info.origin.position
                     map_geometry = (float(o.x), float(o.y), float(info.resolution))
             else:  # a TF message
-                for tf in msg.transforms:
-                    tr = tf.transform.translation
-                    tf_rows.append(
-                        (
-                            ns,
-                            _frame(tf.header.frame_id),
-                            _frame(tf.child_frame_id),
-                            float(tr.x),
-                            float(tr.y),
-                            _quat_yaw(tf.transform.rotation),
-                        )
-                    )
+                tf_rows.extend(_tf_rows(ns, msg))
     except BagError:
         raise
     except Exception as exc:  # a message that decoded to nonsense

@@ -22,6 +22,28 @@ def _quat_yaw(q: Any) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
+#: One TF link as the bag readers keep it: (stamp ns, parent, child, x, y, yaw).
+TfRow = tuple[int, str, str, float, float, float]
+
+
+def _tf_rows(ns: int, msg: Any) -> list[TfRow]:
+    """The links of one tf2_msgs/TFMessage (``/tf`` or ``/tf_static``) received at ``ns``."""
+    rows: list[TfRow] = []
+    for tf in msg.transforms:
+        tr = tf.transform.translation
+        rows.append(
+            (
+                ns,
+                _frame(tf.header.frame_id),
+                _frame(tf.child_frame_id),
+                float(tr.x),
+                float(tr.y),
+                _quat_yaw(tf.transform.rotation),
+            )
+        )
+    return rows
+
+
 def _laser_pose(
     rows: list[tuple[int, str, str, float, float, float]], base: str, laser: str
 ) -> tuple[float, float, float] | None:

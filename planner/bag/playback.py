@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bag.frames import _frame, _laser_pose, _quat_yaw
+from planner.bag.frames import _frame, _laser_pose, _quat_yaw, _tf_rows
 from planner.bag.reader import _Bag, _check_bag_path, normalize_msgtype
 from planner.errors import BagError
 from planner.types import LaserScan
@@ -251,18 +251,7 @@ def _read(bag: _Bag) -> Playback:
                     )
                     map_frame = _frame(msg.header.frame_id) or "map"
             else:
-                for tf in msg.transforms:
-                    tr = tf.transform.translation
-                    tf_rows.append(
-                        (
-                            ns,
-                            _frame(tf.header.frame_id),
-                            _frame(tf.child_frame_id),
-                            float(tr.x),
-                            float(tr.y),
-                            _quat_yaw(tf.transform.rotation),
-                        )
-                    )
+                tf_rows.extend(_tf_rows(ns, msg))
     except BagError:
         raise
     except Exception as exc:
