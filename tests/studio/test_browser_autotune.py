@@ -70,9 +70,14 @@ def test_autotune_from_the_browser(page: Any, studio: Studio) -> None:
     page.get_by_role("tab", name="Tune").click(force=True)  # the busy page never "settles"
     button = page.get_by_role("button", name="Auto-tune", exact=True)
     button.dispatch_event("click")  # a real click event, without waiting for a still page
-    page.wait_for_function("() => document.body.innerText.includes('running')", timeout=30_000)
+    # the click starts a study (on a quiet machine 3 tiny trials may finish before a
+    # "running" status could be read off the page: wait for the job, not for that text)
+    for _ in range(300):
+        if at.job is not None:
+            break
+        page.wait_for_timeout(100)
     job = at.job
-    assert job is not None
+    assert job is not None, "the Auto-tune click started no study"
     # the trials count and the best so far reach the page as trials finish
     page.wait_for_function(
         "() => /[1-3] \\/ 3 trials/.test(document.body.innerText)"
