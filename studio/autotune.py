@@ -16,7 +16,6 @@ import html
 import logging
 import math
 import os
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -30,16 +29,16 @@ import viser
 
 from planner.config.params import param_info
 from planner.errors import HybridPlannerError
-from planner.sim.scenario import Scenario, save_scenario
+from planner.sim.scenario import Scenario
 from planner.tuning.spec import describe
 from planner.tuning.study import TrialRecord
 from planner.tuning.tune import TuneResult, tune
 from planner.tuning.tune_report import candidate_entries
 from planner.tuning.tune_spec import spec_around
-from studio import files as F
 from studio.core import StudioCore
 from studio.panels import TUNE_PARAMS
 from studio.param_controls import param_hint
+from studio.tune import runs_out_dir, scenario_file_for_runs
 
 log = logging.getLogger(__name__)
 
@@ -308,29 +307,10 @@ class AutoTuner:
     # ------------------------------------------------------------------ the study thread
 
     def _scenario_path(self, sc: Scenario) -> Path:
-        """The loaded scenario file if start, goal and obstacles are unchanged, else ``sc``
-        saved into a temporary folder."""
-        core = self.core
-        src = core.scenario
-        if (
-            core.entry.kind == "scenario"
-            and src.path is not None
-            and src.path.is_file()
-            and src.map_path == sc.map_path
-            and (src.start, tuple(src.goal), tuple(src.obstacles))
-            == (sc.start, tuple(sc.goal), tuple(sc.obstacles))
-        ):
-            return src.path
-        folder = Path(tempfile.mkdtemp(prefix="autotune-scenario-", dir=core.temp_dir()))
-        return save_scenario(sc, folder / F.sanitize_filename(f"{sc.name}.yaml"))
+        return scenario_file_for_runs(self.core, sc, prefix="autotune")
 
     def _out_dir(self, name: str) -> Path:
-        core = self.core
-        root = core.export_dir if core.export_dir is not None else core.temp_dir() / "autotune"
-        root.mkdir(parents=True, exist_ok=True)
-        out = F.unique_target(root, f"autotune_{name}_{time.strftime('%Y%m%d-%H%M%S')}")
-        out.mkdir()
-        return out
+        return runs_out_dir(self.core, name, prefix="autotune", folder="autotune")
 
     def _status(self, job: AutoTuneJob, state: str) -> str:
         elapsed = time.perf_counter() - job.started

@@ -38,6 +38,38 @@ log = logging.getLogger(__name__)
 SWEEP_JOIN_TIMEOUT = 20.0
 
 
+def scenario_file_for_runs(core: StudioCore, sc: Scenario, *, prefix: str) -> Path:
+    """The scenario file a sweep or a tuning study runs: the loaded one if start, goal and
+    obstacles are unchanged, else ``sc`` saved into a temporary folder (uploads, bare maps,
+    edits); a map held in memory (an opened session) goes into a session zip."""
+    src = core.scenario
+    if (
+        core.entry.kind == "scenario"
+        and src.path is not None
+        and src.path.is_file()
+        and src.map_path == sc.map_path
+        and (src.start, tuple(src.goal), tuple(src.obstacles))
+        == (sc.start, tuple(sc.goal), tuple(sc.obstacles))
+    ):
+        return src.path
+    folder = Path(tempfile.mkdtemp(prefix=f"{prefix}-scenario-", dir=core.temp_dir()))
+    if sc.map.yaml_path is None or not Path(sc.map_path).is_file():
+        target = folder / F.sanitize_filename(f"{sc.name}_session.zip")
+        write_bytes_atomic(target, session_bytes(sc))
+        return target
+    return save_scenario(sc, folder / F.sanitize_filename(f"{sc.name}.yaml"))
+
+
+def runs_out_dir(core: StudioCore, name: str, *, prefix: str, folder: str) -> Path:
+    """A new output folder ``{prefix}_{name}_{time}`` in the export folder (or the studio's
+    temporary ``folder``)."""
+    root = core.export_dir if core.export_dir is not None else core.temp_dir() / folder
+    root.mkdir(parents=True, exist_ok=True)
+    out = F.unique_target(root, f"{prefix}_{name}_{time.strftime('%Y%m%d-%H%M%S')}")
+    out.mkdir()
+    return out
+
+
 @dataclass
 class SweepJob:
     """One Tune-tab sweep, run by a background thread."""
@@ -181,35 +213,10 @@ class Tuner:
     # ------------------------------------------------------------------ the sweep thread
 
     def _scenario_path(self, sc: Scenario) -> Path:
-        """The scenario file the sweep runs: the loaded one if start, goal and obstacles are
-        unchanged, else ``sc`` saved into a temporary folder (uploads, bare maps, edits)."""
-        core = self.core
-        src = core.scenario
-        if (
-            core.entry.kind == "scenario"
-            and src.path is not None
-            and src.path.is_file()
-            and src.map_path == sc.map_path
-            and (src.start, tuple(src.goal), tuple(src.obstacles))
-            == (sc.start, tuple(sc.goal), tuple(sc.obstacles))
-        ):
-            return src.path
-        folder = Path(tempfile.mkdtemp(prefix="sweep-scenario-", dir=core.temp_dir()))
-        if sc.map.yaml_path is None or not Path(sc.map_path).is_file():
-            # a map held in memory (an opened session): the sweep reads a session zip
-            target = folder / F.sanitize_filename(f"{sc.name}_session.zip")
-            write_bytes_atomic(target, session_bytes(sc))
-            return target
-        return save_scenario(sc, folder / F.sanitize_filename(f"{sc.name}.yaml"))
+        return scenario_file_for_runs(self.core, sc, prefix="sweep")
 
     def _out_dir(self, name: str) -> Path:
-        core = self.core
-        tmp = core.temp_dir()
-        root = core.export_dir if core.export_dir is not None else tmp / "sweeps"
-        root.mkdir(parents=True, exist_ok=True)
-        out = F.unique_target(root, f"sweep_{name}_{time.strftime('%Y%m%d-%H%M%S')}")
-        out.mkdir()
-        return out
+        return runs_out_dir(self.core, name, prefix="sweep", folder="sweeps")
 
     def _progress(self, job: SweepJob) -> None:
         panels = self.core.panels

@@ -198,3 +198,17 @@ def test_tune_sweeps_an_opened_session(studio: Studio, wait: Any) -> None:
     # the YAML export of an opened session says that only the session zip holds the map
     assert studio.export_scenario() is not None
     assert any("Session (zip) keeps the map" in m for m in list(studio.messages)[-3:])
+
+
+def test_autotune_runs_an_opened_session_from_its_zip(studio: Studio, wait: Any) -> None:
+    """Auto-tune picks the scenario file as the Tune tab does: an opened session's map lives
+    in memory, so the study's scenario is a session zip (a saved YAML would name no map)."""
+    if not studio.current_entry_label().startswith("session: "):
+        studio.panels.scenario.value = "scenario: u_trap"
+        wait(lambda: studio.scenario.name == "u_trap")
+        out = studio.export_session()
+        assert out is not None and studio.upload_map(*out)
+    sc = studio.scenario
+    path = studio.autotune._scenario_path(sc)
+    assert path.name.endswith("_session.zip") and path.is_file()
+    assert read_session(path.read_bytes(), source=path.name).goal == sc.goal
