@@ -9,7 +9,7 @@ For each map (a scenario, by default the house; and the house route across a lar
   simulator's construction excluded and timed apart as ``setup_s``);
 - replays the laser alone on the poses of the last run (the simulator's own laser model,
   ray caster, dynamic obstacles at their times and seeded noise), ``repeat`` times, and the
-  same scans with the reference cell walk (:func:`planner.sim.lidar.cast_rays`'s exact
+  same scans with the reference cell walk (:func:`planner.sim.cell_walk.cast_rays`'s exact
   traversal, no acceleration) in the same process, so the speed-up is a ratio measured
   side by side.
 

@@ -8,16 +8,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from planner.sim.lidar import (
+from planner.sim.cell_walk import (
     _NO_FIELD,
-    LaserConfig,
-    RayCaster,
     _cast_one,
     cast_rays,
     ray_disc_intersections,
-    simulate_scan,
     skip_field,
 )
+from planner.sim.lidar import LaserConfig, simulate_scan
+from planner.sim.ray_caster import RayCaster
 from planner.types import LaserScan, Pose2D
 from planner.world.grid import GridGeometry
 
