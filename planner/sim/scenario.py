@@ -48,7 +48,6 @@ Example::
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -71,12 +70,45 @@ from planner.config.sensor_presets import apply_sensor_preset
 from planner.errors import MapLoadError, ParameterError, ScenarioError
 from planner.fileio import load_yaml, read_bytes_limited, short_repr, write_text_atomic
 from planner.types import Pose2D
-from planner.world.grid import OCC_UNKNOWN, OccupancyGrid
+from planner.world.grid import OccupancyGrid
 from planner.world.maps import LoadedMap, load_map_yaml
-from planner.world.maps.map_yaml import MAX_ORIGIN, is_scenario_doc
+from planner.world.maps.map_yaml import is_scenario_doc
 from planner.world.maps.semantics import DEFAULT_SEMANTICS, resolve_semantics
 from planner.world.obstacles import DynamicObstacleSpec
+from planner.world.scenario_world import (
+    MAPLESS,
+    MAX_COORD,
+    MAX_UNMAPPED,
+    MAX_YAW,
+    WorldAndMap,
+    check_cell,
+    check_inside,
+    key_error,
+    load_world_and_map,
+    map_warnings,
+    parse_flag,
+    parse_numbers,
+    parse_unmapped,
+)
 from planner.world.unmapped import UnmappedObstacle, mapless_grid, rasterise_world
+
+__all__ = [
+    "KEYS",
+    "MAPLESS",
+    "MAX_COORD",
+    "MAX_SCENARIO_BYTES",
+    "MAX_UNMAPPED",
+    "MAX_YAW",
+    "OLD_SIM_KEYS",
+    "Scenario",
+    "WorldAndMap",
+    "load_scenario",
+    "load_target",
+    "parse_scenario",
+    "save_scenario",
+    "scenario_for_map",
+    "scenario_on_map",
+]
 
 KEYS = (
     "name",
@@ -94,15 +126,9 @@ KEYS = (
     "world",
     "unmapped_obstacles",
 )
-#: ``map: none``: the robot has no prior map.
-MAPLESS = "none"
 #: Old top-level keys, read as ``simulation.<key>``.
 OLD_SIM_KEYS = ("seed", "time_limit")
 MAX_SCENARIO_BYTES = 1_000_000
-#: Coordinates (start, goal, waypoints) within this many metres of (0, 0); yaws within
-#: +-MAX_YAW rad.
-MAX_COORD = MAX_ORIGIN * 2
-MAX_YAW = 100.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,59 +265,14 @@ class Scenario:
         return yaml.safe_dump(self.to_dict(relative_to=relative_to), sort_keys=False)
 
 
-def _err(source: str, key: str, problem: str) -> ScenarioError:
-    return ScenarioError(f"{source}: key '{key}': {problem}")
-
-
-def _numbers(value: Any, source: str, key: str, sizes: tuple[int, ...]) -> tuple[float, ...]:
-    """A list of ``sizes`` finite numbers, x and y within +-MAX_COORD m, a third (a yaw)
-    within +-MAX_YAW rad."""
-    shape = " or ".join(f"{n} numbers" for n in sizes)
-    if not isinstance(value, list | tuple) or len(value) not in sizes:
-        raise _err(source, key, f"expected a list of {shape}, got {short_repr(value)}")
-    out = []
-    for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, int | float | str):
-            raise _err(source, key, f"expected finite numbers, got {short_repr(value)}")
-        try:  # a string too: YAML 1.1 reads 3.0e6 as one, ROS (yaml-cpp) as a number
-            f = float(v.strip()) if isinstance(v, str) else float(v)
-        except OverflowError:
-            f = math.inf
-        except ValueError:
-            raise _err(source, key, f"expected finite numbers, got {short_repr(value)}") from None
-        if not math.isfinite(f):
-            raise _err(source, key, f"expected finite numbers, got {short_repr(value)}")
-        bound = MAX_YAW if i == 2 else MAX_COORD
-        if abs(f) > bound:
-            unit = "rad" if i == 2 else "m"
-            raise _err(
-                source,
-                key,
-                f"{short_repr(v)} is out of range (at most {bound:g} {unit} from 0), "
-                f"got {short_repr(value)}",
-            )
-        out.append(f)
-    return tuple(out)
-
-
-def _flag(value: Any, source: str, key: str) -> bool:
-    """A YAML boolean (true/false, or 0/1); a string such as ``'false'`` is refused, not read
-    as true."""
-    if isinstance(value, bool):
-        return value
-    if isinstance(value, int) and value in (0, 1):
-        return bool(value)
-    raise _err(source, key, f"expected true or false, got {short_repr(value)}")
-
-
 def _text(value: Any, source: str, key: str) -> str:
     if value is None:
         return ""
     if isinstance(value, bool) or not isinstance(value, str | int | float):
-        raise _err(source, key, f"expected a text, got {short_repr(value)}")
+        raise key_error(source, key, f"expected a text, got {short_repr(value)}")
     text = str(value)
     if len(text) > 10_000:
-        raise _err(source, key, f"is {len(text):,} characters long, more than 10,000")
+        raise key_error(source, key, f"is {len(text):,} characters long, more than 10,000")
     return text
 
 
@@ -304,27 +285,27 @@ def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
         try:
             base = with_values(base, robot_preset_values(data["robot"]), check=False)
         except ParameterError as exc:
-            raise _err(source, "robot", str(exc)) from None
+            raise key_error(source, "robot", str(exc)) from None
     if data.get("sensor") is not None:
         try:
             base = apply_sensor_preset(base, data["sensor"])
         except ParameterError as exc:
-            raise _err(source, "sensor", str(exc)) from None
+            raise key_error(source, "sensor", str(exc)) from None
     blocks: list[tuple[str, dict[str, Any]]] = []
     try:
         blocks.append(("params", overrides_from_nested(data.get("params"), source="")))
     except ParameterError as exc:
-        raise _err(source, "params", str(exc)) from None
+        raise key_error(source, "params", str(exc)) from None
     if data.get("simulation") is not None:
         sim = data["simulation"]
         if not isinstance(sim, Mapping):
-            raise _err(
+            raise key_error(
                 source, "simulation", "expected a mapping of simulation settings (seed, ...)"
             )
         try:
             blocks.append(("simulation", overrides_from_nested({NODE_SIM: sim}, source="")))
         except ParameterError as exc:
-            raise _err(source, "simulation", str(exc)) from None
+            raise key_error(source, "simulation", str(exc)) from None
     blocks += [(k, {f"{NODE_SIM}.{k}": data[k]}) for k in OLD_SIM_KEYS if k in data]
     values: dict[str, Any] = {}
     where: dict[str, str] = {}
@@ -333,9 +314,9 @@ def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
             try:
                 info, value = resolve_value(name, raw)
             except ParameterError as exc:
-                raise _err(source, key, str(exc)) from None
+                raise key_error(source, key, str(exc)) from None
             if info.path in values and values[info.path] != value:
-                raise _err(
+                raise key_error(
                     source,
                     key,
                     f"{info.path} is given twice with different values: "
@@ -349,7 +330,7 @@ def _parameters(data: Mapping[str, Any], source: str, base: Params) -> Params:
     except ParameterError as exc:  # a rule across fields: blame the blocks it names
         named = [where[p] for p in values if p in str(exc)]
         keys = list(dict.fromkeys(named)) or [k for k, overrides in blocks if overrides]
-        raise _err(source, "' / '".join(keys) if keys else "params", str(exc)) from None
+        raise key_error(source, "' / '".join(keys) if keys else "params", str(exc)) from None
 
 
 def parse_scenario(
@@ -377,76 +358,63 @@ def parse_scenario(
                 )
             shown = str(key) if isinstance(key, str) and len(key) <= 60 else short_repr(key)
             hint = did_you_mean(str(key), (*KEYS, *OLD_SIM_KEYS), n=1) if len(shown) < 60 else ""
-            raise _err(source, shown, f"unknown key{hint}; known keys: {', '.join(KEYS)}")
+            raise key_error(source, shown, f"unknown key{hint}; known keys: {', '.join(KEYS)}")
     for key in ("map", "start", "goal"):
         if key not in data:
-            raise _err(source, key, "missing")
+            raise key_error(source, key, "missing")
     try:
         semantics = resolve_semantics(map_semantics or data.get("map_semantics", DEFAULT_SEMANTICS))
     except ValueError as exc:
-        raise _err(source, "map_semantics", str(exc)) from None
-    strict = _flag(data.get("map_strict", False), source, "map_strict")
-    mapless = isinstance(data["map"], str) and data["map"].strip().lower() == MAPLESS
-    world_loaded: LoadedMap | None = None
-    world_path: Path | None = None
-    if data.get("world") is not None:
-        world_path, world_loaded = _load_map_key(
-            data, "world", source, base_dir, loaded_maps, semantics=semantics, strict=strict
-        )
-    elif mapless:
-        raise _err(source, "world", "map: none (mapless) needs a world: map YAML to drive in")
-    if mapless:
-        assert world_loaded is not None and world_path is not None
-        map_path, loaded = world_path, world_loaded
-    else:
-        map_path, loaded = _load_map_key(
-            data, "map", source, base_dir, loaded_maps, semantics=semantics, strict=strict
-        )
-        if world_loaded is not None:
-            _check_overlap(source, loaded, world_loaded)
-    sx, sy, *rest = _numbers(data["start"], source, "start", (2, 3))
+        raise key_error(source, "map_semantics", str(exc)) from None
+    strict = parse_flag(data.get("map_strict", False), source, "map_strict")
+    wm = load_world_and_map(
+        data,
+        source=source,
+        base_dir=base_dir,
+        loaded_maps=loaded_maps,
+        semantics=semantics,
+        strict=strict,
+    )
+    map_path, loaded, world_loaded, mapless = wm.map_path, wm.map, wm.world, wm.mapless
+    world_path = wm.world_path
+    sx, sy, *rest = parse_numbers(data["start"], source, "start", (2, 3))
     start = Pose2D(sx, sy, rest[0] if rest else 0.0)
-    goal = _numbers(data["goal"], source, "goal", (2, 3))
-    geo = loaded.grid.geometry
+    goal = parse_numbers(data["goal"], source, "goal", (2, 3))
     for key, (x, y) in (("start", (sx, sy)), ("goal", goal[:2])):
-        if not bool(geo.contains_world((x, y))):
-            raise _err(source, key, f"({x:g}, {y:g}) is outside the map {map_path.name}")
-        if world_loaded is not None and not bool(world_loaded.grid.geometry.contains_world((x, y))):
-            assert world_path is not None
-            raise _err(source, key, f"({x:g}, {y:g}) is outside the world {world_path.name}")
+        check_inside(wm, source, key, x, y)
     params = _parameters(data, source, base_params or Params())
-    truth = world_loaded or loaded
-    unmapped = _unmapped(data.get("unmapped_obstacles"), source, truth, world_path or map_path)
+    truth = wm.truth
+    unmapped = parse_unmapped(data.get("unmapped_obstacles"), source, truth, wm.truth_path)
     if not mapless:
         for key, (x, y) in (("start", (sx, sy)), ("goal", goal[:2])):
-            _check_cell(loaded, params, source, key, x, y)
+            check_cell(loaded, params, source, key, x, y)
     if world_loaded is not None or unmapped:
         world_grid = rasterise_world(truth.grid, unmapped)
         world_view = replace(truth, grid=world_grid)
         for key, (x, y) in (("start", (sx, sy)), ("goal", goal[:2])):
-            _check_cell(world_view, params, source, key, x, y, what_map="the world")
+            check_cell(world_view, params, source, key, x, y, what_map="the world")
     obstacles = []
     raw_obs = data.get("dynamic_obstacles") or []
     if not isinstance(raw_obs, list):
-        raise _err(source, "dynamic_obstacles", "expected a list of obstacles")
+        raise key_error(source, "dynamic_obstacles", "expected a list of obstacles")
     if len(raw_obs) > 1000:
-        raise _err(source, "dynamic_obstacles", f"{len(raw_obs)} obstacles, more than 1000")
+        raise key_error(source, "dynamic_obstacles", f"{len(raw_obs)} obstacles, more than 1000")
     for i, o in enumerate(raw_obs):
         key = f"dynamic_obstacles[{i}]"
         if not isinstance(o, Mapping):
-            raise _err(source, key, "expected a mapping with radius, waypoints, speed, loop")
+            raise key_error(source, key, "expected a mapping with radius, waypoints, speed, loop")
         unknown = set(o) - {"radius", "waypoints", "speed", "loop"}
         if unknown:
-            raise _err(source, key, f"unknown keys {short_repr(sorted(map(str, unknown)))}")
+            raise key_error(source, key, f"unknown keys {short_repr(sorted(map(str, unknown)))}")
         wps = o.get("waypoints")
         if not isinstance(wps, list) or not wps:
-            raise _err(source, f"{key}.waypoints", "expected a non-empty list of [x, y]")
+            raise key_error(source, f"{key}.waypoints", "expected a non-empty list of [x, y]")
         if len(wps) > 10_000:
-            raise _err(source, f"{key}.waypoints", f"{len(wps)} waypoints, more than 10000")
-        pts = tuple(_numbers(w, source, f"{key}.waypoints", (2,)) for w in wps)
-        loop = _flag(o.get("loop", True), source, f"{key}.loop")
+            raise key_error(source, f"{key}.waypoints", f"{len(wps)} waypoints, more than 10000")
+        pts = tuple(parse_numbers(w, source, f"{key}.waypoints", (2,)) for w in wps)
+        loop = parse_flag(o.get("loop", True), source, f"{key}.loop")
         radius, speed = (
-            _numbers([o.get(k, d)], source, f"{key}.{k}", (1,))[0]
+            parse_numbers([o.get(k, d)], source, f"{key}.{k}", (1,))[0]
             for k, d in (("radius", 0.2), ("speed", 0.3))
         )
         try:
@@ -459,7 +427,7 @@ def parse_scenario(
                 )
             )
         except (ValueError, TypeError) as exc:
-            raise _err(source, key, str(exc)) from None
+            raise key_error(source, key, str(exc)) from None
     name = _text(data.get("name"), source, "name") or Path(source).stem
     return Scenario(
         name=name,
@@ -475,163 +443,6 @@ def parse_scenario(
         unmapped=unmapped,
         mapless=mapless,
     )
-
-
-def _load_map_key(
-    data: Mapping[str, Any],
-    key: str,
-    source: str,
-    base_dir: Path,
-    loaded_maps: Mapping[str, LoadedMap] | None = None,
-    *,
-    semantics: str = DEFAULT_SEMANTICS,
-    strict: bool = False,
-) -> tuple[Path, LoadedMap]:
-    value = data[key]
-    if not isinstance(value, str) or not value.strip():
-        raise _err(source, key, f"expected a path to a map YAML, got {short_repr(value)}")
-    if loaded_maps is not None:
-        if value not in loaded_maps:
-            raise _err(source, key, f"{short_repr(value)} is not in the archive")
-        return base_dir / value, loaded_maps[value]
-    try:
-        path = (base_dir / value).resolve()
-    except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, a symlink loop
-        raise _err(source, key, f"bad path {short_repr(value)} ({exc})") from None
-    try:
-        return path, load_map_yaml(path, semantics=semantics, strict=strict)
-    except MapLoadError as exc:
-        raise _err(source, key, str(exc)) from None
-
-
-def _extent(grid: OccupancyGrid) -> tuple[float, float, float, float]:
-    g = grid.geometry
-    w, h = g.size_m
-    return g.origin_x, g.origin_y, g.origin_x + w, g.origin_y + h
-
-
-def _check_overlap(source: str, known: LoadedMap, world: LoadedMap) -> None:
-    """The known map and the world share the resolution and overlap."""
-    rk, rw = known.grid.resolution, world.grid.resolution
-    if abs(rk - rw) > 1e-9 * max(rk, rw):
-        raise _err(source, "map", f"resolution {rk:g} m differs from the world's {rw:g} m (world:)")
-    a, b = _extent(known.grid), _extent(world.grid)
-    if a[0] >= b[2] or b[0] >= a[2] or a[1] >= b[3] or b[1] >= a[3]:
-        raise _err(
-            source,
-            "map",
-            f"the map (x {a[0]:g}..{a[2]:g}, y {a[1]:g}..{a[3]:g} m) does not overlap the "
-            f"world (x {b[0]:g}..{b[2]:g}, y {b[1]:g}..{b[3]:g} m)",
-        )
-
-
-#: At most this many unmapped obstacles in one scenario.
-MAX_UNMAPPED = 1000
-
-
-def _unmapped(
-    raw: Any, source: str, world: LoadedMap, world_path: Path
-) -> tuple[UnmappedObstacle, ...]:
-    """Parse ``unmapped_obstacles``; each shape must lie inside the world."""
-    if raw is None:
-        return ()
-    if not isinstance(raw, list):
-        raise _err(source, "unmapped_obstacles", "expected a list of shapes (disc, box, polygon)")
-    if len(raw) > MAX_UNMAPPED:
-        raise _err(source, "unmapped_obstacles", f"{len(raw)} obstacles, more than {MAX_UNMAPPED}")
-    x0, y0, x1, y1 = _extent(world.grid)
-    out = []
-    for i, o in enumerate(raw):
-        key = f"unmapped_obstacles[{i}]"
-        if not isinstance(o, Mapping):
-            raise _err(
-                source, key, "expected a mapping such as {shape: disc, center: [x, y], radius: r}"
-            )
-        shape = o.get("shape")
-        allowed = {
-            "disc": {"shape", "center", "radius"},
-            "box": {"shape", "center", "size", "yaw"},
-            "polygon": {"shape", "points"},
-        }
-        if shape not in allowed:
-            raise _err(
-                source, f"{key}.shape", f"expected disc, box or polygon, got {short_repr(shape)}"
-            )
-        unknown = set(o) - allowed[shape]
-        if unknown:
-            raise _err(source, key, f"unknown keys {short_repr(sorted(map(str, unknown)))}")
-        for need in allowed[shape] - {"yaw"}:
-            if need not in o:
-                raise _err(source, f"{key}.{need}", "missing")
-        try:
-            if shape == "disc":
-                c = _numbers(o["center"], source, f"{key}.center", (2,))
-                r = _numbers([o["radius"]], source, f"{key}.radius", (1,))[0]
-                ob = UnmappedObstacle.disc(c, r)
-            elif shape == "box":
-                c = _numbers(o["center"], source, f"{key}.center", (2,))
-                size = _numbers(o["size"], source, f"{key}.size", (2,))
-                yaw = _numbers([o.get("yaw", 0.0)], source, f"{key}.yaw", (1,))[0]
-                ob = UnmappedObstacle.box(c, size, yaw=yaw)
-            else:
-                pts = o["points"]
-                if not isinstance(pts, list) or len(pts) > 1000:
-                    raise _err(source, f"{key}.points", "expected a list of at most 1000 [x, y]")
-                ob = UnmappedObstacle.polygon(
-                    [_numbers(p, source, f"{key}.points", (2,)) for p in pts]
-                )
-        except ValueError as exc:
-            if isinstance(exc, ScenarioError):
-                raise
-            raise _err(source, key, str(exc)) from None
-        bx0, by0, bx1, by1 = ob.bounds()
-        if bx0 < x0 or by0 < y0 or bx1 > x1 or by1 > y1:
-            raise _err(
-                source,
-                key,
-                f"the {shape} (x {bx0:g}..{bx1:g}, y {by0:g}..{by1:g} m) is outside the world "
-                f"{world_path.name} (x {x0:g}..{x1:g}, y {y0:g}..{y1:g} m)",
-            )
-        out.append(ob)
-    return tuple(out)
-
-
-def _map_warnings(loaded: LoadedMap) -> str:
-    if not loaded.warnings:
-        return ""
-    return "; the map's warnings: " + "; ".join(w.message for w in loaded.warnings)
-
-
-def _check_cell(
-    loaded: LoadedMap,
-    params: Params,
-    source: str,
-    key: str,
-    x: float,
-    y: float,
-    *,
-    what_map: str | None = None,
-) -> None:
-    """Refuse a start or goal on a cell of the map that is occupied, or unknown where the
-    parameters treat unknown as an obstacle (naming the map's warnings: an all-unknown map)."""
-    grid = loaded.grid
-    gx, gy = grid.world_to_grid((x, y))
-    ix, iy = int(gx), int(gy)
-    if not (0 <= iy < grid.data.shape[0] and 0 <= ix < grid.data.shape[1]):
-        return
-    v = int(grid.data[iy, ix])
-    cm = params.costmap
-    unknown_blocks = cm.unknown_mode == "lethal" or (
-        cm.unknown_mode == "unknown" and not params.global_planner.allow_unknown
-    )
-    if v == OCC_UNKNOWN and unknown_blocks:
-        what = "an unknown cell"
-    elif v != OCC_UNKNOWN and v >= cm.lethal_threshold:
-        what = "an occupied cell"
-    else:
-        return
-    name = what_map or (Path(grid.source).name if grid.source else "map")
-    raise _err(source, key, f"({x:g}, {y:g}) is in {what} of {name}{_map_warnings(loaded)}")
 
 
 def load_target(
@@ -715,7 +526,7 @@ def scenario_on_map(
     labels, n = ndimage.label(passable, structure=np.ones((3, 3)))
     if n == 0:
         raise ScenarioError(
-            f"{shown}: the map has no free space for a robot of this size{_map_warnings(loaded)}"
+            f"{shown}: the map has no free space for a robot of this size{map_warnings(loaded)}"
         )
     biggest = int(np.argmax(np.bincount(labels.ravel())[1:])) + 1
     region = labels == biggest

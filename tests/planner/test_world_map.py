@@ -247,3 +247,26 @@ def test_the_laser_sees_an_unmapped_box_the_planner_does_not(tmp_path: Path) -> 
     assert sim.known.at((2.5, 1.2), 0.5) > 0.4  # which the robot's map does not know
     sim.set_unmapped(())
     assert sim.clearance_at(np.array([2.5, 1.2])) > 0 and sim.world_version == 1
+
+
+def test_world_and_map_loading_is_its_own_layer_2_module_and_scenario_names_still_import() -> None:
+    """The split of planner/sim/scenario.py: the world/map loading lives in
+    planner.world.scenario_world (usable by anything above layer 2, e.g. the ROS nodes); the
+    old names stay importable from planner.sim.scenario."""
+    from planner.sim import scenario
+    from planner.world import scenario_world as sw
+
+    for name in ("MAPLESS", "MAX_COORD", "MAX_YAW", "MAX_UNMAPPED", "WorldAndMap"):
+        assert getattr(scenario, name) is getattr(sw, name)
+    wm = sw.load_world_and_map({"map": "none", "world": str(HOUSE)}, source="x.yaml", base_dir=ROOT)
+    assert wm.mapless and wm.world is None and wm.truth_path == HOUSE.resolve()
+    with pytest.raises(ScenarioError, match=r"^x\.yaml: key 'world': map: none"):
+        sw.load_world_and_map({"map": " None "}, source="x.yaml", base_dir=ROOT)
+    wm = sw.load_world_and_map(
+        {"map": str(HOUSE), "world": str(MAPS / "house_door_closed.yaml")},
+        source="x.yaml",
+        base_dir=ROOT,
+    )
+    assert wm.world is not None and wm.truth is wm.world
+    with pytest.raises(ScenarioError, match=r"key 'start': \(99, 1\) is outside the map"):
+        sw.check_inside(wm, "x.yaml", "start", 99.0, 1.0)
