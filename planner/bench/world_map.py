@@ -105,7 +105,7 @@ def bench_layer(*, size: int = 1000, scans: int = 400, seed: int = 0) -> dict[st
                 range_min=s.range_min,
                 range_max=s.range_max,
                 sensor=(p.x, p.y, p.theta),
-                robot=(p.x, p.y),
+                robot=(p.x, p.y, p.theta),
             )
             dt = time.perf_counter() - t0
             if i:  # the first call loads the compiled kernels

@@ -154,7 +154,7 @@ class GlobalNavigator:
             range_min=scan.range_min,
             range_max=scan.range_max,
             sensor=(sensor.x, sensor.y, sensor.theta),
-            robot=(robot.x, robot.y),
+            robot=(robot.x, robot.y, robot.theta),
         )
 
     def reset(self) -> None:

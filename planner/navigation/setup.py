@@ -65,9 +65,11 @@ def build_costmap(grid: OccupancyGrid, params: Params) -> Costmap:
 
 
 def obstacle_layer_options(params: Params) -> ObstacleLayerOptions:
-    """The obstacle layer's options of ``params`` (obstacle_layer; the footprint clearing
-    disc is the padded footprint's inscribed radius)."""
+    """The obstacle layer's options of ``params`` (obstacle_layer; footprint clearing
+    empties the padded footprint: the polygon, or a disc's 16-gon as costmap_2d)."""
     ol = params.obstacle_layer
+    fp = robot_footprint(params)
+    poly = tuple((float(x), float(y)) for x, y in fp.padded_polygon) if fp.is_polygon else ()
     return ObstacleLayerOptions(
         combination_method=ol.combination_method,
         footprint_clearing_enabled=ol.footprint_clearing_enabled,
@@ -82,7 +84,8 @@ def obstacle_layer_options(params: Params) -> ObstacleLayerOptions:
         rolling_window=ol.rolling_window,
         width=ol.width,
         height=ol.height,
-        footprint_radius=robot_footprint(params).inscribed_radius,
+        footprint_radius=fp.inscribed_radius,
+        footprint=poly,
         update_frequency=ol.update_frequency,
     )
 

@@ -381,7 +381,7 @@ class LayeredCostmap:
         range_min: float,
         range_max: float,
         sensor: tuple[float, float, float],
-        robot: tuple[float, float],
+        robot: tuple[float, float] | tuple[float, float, float],
     ) -> int:
         """One scan into the obstacle layer, then the local re-inflation (arguments as
         :meth:`ObstacleLayer.update`). Returns the number of master cells that changed."""

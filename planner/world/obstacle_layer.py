@@ -11,8 +11,13 @@ NO_INFORMATION (255). Each scan (``ObstacleLayer::updateBounds``, then ``updateC
 2. *marking*: every hit nearer than ``obstacle_max_range`` (and at least
    ``obstacle_min_range``) from the sensor marks its cell LETHAL_OBSTACLE (after the
    clearing, so a hit is never cleared by its own beam);
-3. *footprint clearing* (``footprint_clearing_enabled``): the cells under the robot's
-   footprint (a disc here) become FREE_SPACE.
+3. *footprint clearing* (``footprint_clearing_enabled``): the cells under the robot's padded
+   footprint polygon placed at the robot's pose become FREE_SPACE, filled as costmap_2d's
+   ``setConvexPolygonCost`` does (``polygonOutlineCells``: Bresenham lines between the
+   vertices' cells, closing edge included; ``convexFillCells``: every cell of each column
+   between the outline's lowest and highest cell in it). A disc footprint (``robot_radius``)
+   is the 16-gon of ``makeFootprintFromRadius``. Unlike costmap_2d (which then skips the
+   clearing), a footprint partly off the map is clipped to the map.
 
 Readings follow REP 117 and the LaserScan projector: NaN and -inf (too near) are dropped;
 +inf (nothing within range) is dropped, unless ``inf_is_valid``, then it clears its beam to
@@ -57,13 +62,17 @@ NO_INFORMATION = 255
 #: Room for this many master changes per update (more: the caller recomputes everything).
 MAX_CHANGES = 1 << 18
 OVERWRITE, MAX, MAX_WITHOUT_UNKNOWN_OVERWRITE = 0, 1, 2
+#: costmap_2d ``makeFootprintFromRadius``: a disc footprint as a 16-gon.
+FOOTPRINT_RADIUS_POINTS = 16
 
 
 @dataclass(frozen=True)
 class ObstacleLayerOptions:
     """The layer's settings (Nav2 ``obstacle_layer`` names; metres).
 
-    ``footprint_radius``: the disc cleared under the robot (m).
+    ``footprint``: the padded footprint polygon in the robot frame ((x, y) m, at least 3
+    points) that footprint clearing empties; empty: the 16-gon of radius
+    ``footprint_radius`` (m), as costmap_2d's ``makeFootprintFromRadius``.
     """
 
     combination_method: int = MAX
@@ -80,6 +89,7 @@ class ObstacleLayerOptions:
     width: float = 5.0
     height: float = 5.0
     footprint_radius: float = 0.105
+    footprint: tuple[tuple[float, float], ...] = ()
     #: updates per second of scan time (0: every scan); the owner applies it
     update_frequency: float = 0.0
 
@@ -89,9 +99,23 @@ class ObstacleLayerOptions:
                 f"combination_method must be 0, 1 or 2, got {self.combination_method!r}"
             )
 
+        if self.footprint and len(self.footprint) < 3:
+            raise ValueError(f"footprint needs at least 3 points, got {len(self.footprint)}")
+
     @property
     def default_value(self) -> int:
         return NO_INFORMATION if self.track_unknown_space else FREE_SPACE
+
+    def clearing_polygon(self) -> NDArray[np.float64]:
+        """(N, 2) m, robot frame: the polygon footprint clearing empties ((0, 2) when off)."""
+        if not self.footprint_clearing_enabled:
+            return np.zeros((0, 2))
+        if self.footprint:
+            return np.array(self.footprint, dtype=np.float64)
+        if self.footprint_radius <= 0.0:
+            return np.zeros((0, 2))
+        a = np.arange(FOOTPRINT_RADIUS_POINTS) * (2.0 * math.pi / FOOTPRINT_RADIUS_POINTS)
+        return self.footprint_radius * np.stack([np.cos(a), np.sin(a)], axis=1)
 
 
 @nb.njit(cache=True, inline="always")
@@ -160,7 +184,7 @@ def _update_kernel(
     marking: bool,
     clearing: bool,
     method: int,
-    clear_radius: float,
+    poly: NDArray[np.float64],
     win: NDArray[np.int64],
     new_win: NDArray[np.int64],
     default: int,
@@ -265,18 +289,69 @@ def _update_kernel(
             py = int(math.floor(oy + r * math.sin(a)))
             if 0 <= px < w and 0 <= py < h:
                 _set(layer, static, master, changes, px, py, LETHAL_OBSTACLE, method)
-    # ---- footprint clearing
-    if clear_radius > 0.0:
-        rr = clear_radius * clear_radius
-        k = int(math.ceil(clear_radius))
-        bx = int(math.floor(rx))
-        by = int(math.floor(ry))
-        for y in range(max(by - k, 0), min(by + k, h - 1) + 1):
-            for x in range(max(bx - k, 0), min(bx + k, w - 1) + 1):
-                ddx = x + 0.5 - rx
-                ddy = y + 0.5 - ry
-                if ddx * ddx + ddy * ddy <= rr:
-                    _set(layer, static, master, changes, x, y, FREE_SPACE, method)
+    # ---- footprint clearing (setConvexPolygonCost of the footprint at the robot's pose)
+    if poly.shape[0] >= 3:
+        _clear_polygon(layer, static, master, changes, poly, method)
+
+
+@nb.njit(cache=True)
+def _clear_polygon(
+    layer: NDArray[np.uint8],
+    static: NDArray[np.uint8],
+    master: NDArray[np.uint8],
+    changes: NDArray[np.int64],
+    poly: NDArray[np.float64],
+    method: int,
+) -> None:
+    """FREE_SPACE on costmap_2d's ``convexFillCells`` of ``poly`` ((N, 2) in continuous cell
+    coordinates): per column, the cells between the Bresenham outline's lowest and highest
+    cell in it; clipped to the grid."""
+    h, w = layer.shape
+    m = poly.shape[0]
+    cx = np.empty(m, np.int64)
+    cy = np.empty(m, np.int64)
+    for k in range(m):
+        cx[k] = int(math.floor(poly[k, 0]))
+        cy[k] = int(math.floor(poly[k, 1]))
+    xmin = cx.min()
+    ncol = cx.max() - xmin + 1
+    lo = np.full(ncol, 1 << 40, np.int64)
+    hi = np.full(ncol, -(1 << 40), np.int64)
+    for k in range(m):
+        x = cx[k]
+        y = cy[k]
+        x1 = cx[(k + 1) % m]
+        y1 = cy[(k + 1) % m]
+        dx = x1 - x
+        dy = y1 - y
+        adx = abs(dx)
+        ady = abs(dy)
+        sx = 1 if dx > 0 else -1
+        sy = 1 if dy > 0 else -1
+        major = max(adx, ady)
+        err = major // 2
+        for _ in range(major + 1):  # bresenham2D: the start cell, then one per step, the end
+            c = x - xmin
+            lo[c] = min(lo[c], y)
+            hi[c] = max(hi[c], y)
+            if adx >= ady:
+                x += sx
+                err += ady
+                if err >= adx:
+                    y += sy
+                    err -= adx
+            else:
+                y += sy
+                err += adx
+                if err >= ady:
+                    x += sx
+                    err -= ady
+    for c in range(ncol):
+        x = xmin + c
+        if x < 0 or x >= w or lo[c] > hi[c]:
+            continue
+        for y in range(max(lo[c], 0), min(hi[c], h - 1) + 1):
+            _set(layer, static, master, changes, x, y, FREE_SPACE, method)
 
 
 @nb.njit(cache=True)
@@ -308,6 +383,8 @@ class ObstacleLayer:
         self.changes: NDArray[np.int64] = np.zeros(2 * MAX_CHANGES + 1, dtype=np.int64)
         self.version = 0
         self._win = np.array([0, 0, -1, -1], dtype=np.int64)
+        self._clearing: NDArray[np.float64] | None = None
+        self._clearing_options: ObstacleLayerOptions | None = None
 
     def reset(self, static: NDArray[np.uint8], master: NDArray[np.uint8]) -> None:
         """Forget every observation (``ObstacleLayer::reset``); ``master`` recombined."""
@@ -353,13 +430,14 @@ class ObstacleLayer:
         range_min: float,
         range_max: float,
         sensor: tuple[float, float, float],
-        robot: tuple[float, float],
+        robot: tuple[float, float] | tuple[float, float, float],
     ) -> int:
         """Clear, mark and clear the footprint for one scan; write the changes into
         ``master`` (H, W uint8, combined over ``static``). ``ranges`` (N,) m with beam angles
         ``angle_min + i * angle_increment`` relative to the sensor's heading; ``sensor`` the
-        sensor's (x, y, yaw) and ``robot`` the robot's (x, y), world metres. Returns the
-        number of master cells that changed."""
+        sensor's (x, y, yaw) and ``robot`` the robot's (x, y[, yaw]), world metres and rad
+        (yaw 0 when left out; it turns the footprint polygon). Returns the number of master
+        cells that changed."""
         o = self.options
         g = self.geometry
         res = g.resolution
@@ -377,6 +455,15 @@ class ObstacleLayer:
                 math.floor(ry + hh),
             )
         r = np.ascontiguousarray(ranges, dtype=np.float64) / res
+        yaw = float(robot[2]) if len(robot) > 2 else 0.0
+        fp = self._clearing
+        if fp is None or self._clearing_options is not o:
+            fp = self._clearing = o.clearing_polygon()
+            self._clearing_options = o
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        poly = np.empty_like(fp)
+        poly[:, 0] = rx + (c * fp[:, 0] - s_ * fp[:, 1]) / res
+        poly[:, 1] = ry + (s_ * fp[:, 0] + c * fp[:, 1]) / res
         self.changes[0] = 0
         _update_kernel(
             self.data,
@@ -400,7 +487,7 @@ class ObstacleLayer:
             bool(o.marking),
             bool(o.clearing),
             int(o.combination_method),
-            (o.footprint_radius / res) if o.footprint_clearing_enabled else 0.0,
+            poly,
             self._win,
             new_win,
             int(o.default_value),

@@ -186,3 +186,57 @@ def test_navigator_plans_on_the_layer_and_sees_the_path_blocked() -> None:
     assert out.plan.path[:, 1].max() > 2.3  # round the top of the wall
     nav.clear_observations()
     assert not (nav.layered is not None and (nav.layered.layer.data == LETHAL_OBSTACLE).any())
+
+
+@pytest.mark.parametrize("yaw", [0.0, math.pi / 2, 0.6])
+def test_footprint_clearing_empties_the_polygon_at_the_robots_pose_not_its_inscribed_disc(
+    yaw: float,
+) -> None:
+    """Nav2 ``setConvexPolygonCost(transformed_footprint, FREE_SPACE)``: a 1.0 x 0.2 m
+    rectangle clears every cell under it (turned with the robot), nothing a cell beyond it,
+    and far more than its 0.1 m inscribed disc would."""
+    from planner.world.footprint import points_in_polygon, transform_points
+
+    rect = ((-0.5, -0.1), (0.5, -0.1), (0.5, 0.1), (-0.5, 0.1))
+    lc = layered()
+    lc.layer.data[:] = LETHAL_OBSTACLE
+    lc.layer.set_options(ObstacleLayerOptions(footprint=rect), lc.static, lc.master)
+    at = (3.02, 2.03)
+    lc.update_scan(
+        np.array([np.nan]),
+        angle_min=0.0,
+        angle_increment=0.01,
+        range_min=0.05,
+        range_max=4.0,
+        sensor=(at[0], at[1], yaw),
+        robot=(at[0], at[1], yaw),
+    )
+    iy, ix = np.mgrid[0:40, 0:60]
+    centres = np.stack([(ix.ravel() + 0.5) * RES, (iy.ravel() + 0.5) * RES], axis=1)
+    poly = transform_points(np.array(rect), at[0], at[1], yaw)
+    inside = points_in_polygon(centres, poly).reshape(40, 60)
+    cleared = lc.layer.data == FREE_SPACE
+    assert cleared[inside].all()  # the whole polygon
+    assert inside.sum() > 4 * math.pi * (0.1 / RES) ** 2  # the inscribed disc is far smaller
+    # nothing farther than one cell (the outline's Bresenham cells) from the polygon
+    grown = transform_points(
+        np.array([(x * (0.5 + 1.5 * RES) / 0.5, y * (0.1 + 1.5 * RES) / 0.1) for x, y in rect]),
+        at[0],
+        at[1],
+        yaw,
+    )
+    assert not (cleared & ~points_in_polygon(centres, grown).reshape(40, 60)).any()
+    assert lc.master[cleared].max() == 0 and lc.cost[inside].max() == 0
+
+
+def test_a_disc_footprint_clears_costmap_2ds_16_gon_and_an_off_map_footprint_is_clipped() -> None:
+    opts = ObstacleLayerOptions(footprint_radius=0.3)
+    poly = opts.clearing_polygon()
+    assert poly.shape == (16, 2) and np.allclose(np.hypot(poly[:, 0], poly[:, 1]), 0.3)
+    assert ObstacleLayerOptions(footprint_clearing_enabled=False).clearing_polygon().shape[0] == 0
+    lc = layered()
+    lc.layer.data[:] = LETHAL_OBSTACLE
+    lc.layer.set_options(opts, lc.static, lc.master)
+    beam(lc, np.nan, at=(0.05, 0.05))  # the footprint hangs over the map's corner
+    assert (lc.layer.data[0:3, 0:3] == FREE_SPACE).all()
+    assert lc.layer.data[5, 5] == LETHAL_OBSTACLE
