@@ -36,11 +36,13 @@ Example::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from planner.control.pymath import py_hypot
 
 _ALPHA = 0.4
 _BETA = 0.1
@@ -93,12 +95,14 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
     n_c = 0
     if m < 2:
         return labels, centres[:0], radii[:0]
+    # each hit's range from the sensor, once (the break test compares neighbours)
+    rng = np.empty(m)
+    for i in range(m):
+        rng[i] = math.hypot(pts[i, 0] - sx, pts[i, 1] - sy)
 
     def brk(i, j):
-        ri = math.hypot(pts[i, 0] - sx, pts[i, 1] - sy)
-        rj = math.hypot(pts[j, 0] - sx, pts[j, 1] - sy)
         g = math.hypot(pts[j, 0] - pts[i, 0], pts[j, 1] - pts[i, 1])
-        return g > tol + 0.02 * max(ri, rj)
+        return g > tol + 0.02 * max(rng[i], rng[j])
 
     # start right after a break, so a cluster across the scan's end is contiguous
     first = -1
@@ -194,21 +198,155 @@ def cluster_points(
     return Clusters(centres, radii, labels)
 
 
-@dataclass
-class ObstacleTracker:
-    """Tracks clusters between scans (see the module doc for the method and its limits)."""
+#: columns of the track table (one row per track)
+_X, _Y, _VX, _VY, _R, _HITS, _T, _ID = range(8)
 
-    options: TrackerOptions
-    tracks: list[Track] = field(default_factory=list)
-    _next_id: int = 0
-    _last_t: float | None = None
-    #: the last scan's clusters (for drawing)
-    clusters: Clusters | None = None
-    #: (M,) bool: hits of the last scan that belong to a moving track
-    moving_mask: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+@njit(cache=True)
+def _predict(state, n, t, timeout, centres):
+    """Drop the tracks unseen for more than ``timeout`` (compacting ``state`` (cap, 8) in
+    place, order kept) and predict the others to ``t``: returns the kept count, the
+    predictions (n, 2) and the cluster-to-prediction distances (C, n)."""
+    k = 0
+    for i in range(n):
+        if t - state[i, _T] <= timeout:
+            if k != i:
+                state[k, :] = state[i, :]
+            k += 1
+    preds = np.empty((k, 2))
+    for i in range(k):
+        preds[i, 0] = state[i, _X] + state[i, _VX] * (t - state[i, _T])
+        preds[i, 1] = state[i, _Y] + state[i, _VY] * (t - state[i, _T])
+    n_c = centres.shape[0]
+    d = np.empty((n_c, k))
+    for c in range(n_c):
+        for i in range(k):
+            d[c, i] = math.hypot(centres[c, 0] - preds[i, 0], centres[c, 1] - preds[i, 1])
+    return k, preds, d
+
+
+@njit(cache=True)
+def _correct(
+    state, n, preds, d, order, centres, radii, labels, t, gate, max_speed, min_speed, next_id
+):
+    """Greedy nearest-prediction association in ``order`` (the flat argsort of ``d``) within
+    ``gate``, the alpha-beta correction of the matched tracks, new tracks for the others
+    (appended to ``state`` after the ``n`` kept ones; ``state`` has room for them). Returns
+    the track count, the next id, the movers (K, 5) and the mask of the hits (M,) that
+    belong to a moving track."""
+    n_c = centres.shape[0]
+    track_of = np.full(n_c, -1, dtype=np.int64)
+    used = np.zeros(n, dtype=np.bool_)
+    if n > 0 and n_c > 0:
+        for q in range(order.shape[0]):
+            flat = order[q]
+            ci = flat // n
+            ti = flat - ci * n
+            if d[ci, ti] > gate:
+                break
+            if track_of[ci] >= 0 or used[ti]:
+                continue
+            track_of[ci] = ti
+            used[ti] = True
+    m = n
+    for ci in range(n_c):
+        cx = centres[ci, 0]
+        cy = centres[ci, 1]
+        r = radii[ci]
+        ti = track_of[ci]
+        if ti < 0:
+            state[m, _X] = cx
+            state[m, _Y] = cy
+            state[m, _VX] = 0.0
+            state[m, _VY] = 0.0
+            state[m, _R] = r
+            state[m, _HITS] = 1.0
+            state[m, _T] = t
+            state[m, _ID] = next_id
+            next_id += 1
+            m += 1
+            continue
+        h = t - state[ti, _T]
+        px = preds[ti, 0]
+        py = preds[ti, 1]
+        ex = cx - px
+        ey = cy - py
+        state[ti, _X] = px + _ALPHA * ex
+        state[ti, _Y] = py + _ALPHA * ey
+        if h > 1e-9:
+            state[ti, _VX] += _BETA * ex / h
+            state[ti, _VY] += _BETA * ey / h
+        sp = py_hypot(state[ti, _VX], state[ti, _VY])
+        if sp > max_speed:
+            state[ti, _VX] *= max_speed / sp
+            state[ti, _VY] *= max_speed / sp
+        state[ti, _R] = 0.7 * state[ti, _R] + 0.3 * r
+        state[ti, _HITS] += 1.0
+        state[ti, _T] = t
+    moving = np.zeros(m, dtype=np.bool_)
+    k = 0
+    for i in range(m):
+        if state[i, _HITS] >= _MIN_HITS and py_hypot(state[i, _VX], state[i, _VY]) >= min_speed:
+            moving[i] = True
+            k += 1
+    movers = np.empty((k, 5))
+    j = 0
+    for i in range(m):
+        if moving[i]:
+            for c in range(5):
+                movers[j, c] = state[i, c]
+            j += 1
+    mask = np.zeros(labels.shape[0], dtype=np.bool_)
+    for i in range(labels.shape[0]):
+        ci = labels[i]
+        if ci >= 0:
+            ti = track_of[ci]
+            if ti >= 0 and moving[ti] and state[ti, _T] == t:
+                mask[i] = True
+    return m, next_id, movers, mask
+
+
+_NO_ORDER = np.zeros(0, dtype=np.int64)
+
+
+class ObstacleTracker:
+    """Tracks clusters between scans (see the module doc for the method and its limits).
+
+    The tracks live in one table (compiled update: prediction, association, correction,
+    movers and the moving hits' mask in two calls per scan); :attr:`tracks` gives them as
+    :class:`Track` records."""
+
+    def __init__(self, options: TrackerOptions) -> None:
+        self.options = options
+        #: (cap, 8) track table, rows [0, n): x, y, vx, vy, r, hits, t, id
+        self._state = np.zeros((16, 8))
+        self._n = 0
+        self._next_id = 0
+        self._last_t: float | None = None
+        #: the last scan's clusters (for drawing)
+        self.clusters: Clusters | None = None
+        #: (M,) bool: hits of the last scan that belong to a moving track
+        self.moving_mask: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+
+    @property
+    def tracks(self) -> list[Track]:
+        """The current tracks (copies), oldest first."""
+        return [
+            Track(
+                float(r[_X]),
+                float(r[_Y]),
+                float(r[_VX]),
+                float(r[_VY]),
+                float(r[_R]),
+                int(r[_HITS]),
+                float(r[_T]),
+                int(r[_ID]),
+            )
+            for r in self._state[: self._n]
+        ]
 
     def reset(self) -> None:
-        self.tracks.clear()
+        self._n = 0
         self._last_t = None
         self.clusters = None
 
@@ -236,67 +374,43 @@ class ObstacleTracker:
             resolution=resolution,
         )
         self.clusters = cl
+        t = float(t)
         dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
-        self.tracks = [tr for tr in self.tracks if t - tr.t <= o.track_timeout]
-        preds = [(tr.x + tr.vx * (t - tr.t), tr.y + tr.vy * (t - tr.t)) for tr in self.tracks]
-        gate = o.max_obstacle_speed * max(dt, 0.05) + 0.3
         n_c = cl.centres.shape[0]
-        track_of = [-1] * n_c
-        if preds and n_c:
-            pr = np.array(preds)
-            d = np.hypot(
-                cl.centres[:, None, 0] - pr[None, :, 0], cl.centres[:, None, 1] - pr[None, :, 1]
-            )
-            used_t: set[int] = set()
-            for flat in np.argsort(d, axis=None):
-                ci, ti = divmod(int(flat), len(preds))
-                if d[ci, ti] > gate:
-                    break
-                if track_of[ci] >= 0 or ti in used_t:
-                    continue
-                track_of[ci] = ti
-                used_t.add(ti)
-        fresh: list[Track] = []
-        for ci in range(n_c):
-            cx, cy = float(cl.centres[ci, 0]), float(cl.centres[ci, 1])
-            r = float(cl.radii[ci])
-            ti = track_of[ci]
-            if ti < 0:
-                fresh.append(Track(cx, cy, 0.0, 0.0, r, 1, t, self._next_id))
-                self._next_id += 1
-                continue
-            tr = self.tracks[ti]
-            h = t - tr.t
-            px, py = preds[ti]
-            ex, ey = cx - px, cy - py
-            tr.x, tr.y = px + _ALPHA * ex, py + _ALPHA * ey
-            if h > 1e-9:
-                tr.vx += _BETA * ex / h
-                tr.vy += _BETA * ey / h
-            sp = math.hypot(tr.vx, tr.vy)
-            if sp > o.max_obstacle_speed:
-                tr.vx *= o.max_obstacle_speed / sp
-                tr.vy *= o.max_obstacle_speed / sp
-            tr.r = 0.7 * tr.r + 0.3 * r
-            tr.hits += 1
-            tr.t = t
-        self.tracks.extend(fresh)
-        movers = self.movers()
-        moving_ids = {i for i, tr in enumerate(self.tracks) if self._is_moving(tr) and tr.t == t}
-        mask = np.zeros(points.shape[0], dtype=bool)
-        for ci in range(n_c):
-            if track_of[ci] in moving_ids:
-                mask[cl.labels == ci] = True
-        self.moving_mask = mask
+        n, preds, d = _predict(self._state, self._n, t, float(o.track_timeout), cl.centres)
+        if n + n_c > self._state.shape[0]:
+            grown = np.zeros((max(2 * self._state.shape[0], n + n_c), 8))
+            grown[:n] = self._state[:n]
+            self._state = grown
+        # numpy's own sort order (ties included) for the greedy association
+        order = np.argsort(d, axis=None) if n and n_c else _NO_ORDER
+        gate = o.max_obstacle_speed * max(dt, 0.05) + 0.3
+        self._n, self._next_id, movers, self.moving_mask = _correct(
+            self._state,
+            n,
+            preds,
+            d,
+            order,
+            cl.centres,
+            cl.radii,
+            cl.labels,
+            t,
+            gate,
+            float(o.max_obstacle_speed),
+            float(o.min_obstacle_speed),
+            self._next_id,
+        )
         return movers
-
-    def _is_moving(self, tr: Track) -> bool:
-        return tr.hits >= _MIN_HITS and math.hypot(tr.vx, tr.vy) >= self.options.min_obstacle_speed
 
     def movers(self) -> NDArray[np.float64]:
         """(K, 5) the moving tracks ``x, y, vx, vy, r`` (m, m/s)."""
-        rows = [(tr.x, tr.y, tr.vx, tr.vy, tr.r) for tr in self.tracks if self._is_moving(tr)]
+        o = self.options
+        rows = [
+            (tr.x, tr.y, tr.vx, tr.vy, tr.r)
+            for tr in self.tracks
+            if tr.hits >= _MIN_HITS and math.hypot(tr.vx, tr.vy) >= o.min_obstacle_speed
+        ]
         return np.array(rows, dtype=np.float64).reshape(-1, 5)
 
 
