@@ -26,6 +26,8 @@ import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner.control.pymath import py_hypot
+
 GoalFactor = Literal["off", "exp", "ge_cui"]
 
 #: Distances are floored at this (m) so a point on the robot centre cannot divide by zero.
@@ -213,6 +215,84 @@ class FieldState:
     max_force: float
 
 
+_GOAL_FACTOR_CODE = {"off": 0, "exp": 1, "ge_cui": 2}
+
+
+@nb.njit(cache=True)
+def _field_at(
+    qx,
+    qy,
+    tx,
+    ty,
+    pts,
+    w,
+    eta,
+    rho0,
+    gx,
+    gy,
+    goal_code,
+    alpha_goal,
+    ge_cui_n,
+    two,
+    rep_scale,
+    att_gain,
+    conic,
+    max_force,
+    out,
+):
+    """The scalar path of :func:`field_forces` in one call: fills ``out`` (3, 2) with the
+    attraction, the scaled repulsion and the clipped total at (qx, qy). The arithmetic is
+    the Python path's, operation for operation: :func:`~planner.control.pymath.py_hypot`
+    where it used ``math.hypot``, the C library's ``pow`` (``two`` is 2.0 passed at run time
+    so the compiler keeps ``pow(x, 2.0)``, which is not always ``x * x``)."""
+    dx = tx - qx
+    dy = ty - qy
+    dist = py_hypot(dx, dy)
+    k = att_gain * (conic / dist if dist > conic else 1.0)
+    ax = k * dx
+    ay = k * dy
+    rx = 0.0
+    ry = 0.0
+    if pts.shape[0] != 0 and eta != 0.0:
+        fx, fy, s2 = _repulsion_sums(qx, qy, pts, w, rho0)
+        rx = eta * fx
+        ry = eta * fy
+        if goal_code == 1:
+            rho_g = py_hypot(gx - qx, gy - qy)
+            f = 1.0 - math.exp(-alpha_goal * rho_g**two)
+            rx = rx * f
+            ry = ry * f
+        elif goal_code == 2:
+            rho_g = py_hypot(gx - qx, gy - qy)
+            if rho_g <= 0.0:
+                rx = 0.0
+                ry = 0.0
+            else:
+                n = ge_cui_n
+                m = max(rho_g, 1e-12)
+                ux = (gx - qx) / m
+                uy = (gy - qy) / m
+                b = 0.5 * n * eta * s2 * rho_g ** (n - 1.0)
+                pn = rho_g**n
+                rx = rx * pn + b * ux
+                ry = ry * pn + b * uy
+    rx = rx * rep_scale
+    ry = ry * rep_scale
+    out[0, 0] = ax
+    out[0, 1] = ay
+    out[1, 0] = rx
+    out[1, 1] = ry
+    tx_ = ax + rx
+    ty_ = ay + ry
+    n_tot = py_hypot(tx_, ty_)
+    if n_tot > max_force:
+        c = max_force / n_tot
+        tx_ = tx_ * c
+        ty_ = ty_ * c
+    out[2, 0] = tx_
+    out[2, 1] = ty_
+
+
 def field_forces(
     xy: ArrayLike,
     target: ArrayLike,
@@ -235,19 +315,40 @@ def field_forces(
         "ge_cui_n": field.ge_cui_n,
     }
     if q.shape == (2,):
+        code = _GOAL_FACTOR_CODE.get(field.goal_factor)
+        if code is None:
+            raise ValueError(
+                f"goal_factor must be 'off', 'exp' or 'ge_cui', got {field.goal_factor!r}"
+            )
         t = np.asarray(target, dtype=np.float64)
-        dx = float(t[0] - q[0])
-        dy = float(t[1] - q[1])
-        dist = math.hypot(dx, dy)
-        conic = field.conic_distance
-        k = field.att_gain * (conic / dist if dist > conic else 1.0)
-        att = np.array([k * dx, k * dy])
-        rep = np.asarray(repulsive_force_at(q, obstacles, **rep_args) * field.rep_scale)
-        tot = att + rep
-        n = math.hypot(tot[0], tot[1])
-        if n > field.max_force:
-            tot = tot * (field.max_force / n)
-        return Forces(att, rep, tot)
+        g = field.goal
+        if g is None:
+            code, gx, gy = 0, 0.0, 0.0
+        else:
+            gx, gy = float(g[0]), float(g[1])
+        out = np.empty((3, 2))
+        _field_at(
+            float(q[0]),
+            float(q[1]),
+            float(t[0]),
+            float(t[1]),
+            np.ascontiguousarray(obstacles, dtype=np.float64).reshape(-1, 2),
+            np.ascontiguousarray(weights, dtype=np.float64),
+            float(field.rep_gain),
+            float(field.rho0),
+            gx,
+            gy,
+            code,
+            float(field.alpha_goal),
+            float(field.ge_cui_n),
+            2.0,
+            float(field.rep_scale),
+            float(field.att_gain),
+            float(field.conic_distance),
+            float(field.max_force),
+            out,
+        )
+        return Forces(out[0], out[1], out[2])
     att = attractive_force(q, target, k_att=field.att_gain, conic_distance=field.conic_distance)
     rep = np.asarray(repulsive_force(q, obstacles, **rep_args) * field.rep_scale)
     return Forces(att, rep, clip_norm(att + rep, field.max_force))
