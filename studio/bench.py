@@ -10,8 +10,10 @@ Measures, server side, on a ~1000 x 1000 cell map (5 x 6 tiled houses, 50 x 48 m
 * with ``--size N`` (e.g. 2000): on an N x N cell map instead (tiled houses cropped to N x N,
   deterministic), and the **first picture**: headless Chromium (Debian's, via Playwright)
   opens the page and the time from navigation start until the map's texture is in the scene
-  is measured, with the big-map overview (:mod:`studio.big_map`) and, as the reference in the
-  same process, without it (the full-resolution layers).
+  is measured (and when viser's client connected, and the websocket bytes received by then),
+  with the big-map overview (:mod:`studio.big_map`), without it (the full-resolution layers)
+  and, as the floor, for a bare viser page with one small image, all in the same process;
+  plus the server-side build + PNG encode time of each layer.
 
 Usage::
 
@@ -25,7 +27,9 @@ import statistics
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -72,23 +76,43 @@ def square_map(n: int) -> OccupancyGrid:
 
 FIRST_PICTURE_JS = """
 () => new Promise((resolve) => {
-  const t0 = performance.now();
+  const marks = {};
   const poll = () => {
+    const now = performance.now();
     const m = window.__viserMutable;
+    if (m && marks.connected === undefined) marks.connected = now;
     const node = m?.nodeRefFromName?.['/map/grid'];
     let tex = null;
     node?.traverse?.((o) => { if (o.material?.map?.image?.width > 2) tex = o.material.map; });
-    if (tex !== null) { resolve(performance.now()); return; }
-    if (performance.now() - t0 > 120000) { resolve(-1); return; }
-    requestAnimationFrame(poll);
+    if (tex !== null) {
+      marks.texture = now;
+      marks.html = performance.getEntriesByType('navigation')[0]?.domContentLoadedEventEnd ?? -1;
+      resolve(marks);
+      return;
+    }
+    if (now > 120000) { resolve(marks); return; }
+    setTimeout(poll, 5);
   };
   poll();
 })
 """
 
 
-def first_picture_seconds(url: str, runs: int = 2) -> list[float]:
-    """Seconds from navigation start to the map's texture in the scene, per fresh page."""
+@dataclass(frozen=True)
+class PageOpen:
+    """One fresh page: seconds from navigation start to the page's HTML parsed, viser's client
+    running (``window.__viserMutable``), the map texture in the scene; websocket bytes the
+    page received until then."""
+
+    html: float
+    connected: float
+    texture: float
+    ws_bytes: int
+
+
+def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
+    """Open ``url`` in ``runs`` fresh pages of one headless Chromium (the first page of a
+    browser is cold: its caches and GPU process start with it)."""
     from playwright.sync_api import sync_playwright
 
     out = []
@@ -106,17 +130,31 @@ def first_picture_seconds(url: str, runs: int = 2) -> list[float]:
         try:
             for _ in range(runs):
                 page = browser.new_page(viewport={"width": 1280, "height": 800})
+                got: list[int] = []
+
+                def on_ws(ws: Any, got: list[int] = got) -> None:
+                    ws.on("framereceived", lambda d: got.append(len(d)))
+
+                page.on("websocket", on_ws)
                 page.goto(url, wait_until="commit")
-                t = float(page.evaluate(FIRST_PICTURE_JS))
-                out.append(t / 1e3 if t >= 0 else float("inf"))
+                m = page.evaluate(FIRST_PICTURE_JS)
+                nbytes = sum(got)
+                out.append(
+                    PageOpen(
+                        html=float(m.get("html", -1)) / 1e3,
+                        connected=float(m.get("connected", -1)) / 1e3,
+                        texture=float(m["texture"]) / 1e3 if "texture" in m else float("inf"),
+                        ws_bytes=nbytes,
+                    )
+                )
                 page.close()
         finally:
             browser.close()
     return out
 
 
-def _first_picture(ypath: Path, *, overview: bool) -> tuple[float, list[float]]:
-    """(studio start s, first-picture s per page) with or without the big-map overview."""
+def _first_picture(ypath: Path, *, overview: bool) -> tuple[float, list[PageOpen]]:
+    """(studio start s, pages) with or without the big-map overview."""
     from studio import big_map
 
     saved = big_map.OVERVIEW_PX
@@ -128,11 +166,48 @@ def _first_picture(ypath: Path, *, overview: bool) -> tuple[float, list[float]]:
         started = time.perf_counter() - t0
         try:
             st.pause().result(10)
-            return started, first_picture_seconds(st.url)
+            return started, first_picture_pages(st.url)
         finally:
             st.stop()
     finally:
         big_map.OVERVIEW_PX = saved
+
+
+def _bare_viser_pages() -> list[PageOpen]:
+    """The floor: a bare viser server whose scene holds one small image at ``/map/grid``
+    (viser's own client load, no studio GUI, no big layers)."""
+    import viser
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        img = np.full((64, 64, 3), 200, np.uint8)
+        server.scene.add_image("/map/grid", img, 10.0, 10.0, format="png")
+        return first_picture_pages(f"http://127.0.0.1:{server.get_port()}")
+    finally:
+        server.stop()
+
+
+def _pages_line(what: str, pages: list[PageOpen]) -> str:
+    warm = [p.texture for p in pages[1:]] or [pages[0].texture]
+    c = pages[0]
+    return (
+        f"first picture, {what}: page open -> map texture {c.texture:.2f} s on a fresh browser "
+        f"(html {c.html:.2f} s, viser client connected {c.connected:.2f} s), "
+        f"{statistics.median(warm):.2f} s median of {len(warm)} more pages "
+        f"(connected {statistics.median([p.connected for p in pages[1:] or pages]):.2f} s); "
+        f"{pages[0].ws_bytes / 1e3:.0f} kB over the websocket by then"
+    )
+
+
+def first_picture_figures(ypath: Path) -> None:
+    """Print page open -> first map texture for the overview, the full-resolution reference
+    and the bare-viser floor (all in this process, one after the other)."""
+    for overview in (True, False):
+        started, pages = _first_picture(ypath, overview=overview)
+        what = "overview + detail" if overview else "full resolution (reference)"
+        print(f"studio start ({what}) {started:.2f} s")
+        print(_pages_line(what, pages))
+    print(_pages_line("bare viser page, one 64 x 64 image (floor)", _bare_viser_pages()))
 
 
 def layer_figures(grid: OccupancyGrid) -> None:
@@ -183,13 +258,7 @@ def main(argv: list[str]) -> int:
                 print("first picture: skipped (no playwright)")
             else:
                 if Path("/usr/bin/chromium").exists():
-                    for overview in (True, False):
-                        started, shots = _first_picture(ypath, overview=overview)
-                        what = "overview + detail" if overview else "full resolution (reference)"
-                        print(
-                            f"first picture, {what}: studio start {started:.2f} s; page open -> "
-                            f"map texture in the scene {', '.join(f'{s:.2f}' for s in shots)} s"
-                        )
+                    first_picture_figures(ypath)
         st = Studio(ypath, port=0, real_time_factor=10.0)
         st.start()
         runner = st.runner
@@ -211,6 +280,7 @@ def main(argv: list[str]) -> int:
                         out.append(p)
                 return out[:n]
 
+            _drag(st, free_points(sx, sy, 3.0, 6), 0.05)  # warm-up: the previews' first compile
             for label, radius in (
                 ("local drag (goal ~2 m from the robot)", 2.0),
                 ("room drag (goal ~6 m from the robot)", 6.0),
@@ -226,8 +296,10 @@ def main(argv: list[str]) -> int:
             pts = free_points(*far, 1.5, 30)
             lat = _drag(st, pts, 0.05)
             if lat:
+                far_m = float(np.hypot(far[0] - sx, far[1] - sy))
                 print(
-                    f"whole-map drag (goal ~60 m away): {len(lat)} updates, latency median "
+                    f"whole-map drag (goal ~{far_m:.0f} m away): {len(lat)} updates, "
+                    f"latency median "
                     f"{1e3 * statistics.median(lat):.1f} ms, p95 {1e3 * _pct(lat, 95):.1f} ms"
                 )
             st.reset().result(120)

@@ -38,35 +38,76 @@ DEFAULT_OBSTACLE = {"radius": 0.2, "half_travel": 0.75, "speed": 0.3}
 DEFAULT_UNMAPPED = {"box": 0.4, "radius": 0.2}
 # Goal-drag previews ("update" phase): weighted A* with an expansion budget, so a drag on a
 # 1000 x 1000 map replans within ~50 ms; a second, greedier try if the first one runs out of
-# budget. The drag's "end" (and a click) plans once with the real parameters.
+# budget. The drag's "end" (and a click) plans once with the real parameters. On big maps the
+# budget scales with the map (see preview_stages): a goal far away skips the first try, whose
+# budget it would exhaust, and the greedier one may expand a sixteenth of the map's cells.
 PREVIEW_WEIGHT = 1.5
 PREVIEW_MAX_EXPANSIONS = 80_000
 PREVIEW_FALLBACK_WEIGHT = 3.0
 PREVIEW_FALLBACK_EXPANSIONS = 60_000
+#: Weighted A* at PREVIEW_WEIGHT expands about 20-30 cells per cell of straight-line distance
+#: on building maps (measured on the 2000 x 2000 bench map, studio.bench); a goal farther than
+#: PREVIEW_MAX_EXPANSIONS / this many cells goes straight to the greedier try.
+PREVIEW_EXPANSIONS_PER_CELL = 40
+#: The greedier try's budget: at least this fraction of the map's cells.
+PREVIEW_MAP_FRACTION = 1 / 16
+
+
+def preview_stages(
+    *, weight: float, max_expansions: int, cells: int, distance_cells: float
+) -> list[tuple[float, int]]:
+    """The ``(heuristic weight, expansion budget)`` tries of a goal-drag preview, in order.
+
+    Args:
+        weight: the planner's own heuristic weight (a try never uses less).
+        max_expansions: the planner's own limit (0 = none); no budget exceeds it.
+        cells: cells of the map (H * W).
+        distance_cells: straight-line start-goal distance in cells.
+
+    Example::
+
+        small = preview_stages(weight=1.1, max_expansions=0, cells=960_000, distance_cells=900)
+        assert small == [(1.5, 80_000), (3.0, 60_000)]
+        far = preview_stages(weight=1.1, max_expansions=0, cells=4_000_000, distance_cells=2600)
+        assert far == [(3.0, 250_000)]
+    """
+    stages: list[tuple[float, int]] = []
+    if distance_cells * PREVIEW_EXPANSIONS_PER_CELL <= PREVIEW_MAX_EXPANSIONS:
+        stages.append((max(weight, PREVIEW_WEIGHT), PREVIEW_MAX_EXPANSIONS))
+    fallback = max(PREVIEW_FALLBACK_EXPANSIONS, int(cells * PREVIEW_MAP_FRACTION))
+    stages.append((max(weight, PREVIEW_FALLBACK_WEIGHT), fallback))
+    if max_expansions > 0:
+        stages = [(w, min(b, max_expansions)) for w, b in stages]
+    return stages
 
 
 def plan_goal(s: Simulator, goal: tuple[float, float], *, preview: bool) -> tuple[Plan, float]:
     """Plan from the robot's pose to ``goal`` with ``s.planner`` (on the simulation thread).
 
-    ``preview`` (a goal-drag "update"): a bounded search with the heuristic weight raised to
-    at least :data:`PREVIEW_WEIGHT` (at most :data:`PREVIEW_MAX_EXPANSIONS` expansions), and if
-    that runs out, to :data:`PREVIEW_FALLBACK_WEIGHT`; the path may be a little longer than the
-    real parameters' (weighted A* stays within ``weight`` x the optimum). Otherwise the real
-    options. Returns ``(plan, weight used)``; raises PlannerError.
+    ``preview`` (a goal-drag "update"): bounded weighted-A* tries (:func:`preview_stages`:
+    weight at least :data:`PREVIEW_WEIGHT` within :data:`PREVIEW_MAX_EXPANSIONS` expansions,
+    then :data:`PREVIEW_FALLBACK_WEIGHT` with a budget growing with the map); the path may be
+    a little longer than the real parameters' (weighted A* stays within ``weight`` x the
+    optimum). Otherwise the real options (exact). Returns ``(plan, weight used)``; raises
+    PlannerError.
     """
     base = s.planner
     if not preview:
         return base.create_plan(s.robot.pose, goal), base.options.weight
     o = base.options
-    stages = (
-        (max(o.weight, PREVIEW_WEIGHT), PREVIEW_MAX_EXPANSIONS),
-        (max(o.weight, PREVIEW_FALLBACK_WEIGHT), PREVIEW_FALLBACK_EXPANSIONS),
+    geo = base.costmap.geometry
+    pose = s.robot.pose
+    dist = math.hypot(goal[0] - pose.x, goal[1] - pose.y) / geo.resolution
+    stages = preview_stages(
+        weight=o.weight,
+        max_expansions=o.max_expansions,
+        cells=geo.width * geo.height,
+        distance_cells=dist,
     )
-    for i, (weight, budget) in enumerate(stages):
-        cap = budget if o.max_expansions <= 0 else min(budget, o.max_expansions)
+    for i, (weight, cap) in enumerate(stages):
         opts = dataclasses.replace(o, weight=weight, max_expansions=cap, record_expansions=False)
         try:
-            return base.with_options(opts).create_plan(s.robot.pose, goal), weight
+            return base.with_options(opts).create_plan(pose, goal), weight
         except PlannerTimedOut:
             if i == len(stages) - 1:
                 raise

@@ -83,3 +83,36 @@ def test_a_2000_map_is_sent_as_an_overview_with_a_detail_patch_when_zoomed(
     assert detail.update(client, (50.0, 50.0, 130.0), (50.0, 50.0, 0.0), fov) is None
     assert not handle.visible
     detail.forget()
+
+
+def _free_near(studio: Studio, x: float, y: float) -> tuple[float, float]:
+    free = studio.runner.call(lambda s: s.planner.is_traversable).result(60)
+    for r in np.linspace(0.0, 4.0, 41):
+        for a in np.linspace(0.0, 2 * math.pi, 24, endpoint=False):
+            p = (x + r * math.cos(a), y + r * math.sin(a))
+            if bool(free(np.array(p))):
+                return p
+    raise AssertionError("no free cell")
+
+
+def test_a_whole_map_goal_drag_is_previewed_and_the_drop_plans_exactly(studio: Studio) -> None:
+    """A drag update across the 2000 x 2000 map used to exhaust the fixed preview budget (80k
+    expansions at weight 1.5, then 60k at 3): now a far goal goes to the greedier try at once,
+    with a budget that grows with the map, and the drop plans with the real weight."""
+    from studio import goals as G
+
+    snap = studio.runner.latest()
+    far = _free_near(studio, 96.0, 96.0)
+    d_cells = math.hypot(far[0] - snap.pose.x, far[1] - snap.pose.y) / 0.05
+    stages = G.preview_stages(weight=1.1, max_expansions=0, cells=4_000_000, distance_cells=d_cells)
+    assert stages[0][0] == G.PREVIEW_FALLBACK_WEIGHT and stages[-1][1] == 250_000
+    res = studio.request_goal(far, final=False).result(120)
+    assert res.ok, res.message
+    assert res.approximate and res.weight == pytest.approx(G.PREVIEW_FALLBACK_WEIGHT)
+    assert res.path is not None and np.hypot(*(res.path[-1] - np.array(far))) < 0.3
+    # what the page draws is that preview
+    drawn = studio.scene.path.points
+    assert np.hypot(*(drawn[-1, 1, :2] - np.array(far))) < 0.3
+    final = studio.request_goal(far, final=True).result(120)
+    assert final.ok and not final.approximate
+    assert final.weight == pytest.approx(studio.runner.params.global_planner.weight)

@@ -55,7 +55,7 @@ def test_big_map_overview_then_full_resolution_when_zoomed(studio: Studio, wait:
         try:
             page = browser.new_page(viewport={"width": 1024, "height": 680})
             page.goto(studio.url, wait_until="commit")
-            t = float(page.evaluate(FIRST_PICTURE_JS)) / 1e3
+            t = float(page.evaluate(FIRST_PICTURE_JS)["texture"]) / 1e3
             print(f"first picture of the 2000 x 2000 map {t:.2f} s after the page opened")
             assert 0 < t < 120
             assert page.evaluate(TEXTURE_WIDTH_JS, "/map/grid") == 1000  # the overview
@@ -81,3 +81,82 @@ def test_big_map_overview_then_full_resolution_when_zoomed(studio: Studio, wait:
             assert math.isfinite(t)
         finally:
             browser.close()
+
+
+PROJECT_JS = """
+([name, dx, dy]) => {
+  const m = window.__viserMutable;
+  const obj = m.nodeRefFromName[name];
+  const v = new obj.position.constructor(dx, dy, 0.0);
+  obj.updateWorldMatrix(true, false);
+  obj.localToWorld(v);
+  v.project(m.camera);
+  const r = m.canvas.getBoundingClientRect();
+  return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
+}
+"""
+
+
+def test_whole_map_goal_drag_shows_previews_and_plans_exactly_on_release(
+    studio: Studio, wait: Any
+) -> None:
+    """Dragging the goal ~40 m across the 2000 x 2000 map: while the mouse is held the page says
+    the path is an approximate preview and the drawn path ends at the held goal (the preview
+    no longer runs out of budget); on release the goal is planned with the real weight."""
+    import numpy as np
+
+    from tests.studio.browser_page import open_page
+
+    runner = studio.runner
+    g = runner.call(lambda s: s.grid.geometry).result(60)
+    free = runner.call(lambda s: s.planner.is_traversable).result(60)
+
+    def free_x(x0: float, y: float) -> float:  # the first free cell at or right of (x0, y)
+        return next(
+            float(x) for x in np.arange(x0, x0 + 10.0, 0.25) if bool(free(np.array([x, y])))
+        )
+
+    # the goal top left (in view, left of the panel); drag it ~40 m to the right
+    y = g.origin_y + 92.0
+    x_start = free_x(g.origin_x + 8.0, y)
+    assert runner_ok(studio.request_goal((x_start, y), final=True))
+    g0 = np.array(runner.latest().goal)
+    dx = free_x(x_start + 40.0, y) - x_start
+    scale = float(studio.scene.goal_gizmo.scale)
+    with open_page(studio.url) as page:
+        sx, sy = page.evaluate(PROJECT_JS, ["/goal_gizmo", 0.7 * scale, 0.0])
+        ex, ey = page.evaluate(PROJECT_JS, ["/goal_gizmo", 0.7 * scale + dx, 0.0])
+        page.mouse.move(sx, sy)
+        page.mouse.down()
+        for i in range(1, 21):
+            page.mouse.move(sx + (ex - sx) * i / 20, sy + (ey - sy) * i / 20)
+            page.wait_for_timeout(50)
+        page.wait_for_function(
+            "() => document.body.innerText.includes('approximate path (A* weight')",
+            timeout=90_000,
+        )
+
+        def preview_at_gizmo() -> bool:
+            gp = np.array(studio.scene.goal_gizmo.position[:2])
+            pts = studio.scene.path.points
+            return (
+                len(pts) > 0
+                and abs(gp[0] - g0[0]) > 20.0
+                and float(np.hypot(*(pts[-1, 1, :2] - gp))) < 0.5
+            )
+
+        wait(preview_at_gizmo, timeout=90)
+        page.mouse.up()
+        wait(lambda: abs(runner.latest().goal[0] - g0[0]) > 20.0, timeout=90)
+        page.wait_for_function(
+            "() => !document.body.innerText.includes('approximate path (A* weight')",
+            timeout=90_000,
+        )
+        last = studio._goals.last_goal
+        assert last is not None and not last.approximate
+
+
+def runner_ok(fut: Any) -> bool:
+    res = fut.result(120)
+    assert res.ok, res.message
+    return True
