@@ -262,6 +262,11 @@ class LocalPlannerParams:
         max=2.0,
         step=0.01,
     )
+    visible_lookahead: bool = param(
+        True,
+        doc="aim at the farthest path point within the lookahead that the body reaches in a"
+        " straight line (clearing the laser points by collision_margin), not across a corner",
+    )
     adaptive_rho0: bool = param(
         True, doc="in passages narrower than 2 rho0, shrink rho0 to the planned clearance"
     )
@@ -409,6 +414,12 @@ class LocalPlannerParams:
     )
     simulation_time_step: float = param(
         0.1, doc="step of the forward simulation", unit="s", min=0.02, max=0.5, step=0.01
+    )
+    collision_rollout: str = param(
+        "path",
+        doc="forward simulation: path = follow the path after the first step, as the controller"
+        " will; twist = hold the command for the whole horizon",
+        choices=("path", "twist"),
     )
     collision_margin: float = param(
         0.03,

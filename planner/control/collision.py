@@ -48,8 +48,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from planner.control.path_tracker import _point_at, _project_progress
 from planner.types import Pose2D, Twist2D
 
+_EMPTY_1 = np.zeros(0)
 _EMPTY_2 = np.zeros((0, 2))
 _EMPTY_5 = np.zeros((0, 5))
 _EMPTY_GRID = np.zeros((0, 0))
@@ -65,6 +67,31 @@ class PredictionOptions:
     collision_margin: float = 0.03
     slowdown_margin: float = 0.15
     slowdown_ratio: float = 0.6
+    #: roll out along the followed path (:class:`PathFollow`) instead of holding the twist
+    follow_path: bool = False
+
+
+@dataclass(frozen=True)
+class PathFollow:
+    """The path the controller follows, for a rollout that follows it too.
+
+    Attributes:
+        path: (L, 2) the path, m.
+        s: (L,) arc length at each vertex, m.
+        progress: the robot's arc length along it, m.
+        lookahead: the controller's lookahead distance, m.
+        kp: heading gain of the turn rate, 1/s (the controller's heading PID's ``kp``).
+        rotate_angle: heading error above which the robot turns in place, rad.
+        w_max: turn-rate limit, rad/s.
+    """
+
+    path: NDArray[np.float64]
+    s: NDArray[np.float64]
+    progress: float
+    lookahead: float
+    kp: float
+    rotate_angle: float
+    w_max: float
 
 
 @dataclass(frozen=True)
@@ -126,6 +153,31 @@ def _point_clearance(px, py, x, y, c, s, radius, poly):
     return -d if inside else d
 
 
+#: below this lower bound of the map clearance (m) the exact distance is computed
+_EXACT_BELOW = 0.3
+
+
+@njit(cache=True)
+def _cells_distance(dist, fx, fy, r):
+    """Exact distance (cells) from the continuous grid point (fx, fy) to the nearest lethal
+    cell (``dist == 0``) taken as a square, within ``r`` cells (a large value if none)."""
+    h, w = dist.shape
+    cx = int(math.floor(fx))
+    cy = int(math.floor(fy))
+    best = 1e300
+    for iy in range(max(0, cy - r), min(h, cy + r + 1)):
+        ddy = max(abs(fy - (iy + 0.5)) - 0.5, 0.0)
+        if ddy >= best:
+            continue
+        for ix in range(max(0, cx - r), min(w, cx + r + 1)):
+            if dist[iy, ix] <= 0.0:
+                ddx = max(abs(fx - (ix + 0.5)) - 0.5, 0.0)
+                d = math.sqrt(ddx * ddx + ddy * ddy)
+                if d < best:
+                    best = d
+    return best
+
+
 @njit(cache=True)
 def _clearance_at(x, y, th, pts, idx, n_idx, radius, poly, circ, dist, ox, oy, res, movers, t):
     c = math.cos(th)
@@ -143,11 +195,17 @@ def _clearance_at(x, y, th, pts, idx, n_idx, radius, poly, circ, dist, ox, oy, r
         if d < best:
             best = d
     if dist.shape[0] > 0:
-        ix = int(math.floor((x - ox) / res))
-        iy = int(math.floor((y - oy) / res))
+        fx = (x - ox) / res
+        fy = (y - oy) / res
+        ix = int(math.floor(fx))
+        iy = int(math.floor(fy))
         if 0 <= ix < dist.shape[1] and 0 <= iy < dist.shape[0]:
-            # the nearest lethal cell as a square, the robot anywhere in its own cell
-            d = dist[iy, ix] - 1.2072 * res - circ
+            # a lower bound: the nearest lethal cell as a square, the robot anywhere in its
+            # own cell; near enough to matter, the exact distance to the lethal squares
+            dc = dist[iy, ix]
+            d = dc - 1.2072 * res - circ
+            if d < _EXACT_BELOW:
+                d = _cells_distance(dist, fx, fy, int(dc / res) + 2) * res - circ
         else:
             d = -1.0
         if d < best:
@@ -183,9 +241,23 @@ def _rollout(
     stop_margin,
     slow_margin,
     trail,
+    path,
+    path_s,
+    progress,
+    lookahead,
+    kp,
+    rotate_angle,
+    wmax,
 ):
     """Roll the unicycle forward; returns (t_contact, t_slow) (inf when none) and fills
-    ``trail`` (n_steps + 1, 3)."""
+    ``trail`` (n_steps + 1, 3).
+
+    With a ``path`` (L >= 2 points, arc lengths ``path_s``) the twist ``(v_cmd, w_cmd)`` is
+    the target of the first step only; from the second on the rollout follows the path as
+    the controller does: the target turn rate ``kp e`` (clipped to ``wmax``) towards the
+    point ``lookahead`` metres past the
+    rolled-out pose's own progress, and the speed ``v_cmd cos e`` (0 when ``|e|`` exceeds
+    ``rotate_angle``: it turns in place). With fewer points the twist is held."""
     c0 = _clearance_at(
         x, y, th, pts, idx, n_idx, radius, poly, circ, dist, ox, oy, res, movers, 0.0
     )
@@ -196,12 +268,31 @@ def _rollout(
     trail[0, 0] = x
     trail[0, 1] = y
     trail[0, 2] = th
+    follow = path.shape[0] >= 2
+    w_lim = max(wmax, 1e-9)
+    vt = v_cmd
+    wt = w_cmd
+    s_prog = progress
     for k in range(1, n_steps + 1):
-        dv = v_cmd - v
+        if follow and k > 1:
+            s_prog = _project_progress(path, path_s, s_prog, 2.0 * lookahead + v_cmd * step, x, y)
+            tx, ty = _point_at(path, path_s, s_prog + lookahead)
+            ddx = tx - x
+            ddy = ty - y
+            if ddx * ddx + ddy * ddy < 1e-6:
+                wt = 0.0
+                vt = 0.0
+            else:
+                e = math.atan2(ddy, ddx) - th
+                e = math.atan2(math.sin(e), math.cos(e))
+                wt = kp * e
+                wt = -w_lim if wt < -w_lim else w_lim if wt > w_lim else wt
+                vt = 0.0 if abs(e) > rotate_angle or v_cmd <= 0.0 else v_cmd * math.cos(e)
+        dv = vt - v
         lo = -dec * step
         hi = acc * step
         v += lo if dv < lo else hi if dv > hi else dv
-        dw = w_cmd - w
+        dw = wt - w
         lw = accw * step
         w += -lw if dw < -lw else lw if dw > lw else dw
         mid = th + 0.5 * w * step
@@ -299,6 +390,7 @@ class CollisionPredictor:
         resolution: float = 1.0,
         v_range: tuple[float, float] = (0.0, 0.0),
         w_max: float = 0.0,
+        follow: PathFollow | None = None,
     ) -> Prediction:
         """The command to send instead of ``cmd``.
 
@@ -317,6 +409,11 @@ class CollisionPredictor:
                 of the known map (None: no map); with ``origin`` (m) and ``resolution`` (m).
             v_range, w_max: the robot's speed range (m/s) and turn-rate limit (rad/s), for
                 the escape twists of the evade behaviour (zeros: no evading).
+            follow: the followed path; with ``follow_path`` the command's own rollout (and
+                its slower and braking variants) follows it after the first step, as the
+                controller will, instead of holding the command's turn rate for the whole
+                horizon (a held turn in clutter sweeps into the obstacles the path passes
+                between). The evade behaviour's escape twists are held.
         """
         o = self.options
         n_steps = max(1, int(math.ceil(o.horizon / o.time_step)))
@@ -334,8 +431,16 @@ class CollisionPredictor:
         map_radius = radius if inscribed is None or polygon is None else inscribed
         a, d, aw = acc
 
+        if o.follow_path and follow is not None and follow.path.shape[0] >= 2:
+            fp = follow
+            f_path = np.ascontiguousarray(fp.path, dtype=np.float64)
+            f_s = np.ascontiguousarray(fp.s, dtype=np.float64)
+            f_args = (fp.progress, fp.lookahead, fp.kp, fp.rotate_angle, fp.w_max)
+        else:
+            f_path, f_s, f_args = _EMPTY_2, _EMPTY_1, (0.0, 0.0, 0.0, 0.0, 0.0)
+
         def roll(
-            v_cmd: float, out: NDArray[np.float64], w_cmd: float = cmd.w
+            v_cmd: float, out: NDArray[np.float64], w_cmd: float = cmd.w, held: bool = False
         ) -> tuple[float, float]:
             ts, tl = _rollout(
                 pose.x,
@@ -364,6 +469,9 @@ class CollisionPredictor:
                 o.collision_margin,
                 o.slowdown_margin,
                 out,
+                _EMPTY_2 if held else f_path,
+                _EMPTY_1 if held else f_s,
+                *f_args,
             )
             return float(ts), float(tl)
 
@@ -387,7 +495,7 @@ class CollisionPredictor:
                 best_t, best_tw = ts0, Twist2D(0.0, cmd.w)
                 for vc in (v_range[1], 0.5 * v_range[1], v_range[0]):
                     for wc in (cmd.w, 0.0, 0.5 * w_max, -0.5 * w_max):
-                        tc, _ = roll(vc, scratch, wc)
+                        tc, _ = roll(vc, scratch, wc, held=True)
                         if tc > best_t + 1e-9:
                             best_t, best_tw = tc, Twist2D(vc, wc)
                             trail[:] = scratch

@@ -118,6 +118,9 @@ class ApfController:
         self.lookahead_gain = 1.0
         self.gain_until = -math.inf
         self.regulation = regulation_options(local)
+        #: how far along the path the last target was, m (the lookahead, or less where
+        #: ``visible_lookahead`` shortened it)
+        self.carrot_distance = local.lookahead
 
     def _set_body(self, robot: RobotParams) -> None:
         fp = Footprint.from_params(robot)
@@ -193,16 +196,46 @@ class ApfController:
         """True while an escape started by :meth:`boost_lookahead` is in force."""
         return self.local.follow_path and self.tracker is not None and t_now < self.gain_until
 
-    def lookahead_point(self, pose: Pose2D, t_now: float = 0.0) -> NDArray[np.float64]:
+    def lookahead_point(
+        self,
+        pose: Pose2D,
+        t_now: float = 0.0,
+        obstacles: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
         """The attraction target for ``pose`` at time ``t_now`` (advances the path progress,
-        which only moves forward; changes nothing else)."""
+        which only moves forward, and sets :attr:`carrot_distance`).
+
+        With ``visible_lookahead`` and ``obstacles`` (M, 2) the target is the farthest path
+        point within the lookahead that the body reaches in a straight line, clearing every
+        obstacle point by ``collision_margin`` (a carrot past a corner pulls the robot
+        across the corner); it is then pushed out along its own direction to the full
+        lookahead point's distance, so the pull keeps its strength (the speed) and only its
+        direction changes."""
         assert self.goal is not None
         lp = self.local
         if not lp.follow_path or self.tracker is None:
+            self.carrot_distance = lp.lookahead
             return self.goal
         gain = self.lookahead_gain if self.escaping(t_now) else 1.0
-        s = self.tracker.update((pose.x, pose.y), window=max(1.0, 3.0 * lp.lookahead * gain))
-        return self.tracker.point_at(s + lp.lookahead * gain)
+        tr = self.tracker
+        dist = lp.lookahead * gain
+        s = tr.update((pose.x, pose.y), window=max(1.0, 3.0 * dist))
+        full = tr.point_at(s + dist)
+        self.carrot_distance = dist
+        if lp.visible_lookahead and obstacles is not None and obstacles.shape[0]:
+            sv = tr.visible_s(
+                (pose.x, pose.y), dist, obstacles, radius=self.body_radius + lp.collision_margin
+            )
+            if sv < s + dist - 1e-9:
+                self.carrot_distance = sv - s
+                p = tr.point_at(sv)
+                dx, dy = float(p[0]) - pose.x, float(p[1]) - pose.y
+                d_vis = math.hypot(dx, dy)
+                d_full = math.hypot(float(full[0]) - pose.x, float(full[1]) - pose.y)
+                if d_vis > 1e-6:
+                    k = max(d_full, d_vis) / d_vis
+                    return np.array([pose.x + k * dx, pose.y + k * dy])
+        return full
 
     def field_state(self, t_now: float) -> FieldState:
         """The field the controller applies at ``t_now`` from the current progress."""
@@ -278,7 +311,7 @@ class ApfController:
             obstacle_points = np.zeros((0, 2)) if obstacle_points is None else obstacle_points
             inc = beam_increment if beam_increment is not None else 2 * math.pi / 360
             weights = beam_weights(inc, obstacle_points.shape[0])
-        target = self.lookahead_point(pose, t_now)
+        target = self.lookahead_point(pose, t_now, obstacle_points)
         field = self.field_state(t_now)
         forces = field_forces(xy, target, obstacle_points, weights, field)
         limit = self.speed_limit(pose, target, obstacle_points, d_goal)

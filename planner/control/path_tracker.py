@@ -94,6 +94,56 @@ def _slice_path(
     return out[: m + 1].copy()
 
 
+@nb.njit(cache=True)
+def _visible_s(
+    path: NDArray[np.float64],
+    s: NDArray[np.float64],
+    s0: float,
+    s1: float,
+    x: float,
+    y: float,
+    pts: NDArray[np.float64],
+    radius: float,
+    step: float,
+) -> float:
+    """The largest arc length in ``[s0 + step, s1]`` (searched down in ``step`` metres)
+    whose point the robot at (x, y) reaches along a straight line with no point of ``pts``
+    (M, 2) within ``radius`` of that line; ``s0 + step`` when none (m)."""
+    reach = (s1 - s0) + radius + 0.5
+    r2 = radius * radius
+    near = np.empty(pts.shape[0], dtype=np.int64)
+    n = 0
+    for i in range(pts.shape[0]):
+        dx = pts[i, 0] - x
+        dy = pts[i, 1] - y
+        if dx * dx + dy * dy <= reach * reach:
+            near[n] = i
+            n += 1
+    at = s1
+    lo = s0 + step
+    while at > lo:
+        tx, ty = _point_at(path, s, at)
+        bx = tx - x
+        by = ty - y
+        l2 = bx * bx + by * by
+        clear = True
+        for k in range(n):
+            i = near[k]
+            px = pts[i, 0] - x
+            py = pts[i, 1] - y
+            t = 0.0 if l2 <= 0.0 else (px * bx + py * by) / l2
+            t = min(max(t, 0.0), 1.0)
+            ex = px - t * bx
+            ey = py - t * by
+            if ex * ex + ey * ey < r2:
+                clear = False
+                break
+        if clear:
+            return at
+        at -= step
+    return lo
+
+
 class PathTracker:
     """Progress along a path and the lookahead point; the progress only moves forward."""
 
@@ -124,6 +174,28 @@ class PathTracker:
         """Point at arc length ``s`` (clamped to the path), (2,)."""
         x, y = _point_at(self.path, self.s, float(s))
         return np.array([x, y])
+
+    def visible_s(
+        self,
+        xy: tuple[float, float],
+        distance: float,
+        points: NDArray[np.float64],
+        *,
+        radius: float,
+        step: float = 0.05,
+    ) -> float:
+        """The farthest arc length at most ``distance`` metres past the progress whose path
+        point the robot at ``xy`` reaches in a straight line keeping ``radius`` (m) from every
+        one of ``points`` (M, 2): the line of sight along a bending path (at least ``step``
+        past the progress)."""
+        s0 = self.progress_s
+        s1 = min(self.length, s0 + distance)
+        if s1 - s0 <= step:
+            return s1
+        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        return float(
+            _visible_s(self.path, self.s, s0, s1, float(xy[0]), float(xy[1]), pts, radius, step)
+        )
 
     def remaining(self, horizon: float) -> NDArray[np.float64]:
         """The path from the progress point up to ``horizon`` metres ahead (K, 2)."""

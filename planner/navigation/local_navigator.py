@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from planner.config.params import Params
 from planner.control.checkers import GoalChecker, ProgressChecker, StuckDetector
-from planner.control.collision import CollisionPredictor, PredictionOptions
+from planner.control.collision import CollisionPredictor, PathFollow, PredictionOptions
 from planner.control.controller import ApfController, Command
 from planner.control.kinematics import limit_command
 from planner.control.path_tracker import PathTracker
@@ -63,6 +63,7 @@ def prediction_options(params: Params) -> PredictionOptions:
         collision_margin=lp.collision_margin,
         slowdown_margin=lp.slowdown_margin,
         slowdown_ratio=lp.slowdown_ratio,
+        follow_path=lp.collision_rollout == "path",
     )
 
 
@@ -244,6 +245,19 @@ class LocalNavigator:
         limited = limit_command(cmd.twist, twist, self._limits, period)
         lim = self._limits
         cl = self.clearance
+        follow = None
+        ctrl = self.controller
+        tr = ctrl.tracker
+        if self.predictor.options.follow_path and tr is not None and lp.follow_path:
+            follow = PathFollow(
+                tr.path,
+                tr.s,
+                tr.progress_s,
+                max(ctrl.carrot_distance, 0.1),
+                lp.heading_kp if lp.use_pid else 1e3,
+                lp.rotate_in_place_angle,
+                lim.max_vel_theta,
+            )
         pred = self.predictor.check(
             pose,
             twist,
@@ -259,6 +273,7 @@ class LocalNavigator:
             resolution=1.0 if cl is None else cl.grid.resolution,
             v_range=(lim.min_vel_x, min(lp.max_speed, lim.max_vel_x)),
             w_max=lim.max_vel_theta,
+            follow=follow,
         )
         if pred.twist is not limited:
             limited = limit_command(pred.twist, twist, self._limits, period)
