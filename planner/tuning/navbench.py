@@ -13,7 +13,10 @@ Suites:
   plan's length.
 
 Modes: ``known`` (the map is the world), ``stale`` (30 % of the field's obstacle blobs are
-missing from the map; barn only), ``mapless`` (an all-free map; the laser alone). Speed caps
+missing from the map; barn only), ``mapless`` (an all-free map; the laser alone, kept in the
+obstacle layer, ``use_obstacle_layer``: a rolling memory of what was seen, as BARN's DWA
+baseline keeps a rolling costmap; without it every replan forgets what the last scan no
+longer shows and the plan flips between routes). Speed caps
 set ``max_speed`` and ``max_vel_x``. ``fixes off`` switches off this issue's fixes
 (regulation, prediction, tracking); the other fixes stay on.
 
@@ -68,14 +71,23 @@ class NavCase:
     suite_seed: int = 0
 
 
-def bench_params(max_speed: float, fixes: bool, *, base: Params | None = None) -> Params:
-    """The benchmark's parameters: speed cap, 1 m goal tolerance, 100 s, fixes on/off."""
+#: what the mapless mode sets on top of the parameters (a robot without a map keeps what it saw)
+MAPLESS_VALUES: dict[str, Any] = {"use_obstacle_layer": True}
+
+
+def bench_params(
+    max_speed: float, fixes: bool, *, base: Params | None = None, mode: str = "known"
+) -> Params:
+    """The benchmark's parameters: speed cap, 1 m goal tolerance, 100 s, fixes on/off (and
+    :data:`MAPLESS_VALUES` in ``mapless`` mode)."""
     values: dict[str, Any] = {
         "max_speed": max_speed,
         "max_vel_x": max_speed,
         "xy_goal_tolerance": GOAL_TOLERANCE,
         "time_limit": TIME_LIMIT,
     }
+    if mode == "mapless":
+        values.update(MAPLESS_VALUES)
     if not fixes:
         values.update({k: False for k in FIX_KEYS})
     return with_values(base or default_params(), values)
@@ -97,7 +109,7 @@ def _simulator(case: NavCase) -> tuple[Any, float | None]:
         from planner.world.barn import generate_world, stale_map
 
         w = generate_world(case.suite_seed, case.index)
-        p = bench_params(case.max_speed, case.fixes)
+        p = bench_params(case.max_speed, case.fixes, mode=case.mode)
         if case.mode == "known":
             grid, world = w.grid, None
         elif case.mode == "stale":
@@ -112,7 +124,7 @@ def _simulator(case: NavCase) -> tuple[Any, float | None]:
         from planner.sim.dynamic_worlds import dynamic_world
 
         dw = dynamic_world(case.kind, case.index)
-        p = bench_params(case.max_speed, case.fixes)
+        p = bench_params(case.max_speed, case.fixes, mode=case.mode)
         if case.mode == "mapless":
             grid, world = mapless_grid(dw.grid), dw.grid
         else:
@@ -130,7 +142,7 @@ def _simulator(case: NavCase) -> tuple[Any, float | None]:
     from planner.sim.scenario import load_scenario
 
     sc = load_scenario(case.kind)
-    p = bench_params(case.max_speed, case.fixes, base=sc.params)
+    p = bench_params(case.max_speed, case.fixes, base=sc.params, mode=case.mode)
     if case.mode == "mapless":
         sim = Simulator(
             mapless_grid(sc.map.grid),

@@ -540,3 +540,30 @@ def test_the_lowpass_starts_from_the_measured_velocity_after_a_reset() -> None:
         Pose2D(0.0, 0.0, 0.0), Twist2D(0.0, 0.0), None, dt=0.05, obstacle_points=np.zeros((0, 2))
     )
     assert moving.twist.v == pytest.approx(still.twist.v + 0.5 * 0.2)
+
+
+@pytest.mark.parametrize("visible", [True, False])
+def test_the_carrot_is_not_past_a_corner(visible: bool) -> None:
+    """The path turns left around a block whose corner is at (0.5, 0.15): the lookahead
+    point 0.8 m along lies past the corner, and aiming at it would cut across the block.
+    With ``visible_lookahead`` the robot aims at the farthest path point it reaches in a
+    straight line (pushed out to the lookahead's distance for the pull's strength)."""
+    ctrl = controller(lookahead=0.8, visible_lookahead=visible)
+    path = np.array([[0.0, 0.0], [0.7, 0.0], [0.7, 1.0]])
+    ctrl.set_plan(path, goal=(0.7, 1.0))
+    block = np.array([[x, y] for x in np.linspace(0.3, 0.5, 9) for y in np.linspace(0.15, 0.6, 10)])
+    target = ctrl.lookahead_point(Pose2D(0.0, 0.0, 0.0), 0.0, block)
+    tr = ctrl.tracker
+    assert tr is not None
+    full = tr.point_at(0.8)
+    if not visible:
+        assert np.allclose(target, full) and ctrl.carrot_distance == pytest.approx(0.8)
+        return
+    assert ctrl.carrot_distance < 0.8
+    aim = target / np.hypot(*target)
+    # the straight line along the aim keeps the body off the block
+    for d in np.linspace(0.0, np.hypot(*full), 40):
+        q = aim * d
+        if d <= np.hypot(*tr.point_at(ctrl.carrot_distance)):
+            assert np.min(np.hypot(*(block - q).T)) > ctrl.body_radius
+    assert np.hypot(*target) == pytest.approx(np.hypot(*full))

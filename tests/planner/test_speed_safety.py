@@ -12,7 +12,12 @@ import numpy as np
 import pytest
 
 from planner.config.params import default_params, with_values
-from planner.control.collision import CollisionPredictor, PredictionOptions, footprint_clearance
+from planner.control.collision import (
+    CollisionPredictor,
+    PathFollow,
+    PredictionOptions,
+    footprint_clearance,
+)
 from planner.control.regulation import RegulationOptions, curvature_to, regulated_speed_limit
 from planner.navigation.tracking import ObstacleTracker, TrackerOptions, cluster_points, disc_points
 from planner.sim.dynamic_worlds import dynamic_world
@@ -219,3 +224,113 @@ def test_collision_cause_separates_being_run_into() -> None:
     sim = Simulator(grid, start=start, goal=goal, params=p, obstacles=[behind])
     sim.run()
     assert sim.status == "collision" and sim.collision_cause == "obstacle"
+
+
+# ------------------------------------------------- rollout along the path, map clearance
+
+
+def corridor_walls(half_width: float) -> np.ndarray:
+    """Laser points of two straight walls along x at y = +-half_width."""
+    xs = np.linspace(-0.5, 3.0, 141)
+    return np.concatenate(
+        [
+            np.stack([xs, np.full_like(xs, half_width)], 1),
+            np.stack([xs, -np.full_like(xs, half_width)], 1),
+        ]
+    )
+
+
+def follow_straight() -> PathFollow:
+    path = np.array([[0.0, 0.0], [3.0, 0.0]])
+    return PathFollow(path, np.array([0.0, 3.0]), 0.0, 0.4, 2.5, 0.785, 2.84)
+
+
+@pytest.mark.parametrize("rollout", ["path", "twist"])
+def test_a_momentary_turn_in_a_corridor_is_not_held_for_the_horizon(rollout: str) -> None:
+    """In a 0.45 m corridor the controller's command turns towards a wall for a moment. Held
+    for 1.5 s that turn would sweep into the wall and the robot would be stopped; the path
+    rollout follows the corridor's path after the first step, as the controller will, and
+    lets the command through."""
+    opts = PredictionOptions(horizon=1.5, follow_path=rollout == "path")
+    out = CollisionPredictor(opts).check(
+        Pose2D(0.0, 0.0, 0.0),
+        Twist2D(0.5, 0.0),
+        Twist2D(0.5, 0.8),
+        corridor_walls(0.225),
+        radius=0.105,
+        acc=ACC,
+        follow=follow_straight(),
+    )
+    if rollout == "path":
+        assert out.behaviour in ("free", "slowdown") and out.twist.v > 0.25
+        assert np.max(np.abs(out.trail[:, 1])) < 0.225 - 0.105
+        assert out.trail[-1, 0] > 0.3  # it went on along the corridor
+    else:
+        assert out.behaviour in ("approach", "stop") and out.twist.v < 0.25
+
+
+def test_the_path_rollout_still_stops_before_a_wall_across_the_path() -> None:
+    wall = np.array([[0.6, y] for y in np.linspace(-0.225, 0.225, 19)])
+    pts = np.concatenate([corridor_walls(0.225), wall])
+    out = CollisionPredictor(PredictionOptions(horizon=1.5, follow_path=True)).check(
+        Pose2D(0.0, 0.0, 0.0),
+        Twist2D(0.5, 0.0),
+        Twist2D(0.5, 0.0),
+        pts,
+        radius=0.105,
+        acc=ACC,
+        follow=follow_straight(),
+    )
+    assert out.behaviour in ("approach", "stop") and out.scale < 1.0
+    assert np.max(out.trail[:, 0]) < 0.6 - 0.105
+
+
+def test_the_map_term_is_exact_near_the_walls() -> None:
+    """A robot in a gap 0.40 m wide (BARN's narrowest is 0.41 m) with the map alone: the
+    map term measures the distance to the walls' cell squares exactly (9.5 cm from its
+    surface), not the cell-centre bound (3.5 cm, what stopped robots in narrow gaps); far
+    from walls the cheap bound stays."""
+    from planner.control.collision import _clearance_at
+    from planner.world.edt import distance_to_features
+
+    occ = np.zeros((41, 80), dtype=bool)  # 0.05 m cells
+    occ[:16] = True
+    occ[24:] = True  # free rows 16..23: y in [0.80, 1.20]
+    dist = distance_to_features(occ, resolution=0.05)
+    idx = np.zeros(0, dtype=np.int64)
+
+    def clearance(x: float, y: float) -> float:
+        return float(
+            _clearance_at(
+                x,
+                y,
+                0.0,
+                np.zeros((0, 2)),
+                idx,
+                0,
+                0.105,
+                np.zeros((0, 2)),
+                0.105,
+                dist,
+                0.0,
+                0.0,
+                0.05,
+                np.zeros((0, 5)),
+                0.0,
+            )
+        )
+
+    assert clearance(2.0, 1.0) == pytest.approx(0.2 - 0.105)
+    assert clearance(2.0, 0.93) == pytest.approx(0.13 - 0.105)
+    assert dist[20, 40] - 1.2072 * 0.05 - 0.105 < 0.04  # the bound alone
+    out = CollisionPredictor(PredictionOptions(horizon=1.5)).check(
+        Pose2D(0.5, 1.0, 0.0),
+        Twist2D(0.5, 0.0),
+        Twist2D(0.5, 0.1),
+        np.zeros((0, 2)),
+        radius=0.105,
+        acc=ACC,
+        distance=dist,
+        resolution=0.05,
+    )
+    assert out.behaviour in ("free", "slowdown") and out.twist.v >= 0.25

@@ -47,6 +47,7 @@ apf_local:
   rho0: 0.45
   lookahead: 0.5
   max_speed: 0.25
+  visible_lookahead: true
   adaptive_rho0: true
   follow_path: true
   att_conic_distance: 1.0
@@ -76,6 +77,7 @@ apf_local:
   use_collision_detection: true
   max_allowed_time_to_collision_up_to_carrot: 1.5
   simulation_time_step: 0.1
+  collision_rollout: path
   collision_margin: 0.03
   slowdown_margin: 0.15
   slowdown_ratio: 0.6
