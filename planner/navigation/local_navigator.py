@@ -22,10 +22,11 @@ Example::
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
 from typing import Literal
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from planner.config.params import Params
@@ -43,6 +44,7 @@ from planner.types import LaserScan, Pose2D, Twist2D
 StuckState = Literal["ok", "stuck", "gave_up"]
 
 _EMPTY_MOVERS = np.zeros((0, 5))
+_NO_POINTS = np.zeros((0, 2))
 #: points on the rim of each moving obstacle's predicted disc, for the repulsion
 _RIM = np.stack(
     [
@@ -80,29 +82,54 @@ def tracker_options(params: Params) -> TrackerOptions:
     )
 
 
+@njit(cache=True)
+def _rims_after(hits, movers, x, y, vx, vy, horizon, rim):
+    """``hits`` (M, 2) followed by the (12 K, 2) rim points of :func:`predicted_rims`, in
+    one array (the same arithmetic as the vectorised form, element by element)."""
+    m = hits.shape[0]
+    n_rim = rim.shape[0]
+    out = np.empty((m + movers.shape[0] * n_rim, 2))
+    out[:m] = hits
+    j = m
+    for k in range(movers.shape[0]):
+        px = movers[k, 0] - x
+        py = movers[k, 1] - y
+        ux = movers[k, 2] - vx
+        uy = movers[k, 3] - vy
+        uu = ux * ux + uy * uy
+        t = -(px * ux + py * uy) / (uu if uu >= 1e-9 or math.isnan(uu) else 1e-9)
+        if not uu > 1e-9:
+            t = 0.0
+        if t < 0.0:
+            t = 0.0
+        if t > horizon:
+            t = horizon
+        cx = movers[k, 0] + movers[k, 2] * t
+        cy = movers[k, 1] + movers[k, 3] * t
+        r = movers[k, 4]
+        for i in range(n_rim):
+            out[j, 0] = cx + r * rim[i, 0]
+            out[j, 1] = cy + r * rim[i, 1]
+            j += 1
+    return out
+
+
 def predicted_rims(
     movers: NDArray[np.float64], xy: tuple[float, float], vel: tuple[float, float], horizon: float
 ) -> NDArray[np.float64]:
     """(12 K, 2) points on the rim of each moving disc (K, 5) where it will be at its
     closest approach to a robot at ``xy`` moving at ``vel`` (m, m/s), within ``horizon`` s:
     what the controller repels from (time-to-closest-approach repulsion)."""
-    if movers.shape[0] == 0:
-        return np.zeros((0, 2))
-    px = movers[:, 0] - xy[0]
-    py = movers[:, 1] - xy[1]
-    ux = movers[:, 2] - vel[0]
-    uy = movers[:, 3] - vel[1]
-    uu = ux * ux + uy * uy
-    t = np.where(uu > 1e-9, -(px * ux + py * uy) / np.maximum(uu, 1e-9), 0.0)
-    t = np.clip(t, 0.0, horizon)
-    cx = movers[:, 0] + movers[:, 2] * t
-    cy = movers[:, 1] + movers[:, 3] * t
-    r = movers[:, 4]
-    pts = np.stack(
-        [cx[:, None] + r[:, None] * _RIM[None, :, 0], cy[:, None] + r[:, None] * _RIM[None, :, 1]],
-        axis=2,
+    return _rims_after(
+        _NO_POINTS,
+        np.ascontiguousarray(movers, dtype=np.float64).reshape(-1, 5),
+        float(xy[0]),
+        float(xy[1]),
+        float(vel[0]),
+        float(vel[1]),
+        float(horizon),
+        _RIM,
     )
-    return pts.reshape(-1, 2)
 
 
 class LocalNavigator:
@@ -225,13 +252,16 @@ class LocalNavigator:
                 static_pts = hits[~self.tracker.moving_mask]
                 c = np.cos(pose.theta)
                 s = np.sin(pose.theta)
-                rims = predicted_rims(
+                apf_pts = _rims_after(
+                    np.ascontiguousarray(hits, dtype=np.float64),
                     movers,
-                    (pose.x, pose.y),
-                    (twist.v * c, twist.v * s),
-                    self.predictor.options.horizon,
+                    pose.x,
+                    pose.y,
+                    twist.v * c,
+                    twist.v * s,
+                    float(self.predictor.options.horizon),
+                    _RIM,
                 )
-                apf_pts = np.concatenate([hits, rims])
         cmd = self.controller.compute_velocity_commands(
             pose,
             twist,
@@ -279,7 +309,8 @@ class LocalNavigator:
             limited = limit_command(pred.twist, twist, self._limits, period)
             # the low-pass goes on from what is sent
             self.controller.prev = limited
-        return replace(cmd, twist=limited, prediction=pred, movers=movers)
+        # dataclasses.replace without its per-call field introspection (same fields)
+        return Command(**{**cmd.__dict__, "twist": limited, "prediction": pred, "movers": movers})
 
     def goal_reached(self, pose: Pose2D) -> bool:
         """Nav2's goal checker on ``pose`` (stateful: once the position is in, only the yaw

@@ -85,9 +85,18 @@ class Clusters:
     labels: NDArray[np.int64]
 
 
+#: relative margin of the squared-distance pre-tests: outside it the exact ``math.hypot``
+#: comparison cannot come out differently (both are within a few ulp of the true value)
+_SQ_MARGIN = 1e-9
+
+
 @njit(cache=True)
 def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
-    """Compiled clustering (see :func:`cluster_points`): labels (M,), centres (C, 2), radii."""
+    """Compiled clustering (see :func:`cluster_points`): labels (M,), centres (C, 2), radii.
+
+    Distances are compared as squares first; ``math.hypot`` is evaluated only where a
+    comparison is within :data:`_SQ_MARGIN` of its threshold, or where the value is used,
+    so the result is the one the all-``hypot`` computation gives."""
     m = pts.shape[0]
     labels = np.full(m, -1, dtype=np.int64)
     centres = np.empty((m, 2))
@@ -95,14 +104,28 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
     n_c = 0
     if m < 2:
         return labels, centres[:0], radii[:0]
-    # each hit's range from the sensor, once (the break test compares neighbours)
+    # each hit's range from the sensor, approximately (sqrt) once; exactly where it matters
     rng = np.empty(m)
     for i in range(m):
-        rng[i] = math.hypot(pts[i, 0] - sx, pts[i, 1] - sy)
+        dx = pts[i, 0] - sx
+        dy = pts[i, 1] - sy
+        rng[i] = math.sqrt(dx * dx + dy * dy)
+    lo_m = 1.0 - _SQ_MARGIN
+    hi_m = 1.0 + _SQ_MARGIN
 
     def brk(i, j):
-        g = math.hypot(pts[j, 0] - pts[i, 0], pts[j, 1] - pts[i, 1])
-        return g > tol + 0.02 * max(rng[i], rng[j])
+        gx = pts[j, 0] - pts[i, 0]
+        gy = pts[j, 1] - pts[i, 1]
+        q = gx * gx + gy * gy
+        th = tol + 0.02 * max(rng[i], rng[j])
+        th2 = th * th
+        if q > th2 * hi_m:
+            return True
+        if q < th2 * lo_m:
+            return False
+        ri = math.hypot(pts[i, 0] - sx, pts[i, 1] - sy)
+        rj = math.hypot(pts[j, 0] - sx, pts[j, 1] - sy)
+        return math.hypot(gx, gy) > tol + 0.02 * max(ri, rj)
 
     # start right after a break, so a cluster across the scan's end is contiguous
     first = -1
@@ -112,6 +135,7 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
             break
     if first < 0:
         return labels, centres[:0], radii[:0]
+    max2 = max_size * max_size * hi_m
     k = 0
     while k < m:
         a = k
@@ -124,15 +148,17 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
             continue
         i0 = (first + a) % m
         i1 = (first + b) % m
-        span = 0.0
+        q_max = 0.0
         cx = 0.0
         cy = 0.0
         on_map = 0
         for q in range(a, b + 1):
             i = (first + q) % m
-            d0 = math.hypot(pts[i, 0] - pts[i0, 0], pts[i, 1] - pts[i0, 1])
-            d1 = math.hypot(pts[i, 0] - pts[i1, 0], pts[i, 1] - pts[i1, 1])
-            span = max(span, d0, d1)
+            ax = pts[i, 0] - pts[i0, 0]
+            ay = pts[i, 1] - pts[i0, 1]
+            bx = pts[i, 0] - pts[i1, 0]
+            by = pts[i, 1] - pts[i1, 1]
+            q_max = max(q_max, ax * ax + ay * ay, bx * bx + by * by)
             cx += pts[i, 0]
             cy += pts[i, 1]
             if dist.shape[0] > 0:
@@ -143,7 +169,22 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
                         on_map += 1
                 else:
                     on_map += 1
-        if span > max_size or 2 * on_map > n:
+        if q_max > max2 or 2 * on_map > n:
+            continue  # wider than max_size for sure, or the map
+        # the exact span: the largest hypot, among the candidates for the largest distance
+        span = 0.0
+        cut = q_max * lo_m
+        for q in range(a, b + 1):
+            i = (first + q) % m
+            ax = pts[i, 0] - pts[i0, 0]
+            ay = pts[i, 1] - pts[i0, 1]
+            if ax * ax + ay * ay >= cut:
+                span = max(span, math.hypot(ax, ay))
+            bx = pts[i, 0] - pts[i1, 0]
+            by = pts[i, 1] - pts[i1, 1]
+            if bx * bx + by * by >= cut:
+                span = max(span, math.hypot(bx, by))
+        if span > max_size:
             continue
         r = max(0.5 * span, 0.05)
         cx /= n
