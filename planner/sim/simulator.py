@@ -29,7 +29,7 @@ from planner.control.apf import FieldState, Forces
 from planner.control.controller import ApfController
 from planner.control.kinematics import DiffDriveRobot
 from planner.errors import HybridPlannerError, StartOutsideMapBounds
-from planner.navigation.clearance import CostmapClearance, StaticClearance
+from planner.navigation.clearance import StaticClearance
 from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
 from planner.navigation.local_navigator import LocalNavigator
 from planner.navigation.setup import robot_footprint, robot_limits
@@ -581,8 +581,9 @@ class Simulator:
         if out.plan is not None:
             if self._goal_plan_length is None:  # the goal's first plan sets its time limit
                 self._goal_plan_length = _path_length(out.plan.path)
-            if self.nav.layered is not None:  # the clearance the plan has on what is known
-                self.local.clearance = CostmapClearance(self.nav.costmap, self.grid)
+            known = self.nav.plan_clearance()  # the clearance the plan has on what is known
+            if known is not None:
+                self.local.clearance = known
             self.local.set_plan(out.plan.path)
             if self.status in ("planning", "no_path"):
                 self._set_status("running", "")

@@ -234,7 +234,7 @@ def main() -> int:
     save()
 
     # 8. sim_robot: a goal in base_link (0.5 m behind the robot) is judged in map; the time
-    # limit counts from each goal (lowered to 2 s through dynamic_reconfigure).
+    # limit counts from each goal and scales with its plan (set through dynamic_reconfigure).
     from nav_msgs.msg import Odometry
     from std_msgs.msg import String
 
@@ -256,8 +256,12 @@ def main() -> int:
     import dynamic_reconfigure.client
 
     sim_conf = dynamic_reconfigure.client.Client("/simulation", timeout=30.0)
-    sim_conf.update_configuration({"time_limit": 2.0})
+    # the per-goal limit: max(time_limit, time_limit_factor x first plan length / v_max)
+    sim_conf.update_configuration({"time_limit": 1.0, "time_limit_factor": 0.5})
     del sim_status[:]
+    from rosgraph_msgs.msg import Clock
+
+    out["goal_timeout_t0"] = rospy.wait_for_message("/clock", Clock, timeout=10.0).clock.to_sec()
     pub.publish(target(2.3, 2.0).target_pose)
     end = time.monotonic() + 60.0
     while time.monotonic() < end and not any(x.startswith("timeout") for x in sim_status):

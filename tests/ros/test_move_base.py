@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -217,14 +218,27 @@ def test_simple_goal_topic_and_cancel_all(client_run: dict[str, Any]) -> None:
 
 
 def test_sim_robot_goal_frames_and_time_limit_per_goal(client_run: dict[str, Any]) -> None:
-    """A goal 0.5 m behind the robot in base_link is reached where map says it is; with the
-    time limit lowered to 2 s, the next goal times out 2 s after it was given."""
+    """A goal 0.5 m behind the robot in base_link is reached where map says it is; with
+    time_limit 1 s and time_limit_factor 0.5, the next goal times out after the simulator's
+    per-goal, plan-scaled limit max(1 s, 0.5 x its first plan's length / v_max), counted from
+    when it was given (issue 13: 1)."""
     fg = client_run["frame_goal"]
     reached = [s for s in fg["status"] if s.startswith("reached")]
     assert reached, fg
     x, y = (float(v) for v in reached[-1].split("(")[1].split(")")[0].split(","))
     timeout = [s for s in client_run["goal_timeout"] if s.startswith("timeout")]
     assert timeout and "since the goal" in timeout[-1], client_run["goal_timeout"]
+    m = re.search(
+        r"time limit ([\d.]+) s since the goal \(max\(time_limit 1 s, time_limit_factor 0.5 x "
+        r"plan ([\d.]+) m / v_max ([\d.]+) m/s\); t=([\d.]+) s\)",
+        timeout[-1],
+    )
+    assert m, timeout[-1]
+    limit, length, v_max, t_out = (float(v) for v in m.groups())
+    assert length > 1.0  # the robot is ~1.5 m from (2.3, 2.0)
+    assert limit == pytest.approx(max(1.0, 0.5 * length / v_max), abs=2e-3) and limit > 2.0
+    elapsed = t_out - client_run["goal_timeout_t0"]
+    assert limit - 0.3 <= elapsed <= limit + 1.0, (elapsed, limit)
     # "reached" means within xy_goal_tolerance of the goal; the robot may still have been
     # rolling (a few cm) between the /odom sample and the goal's arrival
     tol = load_scenario(SCENARIO).params.local_planner.xy_goal_tolerance

@@ -1,13 +1,21 @@
 """``apf_local``: the driving half of the navigation core as a ROS 1 node.
 
 Subscribes ``global_path``, ``scan``, ``odom`` and ``map`` (for the planned clearance behind
-``adaptive_rho0``); per scan it asks :class:`~planner.navigation.local_navigator.LocalNavigator`
-whether the goal is reached, whether the robot is stuck (it then starts an escape and
-publishes ``replan``) and whether the progress checker sees movement, then publishes its
-command on ``cmd_vel`` (geometry_msgs/Twist), the forces as visualization_msgs/MarkerArray
-arrows on ``apf/forces`` (attractive green, repulsive red, total blue, lookahead point
-yellow) and its state on ``apf/status`` (std_msgs/String: ``running``, ``reached``,
-``stuck``, ``no_path``, ``idle``). The order of those checks is the simulator's.
+``adaptive_rho0``). With ``obstacle_layer.use_obstacle_layer`` it keeps the same obstacle
+layer as ``astar_global`` from ``/scan`` (the same core,
+:meth:`~planner.navigation.global_navigator.GlobalNavigator.observe`), and each new plan's
+clearance is taken on the combined static + obstacle layers
+(:meth:`~planner.navigation.global_navigator.GlobalNavigator.plan_clearance`), exactly as
+the simulator's controller does; without the layer, on the static map.
+
+Per scan it asks :class:`~planner.navigation.local_navigator.LocalNavigator` whether the goal
+is reached, whether the robot is stuck (it then starts an escape and publishes ``replan``)
+and whether the progress checker sees movement, then publishes its command on ``cmd_vel``
+(geometry_msgs/Twist), the forces as visualization_msgs/MarkerArray arrows on ``apf/forces``
+(attractive green, repulsive red, total blue, lookahead point yellow, and the repulsion range
+``rho0`` in force as a flat red disc, namespace ``apf/rho0``) and its state on
+``apf/status`` (std_msgs/String: ``running``, ``reached``, ``stuck``, ``no_path``,
+``idle``). The order of those checks is the simulator's.
 """
 
 from __future__ import annotations
@@ -20,6 +28,7 @@ import numpy as np
 from planner.config.params import NODE_LOCAL, Params
 from planner.navigation.clearance import StaticClearance
 from planner.navigation.events import EventSink
+from planner.navigation.global_navigator import GlobalNavigator
 from planner.navigation.local_navigator import LocalNavigator
 from planner.ros1.conversions import (
     compose,
@@ -47,6 +56,14 @@ class LocalPlannerNode(ParamNode):
         """The navigation core this node runs (one place, so tests drive the same one)."""
         return LocalNavigator(params, on_event=on_event)
 
+    @staticmethod
+    def make_layers(grid: OccupancyGrid, params: Params) -> GlobalNavigator:
+        """The costmap layers this node keeps (static + the obstacle layer from ``/scan``):
+        the core astar_global runs, used here only for
+        :meth:`~planner.navigation.global_navigator.GlobalNavigator.observe` and
+        :meth:`~planner.navigation.global_navigator.GlobalNavigator.plan_clearance`."""
+        return GlobalNavigator(grid, params)
+
     def __init__(self) -> None:
         import rospy
         from geometry_msgs.msg import Twist
@@ -70,6 +87,7 @@ class LocalPlannerNode(ParamNode):
         self.state = "idle"
         self.odom: tuple[Pose2D, Twist2D, str] | None = None
         self.grid: OccupancyGrid | None = None
+        self.layers: GlobalNavigator | None = None
         self.last_t: float | None = None
         self.sensor_offset: dict[str, Pose2D] = {}
         self.tf = Tf()
@@ -112,6 +130,10 @@ class LocalPlannerNode(ParamNode):
         with self.lock:
             self.grid = grid
             self.local.clearance = clearance
+            if self.layers is None:
+                self.layers = self.make_layers(grid, self.params)
+            else:
+                self.layers.set_map(grid)  # keeps what the layer saw (as astar_global)
 
     def _on_path(self, msg: Any) -> None:
         path, yaw = path_from_msg(msg)
@@ -133,6 +155,9 @@ class LocalPlannerNode(ParamNode):
                 self.local.set_goal(goal, goal_yaw)
             elif not self.active and self.state == "reached":
                 return  # a replan of the goal already reached
+            known = None if self.layers is None else self.layers.plan_clearance()
+            if known is not None:  # the plan's clearance on the combined layers
+                self.local.clearance = known
             self.local.set_plan(path)
             self.active = True
             self._set_state("running")
@@ -147,7 +172,11 @@ class LocalPlannerNode(ParamNode):
             old, self.params = self.params, upd.params
             self.local.set_params(upd.params)
             lethal = upd.params.costmap.lethal_threshold
-            if self.grid is not None and old.costmap.lethal_threshold != lethal:
+            layered_before = self.layers is not None and self.layers.layered is not None
+            if self.layers is not None:
+                self.layers.set_params(upd.params)
+            layer_off = layered_before and self.layers is not None and self.layers.layered is None
+            if self.grid is not None and (old.costmap.lethal_threshold != lethal or layer_off):
                 self.local.clearance = StaticClearance(self.grid, lethal_threshold=lethal)
 
     # ------------------------------------------------------------ control
@@ -167,12 +196,17 @@ class LocalPlannerNode(ParamNode):
 
     def _on_scan(self, msg: Any) -> None:
         with self.lock:
-            if not self.active or self.odom is None or self.local.goal is None:
+            if self.odom is None:
                 return
             odom_pose, twist, odom_frame = self.odom
             to_map = self.tf.lookup(self.global_frame, odom_frame or "odom")
             pose = compose(to_map, odom_pose) if to_map is not None else odom_pose
             scan = scan_from_msg(msg)
+            sensor = self._sensor_pose(pose, scan.frame_id)
+            if self.layers is not None:  # the obstacle layer keeps what /scan sees
+                self.layers.observe(scan, sensor, pose)
+            if not self.active or self.local.goal is None:
+                return
             t = scan.stamp
             # the measured period, or (first scan, a jump) 1 / controller_frequency
             dt = None if self.last_t is None else t - self.last_t
@@ -193,7 +227,7 @@ class LocalPlannerNode(ParamNode):
             if stuck == "stuck":
                 self.replan_pub.publish(self.Empty())
             self.local.check_progress(t, pose)
-            hits = scan.points_world(self._sensor_pose(pose, scan.frame_id))
+            hits = scan.points_world(sensor)
             cmd = self.local.compute(pose, twist, scan, hits=hits, t=t, dt=dt)
             out = self.Twist()
             out.linear.x = cmd.twist.v
@@ -233,4 +267,17 @@ class LocalPlannerNode(ParamNode):
         la.scale.x = la.scale.y = la.scale.z = 0.08
         la.color.r, la.color.g, la.color.b, la.color.a = 1.0, 0.85, 0.1, 1.0
         arr.markers.append(la)
+        if cmd.field is not None:  # the repulsion range in force (adaptive_rho0)
+            rm = self.Marker()
+            rm.header.stamp = stamp
+            rm.header.frame_id = self.global_frame
+            rm.ns = "apf/rho0"
+            rm.id = 4
+            rm.type = self.Marker.CYLINDER
+            rm.action = self.Marker.ADD
+            fill_pose(rm.pose, pose.x, pose.y, 0.0)
+            rm.scale.x = rm.scale.y = 2.0 * float(cmd.field.rho0)
+            rm.scale.z = 0.01
+            rm.color.r, rm.color.g, rm.color.b, rm.color.a = 0.9, 0.15, 0.1, 0.15
+            arr.markers.append(rm)
         self.forces_pub.publish(arr)

@@ -12,8 +12,12 @@ returns the same map), ``scan``, ``odom``,
 ``tf`` (``map`` -> ``odom`` -> ``base_link``), ``tf_static`` (``base_link`` -> ``base_scan``),
 ``sim/obstacles`` (MarkerArray) and ``sim/status`` (std_msgs/String, latched: ``running:
 ...``, ``reached: ...``, ``collision: ...``, ``timeout: ...``; the time limit counts from each
-goal, and goals given in another frame (``odom``, ``base_link``, anything TF knows) are
-transformed to ``map``). It never runs the APF itself.
+goal and is the simulator's per-goal, plan-scaled one
+(:func:`~planner.sim.simulator.goal_time_limit`: ``max(time_limit, time_limit_factor x L /
+v_max)`` with ``L`` the length of the goal's first plan, read from ``global_path``; the
+floor ``time_limit`` alone until that plan comes), and goals given in another frame
+(``odom``, ``base_link``, anything TF knows) are transformed to ``map``). It never runs the
+APF itself.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ from planner.ros1.params import ParamNode
 from planner.ros1.reconfigure import start_reconfigure
 from planner.sim.lidar import RayCaster, simulate_scan
 from planner.sim.scenario import load_scenario
-from planner.sim.simulator import laser_config
+from planner.sim.simulator import goal_time_limit, laser_config
 from planner.types import Pose2D, Twist2D
 from planner.world.obstacles import DynamicObstacles
 
@@ -106,6 +110,8 @@ class SimRobotNode(ParamNode):
         self.goal: tuple[float, float] | None = None
         #: simulated time the current goal came (the time limit counts from it)
         self.goal_t = 0.0
+        #: length (m) of the current goal's first plan (None: no plan yet)
+        self.goal_plan_length: float | None = None
         self.tf: Any = None
         self.map_msg: Any = None
         self.status = ""
@@ -128,6 +134,9 @@ class SimRobotNode(ParamNode):
         rospy.Service("static_map", GetMap, lambda _req: GetMapResponse(map=self.map_msg))
         rospy.Subscriber("goal", PoseStamped, self._on_goal, queue_size=1)
         rospy.Subscriber("move_base_simple/goal", PoseStamped, self._on_goal, queue_size=1)
+        from nav_msgs.msg import Path
+
+        rospy.Subscriber("global_path", Path, self._on_path, queue_size=1)
         rospy.loginfo(
             "sim_robot: scenario %s, start (%.2f, %.2f), %d dynamic obstacles, dt %.3f s, "
             "real-time factor %.2f",
@@ -165,9 +174,31 @@ class SimRobotNode(ParamNode):
             return
         self.goal = (pose.x, pose.y)
         self.goal_t = self.t
+        self.goal_plan_length = None
         self.reached_reported = False
         if self.status in ("reached", "timeout"):
             self._set_status("running", f"new goal ({pose.x:.2f}, {pose.y:.2f})")
+
+    def _on_path(self, msg: Any) -> None:
+        """The planner's path: the current goal's first plan (ending near the goal) sets the
+        goal's time limit, as in the simulator; replans do not change it."""
+        from planner.ros1.conversions import path_from_msg
+
+        goal = self.goal
+        if goal is None or self.goal_plan_length is not None:
+            return
+        path, _yaw = path_from_msg(msg)
+        if path.shape[0] == 0:
+            return
+        tol = self.params.global_planner.tolerance + 2.0 * self.grid.resolution + 0.05
+        if math.hypot(float(path[-1, 0]) - goal[0], float(path[-1, 1]) - goal[1]) > tol:
+            return  # a late path of the previous goal
+        self.goal_plan_length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
+
+    @property
+    def time_limit(self) -> float:
+        """The current goal's time limit, s (see the module doc)."""
+        return goal_time_limit(self.params, self.goal_plan_length)
 
     def _goal_in_map(self, msg: Any) -> Pose2D | None:
         from planner.ros1.conversions import compose, pose_from_msg
@@ -333,15 +364,24 @@ class SimRobotNode(ParamNode):
             self._set_status(
                 "reached", f"robot at ({pose.x:.3f}, {pose.y:.3f}) at t={self.t:.2f} s"
             )
+        limit = self.time_limit
         if (
             not self.collided
-            and self.t - self.goal_t >= self.params.simulation.time_limit
+            and self.t - self.goal_t >= limit
             and (self.status not in ("timeout", "reached"))
         ):
+            sp = self.params.simulation
+            length = self.goal_plan_length
+            v_max = min(self.params.robot.max_vel_x, self.params.local_planner.max_speed)
+            why = (
+                f"max(time_limit {sp.time_limit:g} s, time_limit_factor "
+                f"{sp.time_limit_factor:g} x plan {length:.3f} m / v_max {v_max:g} m/s)"
+                if length is not None and sp.time_limit_factor > 0
+                else f"time_limit {sp.time_limit:g} s"
+            )
             self._set_status(
                 "timeout",
-                f"time limit {self.params.simulation.time_limit:g} s since the goal "
-                f"(t={self.t:.2f} s)",
+                f"time limit {limit:.3f} s since the goal ({why}; t={self.t:.2f} s)",
             )
         self._publish_state(self.scan())
         if self.k % max(1, round(0.2 / self.dt)) == 0:
@@ -379,4 +419,5 @@ class SimRobotNode(ParamNode):
         fill_pose(ps.pose, x, y, yaw)
         self.goal = (x, y)
         self.goal_t = self.t
+        self.goal_plan_length = None
         self.pubs["goal"].publish(ps)
