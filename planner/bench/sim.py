@@ -263,6 +263,7 @@ def run_sim_bench(
     repeat: int = 5,
     large: bool = True,
     footprint: str | None = None,
+    obstacle_layer: bool = False,
 ) -> dict[str, Any]:
     """The ``hybrid-planner bench sim`` result: one entry per map, plus the headline keys
     ``steps_per_second`` and ``real_time_factor`` (medians of the first map, the scenario,
@@ -272,7 +273,14 @@ def run_sim_bench(
 
     ``footprint`` (a ``footprint`` parameter value): also time the scenario with that
     polygon footprint, right after the scenario as it is (same process), and report
-    ``footprint_speed_ratio`` = its median steps per second over the reference's."""
+    ``footprint_speed_ratio`` = its median steps per second over the reference's.
+
+    ``obstacle_layer``: also time the scenario with the laser obstacle layer on
+    (``obstacle_layer.use_obstacle_layer``, its other settings as the scenario has them:
+    ``update_frequency`` 5 Hz by default), right after the scenario as it is, and report
+    ``obstacle_layer_real_time_factor`` and ``obstacle_layer_speed_ratio`` (its median steps
+    per second over the scenario's as it is, same process). A scenario that already has the
+    layer on is timed with it off as the reference."""
     if isinstance(scenario, Scenario):
         sc = scenario
     else:
@@ -289,12 +297,45 @@ def run_sim_bench(
         results.append(bench_scenario(poly, repeat=repeat))
         ratio = results[-1].steps_per_second / results[0].steps_per_second
         check = collision_check_cost(sc, footprint)
+    layer: dict[str, object] = {}
+    if obstacle_layer:
+        from planner.config.params import with_values
+
+        on = sc.params.obstacle_layer.use_obstacle_layer
+        ref = (
+            sc
+            if not on
+            else sc.with_changes(
+                name=f"{sc.name}-layer",
+                params=with_values(sc.params, {"obstacle_layer.use_obstacle_layer": False}),
+            )
+        )
+        if on:
+            results.insert(0, bench_scenario(ref, repeat=repeat))
+        lay = sc.with_changes(
+            name=f"{sc.name}+obstacle_layer",
+            params=with_values(sc.params, {"obstacle_layer.use_obstacle_layer": True}),
+        )
+        lres = bench_scenario(lay, repeat=repeat)
+        if on:
+            results[1] = lres
+        else:
+            results.append(lres)
+        base = results[0]
+        layer = {
+            "obstacle_layer_real_time_factor": lres.real_time_factor,
+            "obstacle_layer_real_time_factor_per_cpu_second": lres.cpu_spread.median * lres.dt,
+            "obstacle_layer_speed_ratio": lres.steps_per_second / base.steps_per_second,
+            "obstacle_layer_cpu_ratio": lres.cpu_spread.median / base.cpu_spread.median,
+            "obstacle_layer_update_frequency": sc.params.obstacle_layer.update_frequency,
+        }
     if large:
         results.append(bench_large_map(params=sc.params, repeat=max(1, min(repeat, 3))))
     head = results[0]
     extra: dict[str, object] = (
         {} if ratio is None else {"footprint_speed_ratio": ratio, "collision_check": check}
     )
+    extra.update(layer)
     return {
         **extra,
         "steps_per_second": head.steps_per_second,

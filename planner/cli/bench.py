@@ -72,6 +72,13 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
         "'[[0.041, 0.105], [-0.105, 0.105], [-0.105, -0.105], [0.041, -0.105]]', "
         "and print its speed relative to the scenario as it is",
     )
+    bs.add_argument(
+        "--obstacle-layer",
+        action="store_true",
+        help="also run the scenario with the laser obstacle layer on (its update_frequency "
+        "as set, default 5 Hz; --set obstacle_layer.update_frequency=0 for every scan) and "
+        "print its real-time factor and speed relative to the layer off",
+    )
     bs.add_argument("--json", metavar="OUT")
     bs.set_defaults(func=cmd_bench_sim)
     bl = bsub.add_parser(
@@ -191,7 +198,11 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
         args.scenario or str(default_scenario_path()), args.set, args.sensor, args.robot
     )
     result = run_sim_bench(
-        sc, repeat=args.repeat, large=not args.no_large, footprint=args.footprint
+        sc,
+        repeat=args.repeat,
+        large=not args.no_large,
+        footprint=args.footprint,
+        obstacle_layer=args.obstacle_layer,
     )
     print(
         f"control loop {result['control_hz']:g} Hz, laser {result['laser_beams']} beams, "
@@ -227,6 +238,14 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
             f"collision check per step: disc {cc['disc_s'] * 1e6:.1f} us, polygon "
             f"{cc['polygon_s'] * 1e6:.1f} us ({cc['polygon_over_disc']:.2f} x, "
             f"{cc['poses']} poses of one run)"
+        )
+    if "obstacle_layer_speed_ratio" in result:
+        print(
+            f"obstacle layer on (update_frequency {result['obstacle_layer_update_frequency']:g}"
+            f" Hz): {result['obstacle_layer_real_time_factor']:.0f}x real time "
+            f"({result['obstacle_layer_real_time_factor_per_cpu_second']:.0f}x per CPU second), "
+            f"{result['obstacle_layer_speed_ratio']:.2f} x the steps/s of the layer off "
+            f"({result['obstacle_layer_cpu_ratio']:.2f} x per CPU second)"
         )
     if args.json:
         write_json(args.json, result)

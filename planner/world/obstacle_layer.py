@@ -188,17 +188,33 @@ def _update_kernel(
     win: NDArray[np.int64],
     new_win: NDArray[np.int64],
     default: int,
+    stamp: NDArray[np.int32],
+    scan_id: int,
 ) -> None:
     """One scan; coordinates in cells (continuous, the cell (i, j) spans [i, i+1)).
     ``win``/``new_win``: the rolling window's old and new (x0, y0, x1, y1) cells, inclusive
-    (x1 < x0: none). ``changes``: [count, idx0, old0, idx1, old1, ...] of the master."""
+    (x1 < x0: none). ``changes``: [count, idx0, old0, idx1, old1, ...] of the master.
+    ``stamp`` (H, W): cells this scan marks get ``scan_id`` first, and the clearing skips
+    them: the end state is costmap_2d's (clear, then mark) without a hit cell going FREE and
+    back to LETHAL at every scan (which would make the inflation above redo it)."""
     h, w = layer.shape
     n = ranges.shape[0]
+    if marking:  # the cells this scan will mark
+        for i in range(n):
+            r = ranges[i]
+            if not (r >= range_min and r < range_max) or r >= mark_max or r < mark_min:
+                continue
+            a = angle0 + i * dangle
+            px = int(math.floor(ox + r * math.cos(a)))
+            py = int(math.floor(oy + r * math.sin(a)))
+            if 0 <= px < w and 0 <= py < h:
+                stamp[py, px] = scan_id
     # rolling window: cells of the old window outside the new one go back to the default
     if win[2] >= win[0]:
         for y in range(max(win[1], 0), min(win[3], h - 1) + 1):
             for x in range(max(win[0], 0), min(win[2], w - 1) + 1):
-                if x < new_win[0] or x > new_win[2] or y < new_win[1] or y > new_win[3]:
+                outside = x < new_win[0] or x > new_win[2] or y < new_win[1] or y > new_win[3]
+                if outside and layer[y, x] != default:
                     _set(layer, static, master, changes, x, y, default, method)
     x0 = int(math.floor(ox))
     y0 = int(math.floor(oy))
@@ -258,7 +274,8 @@ def _update_kernel(
                     err = adx // 2
                     steps = int(scale * adx)
                     for _ in range(steps):
-                        _set(layer, static, master, changes, cx, cy, FREE_SPACE, method)
+                        if layer[cy, cx] != FREE_SPACE and stamp[cy, cx] != scan_id:
+                            _set(layer, static, master, changes, cx, cy, FREE_SPACE, method)
                         cx += sx
                         err += ady
                         if err >= adx:
@@ -268,13 +285,14 @@ def _update_kernel(
                     err = ady // 2
                     steps = int(scale * ady)
                     for _ in range(steps):
-                        _set(layer, static, master, changes, cx, cy, FREE_SPACE, method)
+                        if layer[cy, cx] != FREE_SPACE and stamp[cy, cx] != scan_id:
+                            _set(layer, static, master, changes, cx, cy, FREE_SPACE, method)
                         cy += sy
                         err += adx
                         if err >= ady:
                             cx += sx
                             err -= ady
-                if 0 <= cx < w and 0 <= cy < h:
+                if 0 <= cx < w and 0 <= cy < h and stamp[cy, cx] != scan_id:
                     _set(layer, static, master, changes, cx, cy, FREE_SPACE, method)
     # ---- marking (after every beam's clearing)
     if marking:
@@ -351,7 +369,8 @@ def _clear_polygon(
         if x < 0 or x >= w or lo[c] > hi[c]:
             continue
         for y in range(max(lo[c], 0), min(hi[c], h - 1) + 1):
-            _set(layer, static, master, changes, x, y, FREE_SPACE, method)
+            if layer[y, x] != FREE_SPACE:  # (a call per free cell costs more than the walk)
+                _set(layer, static, master, changes, x, y, FREE_SPACE, method)
 
 
 @nb.njit(cache=True)
@@ -383,6 +402,8 @@ class ObstacleLayer:
         self.changes: NDArray[np.int64] = np.zeros(2 * MAX_CHANGES + 1, dtype=np.int64)
         self.version = 0
         self._win = np.array([0, 0, -1, -1], dtype=np.int64)
+        self._stamp: NDArray[np.int32] = np.zeros(shape, dtype=np.int32)
+        self._scan_id = 0
         self._clearing: NDArray[np.float64] | None = None
         self._clearing_options: ObstacleLayerOptions | None = None
 
@@ -491,6 +512,8 @@ class ObstacleLayer:
             self._win,
             new_win,
             int(o.default_value),
+            self._stamp,
+            self._next_scan_id(),
         )
         changed = int(self.changes[0])
         if o.rolling_window:
@@ -498,6 +521,13 @@ class ObstacleLayer:
         if changed:
             self.version += 1
         return changed
+
+    def _next_scan_id(self) -> int:
+        self._scan_id += 1
+        if self._scan_id >= 2**31 - 1:
+            self._stamp.fill(0)
+            self._scan_id = 1
+        return self._scan_id
 
     def marked(self) -> NDArray[np.int64]:
         """(K,) flat indices (``iy * W + ix``) of the cells marked LETHAL_OBSTACLE."""

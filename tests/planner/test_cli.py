@@ -290,6 +290,29 @@ def test_bench_sim_with_a_polygon_footprint(tmp_path: Path, capsys: pytest.Captu
     assert "apf_local.footprint needs at least 3 points" in capsys.readouterr().err
 
 
+def test_bench_sim_with_the_obstacle_layer(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """``--obstacle-layer`` times the scenario with the layer on right after it as it is and
+    reports the real-time factor and the ratio (issue 11's figure, measured directly)."""
+    js = tmp_path / "bench.json"
+    argv = ["bench", "sim", WALL_GOAL, "--no-large", "--repeat", "1", "--obstacle-layer"]
+    assert main([*argv, "--json", str(js)]) == 0
+    data = json.loads(js.read_text())
+    assert [r["name"] for r in data["results"]] == ["wall_goal", "wall_goal+obstacle_layer"]
+    on = data["results"][1]
+    assert on["status"] == "reached"
+    assert data["obstacle_layer_real_time_factor"] == pytest.approx(on["real_time_factor"])
+    ratio = on["steps_per_second"] / data["results"][0]["steps_per_second"]
+    assert data["obstacle_layer_speed_ratio"] == pytest.approx(ratio)
+    assert data["obstacle_layer_update_frequency"] == 5.0
+    assert "obstacle layer on (update_frequency 5 Hz)" in capsys.readouterr().out
+    # a scenario with the layer already on is compared against the layer off
+    js2 = tmp_path / "b2.json"
+    on_argv = [*argv, "--set", "obstacle_layer.use_obstacle_layer=true", "--json", str(js2)]
+    assert main(on_argv) == 0
+    names = [r["name"] for r in json.loads(js2.read_text())["results"]]
+    assert names == ["wall_goal-layer", "wall_goal+obstacle_layer"]
+
+
 # --------------------------------------------------------------------------------------- ros
 
 

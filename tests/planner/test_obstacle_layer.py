@@ -240,3 +240,19 @@ def test_a_disc_footprint_clears_costmap_2ds_16_gon_and_an_off_map_footprint_is_
     beam(lc, np.nan, at=(0.05, 0.05))  # the footprint hangs over the map's corner
     assert (lc.layer.data[0:3, 0:3] == FREE_SPACE).all()
     assert lc.layer.data[5, 5] == LETHAL_OBSTACLE
+
+
+def test_a_hit_seen_again_changes_nothing_and_matches_clear_then_mark() -> None:
+    """costmap_2d clears each beam up to and including its end cell, then marks the hits; a
+    hit cell seen again must end LETHAL without going FREE and back in the master (which
+    would make the inflation redo it at every scan)."""
+    lc = layered()
+    assert beam(lc, 1.0) > 0
+    before = lc.master.copy()
+    assert beam(lc, 1.0) == 0  # nothing changed, nothing listed
+    assert (lc.master == before).all() and cell(lc, 1.55) == LETHAL_OBSTACLE
+    beam(lc, 0.6)  # nearer: the beam ends short of the old hit, which stays
+    assert cell(lc, 1.15) == LETHAL_OBSTACLE and cell(lc, 1.55) == LETHAL_OBSTACLE
+    beam(lc, 1.5)  # farther: the beam passes through both old hits
+    assert cell(lc, 1.15) == FREE_SPACE and cell(lc, 1.55) == FREE_SPACE
+    assert cell(lc, 2.05) == LETHAL_OBSTACLE
