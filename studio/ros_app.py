@@ -2,14 +2,16 @@
 
 ``hybrid-planner studio --ros`` joins the graph at ``ROS_MASTER_URI`` through
 :class:`planner.ros1.bridge.RosBridge` and draws what the nodes publish: ``/map``,
-``/global_costmap`` (overlay, re-sent only when a new one differs), ``/global_path``, the
-trajectory accumulated from ``/odom``, the laser hits of ``/scan``, the force arrows of
-``/apf/forces`` and the robot. A click on the map or the end of a goal-gizmo drag publishes a
-goal on ``/move_base_simple/goal``; the parameter controls (local planner, global planner,
-costmap, recovery) write the nodes' private parameters, which they poll twice a second, so a
-real robot (or Gazebo, or ``sim_robot``) is tuned from the browser and the parameters exported
-as ROS 1 / ROS 2 YAML once it drives well. The values the studio holds are read from the
-parameter server when it connects (and every few seconds), so the export is what the nodes use.
+``/global_costmap`` (overlay, re-sent only when a new one differs), the obstacle layer
+(``/global_costmap/obstacle_layer``, purple, live) and the world's obstacles the map lacks
+(``/sim/world`` against ``/map``, teal), ``/global_path``, the trajectory accumulated from
+``/odom``, the laser hits of ``/scan``, the force arrows of ``/apf/forces`` and the robot. A
+click on the map or the end of a goal-gizmo drag publishes a goal on
+``/move_base_simple/goal``; the robot-preset menu and the parameter controls (local planner,
+global planner, costmap, recovery) write the nodes' parameters, so a real robot (or Gazebo, or
+``sim_robot``) is tuned from the browser and the parameters exported as ROS 1 / ROS 2 YAML
+once it drives well. The values the studio holds are read from the parameter server when it
+connects (and every few seconds), so the export is what the nodes use.
 
 Losing the master shows a red *disconnected - reconnecting* state (and a notification); the
 bridge re-subscribes when a master answers again and the display follows the new data.
@@ -392,6 +394,15 @@ class RosStudio(CoreFacade):
     def set_param(self, path: str, value: Any, client: Any = None) -> bool:
         """Validate one change and write it to the node's private parameter."""
         return self._params.set_param(path, value, client)
+
+    def set_robot(self, name: str, client: Any = None) -> bool:
+        """Write robot preset ``name`` (the Parameters tab's robot menu) to the nodes."""
+        return self._params.set_robot(name, client)
+
+    @property
+    def robot_menu(self) -> Any:
+        """The Parameters tab's robot-preset dropdown."""
+        return self._params.robot_menu
 
     def export_params(self, layout: str = "ros1", client: Any = None) -> tuple[str, bytes]:
         """The parameters the studio holds as ROS 1 or ROS 2 YAML (downloaded and saved)."""

@@ -11,6 +11,12 @@ topic               type                           kept as
 =================== ============================== ==========================================
 ``/map``            nav_msgs/OccupancyGrid         :class:`planner.world.grid.OccupancyGrid`
 ``/global_costmap`` nav_msgs/OccupancyGrid         :class:`GridView` (values 0..100, -1)
+``/global_costmap/  nav_msgs/OccupancyGrid         :class:`GridView`: astar_global's laser
+obstacle_layer``                                   obstacle layer alone (100 marked, 0
+                                                   free, -1 unknown)
+``/sim/world``      nav_msgs/OccupancyGrid         :class:`planner.world.grid.OccupancyGrid`:
+                                                   the simulated world (sim_robot, when it
+                                                   differs from the map)
 ``/global_path``    nav_msgs/Path                  (N, 2) float64 array
 ``/odom``           nav_msgs/Odometry              :class:`OdomView` (pose, twist, stamp)
 ``/scan``           sensor_msgs/LaserScan          :class:`planner.types.LaserScan`
@@ -90,6 +96,10 @@ class BridgeSnapshot:
     state: str
     map: OccupancyGrid | None = None
     costmap: GridView | None = None
+    #: astar_global's obstacle layer alone (``/global_costmap/obstacle_layer``)
+    obstacle_layer: GridView | None = None
+    #: the simulated world, ground truth (``/sim/world``, sim_robot only)
+    world: OccupancyGrid | None = None
     path: NDArray[np.float64] | None = None
     odom: OdomView | None = None
     scan: Any = None  # planner.types.LaserScan
@@ -132,6 +142,8 @@ class RosBridge:
     TOPICS: dict[str, str] = {
         "map": "/map",
         "costmap": "/global_costmap",
+        "obstacle_layer": "/global_costmap/obstacle_layer",
+        "world": "/sim/world",
         "path": "/global_path",
         "odom": "/odom",
         "scan": "/scan",
@@ -230,6 +242,8 @@ class RosBridge:
         spec = (
             ("map", OccupancyGridMsg, grid_from_msg),
             ("costmap", OccupancyGridMsg, self._costmap),
+            ("obstacle_layer", OccupancyGridMsg, self._costmap),
+            ("world", OccupancyGridMsg, grid_from_msg),
             ("path", Path, lambda m: path_from_msg(m)[0]),
             ("odom", Odometry, self._odom),
             ("scan", LaserScan, scan_from_msg),

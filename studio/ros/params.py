@@ -1,6 +1,8 @@
 """The ROS studio's parameters: the values the nodes run with (read from the parameter server
 when the studio connects and every few seconds), the live controls of the robot's three nodes,
-a change written to the node's private parameter, and the ROS 1 / ROS 2 YAML export.
+the robot-preset menu (:mod:`planner.config.robot_presets`: one choice writes the preset's
+footprint, limits and laser to the nodes at once), a change written to the node's private
+parameter, and the ROS 1 / ROS 2 YAML export.
 """
 
 from __future__ import annotations
@@ -10,7 +12,19 @@ import threading
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from planner.config.params import Params, default_params, get_value, to_yaml, with_value
+from planner.config.params import (
+    Params,
+    default_params,
+    get_value,
+    to_yaml,
+    with_value,
+    with_values,
+)
+from planner.config.robot_presets import (
+    ROBOT_PRESETS,
+    matching_robot_preset,
+    robot_preset_values,
+)
 from planner.errors import ParameterError
 from studio import clients
 from studio import files as F
@@ -32,6 +46,8 @@ from studio.ros.graph import (
 log = logging.getLogger(__name__)
 
 PARAM_REFRESH_PERIOD = 2.0
+#: the robot menu's entry when the values match no preset (the simulator studio's name)
+CUSTOM_ROBOT = "custom"
 
 
 class RosParams:
@@ -51,12 +67,38 @@ class RosParams:
         self.quiet = QuietWrites()
         self.lock = threading.RLock()
         self._user_gen = 0
+        self.robot_menu: Any = None
 
     def build_controls(self, gui: Any) -> None:
-        """The parameter folders of the live sections (in the current GUI container)."""
+        """The robot menu and the parameter folders of the live sections (in the current GUI
+        container)."""
+        self.robot_menu = gui.add_dropdown(
+            "robot",
+            (*ROBOT_PRESETS, CUSTOM_ROBOT),
+            initial_value=self.robot_shown(),
+            hint="robot preset, written to the nodes: footprint, limits, laser and its mount "
+            + "; ".join(f"{p.name}: {p.description}" for p in ROBOT_PRESETS.values())
+            + f" ({CUSTOM_ROBOT}: the values differ from every preset)",
+        )
+
+        @self.robot_menu.on_update
+        def _(event: Any) -> None:
+            name = event.target.value
+            if self.quiet.active or name not in ROBOT_PRESETS or self.core.closing:
+                return
+            self.set_robot(name, event.client)
+
         self.controls = build_param_controls(
             gui, self.params, self._on_change, quiet=self.quiet, nodes=ROS_NODES
         )
+
+    def robot_shown(self) -> str:
+        """The robot menu's entry for the values held: a preset's name or ``custom``."""
+        return matching_robot_preset(self.params) or CUSTOM_ROBOT
+
+    def _sync_robot_menu(self) -> None:
+        if self.robot_menu is not None and self.robot_menu.value != self.robot_shown():
+            self.quiet.set(self.robot_menu, self.robot_shown())
 
     def _on_change(self, path: str, value: Any, client: Any) -> None:
         if self.core.closing:
@@ -96,6 +138,7 @@ class RosParams:
             self.force_scale = scale
             if changed:
                 sync_param_controls(self.controls, self.params, self.quiet)
+                self._sync_robot_menu()
         return True
 
     def reload(self, client: Any = None) -> bool:
@@ -155,7 +198,38 @@ class RosParams:
                 return False
             self.params = new
             self._user_gen += 1
+            self._sync_robot_menu()
         core.messages.append(f"set {names.get(path, path)} = {v!r}")
+        return True
+
+    def set_robot(self, name: str, client: Any = None) -> bool:
+        """Write robot preset ``name`` (footprint, limits, laser and mount) to the nodes in
+        one call of the bridge; refused as a whole (menu back to what is in force) if the
+        tree or a node refuses a value."""
+        core = self.core
+        with self.lock:
+            try:
+                new = with_values(self.params, robot_preset_values(name))
+            except ParameterError as exc:
+                self._sync_robot_menu()
+                core.notify(client, "Robot preset rejected", str(exc), error=True)
+                return False
+            if core.state != "connected":
+                self._sync_robot_menu()
+                core.notify(client, "Robot preset not set", core.not_connected(), error=True)
+                return False
+            values = {path: get_value(new, path) for path in robot_preset_values(name)}
+            try:
+                core.bridge.set_params(values)
+            except Exception as exc:
+                self._sync_robot_menu()
+                core.notify(client, "Robot preset not set", f"{name}: {exc}", error=True)
+                return False
+            self.params = new
+            self._user_gen += 1
+            sync_param_controls(self.controls, self.params, self.quiet)
+            self._sync_robot_menu()
+        core.messages.append(f"robot preset {name}: {len(values)} parameters set")
         return True
 
     def export_params(self, layout: str = "ros1", client: Any = None) -> tuple[str, bytes]:

@@ -1,6 +1,7 @@
 """The ROS studio's render loop (~20 Hz): polls :meth:`RosBridge.latest`, redraws what a topic
-changed (map, costmap, path, odometry and the trajectory it accumulates, laser hits, forces)
-inside ``server.atomic()``, and refreshes the status panel."""
+changed (map, costmap, the obstacle layer, the world's unmapped obstacles, path, odometry and
+the trajectory it accumulates, laser hits, forces) inside ``server.atomic()``, and refreshes
+the status panel."""
 
 from __future__ import annotations
 
@@ -55,6 +56,7 @@ class RosView:
         self._versions: dict[str, int] = {}
         self._camera_set = False
         self._last_status = 0.0
+        self._world_map_version = -1
 
     def loop(self, stop: threading.Event) -> None:
         period = 1.0 / RENDER_HZ
@@ -109,8 +111,15 @@ class RosView:
                 assert core.server is not None
                 fit_camera(core.server, snap.map.geometry)
                 self._camera_set = True
+        map_new = self._versions.get("map", 0)
         if self._changed(snap, "costmap") and snap.costmap is not None:
             sc.set_costmap(snap.costmap.grid)
+        # world != map: the obstacle layer live (purple), the world's extra obstacles (teal)
+        if self._changed(snap, "obstacle_layer") and snap.obstacle_layer is not None:
+            sc.set_obstacle_layer(snap.obstacle_layer.grid)
+        if self._changed(snap, "world") or map_new != self._world_map_version:
+            self._world_map_version = map_new
+            sc.set_world(snap.map, snap.world)
         if self._changed(snap, "path") and snap.path is not None:
             path = np.asarray(snap.path, dtype=np.float64).reshape(-1, 2)
             sc.path.points = L.polyline_segments(path, Z_PATH)

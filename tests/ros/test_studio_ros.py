@@ -186,6 +186,53 @@ def test_fake_draws_what_the_topics_carry(fake: tuple[RosStudio, FakeBridge]) ->
     assert arrows[0, 1, 0] - arrows[0, 0, 0] == pytest.approx(0.8 * math.tanh(1.0), abs=1e-5)
 
 
+def test_fake_draws_the_world_overlays_and_the_obstacle_layer_live(
+    fake: tuple[RosStudio, FakeBridge],
+) -> None:
+    """World != map as the simulator studio draws it: ``/sim/world``'s obstacles the ``/map``
+    lacks in teal, the obstacle layer's marks (``/global_costmap/obstacle_layer``) in purple,
+    each on its grid's placement, and a new layer message redraws the marks."""
+    from studio import layers as L
+
+    st, b = fake
+    known = _grid()
+    b.publish("map", known)
+    world_data = known.data.copy()
+    world_data[20:24, 40:44] = 100  # an unmapped box, only in the world
+    b.publish("world", OccupancyGrid(world_data, resolution=0.1, origin=(-1.0, -2.0, 0.0)))
+    sc = st.scene
+    assert _wait(lambda: sc.world_extra_image.visible)
+    img = np.asarray(sc.world_extra_image.image)
+    k = img.shape[0] // 40
+    teal = np.all(img[:, :, :3] == L.WORLD_EXTRA_RGB, axis=2) & (img[:, :, 3] > 0)
+    expect = np.zeros((40, 60), bool)
+    expect[20:24, 40:44] = True  # the walls both have are not drawn
+    np.testing.assert_array_equal(teal[::k, ::k], expect)
+    assert sc.world_extra_image.render_width == pytest.approx(6.0)
+    assert not sc.observed_image.visible  # nothing marked yet
+    layer = np.zeros((40, 60), np.int8)
+    layer[20, 40:44] = 100  # the box's face the laser saw
+    layer[30:, :] = -1
+    b.publish("obstacle_layer", GridView(OccupancyGrid(layer, 0.1, (-1.0, -2.0, 0.0)), 0.0))
+    assert _wait(lambda: sc.observed_image.visible)
+    img = np.asarray(sc.observed_image.image)
+    purple = np.all(img[:, :, :3] == L.OBSERVED_RGB, axis=2) & (img[:, :, 3] > 0)
+    np.testing.assert_array_equal(purple[::k, ::k], layer == 100)
+    layer2 = layer.copy()
+    layer2[20, 40:44] = 0
+    layer2[21, 39] = 100  # the next update: cleared and re-marked
+    b.publish("obstacle_layer", GridView(OccupancyGrid(layer2, 0.1, (-1.0, -2.0, 0.0)), 1.0))
+
+    def redrawn() -> bool:
+        im = np.asarray(sc.observed_image.image)
+        return bool(np.all(im[21 * k, 39 * k, :3] == L.OBSERVED_RGB)) and im[20 * k, 40 * k, 3] == 0
+
+    assert _wait(redrawn)
+    # the map the robot knows catches up with the world: no teal left
+    b.publish("map", OccupancyGrid(world_data, resolution=0.1, origin=(-1.0, -2.0, 0.0)))
+    assert _wait(lambda: not sc.world_extra_image.visible)
+
+
 def test_fake_goal_drag_sends_on_release_and_click_at_once(
     fake: tuple[RosStudio, FakeBridge],
 ) -> None:
@@ -255,6 +302,33 @@ def test_fake_sliders_write_the_nodes_parameters(fake: tuple[RosStudio, FakeBrid
     assert _wait(lambda: st.state == "disconnected")
     ctl.handle.value = 0.1
     assert ctl.handle.value == 0.2 and "not connected" in st.messages[-1]
+
+
+def test_fake_robot_menu_writes_the_preset_to_the_nodes(
+    fake: tuple[RosStudio, FakeBridge],
+) -> None:
+    """The robot-preset menu (as in the simulator studio) writes the preset's footprint,
+    limits and laser to the nodes in one go, and shows ``custom`` once a value differs."""
+    from planner.config.robot_presets import matching_robot_preset
+
+    st, b = fake
+    assert _wait(lambda: st.params_seeded, 5.0)
+    menu = st.robot_menu
+    assert menu.value == "burger"  # the fake server holds the defaults: the burger
+    menu.value = "jackal"  # runs the callback as a browser's choice does
+    assert _wait(lambda: b.server["apf_local"].get("footprint_padding") == 0.1)
+    assert b.server["apf_local"]["footprint"].startswith("[[-0.21, -0.165]")
+    assert b.server["apf_local"]["max_vel_x"] == 2.0
+    assert b.server["simulation"]["num_beams"] == 1081
+    assert matching_robot_preset(st.params) == "jackal" and menu.value == "jackal"
+    assert st.set_param("apf_local.max_speed", 0.3)
+    assert menu.value == "custom"
+    assert st.set_robot("jackal")
+    assert b.server["apf_local"]["max_speed"] == 0.5 and menu.value == "jackal"
+    b.state = "disconnected"
+    st._core.state = "disconnected"
+    assert not st.set_robot("burger")  # refused as a whole, the menu shows what is in force
+    assert menu.value == "jackal" and b.server["apf_local"]["max_vel_x"] == 2.0
 
 
 def test_fake_state_is_shown(fake: tuple[RosStudio, FakeBridge]) -> None:

@@ -89,6 +89,10 @@ class GlobalPlannerNode(ParamNode):
         self.costmap_pub = rospy.Publisher(
             "global_costmap", OccupancyGridMsg, queue_size=1, latch=True
         )
+        #: the laser obstacle layer alone (for the studio's purple overlay), with the costmap
+        self.layer_pub = rospy.Publisher(
+            "global_costmap/obstacle_layer", OccupancyGridMsg, queue_size=1, latch=True
+        )
         from geometry_msgs.msg import Point32, PolygonStamped
 
         self.Point32, self.PolygonStamped = Point32, PolygonStamped
@@ -316,6 +320,15 @@ class GlobalPlannerNode(ParamNode):
             self.global_frame,
         )
         self.costmap_pub.publish(msg)
+        if nav.layered is not None:  # 100 marked, 0 free, -1 unknown (costmap_2d's table)
+            layer = fill_grid_msg(
+                self.GridMsg(),
+                costmap_to_occupancy(nav.layered.layer.data),
+                nav.grid,
+                msg.header.stamp,
+                self.global_frame,
+            )
+            self.layer_pub.publish(layer)
 
     def _path_msg(self, path: NDArray[np.float64], goal_yaw: float | None) -> Any:
         msg = self.Path()

@@ -4,20 +4,22 @@ Integrates the received ``cmd_vel`` with :class:`~planner.control.kinematics.Dif
 (velocity and acceleration limits; a command older than ``~cmd_timeout`` stops the robot),
 moves the dynamic obstacles, ray-casts the laser and checks collisions against the world
 (the scenario's ``world:`` with its ``unmapped_obstacles``; the simulator's
-:class:`~planner.navigation.clearance.StaticClearance`) and the obstacles. Publishes
-``clock`` (so ``use_sim_time`` works), ``map`` and ``map_metadata`` (latched: the map the
-robot knows, the scenario's ``map:``, all free or unknown for ``map: none``; stamped after
-the first step so the stamp is a valid sim time; the ``static_map`` service (nav_msgs/GetMap)
-returns the same map), ``scan``, ``odom``,
-``tf`` (``map`` -> ``odom`` -> ``base_link``), ``tf_static`` (``base_link`` -> ``base_scan``),
-``sim/obstacles`` (MarkerArray) and ``sim/status`` (std_msgs/String, latched: ``running:
-...``, ``reached: ...``, ``collision: ...``, ``timeout: ...``; the time limit counts from each
-goal and is the simulator's per-goal, plan-scaled one
+:class:`~planner.navigation.clearance.StaticClearance`) and the obstacles.
+
+Publishes ``clock`` (so ``use_sim_time`` works), ``map`` and ``map_metadata`` (latched: the
+map the robot knows, the scenario's ``map:``, all free or unknown for ``map: none``; stamped
+after the first step so the stamp is a valid sim time; the ``static_map`` service
+(nav_msgs/GetMap) returns the same map), ``sim/world`` (latched, only when the world differs
+from the map: the ground truth the laser sees, for the studio's world overlay), ``scan``,
+``odom``, ``tf`` (``map`` -> ``odom`` -> ``base_link``), ``tf_static`` (``base_link`` ->
+``base_scan``), ``sim/obstacles`` (MarkerArray) and ``sim/status`` (std_msgs/String,
+latched: ``running: ...``, ``reached: ...``, ``collision: ...``, ``timeout: ...``).
+
+The time limit counts from each goal and is the simulator's per-goal, plan-scaled one
 (:func:`~planner.sim.simulator.goal_time_limit`: ``max(time_limit, time_limit_factor x L /
 v_max)`` with ``L`` the length of the goal's first plan, read from ``global_path``; the
-floor ``time_limit`` alone until that plan comes), and goals given in another frame
-(``odom``, ``base_link``, anything TF knows) are transformed to ``map``). It never runs the
-APF itself.
+floor ``time_limit`` alone until that plan comes). Goals given in another frame (``odom``,
+``base_link``, anything TF knows) are transformed to ``map``. It never runs the APF itself.
 """
 
 from __future__ import annotations
@@ -128,6 +130,9 @@ class SimRobotNode(ParamNode):
             "obstacles": rospy.Publisher("sim/obstacles", MarkerArray, queue_size=1),
             "goal": rospy.Publisher("goal", PoseStamped, queue_size=1, latch=True),
             "map_metadata": rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True),
+            # the ground truth (world: + unmapped_obstacles) when it is not the map: for the
+            # studio's world overlay; a robot never sees it
+            "world": rospy.Publisher("sim/world", OccupancyGridMsg, queue_size=1, latch=True),
         }
         self._reconfigure = start_reconfigure(self, self._apply_params)
         rospy.Subscriber("cmd_vel", Twist, self._on_cmd, queue_size=1)
@@ -249,6 +254,9 @@ class SimRobotNode(ParamNode):
         self.map_msg = fill_grid_msg(OccupancyGridMsg(), self.grid.data, self.grid, stamp, f["map"])
         self.pubs["map"].publish(self.map_msg)
         self.pubs["map_metadata"].publish(self.map_msg.info)
+        if self.scenario.differs:
+            world = fill_grid_msg(OccupancyGridMsg(), self.world.data, self.world, stamp, f["map"])
+            self.pubs["world"].publish(world)
         off = Pose2D(self.laser.offset_x, self.laser.offset_y, self.laser.offset_yaw)
         self.pubs["tf_static"].publish(
             self.msgs["TFMessage"]([self._transform(f["base"], f["scan"], off, stamp)])
