@@ -317,6 +317,7 @@ def cmd_bench_nav(args: argparse.Namespace) -> int:
     import time
 
     from planner.tuning.navbench import (
+        cpu_summary,
         execute,
         format_table,
         make_cases,
@@ -369,6 +370,7 @@ def cmd_bench_nav(args: argparse.Namespace) -> int:
     where = f"Dask {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} workers"
     notes = [
         f"{len(runs)} runs in {wall:.1f} s wall on {where}; suite seed {args.seed}.",
+        cpu_summary(runs, wall),
         "success: within 1 m of the goal in 100 s without collision; metric: BARN's "
         "success x OT / clip(T, 2 OT, 8 OT), OT = reference path length / 2 m/s.",
         "timeout: neither reached nor collided (timed out, stuck, no path); robot_hits: "
@@ -376,6 +378,7 @@ def cmd_bench_nav(args: argparse.Namespace) -> int:
     ]
     print(format_table(rows))
     print(notes[0])
+    print(notes[1])
     if args.out:
         files = write_outputs(Path(args.out), rows, runs, notes)
         print("wrote " + ", ".join(str(p) for p in files.values()))

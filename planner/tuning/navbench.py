@@ -161,8 +161,10 @@ def _simulator(case: NavCase) -> tuple[Any, float | None]:
 def run_case(case: NavCase) -> dict[str, Any]:
     """Run one case; returns its flat result (status, time, metric, collision cause)."""
     t0 = time.perf_counter()
+    c0 = time.process_time()
     sim, ot = _simulator(case)
     m = sim.run()
+    cpu = time.process_time() - c0
     if ot is None:
         ot = (m.path_length or 0.0) / OT_SPEED
     success = m.status == "reached"
@@ -182,12 +184,37 @@ def run_case(case: NavCase) -> dict[str, Any]:
         "ot": ot,
         "metric": barn_metric(success, t, ot),
         "wall_time": time.perf_counter() - t0,
+        # the worker's CPU seconds for the run (world, simulator, steps), and its steps
+        "cpu_time": cpu,
+        "steps": int(sim.k),
     }
 
 
 def run_batch(cases: Sequence[NavCase]) -> list[dict[str, Any]]:
     """Run several cases in one task (one worker round trip for many short runs)."""
     return [run_case(c) for c in cases]
+
+
+def cpu_summary(results: Sequence[dict[str, Any]], wall: float) -> str:
+    """One line on where the suite's time went: the runs' CPU seconds (in the workers), how
+    many cores that kept busy over ``wall`` seconds, the mean CPU per run that reached the
+    goal and per run that did not (a timed-out run simulates the whole time limit), and
+    the simulated steps per CPU second."""
+    cpu = sum(float(r.get("cpu_time", 0.0)) for r in results)
+    steps = sum(int(r.get("steps", 0)) for r in results)
+    ok = [float(r.get("cpu_time", 0.0)) for r in results if r["success"]]
+    bad = [float(r.get("cpu_time", 0.0)) for r in results if not r["success"]]
+
+    def mean(v: list[float]) -> str:
+        return f"{sum(v) / len(v):.2f} s" if v else "-"
+
+    busy = cpu / wall if wall > 0 else math.nan
+    rate = steps / cpu if cpu > 0 else math.nan
+    return (
+        f"run CPU {cpu:.1f} s ({busy:.2f} cores busy); per run: reached {mean(ok)} "
+        f"({len(ok)}), not reached {mean(bad)} ({len(bad)}); {steps} steps, "
+        f"{rate:.0f} steps per CPU second."
+    )
 
 
 def make_cases(

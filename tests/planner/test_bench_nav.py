@@ -157,3 +157,17 @@ def test_bench_nav_command_writes_its_outputs(
     text = capsys.readouterr().out
     assert "barn" in text and "metric" in text
     assert {p.name for p in out.iterdir()} == {"nav.json", "nav.md", "nav.png"}
+
+
+def test_cpu_summary_splits_reached_and_not_reached_runs() -> None:
+    from planner.tuning.navbench import cpu_summary
+
+    runs = [
+        {"success": True, "cpu_time": 0.5, "steps": 500},
+        {"success": True, "cpu_time": 0.3, "steps": 300},
+        {"success": False, "cpu_time": 2.0, "steps": 2000},
+    ]
+    line = cpu_summary(runs, wall=2.8)
+    assert "run CPU 2.8 s (1.00 cores busy)" in line
+    assert "reached 0.40 s (2), not reached 2.00 s (1)" in line
+    assert "2800 steps, 1000 steps per CPU second" in line
