@@ -24,7 +24,9 @@ Readings follow REP 117 and the LaserScan projector: NaN and -inf (too near) are
 ``range_max`` (``laserScanValidInfCallback``). Cells start NO_INFORMATION with
 ``track_unknown_space`` and FREE_SPACE without (``default_value_``). With ``rolling_window``
 the layer keeps only a ``width`` x ``height`` window centred on the robot: cells that leave the
-window return to the default (the rolling local costmap, on the global grid's cells).
+window return to the default. This is not Nav2's rolling ``local_costmap`` (a robot-centred
+grid of its own that moves with the robot): the layer stays on the global grid's cells, the
+static layer and the costmap's size and origin do not move, only the layer forgets.
 
 The layer writes into the master grid (:func:`combine_cell`, ``combination_method``:
 0 Overwrite, 1 Max, 2 MaxWithoutUnknownOverwrite of ``CostmapLayer``) as it changes, and
