@@ -447,7 +447,9 @@
       const t = ev.target;
       if (!t || t.tagName !== "INPUT") return;
       if (ev.key === "Enter") checkNumberBox(t);
+      else if (ev.ctrlKey || ev.metaKey || ev.altKey) return; // Ctrl+a selects, types nothing
       else if (ev.key.length === 1) t.__hpTyped = (t.__hpTyped || "") + ev.key;
+      else if ((ev.key === "Backspace" || ev.key === "Delete") && !t.value) t.__hpTyped = "";
     },
     true,
   );

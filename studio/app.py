@@ -164,6 +164,7 @@ class Studio(CoreFacade):
         self._replay = Replay(core, self._runs)
         self._sessions = Sessions(core)
         self._scenarios.sessions = self._files.sessions = self._sessions
+        self._scenarios.history = self._files.history = self._sessions.history = self._history
         self._video = VideoExport(core, self._replay)
         self._map_edit = MapEditor(core, self._scenarios.switch)
         self._started = False

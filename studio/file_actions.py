@@ -21,6 +21,7 @@ from planner.sim.scenario import Scenario, scenario_on_map
 from planner.world.maps.semantics import DEFAULT_SEMANTICS
 from studio import files as F
 from studio.core import StudioCore
+from studio.param_history import ParamHistory
 from studio.scenarios import Scenarios
 from studio.sessions import Sessions, is_session_zip
 from studio.targets import Entry
@@ -36,6 +37,8 @@ class FileActions:
         self.pending_uploads: dict[Any, tuple[str, bytes]] = {}
         #: session zips (:mod:`studio.sessions`), once wired
         self.sessions: Sessions | None = None
+        #: the undo history: an import is one undoable step (once wired)
+        self.history: ParamHistory | None = None
 
     def forget_client(self, client_id: Any) -> None:
         self.pending_uploads.pop(client_id, None)
@@ -155,7 +158,14 @@ class FileActions:
         except HybridPlannerError as exc:
             core.notify(client, "Parameters not imported", str(exc), error=True)
             return None
-        fut = core.sim().set_params(new)
+        # one undoable step when the history is wired (studio.param_history)
+        fut = (
+            core.sim().set_params(new)
+            if self.history is None
+            else self.history.set_params(new, client)
+        )
+        if fut is None:  # refused (the history's validation notified the client)
+            return None
 
         def done(f: Future[Any]) -> None:
             if f.cancelled():

@@ -1,7 +1,9 @@
 """Undo / redo of parameter changes and reset to the defaults (per YAML node or all).
 
-Every parameter change that passes validation (a control, *Apply best*, an import through
-:meth:`ParamHistory.set_values`) is one step: the values before and after, for the paths that
+Every parameter change that passes validation (a control, *Apply best*, a parameter YAML
+import or *Use this scenario's parameters* through :meth:`ParamHistory.set_params`, the
+parameters a scenario switch or an opened session brought, :meth:`ParamHistory.record`) is
+one step: the values before and after, for the paths that
 changed. Undo posts the "before" values, redo the "after" ones (both validated again, like any
 change). Resetting a group posts the tree's defaults (:class:`planner.config.params.Params`)
 for that node's parameters, as one undoable step.
@@ -38,6 +40,17 @@ def defaults_for(group: str) -> dict[str, Any]:
         for info in iter_params()
         if group == ALL or info.node == group
     }
+
+
+def diff(before: Params, after: Params) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(old values, new values)`` of every tree parameter that differs (canonical paths)."""
+    old: dict[str, Any] = {}
+    new: dict[str, Any] = {}
+    for info in iter_params():
+        a, b = get_value(before, info.path), get_value(after, info.path)
+        if not _same(a, b):
+            old[info.path], new[info.path] = a, b
+    return old, new
 
 
 def groups() -> tuple[str, ...]:
@@ -98,6 +111,29 @@ class ParamHistory:
                 self.redo_stack.clear()
             self._changed()
         return fut
+
+    def set_params(self, params: Params, client: Any = None) -> Future[Any] | None:
+        """Make ``params`` the parameters in force as one undoable step (only the values that
+        differ are posted, validated together). Nothing differs: a finished future."""
+        _, new = diff(self._current(), params)
+        if not new:
+            done: Future[Any] = Future()
+            done.set_result(None)
+            return done
+        return self.set_values(new, client)
+
+    def record(self, before: Params, after: Params) -> bool:
+        """Record a change already made elsewhere (a scenario switch, an opened session) as
+        one step; False if no parameter differs."""
+        old, new = diff(before, after)
+        if not new:
+            return False
+        with self._lock:
+            self.undo_stack.append((old, new))
+            del self.undo_stack[:-MAX_STEPS]
+            self.redo_stack.clear()
+        self._changed()
+        return True
 
     def undo(self, client: Any = None) -> Future[Any] | None:
         with self._lock:

@@ -14,6 +14,7 @@ from planner.sim.scenario import Scenario, scenario_for_map
 from studio.clients import fit_camera
 from studio.core import StudioCore
 from studio.goals import Goals
+from studio.param_history import ParamHistory
 from studio.recording import BagRecording
 from studio.render import RenderLoop
 from studio.sessions import Sessions
@@ -34,6 +35,8 @@ class Scenarios:
         self.sessions: Sessions | None = None
         #: called (under the frame lock) after a new map is drawn
         self.on_switch: list[Callable[[], None]] = []
+        #: the undo history: a switch's parameter change is one undoable step (once wired)
+        self.history: ParamHistory | None = None
 
     def entry_labels(self) -> tuple[str, ...]:
         return tuple(e.label for e in self.core.entries)
@@ -75,6 +78,7 @@ class Scenarios:
             core.notify(client, "Map not loaded", str(exc), error=True)
             return False
         self.recording.stop(client)  # finalised before the simulator is replaced
+        before = core.current_params() if core.runner is not None else None
         with core.frame_lock:
             runner = core.sim()
             fut = runner.replace_simulator(sim)
@@ -97,5 +101,7 @@ class Scenarios:
             fit_camera(core.server, sc.map.grid.geometry)
             if core.panels is not None:
                 core.panels.set_entries(self.entry_labels(), entry.label)
+        if self.history is not None and before is not None:
+            self.history.record(before, sc.params)  # undo puts the old parameters back
         core.notify(client, "Loaded", f"{entry.label} ({sc.description or sc.name})")
         return True

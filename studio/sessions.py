@@ -27,6 +27,7 @@ from studio.targets import Entry
 
 if TYPE_CHECKING:
     from studio.core import StudioCore
+    from studio.param_history import ParamHistory
 
 
 def is_session_zip(content: bytes, *, max_bytes: int) -> bool:
@@ -51,6 +52,8 @@ class Sessions:
     def __init__(self, core: StudioCore) -> None:
         self.core = core
         self.keep_params = True
+        #: the undo history (wired by the studio); None: changes are not undoable
+        self.history: ParamHistory | None = None
         #: the current scenario's own parameters (as its file gives them)
         self.own_params: Params = core.scenario.params
 
@@ -81,7 +84,16 @@ class Sessions:
 
     def use_scenario_params(self, client: Any = None) -> Future[Any]:
         """Put the current scenario's own parameters back."""
-        fut = self.core.sim().set_params(self.own_params)
+        h = self.history  # one undoable step when wired (studio.param_history)
+        fut = (
+            self.core.sim().set_params(self.own_params)
+            if h is None
+            else h.set_params(self.own_params, client)
+        )
+        if fut is None:
+            done_now: Future[Any] = Future()
+            done_now.set_exception(ParameterError("the scenario's parameters were refused"))
+            return done_now
 
         def done(f: Future[Any]) -> None:
             if f.cancelled():

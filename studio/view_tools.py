@@ -203,7 +203,17 @@ class ViewTools:
             h = getattr(panels, name, None)
             if h is not None and h._impl.uuid == uuid:
                 return (h.label, h, lambda h=h: h.value)
-        return None
+        return self._other_number_box(uuid)
+
+    def _other_number_box(self, uuid: str) -> tuple[str, Any, Callable[[], Any]] | None:
+        """Any other number box or slider of the GUI (the timeline, the brush radius, the
+        Auto-tune boxes, ...): its label and the value it holds (viser never applies text)."""
+        server = self.core.server
+        handles = getattr(getattr(server, "gui", None), "_gui_input_handle_from_uuid", {})
+        h = handles.get(uuid)  # internal (viser 1.1)
+        if not isinstance(h, viser.GuiNumberHandle | viser.GuiSliderHandle):
+            return None
+        return (str(h.label), h, lambda h=h: h.value)
 
     def _on_invalid_number(self, client: Any, msg: dict[str, Any]) -> None:
         ids = msg.get("ids")

@@ -220,3 +220,55 @@ def test_number_box_with_text_says_so_and_shows_the_value_in_force(
     wait_for(lambda: box.input_value() == f"{value:g}")
     assert studio.current_params().local_planner.lookahead == value
     close_notifications(page)
+
+
+@pytest.mark.parametrize(
+    ("tab_name", "label"),
+    [("Replay", "timeline [s]"), ("Map", "brush radius [m]"), ("Tune", "spread")],
+)
+def test_every_number_box_with_text_says_so(
+    page: Any, studio: Studio, tab_name: str, label: str
+) -> None:
+    """Not only parameter controls: the timeline, the brush radius and the Auto-tune boxes say
+    "not a number" too, naming the box and the value it keeps, and show that value again."""
+    tab(page, tab_name)
+    close_notifications(page)
+    box = number_box(page, label)
+    wait_for(lambda: box.is_visible())
+    kept = box.input_value()
+    box.click()
+    box.press("Control+a")
+    box.press("Backspace")
+    box.press_sequentially("abc")
+    box.press("Enter")
+    wait_for(lambda: "is not a number" in notification_texts(page))
+    text = notification_texts(page)
+    assert f"{label}: 'abc' is not a number; it stays" in text, text
+    wait_for(lambda: box.input_value() != "" and float(box.input_value()) == float(kept))
+    close_notifications(page)
+
+
+def test_a_parameter_yaml_import_is_undone_with_z(page: Any, studio: Studio, tmp_path: Any) -> None:
+    """Files tab: import a parameter YAML; the box shows the imported value; the undo key puts
+    the previous value back (box and simulator), redo applies the import again."""
+    before = studio.current_params().local_planner.att_gain
+    imported = round(before + 0.5, 1)  # on the control's 0.1 grid
+    yml = tmp_path / "tuned.yaml"
+    yml.write_text(f"apf_local:\n  att_gain: {imported}\n")
+    tab(page, "Files")
+    with page.expect_file_chooser() as fc:
+        page.get_by_role("button", name="Import parameters (YAML)").click()
+    fc.value.set_files(str(yml))
+    wait_for(lambda: studio.current_params().local_planner.att_gain == imported)
+    wait_for(lambda: "Parameters imported" in notification_texts(page))
+    tab(page, "Parameters")
+    wait_for(lambda: float(number_box(page, "att_gain").input_value()) == imported)
+    page.mouse.click(5, 5)
+    page.keyboard.press("z")
+    wait_for(lambda: studio.current_params().local_planner.att_gain == before)
+    wait_for(lambda: float(number_box(page, "att_gain").input_value()) == before)
+    page.keyboard.press("y")
+    wait_for(lambda: studio.current_params().local_planner.att_gain == imported)
+    page.keyboard.press("z")
+    wait_for(lambda: studio.current_params().local_planner.att_gain == before)
+    close_notifications(page)

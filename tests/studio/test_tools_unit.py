@@ -15,6 +15,7 @@ from planner.config.params import Params
 from studio.app import Studio
 from studio.client_js import data_html, loader_html, map_info
 from studio.param_history import ALL, defaults_for, groups
+from studio.session_panel import KEEP_TUNED, USE_SCENARIO
 from studio.view_tools import nice_grid_step
 
 
@@ -111,3 +112,36 @@ def test_undo_redo_and_reset(studio: Studio, wait) -> None:
     assert groups()[0] == ALL and "apf_local" in groups()
     assert set(defaults_for("apf_local")) < set(defaults_for(ALL))
     assert h.reset("no such group") is None
+
+
+def test_yaml_import_scenario_params_and_switches_are_undoable(studio: Studio, wait) -> None:
+    """A parameter YAML import, *Use this scenario's parameters* and a scenario switch (an
+    opened session goes the same way) are each one undo step; redo applies them again."""
+    h = studio.history
+    att0 = studio.current_params().local_planner.att_gain
+    n = len(h.undo_stack)
+    fut = studio.import_params("tuned.yaml", f"apf_local: {{att_gain: {att0 + 1.25}}}\n".encode())
+    assert fut is not None
+    fut.result(5)
+    assert studio.current_params().local_planner.att_gain == att0 + 1.25
+    assert len(h.undo_stack) == n + 1
+    h.undo().result(5)
+    assert studio.current_params().local_planner.att_gain == att0
+    h.redo().result(5)
+    assert studio.current_params().local_planner.att_gain == att0 + 1.25
+    # the scenario's own parameters back: one step, undone
+    studio.use_scenario_params().result(5)
+    assert studio.current_params().local_planner.att_gain == att0
+    h.undo().result(5)
+    assert studio.current_params().local_planner.att_gain == att0 + 1.25
+    # switching with the scenario's own parameters: undo puts the tuned ones back on the new map
+    assert studio._sessions.set_keep_params(USE_SCENARIO)
+    other = next(e.label for e in studio._core.entries if e.label != studio._core.entry.label)
+    assert studio.load_entry(other)
+    assert studio._core.entry.label == other
+    assert studio.current_params().local_planner.att_gain != att0 + 1.25
+    h.undo().result(5)
+    assert studio.current_params().local_planner.att_gain == att0 + 1.25
+    h.redo().result(5)
+    assert studio.current_params().local_planner.att_gain != att0 + 1.25
+    studio._sessions.set_keep_params(KEEP_TUNED)
