@@ -262,6 +262,7 @@ class Studio(CoreFacade):
             # big maps: full resolution where a client zooms in (studio.big_map)
             self._detail = DetailViews(server, lambda: scene.grid)
             self._scenarios.on_switch.append(self._detail.forget)
+            self._scenarios.on_switch.append(self._map_edit.forget_overlay)
             fit_camera(server, core.scenario.map.grid.geometry)
             core.panels = panels = Panels(server, self)
             self._tools.build(server, panels.view_tab)

@@ -237,6 +237,40 @@ def layer_figures(grid: OccupancyGrid) -> None:
         )
 
 
+def _edit_figures(st: Studio, at: tuple[float, float], messages: int = 20) -> None:
+    """Map editing: server time per brush-stroke message (24 points, as the page sends them),
+    tiles sent (studio.edit_overlay), against re-sending the whole edited map layer (what a
+    message cost before), in this process."""
+    from planner.world.grid import OccupancyGrid as Grid
+
+    ed = st.map_editor
+    scene = st.scene
+    assert scene is not None
+    x, y = at
+    per: list[float] = []
+    sent0 = ed.overlay.sent if ed.overlay is not None else 0
+    for m in range(messages):
+        pts = [(x + 0.05 * (24 * m + k) * 0.2, y + 0.05 * k * 0.1) for k in range(24)]
+        t0 = time.perf_counter()
+        ed._on_paint(None, {"pts": [list(q) for q in pts], "end": m == messages - 1})
+        per.append(time.perf_counter() - t0)
+    sent = (ed.overlay.sent if ed.overlay is not None else 0) - sent0
+    grid, data = ed._ensure()
+    full: list[float] = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        scene.set_map(Grid(data.copy(), grid.resolution, grid.origin, source=grid.source))
+        full.append(time.perf_counter() - t0)
+    scene.set_map(grid)
+    ed.undo()
+    print(
+        f"map edit: {messages} stroke messages of 24 points, {1e3 * statistics.median(per):.1f} ms"
+        f" median per message (max {1e3 * max(per):.1f} ms), {sent} tiles sent; re-sending the "
+        f"whole map layer instead (the old way, same process): {1e3 * statistics.median(full):.0f}"
+        " ms per message, plus the costmap re-send it triggered"
+    )
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=10.0, help="render-loop measuring time")
@@ -302,6 +336,7 @@ def main(argv: list[str]) -> int:
                     f"latency median "
                     f"{1e3 * statistics.median(lat):.1f} ms, p95 {1e3 * _pct(lat, 95):.1f} ms"
                 )
+            _edit_figures(st, free_points(sx, sy, 6.0, 1)[0])
             st.reset().result(120)
             st.play().result(120)
             time.sleep(1.0)

@@ -5,8 +5,9 @@ saved map, keeping the start, goal, parameters and obstacles).
 
 The strokes come from the client script (:mod:`studio.client_js`) while *edit on the map* is
 ticked: ``paint`` messages carry the stroke's points (world metres; ``end`` on the last one),
-``rectangle`` its two corners. The edited grid is shown at once; the simulation uses it after
-*Save and use*.
+``rectangle`` its two corners. The edited cells are shown at once, as tiles over the map
+(only the tiles a message touches are sent: :mod:`studio.edit_overlay`); the simulation uses
+the edited map after *Save and use*.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from planner.world.grid import OccupancyGrid
 from planner.world.maps.map_server import load_map_yaml
 from planner.world.maps.saver import save_map
 from studio.core import StudioCore
+from studio.edit_overlay import EditOverlay, Region
 from studio.targets import Entry
 
 log = logging.getLogger(__name__)
@@ -125,6 +127,7 @@ class MapEditor:
         self.changed = 0
         self.bridge: Any = None
         self.saved: tuple[Path, Path] | None = None
+        self.overlay: EditOverlay | None = None
 
     # ------------------------------------------------------------------ GUI
 
@@ -192,14 +195,25 @@ class MapEditor:
             self.changed = 0
         return grid, self.data
 
-    def _show(self) -> None:
-        grid, data = self._ensure()
-        scene = self.core.scene
-        if scene is not None:
-            shown = OccupancyGrid(data.copy(), grid.resolution, grid.origin, source=grid.source)
-            with self.core.frame_lock:
-                scene.set_map(shown)
-        n = int(np.count_nonzero(data != grid.data))
+    def _region(self, grid: OccupancyGrid, pts: list[tuple[float, float]], r: float) -> Region:
+        """The cells within ``r`` [m] of the points' bounding box (one cell of margin)."""
+        g = grid.geometry
+        p = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        lo = np.floor((p.min(axis=0) - r - np.array([g.origin_x, g.origin_y])) / g.resolution)
+        hi = np.ceil((p.max(axis=0) + r - np.array([g.origin_x, g.origin_y])) / g.resolution)
+        return int(lo[1]) - 1, int(hi[1]) + 2, int(lo[0]) - 1, int(hi[0]) + 2
+
+    def _show(self, region: Region | None = None) -> None:
+        """Draw the edits: only the tiles of ``region`` (None: all) are sent
+        (:mod:`studio.edit_overlay`); the map layer stays as it is until *Save and use*."""
+        server = self.core.server
+        with self._lock:
+            grid, data = self._ensure()
+            if server is not None:
+                if self.overlay is None:
+                    self.overlay = EditOverlay(server)
+                self.overlay.update(grid, data, region)
+            n = int(np.count_nonzero(data != grid.data))
         self.status.content = (
             f"**{n} cells edited** (shown; the simulation uses them after *Save and use*); "
             f"{len(self._undo)} edit(s) to undo"
@@ -229,7 +243,8 @@ class MapEditor:
                 )
             if msg.get("end"):
                 self._in_stroke = False
-        self._show()
+        if pts:
+            self._show(self._region(grid, pts, float(self.radius.value)))
 
     def _on_rectangle(self, client: Any, msg: dict[str, Any]) -> None:
         a, b = _finite_xy(msg.get("a")), _finite_xy(msg.get("b"))
@@ -241,7 +256,7 @@ class MapEditor:
             self._begin(data)
             self._in_stroke = False
             paint_rectangle(data, grid, a, b, self._value())
-        self._show()
+        self._show(self._region(grid, [a, b], 0.0))
 
     def paint(self, pts: list[tuple[float, float]], client: Any = None) -> None:
         """One whole brush stroke (as the page sends it)."""
@@ -304,3 +319,8 @@ class MapEditor:
         self.status.content = f"saved **{yaml_path.name}** + {image_path.name} and in use"
         core.notify(client, "Map saved", f"{yaml_path} (and {image_path.name}); in use now")
         return True
+
+    def forget_overlay(self) -> None:
+        """A map switch: the new map layer holds what the tiles showed (or another map)."""
+        if self.overlay is not None:
+            self.overlay.clear()

@@ -116,3 +116,29 @@ def test_a_whole_map_goal_drag_is_previewed_and_the_drop_plans_exactly(studio: S
     final = studio.request_goal(far, final=True).result(120)
     assert final.ok and not final.approximate
     assert final.weight == pytest.approx(studio.runner.params.global_planner.weight)
+
+
+def test_map_edit_strokes_send_only_the_tiles_they_touch(studio: Studio) -> None:
+    """Painting on the 2000 x 2000 map re-encodes only the 256-cell tiles the stroke touches;
+    the map layer is not re-sent; undo hides the tiles again."""
+    from studio.edit_overlay import TILE
+
+    ed = studio.map_editor
+    scene = studio.scene
+    layer = scene.map_image.image
+    free = studio.runner.call(lambda s: s.planner.is_traversable).result(60)
+    x0, y0 = _free_near(studio, 30.0, 40.0)
+    pts = [(x0 + 0.05 * k, y0) for k in range(24)]  # 1.15 m, one message
+    assert bool(free(np.array(pts[0])))
+    ed.paint(pts)
+    assert ed.overlay is not None
+    shown = ed.overlay.shown_tiles()
+    assert 1 <= len(shown) <= 4 and ed.overlay.sent == len(shown)
+    g = studio.scenario.map.grid.geometry
+    ix = int((x0 + 0.5 - g.origin_x) / g.resolution)
+    iy = int((y0 - g.origin_y) / g.resolution)
+    assert (iy // TILE, ix // TILE) in shown
+    assert ed.data is not None and ed.data[iy, ix] == 100
+    assert scene.map_image.image is layer  # the 2000 x 2000 layer was not rebuilt
+    assert ed.undo()
+    assert ed.overlay.shown_tiles() == []

@@ -160,3 +160,57 @@ def runner_ok(fut: Any) -> bool:
     res = fut.result(120)
     assert res.ok, res.message
     return True
+
+
+def test_painting_on_the_big_map_sends_tiles_not_the_map(studio: Studio, wait: Any) -> None:
+    """Map tab on the 2000 x 2000 map: a brush drag paints a wall; the page gets small tile
+    images (/map/edits/...) and shows the wall there, while the map layer is not re-sent."""
+    import numpy as np
+
+    from tests.studio.browser_page import canvas_pixels, number_box, open_page, screen_of, tab
+
+    runner = studio.runner
+    g = runner.call(lambda s: s.grid.geometry).result(60)
+    free = runner.call(lambda s: s.planner.is_traversable).result(60)
+    # a free 3 m stretch in view (left of the panel)
+    x0, y = next(
+        (float(x), float(yy))
+        for yy in np.arange(g.origin_y + 30.0, g.origin_y + 70.0, 0.5)
+        for x in np.arange(g.origin_x + 10.0, g.origin_x + 40.0, 0.5)
+        if all(bool(free(np.array([x + d, yy]))) for d in np.arange(0.0, 3.01, 0.25))
+    )
+    layer = studio.scene.map_image.image
+    with open_page(studio.url) as page:
+
+        def dark_at(x: float, yy: float) -> bool:
+            rect = page.locator("canvas").first.bounding_box()
+            u, v = screen_of(page, x, yy)
+            c = canvas_pixels(page)[int(v - rect["y"]), int(u - rect["x"])]
+            return bool(c.sum() < 200)
+
+        assert not dark_at(x0 + 1.5, y)
+        tab(page, "Map")
+        box = number_box(page, "brush radius [m]")
+        box.fill("0.8")
+        box.press("Enter")
+        wait(lambda: studio.map_editor.radius.value == 0.8, timeout=60)
+        page.locator("label", has_text="edit on the map").first.click()
+        wait(lambda: studio.tools.bridge.config().get("edit", {}).get("on"), timeout=60)
+        page.wait_for_timeout(500)  # the page reads the new configuration
+        page.mouse.move(*screen_of(page, x0, y))
+        page.mouse.down()
+        for k in range(1, 13):
+            page.mouse.move(*screen_of(page, x0 + 3.0 * k / 12, y))
+        page.mouse.up()
+        wait(lambda: studio.map_editor.overlay is not None, timeout=60)
+        wait(lambda: studio.map_editor.overlay.shown_tiles(), timeout=60)
+        page.wait_for_function(
+            "() => Object.keys(window.__viserMutable.nodeRefFromName)"
+            ".some((k) => k.startsWith('/map/edits/'))",
+            timeout=90_000,
+        )
+        wait(lambda: dark_at(x0 + 1.5, y), timeout=90)  # drawn as a wall
+        assert studio.scene.map_image.image is layer  # the map layer was not re-sent
+        assert page.evaluate(TEXTURE_WIDTH_JS, "/map/grid") == 1000
+        page.locator("label", has_text="edit on the map").first.click()
+    studio.map_editor.undo()
