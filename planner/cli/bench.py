@@ -120,7 +120,12 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     )
     bn.add_argument("--workers", type=int, help="local processes (default: all cores)")
     bn.add_argument("--scheduler", help="Dask scheduler tcp://HOST:PORT instead of processes")
-    bn.add_argument("--batch", type=int, default=10, help="runs per task (default 10)")
+    bn.add_argument(
+        "--batch",
+        type=int,
+        default=None,
+        help="runs per task (default: about 32 tasks per worker, at most 10 runs each)",
+    )
     bn.add_argument("--out", help="folder for nav.json, nav.md and nav.png")
     bn.add_argument("--json", metavar="OUT", help="also write the summary rows here")
     bn.set_defaults(func=cmd_bench_nav)
@@ -327,7 +332,8 @@ def cmd_bench_nav(args: argparse.Namespace) -> int:
 
     int_option(args.worlds, "--worlds", minimum=1, maximum=100_000)
     int_option(args.dynamic_seeds, "--dynamic-seeds", minimum=1, maximum=10_000)
-    int_option(args.batch, "--batch", minimum=1, maximum=10_000)
+    if args.batch is not None:
+        int_option(args.batch, "--batch", minimum=1, maximum=10_000)
     int_option(args.seed, "--seed")
     if args.workers is not None:
         int_option(args.workers, "--workers", minimum=1, maximum=256)

@@ -289,16 +289,26 @@ def summarize(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
+def auto_batch(n_cases: int, workers: int) -> int:
+    """Runs per task: about 32 tasks per worker (a worker that draws the last long task
+    leaves the others idle for at most that task's runs; a timed-out run simulates the
+    whole 100 s), at most 10 runs per task (fewer round trips for many short runs)."""
+    return max(1, min(10, math.ceil(n_cases / (32 * max(1, workers)))))
+
+
 def execute(
     cases: Sequence[NavCase],
     *,
     workers: int | None = None,
     scheduler: str | None = None,
-    batch: int = 10,
+    batch: int | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run the cases on local processes (``workers``, default all cores) or on the Dask
-    cluster at ``scheduler``; returns the results in case order."""
+    cluster at ``scheduler``; returns the results in case order. ``batch`` runs go to a
+    worker per task (None: :func:`auto_batch`)."""
+    if batch is None:
+        batch = auto_batch(len(cases), workers or os.cpu_count() or 1)
     chunks = [list(cases[i : i + batch]) for i in range(0, len(cases), batch)]
     results: list[list[dict[str, Any]] | None] = [None] * len(chunks)
     done = 0

@@ -171,3 +171,12 @@ def test_cpu_summary_splits_reached_and_not_reached_runs() -> None:
     assert "run CPU 2.8 s (1.00 cores busy)" in line
     assert "reached 0.40 s (2), not reached 2.00 s (1)" in line
     assert "2800 steps, 1000 steps per CPU second" in line
+
+
+def test_auto_batch_keeps_many_tasks_per_worker() -> None:
+    from planner.tuning.navbench import auto_batch
+
+    assert auto_batch(300, 2) == 5  # 60 tasks for 2 workers
+    assert auto_batch(3000, 2) == 10  # at most 10 runs per task
+    assert auto_batch(7, 4) == 1
+    assert auto_batch(0, 2) == 1
