@@ -87,6 +87,8 @@ class LocalPlannerNode(ParamNode):
         self.state = "idle"
         self.odom: tuple[Pose2D, Twist2D, str] | None = None
         self.grid: OccupancyGrid | None = None
+        #: the costmap layers, kept only while ``use_obstacle_layer`` is on (else the plan's
+        #: clearance is the static map's)
         self.layers: GlobalNavigator | None = None
         self.last_t: float | None = None
         self.sensor_offset: dict[str, Pose2D] = {}
@@ -127,13 +129,15 @@ class LocalPlannerNode(ParamNode):
         except ValueError:
             return
         clearance = StaticClearance(grid, lethal_threshold=self.params.costmap.lethal_threshold)
+        layers = self.layers
+        if layers is None and self.params.obstacle_layer.use_obstacle_layer:
+            layers = self.make_layers(grid, self.params)  # outside the lock: it inflates
         with self.lock:
             self.grid = grid
             self.local.clearance = clearance
-            if self.layers is None:
-                self.layers = self.make_layers(grid, self.params)
-            else:
-                self.layers.set_map(grid)  # keeps what the layer saw (as astar_global)
+            if layers is not None and layers is self.layers:
+                layers.set_map(grid)  # keeps what the layer saw (as astar_global)
+            self.layers = layers
 
     def _on_path(self, msg: Any) -> None:
         path, yaw = path_from_msg(msg)
@@ -172,10 +176,14 @@ class LocalPlannerNode(ParamNode):
             old, self.params = self.params, upd.params
             self.local.set_params(upd.params)
             lethal = upd.params.costmap.lethal_threshold
-            layered_before = self.layers is not None and self.layers.layered is not None
-            if self.layers is not None:
+            use = upd.params.obstacle_layer.use_obstacle_layer
+            layer_off = self.layers is not None and not use
+            if layer_off:
+                self.layers = None  # the layer is only kept while it is on
+            elif self.layers is not None:
                 self.layers.set_params(upd.params)
-            layer_off = layered_before and self.layers is not None and self.layers.layered is None
+            elif use and self.grid is not None:
+                self.layers = self.make_layers(self.grid, upd.params)
             if self.grid is not None and (old.costmap.lethal_threshold != lethal or layer_off):
                 self.local.clearance = StaticClearance(self.grid, lethal_threshold=lethal)
 
