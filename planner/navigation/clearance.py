@@ -110,12 +110,19 @@ class CostmapClearance:
     on what the robot knew when it planned (the combined static and obstacle layers; exact up
     to the inflation radius, at least that radius beyond)."""
 
-    def __init__(self, costmap: Costmap, grid: OccupancyGrid) -> None:
+    def __init__(
+        self, costmap: Costmap, grid: OccupancyGrid, *, static: StaticClearance | None = None
+    ) -> None:
         self.costmap = costmap
         #: the known map (same placement as the costmap)
         self.grid = grid
         #: (H, W) m, the costmap's distance to its nearest lethal cell
         self.distance = costmap.distance
+        #: the known map's own clearance (None: not given): what the collision prediction
+        #: checks besides the laser points. The obstacle layer's cells are laser hits, and a
+        #: hit's cell reaches up to a cell nearer than the surface it hit (a 0.41 m gap reads
+        #: 0.31 m); the prediction checks the hits themselves exactly instead.
+        self.static = static
 
     def along(self, path: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N,) clearance (m) at the vertices of ``path`` (N, 2), less half a cell."""

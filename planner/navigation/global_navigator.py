@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from planner.config.params import Params, changed_sections
 from planner.control.path_tracker import PathTracker
 from planner.errors import PlannerError
-from planner.navigation.clearance import CostmapClearance
+from planner.navigation.clearance import CostmapClearance, StaticClearance
 from planner.navigation.events import EventSink, ignore_events
 from planner.navigation.footprint_check import plan_footprint_conflict
 from planner.navigation.observed import Disc, observed_grid
@@ -158,16 +158,18 @@ class GlobalNavigator:
             robot=(robot.x, robot.y, robot.theta),
         )
 
-    def plan_clearance(self) -> CostmapClearance | None:
+    def plan_clearance(self, *, static: StaticClearance | None = None) -> CostmapClearance | None:
         """The clearance a plan has on what the robot knows, for the controller's
         ``adaptive_rho0`` (``LocalNavigator.clearance``): with the obstacle layer, the
         combined static + obstacle layers' distance field as of the last scan; None without
         it (the static map's :class:`~planner.navigation.clearance.StaticClearance` then).
         The simulator and the ROS ``apf_local`` node (which keeps its own layer from
-        ``/scan``) both take it from here, on every new plan."""
+        ``/scan``) both take it from here, on every new plan. ``static`` is the known map's
+        own clearance, which the collision prediction checks (see
+        :class:`~planner.navigation.clearance.CostmapClearance`)."""
         if self.layered is None:
             return None
-        return CostmapClearance(self.costmap, self.grid)
+        return CostmapClearance(self.costmap, self.grid, static=static)
 
     def reset(self) -> None:
         """Forget the plan, the traps and the replan history (the goal stays)."""

@@ -275,6 +275,8 @@ class LocalNavigator:
         limited = limit_command(cmd.twist, twist, self._limits, period)
         lim = self._limits
         cl = self.clearance
+        if isinstance(cl, CostmapClearance):
+            cl = cl.static  # the known map; the laser points stand for the obstacle layer
         follow = None
         ctrl = self.controller
         tr = ctrl.tracker

@@ -581,7 +581,8 @@ class Simulator:
         if out.plan is not None:
             if self._goal_plan_length is None:  # the goal's first plan sets its time limit
                 self._goal_plan_length = _path_length(out.plan.path)
-            known = self.nav.plan_clearance()  # the clearance the plan has on what is known
+            # the clearance the plan has on what is known (the known map's for the prediction)
+            known = self.nav.plan_clearance(static=self.known)
             if known is not None:
                 self.local.clearance = known
             self.local.set_plan(out.plan.path)

@@ -87,6 +87,8 @@ class LocalPlannerNode(ParamNode):
         self.state = "idle"
         self.odom: tuple[Pose2D, Twist2D, str] | None = None
         self.grid: OccupancyGrid | None = None
+        #: the known map's clearance (the collision prediction's map term)
+        self.static_clearance: StaticClearance | None = None
         #: the costmap layers, kept only while ``use_obstacle_layer`` is on (else the plan's
         #: clearance is the static map's)
         self.layers: GlobalNavigator | None = None
@@ -135,6 +137,7 @@ class LocalPlannerNode(ParamNode):
         with self.lock:
             self.grid = grid
             self.local.clearance = clearance
+            self.static_clearance = clearance
             if layers is not None and layers is self.layers:
                 layers.set_map(grid)  # keeps what the layer saw (as astar_global)
             self.layers = layers
@@ -159,7 +162,11 @@ class LocalPlannerNode(ParamNode):
                 self.local.set_goal(goal, goal_yaw)
             elif not self.active and self.state == "reached":
                 return  # a replan of the goal already reached
-            known = None if self.layers is None else self.layers.plan_clearance()
+            known = (
+                None
+                if self.layers is None
+                else self.layers.plan_clearance(static=self.static_clearance)
+            )
             if known is not None:  # the plan's clearance on the combined layers
                 self.local.clearance = known
             self.local.set_plan(path)
@@ -186,6 +193,7 @@ class LocalPlannerNode(ParamNode):
                 self.layers = self.make_layers(self.grid, upd.params)
             if self.grid is not None and (old.costmap.lethal_threshold != lethal or layer_off):
                 self.local.clearance = StaticClearance(self.grid, lethal_threshold=lethal)
+                self.static_clearance = self.local.clearance
 
     # ------------------------------------------------------------ control
 
