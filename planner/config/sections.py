@@ -551,6 +551,12 @@ class RecoveryParams:
         step=0.05,
         node=NODE_GLOBAL,
     )
+    traps_only_when_blocked: bool = param(
+        True,
+        doc="mark a trap only where the laser sees the path ahead narrower than the body"
+        " (a gap the robot fits through is no trap); off = wherever the robot got stuck",
+        node=NODE_GLOBAL,
+    )
     required_movement_radius: float = param(
         0.5, doc="progress checker: move this far ...", unit="m", min=0.01, max=5.0, step=0.05
     )

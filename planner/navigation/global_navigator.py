@@ -266,11 +266,31 @@ class GlobalNavigator:
             self._own_tracker.update((pose.x, pose.y), window=1.0)
         return self._own_tracker
 
-    def report_stuck(self, progress: PathTracker | None) -> None:
+    def report_stuck(
+        self, progress: PathTracker | None, hits: NDArray[np.float64] | None = None
+    ) -> None:
         """The robot got stuck at ``progress`` along the plan: mark the trap (with
-        ``mark_traps``) and ask for a replan (throttled)."""
+        ``mark_traps``) and ask for a replan (throttled).
+
+        With ``traps_only_when_blocked`` and the latest laser points ``hits`` (M, 2), the
+        trap is marked only when a point lies within the body's circumscribed radius of the
+        path ahead (the stretch the trap would cover): a path the body fits along is not
+        where the robot is trapped, and marking it closes a gap it can pass."""
         rp = self.params.recovery
-        if rp.mark_traps and progress is not None:
+        if (
+            rp.mark_traps
+            and progress is not None
+            and rp.traps_only_when_blocked
+            and hits is not None
+            and not path_blocked(
+                progress,
+                hits,
+                horizon=3.0 * rp.trap_radius,
+                radius=robot_footprint(self.params).body_circumscribed_radius,
+            )
+        ):
+            self.on_event("escape", "no_trap", "the path ahead is open: no trap marked")
+        elif rp.mark_traps and progress is not None:
             discs = trap_discs(progress, rp.trap_radius)
             self.virtual_obstacles.extend(discs)
             x, y, _ = discs[0]

@@ -547,7 +547,7 @@ class Simulator:
             self._set_status("stuck", f"gave up after {self.stuck_events} stuck events")
             return
         if stuck == "stuck":
-            self.nav.report_stuck(self.local.progress)
+            self.nav.report_stuck(self.local.progress, hits)
         self.local.check_progress(self.t, new)
         limit = self.time_limit
         if self.t - self.goal_t0 >= limit - 1e-9:

@@ -172,6 +172,30 @@ def test_stuck_marks_traps_ahead_only_with_mark_traps() -> None:
             assert nav.virtual_obstacles == [] and ev == []
 
 
+@pytest.mark.parametrize("only_blocked", [True, False])
+def test_a_gap_the_body_fits_through_is_no_trap(only_blocked: bool) -> None:
+    """Stuck in front of a gap 0.41 m wide (10 cm to spare each side) that the path goes
+    through: with ``traps_only_when_blocked`` no trap closes the gap; a wall across the path
+    is still marked. Off: both are marked."""
+    tr = PathTracker(np.array([[0.5, 1.0], [3.5, 1.0]]))
+    tr.update((1.0, 1.0), window=2.0)
+    xs = np.linspace(1.0, 1.8, 17)
+    gap = np.concatenate([np.stack([xs, 1.205 + 0 * xs], 1), np.stack([xs, 0.795 + 0 * xs], 1)])
+    wall = np.stack([np.full(9, 1.3), np.linspace(0.8, 1.2, 9)], 1)
+    p = with_sections(
+        default_params(), recovery={"trap_radius": 0.2, "traps_only_when_blocked": only_blocked}
+    )
+    for hits, blocked in ((gap, False), (np.concatenate([gap, wall]), True)):
+        ev = Events()
+        nav = GlobalNavigator(open_grid(), p, on_event=ev)
+        nav.set_goal(np.array([3.5, 1.0]), None)
+        nav.report_stuck(tr, hits)
+        assert nav.policy.pending in ("goal_changed", "stuck")
+        marked = blocked or not only_blocked
+        assert (nav.virtual_obstacles == trap_discs(tr, 0.2)) == marked
+        assert (("escape", "no_trap") in ev.kinds()) == (not marked)
+
+
 def test_traps_that_close_every_way_are_forgotten() -> None:
     # A corridor one way only: a trap across it leaves no path, so the navigator plans again
     # without the traps (and says so).

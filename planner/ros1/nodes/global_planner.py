@@ -212,7 +212,7 @@ class GlobalPlannerNode(ParamNode):
             if self.nav is None:
                 return
             pose = self.robot_pose(timeout=0.0)
-            self.nav.report_stuck(self.nav.track(pose) if pose is not None else None)
+            self.nav.report_stuck(self.nav.track(pose) if pose is not None else None, self.hits)
 
     def _on_scan(self, msg: Any) -> None:
         sensor = self.tf.lookup(self.global_frame, msg.header.frame_id, msg.header.stamp, 0.05)
