@@ -17,6 +17,7 @@ astar_global:
   blocked_path_horizon: 2.0
   mark_traps: true
   trap_radius: 0.25
+  traps_only_when_blocked: true
 inflation_layer:
   enabled: true
   inflation_radius: 0.55
