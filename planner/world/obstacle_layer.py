@@ -201,16 +201,24 @@ def _update_kernel(
     back to LETHAL at every scan (which would make the inflation above redo it)."""
     h, w = layer.shape
     n = ranges.shape[0]
-    if marking:  # the cells this scan will mark
-        for i in range(n):
-            r = ranges[i]
-            if not (r >= range_min and r < range_max) or r >= mark_max or r < mark_min:
-                continue
-            a = angle0 + i * dangle
-            px = int(math.floor(ox + r * math.cos(a)))
-            py = int(math.floor(oy + r * math.sin(a)))
-            if 0 <= px < w and 0 <= py < h:
-                stamp[py, px] = scan_id
+    # each beam's direction once, and the cell this scan will mark (-1: none)
+    cs = np.empty(n)
+    sn = np.empty(n)
+    mark_cell = np.full(n, -1, np.int64)
+    for i in range(n):
+        a = angle0 + i * dangle
+        cs[i] = math.cos(a)
+        sn[i] = math.sin(a)
+        r = ranges[i]
+        if not marking or not (r >= range_min and r < range_max):
+            continue
+        if r >= mark_max or r < mark_min:
+            continue
+        px = int(math.floor(ox + r * cs[i]))
+        py = int(math.floor(oy + r * sn[i]))
+        if 0 <= px < w and 0 <= py < h:
+            stamp[py, px] = scan_id
+            mark_cell[i] = py * w + px
     # rolling window: cells of the old window outside the new one go back to the default
     if win[2] >= win[0]:
         for y in range(max(win[1], 0), min(win[3], h - 1) + 1):
@@ -231,9 +239,8 @@ def _update_kernel(
                 r = range_max - 1e-4
             else:
                 continue
-        a = angle0 + i * dangle
-        ca = math.cos(a)
-        sa = math.sin(a)
+        ca = cs[i]
+        sa = sn[i]
         # ---- clearing (raytraceLine from the sensor's cell to the end cell)
         if clearing and inside0:
             ex = ox + r * ca
@@ -297,18 +304,11 @@ def _update_kernel(
                 if 0 <= cx < w and 0 <= cy < h and stamp[cy, cx] != scan_id:
                     _set(layer, static, master, changes, cx, cy, FREE_SPACE, method)
     # ---- marking (after every beam's clearing)
-    if marking:
-        for i in range(n):
-            r = ranges[i]
-            if not (r >= range_min and r < range_max):
-                continue
-            if r >= mark_max or r < mark_min:
-                continue
-            a = angle0 + i * dangle
-            px = int(math.floor(ox + r * math.cos(a)))
-            py = int(math.floor(oy + r * math.sin(a)))
-            if 0 <= px < w and 0 <= py < h:
-                _set(layer, static, master, changes, px, py, LETHAL_OBSTACLE, method)
+    for i in range(n):
+        c = mark_cell[i]
+        if c >= 0:
+            py = c // w
+            _set(layer, static, master, changes, c - py * w, py, LETHAL_OBSTACLE, method)
     # ---- footprint clearing (setConvexPolygonCost of the footprint at the robot's pose)
     if poly.shape[0] >= 3:
         _clear_polygon(layer, static, master, changes, poly, method)
