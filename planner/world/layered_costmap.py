@@ -228,16 +228,23 @@ def _incremental(
 @nb.njit(cache=True)
 def _lethal_near_polyline(
     master: NDArray[np.uint8],
+    distance: NDArray[np.float64],
     path: NDArray[np.float64],
     ox: float,
     oy: float,
     res: float,
     radius: float,
+    exact_within: float,
 ) -> bool:
     """True if a lethal master cell's centre lies within ``radius`` (m) of the polyline
-    ``path`` (K, 2), m."""
+    ``path`` (K, 2), m. ``distance`` (H, W) m, each cell centre's distance to the nearest
+    lethal centre, exact up to ``exact_within`` m (beyond it only known to be farther), skips
+    the samples with nothing that near (a sample lies within half a cell diagonal of its
+    cell's centre) when that reach is inside the exact zone."""
     h, w = master.shape
     k = int(math.ceil(radius / res)) + 1
+    slack = radius + 0.5 * math.sqrt(2.0) * res
+    prune = slack < exact_within
     r2 = radius * radius
     n = path.shape[0]
     for i in range(max(n - 1, 1)):
@@ -253,6 +260,8 @@ def _lethal_near_polyline(
             py = ay + (by - ay) * t
             cx = int(math.floor((px - ox) / res))
             cy = int(math.floor((py - oy) / res))
+            if prune and 0 <= cx < w and 0 <= cy < h and distance[cy, cx] > slack:
+                continue
             for y in range(max(cy - k, 0), min(cy + k, h - 1) + 1):
                 for x in range(max(cx - k, 0), min(cx + k, w - 1) + 1):
                     if master[y, x] != LETHAL_OBSTACLE:
@@ -452,11 +461,13 @@ class LayeredCostmap:
         return bool(
             _lethal_near_polyline(
                 self.master,
+                self.distance,
                 np.ascontiguousarray(path, dtype=np.float64),
                 float(g.origin_x),
                 float(g.origin_y),
                 float(g.resolution),
                 float(radius),
+                float(self._far_m),
             )
         )
 

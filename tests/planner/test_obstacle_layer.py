@@ -256,3 +256,41 @@ def test_a_hit_seen_again_changes_nothing_and_matches_clear_then_mark() -> None:
     beam(lc, 1.5)  # farther: the beam passes through both old hits
     assert cell(lc, 1.15) == FREE_SPACE and cell(lc, 1.55) == FREE_SPACE
     assert cell(lc, 2.05) == LETHAL_OBSTACLE
+
+
+def test_lethal_near_a_path_matches_a_brute_force_check_after_layer_updates() -> None:
+    """The blocked-path test (a lethal centre within the radius of the path ahead) skips
+    samples far from everything by the costmap's distance field; after many incremental
+    updates it still answers as the plain check over every lethal cell."""
+    rng = np.random.default_rng(7)
+    data = np.zeros((60, 80), np.int8)
+    data[rng.random(data.shape) < 0.01] = 100
+    lc = layered(data, inf_is_valid=True)
+    answers = []
+    for _ in range(60):
+        x, y = rng.uniform(0.5, 7.5), rng.uniform(0.5, 5.5)
+        ranges = rng.uniform(0.2, 4.5, 90)
+        lc.update_scan(
+            ranges,
+            angle_min=-math.pi,
+            angle_increment=2 * math.pi / 90,
+            range_min=0.05,
+            range_max=4.0,
+            sensor=(x, y, 0.0),
+            robot=(x, y),
+        )
+        path = np.cumsum(rng.normal(0.0, 0.06, (4, 2)), axis=0) + (x, y)
+        radius = float(rng.uniform(0.03, 0.2))
+        iy, ix = np.nonzero(lc.master == LETHAL_OBSTACLE)
+        centres = np.stack([(ix + 0.5) * RES, (iy + 0.5) * RES], axis=1)
+        # the samples the check takes: every half cell along each segment
+        samples = []
+        for a, b in zip(path[:-1], path[1:], strict=True):
+            steps = max(1, math.ceil(float(np.hypot(*(b - a))) / (0.5 * RES)))
+            samples.append(a + (b - a) * (np.arange(steps + 1)[:, None] / steps))
+        pts = np.concatenate(samples)
+        d = np.hypot(*(pts[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
+        expect = bool((d <= radius).any())
+        assert lc.lethal_near(path, radius) == expect
+        answers.append(expect)
+    assert any(answers) and not all(answers)
