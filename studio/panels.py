@@ -225,6 +225,12 @@ class Panels:
                     hint="Record restarts the run (t = 0, same goal and parameters) so the bag "
                     "holds the whole run; off: from now on",
                 )
+                self.record_costmap = gui.add_checkbox(
+                    "record /global_costmap",
+                    False,
+                    hint="also record the inflated costmap (nav_msgs/OccupancyGrid, latched, "
+                    "on each change; costmap_2d's cost -> occupancy values)",
+                )
                 self.record = gui.add_button(
                     "Record bag",
                     icon=viser.Icon.PLAYER_RECORD,

@@ -58,6 +58,8 @@ class Recording:
     listener: Callable[[Snapshot], None] | None = None
     #: the map of the run, written to /map (set on the simulation thread when the bag opens)
     grid: OccupancyGrid | None = None
+    #: the simulator recorded, for /global_costmap (set on the simulation thread), or None
+    costmap_of: Simulator | None = None
     future: Future[RecordingResult | None] = dataclasses.field(default_factory=Future)
 
 
@@ -128,13 +130,15 @@ class BagRecording:
 
         panels = core.panels
         from_start = bool(panels.record_from_start.value) if panels is not None else False
+        with_costmap = bool(panels.record_costmap.value) if panels is not None else False
 
         def open_bag(s: Simulator) -> None:
             if from_start and s.t > 0.0:  # the whole run: back to t = 0 (goal, params kept)
                 s.reset()
                 s.plan_now()
-            rec.recorder = BagRecorder(target, storage=storage)
+            rec.recorder = BagRecorder(target, storage=storage, global_costmap=with_costmap)
             rec.grid = s.grid
+            rec.costmap_of = s if with_costmap else None
             # the state when recording starts (a step since the listener was added is in it)
             self._record_step(rec, s.snapshot)
 
@@ -161,7 +165,8 @@ class BagRecording:
         if not rec.active or recorder is None:
             return
         try:
-            recorder.record(snap, rec.grid)
+            sim = rec.costmap_of
+            recorder.record(snap, rec.grid, sim.costmap if sim is not None else None)
         except Exception as exc:  # BagError or anything else: drop the recording
             rec.active = False
             recorder.abort()

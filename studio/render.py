@@ -237,14 +237,18 @@ class RenderLoop:
         if rp is not None:
             snap, version = rp.snap, ("replay", rp.key)
             view = rp.view if rp.view is not None else view
-        # costmap overlay: fetch the cost array when (map, costmap_version) changed
+        # costmap overlay: fetch the cost array when (map, costmap_version) changed; a
+        # replayed bag's own /global_costmap instead, when it has one
         want_key = (gen, snap.costmap_version)
+        own = rp.costmap if rp is not None else None
+        if own is not None and scene.costmap_key() != own[0]:
+            scene.set_costmap(own[1], own[0])
         done, res, tag = self._costmap_slot.take()
-        if done and res is not None and tag[0] == gen:
+        if done and res is not None and tag[0] == gen and own is None:
             cost, cv = res
             self._costmap = ((gen, cv), cost)
             scene.set_costmap(cost, (gen, cv))
-        if scene.costmap_key() != want_key and self._costmap_slot.free:
+        if own is None and scene.costmap_key() != want_key and self._costmap_slot.free:
             self._costmap_slot.post(
                 runner.call(lambda s: (s.costmap.cost, s.snapshot.costmap_version)), (gen,)
             )

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 import viser
+from numpy.typing import NDArray
 
 from planner.bag.playback import Playback, read_playback
 from planner.config.params import Params, get_value, iter_params
@@ -40,6 +41,7 @@ from planner.control.apf import Forces
 from planner.errors import BagError
 from planner.sim.simulator import TERMINAL, Snapshot
 from planner.types import Pose2D, Twist2D
+from planner.world.cost_translation import occupancy_to_costmap
 from studio import layers as L
 from studio.core import StudioCore
 from studio.scene import ViewOptions
@@ -286,6 +288,9 @@ class ReplayFrame:
     snap: Snapshot
     key: object
     view: ViewOptions | None = None
+    #: ``(key, cost (H, W) uint8)``: a costmap to draw instead of the live one (a bag's
+    #: ``/global_costmap`` on the bag's map), or None
+    costmap: tuple[object, NDArray[np.uint8]] | None = None
 
 
 class Replay:
@@ -301,6 +306,7 @@ class Replay:
         self.bag: Playback | None = None
         self.bag_label: str | None = None
         self._bag_map_shown = False
+        self._bag_cost: tuple[Playback, NDArray[np.uint8]] | None = None
         self._playing = False
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -506,6 +512,17 @@ class Replay:
 
     # ------------------------------------------------------------------ bag map
 
+    def _bag_costmap(self, pb: Playback) -> NDArray[np.uint8] | None:
+        """The bag's ``/global_costmap`` as costs, when it is drawn on the bag's own map (same
+        cells); converted once per bag."""
+        c, g = pb.costmap, pb.grid
+        if c is None or g is None or not self._bag_map_shown or c.data.shape != g.data.shape:
+            return None
+        cached = self._bag_cost
+        if cached is None or cached[0] is not pb:
+            cached = self._bag_cost = (pb, occupancy_to_costmap(c.data))
+        return cached[1]
+
     def _enter_bag_map(self) -> None:
         with self._lock:
             pb = self.bag if self._is_bag() else None
@@ -539,10 +556,21 @@ class Replay:
                 return None
             t, source, pb = self.t, self.source, self.bag if self._is_bag() else None
         if pb is not None:
+            cost = self._bag_costmap(pb)
             v = dataclasses.replace(
-                view, costmap=False, expansions=False, ghost=False, force_field=False, forces=False
+                view,
+                costmap=view.costmap and cost is not None,
+                expansions=False,
+                ghost=False,
+                force_field=False,
+                forces=False,
             )
-            return ReplayFrame(bag_snapshot(pb, t), ("bag", id(pb), round(t, 4)), v)
+            return ReplayFrame(
+                bag_snapshot(pb, t),
+                ("bag", id(pb), round(t, 4)),
+                v,
+                costmap=(("bag", id(pb)), cost) if cost is not None else None,
+            )
         run = self.history.run(source)
         snap = run.at(t) if run is not None else None
         if snap is None:

@@ -111,6 +111,10 @@ class BagAnalysis:
     #: (row 0 at the origin), ``(origin_x, origin_y, resolution)``; drawn under the paths.
     map_data: NDArray[np.int8] | None = field(default=None, repr=False)
     map_geometry: tuple[float, float, float] | None = None
+    #: The last ``/global_costmap`` (costmap_2d's occupancy values, -1..100) if the bag has
+    #: one, (H, W) int8, and how many the bag holds.
+    costmap_data: NDArray[np.int8] | None = field(default=None, repr=False)
+    costmap_updates: int = 0
     #: Topics given for a role but holding another type: topic -> (found, expected).
     wrong_type_topics: dict[str, tuple[str, str]] = field(default_factory=dict)
     #: Whether the odometry came within ``goal_tolerance`` of the goal (None: no goal).
@@ -149,6 +153,16 @@ class BagAnalysis:
                 "robot_radius"
             ),
             "replans": self.replans,
+            "global_costmap": (
+                None
+                if self.costmap_data is None
+                else {
+                    "width": int(self.costmap_data.shape[1]),
+                    "height": int(self.costmap_data.shape[0]),
+                    "updates": self.costmap_updates,
+                    "lethal_cells": int(np.count_nonzero(self.costmap_data == 100)),
+                }
+            ),
             "bag": str(self.bag),
             "format": self.kind,
             "duration": self.duration,
@@ -180,6 +194,7 @@ def analyze_bag(
     goal_topic: str = "/goal",
     tf_topic: str = "/tf",
     map_topic: str = "/map",
+    costmap_topic: str = "/global_costmap",
     goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
 ) -> BagAnalysis:
@@ -208,6 +223,7 @@ def analyze_bag(
                     goal_topic,
                     tf_topic,
                     map_topic,
+                    costmap_topic,
                     float(goal_tolerance),
                     float(robot_radius),
                 )
@@ -223,6 +239,7 @@ def _analyze(
     goal_topic: str,
     tf_topic: str,
     map_topic: str,
+    costmap_topic: str,
     goal_tolerance: float,
     robot_radius: float,
 ) -> BagAnalysis:
@@ -298,9 +315,14 @@ def _analyze(
     tf_rows: list[tuple[int, str, str, float, float, float]] = []
     map_data: NDArray[np.int8] | None = None
     map_geometry: tuple[float, float, float] | None = None
+    cost_conns = [
+        c for c in conns if c.topic == costmap_topic and normalize_msgtype(c.msgtype) == _MAP
+    ]
+    costmap_data: NDArray[np.int8] | None = None
+    costmap_updates = 0
     # One topic may be given for two roles (--scan-topic /odom): it serves the one its type fits.
     role_of = {roles[r][0]: r for r in roles if use[r]}
-    all_conns = [c for cs in use.values() for c in cs] + map_conns + tf_conns
+    all_conns = [c for cs in use.values() for c in cs] + map_conns + cost_conns + tf_conns
     topic = ""
     try:
         for conn, ns, msg in bag.messages(all_conns):
@@ -348,6 +370,12 @@ def _analyze(
                     map_data = cells.reshape(int(info.height), int(info.width))
                     o = info.origin.position
                     map_geometry = (float(o.x), float(o.y), float(info.resolution))
+            elif topic == costmap_topic:
+                info = msg.info
+                cells = np.asarray(msg.data, dtype=np.int8)
+                if info.width * info.height == cells.size and cells.size and info.resolution > 0:
+                    costmap_data = cells.reshape(int(info.height), int(info.width))
+                    costmap_updates += 1
             else:  # a TF message
                 tf_rows.extend(_tf_rows(ns, msg))
     except BagError:
@@ -485,6 +513,8 @@ def _analyze(
         },
         map_data=map_data,
         map_geometry=map_geometry,
+        costmap_data=costmap_data,
+        costmap_updates=costmap_updates,
         wrong_type_topics=wrong,
         goal_reached=reached,
         final_goal_distance=final_goal_distance,
@@ -543,6 +573,12 @@ def format_report(a: BagAnalysis, *, png: Path | None = None) -> str:
         + (f"  ({clearance_text(a)})" if a.min_clearance is not None else ""),
         f"{'replans':<22} {_fmt(a.replans, '')}",
     ]
+    if a.costmap_data is not None:
+        c = a.costmap_data
+        lines.append(
+            f"{'global costmap':<22} {c.shape[1]} x {c.shape[0]} cells, "
+            f"{a.costmap_updates} message(s), {int(np.count_nonzero(c == 100))} lethal cells"
+        )
     if a.wrong_type_topics:
         lines.insert(
             3,

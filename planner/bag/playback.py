@@ -43,6 +43,7 @@ _TF = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
 _MAP = "nav_msgs/msg/OccupancyGrid"
 PATH_TOPICS = ("/global_path", "/plan", "/move_base/NavfnROS/plan", "/move_base/GlobalPlanner/plan")
 GOAL_TOPICS = ("/goal", "/move_base_simple/goal", "/move_base/current_goal")
+COSTMAP_TOPICS = ("/global_costmap", "/move_base/global_costmap/costmap")
 #: At most this many scans are kept (evenly thinned beyond; a long real-robot bag).
 MAX_SCANS = 20_000
 
@@ -62,6 +63,10 @@ class Playback:
         grid: the last ``/map``, or None.
         frame: the display frame's name.
         notes: what was missing or assumed, one line each.
+        costmap: the last ``/global_costmap`` (or move_base's
+            ``/move_base/global_costmap/costmap``) as an OccupancyGrid of costmap_2d's
+            occupancy values (-1..100; :func:`planner.world.cost_translation.
+            occupancy_to_costmap` gives the costs back), or None.
     """
 
     source: Path
@@ -77,6 +82,7 @@ class Playback:
     grid: OccupancyGrid | None
     frame: str
     notes: list[str] = field(default_factory=list)
+    costmap: OccupancyGrid | None = None
 
     @property
     def duration(self) -> float:
@@ -172,6 +178,7 @@ def _read(bag: _Bag) -> Playback:
     path_c = of(PATH_TOPICS, (_PATH,))
     goal_c = of(GOAL_TOPICS, (_GOAL,))
     map_c = of(("/map",), (_MAP,))
+    cost_c = of(COSTMAP_TOPICS, (_MAP,))
     tf_c = of(("/tf", "/tf_static"), _TF)
     notes: list[str] = []
     odom_ns: list[int] = []
@@ -185,11 +192,13 @@ def _read(bag: _Bag) -> Playback:
     path_frame = ""
     goal: tuple[float, float] | None = None
     grid: OccupancyGrid | None = None
+    costmap: OccupancyGrid | None = None
     map_frame = ""
     tf_rows: list[tuple[int, str, str, float, float, float]] = []
     topic = ""
     try:
-        for conn, ns, msg in bag.messages(odom_c + scan_c + path_c + goal_c + map_c + tf_c):
+        wanted = odom_c + scan_c + path_c + goal_c + map_c + cost_c + tf_c
+        for conn, ns, msg in bag.messages(wanted):
             topic = conn.topic
             typ = normalize_msgtype(conn.msgtype)
             if typ == _ODOM:
@@ -243,13 +252,17 @@ def _read(bag: _Bag) -> Playback:
                 cells = np.asarray(msg.data, dtype=np.int8)
                 if info.width * info.height == cells.size and cells.size and info.resolution > 0:
                     o = info.origin.position
-                    grid = OccupancyGrid(
+                    og = OccupancyGrid(
                         cells.reshape(int(info.height), int(info.width)),
                         float(info.resolution),
                         (float(o.x), float(o.y), _quat_yaw(info.origin.orientation)),
-                        source=f"{bag.path.name}:/map",
+                        source=f"{bag.path.name}:{topic}",
                     )
-                    map_frame = _frame(msg.header.frame_id) or "map"
+                    if topic == "/map":
+                        grid = og
+                        map_frame = _frame(msg.header.frame_id) or "map"
+                    else:
+                        costmap = og
             else:
                 tf_rows.extend(_tf_rows(ns, msg))
     except BagError:
@@ -310,4 +323,5 @@ def _read(bag: _Bag) -> Playback:
         grid=grid,
         frame=frame,
         notes=notes,
+        costmap=costmap,
     )

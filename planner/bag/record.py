@@ -26,6 +26,12 @@ topic           type                     written
 ``/map``        nav_msgs/OccupancyGrid   latched, at the start and on each map change, when
                                          the recorder is given the map (``record_run``
                                          passes the simulator's), frame ``map``
+``/global_costmap`` nav_msgs/OccupancyGrid optional (``global_costmap=True``; ``run --bag
+                                         ... --bag-costmap``, the studio's checkbox):
+                                         latched, the planner's inflated costmap at the
+                                         start and on each change (``costmap_version``),
+                                         costmap_2d's cost -> occupancy table
+                                         (:mod:`planner.world.cost_translation`)
 =============== ======================== ==================================================
 
 Time: simulated time ``t`` is written as ``EPOCH_NS + t`` (``t = 0`` is 2023-11-14 22:13:20
@@ -92,6 +98,7 @@ from planner.bag.writer import (
     FRAME_ODOM,
     FRAME_SCAN,
     LATCHED,
+    OPTIONAL_TOPICS,
     TOPICS,
     _Backend,
     _stamp_ns,
@@ -101,6 +108,7 @@ from planner.errors import BagError
 if TYPE_CHECKING:
     from planner.sim.metrics import RunMetrics
     from planner.sim.simulator import Simulator, Snapshot
+    from planner.world.costmap import Costmap
     from planner.world.grid import OccupancyGrid
 
 
@@ -128,6 +136,7 @@ class BagRecorder:
         laser_offset_yaw: mounting yaw of the laser relative to ``base_link`` (rad).
         overwrite_hint: how the refusal to replace an existing ``path`` says to allow it
             (the command line names its ``--bag-overwrite`` flag).
+        global_costmap: also write ``/global_costmap`` (the costmap :meth:`record` is given).
 
     Stale staging folders of killed recordings of ``path`` are removed first
     (:func:`remove_stale_staging`).
@@ -147,8 +156,11 @@ class BagRecorder:
         laser_offset_y: float = 0.0,
         laser_offset_yaw: float = 0.0,
         overwrite_hint: str = "pass overwrite=True",
+        global_costmap: bool = False,
     ) -> None:
         self.path = Path(path).absolute()
+        self.global_costmap = bool(global_costmap)
+        self._last_costmap: tuple[int, int] | None = None
         self.storage = storage_for(self.path, storage)
         self.overwrite = bool(overwrite)
         self.overwrite_hint = overwrite_hint
@@ -163,7 +175,9 @@ class BagRecorder:
         self._last_grid: Any = None
         self._lock = threading.RLock()
         self._state = "open"
-        self.counts: dict[str, int] = dict.fromkeys(TOPICS, 0)
+        self.counts: dict[str, int] = {
+            k: 0 for k in TOPICS if k not in OPTIONAL_TOPICS or self.global_costmap
+        }
         self._last_ns: int | None = None
         self._offset_ns = 0
         self._last_step: tuple[int, float] | None = None
@@ -191,7 +205,8 @@ class BagRecorder:
         remove_stale_staging(self.path)
         self._staged = self._staging / self.path.name
         try:
-            self._backend = _Backend(self._staged, self.storage)
+            optional = frozenset({"/global_costmap"} if self.global_costmap else ())
+            self._backend = _Backend(self._staged, self.storage, optional=optional)
         except ImportError as exc:
             self._cleanup()
             raise BagError(
@@ -208,14 +223,27 @@ class BagRecorder:
     def closed(self) -> bool:
         return self._state != "open"
 
-    def record(self, snapshot: Snapshot, grid: OccupancyGrid | None = None) -> None:
+    def record(
+        self,
+        snapshot: Snapshot,
+        grid: OccupancyGrid | None = None,
+        costmap: Costmap | None = None,
+    ) -> None:
         """Write what ``snapshot`` adds to the bag (see the class docs); ``grid``, the map
-        the run is on, is written to ``/map`` when it is not the one written last."""
+        the run is on, is written to ``/map`` when it is not the one written last;
+        ``costmap``, the planner's costmap, to ``/global_costmap`` (when asked for) when it
+        or the snapshot's ``costmap_version`` changed."""
         with self._lock:
             if self._state != "open":
                 raise BagError(f"{self.path}: the recorder is {self._state}")
             try:
                 self._record(snapshot, grid)
+                if self.global_costmap and costmap is not None:
+                    key = (id(costmap), int(snapshot.costmap_version))
+                    if key != self._last_costmap:
+                        ns = self._last_ns if self._last_ns is not None else self._ns(snapshot.t)
+                        self._write("/global_costmap", ns, self._costmap_msg(ns, costmap))
+                        self._last_costmap = key
             except Exception as exc:
                 self._abort_locked()
                 raise BagError(
@@ -413,6 +441,26 @@ class BagRecorder:
             data=np.ascontiguousarray(grid.data, dtype=np.int8).ravel(),
         )
 
+    def _costmap_msg(self, ns: int, costmap: Costmap) -> Any:
+        """``costmap`` as costmap_2d publishes it (cost -> occupancy table), frame ``map``."""
+        from planner.world.cost_translation import costmap_to_occupancy
+
+        b = self._backend
+        T = b.T
+        g = costmap.geometry
+        info = T["nav_msgs/msg/MapMetaData"](
+            map_load_time=b.time(ns),
+            resolution=float(g.resolution),
+            width=int(g.width),
+            height=int(g.height),
+            origin=b.pose(float(g.origin_x), float(g.origin_y), 0.0),
+        )
+        return T["nav_msgs/msg/OccupancyGrid"](
+            header=b.header(ns, FRAME_MAP, "/global_costmap"),
+            info=info,
+            data=np.ascontiguousarray(costmap_to_occupancy(costmap.cost), dtype=np.int8).ravel(),
+        )
+
     def _odom_msg(self, ns: int, x: float, y: float, theta: float, v: float, w: float) -> Any:
         b = self._backend
         T = b.T
@@ -438,10 +486,12 @@ def record_run(
     max_steps: int | None = None,
     on_step: Callable[[Snapshot], None] | None = None,
     overwrite_hint: str = "pass overwrite=True",
+    global_costmap: bool = False,
 ) -> RunMetrics:
     """Step ``sim`` to a terminal status (or ``max_steps``) while recording it (and its map,
     on ``/map``) to ``path``; returns ``sim.metrics()``. The start (``t = 0``, or wherever
-    ``sim`` stands) is recorded first. On any failure, Ctrl-C, SIGTERM or SIGHUP no bag and
+    ``sim`` stands) is recorded first; ``global_costmap`` adds ``/global_costmap``. On any
+    failure, Ctrl-C, SIGTERM or SIGHUP no bag and
     no staging folder is left beside ``path`` (the signals raise :class:`KeyboardInterrupt`
     while recording, on the main thread)."""
     laser = getattr(sim, "laser", None)
@@ -456,15 +506,20 @@ def record_run(
             laser_offset_y=offset[1],
             laser_offset_yaw=offset[2],
             overwrite_hint=overwrite_hint,
+            global_costmap=global_costmap,
         ) as rec,
     ):
+
+        def costmap() -> Costmap | None:
+            return sim.costmap if global_costmap else None
+
         grid = getattr(sim, "grid", None)
-        rec.record(sim.snapshot, grid)
+        rec.record(sim.snapshot, grid, costmap())
         n = 0
         while not sim.done and (max_steps is None or n < max_steps):
             sim.step()
             snap = sim.snapshot
-            rec.record(snap, getattr(sim, "grid", None))
+            rec.record(snap, getattr(sim, "grid", None), costmap())
             if on_step is not None:
                 on_step(snap)
             n += 1

@@ -31,9 +31,12 @@ TOPICS: dict[str, str] = {
     "/tf": "tf2_msgs/msg/TFMessage",
     "/tf_static": "tf2_msgs/msg/TFMessage",
     "/map": "nav_msgs/msg/OccupancyGrid",
+    "/global_costmap": "nav_msgs/msg/OccupancyGrid",
 }
+#: Topics written only when asked for (``BagRecorder(global_costmap=True)``).
+OPTIONAL_TOPICS = frozenset({"/global_costmap"})
 #: Latched topics (ROS 1 ``latching=1``, ROS 2 transient-local durability).
-LATCHED = frozenset({"/tf_static", "/map"})
+LATCHED = frozenset({"/tf_static", "/map", "/global_costmap"})
 #: The ROS 1 caller id written into each connection header.
 CALLERID = "/hybrid_planner"
 _ROS1_TFMESSAGE = "geometry_msgs/TransformStamped[] transforms\n"
@@ -51,7 +54,9 @@ def _stamp_ns(t: float) -> int:
 class _Backend:
     """One open rosbags writer plus the message classes of its typestore."""
 
-    def __init__(self, staged: Path, storage: str) -> None:
+    def __init__(
+        self, staged: Path, storage: str, *, optional: frozenset[str] = frozenset()
+    ) -> None:
         from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
         self.ros1 = storage == "ros1"
@@ -72,7 +77,8 @@ class _Backend:
             self.writer = Writer2(staged, version=8, storage_plugin=plugin)
         self.ts = ts
         self.T = ts.types
-        self.seq: dict[str, int] = dict.fromkeys(TOPICS, 0)
+        self.topics = [t for t in TOPICS if t not in OPTIONAL_TOPICS or t in optional]
+        self.seq: dict[str, int] = dict.fromkeys(self.topics, 0)
         self.writer.open()
         self.conns: dict[str, Any] = {}
         try:
@@ -83,7 +89,8 @@ class _Backend:
 
     def _add_connections(self) -> None:
         ts = self.ts
-        for topic, msgtype in TOPICS.items():
+        for topic in self.topics:
+            msgtype = TOPICS[topic]
             latched = topic in LATCHED
             if self.ros1:
                 msgdef, md5 = ts.generate_msgdef(msgtype)

@@ -17,7 +17,8 @@ from planner.errors import BagError
 
 
 def add_record_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--bag OUT``, ``--bag-storage`` and ``--bag-overwrite`` to a command (``run``);
+    """Add ``--bag OUT``, ``--bag-storage``, ``--bag-overwrite`` and ``--bag-costmap`` to a
+    command (``run``);
     pass :func:`record_options` of the parsed args to :func:`planner.bag.record.record_run`."""
     parser.add_argument(
         "--bag",
@@ -33,6 +34,11 @@ def add_record_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--bag-overwrite", action="store_true", help="replace an existing bag at OUT"
     )
+    parser.add_argument(
+        "--bag-costmap",
+        action="store_true",
+        help="also record /global_costmap (nav_msgs/OccupancyGrid, latched, on each change)",
+    )
 
 
 def record_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -42,6 +48,7 @@ def record_options(args: argparse.Namespace) -> dict[str, Any]:
         "storage": getattr(args, "bag_storage", None),
         "overwrite": bool(getattr(args, "bag_overwrite", False)),
         "overwrite_hint": "add --bag-overwrite",
+        "global_costmap": bool(getattr(args, "bag_costmap", False)),
     }
 
 

@@ -22,28 +22,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.types import LaserScan, Pose2D, wrap_angle
+from planner.world.cost_translation import COST_TRANSLATION as COST_TRANSLATION
+from planner.world.cost_translation import costmap_to_occupancy as costmap_to_occupancy
 from planner.world.grid import OccupancyGrid
-
-
-def _translation_table() -> NDArray[np.int8]:
-    """costmap_2d's cost -> occupancy table (Costmap2DPublisher)."""
-    lut = np.zeros(256, dtype=np.int8)
-    lut[0] = 0
-    for i in range(1, 253):
-        lut[i] = 1 + (97 * (i - 1)) // 251
-    lut[253] = 99
-    lut[254] = 100
-    lut[255] = -1
-    return lut
-
-
-COST_TRANSLATION: NDArray[np.int8] = _translation_table()
-
-
-def costmap_to_occupancy(cost: NDArray[np.uint8]) -> NDArray[np.int8]:
-    """Costmap values (0..255) as OccupancyGrid values for RViz's costmap colour scheme."""
-    out: NDArray[np.int8] = COST_TRANSLATION[np.asarray(cost, dtype=np.uint8)]
-    return out
 
 
 def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:

@@ -19,11 +19,12 @@ from planner.bag.analysis import analyze_bag
 from planner.bag.plot import render_trajectory_png
 from planner.bag.record import (
     EPOCH_NS,
-    TOPICS,
+    OPTIONAL_TOPICS,
     BagRecorder,
     record_run,
     storage_for,
 )
+from planner.bag.record import TOPICS as ALL_TOPICS
 from planner.cli.bag import add_cli, default_png_path
 from planner.cli.common import run_command
 from planner.config.params import with_values
@@ -34,6 +35,10 @@ ROOT = Path(__file__).resolve().parents[2]
 WALL_GOAL = ROOT / "maps" / "scenarios" / "wall_goal.yaml"
 FORMATS = {"ros1": "run.bag", "mcap": "run_mcap", "sqlite3": "run_sqlite"}
 HEADERED = {"/scan", "/global_path", "/goal", "/odom", "/map"}
+
+
+#: What a recording holds by default (the optional /global_costmap: test_bag_costmap.py).
+TOPICS = {k: v for k, v in ALL_TOPICS.items() if k not in OPTIONAL_TOPICS}
 
 
 def _sim(**values: str) -> Any:

@@ -189,3 +189,47 @@ def test_a_bag_replays_on_its_own_map(page: Any, studio: Studio, tmp_path: Path)
         ),
         timeout=60,
     )
+
+
+def test_record_global_costmap_then_replay_draws_it(
+    page: Any, studio: Studio, tmp_path: Path
+) -> None:
+    """Run tab: tick *record /global_costmap*, record a ROS 1 bag and stop: the downloaded bag
+    holds /global_costmap (bag analyze reports it); opened in the Replay tab, the bag's own
+    costmap is drawn over the bag's map."""
+    from planner.bag.analysis import analyze_bag
+
+    tab(page, "Run")
+    close_notifications(page)
+    page.locator("label", has_text="record /global_costmap").first.click()
+    wait_for(lambda: studio.panels.record_costmap.value is True)
+    page.locator("input[value='ROS 2 (mcap)']").first.click()
+    page.get_by_role("option", name="ROS 1 (.bag)").click()
+    wait_for(lambda: studio.panels.bag_format.value == "ROS 1 (.bag)")
+    page.get_by_role("button", name="Record bag").click()
+    wait_for(lambda: studio.recording, timeout=60)
+    studio.play().result(10)
+    wait_for(lambda: studio._recording is not None and studio._recording.steps > 40, timeout=90)
+    with page.expect_download(timeout=90_000) as dl:
+        page.get_by_role("button", name="Stop recording").click()
+    bag = tmp_path / dl.value.suggested_filename
+    dl.value.save_as(bag)
+    studio.pause().result(10)
+    assert bag.suffix == ".bag"
+    a = analyze_bag(bag)
+    assert a.costmap_data is not None and a.to_dict()["global_costmap"]["lethal_cells"] > 0
+    # the Replay tab draws it
+    tab(page, "Replay")
+    close_notifications(page)
+    with page.expect_file_chooser() as fc:
+        page.get_by_role("button", name=re.compile("Open bag")).click()
+    fc.value.set_files(str(bag))
+    wait_for(lambda: "Bag opened" in notification_texts(page), timeout=60)
+    wait_for(lambda: (studio.scene.costmap_key() or ("",))[0] == "bag", timeout=60)
+    page.wait_for_function(
+        "() => window.__viserMutable.nodeRefFromName['/map/costmap']?.visible === true",
+        timeout=60_000,
+    )
+    page.get_by_role("button", name="Back to live").click()
+    wait_for(lambda: (studio.scene.costmap_key() or ("",))[0] != "bag", timeout=60)
+    studio.panels.record_costmap.value = False

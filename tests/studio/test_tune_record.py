@@ -231,7 +231,7 @@ def test_recorder_error_aborts_and_notifies(studio: Studio, wait) -> None:
     rec = studio._recording
     assert rec is not None
 
-    def broken(_snap: Any, _grid: Any = None) -> None:
+    def broken(_snap: Any, *_args: Any) -> None:
         raise BagError("disk full (simulated)")
 
     rec.recorder.record = broken  # type: ignore[method-assign]
