@@ -272,3 +272,22 @@ def test_a_parameter_yaml_import_is_undone_with_z(page: Any, studio: Studio, tmp
     page.keyboard.press("z")
     wait_for(lambda: studio.current_params().local_planner.att_gain == before)
     close_notifications(page)
+
+
+def test_the_readme_picture_names_every_tab_the_page_has(page: Any) -> None:
+    """The README's tab picture (static/make_tab_screenshots.py draws one panel per tab)
+    names exactly the tabs the page shows, in order: a new tab fails this until the picture
+    and its caption are redrawn."""
+    from pathlib import Path
+
+    from PIL import Image
+
+    repo = Path(__file__).resolve().parents[2]
+    tabs = page.get_by_role("tab")
+    names = [tabs.nth(i).inner_text().strip() for i in range(tabs.count())]
+    readme = (repo / "README.md").read_text()
+    m = re.search(r"!\[Every tab of the studio's panel: ([^\]]+)\]\((static/[\w.]+\.png)\)", readme)
+    assert m, "no tab picture in the README"
+    assert [s.strip() for s in m[1].split(",")] == names
+    with Image.open(repo / m[2]) as im:
+        assert im.width >= 300 * len(names)  # one readable panel per tab, side by side
