@@ -114,8 +114,21 @@ def clip_norm(f: ArrayLike, max_norm: float) -> NDArray[np.float64]:
 
 
 def beam_weights(angle_increment: float, count: int) -> NDArray[np.float64]:
-    """Each beam's share of the full circle, so summed forces do not scale with beam count."""
-    return np.full(count, abs(angle_increment) / (2.0 * math.pi))
+    """Each beam's share of the full circle, so summed forces do not scale with beam count:
+    a (count,) array shared between calls with the same arguments (do not modify it; it is
+    left writable so the compiled kernels see one array type)."""
+    key = (float(angle_increment), int(count))
+    w = _WEIGHTS.get(key)
+    if w is None:
+        w = np.full(count, abs(angle_increment) / (2.0 * math.pi))
+        if len(_WEIGHTS) >= 64:
+            _WEIGHTS.clear()
+        _WEIGHTS[key] = w
+    return w
+
+
+#: beam_weights' arrays by (increment, count): the controller asks for the same one each step
+_WEIGHTS: dict[tuple[float, int], NDArray[np.float64]] = {}
 
 
 @nb.njit(cache=True)

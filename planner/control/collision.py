@@ -345,26 +345,21 @@ def footprint_clearance(
         return math.inf
     poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
     pts = np.ascontiguousarray(points, dtype=np.float64)
-    idx = np.arange(pts.shape[0], dtype=np.int64)
-    return float(
-        _clearance_at(
-            pose.x,
-            pose.y,
-            pose.theta,
-            pts,
-            idx,
-            pts.shape[0],
-            radius,
-            poly,
-            radius,
-            _EMPTY_GRID,
-            0.0,
-            0.0,
-            1.0,
-            _EMPTY_5,
-            0.0,
-        )
-    )
+    return float(_points_clearance(pose.x, pose.y, pose.theta, pts, radius, poly))
+
+
+@njit(cache=True)
+def _points_clearance(x, y, th, pts, radius, poly):
+    """:func:`_clearance_at` over every point of ``pts`` with no movers and no map (the same
+    loop, without an index array)."""
+    c = math.cos(th)
+    s = math.sin(th)
+    best = 1e300
+    for i in range(pts.shape[0]):
+        d = _point_clearance(pts[i, 0], pts[i, 1], x, y, c, s, radius, poly)
+        if d < best:
+            best = d
+    return best
 
 
 class CollisionPredictor:

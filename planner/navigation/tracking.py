@@ -419,6 +419,9 @@ class ObstacleTracker:
         dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
         n_c = cl.centres.shape[0]
+        if n_c == 0 and self._n == 0:  # nothing tracked and nothing to track (the usual case)
+            self.moving_mask = np.zeros(cl.labels.shape[0], dtype=bool)
+            return np.zeros((0, 5))
         n, preds, d = _predict(self._state, self._n, t, float(o.track_timeout), cl.centres)
         if n + n_c > self._state.shape[0]:
             grown = np.zeros((max(2 * self._state.shape[0], n + n_c), 8))
