@@ -64,6 +64,11 @@ def test_sim_robot_simulates_the_world_and_astar_global_sees_the_box(ros_graph: 
     assert data["map_value"] == 0, data
     values = [v for v in data["costmap_values"] if v is not None]
     assert values and values[0] < 99 and max(values) >= 99, values
+    # the studio's overlays: the world has the box (sim_robot's /sim/world), and the layer
+    # alone marks it once the laser has seen it (astar_global's /global_costmap/obstacle_layer)
+    assert data["world_value"] == 100, data
+    marks = [v for v in data["layer_values"] if v is not None]
+    assert marks and max(marks) == 100, marks
     status = data["sim_status"]
     assert status and status[-1].startswith("reached"), (status, log[-3000:])
     assert not any(s.startswith("collision") for s in status)

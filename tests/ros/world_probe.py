@@ -1,7 +1,8 @@
 """A ROS client for the world != map test (run with the ROS interpreter): records what
 ``/map`` says at a point (the map the robot knows), what ``/global_costmap`` says there over
-time (the obstacle layer), and ``/sim/status`` until a terminal status or the timeout; writes
-JSON."""
+time (the obstacle layer), what ``/sim/world`` (the ground truth) and
+``/global_costmap/obstacle_layer`` (the layer alone) say there, and ``/sim/status`` until a
+terminal status or the timeout; writes JSON."""
 
 from __future__ import annotations
 
@@ -35,7 +36,13 @@ def main() -> int:
         time.sleep(0.1)
     rospy.init_node("hybrid_planner_world_probe", anonymous=True, disable_signals=True)
     lock = threading.Lock()
-    out: dict = {"map_value": None, "costmap_values": [], "sim_status": []}
+    out: dict = {
+        "map_value": None,
+        "world_value": None,
+        "costmap_values": [],
+        "layer_values": [],
+        "sim_status": [],
+    }
 
     def cell(m: OccupancyGrid) -> int | None:
         info = m.info
@@ -53,6 +60,14 @@ def main() -> int:
         with lock:
             out["costmap_values"].append(cell(m))
 
+    def on_world(m: OccupancyGrid) -> None:
+        with lock:
+            out["world_value"] = cell(m)
+
+    def on_layer(m: OccupancyGrid) -> None:
+        with lock:
+            out["layer_values"].append(cell(m))
+
     def on_status(m: String) -> None:
         with lock:
             out["sim_status"].append(m.data)
@@ -60,6 +75,8 @@ def main() -> int:
     rospy.Subscriber("map", OccupancyGrid, on_map, queue_size=1)
     rospy.Subscriber("global_costmap", OccupancyGrid, on_costmap, queue_size=5)
     rospy.Subscriber("sim/status", String, on_status, queue_size=10)
+    rospy.Subscriber("sim/world", OccupancyGrid, on_world, queue_size=1)
+    rospy.Subscriber("global_costmap/obstacle_layer", OccupancyGrid, on_layer, queue_size=5)
     end = time.monotonic() + args.timeout
     while time.monotonic() < end:
         with lock:
