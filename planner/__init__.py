@@ -3,6 +3,7 @@
 Layered subpackages, lowest first; a module imports only from lower layers (and its own
 package), which ``tests/planner/test_layer_rule.py`` checks on the source:
 
+-1. ``kernels``: the registry every numba kernel is declared with (AOT build or JIT)
 0. ``errors``, ``fileio``, ``types``: named exceptions, atomic writes, poses/twists/scans
 1. ``config``: the parameter tree, its names and YAML layouts
 2. ``world``: grid, distance transform, costmaps, obstacles, map files, generated maps
@@ -19,7 +20,8 @@ __version__ = "0.1.0"
 
 
 def _preload_blas_module() -> None:
-    """Load ``scipy.linalg.cython_blas`` by itself, before numba looks for it.
+    """Load ``scipy.linalg.cython_blas`` by itself, before numba looks for it (called by
+    :mod:`planner.kernels` just before it imports numba).
 
     numba's first compile or cached-kernel load imports ``numba.np.arraymath``, which
     checks that a BLAS is available with ``import scipy.linalg.cython_blas``. That import
@@ -62,6 +64,3 @@ def _preload_blas_module() -> None:
         ext.loader.exec_module(module)
     except Exception:  # noqa: BLE001  (numba then runs its own, slower check)
         sys.modules.pop(name, None)
-
-
-_preload_blas_module()

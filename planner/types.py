@@ -19,8 +19,9 @@ from dataclasses import dataclass
 from typing import overload
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
+
+from planner.kernels import njit
 
 _TWO_PI = 2.0 * math.pi
 

@@ -18,3 +18,6 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
     .venv/bin/python -m pip install --quiet -e "$spec"
     touch "$stamp"
 fi
+# Ahead-of-time compile the kernels `hybrid-planner run` needs (faster cold start); on any
+# failure it prints a note and the kernels JIT-compile on first use as before.
+.venv/bin/python scripts/build_kernels.py || echo "note: scripts/build_kernels.py failed; the kernels use numba's JIT"

@@ -280,7 +280,13 @@ def run_sim_bench(
     ``update_frequency`` 5 Hz by default), right after the scenario as it is, and report
     ``obstacle_layer_real_time_factor`` and ``obstacle_layer_speed_ratio`` (its median steps
     per second over the scenario's as it is, same process). A scenario that already has the
-    layer on is timed with it off as the reference."""
+    layer on is timed with it off as the reference.
+
+    The kernels run on numba's JIT (:func:`planner.kernels.prefer_jit`), as in a sweep
+    worker: this measures the steady state, not the cold start."""
+    from planner.kernels import prefer_jit
+
+    prefer_jit()
     if isinstance(scenario, Scenario):
         sc = scenario
     else:

@@ -37,8 +37,13 @@ sc = load_run_target(target, None)
 sim = sc.make_simulator(seed=sc.params.simulation.seed)
 check_start_and_goal(sim, target)
 sim.step()
-print(json.dumps({"cpu_s": time.process_time(), "wall_end": time.time(),
-                  "modules": sorted(sys.modules)}))
+cpu, wall = time.process_time(), time.time()
+from planner.kernels import aot_status
+k = aot_status()
+kernels = {"mode": k["mode"], "reason": k["reason"], "compiled": len(k["used"]),
+           "numba_loaded": k["numba_loaded"]}
+print(json.dumps({"cpu_s": cpu, "wall_end": wall, "modules": sorted(sys.modules),
+                  "kernels": kernels}))
 """
 
 #: Modules ``run`` must never import (the studio, plotting, distributed sweeps, bags, tuning).
@@ -86,7 +91,9 @@ def measure_startup(scenario: Path, *, repeat: int = 5) -> dict[str, Any]:
     Returns ``{"scenario", "repeat", "first_step": {"cpu_s", "wall_s"}, "run": {"cpu_s",
     "wall_s"}, "forbidden_modules"}``: each figure a ``{"median", "min", "max"}`` in seconds;
     ``forbidden_modules`` lists the :data:`NEVER_IMPORTED_BY_RUN` modules the probe had
-    loaded (empty when all is well).
+    loaded (empty when all is well); ``kernels`` says what its kernels ran on (``mode``
+    ``aot`` or ``jit`` and why, the number of ``compiled`` (AOT) kernels, ``numba_loaded``;
+    see :mod:`planner.kernels`).
     """
     exe = sys.executable
     probe_cpu: list[float] = []
@@ -94,11 +101,13 @@ def measure_startup(scenario: Path, *, repeat: int = 5) -> dict[str, Any]:
     run_cpu: list[float] = []
     run_wall: list[float] = []
     forbidden: set[str] = set()
+    kernels: dict[str, Any] = {}
     for _ in range(repeat):
         t0 = time.time()
         _, _, _, out = _wait_cpu([exe, "-c", _PROBE, str(scenario)])
         rec = json.loads(out.decode().strip().splitlines()[-1])
         probe_cpu.append(float(rec["cpu_s"]))
+        kernels = rec["kernels"]
         probe_wall.append(float(rec["wall_end"]) - t0)
         forbidden |= {
             m
@@ -114,4 +123,5 @@ def measure_startup(scenario: Path, *, repeat: int = 5) -> dict[str, Any]:
         "first_step": {"cpu_s": _spread(probe_cpu), "wall_s": _spread(probe_wall)},
         "run": {"cpu_s": _spread(run_cpu), "wall_s": _spread(run_wall)},
         "forbidden_modules": sorted(forbidden),
+        "kernels": kernels,
     }

@@ -279,6 +279,9 @@ def cmd_bench_startup(args: argparse.Namespace) -> int:
     print(f"{path.name}: cold start of run, {args.repeat} fresh processes each, median [min - max]")
     print(row("to first step", result["first_step"]))
     print(row("whole run", result["run"]))
+    k = result["kernels"]
+    how = f"{k['compiled']} AOT-compiled" if k["mode"] == "aot" else f"JIT ({k['reason']})"
+    print(f"  kernels: {how}; numba loaded: {'yes' if k['numba_loaded'] else 'no'}")
     if result["forbidden_modules"]:
         print(f"  imported but never needed by run: {', '.join(result['forbidden_modules'])}")
     if args.json:

@@ -22,10 +22,10 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import planner.kernels as nb
 from planner.control.pymath import py_hypot
 
 GoalFactor = Literal["off", "exp", "ge_cui"]

@@ -45,10 +45,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from planner.control.path_tracker import _point_at, _project_progress
+from planner.kernels import njit
 from planner.types import Pose2D, Twist2D
 
 _EMPTY_1 = np.zeros(0)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from planner.kernels import njit
 
 _DBL_MIN = 2.2250738585072014e-308
 _VELTKAMP = 134217729.0  # 2**27 + 1

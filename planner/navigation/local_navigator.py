@@ -26,7 +26,6 @@ import math
 from typing import Literal
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from planner.config.params import Params
@@ -35,6 +34,7 @@ from planner.control.collision import CollisionPredictor, PathFollow, Prediction
 from planner.control.controller import ApfController, Command
 from planner.control.kinematics import limit_command
 from planner.control.path_tracker import PathTracker
+from planner.kernels import njit
 from planner.navigation.clearance import CostmapClearance, StaticClearance
 from planner.navigation.events import EventSink, ignore_events
 from planner.navigation.setup import robot_limits

@@ -39,10 +39,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from planner.control.pymath import py_hypot
+from planner.kernels import njit
 
 _ALPHA = 0.4
 _BETA = 0.1

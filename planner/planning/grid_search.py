@@ -30,10 +30,10 @@ import time
 from collections.abc import Callable
 from typing import Literal
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+import planner.kernels as nb
 from planner.errors import PlannerCancelled, PlannerTimedOut
 from planner.planning.jps import JPS_MAX_SIDE, JPS_PRUNE, MOVE_DX, MOVE_DY, fill_jumps, jump_tables
 from planner.planning.open_list import NUM_BUCKETS, float_key, heap_less, radix_bucket

@@ -26,9 +26,10 @@ the jump passes it), runs inside :func:`planner.planning.grid_search._search_run
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
+
+import planner.kernels as nb
 
 #: Longest map side JPS handles (its jump distances are int16).
 JPS_MAX_SIDE = 32767

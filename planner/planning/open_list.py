@@ -32,32 +32,46 @@ per call with eight arrays here), more than a whole expansion costs otherwise.
 
 from __future__ import annotations
 
-import numba as nb
+from typing import Any
+
 import numpy as np
-from llvmlite import ir
-from numba.core import types
-from numba.cpython.unsafe.numbers import leading_zeros
-from numba.extending import intrinsic
+
+import planner.kernels as nb
 
 #: Buckets of a radix heap over 64-bit keys: "equal to last", then one per bit.
 NUM_BUCKETS = 65
 
+# numba extensions the kernels below use, defined when numba loads (planner.kernels)
+_float_bits: Any = None
+leading_zeros: Any = None
 
-@intrinsic
-def _float_bits(typingctx, x):
-    """The bit pattern of a float64 as a uint64 (a register bitcast)."""
-    sig = types.uint64(types.float64)
 
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.IntType(64))
+def _numba_extensions() -> dict[str, Any]:
+    from llvmlite import ir
+    from numba.core import types
+    from numba.cpython.unsafe.numbers import leading_zeros
+    from numba.extending import intrinsic
 
-    return sig, codegen
+    @intrinsic
+    def _float_bits(typingctx, x):
+        """The bit pattern of a float64 as a uint64 (a register bitcast)."""
+        sig = types.uint64(types.float64)
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], ir.IntType(64))
+
+        return sig, codegen
+
+    return {"_float_bits": _float_bits, "leading_zeros": leading_zeros}
+
+
+nb.numba_globals(globals(), _numba_extensions)
 
 
 @nb.njit(cache=True, inline="always")
 def float_key(f: float) -> np.uint64:
     """The radix-heap key of a non-negative f value (orders exactly like ``f``)."""
-    return _float_bits(f)  # type: ignore[call-arg]
+    return _float_bits(f)
 
 
 @nb.njit(cache=True, inline="always")
@@ -65,7 +79,7 @@ def radix_bucket(key: np.uint64, last: np.uint64) -> int:
     """The bucket of ``key >= last``: 0 if equal, else 1 + the highest bit where they differ."""
     if key == last:
         return 0
-    return 64 - int(leading_zeros(key ^ last))  # type: ignore[call-arg]
+    return 64 - int(leading_zeros(key ^ last))
 
 
 @nb.njit(cache=True, inline="always")

@@ -6,10 +6,10 @@ replaces; segments are traced as a supercover (every cell a segment touches coun
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+import planner.kernels as nb
 from planner.world.costmap import NO_INFORMATION
 
 

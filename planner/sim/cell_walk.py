@@ -23,9 +23,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from planner.kernels import njit
 from planner.world.edt import distance_to_features
 from planner.world.grid import GridGeometry
 

@@ -28,10 +28,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from planner.errors import ParameterError
+from planner.kernels import njit
 from planner.sim.cell_walk import (
     _NO_FIELD,
     _cast_one,

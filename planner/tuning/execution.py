@@ -136,6 +136,9 @@ def _worker_init(parent_pid: int | None = None) -> None:
     (a pidfd on Linux, else polling)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    from planner.kernels import prefer_jit
+
+    prefer_jit()  # a worker runs many steps: numba's C dispatch beats the AOT type checks
     if parent_pid is not None:
         import threading
 

@@ -39,10 +39,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from planner.kernels import njit
 from planner.types import Pose2D
 from planner.world.grid import OccupancyGrid
 

@@ -28,10 +28,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+import planner.kernels as nb
 from planner.world.edt import distance_to_features
 from planner.world.grid import GridGeometry, OccupancyGrid
 

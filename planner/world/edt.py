@@ -9,9 +9,10 @@ and parallel over rows and columns, so a 4000 x 4000 map inflates in a fraction 
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
+
+import planner.kernels as nb
 
 _INF = 1e20
 

@@ -43,10 +43,10 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
-import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import planner.kernels as nb
 from planner.config.polygon import (
     check_simple_polygon,
     footprint_points,

@@ -52,10 +52,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+import planner.kernels as nb
 from planner.world.grid import GridGeometry
 
 FREE_SPACE = 0

@@ -23,6 +23,7 @@ LAYERS: dict[str, int] = {
     "errors": 0,
     "fileio": 0,
     "types": 0,
+    "kernels": -1,  # the kernel registry, below everything that declares kernels
     "config": 1,
     "world": 2,
     "planning": 3,

@@ -29,9 +29,15 @@ def test_run_path_imports_nothing_it_does_not_use() -> None:
         cwd=ROOT,
         timeout=300,
     ).stdout
-    modules = set(json.loads(out.decode().strip().splitlines()[-1])["modules"])
-    assert "planner.sim.simulator" in modules and "numba" in modules  # it did run
-    assert "scipy.linalg.cython_blas" in modules  # numba's BLAS check still passes
+    rec = json.loads(out.decode().strip().splitlines()[-1])
+    modules = set(rec["modules"])
+    assert "planner.sim.simulator" in modules  # it did run
+    if rec["kernels"]["mode"] == "aot":  # every kernel of the run is compiled ahead of time
+        assert rec["kernels"]["compiled"] >= 15
+        assert not {"numba", "llvmlite"} & modules, "an AOT run loaded numba"
+    else:
+        assert "numba" in modules
+        assert "scipy.linalg.cython_blas" in modules  # numba's BLAS check still passes
     assert not set(ALSO_ABSENT) & modules, f"run imports {sorted(set(ALSO_ABSENT) & modules)}"
     for name in NEVER_IMPORTED_BY_RUN:
         loaded = sorted(m for m in modules if m == name or m.startswith(name + "."))
@@ -46,6 +52,8 @@ def test_bench_startup(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert "to first step" in text and "whole run" in text
     res = json.loads(out.read_text())
     assert res["repeat"] == 1 and res["forbidden_modules"] == []
+    assert res["kernels"]["mode"] in ("aot", "jit")
+    assert "kernels:" in text
     first, whole = res["first_step"], res["run"]
     # the whole command does at least what the probe does, so it takes at least its CPU
     assert 0 < first["cpu_s"]["median"] <= whole["cpu_s"]["median"] * 1.5
