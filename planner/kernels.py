@@ -11,11 +11,13 @@ of ``numba.njit``); a module writes ``import planner.kernels as nb`` and keeps
 - **An AOT build** (``scripts/build_kernels.py``, run by ``scripts/setup.sh``; it compiles the
   kernels ``hybrid-planner run`` calls on the house scenario, for the argument types it calls
   them with, with ``numba.pycc`` into the C extension ``planner/_aot_kernels*.so`` and writes
-  ``planner/_aot_kernels.json``): a plain function that calls the compiled code when every
+  ``planner/_aot_kernels.json``): a callable :class:`Kernel` that calls the compiled code when every
   argument has the compiled type exactly (an array's dtype, ndim, layout, writeability and
   alignment; a scalar's Python or NumPy type, as ``numba.typeof`` would type it), and the
   numba JIT of the same source otherwise. numba is imported only when a call needs the JIT,
-  so a run whose kernels are all compiled never loads numba or llvmlite.
+  so a run whose kernels are all compiled never loads numba or llvmlite. A jitted function
+anywhere (a test's own ``numba.njit`` helper included) may call a :class:`Kernel`: numba
+types it as its dispatcher.
 
 An export is used only while what it was compiled from is unchanged: the manifest keeps the
 size, mtime and SHA-256 of the file of the kernel and of every kernel it calls (checked when
@@ -362,26 +364,45 @@ def _aot_public(e: _Entry, exports: list[dict[str, Any]]) -> Any:
     body.append(f"    return _jit(_e)({arglist})")
     src = "\n".join([*defs, f"def {e.py_func.__name__}({arglist}):", *body]) + "\n"
     exec(compile(src, f"<aot {e.key}>", "exec"), ns)  # noqa: S102
-    fn = ns[e.py_func.__name__]
-    fn.__doc__ = e.py_func.__doc__
-    fn.__qualname__ = e.py_func.__qualname__
-    fn.__module__ = e.module
-    fn.__wrapped__ = e.py_func
-    fn.py_func = e.py_func
-    return fn
+    return _kernel_object(e, ns[e.py_func.__name__])
+
+
+class Kernel:
+    """A declared kernel in ``aot`` mode: calling it runs its ``__call__`` (the AOT type
+    checks, or the JIT). numba compiles a call to it from any jitted function as a call to
+    its dispatcher (numba's ``typeof`` reads ``_numba_type_``)."""
+
+    py_func: Any
+    _entry: _Entry
+
+    def __repr__(self) -> str:
+        return f"<kernel {self._entry.key}>"
+
+    @property
+    def _numba_type_(self) -> Any:
+        """What numba's ``typeof`` sees: the dispatcher of the JIT copy (loads numba)."""
+        from numba.core import types as nt
+
+        return nt.Dispatcher(_jit(self._entry))
+
+
+def _kernel_object(e: _Entry, call: Any) -> Any:
+    f = e.py_func
+    cls = type(f.__name__, (Kernel,), {"__call__": staticmethod(call), "__doc__": f.__doc__})
+    cls.__module__ = e.module
+    cls.__qualname__ = f.__qualname__
+    obj = cls()
+    obj.__dict__.update(
+        _entry=e, py_func=f, __wrapped__=f, __name__=f.__name__, __qualname__=f.__qualname__
+    )
+    return obj
 
 
 def _jit_public(e: _Entry) -> Any:
     def call(*args: Any, **kwargs: Any) -> Any:
         return _jit(e)(*args, **kwargs)
 
-    call.__name__ = e.py_func.__name__
-    call.__qualname__ = e.py_func.__qualname__
-    call.__module__ = e.module
-    call.__doc__ = e.py_func.__doc__
-    call.__wrapped__ = e.py_func  # type: ignore[attr-defined]
-    call.py_func = e.py_func  # type: ignore[attr-defined]
-    return call
+    return _kernel_object(e, call)
 
 
 def _live_exports(e: _Entry) -> list[dict[str, Any]]:
@@ -463,15 +484,7 @@ def prefer_jit() -> None:
         return
     with _LOCK:
         for e in list(_ENTRIES):
-            fn = e.public
-            ns = getattr(fn, "__globals__", None)
-            if e.key not in _AOT.used or ns is None or ns.get("_e") is not e:
+            if e.key not in _AOT.used or not isinstance(e.public, Kernel):
                 continue
-            ns["_d"] = _jit(e)
-            code = e.py_func.__code__
-            arglist = ", ".join(code.co_varnames[: code.co_argcount])
-            src = f"def {e.py_func.__name__}({arglist}):\n    return _d({arglist})\n"
-            scratch: dict[str, Any] = {}
-            exec(compile(src, f"<jit {e.key}>", "exec"), ns, scratch)  # noqa: S102
-            fn.__code__ = scratch[e.py_func.__name__].__code__
+            type(e.public).__call__ = staticmethod(_jit(e))  # type: ignore[method-assign]
             _AOT.used.discard(e.key)

@@ -91,7 +91,7 @@ def _record_calls(limit: int = 3) -> dict[str, list[tuple[Any, ...]]]:
     codes = {}
     for key, _, public in K.registered():
         if K.aot_function(public) is not None:
-            codes[public.__code__] = (key, public)
+            codes[type(public).__call__.__code__] = (key, public)
     calls: dict[str, list[tuple[Any, ...]]] = {}
 
     def prof(frame: Any, event: str, arg: Any) -> None:
