@@ -126,6 +126,9 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
         default=None,
         help="runs per task (default: about 32 tasks per worker, at most 10 runs each)",
     )
+    bn.add_argument(
+        "--params", metavar="YAML", help="parameter file applied first (ROS 1 / ROS 2 layout)"
+    )
     bn.add_argument("--out", help="folder for nav.json, nav.md and nav.png")
     bn.add_argument("--json", metavar="OUT", help="also write the summary rows here")
     bn.set_defaults(func=cmd_bench_nav)
@@ -308,6 +311,12 @@ def _add_bench_tune(bsub: Any) -> None:
     bt.add_argument(
         "--worlds", type=int, default=6, help="--nav: worlds to tune on, as many held out"
     )
+    bt.add_argument(
+        "--suite-seed", type=int, default=1, help="--nav: training suite seed (default 1)"
+    )
+    bt.add_argument("--mode", choices=["known", "mapless"], default="known", help="--nav")
+    bt.add_argument("--speed", type=float, default=0.5, help="--nav: speed cap, m/s")
+    bt.add_argument("--nav-space", metavar="YAML", help="--nav: the search space (a tune space)")
     bt.add_argument("--json", metavar="OUT")
     bt.set_defaults(func=main_bench)
 
@@ -355,6 +364,11 @@ def cmd_bench_nav(args: argparse.Namespace) -> int:
         if f not in ("on", "off"):
             raise ValueError(f"--fixes {f!r}: expected on, off or on,off")
         fixes.append(f == "on")
+    overrides: list[tuple[str, object]] = []
+    if args.params:
+        from planner.config.yaml_io import overrides_from_file
+
+        overrides = sorted(overrides_from_file(args.params).items())
     cases = make_cases(
         _csv(args.suite, "--suite"),
         modes=_csv(args.modes, "--modes"),
@@ -363,6 +377,7 @@ def cmd_bench_nav(args: argparse.Namespace) -> int:
         worlds=args.worlds,
         seed=args.seed,
         dynamic_seeds=args.dynamic_seeds,
+        overrides=overrides,
     )
     t0 = time.perf_counter()
 
@@ -378,7 +393,8 @@ def cmd_bench_nav(args: argparse.Namespace) -> int:
     rows = summarize(runs)
     where = f"Dask {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} workers"
     notes = [
-        f"{len(runs)} runs in {wall:.1f} s wall on {where}; suite seed {args.seed}.",
+        f"{len(runs)} runs in {wall:.1f} s wall on {where}; suite seed {args.seed}"
+        + (f"; parameters from {args.params}." if args.params else "."),
         cpu_summary(runs, wall),
         "success: within 1 m of the goal in 100 s without collision; metric: BARN's "
         "success x OT / clip(T, 2 OT, 8 OT), OT = reference path length / 2 m/s.",

@@ -204,8 +204,8 @@ def format_nav_report(r: Mapping[str, Any]) -> str:
     return (
         "\n".join(
             [
-                f"bench tune --nav: {w['tuning']} BARN worlds to tune on, "
-                f"{w['held_out']} held out, "
+                f"bench tune --nav: {w['tuning']} BARN worlds of suite {w['suite_seed']}"
+                f" ({w['mode']}) to tune on, {w['held_out']} held out, "
                 f"max_speed {w['max_speed']:g} m/s; {r['trials']} trials, {r['runs']} runs in "
                 f"{r['wall_s']:.1f} s; best {r['best']}",
                 line("tuning suite, defaults", r["tuning_defaults"]),
@@ -225,6 +225,17 @@ def main_bench(args: Any) -> int:
     from planner.fileio import write_text_atomic
 
     if args.nav:
+        space = None
+        if args.nav_space:
+            import yaml
+
+            try:
+                space = yaml.safe_load(Path(args.nav_space).read_text())
+            except (OSError, yaml.YAMLError) as exc:
+                raise TuneError(f"{args.nav_space}: {exc}") from None
+            if not isinstance(space, dict):
+                raise TuneError(f"{args.nav_space}: expected a mapping of parameter ranges")
+            space = space.get("space", space)
         nav = bench_tune_nav(
             out_dir=args.out,
             workers=args.workers,
@@ -232,6 +243,10 @@ def main_bench(args: Any) -> int:
             tuning_worlds=args.worlds,
             held_out_worlds=args.worlds,
             seed=args.seed,
+            suite_seed=args.suite_seed,
+            mode=args.mode,
+            max_speed=args.speed,
+            space=space,
             progress=sys.stderr,
         )
         print(format_nav_report(nav), end="")
@@ -258,11 +273,16 @@ def main_bench(args: Any) -> int:
 
 
 def export_barn_suite(
-    folder: str | os.PathLike[str], *, suite_seed: int = 0, indices: range | list[int]
+    folder: str | os.PathLike[str],
+    *,
+    suite_seed: int = 0,
+    indices: range | list[int],
+    mapless: bool = False,
 ) -> list[Path]:
     """Write BARN-style worlds of ``bench nav``'s generator (:mod:`planner.world.barn`) as
-    scenario files (map YAML + PGM + scenario YAML each, the map known); returns the
-    scenario paths."""
+    scenario files (map YAML + PGM + scenario YAML each); returns the scenario paths. The
+    map is known, or with ``mapless`` the world only (``map: none``, an all-free map) with
+    the obstacle layer on, as ``bench nav``'s mapless mode runs it."""
     import yaml
 
     from planner.fileio import write_text_atomic
@@ -275,14 +295,22 @@ def export_barn_suite(
     for i in indices:
         w = generate_world(suite_seed, i)
         save_map(w.grid, out / f"{w.name}_map.yaml")
-        data = {
+        kind = "mapless" if mapless else "known map"
+        data: dict[str, Any] = {
             "name": w.name,
-            "description": f"bench nav's BARN world {i} of suite {suite_seed} (known map)",
-            "map": f"{w.name}_map.yaml",
+            "description": f"bench nav's BARN world {i} of suite {suite_seed} ({kind})",
+        }
+        if mapless:
+            data |= {"world": f"{w.name}_map.yaml", "map": "none"}
+        else:
+            data["map"] = f"{w.name}_map.yaml"
+        data |= {
             "start": [float(w.start.x), float(w.start.y), float(w.start.theta)],
             "goal": [float(w.goal[0]), float(w.goal[1])],
-            "simulation": {"seed": 0},
+            "simulation": {"seed": 0, "mapless_fill": "free"} if mapless else {"seed": 0},
         }
+        if mapless:
+            data["params"] = {"obstacle_layer": {"use_obstacle_layer": True}}
         paths.append(
             write_text_atomic(out / f"{w.name}.yaml", yaml.safe_dump(data, sort_keys=False))
         )
@@ -298,11 +326,16 @@ def bench_tune_nav(
     trials: int = 12,
     max_speed: float = 0.5,
     seed: int = 0,
+    suite_seed: int = 1,
+    mode: str = "known",
+    space: Mapping[str, Any] | None = None,
     progress: TextIO | None = None,
 ) -> dict[str, Any]:
-    """Tune the seed's five parameters on ``tuning_worlds`` BARN worlds of ``bench nav``
-    (its speed cap, 1 m goal tolerance and 100 s limit) and score the best trial and the
-    defaults on ``held_out_worlds`` other worlds."""
+    """Tune ``space`` (default: the seed's five parameters) on ``tuning_worlds`` BARN worlds
+    of ``bench nav``'s generator with suite seed ``suite_seed`` (default 1: training worlds;
+    ``bench nav`` tests on suite 0), its speed cap, 1 m goal tolerance and 100 s limit, the
+    map ``known`` or ``mapless``; score the best trial and the defaults on
+    ``held_out_worlds`` other worlds of the same training suite."""
     from planner.tuning.navbench import GOAL_TOLERANCE, TIME_LIMIT
     from planner.tuning.tune import tune
     from planner.tuning.tune_report import candidate_entries
@@ -310,13 +343,19 @@ def bench_tune_nav(
 
     out = Path(out_dir)
     n = tuning_worlds + held_out_worlds
-    paths = export_barn_suite(out / "worlds", indices=range(n))
+    if mode not in ("known", "mapless"):
+        raise TuneError(f"bench tune --nav: mode must be known or mapless, got {mode!r}")
+    paths = export_barn_suite(
+        out / "worlds", suite_seed=suite_seed, indices=range(n), mapless=mode == "mapless"
+    )
     data = {
         "name": "barn_tune",
         "scenarios": [str(p) for p in paths[:tuning_worlds]],
         "held_out": [str(p) for p in paths[tuning_worlds:]],
         "repeats": 1,
-        "space": {
+        "space": dict(space)
+        if space
+        else {
             "apf_local.att_gain": {"low": 0.5, "high": 3.0},
             "apf_local.rep_gain": {"low": 2.0, "high": 20.0, "log": True},
             "apf_local.rho0": {"low": 0.25, "high": 0.6},
@@ -350,7 +389,13 @@ def bench_tune_nav(
         return {k: e.get(k) for k in keys}
 
     return {
-        "worlds": {"tuning": tuning_worlds, "held_out": held_out_worlds, "max_speed": max_speed},
+        "worlds": {
+            "tuning": tuning_worlds,
+            "held_out": held_out_worlds,
+            "max_speed": max_speed,
+            "suite_seed": suite_seed,
+            "mode": mode,
+        },
         "trials": trials,
         "runs": res.run.executed,
         "wall_s": wall,

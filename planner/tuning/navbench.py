@@ -69,6 +69,8 @@ class NavCase:
     index: int
     kind: str = ""
     suite_seed: int = 0
+    #: parameter overrides ``(node.key, value)`` of ``--params`` (before the bench's own)
+    overrides: tuple[tuple[str, Any], ...] = ()
 
 
 #: what the mapless mode sets on top of the parameters (a robot without a map keeps what it saw)
@@ -76,10 +78,19 @@ MAPLESS_VALUES: dict[str, Any] = {"use_obstacle_layer": True}
 
 
 def bench_params(
-    max_speed: float, fixes: bool, *, base: Params | None = None, mode: str = "known"
+    max_speed: float,
+    fixes: bool,
+    *,
+    base: Params | None = None,
+    mode: str = "known",
+    overrides: Sequence[tuple[str, Any]] = (),
 ) -> Params:
-    """The benchmark's parameters: speed cap, 1 m goal tolerance, 100 s, fixes on/off (and
-    :data:`MAPLESS_VALUES` in ``mapless`` mode)."""
+    """The benchmark's parameters: ``overrides`` (a ``--params`` file's) on ``base``, then
+    the speed cap, 1 m goal tolerance, 100 s, fixes on/off (and :data:`MAPLESS_VALUES` in
+    ``mapless`` mode)."""
+    base = base or default_params()
+    if overrides:
+        base = with_values(base, dict(overrides))
     values: dict[str, Any] = {
         "max_speed": max_speed,
         "max_vel_x": max_speed,
@@ -90,7 +101,7 @@ def bench_params(
         values.update(MAPLESS_VALUES)
     if not fixes:
         values.update({k: False for k in FIX_KEYS})
-    return with_values(base or default_params(), values)
+    return with_values(base, values)
 
 
 def barn_metric(success: bool, t: float | None, ot: float) -> float:
@@ -109,7 +120,7 @@ def _simulator(case: NavCase) -> tuple[Any, float | None]:
         from planner.world.barn import generate_world, stale_map
 
         w = generate_world(case.suite_seed, case.index)
-        p = bench_params(case.max_speed, case.fixes, mode=case.mode)
+        p = bench_params(case.max_speed, case.fixes, mode=case.mode, overrides=case.overrides)
         if case.mode == "known":
             grid, world = w.grid, None
         elif case.mode == "stale":
@@ -124,7 +135,7 @@ def _simulator(case: NavCase) -> tuple[Any, float | None]:
         from planner.sim.dynamic_worlds import dynamic_world
 
         dw = dynamic_world(case.kind, case.index)
-        p = bench_params(case.max_speed, case.fixes, mode=case.mode)
+        p = bench_params(case.max_speed, case.fixes, mode=case.mode, overrides=case.overrides)
         if case.mode == "mapless":
             grid, world = mapless_grid(dw.grid), dw.grid
         else:
@@ -142,7 +153,9 @@ def _simulator(case: NavCase) -> tuple[Any, float | None]:
     from planner.sim.scenario import load_scenario
 
     sc = load_scenario(case.kind)
-    p = bench_params(case.max_speed, case.fixes, base=sc.params, mode=case.mode)
+    p = bench_params(
+        case.max_speed, case.fixes, base=sc.params, mode=case.mode, overrides=case.overrides
+    )
     if case.mode == "mapless":
         sim = Simulator(
             mapless_grid(sc.map.grid),
@@ -227,8 +240,11 @@ def make_cases(
     seed: int,
     dynamic_seeds: int = DYNAMIC_SEEDS,
     scenario_dir: Path | None = None,
+    overrides: Sequence[tuple[str, Any]] = (),
 ) -> list[NavCase]:
-    """Every case of the benchmark (stale mode only applies to the barn suite)."""
+    """Every case of the benchmark (stale mode only applies to the barn suite);
+    ``overrides`` ``(node.key, value)`` go into every case."""
+    ov = tuple(overrides)
     from planner.sim.dynamic_worlds import KINDS
 
     out: list[NavCase] = []
@@ -243,10 +259,10 @@ def make_cases(
             for v in speeds:
                 for fx in fixes:
                     if suite == "barn":
-                        out += [NavCase(suite, mode, v, fx, i, "", seed) for i in range(worlds)]
+                        out += [NavCase(suite, mode, v, fx, i, "", seed, ov) for i in range(worlds)]
                     elif suite == "dynamic":
                         out += [
-                            NavCase(suite, mode, v, fx, s, kind)
+                            NavCase(suite, mode, v, fx, s, kind, 0, ov)
                             for kind in KINDS
                             for s in range(dynamic_seeds)
                         ]
@@ -255,7 +271,7 @@ def make_cases(
                             "scenarios"
                         )
                         out += [
-                            NavCase(suite, mode, v, fx, 0, str(f))
+                            NavCase(suite, mode, v, fx, 0, str(f), 0, ov)
                             for f in sorted(folder.glob("*.yaml"))
                         ]
     return out
