@@ -108,6 +108,36 @@ class LaserScan:
         r.setflags(write=False)
         object.__setattr__(self, "ranges", r)
 
+    @classmethod
+    def _of_new_ranges(
+        cls,
+        angle_min: float,
+        angle_max: float,
+        angle_increment: float,
+        range_min: float,
+        range_max: float,
+        ranges: NDArray[np.float64],
+        stamp: float,
+    ) -> LaserScan:
+        """A scan around ``ranges``, a new (N,) float64 array that nobody else holds (a
+        simulated scan's): made read-only in place instead of copied."""
+        if ranges.dtype != np.float64 or ranges.ndim != 1:
+            return cls(angle_min, angle_max, angle_increment, range_min, range_max, ranges, stamp)
+        ranges.setflags(write=False)
+        scan = object.__new__(cls)
+        for name, value in (
+            ("angle_min", angle_min),
+            ("angle_max", angle_max),
+            ("angle_increment", angle_increment),
+            ("range_min", range_min),
+            ("range_max", range_max),
+            ("ranges", ranges),
+            ("stamp", stamp),
+            ("frame_id", "base_scan"),
+        ):
+            object.__setattr__(scan, name, value)
+        return scan
+
     def __len__(self) -> int:
         return int(self.ranges.shape[0])
 

@@ -404,12 +404,13 @@ def simulate_scan(
         float(config.range_max),
         float(config.dropout),
     )
-    return LaserScan(
-        angle_min=config.angle_min,
-        angle_max=k.angle_max_beam,
-        angle_increment=k.inc,
-        range_min=config.range_min,
-        range_max=config.range_max,
-        ranges=ranges,
-        stamp=float(stamp),
+    # the kernel's ranges are a new array: the scan takes it without a copy
+    return LaserScan._of_new_ranges(
+        config.angle_min,
+        k.angle_max_beam,
+        k.inc,
+        config.range_min,
+        config.range_max,
+        ranges,
+        float(stamp),
     )

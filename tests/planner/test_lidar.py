@@ -610,3 +610,24 @@ def test_ray_caster_corners_origin_inside_and_outside() -> None:
     out = simulate_scan(occ2, GEOM, Pose2D(-0.5, 1.05, 0.0), EXACT, caster=RayCaster(occ2)).ranges
     assert out[FORWARD] == pytest.approx(0.5) and out[0] == math.inf
     assert RayCaster(np.zeros((4, 4), bool)).segments.shape == (0, 5)
+
+
+def test_a_scan_made_around_new_ranges_equals_the_constructed_one() -> None:
+    """LaserScan._of_new_ranges (the simulator's no-copy path) sets every field as the
+    constructor does (a field added to LaserScan must be added there too)."""
+    import dataclasses
+
+    from planner.types import LaserScan
+
+    r = np.array([1.0, np.inf, 2.0])
+    a = LaserScan._of_new_ranges(-1.0, 1.0, 1.0, 0.1, 3.5, r.copy(), 2.5)
+    b = LaserScan(-1.0, 1.0, 1.0, 0.1, 3.5, r, 2.5)
+    for f in dataclasses.fields(LaserScan):
+        va, vb = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(vb, np.ndarray):
+            assert np.array_equal(va, vb) and not va.flags.writeable
+        else:
+            assert va == vb, f.name
+    # anything but a 1-D float64 array takes the copying constructor
+    c = LaserScan._of_new_ranges(-1.0, 1.0, 1.0, 0.1, 3.5, np.array([1, 2]), 0.0)  # type: ignore[arg-type]
+    assert c.ranges.dtype == np.float64
