@@ -69,8 +69,15 @@ def paint_stroke(
         for k in range(1, n + 1):
             dense.append(a + (b - a) * k / n)
     q = np.asarray(dense)
-    before = data.copy()
     rc = int(np.ceil(r / res))
+    # only the stroke's window is compared (a whole 2000 x 2000 copy per message is not needed)
+    wx0 = max(int(np.floor((q[:, 0].min() - g.origin_x) / res)) - rc, 0)
+    wx1 = min(int(np.floor((q[:, 0].max() - g.origin_x) / res)) + rc + 1, g.width)
+    wy0 = max(int(np.floor((q[:, 1].min() - g.origin_y) / res)) - rc, 0)
+    wy1 = min(int(np.floor((q[:, 1].max() - g.origin_y) / res)) + rc + 1, g.height)
+    if wx0 >= wx1 or wy0 >= wy1:
+        return 0
+    before = data[wy0:wy1, wx0:wx1].copy()
     for x, y in q:
         cx = int(np.floor((x - g.origin_x) / res))
         cy = int(np.floor((y - g.origin_y) / res))
@@ -85,7 +92,7 @@ def paint_stroke(
         inside = (wx[None, :] - x) ** 2 + (wy[:, None] - y) ** 2 <= r * r
         block = data[y0:y1, x0:x1]
         block[inside] = value
-    return int(np.count_nonzero(before != data))
+    return int(np.count_nonzero(before != data[wy0:wy1, wx0:wx1]))
 
 
 def paint_rectangle(
