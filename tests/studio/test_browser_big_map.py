@@ -123,18 +123,30 @@ def test_whole_map_goal_drag_shows_previews_and_plans_exactly_on_release(
     g0 = np.array(runner.latest().goal)
     dx = free_x(x_start + 40.0, y) - x_start
     scale = float(studio.scene.goal_gizmo.scale)
+    shows_preview = "() => document.body.innerText.includes('approximate path (A* weight')"
     with open_page(studio.url) as page:
-        sx, sy = page.evaluate(PROJECT_JS, ["/goal_gizmo", 0.7 * scale, 0.0])
-        ex, ey = page.evaluate(PROJECT_JS, ["/goal_gizmo", 0.7 * scale + dx, 0.0])
-        page.mouse.move(sx, sy)
-        page.mouse.down()
-        for i in range(1, 21):
-            page.mouse.move(sx + (ex - sx) * i / 20, sy + (ey - sy) * i / 20)
-            page.wait_for_timeout(50)
         page.wait_for_function(
-            "() => document.body.innerText.includes('approximate path (A* weight')",
-            timeout=90_000,
+            "() => window.__viserMutable.nodeRefFromName['/goal_gizmo'] !== undefined"
         )
+        for attempt in range(3):  # a busy page can miss the grab: let go and grab again
+            sx, sy = page.evaluate(PROJECT_JS, ["/goal_gizmo", 0.7 * scale, 0.0])
+            ex, ey = page.evaluate(PROJECT_JS, ["/goal_gizmo", 0.7 * scale + dx, 0.0])
+            page.mouse.move(sx, sy)
+            page.wait_for_timeout(300)  # hovered: the gizmo's axis is under the pointer
+            page.mouse.down()
+            for i in range(1, 21):
+                page.mouse.move(sx + (ex - sx) * i / 20, sy + (ey - sy) * i / 20)
+                page.wait_for_timeout(50)
+            try:
+                page.wait_for_function(shows_preview, timeout=45_000)
+                break
+            except Exception:
+                page.mouse.up()
+                if attempt == 2:
+                    raise
+                # back to the start of the drag: the goal as it was, then grab again
+                assert runner_ok(studio.request_goal((x_start, y), final=True))
+                page.wait_for_timeout(1000)
 
         def preview_at_gizmo() -> bool:
             gp = np.array(studio.scene.goal_gizmo.position[:2])
