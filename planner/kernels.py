@@ -475,8 +475,8 @@ def prefer_jit() -> None:
     """From now on every kernel calls its numba dispatcher, also where an AOT export exists.
 
     For long-running processes (sweep workers, benchmarks of the step): numba's dispatch
-    checks argument types in C, the AOT path in Python (about 0.1-0.3 us per argument, some
-    5 % of a simulated step), so once a process runs for more than a few seconds the
+    checks argument types in C, the AOT path in Python (0.05-0.3 us per argument; a house
+    step costs ~15 % more), so once a process runs for more than a few seconds the
     one-time numba start-up (~0.5 s of CPU) is the cheaper side. Results do not change (the
     AOT and JIT code are the same source; tests compare them bit for bit). No-op in ``jit``
     mode."""

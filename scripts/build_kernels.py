@@ -37,6 +37,8 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 os.environ["HYBRID_PLANNER_KERNELS"] = "jit"  # before anything imports planner.kernels
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,8 +66,9 @@ def _names(code: types.CodeType) -> set[str]:
 
 
 def _closure(py_func: Any) -> tuple[set[str], list[list[str]]]:
-    """Files of ``py_func`` and of every dispatcher it calls (transitively), and the scalar
-    globals they read as ``[module, name, repr]``."""
+    """Files of ``py_func``, of every dispatcher it calls (transitively) and of the modules
+    holding the global arrays and tuples they read, and the scalar globals they read as
+    ``[module, name, repr]``."""
     from numba.core.dispatcher import Dispatcher
 
     files: set[str] = set()
@@ -93,6 +96,14 @@ def _closure(py_func: Any) -> tuple[set[str], list[list[str]]]:
                         todo.append(w.py_func)
             elif isinstance(v, bool | int | float) and not isinstance(v, type):
                 consts[(f.__module__, name)] = repr(v)
+            elif isinstance(v, np.ndarray | tuple):
+                # numba freezes global arrays and tuples into the code: depend on the file
+                # of every planner module that holds this object (its definer among them)
+                for mod in list(sys.modules.values()):
+                    mname = getattr(mod, "__name__", "")
+                    path = getattr(mod, "__file__", None)
+                    if mname.startswith("planner") and path and vars(mod).get(name) is v:
+                        files.add(_rel(path))
     return files, [[m, n, r] for (m, n), r in sorted(consts.items())]
 
 
