@@ -283,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
         info = build(list(args.scenario or DEFAULT_SCENARIOS))
     except Exception as e:  # noqa: BLE001  (any failure: the project still runs on the JIT)
         _remove_outputs()
-        msg = str(e).strip().splitlines()[-1:] or [""]
+        msg = [ln for ln in str(e).strip().splitlines() if ln.strip()][:1] or [""]
         print(
             f"note: the AOT kernel build failed ({type(e).__name__}: {msg[0][:200]}); "
             "the kernels JIT-compile on first use instead (slower cold start)",
