@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import planner.kernels as nb
+from planner.world.geometry import any_point_near_polyline
 
 
 @nb.njit(cache=True)
@@ -145,6 +146,19 @@ def _visible_s(
     return lo
 
 
+@nb.njit(cache=True)
+def _points_near_ahead(
+    path: NDArray[np.float64],
+    s: NDArray[np.float64],
+    s0: float,
+    s1: float,
+    points: NDArray[np.float64],
+    radius: float,
+) -> bool:
+    """:func:`any_point_near_polyline` on :func:`_slice_path` in one call."""
+    return any_point_near_polyline(points, _slice_path(path, s, s0, s1), radius)
+
+
 class PathTracker:
     """Progress along a path and the lookahead point; the progress only moves forward."""
 
@@ -196,6 +210,22 @@ class PathTracker:
         pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
         return float(
             _visible_s(self.path, self.s, s0, s1, float(xy[0]), float(xy[1]), pts, radius, step)
+        )
+
+    def points_near_ahead(self, points: NDArray[np.float64], horizon: float, radius: float) -> bool:
+        """True if any of ``points`` (M, 2) lies within ``radius`` (m) of the path ahead of
+        the progress, up to ``horizon`` metres along it (:meth:`remaining` and
+        :func:`~planner.world.geometry.any_point_near_polyline` in one compiled call)."""
+        s0 = self.progress_s
+        return bool(
+            _points_near_ahead(
+                self.path,
+                self.s,
+                s0,
+                min(self.length, s0 + horizon),
+                np.ascontiguousarray(points, dtype=np.float64),
+                float(radius),
+            )
         )
 
     def remaining(self, horizon: float) -> NDArray[np.float64]:

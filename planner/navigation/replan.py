@@ -28,7 +28,6 @@ from numpy.typing import NDArray
 
 from planner.config.params import GlobalPlannerParams
 from planner.control.path_tracker import PathTracker
-from planner.world.geometry import any_point_near_polyline
 
 #: Reasons that replan at the next step whatever the throttle says.
 IMMEDIATE = frozenset({"goal_changed", "params", "map"})
@@ -85,7 +84,4 @@ def path_blocked(
     point, up to ``horizon`` metres along it (m)."""
     if progress is None or hits is None or hits.shape[0] == 0:
         return False
-    ahead = progress.remaining(horizon)
-    return bool(
-        any_point_near_polyline(np.ascontiguousarray(hits), np.ascontiguousarray(ahead), radius)
-    )
+    return progress.points_near_ahead(hits, horizon, radius)

@@ -151,7 +151,6 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
         q_max = 0.0
         cx = 0.0
         cy = 0.0
-        on_map = 0
         for q in range(a, b + 1):
             i = (first + q) % m
             ax = pts[i, 0] - pts[i0, 0]
@@ -161,7 +160,12 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
             q_max = max(q_max, ax * ax + ay * ay, bx * bx + by * by)
             cx += pts[i, 0]
             cy += pts[i, 1]
-            if dist.shape[0] > 0:
+        if q_max > max2:
+            continue  # wider than max_size for sure (a wall): the map test is not needed
+        on_map = 0
+        if dist.shape[0] > 0:
+            for q in range(a, b + 1):
+                i = (first + q) % m
                 ix = int(math.floor((pts[i, 0] - ox) / res))
                 iy = int(math.floor((pts[i, 1] - oy) / res))
                 if 0 <= ix < dist.shape[1] and 0 <= iy < dist.shape[0]:
@@ -169,8 +173,8 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
                         on_map += 1
                 else:
                     on_map += 1
-        if q_max > max2 or 2 * on_map > n:
-            continue  # wider than max_size for sure, or the map
+        if 2 * on_map > n:
+            continue  # the map
         # the exact span: the largest hypot, among the candidates for the largest distance
         span = 0.0
         cut = q_max * lo_m
