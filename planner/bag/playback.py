@@ -303,6 +303,11 @@ def _read(bag: _Bag) -> Playback:
         goal = (float(paths[-1][-1, 0]), float(paths[-1][-1, 1]))
     if grid is None:
         notes.append("no /map: drawn over the current map")
+    if costmap is not None and grid is not None and not _same_cells(costmap, grid):
+        notes.append(
+            "the costmap is not on /map's cells (size, resolution or origin differ): not drawn"
+        )
+        costmap = None
     s_ns = np.asarray(scan_ns, dtype=np.int64)
     if len(scans) > MAX_SCANS:
         keep = np.unique(np.linspace(0, len(scans) - 1, MAX_SCANS).round().astype(np.int64))
@@ -324,4 +329,15 @@ def _read(bag: _Bag) -> Playback:
         frame=frame,
         notes=notes,
         costmap=costmap,
+    )
+
+
+def _same_cells(a: OccupancyGrid, b: OccupancyGrid) -> bool:
+    """Whether two grids cover the same cells (shape, resolution and origin within 1e-9 m)."""
+    ga, gb = a.geometry, b.geometry
+    return (
+        a.data.shape == b.data.shape
+        and abs(ga.resolution - gb.resolution) <= 1e-9
+        and abs(ga.origin_x - gb.origin_x) <= 1e-9
+        and abs(ga.origin_y - gb.origin_y) <= 1e-9
     )

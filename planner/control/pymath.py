@@ -8,7 +8,7 @@ bits, or a run's trajectory drifts apart from what it was. :func:`py_hypot` comp
 in [0.5, 1), square each value exactly (Dekker's product of Veltkamp-split halves), add the
 squares to 1.0 with a compensated (two-sum) addition, take the square root of the sum minus
 1, then one differential (Newton) correction from the exact residual, and scale back.
-``tests/planner/test_pymath.py`` checks it equals ``math.hypot`` on millions of random
+``tests/planner/test_pymath.py`` checks it equals ``math.hypot`` on 200,000 random
 pairs, zeros, infinities, NaN and subnormals.
 
 Example::

@@ -155,9 +155,26 @@ def goal_time_limit(params: Params, path_length: float | None) -> float:
     sp = params.simulation
     if sp.time_limit_factor <= 0.0 or path_length is None or not math.isfinite(path_length):
         return float(sp.time_limit)
-    v_max = min(params.robot.max_vel_x, params.local_planner.max_speed)
-    scaled = sp.time_limit_factor * float(path_length) / max(v_max, 1e-6)
+    scaled = sp.time_limit_factor * float(path_length) / max(_goal_v_max(params), 1e-6)
     return float(max(sp.time_limit, scaled))
+
+
+def goal_time_limit_reason(params: Params, path_length: float | None) -> str:
+    """How :func:`goal_time_limit` came to its value, for a timeout message (the same
+    formula and inputs, so the text cannot drift from the limit applied)."""
+    sp = params.simulation
+    if sp.time_limit_factor <= 0.0 or path_length is None or not math.isfinite(path_length):
+        return f"time_limit {sp.time_limit:g} s"
+    return (
+        f"max(time_limit {sp.time_limit:g} s, time_limit_factor {sp.time_limit_factor:g} x "
+        f"plan {path_length:.3f} m / v_max {_goal_v_max(params):g} m/s)"
+    )
+
+
+def _goal_v_max(params: Params) -> float:
+    """The speed (m/s) a goal's time limit assumes: the lower of ``max_speed`` and
+    ``max_vel_x``."""
+    return float(min(params.robot.max_vel_x, params.local_planner.max_speed))
 
 
 def laser_config(params: Params) -> LaserConfig:
@@ -580,7 +597,7 @@ class Simulator:
         """Hand a new plan to the local navigator; a first plan that failed ends the run."""
         if out.plan is not None:
             if self._goal_plan_length is None:  # the goal's first plan sets its time limit
-                self._goal_plan_length = _path_length(out.plan.path)
+                self._goal_plan_length = path_length(out.plan.path)
             # the clearance the plan has on what is known (the known map's for the prediction)
             known = self.nav.plan_clearance(static=self.known)
             if known is not None:
@@ -677,8 +694,8 @@ def _world_truth(world: OccupancyGrid, threshold: int) -> tuple[StaticClearance,
     return built
 
 
-def _path_length(path: NDArray[np.float64]) -> float:
-    """Length (m) of an (N, 2) polyline."""
+def path_length(path: NDArray[np.float64]) -> float:
+    """Length (m) of an (N, 2) polyline (m); 0 for fewer than two points."""
     p = np.asarray(path, dtype=np.float64)
     return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
 
@@ -715,5 +732,6 @@ __all__ = [
     "STATUSES",
     "TERMINAL",
     "goal_time_limit",
+    "goal_time_limit_reason",
     "with_seed",
 ]

@@ -222,8 +222,15 @@ class RosParams:
             try:
                 core.bridge.set_params(values)
             except Exception as exc:
+                # the bridge writes node after node: put back what an earlier node took
+                back = {path: get_value(self.params, path) for path in values}
+                try:
+                    core.bridge.set_params(back)
+                    undone = "; the nodes keep their previous values"
+                except Exception as exc2:
+                    undone = f"; restoring the previous values failed too ({exc2}): press Refresh"
                 self._sync_robot_menu()
-                core.notify(client, "Robot preset not set", f"{name}: {exc}", error=True)
+                core.notify(client, "Robot preset not set", f"{name}: {exc}{undone}", error=True)
                 return False
             self.params = new
             self._user_gen += 1

@@ -89,3 +89,37 @@ def test_cli_run_bag_costmap_then_bag_analyze(
     assert main(["bag", "analyze", str(out), "--no-png"]) == 0
     text = capsys.readouterr().out
     assert "global costmap" in text and "/global_costmap 1" in text
+
+
+def test_a_costmap_on_other_cells_than_the_map_is_not_drawn(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A bag whose /global_costmap has the map's size but another origin (a real robot's
+    costmap can) is not laid over /map's cells: replay drops it and says why."""
+    from types import SimpleNamespace
+
+    from planner.bag.record import BagRecorder
+    from planner.world.grid import GridGeometry
+
+    original = BagRecorder._costmap_msg
+
+    def shifted(self: BagRecorder, ns: int, costmap: object) -> object:
+        g = costmap.geometry  # type: ignore[attr-defined]
+        moved = GridGeometry(g.width, g.height, g.resolution, g.origin_x + 1.0, g.origin_y)
+        return original(self, ns, SimpleNamespace(geometry=moved, cost=costmap.cost))  # type: ignore[attr-defined, arg-type]
+
+    monkeypatch.setattr(BagRecorder, "_costmap_msg", shifted)
+    sim = load_scenario(SCENARIO).make_simulator()
+    out = tmp_path / "shifted.bag"
+    record_run(sim, out, max_steps=5, global_costmap=True)
+    pb = read_playback(out)
+    assert pb.grid is not None and pb.costmap is None
+    assert any("not on /map's cells" in n for n in pb.notes), pb.notes
+    monkeypatch.setattr(BagRecorder, "_costmap_msg", original)
+    record_run(
+        load_scenario(SCENARIO).make_simulator(),
+        tmp_path / "same.bag",
+        max_steps=5,
+        global_costmap=True,
+    )
+    assert read_playback(tmp_path / "same.bag").costmap is not None

@@ -229,16 +229,18 @@ def test_sim_robot_goal_frames_and_time_limit_per_goal(client_run: dict[str, Any
     timeout = [s for s in client_run["goal_timeout"] if s.startswith("timeout")]
     assert timeout and "since the goal" in timeout[-1], client_run["goal_timeout"]
     m = re.search(
-        r"time limit ([\d.]+) s since the goal \(max\(time_limit 1 s, time_limit_factor 0.5 x "
-        r"plan ([\d.]+) m / v_max ([\d.]+) m/s\); t=([\d.]+) s\)",
+        r"time limit ([\d.]+) s since the goal at t=([\d.]+) s \(max\(time_limit 1 s, "
+        r"time_limit_factor 0.5 x plan ([\d.]+) m / v_max ([\d.]+) m/s\); t=([\d.]+) s\)",
         timeout[-1],
     )
     assert m, timeout[-1]
-    limit, length, v_max, t_out = (float(v) for v in m.groups())
+    limit, goal_t, length, v_max, t_out = (float(v) for v in m.groups())
     assert length > 1.0  # the robot is ~1.5 m from (2.3, 2.0)
     assert limit == pytest.approx(max(1.0, 0.5 * length / v_max), abs=2e-3) and limit > 2.0
-    elapsed = t_out - client_run["goal_timeout_t0"]
-    assert limit - 0.3 <= elapsed <= limit + 1.0, (elapsed, limit)
+    # the goal's clock started after the client published it (sim time, so load cannot
+    # stretch it), and the timeout came the limit after that, within one 20 Hz step
+    assert goal_t >= client_run["goal_timeout_t0"] - 1e-6
+    assert limit - 1e-3 <= t_out - goal_t <= limit + 0.06, (t_out, goal_t, limit)
     # "reached" means within xy_goal_tolerance of the goal; the robot may still have been
     # rolling (a few cm) between the /odom sample and the goal's arrival
     tol = load_scenario(SCENARIO).params.local_planner.xy_goal_tolerance

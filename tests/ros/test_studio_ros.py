@@ -77,6 +77,7 @@ class FakeBridge:
             "apf_local": {"max_speed": 0.22, "force_scale": 0.5},
             "sim_robot": {},
         }
+        self.refuse: set[str] = set()  # nodes whose server fails (after the others took theirs)
 
     def start(self) -> FakeBridge:
         self.state = "connected"
@@ -105,11 +106,16 @@ class FakeBridge:
 
         if self.state != "connected":
             raise OSError("connection refused")
-        out = {}
+        out: dict[str, str] = {}
+        by_node: dict[str, dict[str, Any]] = {}
         for path, v in values.items():
             info = param_info(path)
-            self.server.setdefault(info.node, {})[info.name] = v
+            by_node.setdefault(info.node, {})[info.name] = v
             out[path] = f"/{info.node}/{info.name}"
+        for node, changes in by_node.items():  # node after node, as RosBridge does
+            if node in self.refuse:
+                raise RuntimeError(f"/{node} did not answer")
+            self.server.setdefault(node, {}).update(changes)
         return out
 
     def read_params(self) -> dict[str, Any]:
@@ -329,6 +335,13 @@ def test_fake_robot_menu_writes_the_preset_to_the_nodes(
     st._core.state = "disconnected"
     assert not st.set_robot("burger")  # refused as a whole, the menu shows what is in force
     assert menu.value == "jackal" and b.server["apf_local"]["max_vel_x"] == 2.0
+    # a node that fails after another took its values: the earlier node gets its own back
+    b.state = "connected"
+    st._core.state = "connected"
+    b.refuse = {"apf_local"}  # the bridge writes /simulation first (the preset's order)
+    assert not st.set_robot("burger")
+    assert b.server["simulation"]["num_beams"] == 1081 and menu.value == "jackal"
+    assert b.server["apf_local"]["max_vel_x"] == 2.0
 
 
 def test_fake_state_is_shown(fake: tuple[RosStudio, FakeBridge]) -> None:

@@ -131,16 +131,20 @@ class LocalPlannerNode(ParamNode):
         except ValueError:
             return
         clearance = StaticClearance(grid, lethal_threshold=self.params.costmap.lethal_threshold)
-        layers = self.layers
-        if layers is None and self.params.obstacle_layer.use_obstacle_layer:
-            layers = self.make_layers(grid, self.params)  # outside the lock: it inflates
+        fresh = None
+        if self.layers is None and self.params.obstacle_layer.use_obstacle_layer:
+            fresh = self.make_layers(grid, self.params)  # outside the lock: it inflates
         with self.lock:
             self.grid = grid
             self.local.clearance = clearance
             self.static_clearance = clearance
-            if layers is not None and layers is self.layers:
-                layers.set_map(grid)  # keeps what the layer saw (as astar_global)
-            self.layers = layers
+            # decided again under the lock: the parameters may have changed meanwhile
+            if not self.params.obstacle_layer.use_obstacle_layer:
+                self.layers = None
+            elif self.layers is not None:
+                self.layers.set_map(grid)  # keeps what the layer saw (as astar_global)
+            else:
+                self.layers = fresh if fresh is not None else self.make_layers(grid, self.params)
 
     def _on_path(self, msg: Any) -> None:
         path, yaw = path_from_msg(msg)

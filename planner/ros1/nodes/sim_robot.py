@@ -40,7 +40,7 @@ from planner.ros1.params import ParamNode
 from planner.ros1.reconfigure import start_reconfigure
 from planner.sim.lidar import RayCaster, simulate_scan
 from planner.sim.scenario import load_scenario
-from planner.sim.simulator import goal_time_limit, laser_config
+from planner.sim.simulator import goal_time_limit, goal_time_limit_reason, laser_config, path_length
 from planner.types import Pose2D, Twist2D
 from planner.world.obstacles import DynamicObstacles
 
@@ -198,7 +198,7 @@ class SimRobotNode(ParamNode):
         tol = self.params.global_planner.tolerance + 2.0 * self.grid.resolution + 0.05
         if math.hypot(float(path[-1, 0]) - goal[0], float(path[-1, 1]) - goal[1]) > tol:
             return  # a late path of the previous goal
-        self.goal_plan_length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
+        self.goal_plan_length = path_length(path)
 
     @property
     def time_limit(self) -> float:
@@ -378,18 +378,11 @@ class SimRobotNode(ParamNode):
             and self.t - self.goal_t >= limit
             and (self.status not in ("timeout", "reached"))
         ):
-            sp = self.params.simulation
-            length = self.goal_plan_length
-            v_max = min(self.params.robot.max_vel_x, self.params.local_planner.max_speed)
-            why = (
-                f"max(time_limit {sp.time_limit:g} s, time_limit_factor "
-                f"{sp.time_limit_factor:g} x plan {length:.3f} m / v_max {v_max:g} m/s)"
-                if length is not None and sp.time_limit_factor > 0
-                else f"time_limit {sp.time_limit:g} s"
-            )
+            why = goal_time_limit_reason(self.params, self.goal_plan_length)
             self._set_status(
                 "timeout",
-                f"time limit {limit:.3f} s since the goal ({why}; t={self.t:.2f} s)",
+                f"time limit {limit:.3f} s since the goal at t={self.goal_t:.3f} s "
+                f"({why}; t={self.t:.3f} s)",
             )
         self._publish_state(self.scan())
         if self.k % max(1, round(0.2 / self.dt)) == 0:
