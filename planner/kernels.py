@@ -9,7 +9,7 @@ of ``numba.njit``); a module writes ``import planner.kernels as nb`` and keeps
   dispatcher ``numba.njit(**options)(fn)`` itself, exactly as without this module (numba is
   imported with this module).
 - **An AOT build** (``scripts/build_kernels.py``, run by ``scripts/setup.sh``; it compiles the
-  kernels ``hybrid-planner run`` calls on the house scenario, for the argument types it calls
+  kernels ``hybrid-planner run`` calls on the bundled scenarios, for the argument types it calls
   them with, with ``numba.pycc`` into the C extension ``planner/_aot_kernels*.so`` and writes
   ``planner/_aot_kernels.json``): a callable :class:`Kernel` that calls the compiled code when every
   argument has the compiled type exactly (an array's dtype, ndim, layout, writeability and

@@ -6,10 +6,11 @@
 
 ``scripts/setup.sh`` runs it. Steps:
 
-1. Run each scenario (default: the house) headless with every kernel on numba's JIT
-   (``HYBRID_PLANNER_KERNELS=jit``) and record, for each kernel declared with
-   :func:`planner.kernels.njit`, the argument types it was called with. The run path is thus
-   the profile: no list of signatures is kept by hand, and one source serves both paths.
+1. Run each scenario (default: every bundled ``maps/scenarios/*.yaml``) headless with
+   every kernel on numba's JIT (``HYBRID_PLANNER_KERNELS=jit``) and record, for each kernel
+   declared with :func:`planner.kernels.njit`, the argument types it was called with. The
+   run path is thus the profile: no list of signatures is kept by hand, and one source
+   serves both paths.
 2. Compile those (kernel, types) pairs with ``numba.pycc`` (the kernels they call are
    compiled in) into ``planner/_aot_kernels<ext suffix>``, for this machine's CPU.
 3. Write ``planner/_aot_kernels.json``: per export its kernel, argument types, the files of
@@ -50,7 +51,10 @@ from planner.fileio import write_text_atomic  # noqa: E402
 if not Path(kernels.__file__).resolve().is_relative_to(ROOT):
     sys.exit(f"build_kernels.py: planner is imported from {kernels.__file__}, not {ROOT}")
 
-DEFAULT_SCENARIOS = ("maps/scenarios/house.yaml",)
+#: The profile: every bundled scenario, so ``run`` on any of them starts without numba.
+DEFAULT_SCENARIOS = tuple(
+    str(p.relative_to(ROOT)) for p in sorted((ROOT / "maps" / "scenarios").glob("*.yaml"))
+)
 
 
 def _rel(path: str) -> str:
@@ -267,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--scenario",
         action="append",
-        help=f"scenario whose kernels to compile (repeatable; default {DEFAULT_SCENARIOS[0]})",
+        help="scenario whose kernels to compile (repeatable; default: every bundled one)",
     )
     args = ap.parse_args(argv)
     if args.status:
