@@ -234,8 +234,8 @@ def _refresh() -> None:
     """(Re)build the globals of every module's JIT copies and make missing dispatchers."""
     global _dirty
     with _LOCK:
+        _dirty = False  # first: a kernel declared meanwhile (an import it causes) sets it again
         _refresh_locked()
-        _dirty = False
 
 
 def _refresh_locked() -> None:
@@ -251,7 +251,7 @@ def _refresh_locked() -> None:
             copy.__kwdefaults__ = f.__kwdefaults__
             e.dispatcher = nb.njit(**e.options)(copy)
     me = sys.modules[__name__]
-    for name, g in _GLOBALS.items():
+    for name, g in list(_GLOBALS.items()):
         mod = sys.modules.get(name)
         if mod is None:
             continue
@@ -291,8 +291,9 @@ def numba_globals(module_globals: dict[str, Any], factory: Callable[[], dict[str
             cached.update(factory())
         return cached
 
-    _FACTORIES.setdefault(str(module_globals["__name__"]), []).append(once)
-    _dirty = True
+    with _LOCK:
+        _FACTORIES.setdefault(str(module_globals["__name__"]), []).append(once)
+        _dirty = True
 
 
 _NP_SCALARS: dict[str, tuple[type, ...]] = {
@@ -445,10 +446,14 @@ def njit(*args: Any, **options: Any) -> Any:
                 _AOT.used.add(e.key)
             else:
                 e.public = _jit_public(e)
-            _GLOBALS.setdefault(e.module, {})
-            _dirty = True
-        _ENTRIES.append(e)
-        _BY_ID[id(e.public)] = e
+        # under the lock: a lazy import on one thread (the studio's server) may declare
+        # kernels while another (the simulation) builds the JIT copies in _refresh
+        with _LOCK:
+            if MODE != "jit":
+                _GLOBALS.setdefault(e.module, {})
+                _dirty = True
+            _ENTRIES.append(e)
+            _BY_ID[id(e.public)] = e
         return e.public
 
     return decorate
