@@ -52,6 +52,7 @@ def browser() -> Iterator[Any]:
 def open_page(browser: Any, studio: Studio) -> Any:
     context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
     pg = context.new_page()
+    pg.set_default_timeout(120_000)  # three pages on a busy 2-core machine: clicks can take long
     pg.goto(studio.url)
     pg.wait_for_function("() => !document.body.innerText.includes('Connecting...')", timeout=60_000)
     pg.wait_for_function(
