@@ -320,7 +320,10 @@ def test_fake_robot_menu_writes_the_preset_to_the_nodes(
     st, b = fake
     assert _wait(lambda: st.params_seeded, 5.0)
     menu = st.robot_menu
-    assert menu.value == "burger"  # the fake server holds the defaults: the burger
+    # the fake server's apf_local.max_speed (0.22) is not the burger's (0.25): once the
+    # nodes' values are read (the menu is synced under the lock after ``seeded`` is set),
+    # the menu says so
+    assert _wait(lambda: menu.value == "custom", 5.0), menu.value
     menu.value = "jackal"  # runs the callback as a browser's choice does
     assert _wait(lambda: b.server["apf_local"].get("footprint_padding") == 0.1)
     assert b.server["apf_local"]["footprint"].startswith("[[-0.21, -0.165]")
