@@ -173,18 +173,40 @@ def _nav2_costmap_overrides(body: Any, source: str) -> list[tuple[str, str, Any]
     if layer is not None:
         if not isinstance(layer, Mapping):
             raise ParameterError(f"{_at(source)}{where}/inflation_layer must be a mapping")
-        for k, v in layer.items():
-            if k in NAV2_INFLATION:
-                out.append((f"{where}/inflation_layer/{k}", NAV2_INFLATION[k], v))
-            elif k not in _NAV2_INFLATION_OTHER:
-                known = ", ".join((*NAV2_INFLATION, *sorted(_NAV2_INFLATION_OTHER)))
-                raise ParameterError(
-                    f"{_at(source)}{where}/inflation_layer: unknown key {short_repr(k)} "
-                    f"(Nav2's InflationLayer keys: {known})"
-                )
+        out += _nav2_keys(
+            layer,
+            NAV2_INFLATION,
+            _NAV2_INFLATION_OTHER,
+            f"{where}/inflation_layer",
+            source,
+            "InflationLayer",
+        )
     out.extend(
         _nav2_obstacle_overrides(body.get("obstacle_layer"), f"{where}/obstacle_layer", source)
     )
+    return out
+
+
+def _nav2_keys(
+    body: Mapping[str, Any],
+    table: Mapping[str, str],
+    other: Any,
+    where: str,
+    source: str,
+    what: str,
+) -> list[tuple[str, str, Any]]:
+    """The keys of one pasted Nav2 block that ``table`` maps to canonical names ->
+    ``[(where/key, canonical name, value)]``; keys in ``other`` (Nav2's, not modelled) are
+    ignored, any other key is refused as a typo naming ``what``'s known keys."""
+    out: list[tuple[str, str, Any]] = []
+    for k, v in body.items():
+        if k in table:
+            out.append((f"{where}/{k}", table[k], v))
+        elif k not in other:
+            known = ", ".join((*table, *sorted(other)))
+            raise ParameterError(
+                f"{_at(source)}{where}: unknown key {short_repr(k)} (Nav2's {what} keys: {known})"
+            )
     return out
 
 
@@ -207,15 +229,14 @@ def _nav2_obstacle_overrides(layer: Any, where: str, source: str) -> list[tuple[
         elif k in sources:
             if not isinstance(v, Mapping):
                 raise ParameterError(f"{_at(source)}{where}/{k} must be a mapping")
-            for sk, sv in v.items():
-                if sk in NAV2_OBSTACLE_SOURCE:
-                    out.append((f"{where}/{k}/{sk}", NAV2_OBSTACLE_SOURCE[sk], sv))
-                elif sk not in _NAV2_SOURCE_OTHER:
-                    known = ", ".join((*NAV2_OBSTACLE_SOURCE, *sorted(_NAV2_SOURCE_OTHER)))
-                    raise ParameterError(
-                        f"{_at(source)}{where}/{k}: unknown key {short_repr(sk)} "
-                        f"(Nav2's observation source keys: {known})"
-                    )
+            out += _nav2_keys(
+                v,
+                NAV2_OBSTACLE_SOURCE,
+                _NAV2_SOURCE_OTHER,
+                f"{where}/{k}",
+                source,
+                "observation source",
+            )
         elif k not in _NAV2_OBSTACLE_OTHER:
             known = ", ".join((*NAV2_OBSTACLE, *sorted(_NAV2_OBSTACLE_OTHER), *sources))
             raise ParameterError(
