@@ -45,6 +45,9 @@ if TYPE_CHECKING:
 FEEDBACK_PERIOD = 0.1
 #: make_plan tries at most this many cells within the tolerance, nearest first.
 MAX_TOLERANCE_TRIES = 16
+#: Seconds a topic goal waits for the goal topic's connection to the server (see
+#: :meth:`MoveBaseServer.send_topic_goal`).
+SELF_CONNECT_TIMEOUT = 5.0
 
 
 class GoalHost(Protocol):
@@ -93,6 +96,18 @@ class MoveBaseServer:
         goal.goal_id = self._ids.generate_ID()
         goal.goal_id.stamp = now
         goal.goal.target_pose = pose_stamped
+        # the server hears its own goal topic over a connection rospy sets up after the
+        # publisher is made: a latched goal that comes at start-up would be lost before it
+        deadline = time.monotonic() + SELF_CONNECT_TIMEOUT
+        while self.goal_pub.get_num_connections() == 0 and not self.rospy.is_shutdown():
+            if time.monotonic() > deadline:
+                self.rospy.logwarn(
+                    "move_base: the goal topic is not connected to the action server after "
+                    "%.0f s; publishing anyway",
+                    SELF_CONNECT_TIMEOUT,
+                )
+                break
+            time.sleep(0.01)
         self.goal_pub.publish(goal)
 
     def _feedback(self) -> None:

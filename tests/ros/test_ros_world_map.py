@@ -63,7 +63,11 @@ def test_sim_robot_simulates_the_world_and_astar_global_sees_the_box(ros_graph: 
     # the map the robot knows has no box; the planner's costmap gets it from the laser
     assert data["map_value"] == 0, data
     values = [v for v in data["costmap_values"] if v is not None]
-    assert values and values[0] < 99 and max(values) >= 99, values
+    assert values and values[0] < 99 and max(values) >= 99, (
+        values,
+        data["sim_status"][-3:],
+        log[-3000:],
+    )
     # the studio's overlays: the world has the box (sim_robot's /sim/world), and the layer
     # alone marks it once the laser has seen it (astar_global's /global_costmap/obstacle_layer)
     assert data["world_value"] == 100, data

@@ -155,10 +155,12 @@ def test_a_refused_number_shows_the_value_in_force(page: Any, studio: Studio) ->
     _type(box, "0.25")
     wait_for(lambda: studio.runner.params.local_planner.rho0 == pytest.approx(0.25))
     page.wait_for_timeout(1000)
-    # 1e308 (the browser box drops the "e": 1308) is out of range: refused with a message,
-    # and the box shows the value in force again; the partial "1" typed on the way was never
-    # applied
-    _type(box, "1e308", delay=40)
+    # 1308 is out of range: refused with a message, and the box shows the value in force
+    # again. Filled in one input event: typed key by key, a busy machine can pause longer than
+    # the commit delay after the valid prefix "1", which would then (rightly) be applied
+    box.click()
+    box.fill("1308")
+    box.press("Enter")
     wait_for(lambda: _invalid_count(page) > 0, timeout=10)
     wait_for(lambda: box.input_value() == "0.25", timeout=10)
     assert studio.runner.params.local_planner.rho0 == pytest.approx(0.25)

@@ -98,6 +98,9 @@ class GlobalPlannerNode(ParamNode):
         self.Point32, self.PolygonStamped = Point32, PolygonStamped
         self.footprint_pub = rospy.Publisher("footprint", PolygonStamped, queue_size=1)
         self.footprint = robot_footprint(self.params)
+        # the action server before the subscriptions: a latched goal can arrive the moment
+        # "goal" is subscribed, and _on_goal hands it to the server
+        self.move_base = MoveBaseServer(self, global_frame=self.global_frame)
         rospy.Subscriber("map", OccupancyGridMsg, self._on_map, queue_size=1)
         rospy.Subscriber("move_base_simple/goal", PoseStamped, self._on_goal, queue_size=1)
         rospy.Subscriber("goal", PoseStamped, self._on_goal, queue_size=1)
@@ -106,7 +109,6 @@ class GlobalPlannerNode(ParamNode):
         from std_msgs.msg import String
 
         rospy.Subscriber("apf/status", String, self._on_apf_status, queue_size=5)
-        self.move_base = MoveBaseServer(self, global_frame=self.global_frame)
         self._advertise_services()
         rospy.Timer(rospy.Duration(0.1), self._tick)
         self._reconfigure = start_reconfigure(self, self._apply_params)
