@@ -111,6 +111,32 @@ def fill_pose(pose_msg: Any, x: float, y: float, yaw: float) -> Any:
     return pose_msg
 
 
+def fill_marker(
+    msg: Any,
+    *,
+    stamp: Any,
+    frame: str,
+    ns: str,
+    marker_id: int,
+    marker_type: int,
+    scale: tuple[float, float, float],
+    rgba: tuple[float, float, float, float],
+    xy: tuple[float, float] = (0.0, 0.0),
+) -> Any:
+    """Fill a visualization_msgs/Marker (action ADD) at ``xy`` (m, yaw 0) in ``frame``:
+    ``scale`` (x, y, z) m and colour ``rgba`` in 0..1; returns ``msg``."""
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame
+    msg.ns = ns
+    msg.id = int(marker_id)
+    msg.type = marker_type
+    msg.action = 0  # visualization_msgs/Marker.ADD
+    fill_pose(msg.pose, xy[0], xy[1], 0.0)
+    msg.scale.x, msg.scale.y, msg.scale.z = (float(v) for v in scale)
+    msg.color.r, msg.color.g, msg.color.b, msg.color.a = (float(v) for v in rgba)
+    return msg
+
+
 def fill_polygon_stamped(
     msg: Any, points: NDArray[np.float64], stamp: Any, frame: str, point_cls: Any
 ) -> Any:

@@ -183,6 +183,77 @@ def test_the_footprint_message_is_the_padded_polygon_at_the_pose() -> None:
     assert len(disc.at(Pose2D(0.0, 0.0, 0.0), padded=True)) == 32
 
 
+def _marker_msg() -> SimpleNamespace:
+    """A stand-in for visualization_msgs/Marker (the fields fill_marker sets)."""
+    xyz = lambda: SimpleNamespace(x=0.0, y=0.0, z=0.0)  # noqa: E731
+    return SimpleNamespace(
+        header=SimpleNamespace(stamp=None, frame_id=""),
+        ns="",
+        id=-1,
+        type=-1,
+        action=-1,
+        pose=SimpleNamespace(position=xyz(), orientation=SimpleNamespace(x=0, y=0, z=0, w=0)),
+        scale=xyz(),
+        color=SimpleNamespace(r=0.0, g=0.0, b=0.0, a=0.0),
+        points=[],
+    )
+
+
+def test_fill_marker_sets_every_field_and_the_bridge_reads_the_forces_back() -> None:
+    from planner.ros1.bridge import _forces_from_msg
+    from planner.ros1.conversions import fill_marker
+
+    stamp = SimpleNamespace(to_sec=lambda: 12.5)
+    m = fill_marker(
+        _marker_msg(),
+        stamp=stamp,
+        frame="map",
+        ns="apf/rho0",
+        marker_id=4,
+        marker_type=3,
+        scale=(0.9, 0.9, 0.01),
+        rgba=(0.9, 0.15, 0.1, 0.15),
+        xy=(1.5, -2.0),
+    )
+    assert (m.header.frame_id, m.ns, m.id, m.type, m.action) == ("map", "apf/rho0", 4, 3, 0)
+    assert (m.pose.position.x, m.pose.position.y, m.pose.orientation.w) == (1.5, -2.0, 1.0)
+    assert (m.scale.x, m.scale.y, m.scale.z) == (0.9, 0.9, 0.01)
+    assert (m.color.r, m.color.a) == (0.9, 0.15)
+    # the local planner's arrows and lookahead, as the studio's bridge parses them
+    pt = lambda x, y: SimpleNamespace(x=x, y=y, z=0.05)  # noqa: E731
+    arrows = []
+    for k, (name, end) in enumerate((("attractive", (1.0, 0.0)), ("total", (0.0, 2.0)))):
+        a = fill_marker(
+            _marker_msg(),
+            stamp=stamp,
+            frame="map",
+            ns=f"apf/{name}",
+            marker_id=k,
+            marker_type=0,
+            scale=(0.03, 0.07, 0.08),
+            rgba=(0.1, 0.8, 0.2, 1.0),
+        )
+        a.points = [pt(0.5, 0.5), pt(0.5 + end[0], 0.5 + end[1])]
+        arrows.append(a)
+    look = fill_marker(
+        _marker_msg(),
+        stamp=stamp,
+        frame="map",
+        ns="apf/lookahead",
+        marker_id=3,
+        marker_type=2,
+        scale=(0.08, 0.08, 0.08),
+        rgba=(1.0, 0.85, 0.1, 1.0),
+        xy=(2.0, 3.0),
+    )
+    view = _forces_from_msg(SimpleNamespace(markers=[*arrows, look, m]))
+    assert view is not None
+    assert view.origin.tolist() == [0.5, 0.5]
+    assert view.attractive.tolist() == [1.0, 0.0] and view.total.tolist() == [0.0, 2.0]
+    assert view.repulsive.tolist() == [0.0, 0.0]
+    assert view.lookahead is not None and view.lookahead.tolist() == [2.0, 3.0]
+
+
 def test_launch_file_names_match_the_exported_yaml() -> None:
     root = ET.parse(LAUNCH_FILE).getroot()
     # the package's nodes (the optional rviz node: tests/ros/test_rviz_config.py)

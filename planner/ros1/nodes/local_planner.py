@@ -32,7 +32,7 @@ from planner.navigation.global_navigator import GlobalNavigator
 from planner.navigation.local_navigator import LocalNavigator
 from planner.ros1.conversions import (
     compose,
-    fill_pose,
+    fill_marker,
     grid_from_msg,
     path_from_msg,
     pose_from_msg,
@@ -262,42 +262,48 @@ class LocalPlannerNode(ParamNode):
         colours = ((0.1, 0.8, 0.2), (0.9, 0.15, 0.1), (0.15, 0.35, 1.0))
         vectors = (cmd.forces.attractive, cmd.forces.repulsive, cmd.forces.total)
         names = ("attractive", "repulsive", "total")
+        frame, marker = self.global_frame, self.Marker
         for k, (name, vec, rgb) in enumerate(zip(names, vectors, colours, strict=True)):
-            m = self.Marker()
-            m.header.stamp = stamp
-            m.header.frame_id = self.global_frame
-            m.ns = f"apf/{name}"
-            m.id = k
-            m.type = self.Marker.ARROW
-            m.action = self.Marker.ADD
-            m.pose.orientation.w = 1.0
+            m = fill_marker(
+                marker(),
+                stamp=stamp,
+                frame=frame,
+                ns=f"apf/{name}",
+                marker_id=k,
+                marker_type=marker.ARROW,
+                scale=(0.03, 0.07, 0.08),
+                rgba=(*rgb, 1.0),
+            )
             end = (pose.x + self.force_scale * vec[0], pose.y + self.force_scale * vec[1])
             m.points = [Point(pose.x, pose.y, 0.05), Point(end[0], end[1], 0.05)]
-            m.scale.x, m.scale.y, m.scale.z = 0.03, 0.07, 0.08
-            m.color.r, m.color.g, m.color.b, m.color.a = (*rgb, 1.0)
             arr.markers.append(m)
-        la = self.Marker()
-        la.header.stamp = stamp
-        la.header.frame_id = self.global_frame
-        la.ns = "apf/lookahead"
-        la.id = 3
-        la.type = self.Marker.SPHERE
-        la.action = self.Marker.ADD
-        fill_pose(la.pose, float(cmd.lookahead_point[0]), float(cmd.lookahead_point[1]), 0.0)
-        la.scale.x = la.scale.y = la.scale.z = 0.08
-        la.color.r, la.color.g, la.color.b, la.color.a = 1.0, 0.85, 0.1, 1.0
-        arr.markers.append(la)
+        look = (float(cmd.lookahead_point[0]), float(cmd.lookahead_point[1]))
+        arr.markers.append(
+            fill_marker(
+                marker(),
+                stamp=stamp,
+                frame=frame,
+                ns="apf/lookahead",
+                marker_id=3,
+                marker_type=marker.SPHERE,
+                scale=(0.08, 0.08, 0.08),
+                rgba=(1.0, 0.85, 0.1, 1.0),
+                xy=look,
+            )
+        )
         if cmd.field is not None:  # the repulsion range in force (adaptive_rho0)
-            rm = self.Marker()
-            rm.header.stamp = stamp
-            rm.header.frame_id = self.global_frame
-            rm.ns = "apf/rho0"
-            rm.id = 4
-            rm.type = self.Marker.CYLINDER
-            rm.action = self.Marker.ADD
-            fill_pose(rm.pose, pose.x, pose.y, 0.0)
-            rm.scale.x = rm.scale.y = 2.0 * float(cmd.field.rho0)
-            rm.scale.z = 0.01
-            rm.color.r, rm.color.g, rm.color.b, rm.color.a = 0.9, 0.15, 0.1, 0.15
-            arr.markers.append(rm)
+            d = 2.0 * float(cmd.field.rho0)
+            arr.markers.append(
+                fill_marker(
+                    marker(),
+                    stamp=stamp,
+                    frame=frame,
+                    ns="apf/rho0",
+                    marker_id=4,
+                    marker_type=marker.CYLINDER,
+                    scale=(d, d, 0.01),
+                    rgba=(0.9, 0.15, 0.1, 0.15),
+                    xy=(pose.x, pose.y),
+                )
+            )
         self.forces_pub.publish(arr)

@@ -35,7 +35,7 @@ from planner.config.params import NODE_SIM
 from planner.control.kinematics import DiffDriveRobot
 from planner.navigation.clearance import StaticClearance
 from planner.navigation.setup import robot_footprint, robot_limits
-from planner.ros1.conversions import fill_grid_msg, fill_pose, yaw_to_quaternion
+from planner.ros1.conversions import fill_grid_msg, fill_marker, fill_pose, yaw_to_quaternion
 from planner.ros1.params import ParamNode
 from planner.ros1.reconfigure import start_reconfigure
 from planner.sim.lidar import RayCaster, simulate_scan
@@ -301,19 +301,22 @@ class SimRobotNode(ParamNode):
         marker_cls = self.msgs["Marker"]
         arr = self.msgs["MarkerArray"]()
         xy = self.obstacles.positions(self.t)
+        stamp = self._stamp()
         for k, ((x, y), r) in enumerate(zip(xy, self.obstacles.radii, strict=True)):
-            m = marker_cls()
-            m.header.stamp = self._stamp()
-            m.header.frame_id = self.frames["map"]
-            m.ns = "sim/obstacles"
-            m.id = k
-            m.type = marker_cls.CYLINDER
-            m.action = marker_cls.ADD
-            fill_pose(m.pose, float(x), float(y), 0.0)
-            m.scale.x = m.scale.y = 2.0 * float(r)
-            m.scale.z = 0.3
-            m.color.r, m.color.g, m.color.b, m.color.a = 0.95, 0.55, 0.1, 0.9
-            arr.markers.append(m)
+            d = 2.0 * float(r)
+            arr.markers.append(
+                fill_marker(
+                    marker_cls(),
+                    stamp=stamp,
+                    frame=self.frames["map"],
+                    ns="sim/obstacles",
+                    marker_id=k,
+                    marker_type=marker_cls.CYLINDER,
+                    scale=(d, d, 0.3),
+                    rgba=(0.95, 0.55, 0.1, 0.9),
+                    xy=(float(x), float(y)),
+                )
+            )
         self.pubs["obstacles"].publish(arr)
 
     # ------------------------------------------------------------ the loop
