@@ -118,9 +118,9 @@ def cmd_bag_analyze(args: argparse.Namespace) -> int:
         DEFAULT_GOAL_TOLERANCE,
         DEFAULT_ROBOT_RADIUS,
         analyze_bag,
-        format_report,
     )
     from planner.bag.plot import render_trajectory_png
+    from planner.bag.report import format_report
     from planner.fileio import write_text_atomic
 
     tol = getattr(args, "goal_tolerance", None)

@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from planner.bag.analysis import analyze_bag, format_report
+from planner.bag.analysis import analyze_bag
 from planner.bag.playback import read_playback
 from planner.bag.record import record_run
+from planner.bag.report import format_report
 from planner.cli.main import main
 from planner.sim.scenario import load_scenario
 from planner.world.cost_translation import costmap_to_occupancy, occupancy_to_costmap

@@ -19,9 +19,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from planner.bag.analysis import analyze_bag, format_report
+from planner.bag.analysis import analyze_bag
 from planner.bag.plot import render_trajectory_png
 from planner.bag.record import BagRecorder, record_run, remove_stale_staging, staging_pattern
+from planner.bag.report import format_report
 from planner.cli.bag import add_cli, add_record_arguments, record_options
 from planner.cli.common import run_command
 from planner.errors import BagError
