@@ -332,6 +332,124 @@ def _near(pts, x, y, reach):
     return idx, n
 
 
+#: :func:`_predict`'s behaviour codes, and their names in :class:`Prediction`
+_FREE, _SLOWDOWN, _STOP, _EVADE, _APPROACH = 0, 1, 2, 3, 4
+_BEHAVIOURS = ("free", "slowdown", "stop", "evade", "approach")
+
+
+@njit(cache=True)
+def _predict(
+    x,
+    y,
+    th,
+    v,
+    w,
+    cmd_v,
+    cmd_w,
+    acc,
+    dec,
+    accw,
+    step,
+    n_steps,
+    horizon,
+    pts,
+    radius,
+    poly,
+    circ,
+    dist,
+    ox,
+    oy,
+    res,
+    movers,
+    stop_margin,
+    slow_margin,
+    slow_ratio,
+    v_min,
+    v_max,
+    w_max,
+    trail,
+    scratch,
+    best,
+    path,
+    path_s,
+    progress,
+    lookahead,
+    kp,
+    rotate_angle,
+    w_follow,
+    no_path,
+    no_s,
+):
+    """The whole decision of :meth:`CollisionPredictor.check` in one call (the module doc's
+    behaviours, in that order): returns ``(code, v, w, scale, t_contact)`` (a code of
+    :data:`_BEHAVIOURS`; m/s, rad/s, -, s) and fills ``trail`` (n_steps + 1, 3) with the
+    sent command's rollout. ``scratch`` and ``best`` are work trails of the same shape;
+    ``no_path`` / ``no_s`` empty (0, 2) / (0,) arrays for the held escape rollouts."""
+    vmax = max(abs(v), abs(cmd_v), abs(v_min), abs(v_max))
+    reach = vmax * horizon + radius + slow_margin + 0.05
+    idx, n_idx = _near(pts, x, y, reach)
+    args = (acc, dec, accw, step, n_steps, pts, idx, n_idx, radius, poly, circ, dist, ox, oy)
+    t_stop, t_slow = _rollout(
+        x, y, th, v, w, cmd_v, cmd_w, *args, res, movers, stop_margin, slow_margin, trail,
+        path, path_s, progress, lookahead, kp, rotate_angle, w_follow,
+    )  # fmt: skip
+    if t_stop == math.inf:
+        if t_slow == math.inf or cmd_v <= 0.0:
+            return _FREE, cmd_v, cmd_w, 1.0, math.inf
+        _rollout(
+            x, y, th, v, w, cmd_v * slow_ratio, cmd_w, *args, res, movers, stop_margin,
+            slow_margin, trail, path, path_s, progress, lookahead, kp, rotate_angle, w_follow,
+        )  # fmt: skip
+        return _SLOWDOWN, cmd_v * slow_ratio, cmd_w, slow_ratio, math.inf
+    if cmd_v <= 0.0:
+        # reversing or turning in place into something: stop the translation
+        _rollout(
+            x, y, th, v, w, 0.0, cmd_w, *args, res, movers, stop_margin, slow_margin, trail,
+            path, path_s, progress, lookahead, kp, rotate_angle, w_follow,
+        )  # fmt: skip
+        return _STOP, 0.0, cmd_w, 0.0, t_stop
+    ts0, _ = _rollout(
+        x, y, th, v, w, 0.0, cmd_w, *args, res, movers, stop_margin, slow_margin, scratch,
+        path, path_s, progress, lookahead, kp, rotate_angle, w_follow,
+    )  # fmt: skip
+    if ts0 != math.inf:
+        trail[:] = scratch
+        if movers.shape[0] and (v_max > 0 or v_min < 0):
+            best_t = ts0
+            best_v = 0.0
+            best_w = cmd_w
+            for vc in (v_max, 0.5 * v_max, v_min):
+                for wc in (cmd_w, 0.0, 0.5 * w_max, -0.5 * w_max):
+                    tc, _ = _rollout(
+                        x, y, th, v, w, vc, wc, *args, res, movers, stop_margin, slow_margin,
+                        scratch, no_path, no_s, progress, lookahead, kp, rotate_angle, w_follow,
+                    )  # fmt: skip
+                    if tc > best_t + 1e-9:
+                        best_t = tc
+                        best_v = vc
+                        best_w = wc
+                        trail[:] = scratch
+            if best_v != 0.0:
+                return _EVADE, best_v, best_w, 1.0, t_stop
+        return _STOP, 0.0, cmd_w, 0.0, t_stop
+    lo = 0.0  # clear
+    hi = 1.0  # touches
+    best[:] = scratch
+    for _ in range(6):
+        mid = 0.5 * (lo + hi)
+        ts, _ = _rollout(
+            x, y, th, v, w, cmd_v * mid, cmd_w, *args, res, movers, stop_margin, slow_margin,
+            scratch, path, path_s, progress, lookahead, kp, rotate_angle, w_follow,
+        )  # fmt: skip
+        if ts == math.inf:
+            lo = mid
+            best[:] = scratch
+        else:
+            hi = mid
+    trail[:] = best
+    return _APPROACH, cmd_v * lo, cmd_w, lo, t_stop
+
+
 def footprint_clearance(
     pose: Pose2D,
     points: NDArray[np.float64],
@@ -367,6 +485,9 @@ class CollisionPredictor:
 
     def __init__(self, options: PredictionOptions) -> None:
         self.options = options
+        # the kernel's scratch trails (its braking and bisection rollouts), reused
+        self._scratch = np.empty((0, 3))
+        self._best = np.empty((0, 3))
 
     def check(
         self,
@@ -420,12 +541,7 @@ class CollisionPredictor:
         poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
         mv = _EMPTY_5 if movers is None else np.ascontiguousarray(movers, dtype=np.float64)
         dist = _EMPTY_GRID if distance is None else distance
-        vmax = max(abs(twist.v), abs(cmd.v), abs(v_range[0]), abs(v_range[1]))
-        reach = vmax * o.horizon + radius + o.slowdown_margin + 0.05
-        idx, n_idx = _near(pts, pose.x, pose.y, reach)
         map_radius = radius if inscribed is None or polygon is None else inscribed
-        a, d, aw = acc
-
         if o.follow_path and follow is not None and follow.path.shape[0] >= 2:
             fp = follow
             f_path = np.ascontiguousarray(fp.path, dtype=np.float64)
@@ -433,78 +549,53 @@ class CollisionPredictor:
             f_args = (fp.progress, fp.lookahead, fp.kp, fp.rotate_angle, fp.w_max)
         else:
             f_path, f_s, f_args = _EMPTY_2, _EMPTY_1, (0.0, 0.0, 0.0, 0.0, 0.0)
-
-        def roll(
-            v_cmd: float, out: NDArray[np.float64], w_cmd: float = cmd.w, held: bool = False
-        ) -> tuple[float, float]:
-            ts, tl = _rollout(
-                pose.x,
-                pose.y,
-                pose.theta,
-                twist.v,
-                twist.w,
-                v_cmd,
-                w_cmd,
-                a,
-                d,
-                aw,
-                o.time_step,
-                n_steps,
-                pts,
-                idx,
-                n_idx,
-                radius,
-                poly,
-                map_radius,
-                dist,
-                origin[0],
-                origin[1],
-                resolution,
-                mv,
-                o.collision_margin,
-                o.slowdown_margin,
-                out,
-                _EMPTY_2 if held else f_path,
-                _EMPTY_1 if held else f_s,
-                *f_args,
-            )
-            return float(ts), float(tl)
-
-        t_stop, t_slow = roll(cmd.v, trail)
-        if math.isinf(t_stop):
-            if math.isinf(t_slow) or cmd.v <= 0.0:
-                return Prediction(cmd, 1.0, "free", math.inf, trail)
-            s = o.slowdown_ratio
-            tw = Twist2D(cmd.v * s, cmd.w)
-            roll(tw.v, trail)
-            return Prediction(tw, s, "slowdown", math.inf, trail)
-        if cmd.v <= 0.0:
-            # reversing or turning in place into something: stop the translation
-            roll(0.0, trail)
-            return Prediction(Twist2D(0.0, cmd.w), 0.0, "stop", t_stop, trail)
-        scratch = np.empty_like(trail)
-        ts0, _ = roll(0.0, scratch)
-        if not math.isinf(ts0):
-            trail[:] = scratch
-            if mv.shape[0] and (v_range[1] > 0 or v_range[0] < 0):
-                best_t, best_tw = ts0, Twist2D(0.0, cmd.w)
-                for vc in (v_range[1], 0.5 * v_range[1], v_range[0]):
-                    for wc in (cmd.w, 0.0, 0.5 * w_max, -0.5 * w_max):
-                        tc, _ = roll(vc, scratch, wc, held=True)
-                        if tc > best_t + 1e-9:
-                            best_t, best_tw = tc, Twist2D(vc, wc)
-                            trail[:] = scratch
-                if best_tw.v != 0.0:
-                    return Prediction(best_tw, 1.0, "evade", t_stop, trail)
-            return Prediction(Twist2D(0.0, cmd.w), 0.0, "stop", t_stop, trail)
-        lo, hi = 0.0, 1.0  # lo is clear, hi touches
-        best = scratch.copy()
-        for _ in range(6):
-            mid = 0.5 * (lo + hi)
-            ts, _ = roll(cmd.v * mid, scratch)
-            if math.isinf(ts):
-                lo = mid
-                best[:] = scratch
-            else:
-                hi = mid
-        return Prediction(Twist2D(cmd.v * lo, cmd.w), lo, "approach", t_stop, best)
+        if self._scratch.shape[0] != n_steps + 1:
+            self._scratch = np.empty((n_steps + 1, 3))
+            self._best = np.empty((n_steps + 1, 3))
+        code, v_out, w_out, scale, t_stop = _predict(
+            float(pose.x),
+            float(pose.y),
+            float(pose.theta),
+            float(twist.v),
+            float(twist.w),
+            float(cmd.v),
+            float(cmd.w),
+            float(acc[0]),
+            float(acc[1]),
+            float(acc[2]),
+            float(o.time_step),
+            n_steps,
+            float(o.horizon),
+            pts,
+            float(radius),
+            poly,
+            float(map_radius),
+            dist,
+            float(origin[0]),
+            float(origin[1]),
+            float(resolution),
+            mv,
+            float(o.collision_margin),
+            float(o.slowdown_margin),
+            float(o.slowdown_ratio),
+            float(v_range[0]),
+            float(v_range[1]),
+            float(w_max),
+            trail,
+            self._scratch,
+            self._best,
+            f_path,
+            f_s,
+            *f_args,
+            _EMPTY_2,
+            _EMPTY_1,
+        )
+        if code == _FREE:
+            return Prediction(cmd, 1.0, "free", math.inf, trail)
+        return Prediction(
+            Twist2D(float(v_out), float(w_out)),
+            float(scale),
+            _BEHAVIOURS[code],
+            float(t_stop),
+            trail,
+        )
