@@ -36,7 +36,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config.params import LocalPlannerParams, RobotParams
-from planner.control.apf import FieldState, Forces, beam_weights, field_forces
+from planner.control.apf import _GOAL_FACTOR_CODE, FieldState, Forces, beam_weights, field_forces
+from planner.control.apf_step import guard_geometry
 from planner.control.checkers import GoalChecker
 from planner.control.collision import Prediction, footprint_clearance
 from planner.control.path_tracker import PathTracker
@@ -44,6 +45,9 @@ from planner.control.pid import HeadingPid
 from planner.control.regulation import RegulationOptions, SpeedLimit, regulated_speed_limit
 from planner.types import LaserScan, Pose2D, Twist2D, wrap_angle
 from planner.world.footprint import Footprint
+
+_EMPTY_1 = np.zeros(0)
+_EMPTY_2 = np.zeros((0, 2))
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,8 @@ class ApfController:
         self.tracker: PathTracker | None = None
         self.path_clearance: NDArray[np.float64] | None = None
         self._near_min: list[float] = []
+        self._near_min_arr = _EMPTY_1
+        self._field: FieldState | None = None
         self.goal: NDArray[np.float64] | None = None
         self.goal_yaw: float | None = None
         #: the last command (None after a reset: the low-pass then starts from the velocity)
@@ -128,6 +134,11 @@ class ApfController:
         self.body_polygon = fp.polygon if fp.is_polygon else None
         self.body_radius = fp.body_circumscribed_radius
         self.body_inscribed = fp.body_inscribed_radius
+        self._body_poly = (
+            _EMPTY_2
+            if self.body_polygon is None
+            else np.ascontiguousarray(self.body_polygon, dtype=np.float64)
+        )
 
     def set_params(self, local: LocalPlannerParams, robot: RobotParams) -> None:
         """Apply new parameters from the next step on (filter and PID state are kept)."""
@@ -163,6 +174,7 @@ class ApfController:
             c = np.pad(self.path_clearance, 2, mode="edge")
             win = np.lib.stride_tricks.sliding_window_view(c, 5)
             self._near_min = [float(v) for v in win.min(axis=1)]
+            self._near_min_arr = np.array(self._near_min)
         self.goal = np.asarray(goal, dtype=np.float64)[:2].copy()
         self.goal_yaw = goal_yaw
 
@@ -311,10 +323,16 @@ class ApfController:
             obstacle_points = np.zeros((0, 2)) if obstacle_points is None else obstacle_points
             inc = beam_increment if beam_increment is not None else 2 * math.pi / 360
             weights = beam_weights(inc, obstacle_points.shape[0])
-        target = self.lookahead_point(pose, t_now, obstacle_points)
-        field = self.field_state(t_now)
-        forces = field_forces(xy, target, obstacle_points, weights, field)
-        limit = self.speed_limit(pose, target, obstacle_points, d_goal)
+        if lp.follow_path and self.tracker is not None:
+            target, field, forces, nearest = self._path_geometry(
+                pose, t_now, obstacle_points, weights
+            )
+            limit = self.speed_limit(pose, target, obstacle_points, d_goal, nearest=nearest)
+        else:
+            target = self.lookahead_point(pose, t_now, obstacle_points)
+            field = self.field_state(t_now)
+            forces = field_forces(xy, target, obstacle_points, weights, field)
+            limit = self.speed_limit(pose, target, obstacle_points, d_goal)
         max_vel_x = min(lp.max_speed, self.robot.max_vel_x)
         mode = "apf"
         xy_reached = goal_checker is not None and goal_checker.xy_reached
@@ -365,16 +383,110 @@ class ApfController:
         self.prev = twist
         return Command(twist, forces, target, mode, e, field, limit)
 
+    def _path_geometry(
+        self,
+        pose: Pose2D,
+        t_now: float,
+        obstacle_points: NDArray[np.float64],
+        weights: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], FieldState, Forces, float]:
+        """:meth:`lookahead_point`, :meth:`field_state`, the forces at the robot and the
+        footprint's clearance to the nearest of ``obstacle_points`` (M, 2; m, for the
+        proximity regulation) while following a path, in one compiled call
+        (:func:`~planner.control.apf_step.guard_geometry`; the same results)."""
+        lp = self.local
+        tr = self.tracker
+        goal = self.goal
+        assert tr is not None and goal is not None
+        code = _GOAL_FACTOR_CODE.get(lp.goal_factor)
+        if code is None:
+            raise ValueError(
+                f"goal_factor must be 'off', 'exp' or 'ge_cui', got {lp.goal_factor!r}"
+            )
+        escaping = t_now < self.gain_until
+        gain = self.lookahead_gain if escaping else 1.0
+        rep_scale = self.escape_rep_scale if escaping else 1.0
+        dist = lp.lookahead * gain
+        conic = lp.att_conic_distance * gain
+        adaptive = lp.adaptive_rho0 and self.path_clearance is not None
+        out = np.empty((3, 2))
+        s, carrot, tx, ty, rho0, nearest = guard_geometry(
+            float(pose.x),
+            float(pose.y),
+            float(pose.theta),
+            tr.path,
+            tr.s,
+            tr.progress_s,
+            tr.length,
+            float(dist),
+            float(max(1.0, 3.0 * dist)),
+            bool(lp.visible_lookahead),
+            float(self.body_radius + lp.collision_margin),
+            np.ascontiguousarray(obstacle_points, dtype=np.float64).reshape(-1, 2),
+            np.ascontiguousarray(weights, dtype=np.float64),
+            self._near_min_arr if adaptive else _EMPTY_1,
+            float(lp.rho0),
+            float(self._inscribed + 0.02),
+            float(lp.rep_gain),
+            float(goal[0]),
+            float(goal[1]),
+            code,
+            float(lp.alpha_goal),
+            float(lp.ge_cui_n),
+            float(rep_scale),
+            float(lp.att_gain),
+            float(conic),
+            float(lp.max_force),
+            2.0,
+            float(self.body_radius),
+            self._body_poly,
+            bool(self.regulation.use_proximity),
+            out,
+        )
+        tr.progress_s = float(s)
+        self.carrot_distance = carrot
+        field = self._field
+        if not (
+            field is not None
+            and field.goal is goal
+            and field.rho0 == rho0
+            and field.conic_distance == conic
+            and field.rep_scale == rep_scale
+            and field.att_gain == lp.att_gain
+            and field.rep_gain == lp.rep_gain
+            and field.goal_factor == lp.goal_factor
+            and field.alpha_goal == lp.alpha_goal
+            and field.ge_cui_n == lp.ge_cui_n
+            and field.max_force == lp.max_force
+        ):
+            # the same field as long as nothing in it changed (it is frozen)
+            field = self._field = FieldState(
+                goal=goal,
+                att_gain=lp.att_gain,
+                conic_distance=conic,
+                rep_gain=lp.rep_gain,
+                rho0=rho0 if adaptive else lp.rho0,
+                rep_scale=rep_scale,
+                goal_factor=lp.goal_factor,  # type: ignore[arg-type]
+                alpha_goal=lp.alpha_goal,
+                ge_cui_n=lp.ge_cui_n,
+                max_force=lp.max_force,
+            )
+        return np.array([tx, ty]), field, Forces(out[0], out[1], out[2]), nearest
+
     def speed_limit(
         self,
         pose: Pose2D,
         target: NDArray[np.float64],
         obstacle_points: NDArray[np.float64],
         d_goal: float,
+        *,
+        nearest: float | None = None,
     ) -> SpeedLimit:
         """The regulated forward speed limit (m/s) at ``pose``, towards the lookahead point
         ``target`` (2,), with the obstacles ``obstacle_points`` (M, 2) and the goal
-        ``d_goal`` metres away (see :mod:`planner.control.regulation`)."""
+        ``d_goal`` metres away (see :mod:`planner.control.regulation`); ``nearest``: the
+        footprint's clearance to the nearest point (m) when already known."""
         o = self.regulation
         top = min(self.local.max_speed, self.robot.max_vel_x)
         if not (o.use_curvature or o.use_proximity or o.use_approach):
@@ -382,13 +494,14 @@ class ApfController:
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         dx, dy = float(target[0]) - pose.x, float(target[1]) - pose.y
         local_xy = (c * dx + s * dy, -s * dx + c * dy)
-        nearest = (
-            footprint_clearance(
-                pose, obstacle_points, radius=self.body_radius, polygon=self.body_polygon
+        if nearest is None:
+            nearest = (
+                footprint_clearance(
+                    pose, obstacle_points, radius=self.body_radius, polygon=self.body_polygon
+                )
+                if o.use_proximity
+                else math.inf
             )
-            if o.use_proximity
-            else math.inf
-        )
         tr = self.tracker
         remaining = (
             d_goal if tr is None or not self.local.follow_path else tr.length - tr.progress_s
