@@ -279,6 +279,8 @@ class Simulator:
         self.reached_t: float | None = None
         self.goal_t0 = 0.0
         self._goal_plan_length: float | None = None
+        self._time_limit: tuple[Params, float | None, float] | None = None
+        self._obstacles_last: tuple[DynamicObstacles, float, NDArray[np.float64]] | None = None
         self.scan: LaserScan | None = None
         self._scan_pose = self.start
         self._last_cmd_mode = "idle"
@@ -429,7 +431,12 @@ class Simulator:
     @property
     def time_limit(self) -> float:
         """The current goal's time limit (s; counted from :attr:`goal_t0`)."""
-        return goal_time_limit(self.params, self._goal_plan_length)
+        key = (self.params, self._goal_plan_length)
+        cached = self._time_limit
+        if cached is None or cached[0] is not key[0] or cached[1] != key[1]:
+            # asked every step: computed again only when the parameters or the plan changed
+            cached = self._time_limit = (*key, goal_time_limit(*key))
+        return cached[2]
 
     @property
     def goal_distance(self) -> float:
@@ -461,9 +468,18 @@ class Simulator:
         pose = Pose2D(float(xy[0]), float(xy[1]), float(theta))
         c = self.static.of_footprint(fp, pose)
         if len(self.obstacles):
-            d = fp.clearance_to_discs(pose, self.obstacles.positions(self.t), self.obstacles.radii)
+            d = fp.clearance_to_discs(pose, self._obstacles_at(self.t), self.obstacles.radii)
             c = min(c, d)
         return float(c)
+
+    def _obstacles_at(self, t: float) -> NDArray[np.float64]:
+        """(K, 2) the moving obstacles' positions at ``t`` (s), m: the last answer again for
+        the same obstacles and time (a step's collision check and the next step's scan ask
+        for the same instant). Callers only read it."""
+        last = self._obstacles_last
+        if last is None or last[0] is not self.obstacles or last[1] != t:
+            last = self._obstacles_last = (self.obstacles, t, self.obstacles.positions(t))
+        return last[2]
 
     def metrics(self) -> RunMetrics:
         """The run's metrics so far (see :mod:`planner.sim.metrics`)."""
@@ -502,7 +518,7 @@ class Simulator:
         p = self.params
         dt = p.local_planner.dt
         pose = self.robot.pose
-        obs_xy = self.obstacles.positions(self.t)
+        obs_xy = self._obstacles_at(self.t)
         self.scan = simulate_scan(
             self.static.occupied,
             self.world.geometry,
