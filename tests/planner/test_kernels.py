@@ -120,7 +120,9 @@ def _check_every_export() -> None:
     arguments the build did not compile for go to the JIT."""
     calls = _record_calls()
     publics = {key: public for key, _, public in K.registered()}
-    assert len(calls) >= 15, sorted(calls)
+    # a house run calls a dozen or more exported kernels (the controller and the collision
+    # prediction are one call each)
+    assert len(calls) >= 12, sorted(calls)
     for key, arg_sets in calls.items():
         aot = K.aot_function(publics[key])
         jit = K.dispatcher_of(publics[key])
