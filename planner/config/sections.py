@@ -267,6 +267,42 @@ class LocalPlannerParams:
         doc="aim at the farthest path point within the lookahead that the body reaches in a"
         " straight line (clearing the laser points by collision_margin), not across a corner",
     )
+    visible_lookahead_predicted: bool = param(
+        False,
+        doc="visible_lookahead's line of sight also counts the tracked movers' predicted rims;"
+        " off = the laser hits only (a crowd's predicted rims block it and slow the robot in"
+        " the crowd's way)",
+    )
+    use_velocity_scaled_lookahead_dist: bool = param(
+        False,
+        doc="lookahead = |v| lookahead_time clamped to [min_lookahead_dist, max_lookahead_dist]"
+        " (Nav2 RPP), instead of the fixed lookahead",
+    )
+    lookahead_time: float = param(
+        1.5,
+        doc="with use_velocity_scaled_lookahead_dist: the lookahead is the distance driven in"
+        " this time",
+        unit="s",
+        min=0.05,
+        max=5.0,
+        step=0.05,
+    )
+    min_lookahead_dist: float = param(
+        0.3,
+        doc="with use_velocity_scaled_lookahead_dist: the shortest lookahead",
+        unit="m",
+        min=0.05,
+        max=5.0,
+        step=0.05,
+    )
+    max_lookahead_dist: float = param(
+        0.9,
+        doc="with use_velocity_scaled_lookahead_dist: the longest lookahead",
+        unit="m",
+        min=0.05,
+        max=10.0,
+        step=0.05,
+    )
     adaptive_rho0: bool = param(
         True, doc="in passages narrower than 2 rho0, shrink rho0 to the planned clearance"
     )

@@ -44,6 +44,7 @@ def guard_geometry(
     visible,
     visible_radius,
     pts,
+    sight,
     weights,
     near_min,
     rho0,
@@ -75,6 +76,8 @@ def guard_geometry(
         visible, visible_radius: ``visible_lookahead``, and the body radius plus
             ``collision_margin`` (m) the line of sight keeps from the points.
         pts, weights: (M, 2) obstacle points (m) and (M,) their weights.
+        sight: (S, 2) the points the line of sight keeps clear of (m; the navigator passes
+            the laser hits, without the movers' predicted rims that ``pts`` also holds).
         near_min: (N,) the smallest planned clearance around each path vertex (m; empty:
             ``adaptive_rho0`` off); ``rho0_floor`` the inscribed radius plus 2 cm (m).
         rho0, eta, gx, gy, goal_code, alpha_goal, ge_cui_n, rep_scale, att_gain, conic,
@@ -94,12 +97,12 @@ def guard_geometry(
     carrot = dist
     tx = fx
     ty = fy
-    if visible and pts.shape[0]:
+    if visible and sight.shape[0]:
         s1 = min(length, s + dist)
         if s1 - s <= VISIBLE_STEP:
             sv = s1
         else:
-            sv = _visible_s(path, path_s, s, s1, x, y, pts, visible_radius, VISIBLE_STEP)
+            sv = _visible_s(path, path_s, s, s1, x, y, sight, visible_radius, VISIBLE_STEP)
         if sv < s + dist - 1e-9:
             carrot = sv - s
             px, py = _point_at(path, path_s, sv)

@@ -213,6 +213,7 @@ class ApfController:
         pose: Pose2D,
         t_now: float = 0.0,
         obstacles: NDArray[np.float64] | None = None,
+        speed: float = 0.0,
     ) -> NDArray[np.float64]:
         """The attraction target for ``pose`` at time ``t_now`` (advances the path progress,
         which only moves forward, and sets :attr:`carrot_distance`).
@@ -222,15 +223,21 @@ class ApfController:
         obstacle point by ``collision_margin`` (a carrot past a corner pulls the robot
         across the corner); it is then pushed out along its own direction to the full
         lookahead point's distance, so the pull keeps its strength (the speed) and only its
-        direction changes."""
+        direction changes.
+
+        With ``use_velocity_scaled_lookahead_dist`` the lookahead is the distance driven at
+        ``speed`` (the measured forward speed, m/s) in ``lookahead_time``, clamped to
+        ``[min_lookahead_dist, max_lookahead_dist]`` (Nav2 RPP): a fast robot looks
+        further ahead, so it sees a turn while it can still brake and turn onto it."""
         assert self.goal is not None
         lp = self.local
+        base = self.base_lookahead(speed)
         if not lp.follow_path or self.tracker is None:
-            self.carrot_distance = lp.lookahead
+            self.carrot_distance = base
             return self.goal
         gain = self.lookahead_gain if self.escaping(t_now) else 1.0
         tr = self.tracker
-        dist = lp.lookahead * gain
+        dist = base * gain
         s = tr.update((pose.x, pose.y), window=max(1.0, 3.0 * dist))
         full = tr.point_at(s + dist)
         self.carrot_distance = dist
@@ -248,6 +255,15 @@ class ApfController:
                     k = max(d_full, d_vis) / d_vis
                     return np.array([pose.x + k * dx, pose.y + k * dy])
         return full
+
+    def base_lookahead(self, speed: float) -> float:
+        """The lookahead distance (m) at forward speed ``speed`` (m/s), before an escape's
+        boost: ``lookahead``, or with ``use_velocity_scaled_lookahead_dist``
+        ``clip(|speed| lookahead_time, min_lookahead_dist, max_lookahead_dist)``."""
+        lp = self.local
+        lo = lp.min_lookahead_dist
+        scaled = min(max(abs(speed) * lp.lookahead_time, lo), max(lp.max_lookahead_dist, lo))
+        return scaled if lp.use_velocity_scaled_lookahead_dist else lp.lookahead
 
     def field_state(self, t_now: float) -> FieldState:
         """The field the controller applies at ``t_now`` from the current progress."""
@@ -292,6 +308,7 @@ class ApfController:
         goal_checker: GoalChecker | None = None,
         obstacle_points: NDArray[np.float64] | None = None,
         beam_increment: float | None = None,
+        sight_points: NDArray[np.float64] | None = None,
     ) -> Command:
         """One control step.
 
@@ -307,6 +324,9 @@ class ApfController:
             obstacle_points: (M, 2) world obstacle points that replace the scan's hits
                 (the simulator passes the hits it already computed).
             beam_increment: angular spacing of ``obstacle_points`` (rad), for the weights.
+            sight_points: (S, 2) world points for ``visible_lookahead``'s line of sight
+                instead of ``obstacle_points`` (the navigator passes the laser hits, without
+                the movers' predicted rims the field repels from).
         """
         lp = self.local
         if self.goal is None:
@@ -323,13 +343,14 @@ class ApfController:
             obstacle_points = np.zeros((0, 2)) if obstacle_points is None else obstacle_points
             inc = beam_increment if beam_increment is not None else 2 * math.pi / 360
             weights = beam_weights(inc, obstacle_points.shape[0])
+        sight = obstacle_points if sight_points is None else sight_points
         if lp.follow_path and self.tracker is not None:
             target, field, forces, nearest = self._path_geometry(
-                pose, t_now, obstacle_points, weights
+                pose, t_now, obstacle_points, weights, sight=sight, speed=velocity.v
             )
             limit = self.speed_limit(pose, target, obstacle_points, d_goal, nearest=nearest)
         else:
-            target = self.lookahead_point(pose, t_now, obstacle_points)
+            target = self.lookahead_point(pose, t_now, sight, speed=velocity.v)
             field = self.field_state(t_now)
             forces = field_forces(xy, target, obstacle_points, weights, field)
             limit = self.speed_limit(pose, target, obstacle_points, d_goal)
@@ -370,7 +391,13 @@ class ApfController:
                 if abs(e) > lp.rotate_in_place_angle:
                     v_t, mode = 0.0, "rotate"
                 else:
-                    nominal = max(lp.att_gain * lp.lookahead, 1e-6)
+                    # the pull at the nominal lookahead (with a speed-scaled lookahead, at
+                    # the lookahead driven, up to the conic distance: a slow start must not
+                    # shorten the lookahead and so weaken the pull that would speed it up)
+                    la = lp.lookahead
+                    if lp.use_velocity_scaled_lookahead_dist:
+                        la = min(self.base_lookahead(velocity.v), lp.att_conic_distance)
+                    nominal = max(lp.att_gain * la, 1e-6)
                     v_t = max_vel_x * max(0.0, math.cos(e)) * min(1.0, fn / nominal)
                     v_t = min(v_t, limit.limit)
         if lp.use_lowpass:
@@ -389,11 +416,16 @@ class ApfController:
         t_now: float,
         obstacle_points: NDArray[np.float64],
         weights: NDArray[np.float64],
+        *,
+        sight: NDArray[np.float64] | None = None,
+        speed: float = 0.0,
     ) -> tuple[NDArray[np.float64], FieldState, Forces, float]:
-        """:meth:`lookahead_point`, :meth:`field_state`, the forces at the robot and the
-        footprint's clearance to the nearest of ``obstacle_points`` (M, 2; m, for the
-        proximity regulation) while following a path, in one compiled call
-        (:func:`~planner.control.apf_step.guard_geometry`; the same results)."""
+        """:meth:`lookahead_point` (its line of sight against ``sight`` (S, 2), default
+        ``obstacle_points``, at forward speed ``speed``, m/s), :meth:`field_state`, the
+        forces at the robot and the footprint's clearance to the nearest of
+        ``obstacle_points`` (M, 2; m, for the proximity regulation) while following a path,
+        in one compiled call (:func:`~planner.control.apf_step.guard_geometry`; the same
+        results)."""
         lp = self.local
         tr = self.tracker
         goal = self.goal
@@ -406,10 +438,11 @@ class ApfController:
         escaping = t_now < self.gain_until
         gain = self.lookahead_gain if escaping else 1.0
         rep_scale = self.escape_rep_scale if escaping else 1.0
-        dist = lp.lookahead * gain
+        dist = self.base_lookahead(speed) * gain
         conic = lp.att_conic_distance * gain
         adaptive = lp.adaptive_rho0 and self.path_clearance is not None
         out = np.empty((3, 2))
+        pts = np.ascontiguousarray(obstacle_points, dtype=np.float64).reshape(-1, 2)
         s, carrot, tx, ty, rho0, nearest = guard_geometry(
             float(pose.x),
             float(pose.y),
@@ -422,7 +455,8 @@ class ApfController:
             float(max(1.0, 3.0 * dist)),
             bool(lp.visible_lookahead),
             float(self.body_radius + lp.collision_margin),
-            np.ascontiguousarray(obstacle_points, dtype=np.float64).reshape(-1, 2),
+            pts,
+            pts if sight is None else np.ascontiguousarray(sight, dtype=np.float64).reshape(-1, 2),
             np.ascontiguousarray(weights, dtype=np.float64),
             self._near_min_arr if adaptive else _EMPTY_1,
             float(lp.rho0),

@@ -268,6 +268,7 @@ class LocalNavigator:
             None if apf_pts is not None else scan,
             obstacle_points=apf_pts,
             beam_increment=inc,
+            sight_points=None if lp.visible_lookahead_predicted else hits,
             dt=period,
             t_now=t,
             goal_checker=self.goal_checker,

@@ -34,6 +34,8 @@ def _controllers(rng: np.random.Generator, goal_factor: str, polygon: bool):  # 
         "apf_local.rep_gain": float(rng.uniform(0.05, 2.0)),
         "apf_local.att_gain": float(rng.uniform(0.5, 2.0)),
         "apf_local.use_cost_regulated_linear_velocity_scaling": bool(rng.random() < 0.8),
+        "apf_local.use_velocity_scaled_lookahead_dist": bool(rng.random() < 0.3),
+        "apf_local.lookahead_time": float(rng.uniform(0.3, 2.0)),
     }
     if polygon:
         values["apf_local.footprint"] = "[[0.2, 0.15], [-0.15, 0.15], [-0.15, -0.15], [0.2, -0.15]]"
@@ -68,8 +70,13 @@ def test_path_geometry_equals_the_separate_steps(goal_factor: str, polygon: bool
             pts = np.array([pose.x, pose.y]) + rng.normal(scale=0.8, size=(m, 2))
             w = beam_weights(2 * math.pi / 360, m)
             t = float(step) * 0.5
-            target, field, forces, nearest = fast._path_geometry(pose, t, pts, w)
-            r_target = ref.lookahead_point(pose, t, pts)
+            # the line of sight against a subset (the laser hits without the movers' rims)
+            sight = pts[: int(rng.integers(0, m + 1))] if rng.random() < 0.3 else pts
+            speed = float(rng.uniform(0.0, 2.0))
+            target, field, forces, nearest = fast._path_geometry(
+                pose, t, pts, w, sight=sight, speed=speed
+            )
+            r_target = ref.lookahead_point(pose, t, sight, speed=speed)
             r_field = ref.field_state(t)
             r_forces = ref.forces_at(np.array([pose.x, pose.y]), r_target, pts, w, t_now=t)
             r_nearest = (

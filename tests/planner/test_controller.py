@@ -542,6 +542,40 @@ def test_the_lowpass_starts_from_the_measured_velocity_after_a_reset() -> None:
     assert moving.twist.v == pytest.approx(still.twist.v + 0.5 * 0.2)
 
 
+@pytest.mark.parametrize("scaled", [True, False])
+def test_the_lookahead_scales_with_the_speed(scaled: bool) -> None:
+    """With ``use_velocity_scaled_lookahead_dist`` the carrot is the distance driven in
+    ``lookahead_time`` at the measured speed, within [min, max] (Nav2 RPP); the pull the
+    speed is normalised by follows it, so a robot starting from rest is not held slow."""
+    lp = local(
+        lookahead=0.5,
+        use_velocity_scaled_lookahead_dist=scaled,
+        lookahead_time=1.0,
+        min_lookahead_dist=0.3,
+        max_lookahead_dist=1.2,
+        visible_lookahead=False,
+        max_speed=2.0,
+    )
+    ctrl = ApfController(lp, RobotParams(max_vel_x=2.0))
+    path = np.array([[0.0, 0.0], [5.0, 0.0]])
+    for v, want in ((0.0, 0.3), (0.8, 0.8), (2.0, 1.2)):
+        ctrl.reset()
+        ctrl.set_plan(path, goal=(5.0, 0.0))
+        cmd = ctrl.compute_velocity_commands(
+            Pose2D(0.0, 0.0, 0.0),
+            Twist2D(v, 0.0),
+            None,
+            dt=0.05,
+            obstacle_points=np.zeros((0, 2)),
+        )
+        expect = want if scaled else 0.5
+        assert ctrl.carrot_distance == pytest.approx(expect)
+        assert cmd.lookahead_point[0] == pytest.approx(expect)
+        # free space: the target speed is the top speed whatever the lookahead
+        v_t = (cmd.twist.v - 0.6 * v) / 0.4
+        assert v_t == pytest.approx(2.0)
+
+
 @pytest.mark.parametrize("visible", [True, False])
 def test_the_carrot_is_not_past_a_corner(visible: bool) -> None:
     """The path turns left around a block whose corner is at (0.5, 0.15): the lookahead

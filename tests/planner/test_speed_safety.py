@@ -334,3 +334,27 @@ def test_the_map_term_is_exact_near_the_walls() -> None:
         resolution=0.05,
     )
     assert out.behaviour in ("free", "slowdown") and out.twist.v >= 0.25
+
+
+@pytest.mark.parametrize("predicted", [False, True])
+def test_a_crowd_crossing_the_line_of_sight_does_not_stall_the_robot(predicted: bool) -> None:
+    """Crowd seed 1 (six discs on random loops, up to 1 m/s): when the walkers' predicted
+    rims (where each will be at its closest approach) count for ``visible_lookahead``'s
+    line of sight, they block it ahead of time, the carrot shortens, the robot dawdles in
+    the crowd's way and is run into; with the line of sight against the laser hits only
+    (where everything is now; the rims still repel and the predictor still yields to the
+    walkers) it gets through. Neither run hits anyone itself."""
+    from planner.tuning.navbench import NavCase, run_case
+
+    case = NavCase(
+        "dynamic",
+        "known",
+        0.5,
+        True,
+        1,
+        kind="crowd",
+        overrides=(("apf_local.visible_lookahead_predicted", predicted),),
+    )
+    r = run_case(case)
+    assert r["collision_cause"] != "robot"
+    assert r["status"] == ("collision" if predicted else "reached")

@@ -49,6 +49,11 @@ apf_local:
   lookahead: 0.5
   max_speed: 0.25
   visible_lookahead: true
+  visible_lookahead_predicted: false
+  use_velocity_scaled_lookahead_dist: false
+  lookahead_time: 1.5
+  min_lookahead_dist: 0.3
+  max_lookahead_dist: 0.9
   adaptive_rho0: true
   follow_path: true
   att_conic_distance: 1.0
