@@ -125,17 +125,17 @@ class LaserScan:
             return cls(angle_min, angle_max, angle_increment, range_min, range_max, ranges, stamp)
         ranges.setflags(write=False)
         scan = object.__new__(cls)
-        for name, value in (
-            ("angle_min", angle_min),
-            ("angle_max", angle_max),
-            ("angle_increment", angle_increment),
-            ("range_min", range_min),
-            ("range_max", range_max),
-            ("ranges", ranges),
-            ("stamp", stamp),
-            ("frame_id", "base_scan"),
-        ):
-            object.__setattr__(scan, name, value)
+        # the fields a frozen dataclass's __init__ would set, in one dict update
+        scan.__dict__.update(
+            angle_min=angle_min,
+            angle_max=angle_max,
+            angle_increment=angle_increment,
+            range_min=range_min,
+            range_max=range_max,
+            ranges=ranges,
+            stamp=stamp,
+            frame_id="base_scan",
+        )
         return scan
 
     def __len__(self) -> int:

@@ -488,6 +488,10 @@ class CollisionPredictor:
         # the kernel's scratch trails (its braking and bisection rollouts), reused
         self._scratch = np.empty((0, 3))
         self._best = np.empty((0, 3))
+        #: (options, n_steps and the options' floats) for the options last used
+        self._consts: tuple[PredictionOptions | None, int, float, float, float, float, float] = (
+            None, 1, 0.0, 0.0, 0.0, 0.0, 0.0
+        )  # fmt: skip
 
     def check(
         self,
@@ -532,7 +536,11 @@ class CollisionPredictor:
                 between). The evade behaviour's escape twists are held.
         """
         o = self.options
-        n_steps = max(1, int(math.ceil(o.horizon / o.time_step)))
+        if self._consts[0] is not o:
+            n = max(1, int(math.ceil(o.horizon / o.time_step)))
+            self._consts = (o, n, float(o.time_step), float(o.horizon), float(o.collision_margin),
+                            float(o.slowdown_margin), float(o.slowdown_ratio))  # fmt: skip
+        _, n_steps, time_step, horizon, stop_margin, slow_margin, slow_ratio = self._consts
         trail = np.empty((n_steps + 1, 3))
         if not o.enabled:
             trail[:] = (pose.x, pose.y, pose.theta)
@@ -563,9 +571,9 @@ class CollisionPredictor:
             float(acc[0]),
             float(acc[1]),
             float(acc[2]),
-            float(o.time_step),
+            time_step,
             n_steps,
-            float(o.horizon),
+            horizon,
             pts,
             float(radius),
             poly,
@@ -575,9 +583,9 @@ class CollisionPredictor:
             float(origin[1]),
             float(resolution),
             mv,
-            float(o.collision_margin),
-            float(o.slowdown_margin),
-            float(o.slowdown_ratio),
+            stop_margin,
+            slow_margin,
+            slow_ratio,
             float(v_range[0]),
             float(v_range[1]),
             float(w_max),

@@ -47,6 +47,9 @@ from planner.types import LaserScan, Pose2D, Twist2D, wrap_angle
 from planner.world.footprint import Footprint
 
 _EMPTY_1 = np.zeros(0)
+#: the C library's hypot (numpy's), which the force norm has always used; CPython's
+#: ``math.hypot`` differs from it in the last bit for some inputs
+_c_hypot = np.hypot
 _EMPTY_2 = np.zeros((0, 2))
 
 
@@ -119,7 +122,8 @@ class ApfController:
         self.goal_yaw: float | None = None
         #: the last command (None after a reset: the low-pass then starts from the velocity)
         self.prev: Twist2D | None = None
-        self._f_filt: NDArray[np.float64] | None = None
+        #: the low-passed force (fx, fy) the heading follows (None: start from the next one)
+        self._f_filt: tuple[float, float] | None = None
         self.escape_rep_scale = 1.0
         self.lookahead_gain = 1.0
         self.gain_until = -math.inf
@@ -334,7 +338,6 @@ class ApfController:
             return Command(Twist2D(), Forces(z, z, z), np.array([pose.x, pose.y]), "idle", 0.0)
         if self.prev is None:
             self.prev = velocity
-        xy = np.array([pose.x, pose.y])
         d_goal = math.hypot(self.goal[0] - pose.x, self.goal[1] - pose.y)
         if obstacle_points is None and scan is not None:
             obstacle_points = scan.points_world(pose)
@@ -352,6 +355,7 @@ class ApfController:
         else:
             target = self.lookahead_point(pose, t_now, sight, speed=velocity.v)
             field = self.field_state(t_now)
+            xy = np.array([pose.x, pose.y])
             forces = field_forces(xy, target, obstacle_points, weights, field)
             limit = self.speed_limit(pose, target, obstacle_points, d_goal)
         max_vel_x = min(lp.max_speed, self.robot.max_vel_x)
@@ -372,21 +376,21 @@ class ApfController:
             )
             v_t = min(v_t, limit.limit)
         else:
-            f = forces.total
+            fx, fy = float(forces.total[0]), float(forces.total[1])
             if lp.use_lowpass:
                 # Fix 4 also filters the force the heading follows: near obstacles the Khatib
                 # field changes steeply with position and laser noise, and an unfiltered
                 # heading target flips from side to side.
-                if self._f_filt is None:
-                    self._f_filt = f.copy()
-                else:
-                    self._f_filt = lp.alpha * f + (1.0 - lp.alpha) * self._f_filt
-                f = self._f_filt
-            fn = float(np.hypot(f[0], f[1]))
+                if self._f_filt is not None:
+                    a = lp.alpha
+                    fx = a * fx + (1.0 - a) * self._f_filt[0]
+                    fy = a * fy + (1.0 - a) * self._f_filt[1]
+                self._f_filt = (fx, fy)
+            fn = float(_c_hypot(fx, fy))
             if fn < 1e-9:
                 e, v_t, w_t = 0.0, 0.0, 0.0
             else:
-                e = float(wrap_angle(math.atan2(f[1], f[0]) - pose.theta))
+                e = float(wrap_angle(math.atan2(fy, fx) - pose.theta))
                 w_t = self._steer(e, dt)
                 if abs(e) > lp.rotate_in_place_angle:
                     v_t, mode = 0.0, "rotate"

@@ -464,8 +464,11 @@ class Simulator:
         """Exact clearance (m) of the robot's body (its footprint, unpadded, heading
         ``theta``) at ``xy`` to the true static map and the dynamic obstacles at the current
         time: from the robot's surface, negative on overlap."""
+        return self._body_clearance(Pose2D(float(xy[0]), float(xy[1]), float(theta)))
+
+    def _body_clearance(self, pose: Pose2D) -> float:
+        """:meth:`clearance_at` of a pose (m, m, rad)."""
         fp = self.footprint
-        pose = Pose2D(float(xy[0]), float(xy[1]), float(theta))
         c = self.static.of_footprint(fp, pose)
         if len(self.obstacles):
             d = fp.clearance_to_discs(pose, self._obstacles_at(self.t), self.obstacles.radii)
@@ -560,15 +563,14 @@ class Simulator:
         self.k += 1
         self.t = self.k * dt
         self.distance += math.hypot(new.x - prev.x, new.y - prev.y)
-        xy = np.array([new.x, new.y])
-        self._clearance = self.clearance_at(xy, new.theta)
+        self._clearance = self._body_clearance(new)
         self.min_clearance = min(self.min_clearance, self._clearance)
         tw = self.robot.twist
         self.log.append((self.t, new.x, new.y, new.theta, tw.v, tw.w, self._clearance))
         # ---- checks
         if self._clearance < 0.0:
             self.collisions += 1
-            self.collision_cause = self._collision_cause(xy)
+            self.collision_cause = self._collision_cause(np.array([new.x, new.y]))
             self._set_status("collision", f"collision at ({new.x:.2f}, {new.y:.2f})")
             return
         if self.local.goal_reached(new):
