@@ -9,15 +9,18 @@ Measures, server side, on a ~1000 x 1000 cell map (5 x 6 tiled houses, 50 x 48 m
 
 * with ``--size N`` (e.g. 2000): on an N x N cell map instead (tiled houses cropped to N x N,
   deterministic), and the **first picture**: headless Chromium (Debian's, via Playwright)
-  opens the page and the time from navigation start until the map's texture is in the scene
-  is measured (and when viser's client connected, and the websocket bytes received by then),
+  opens the page and the time from navigation start until the map is visible is measured:
+  its texture is in the scene and viser's canvas has faded in to full opacity (viser keeps the
+  canvas at 5 % opacity until its environment map is ready; the studio has none). Also when
+  viser's client connected, when the texture arrived, and the websocket bytes received by then;
   with the big-map overview (:mod:`studio.big_map`), without it (the full-resolution layers)
-  and, as the floor, for a bare viser page with one small image, all in the same process;
+  and, as the floor, for a bare viser page with one small image (with viser's default
+  environment map, and without one as the studio), all in the same process;
   plus the server-side build + PNG encode time of each layer.
 
 Usage::
 
-    python -m studio.bench [--seconds 10] [--size 2000]
+    python -m studio.bench [--seconds 10] [--size 2000] [--pages 3]
 """
 
 from __future__ import annotations
@@ -84,9 +87,15 @@ FIRST_PICTURE_JS = """
     const node = m?.nodeRefFromName?.['/map/grid'];
     let tex = null;
     node?.traverse?.((o) => { if (o.material?.map?.image?.width > 2) tex = o.material.map; });
-    if (tex !== null) {
+    if (tex !== null && marks.texture === undefined) {
       marks.texture = now;
       marks.html = performance.getEntriesByType('navigation')[0]?.domContentLoadedEventEnd ?? -1;
+    }
+    // what the user sees: viser fades its canvas in from 5 % opacity once its environment
+    // map is ready; the picture is there when the texture is and the canvas is opaque
+    const c = m?.canvas;
+    if (tex !== null && c && parseFloat(getComputedStyle(c).opacity) >= 0.99) {
+      marks.visible = now;
       resolve(marks);
       return;
     }
@@ -101,12 +110,14 @@ FIRST_PICTURE_JS = """
 @dataclass(frozen=True)
 class PageOpen:
     """One fresh page: seconds from navigation start to the page's HTML parsed, viser's client
-    running (``window.__viserMutable``), the map texture in the scene; websocket bytes the
-    page received until then."""
+    running (``window.__viserMutable``), the map texture in the scene, and the map visible
+    (texture in the scene and viser's canvas faded in to full opacity: the first picture);
+    websocket bytes the page received until then."""
 
     html: float
     connected: float
     texture: float
+    visible: float
     ws_bytes: int
 
 
@@ -144,6 +155,7 @@ def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
                         html=float(m.get("html", -1)) / 1e3,
                         connected=float(m.get("connected", -1)) / 1e3,
                         texture=float(m["texture"]) / 1e3 if "texture" in m else float("inf"),
+                        visible=float(m["visible"]) / 1e3 if "visible" in m else float("inf"),
                         ws_bytes=nbytes,
                     )
                 )
@@ -153,7 +165,7 @@ def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
     return out
 
 
-def _first_picture(ypath: Path, *, overview: bool) -> tuple[float, list[PageOpen]]:
+def _first_picture(ypath: Path, *, overview: bool, pages: int) -> tuple[float, list[PageOpen]]:
     """(studio start s, pages) with or without the big-map overview."""
     from studio import big_map
 
@@ -166,48 +178,60 @@ def _first_picture(ypath: Path, *, overview: bool) -> tuple[float, list[PageOpen
         started = time.perf_counter() - t0
         try:
             st.pause().result(10)
-            return started, first_picture_pages(st.url)
+            return started, first_picture_pages(st.url, runs=pages)
         finally:
             st.stop()
     finally:
         big_map.OVERVIEW_PX = saved
 
 
-def _bare_viser_pages() -> list[PageOpen]:
+def _bare_viser_pages(*, environment_map: bool = True, pages: int = 3) -> list[PageOpen]:
     """The floor: a bare viser server whose scene holds one small image at ``/map/grid``
-    (viser's own client load, no studio GUI, no big layers)."""
+    (viser's own client load, no studio GUI, no big layers), with viser's default
+    environment map or, as the studio, without one."""
     import viser
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
+        if not environment_map:
+            server.scene.configure_environment_map(None)
         img = np.full((64, 64, 3), 200, np.uint8)
         server.scene.add_image("/map/grid", img, 10.0, 10.0, format="png")
-        return first_picture_pages(f"http://127.0.0.1:{server.get_port()}")
+        return first_picture_pages(f"http://127.0.0.1:{server.get_port()}", runs=pages)
     finally:
         server.stop()
 
 
 def _pages_line(what: str, pages: list[PageOpen]) -> str:
-    warm = [p.texture for p in pages[1:]] or [pages[0].texture]
+    more = pages[1:] or pages
     c = pages[0]
+
+    def med(xs: list[float]) -> float:
+        return statistics.median(xs)
+
     return (
-        f"first picture, {what}: page open -> map texture {c.texture:.2f} s on a fresh browser "
-        f"(html {c.html:.2f} s, viser client connected {c.connected:.2f} s), "
-        f"{statistics.median(warm):.2f} s median of {len(warm)} more pages "
-        f"(connected {statistics.median([p.connected for p in pages[1:] or pages]):.2f} s); "
+        f"first picture, {what}: page open -> map visible {c.visible:.2f} s on a fresh browser "
+        f"(html {c.html:.2f} s, viser client connected {c.connected:.2f} s, map texture "
+        f"{c.texture:.2f} s), {med([p.visible for p in more]):.2f} s median of {len(more)} more "
+        f"pages (range {min(p.visible for p in more):.2f}-{max(p.visible for p in more):.2f} s; "
+        f"connected {med([p.connected for p in more]):.2f} s, texture "
+        f"{med([p.texture for p in more]):.2f} s); "
         f"{pages[0].ws_bytes / 1e3:.0f} kB over the websocket by then"
     )
 
 
-def first_picture_figures(ypath: Path) -> None:
+def first_picture_figures(ypath: Path, *, pages: int = 3) -> None:
     """Print page open -> first map texture for the overview, the full-resolution reference
     and the bare-viser floor (all in this process, one after the other)."""
     for overview in (True, False):
-        started, pages = _first_picture(ypath, overview=overview)
+        started, opened = _first_picture(ypath, overview=overview, pages=pages)
         what = "overview + detail" if overview else "full resolution (reference)"
         print(f"studio start ({what}) {started:.2f} s")
-        print(_pages_line(what, pages))
-    print(_pages_line("bare viser page, one 64 x 64 image (floor)", _bare_viser_pages()))
+        print(_pages_line(what, opened))
+    floor = _bare_viser_pages(pages=pages)
+    print(_pages_line("bare viser page, one 64 x 64 image (floor)", floor))
+    floor = _bare_viser_pages(environment_map=False, pages=pages)
+    print(_pages_line("bare viser page without environment map, as the studio (floor)", floor))
 
 
 def layer_figures(grid: OccupancyGrid) -> None:
@@ -277,9 +301,18 @@ def main(argv: list[str]) -> int:
     ap.add_argument(
         "--size", type=int, default=0, help="an N x N cell map (e.g. 2000) and the first picture"
     )
+    ap.add_argument(
+        "--pages",
+        type=int,
+        default=3,
+        help="with --size: pages opened per case (the first in a fresh browser; default 3)",
+    )
     args = ap.parse_args(argv)
     if args.size and not 50 <= args.size <= 4000:
         print("error: --size must be 50 to 4000 cells", file=sys.stderr)
+        return 2
+    if not 1 <= args.pages <= 50:
+        print("error: --pages must be 1 to 50", file=sys.stderr)
         return 2
     grid = square_map(args.size) if args.size else tiled_house(5, 6)
     with tempfile.TemporaryDirectory() as tmp:
@@ -292,7 +325,7 @@ def main(argv: list[str]) -> int:
                 print("first picture: skipped (no playwright)")
             else:
                 if Path("/usr/bin/chromium").exists():
-                    first_picture_figures(ypath)
+                    first_picture_figures(ypath, pages=args.pages)
         st = Studio(ypath, port=0, real_time_factor=10.0)
         st.start()
         runner = st.runner

@@ -160,7 +160,7 @@ def probe_bind(host: str, port: int) -> None:
 
 def create_server(host: str, port: int, *, label: str) -> viser.ViserServer:
     """The viser server of a studio (simulator or ROS): foreign origins refused
-    (:func:`origin_guard`), no share link, the studio's theme, no shadows.
+    (:func:`origin_guard`), no share link, the studio's theme, no shadows, no environment map.
 
     Raises ValueError for a port outside 0..65535 and OSError when ``host``:``port`` cannot
     be bound (a busy port is refused, never replaced by another one)."""
@@ -180,6 +180,11 @@ def create_server(host: str, port: int, *, label: str) -> viser.ViserServer:
         server.gui.set_panel_label(label)
         # a flat top-down view needs no shadows (and software WebGL is much faster without)
         server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        # no environment map: viser's client keeps the canvas at 5 % opacity until its HDR
+        # map is decoded and prefiltered, then fades it in over 5 frames -- seconds in
+        # software WebGL, while the map is already there (studio.bench: first picture). The
+        # default lights alone light the robot and markers of a top-down view.
+        server.scene.configure_environment_map(None)
     except BaseException:
         stop_server(server)
         raise
