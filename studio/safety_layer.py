@@ -92,11 +92,23 @@ class SafetyLayer:
     def __init__(self, server: Any) -> None:
         sc = server.scene
         empty = np.zeros((0, 2, 3), np.float32)
+        # trail and tracks start empty: hidden until they have segments (a new page's first
+        # frame then builds only what it draws)
         self.trail = sc.add_line_segments(
-            "/safety/trail", empty, BEHAVIOUR_RGB["free"], thickness=2.0, thickness_units="screen"
+            "/safety/trail",
+            empty,
+            BEHAVIOUR_RGB["free"],
+            thickness=2.0,
+            thickness_units="screen",
+            visible=False,
         )
         self.tracks = sc.add_line_segments(
-            "/safety/tracks", empty, TRACK_RGB, thickness=2.5, thickness_units="screen"
+            "/safety/tracks",
+            empty,
+            TRACK_RGB,
+            thickness=2.5,
+            thickness_units="screen",
+            visible=False,
         )
         self.arrows = sc.add_arrows(
             "/safety/velocities",
@@ -117,9 +129,11 @@ class SafetyLayer:
         rgb = BEHAVIOUR_RGB.get(snap.prediction, BEHAVIOUR_RGB["free"])
         self.trail.points = seg
         self.trail.colors = _colours(seg, rgb)
+        self.trail.visible = seg.shape[0] > 0
         tracks = track_segments(snap.tracked)
         self.tracks.points = tracks
         self.tracks.colors = _colours(tracks, TRACK_RGB)
+        self.tracks.visible = tracks.shape[0] > 0
         arrows = track_arrows(snap.tracked)
         if arrows.shape[0]:
             self.arrows.points = arrows

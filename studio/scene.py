@@ -96,10 +96,24 @@ def _pose_xyz(x: float, y: float, z: float = 0.0) -> tuple[float, float, float]:
     return (float(x), float(y), float(z))
 
 
+def show_if(handle: Any, wanted: bool, items: int) -> bool:
+    """Show ``handle`` only if it is ``wanted`` and has ``items`` (segments, points, arrows)
+    to draw; True if shown. Nodes that start empty are created hidden and shown by this once
+    they have content (an empty but visible node still costs a new page's first frame its
+    shader programs)."""
+    shown = bool(wanted) and items > 0
+    handle.visible = shown
+    return shown
+
+
 class SceneNodes:
     """The scene nodes both studios draw (the simulator's and the ROS one): map, costmap,
     trajectory, path, laser hits, forces, robot, footprint, lookahead point, goal and its
     drag gizmo. Created once; afterwards only their properties change.
+
+    The nodes that start empty (trajectory, path, laser hits, forces, lookahead point) are
+    created hidden and shown once they have something to draw (:func:`show_if`): a new
+    page's first frame then builds only what it draws.
 
     Args:
         server: the studio's viser server.
@@ -168,10 +182,20 @@ class SceneNodes:
         self._world_key: object = None
         self._observed_key: object = None
         self.trajectory = sc.add_line_segments(
-            "/trajectory", empty_seg, L.TRAJECTORY_RGB, thickness=2.5, thickness_units="screen"
+            "/trajectory",
+            empty_seg,
+            L.TRAJECTORY_RGB,
+            thickness=2.5,
+            thickness_units="screen",
+            visible=False,
         )
         self.path = sc.add_line_segments(
-            "/plan/path", empty_seg, L.PATH_RGB, thickness=4.0, thickness_units="screen"
+            "/plan/path",
+            empty_seg,
+            L.PATH_RGB,
+            thickness=4.0,
+            thickness_units="screen",
+            visible=False,
         )
         self.laser_hits = sc.add_point_cloud(
             "/laser/hits",
@@ -180,6 +204,7 @@ class SceneNodes:
             point_size=0.035,
             point_shape="circle",
             precision="float32",
+            visible=False,
         )
         self.forces = sc.add_arrows(
             "/forces/robot",
@@ -188,7 +213,7 @@ class SceneNodes:
             shaft_radius=0.022,
             head_radius=0.055,
             head_length=0.1,
-            visible=shown,
+            visible=False,
         )
         self.robot: Any = sc.add_mesh_trimesh("/robot", self._mesh, scale=0.105, visible=shown)
         self._fp_key: object = ("disc", 0.105)
@@ -201,7 +226,7 @@ class SceneNodes:
             visible=shown,
         )
         self.lookahead = sc.add_icosphere(
-            "/lookahead", radius=0.035, color=L.LOOKAHEAD_RGB, subdivisions=2, visible=shown
+            "/lookahead", radius=0.035, color=L.LOOKAHEAD_RGB, subdivisions=2, visible=False
         )
         self.goal = sc.add_cylinder(
             "/goal",
@@ -299,6 +324,7 @@ class Scene(SceneNodes):
         self._fp_params: object = None
         self._goal_tol = -1.0
         self._traj_len = -1
+        self._traj_segments = 0
         self._ghost_traj_len = -1
         self._create_nodes()
         self.safety = SafetyLayer(server)
@@ -493,7 +519,9 @@ class Scene(SceneNodes):
     def show_path(self, path: NDArray[np.float64]) -> None:
         """Replace the drawn path now (the goal-drag preview calls this off the render loop)."""
         with self._lock:
-            self.path.points = L.polyline_segments(path, Z_PATH)
+            seg = L.polyline_segments(path, Z_PATH)
+            self.path.points = seg
+            show_if(self.path, True, seg.shape[0])
 
     def _footprint_changed(self, fp: Footprint, kind_changed: bool) -> None:
         if kind_changed:
@@ -533,18 +561,21 @@ class Scene(SceneNodes):
         self.goal_tolerance.position = _pose_xyz(gx, gy)
         # path (a goal-drag preview wins until the simulator has replanned)
         path = ex.preview_path if ex.preview_path is not None else snap.path
-        self.path.points = L.polyline_segments(path, Z_PATH)
+        seg = L.polyline_segments(path, Z_PATH)
+        self.path.points = seg
+        # the lookahead point is the path tracker's: shown with a path to track
+        show_if(self.lookahead, show_if(self.path, True, seg.shape[0]), 1)
         # trajectory: only when it grew (or restarted)
         traj = snap.trajectory
-        self.trajectory.visible = view.trajectory
         if view.trajectory and traj.shape[0] != self._traj_len:
-            self.trajectory.points = L.polyline_segments(
-                L.decimate_polyline(traj, TRAJ_MAX_POINTS), Z_TRAJ
-            )
+            seg = L.polyline_segments(L.decimate_polyline(traj, TRAJ_MAX_POINTS), Z_TRAJ)
+            self.trajectory.points = seg
             self._traj_len = traj.shape[0]
+            self._traj_segments = seg.shape[0]
+        show_if(self.trajectory, view.trajectory, self._traj_segments)
         # laser
-        self.laser_hits.visible = view.laser_hits
         self.laser_beams.visible = view.laser_beams
+        hits = np.zeros((0, 3), np.float32)
         if view.laser_hits or view.laser_beams:
             # from the laser itself (mounting offset, field of view) where it took the scan
             hits, beams = L.scan_layers(snap.sensor_pose or pose, snap.scan, Z_LASER)
@@ -552,12 +583,15 @@ class Scene(SceneNodes):
                 self.laser_hits.points = hits
             if view.laser_beams:
                 self.laser_beams.points = beams
-        # forces at the robot
-        self.forces.visible = view.forces
+        show_if(self.laser_hits, view.laser_hits, hits.shape[0])
+        # forces at the robot (shown while one of them is not zero)
+        nonzero = 0
         if view.forces:
             f = snap.forces
             pts, _ = L.force_arrows((pose.x, pose.y), f.attractive, f.repulsive, f.total, Z_FORCES)
             self.forces.points = pts
+            nonzero = int(np.count_nonzero(np.any(pts[:, 0] != pts[:, 1], axis=1)))
+        show_if(self.forces, view.forces, nonzero)
         # force field
         show_field = view.force_field and ex.field_points is not None
         self.field.visible = show_field

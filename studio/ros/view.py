@@ -122,7 +122,9 @@ class RosView:
             sc.set_world(snap.map, snap.world)
         if self._changed(snap, "path") and snap.path is not None:
             path = np.asarray(snap.path, dtype=np.float64).reshape(-1, 2)
-            sc.path.points = L.polyline_segments(path, Z_PATH)
+            seg = L.polyline_segments(path, Z_PATH)
+            sc.path.points = seg
+            sc.path.visible = seg.shape[0] > 0  # created hidden (studio.scene.show_if)
             self.shown_path = path.copy()
             if core.goal is None and path.shape[0] and not core.dragging:
                 gx, gy = float(path[-1, 0]), float(path[-1, 1])
@@ -171,8 +173,9 @@ class RosView:
             return
         t = panels.visible()
         sc.costmap_image.visible = t["costmap"] and sc.has_costmap
-        sc.trajectory.visible = t["trajectory"]
-        sc.laser_hits.visible = t["laser"]
+        # created hidden; shown once they have something to draw (studio.scene.show_if)
+        sc.trajectory.visible = t["trajectory"] and self._traj_drawn >= 2
+        sc.laser_hits.visible = t["laser"] and self._versions.get("scan", 0) > 0
         sc.forces.visible = t["forces"] and self._versions.get("forces", 0) > 0
         sc.lookahead.visible = sc.forces.visible
 
