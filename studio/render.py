@@ -306,11 +306,12 @@ class RenderLoop:
                 self.field = self._compute_field(snap, gen)
             if self.field is not None:
                 extras.field_points, extras.field_forces = self.field
-        changed = version != self._last_version or self.view_dirty or view.ghost
+        # take the flag before drawing: a toggle landing during the draw redraws next frame
+        dirty, self.view_dirty = self.view_dirty, False
+        changed = version != self._last_version or dirty or view.ghost
         if changed or pv is not None or view.force_field:
             scene.update(snap, params, view, extras)
             self._last_version = version
-            self.view_dirty = False
         # goal gizmo follows the goal unless the user is dragging it
         self.goals.follow_goal(scene, snap.goal)
         # status (5 Hz) and plots (4 Hz)
