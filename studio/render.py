@@ -112,6 +112,9 @@ class RenderLoop:
         self.ghost_sim: Simulator | None = None  # touched only on the simulation thread
         self._expand_planner: tuple[Any, GlobalPlanner] | None = None  # simulation thread
         self._costmap: tuple[Any, NDArray[np.uint8]] | None = None
+        #: (costmap key, id of the scene's map) of the last fetched live costmap: fetched
+        #: once per key and map, even when the scene refuses it (a bag's map of another shape)
+        self._costmap_fetched: object = None
         self.field: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._last_status = 0.0
         self._last_plot = 0.0
@@ -144,6 +147,7 @@ class RenderLoop:
     def forget_map(self) -> None:
         """A new map or scenario (called under ``core.frame_lock``): drop what was drawn."""
         self._costmap = None
+        self._costmap_fetched = None
         self.field = None
         self.ghost_snap = None
         self._expand_key = None
@@ -233,13 +237,16 @@ class RenderLoop:
         version: Any = runner.version
         params = runner.params
         # a replayed frame (studio.replay) is drawn instead of the live one
+        live = snap
         rp = core.replay_frame(view) if core.replay_frame is not None else None
         if rp is not None:
             snap, version = rp.snap, ("replay", rp.key)
             view = rp.view if rp.view is not None else view
-        # costmap overlay: fetch the cost array when (map, costmap_version) changed; a
-        # replayed bag's own /global_costmap instead, when it has one
-        want_key = (gen, snap.costmap_version)
+        # costmap overlay: fetch the live cost array when (map, costmap_version) changed; a
+        # replayed bag's own /global_costmap instead, when it has one. A replayed frame's
+        # version is not the live one (-1 for a bag), so the live snapshot's decides: the live
+        # costmap is fetched once, not every replayed frame.
+        want_key = (gen, live.costmap_version)
         own = rp.costmap if rp is not None else None
         if own is not None and scene.costmap_key() != own[0]:
             scene.set_costmap(own[1], own[0])
@@ -248,7 +255,13 @@ class RenderLoop:
             cost, cv = res
             self._costmap = ((gen, cv), cost)
             scene.set_costmap(cost, (gen, cv))
-        if own is None and scene.costmap_key() != want_key and self._costmap_slot.free:
+            self._costmap_fetched = ((gen, cv), id(scene.grid))
+        if (
+            own is None
+            and scene.costmap_key() != want_key
+            and self._costmap_fetched != (want_key, id(scene.grid))
+            and self._costmap_slot.free
+        ):
             self._costmap_slot.post(
                 runner.call(lambda s: (s.costmap.cost, s.snapshot.costmap_version)), (gen,)
             )
