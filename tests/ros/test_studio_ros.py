@@ -152,6 +152,9 @@ def fake(tmp_path: Path) -> Iterator[tuple[RosStudio, FakeBridge]]:
 
 def test_fake_draws_what_the_topics_carry(fake: tuple[RosStudio, FakeBridge]) -> None:
     st, b = fake
+    # nothing received yet: the nodes that start empty are hidden (studio.scene.show_if)
+    assert not (st.scene.path.visible or st.scene.trajectory.visible)
+    assert not st.scene.laser_hits.visible
     grid = _grid()
     b.publish("map", grid)
     cost = np.zeros((40, 60), np.uint8)
@@ -166,6 +169,7 @@ def test_fake_draws_what_the_topics_carry(fake: tuple[RosStudio, FakeBridge]) ->
     seg = np.asarray(st.scene.path.points)
     np.testing.assert_allclose(seg[:, 0, :2], path[:-1], atol=1e-6)
     np.testing.assert_allclose(seg[:, 1, :2], path[1:], atol=1e-6)
+    assert st.scene.path.visible
     assert st.scene.map_image.visible and st.scene.has_costmap
     # the goal marker sits on the path's end until a goal is sent from here
     assert _wait(lambda: st.scene.goal.visible)
@@ -176,12 +180,14 @@ def test_fake_draws_what_the_topics_carry(fake: tuple[RosStudio, FakeBridge]) ->
         assert _wait(lambda k=k: st.robot_pose is not None and st.robot_pose.x == 0.1 * k)
     assert len(st.trajectory) == 10
     assert st.scene.robot.visible
+    assert _wait(lambda: st.scene.trajectory.visible)
     # laser hits in the world frame
     ranges = np.full(8, np.inf)
     ranges[0] = 1.0  # straight ahead of the robot at (0.9, 0)
     b.publish("scan", LaserScan(0.0, 7 * math.pi / 4, math.pi / 4, 0.1, 5.0, ranges, 1.0))
     assert _wait(lambda: np.asarray(st.scene.laser_hits.points).shape[0] == 1)
     np.testing.assert_allclose(st.scene.laser_hits.points[0, :2], (1.9, 0.0), atol=1e-5)
+    assert _wait(lambda: st.scene.laser_hits.visible)
     # forces: marker vectors are force_scale (read from the server: 0.5) metres per unit
     assert _wait(lambda: st.force_scale == 0.5, 5.0)
     z = np.zeros(2)
