@@ -198,6 +198,14 @@ def test_session_zip_downloads_and_opens_again(
     wait(lambda: studio.scenario.name == "u_trap", timeout=30)
     wait(lambda: studio.runner.params.local_planner.rep_gain == 9.5)
     wait(lambda: "session: u_trap_session" in _status(page))
+    # the undo key puts back the parameters in force before the session was opened (on the
+    # session's map: undo covers parameters); redo applies the session's again
+    page.evaluate("() => document.activeElement?.blur?.()")
+    page.keyboard.press("z")
+    wait(lambda: studio.runner.params.local_planner.rep_gain == 4.0, timeout=30)
+    assert studio.scenario.name == "u_trap"
+    page.keyboard.press("y")
+    wait(lambda: studio.runner.params.local_planner.rep_gain == 9.5, timeout=30)
     # a scenario YAML alone is refused with what to do instead
     _close_notifications(page)
     page.locator("input[type='file']").first.set_input_files(
