@@ -269,9 +269,9 @@ class LocalPlannerParams:
     )
     visible_lookahead_predicted: bool = param(
         False,
-        doc="visible_lookahead's line of sight also counts the tracked movers' predicted rims;"
-        " off = the laser hits only (a crowd's predicted rims block it and slow the robot in"
-        " the crowd's way)",
+        doc="visible_lookahead's line of sight also counts the tracked movers' predicted rims"
+        " (where each will be at its closest approach); off = the laser hits only (where"
+        " everything is now)",
     )
     use_velocity_scaled_lookahead_dist: bool = param(
         False,
@@ -361,8 +361,9 @@ class LocalPlannerParams:
     )
     heading_kd: float = param(0.15, doc="heading PID derivative gain", min=0.0, max=5.0, step=0.01)
     rotate_in_place_angle: float = param(
-        0.785,
-        doc="rotate in place when the heading error exceeds this",
+        1.2,
+        doc="rotate in place when the heading error exceeds this (below it the robot turns"
+        " while driving at cos(error) of the speed)",
         unit="rad",
         min=0.1,
         max=3.14,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
 from planner.tuning.navbench import NavCase, run_case
@@ -9,17 +11,23 @@ from planner.tuning.navbench import NavCase, run_case
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("world", "switch"),
-    [(14, {"visible_lookahead": False}), (4, {"traps_only_when_blocked": False})],
+    ("world", "base", "switch"),
+    [
+        (17, {}, {"visible_lookahead": False}),
+        (39, {}, {"rotate_in_place_angle": 0.785}),
+    ],
 )
-def test_mapless_clutter_needs_the_gap_fixes(world: int, switch: dict[str, bool]) -> None:
+def test_mapless_clutter_needs_the_gap_fixes(
+    world: int, base: dict[str, Any], switch: dict[str, bool]
+) -> None:
     """Mapless at 0.5 m/s: with the fix off the robot gets stuck in front of a gap it fits
-    through (aiming across a corner; a trap marked over the gap); with it on it reaches the
-    goal."""
+    through (aiming across a corner; stopping to rotate in place
+    whenever the field turns more than 45 degrees away, which at a gap's mouth swings it back
+    and forth until the stuck detector gives up); with it on it reaches the goal."""
     import planner.tuning.navbench as nb
     from planner.config.params import with_values
 
-    case = NavCase("barn", "mapless", 0.5, True, world)
+    case = NavCase("barn", "mapless", 0.5, True, world, overrides=tuple(base.items()))
     assert run_case(case)["status"] == "reached"
     sim, _ = nb._simulator(case)
     sim.set_params(with_values(sim.params, switch))

@@ -337,24 +337,31 @@ def test_the_map_term_is_exact_near_the_walls() -> None:
 
 
 @pytest.mark.parametrize("predicted", [False, True])
-def test_a_crowd_crossing_the_line_of_sight_does_not_stall_the_robot(predicted: bool) -> None:
-    """Crowd seed 1 (six discs on random loops, up to 1 m/s): when the walkers' predicted
-    rims (where each will be at its closest approach) count for ``visible_lookahead``'s
-    line of sight, they block it ahead of time, the carrot shortens, the robot dawdles in
-    the crowd's way and is run into; with the line of sight against the laser hits only
-    (where everything is now; the rims still repel and the predictor still yields to the
-    walkers) it gets through. Neither run hits anyone itself."""
-    from planner.tuning.navbench import NavCase, run_case
+def test_a_mover_s_predicted_rim_does_not_shorten_the_carrot(predicted: bool) -> None:
+    """A disc walks at 1 m/s towards the straight path 1.2 m ahead of a robot standing at
+    its start; the navigator repels from (and the predictor yields to) the disc where it
+    will be at its closest approach, on the path. ``visible_lookahead``'s line of sight is
+    against the laser hits only (where everything is now: the disc is still 1.5 m to the
+    side), so the carrot stays at the full lookahead; with ``visible_lookahead_predicted``
+    the predicted rim blocks the line of sight and the carrot shrinks."""
+    from planner.navigation.local_navigator import LocalNavigator
 
-    case = NavCase(
-        "dynamic",
-        "known",
-        0.5,
-        True,
-        1,
-        kind="crowd",
-        overrides=(("apf_local.visible_lookahead_predicted", predicted),),
+    p = with_values(
+        default_params(),
+        {"lookahead": 1.5, "visible_lookahead": True, "visible_lookahead_predicted": predicted},
     )
-    r = run_case(case)
-    assert r["collision_cause"] != "robot"
-    assert r["status"] == ("collision" if predicted else "reached")
+    nav = LocalNavigator(p)
+    nav.set_goal(np.array([5.0, 0.0]), None)
+    nav.set_plan(np.array([[0.0, 0.0], [5.0, 0.0]]))
+    pose = Pose2D(0.0, 0.0, 0.0)
+    for k in range(8):
+        t = 0.05 * k
+        hits = disc_points(1.2, 1.7 - 1.0 * t, 0.2)
+        cmd = nav.compute(pose, Twist2D(), None, hits=hits, t=t, dt=0.05)
+    assert cmd.movers is not None and cmd.movers.shape[0] == 1  # tracked, coming at the path
+    assert cmd.movers[0, 3] < -0.5
+    carrot = nav.controller.carrot_distance
+    if predicted:
+        assert carrot < 1.0
+    else:
+        assert carrot == pytest.approx(1.5)

@@ -68,7 +68,7 @@ apf_local:
   heading_kp: 2.5
   heading_ki: 0.0
   heading_kd: 0.15
-  rotate_in_place_angle: 0.785
+  rotate_in_place_angle: 1.2
   xy_goal_tolerance: 0.1
   yaw_goal_tolerance: 0.25
   use_regulated_linear_velocity_scaling: true
