@@ -33,6 +33,24 @@ LAUNCH_ARGS = [
 VIEWPORT = {"width": 1024, "height": 680}
 
 
+#: The commit delay these tests type against (the studio's is 0.4 s). Typed key by key at
+#: 40-60 ms a key, a CI machine busy with other jobs was seen pausing longer than 0.4 s between
+#: two keys, so a partial value ("0" of "0.18") was committed: right for a user who pauses that
+#: long, but not what these tests are about.
+TEST_COMMIT_DELAY = 1.2
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _patient_commits() -> Iterator[None]:
+    import studio.panels
+    import studio.param_controls
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(studio.param_controls, "COMMIT_DELAY", TEST_COMMIT_DELAY)
+        mp.setattr(studio.panels, "COMMIT_DELAY", TEST_COMMIT_DELAY)
+        yield
+
+
 @pytest.fixture(scope="module")
 def studio() -> Iterator[Studio]:
     st = Studio(port=0, real_time_factor=1.0)
@@ -54,10 +72,8 @@ def open_page(browser: Any, studio: Studio) -> Any:
     pg = context.new_page()
     pg.set_default_timeout(120_000)  # three pages on a busy 2-core machine: clicks can take long
     pg.goto(studio.url)
-    pg.wait_for_function("() => !document.body.innerText.includes('Connecting...')", timeout=60_000)
-    pg.wait_for_function(
-        "() => !!window.__viserMutable?.nodeRefFromName?.['/robot']", timeout=60_000
-    )
+    pg.wait_for_function("() => !document.body.innerText.includes('Connecting...')")
+    pg.wait_for_function("() => !!window.__viserMutable?.nodeRefFromName?.['/robot']")
     close_notifications(pg)
     return pg
 
@@ -76,7 +92,7 @@ def page(browser: Any, studio: Studio) -> Iterator[Any]:
     pg.context.close()
 
 
-def wait_for(pred: Any, timeout: float = 20.0, interval: float = 0.1) -> Any:
+def wait_for(pred: Any, timeout: float = 60.0, interval: float = 0.1) -> Any:
     deadline = time.monotonic() + timeout
     while True:
         v = pred()
@@ -161,8 +177,8 @@ def test_a_refused_number_shows_the_value_in_force(page: Any, studio: Studio) ->
     box.click()
     box.fill("1308")
     box.press("Enter")
-    wait_for(lambda: _invalid_count(page) > 0, timeout=10)
-    wait_for(lambda: box.input_value() == "0.25", timeout=10)
+    wait_for(lambda: _invalid_count(page) > 0, timeout=30)
+    wait_for(lambda: box.input_value() == "0.25", timeout=30)
     assert studio.runner.params.local_planner.rho0 == pytest.approx(0.25)
     close_notifications(page)
     # text and NaN are not numbers: the box never takes them, nothing changes
@@ -173,7 +189,7 @@ def test_a_refused_number_shows_the_value_in_force(page: Any, studio: Studio) ->
         assert box.input_value() in ("0.25", ""), box.input_value()
         if box.input_value() == "":
             _type(box, "0.25")
-        wait_for(lambda: box.input_value() == "0.25", timeout=10)
+        wait_for(lambda: box.input_value() == "0.25", timeout=30)
 
 
 # ------------------------------------------------------------------ 3: several tabs

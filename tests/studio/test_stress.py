@@ -164,7 +164,10 @@ def test_concurrent_gui_traffic(
         assert _http_ok(st.port)
         assert http_checks >= DURATION / 1.0
         frames = st.stats.frames - frames0
-        assert frames / DURATION > 10, f"render loop at {frames / DURATION:.1f} Hz"
+        # RENDER_HZ is 30; a render loop starved by the traffic (a lock held across it) ticks
+        # at 0-2 Hz. 5 Hz leaves room for a machine that is busy with other work too (a CI
+        # run beside other jobs measured 8.6 Hz)
+        assert frames / DURATION > 5, f"render loop at {frames / DURATION:.1f} Hz"
         assert st.runner.latest().t > 0
         if tabs is not None:
             for page in tabs[2]:
