@@ -204,6 +204,11 @@ def validation_errors(params: Params) -> list[str]:
             f"{_n('local_planner.max_speed')} ({lp.max_speed:g} m/s), or the robot counts as "
             "stuck at full speed"
         )
+    if lp.min_lookahead_dist > lp.max_lookahead_dist:
+        errs.append(
+            f"{_n('local_planner.min_lookahead_dist')} ({lp.min_lookahead_dist:g} m) must not "
+            f"exceed {_n('local_planner.max_lookahead_dist')} ({lp.max_lookahead_dist:g} m)"
+        )
     if params.laser.range_min >= params.laser.range_max:
         errs.append(f"{_n('laser.range_min')} must be below {_n('laser.range_max')}")
     if params.laser.angle_min >= params.laser.angle_max:

@@ -89,15 +89,13 @@ class MoveBaseServer:
         self.server.start()
 
     def send_topic_goal(self, pose_stamped: Any) -> None:
-        """A goal from a topic (RViz's 2D Nav Goal): make it an action goal, as move_base."""
-        goal = self.ActionGoal()
-        now = self.rospy.Time.now()
-        goal.header.stamp = now
-        goal.goal_id = self._ids.generate_ID()
-        goal.goal_id.stamp = now
-        goal.goal.target_pose = pose_stamped
-        # the server hears its own goal topic over a connection rospy sets up after the
-        # publisher is made: a latched goal that comes at start-up would be lost before it
+        """A goal from a topic (RViz's 2D Nav Goal): make it an action goal, as move_base.
+
+        The server hears its own goal topic over a connection rospy sets up after the
+        publisher is made, so a latched goal that comes at start-up waits (at most
+        :data:`SELF_CONNECT_TIMEOUT`) for a subscriber on ``move_base/goal``; any subscriber
+        counts (rospy cannot tell the server's own from, e.g., ``rostopic echo``). The goal is
+        stamped after that wait, so it is never older than a goal sent meanwhile."""
         deadline = time.monotonic() + SELF_CONNECT_TIMEOUT
         while self.goal_pub.get_num_connections() == 0 and not self.rospy.is_shutdown():
             if time.monotonic() > deadline:
@@ -108,6 +106,12 @@ class MoveBaseServer:
                 )
                 break
             time.sleep(0.01)
+        goal = self.ActionGoal()
+        now = self.rospy.Time.now()
+        goal.header.stamp = now
+        goal.goal_id = self._ids.generate_ID()
+        goal.goal_id.stamp = now
+        goal.goal.target_pose = pose_stamped
         self.goal_pub.publish(goal)
 
     def _feedback(self) -> None:

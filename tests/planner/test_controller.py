@@ -576,6 +576,23 @@ def test_the_lookahead_scales_with_the_speed(scaled: bool) -> None:
         assert v_t == pytest.approx(2.0)
 
 
+def test_a_reversed_lookahead_range_is_refused_naming_both_keys() -> None:
+    """min_lookahead_dist above max_lookahead_dist would quietly pin the carrot at the
+    minimum: the tree refuses it in one line (sliders, CLI and YAML alike)."""
+    from planner.config.params import Params, with_values
+    from planner.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="min_lookahead_dist .* must not exceed .*max_") as e:
+        with_values(
+            Params(), {"apf_local.min_lookahead_dist": 1.5, "apf_local.max_lookahead_dist": 0.3}
+        )
+    assert "\n" not in str(e.value)
+    ok = with_values(
+        Params(), {"apf_local.min_lookahead_dist": 0.4, "apf_local.max_lookahead_dist": 0.4}
+    )
+    assert ok.local_planner.min_lookahead_dist == ok.local_planner.max_lookahead_dist == 0.4
+
+
 @pytest.mark.parametrize("visible", [True, False])
 def test_the_carrot_is_not_past_a_corner(visible: bool) -> None:
     """The path turns left around a block whose corner is at (0.5, 0.15): the lookahead

@@ -37,7 +37,9 @@ def test_show_if_needs_both_the_wish_and_content() -> None:
 def test_empty_nodes_are_hidden_until_they_have_content(studio: Studio, wait: Any) -> None:
     sc = studio.scene
     assert sc is not None
-    wait(lambda: studio.stats.frames > 2, timeout=30)
+    # frames drawn after the fixture's reset (which plans on the simulation thread)
+    f0 = studio.stats.frames
+    wait(lambda: studio.stats.frames > f0 + 2, timeout=30)
     empty = {
         "trajectory": sc.trajectory,
         "laser hits": sc.laser_hits,
@@ -47,8 +49,9 @@ def test_empty_nodes_are_hidden_until_they_have_content(studio: Studio, wait: An
     }
     for what, h in empty.items():
         assert h.visible is False, what
-    assert sc.path.visible and sc.path.points.shape[0] > 0  # reset plans and shows the path
-    assert sc.lookahead.visible
+    # reset plans and shows the path
+    wait(lambda: sc.path.visible and sc.path.points.shape[0] > 0, timeout=30)
+    wait(lambda: sc.lookahead.visible, timeout=30)
     studio.play().result(30)
     for what in ("trajectory", "laser hits", "forces", "trail"):
         wait(lambda what=what: empty[what].visible, timeout=60)
