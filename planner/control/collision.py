@@ -548,7 +548,7 @@ class CollisionPredictor:
         pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
         poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
         mv = _EMPTY_5 if movers is None else np.ascontiguousarray(movers, dtype=np.float64)
-        dist = _EMPTY_GRID if distance is None else distance
+        dist = _EMPTY_GRID if distance is None else np.ascontiguousarray(distance, dtype=np.float64)
         map_radius = radius if inscribed is None or polygon is None else inscribed
         if o.follow_path and follow is not None and follow.path.shape[0] >= 2:
             fp = follow

@@ -24,7 +24,7 @@ from studio.ros.panels import RosPanels
 from studio.ros.params import RosParams
 from studio.ros.scene import RosScene
 from studio.ros.status import RATE_TOPICS, RateMeter, ros_status_markdown
-from studio.scene import Z_FORCES, Z_LASER, Z_PATH, Z_TRAJ
+from studio.scene import Z_FORCES, Z_LASER, Z_PATH, Z_TRAJ, show_if
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +54,10 @@ class RosView:
         self._traj_drawn = -1
         self._last_odom_stamp = -math.inf
         self._versions: dict[str, int] = {}
+        #: laser hits last drawn, and whether the lookahead sphere has a position yet (empty
+        #: nodes stay hidden: studio.scene.show_if)
+        self._hits_drawn = 0
+        self._lookahead_set = False
         self._camera_set = False
         self._last_status = 0.0
         self._world_map_version = -1
@@ -156,6 +160,7 @@ class RosView:
             sensor = core.tf.pose(frame, snap.scan.frame_id) if core.tf is not None else None
             hits, _beams = L.scan_layers(sensor or core.robot_pose, snap.scan, Z_LASER)
             sc.laser_hits.points = hits
+            self._hits_drawn = int(hits.shape[0])
         if self._changed(snap, "forces") and snap.forces is not None:
             f = snap.forces
             k = 1.0 / self.params.force_scale
@@ -163,6 +168,7 @@ class RosView:
                 f.origin, k * f.attractive, k * f.repulsive, k * f.total, Z_FORCES
             )
             sc.forces.points = pts
+            self._lookahead_set = f.lookahead is not None
             if f.lookahead is not None:
                 sc.lookahead.position = (float(f.lookahead[0]), float(f.lookahead[1]), Z_LASER)
         self.apply_visibility()
@@ -175,9 +181,9 @@ class RosView:
         sc.costmap_image.visible = t["costmap"] and sc.has_costmap
         # created hidden; shown once they have something to draw (studio.scene.show_if)
         sc.trajectory.visible = t["trajectory"] and self._traj_drawn >= 2
-        sc.laser_hits.visible = t["laser"] and self._versions.get("scan", 0) > 0
-        sc.forces.visible = t["forces"] and self._versions.get("forces", 0) > 0
-        sc.lookahead.visible = sc.forces.visible
+        show_if(sc.laser_hits, t["laser"], self._hits_drawn)
+        show_if(sc.forces, t["forces"], self._versions.get("forces", 0))
+        sc.lookahead.visible = sc.forces.visible and self._lookahead_set
 
     def status_text(self, now: float) -> str:
         core = self.core

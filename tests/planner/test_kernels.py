@@ -123,6 +123,10 @@ def _check_every_export() -> None:
     # a house run calls a dozen or more exported kernels (the controller and the collision
     # prediction are one call each)
     assert len(calls) >= 12, sorted(calls)
+    # the two fused hot paths really run compiled
+    assert {"planner.control.collision:_predict", "planner.control.apf_step:guard_geometry"} <= set(
+        calls
+    ), sorted(calls)
     for key, arg_sets in calls.items():
         aot = K.aot_function(publics[key])
         jit = K.dispatcher_of(publics[key])

@@ -188,6 +188,12 @@ def test_fake_draws_what_the_topics_carry(fake: tuple[RosStudio, FakeBridge]) ->
     assert _wait(lambda: np.asarray(st.scene.laser_hits.points).shape[0] == 1)
     np.testing.assert_allclose(st.scene.laser_hits.points[0, :2], (1.9, 0.0), atol=1e-5)
     assert _wait(lambda: st.scene.laser_hits.visible)
+    # a scan that sees nothing (every range inf): no hits, and the empty node is hidden again
+    b.publish(
+        "scan", LaserScan(0.0, 7 * math.pi / 4, math.pi / 4, 0.1, 5.0, np.full(8, np.inf), 2.0)
+    )
+    assert _wait(lambda: np.asarray(st.scene.laser_hits.points).shape[0] == 0)
+    assert _wait(lambda: not st.scene.laser_hits.visible)
     # forces: marker vectors are force_scale (read from the server: 0.5) metres per unit
     assert _wait(lambda: st.force_scale == 0.5, 5.0)
     z = np.zeros(2)
