@@ -43,6 +43,11 @@ def studio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Studio]:
     st = Studio(ypath, port=0)
     st.start()
     st.pause().result(30)
+    # no planning time limit: these tests are about what is planned and sent, and the 2 s
+    # default was hit by the exact drop on a CI machine busy with other jobs
+    fut = st.set_param("astar_global.max_planning_time", 0.0)
+    assert fut is not None
+    fut.result(60)
     yield st
     st.stop()
 
