@@ -231,6 +231,14 @@ class FieldState:
 _GOAL_FACTOR_CODE = {"off": 0, "exp": 1, "ge_cui": 2}
 
 
+def goal_factor_code(goal_factor: str) -> int:
+    """The compiled field's code of a ``goal_factor`` name; ValueError for another name."""
+    code = _GOAL_FACTOR_CODE.get(goal_factor)
+    if code is None:
+        raise ValueError(f"goal_factor must be 'off', 'exp' or 'ge_cui', got {goal_factor!r}")
+    return code
+
+
 @nb.njit(cache=True)
 def _field_at(
     qx,
@@ -328,11 +336,7 @@ def field_forces(
         "ge_cui_n": field.ge_cui_n,
     }
     if q.shape == (2,):
-        code = _GOAL_FACTOR_CODE.get(field.goal_factor)
-        if code is None:
-            raise ValueError(
-                f"goal_factor must be 'off', 'exp' or 'ge_cui', got {field.goal_factor!r}"
-            )
+        code = goal_factor_code(field.goal_factor)
         t = np.asarray(target, dtype=np.float64)
         g = field.goal
         if g is None:

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config.params import LocalPlannerParams, RobotParams
-from planner.control.apf import _GOAL_FACTOR_CODE, FieldState, Forces, beam_weights, field_forces
+from planner.control.apf import FieldState, Forces, beam_weights, field_forces, goal_factor_code
 from planner.control.apf_step import guard_geometry
 from planner.control.checkers import GoalChecker
 from planner.control.collision import Prediction, footprint_clearance
@@ -115,7 +115,7 @@ class ApfController:
         )
         self.tracker: PathTracker | None = None
         self.path_clearance: NDArray[np.float64] | None = None
-        self._near_min: list[float] = []
+        #: the smallest planned clearance within two vertices of each path vertex (m)
         self._near_min_arr = _EMPTY_1
         self._field: FieldState | None = None
         self.goal: NDArray[np.float64] | None = None
@@ -174,11 +174,10 @@ class ApfController:
             None if clearance is None else np.ascontiguousarray(clearance, dtype=np.float64)
         )
         if self.path_clearance is not None:
-            # Smallest clearance within two vertices of each vertex, as a list for fast lookup.
+            # smallest clearance within two vertices of each vertex
             c = np.pad(self.path_clearance, 2, mode="edge")
             win = np.lib.stride_tricks.sliding_window_view(c, 5)
-            self._near_min = [float(v) for v in win.min(axis=1)]
-            self._near_min_arr = np.array(self._near_min)
+            self._near_min_arr = np.ascontiguousarray(win.min(axis=1))
         self.goal = np.asarray(goal, dtype=np.float64)[:2].copy()
         self.goal_yaw = goal_yaw
 
@@ -434,11 +433,7 @@ class ApfController:
         tr = self.tracker
         goal = self.goal
         assert tr is not None and goal is not None
-        code = _GOAL_FACTOR_CODE.get(lp.goal_factor)
-        if code is None:
-            raise ValueError(
-                f"goal_factor must be 'off', 'exp' or 'ge_cui', got {lp.goal_factor!r}"
-            )
+        code = goal_factor_code(lp.goal_factor)
         escaping = t_now < self.gain_until
         gain = self.lookahead_gain if escaping else 1.0
         rep_scale = self.escape_rep_scale if escaping else 1.0
@@ -503,7 +498,7 @@ class ApfController:
                 att_gain=lp.att_gain,
                 conic_distance=conic,
                 rep_gain=lp.rep_gain,
-                rho0=rho0 if adaptive else lp.rho0,
+                rho0=rho0,  # lp.rho0 itself unless adaptive_rho0 lowered it
                 rep_scale=rep_scale,
                 goal_factor=lp.goal_factor,  # type: ignore[arg-type]
                 alpha_goal=lp.alpha_goal,
@@ -560,8 +555,9 @@ class ApfController:
         if not lp.adaptive_rho0 or self.tracker is None or self.path_clearance is None:
             return lp.rho0
         tr = self.tracker
-        k = min(max(bisect.bisect_right(tr.s_list, tr.progress_s) - 1, 0), len(self._near_min) - 1)
-        return min(lp.rho0, max(self._near_min[k], self._inscribed + 0.02))
+        near = self._near_min_arr
+        k = min(max(bisect.bisect_right(tr.s_list, tr.progress_s) - 1, 0), near.shape[0] - 1)
+        return min(lp.rho0, max(float(near[k]), self._inscribed + 0.02))
 
     def _steer(self, e: float, dt: float) -> float:
         lim = self.robot.max_vel_theta
