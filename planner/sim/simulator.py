@@ -601,7 +601,7 @@ class Simulator:
         static = self.static.of_footprint(self.footprint, pose)
         if not len(self.obstacles) or static < 0.0:
             return "static"
-        pos = self.obstacles.positions(self.t)
+        pos = self._obstacles_at(self.t)
         d = np.hypot(*(pos - xy[None, :]).T) - self.obstacles.radii
         k = int(np.argmin(d))
         n = pos[k] - xy
@@ -655,7 +655,7 @@ class Simulator:
             lookahead=_readonly(np.asarray(self._lookahead, dtype=np.float64).copy()),
             forces=self._forces,
             scan=self.scan,
-            obstacles_xy=_readonly(self.obstacles.positions(self.t)),
+            obstacles_xy=_readonly(self._obstacles_at(self.t)),
             obstacles_r=_readonly(np.asarray(self.obstacles.radii)),
             trajectory=_readonly(self.log.view()[:, 1:3]),
             clearance=self._clearance,
