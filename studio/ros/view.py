@@ -128,7 +128,7 @@ class RosView:
             path = np.asarray(snap.path, dtype=np.float64).reshape(-1, 2)
             seg = L.polyline_segments(path, Z_PATH)
             sc.path.points = seg
-            sc.path.visible = seg.shape[0] > 0  # created hidden (studio.scene.show_if)
+            show_if(sc.path, True, seg.shape[0])  # created hidden
             self.shown_path = path.copy()
             if core.goal is None and path.shape[0] and not core.dragging:
                 gx, gy = float(path[-1, 0]), float(path[-1, 1])
@@ -180,10 +180,10 @@ class RosView:
         t = panels.visible()
         sc.costmap_image.visible = t["costmap"] and sc.has_costmap
         # created hidden; shown once they have something to draw (studio.scene.show_if)
-        sc.trajectory.visible = t["trajectory"] and self._traj_drawn >= 2
+        show_if(sc.trajectory, t["trajectory"], self._traj_drawn - 1)  # segments of the points
         show_if(sc.laser_hits, t["laser"], self._hits_drawn)
-        show_if(sc.forces, t["forces"], self._versions.get("forces", 0))
-        sc.lookahead.visible = sc.forces.visible and self._lookahead_set
+        forces = show_if(sc.forces, t["forces"], self._versions.get("forces", 0))
+        show_if(sc.lookahead, forces, int(self._lookahead_set))
 
     def status_text(self, now: float) -> str:
         core = self.core
