@@ -150,11 +150,17 @@ def main() -> int:
 
     # 3. A goal canceled on the way: PREEMPTED, and the robot stops.
     client.send_goal(target(fx, fy), feedback_cb=on_feedback)
-    end = time.monotonic() + 30.0
-    while time.monotonic() < end and len(feedback) < 15:
+    # on its way: 15 feedbacks and 0.3 m from the first (a cold start may JIT-compile a
+    # kernel before the robot moves, while move_base's feedback already runs)
+    end = time.monotonic() + 60.0
+    while time.monotonic() < end:
+        with lock:
+            n, first, last = len(feedback), feedback[:1], feedback[-1:]
+        if n >= 15 and math.dist(first[0][2:], last[0][2:]) > 0.3:
+            break
         time.sleep(0.05)
     moved_from = feedback[0][2:] if feedback else None
-    time.sleep(2.0)
+    time.sleep(0.5)
     client.cancel_goal()
     st, text = wait_result(10.0)
     with lock:
@@ -240,7 +246,15 @@ def main() -> int:
 
     sim_status: list = []
     rospy.Subscriber("/sim/status", String, lambda m: sim_status.append(m.data))
-    od = rospy.wait_for_message("/odom", Odometry, timeout=30.0)
+    # the cancel above brakes the robot: sample its pose once it stands still, or the goal
+    # (transformed when it arrives) is 0.5 m behind a later pose than the one sampled
+    end = time.monotonic() + 30.0
+    still = 0
+    while still < 3 and time.monotonic() < end:
+        od = rospy.wait_for_message("/odom", Odometry, timeout=30.0)
+        tw = od.twist.twist
+        moving = abs(tw.linear.x) > 1e-3 or abs(tw.linear.y) > 1e-3 or abs(tw.angular.z) > 1e-3
+        still = 0 if moving else still + 1
     q = od.pose.pose.orientation
     yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
     px, py = od.pose.pose.position.x, od.pose.pose.position.y

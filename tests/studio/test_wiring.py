@@ -126,10 +126,11 @@ def test_the_footprint_box_changes_the_robot_and_its_outline(studio: Studio, wai
     _set(studio, "apf_local.footprint", rect)
     wait(lambda: _params(studio).robot.footprint == rect)
     # the render loop redraws: the outline is the rectangle (4 segments), the body a prism
-    wait(lambda: len(scene.footprint.points) == 4)
+    # the render thread sets the outline, then swaps the body: wait for both (a fresh
+    # clone's first polygon footprint may JIT-compile its kernels first: allow a minute)
+    wait(lambda: len(scene.footprint.points) == 4 and scene.robot is not disc_body, 60.0)
     seg = np.asarray(scene.footprint.points)
     assert np.allclose(np.abs(seg[..., :2]).max(axis=(0, 1)), [0.25, 0.12], atol=1e-6)
-    assert scene.robot is not disc_body
     assert np.allclose(np.asarray(scene.robot.vertices)[:, 2].max(), 0.16, atol=1e-6)
     # a bow tie is refused with one line naming the key, and the box shows the value in force
     studio.runner.call(lambda s: None).result(5)  # drain pending commands
@@ -147,13 +148,14 @@ def test_the_robot_menu_applies_a_preset(studio: Studio, wait) -> None:
 
     menu = studio.panels.robot
     assert set(menu.options) == {"burger", "jackal", "custom"}
+    studio.set_params(Params()).result(5)  # whatever an earlier test left
     wait(lambda: menu.value == "burger")
     before = _params(studio)
     menu.value = "jackal"
     wait(lambda: _params(studio) == apply_robot_preset(before, "jackal"))
     fp = studio.panels.params["apf_local.footprint"].handle
     wait(lambda: fp.value == _params(studio).robot.footprint)
-    wait(lambda: len(studio.scene.footprint.points) == 4)  # type: ignore[union-attr]
+    wait(lambda: len(studio.scene.footprint.points) == 4, 60.0)  # type: ignore[union-attr]
     # a value of its own: the menu says custom
     _set(studio, "apf_local.max_speed", 0.4)
     wait(lambda: menu.value == "custom")
