@@ -15,7 +15,11 @@ Measures, server side, on a ~1000 x 1000 cell map (5 x 6 tiled houses, 50 x 48 m
   viser's client connected, when the texture arrived, and the websocket bytes received by then;
   with the big-map overview (:mod:`studio.big_map`), without it (the full-resolution layers)
   and, as the floor, for a bare viser page with one small image (with viser's default
-  environment map, and without one as the studio), all in the same process;
+  environment map, and without one as the studio), all in the same process; and, to tell
+  the GUI's share from the scene's, two copies of the studio's page on servers configured as
+  the studio's: its scene messages alone (no GUI) and its GUI messages alone (with one small
+  image as the map); per page also the CPU seconds Chromium used until the map was visible
+  (all its processes: a figure the machine's load inflates much less than wall time);
   plus the server-side build + PNG encode time of each layer.
 
 Usage::
@@ -112,13 +116,33 @@ class PageOpen:
     """One fresh page: seconds from navigation start to the page's HTML parsed, viser's client
     running (``window.__viserMutable``), the map texture in the scene, and the map visible
     (texture in the scene and viser's canvas faded in to full opacity: the first picture);
-    websocket bytes the page received until then."""
+    websocket bytes the page received until then; CPU seconds all Chromium processes used
+    from navigation until the map was visible (NaN without psutil)."""
 
     html: float
     connected: float
     texture: float
     visible: float
     ws_bytes: int
+    cpu: float = float("nan")
+
+
+def chromium_cpu_seconds() -> float:
+    """CPU seconds (user + system) used so far by the Chromium processes this process started
+    (through Playwright's driver); NaN when psutil is not installed."""
+    try:
+        import psutil
+    except ImportError:
+        return float("nan")
+    total = 0.0
+    for proc in psutil.Process().children(recursive=True):
+        try:
+            if "chrom" in proc.name():
+                t = proc.cpu_times()
+                total += t.user + t.system
+        except psutil.Error:  # a process that ended meanwhile
+            continue
+    return total
 
 
 def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
@@ -147,8 +171,10 @@ def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
                     ws.on("framereceived", lambda d: got.append(len(d)))
 
                 page.on("websocket", on_ws)
+                cpu0 = chromium_cpu_seconds()
                 page.goto(url, wait_until="commit")
                 m = page.evaluate(FIRST_PICTURE_JS)
+                cpu = chromium_cpu_seconds() - cpu0
                 nbytes = sum(got)
                 out.append(
                     PageOpen(
@@ -157,6 +183,7 @@ def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
                         texture=float(m["texture"]) / 1e3 if "texture" in m else float("inf"),
                         visible=float(m["visible"]) / 1e3 if "visible" in m else float("inf"),
                         ws_bytes=nbytes,
+                        cpu=cpu,
                     )
                 )
                 page.close()
@@ -165,8 +192,11 @@ def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
     return out
 
 
-def _first_picture(ypath: Path, *, overview: bool, pages: int) -> tuple[float, list[PageOpen]]:
-    """(studio start s, pages) with or without the big-map overview."""
+def _first_picture(
+    ypath: Path, *, overview: bool, pages: int
+) -> tuple[float, list[PageOpen], dict[str, list[PageOpen]]]:
+    """(studio start s, pages, the split pages of :func:`_split_pages`: only with the
+    overview) with or without the big-map overview."""
     from studio import big_map
 
     saved = big_map.OVERVIEW_PX
@@ -178,23 +208,55 @@ def _first_picture(ypath: Path, *, overview: bool, pages: int) -> tuple[float, l
         started = time.perf_counter() - t0
         try:
             st.pause().result(10)
-            return started, first_picture_pages(st.url, runs=pages)
+            opened = first_picture_pages(st.url, runs=pages)
+            split = _split_pages(st, pages=pages) if overview else {}
+            return started, opened, split
         finally:
             st.stop()
     finally:
         big_map.OVERVIEW_PX = saved
 
 
+def _split_pages(st: Studio, *, pages: int) -> dict[str, list[PageOpen]]:
+    """The studio's page taken apart: pages of a server configured as the studio's
+    (:func:`studio.server.create_server`) that holds a copy of the messages a new client of
+    ``st`` is sent, either its scene messages alone ("scene") or its GUI messages alone plus
+    one 64 x 64 image at ``/map/grid`` as the map ("gui"). Copied from viser's message
+    buffer (internal, viser 1.1); the copies do not answer the page's studio script."""
+    from studio.server import create_server, stop_server
+
+    server = st.server
+    assert server is not None
+    buffer = server._websock_server._broadcast_buffer
+    with buffer.buffer_lock:
+        messages = list(buffer.message_from_id.values())
+    out: dict[str, list[PageOpen]] = {}
+    for part in ("scene", "gui"):
+        copy = create_server("127.0.0.1", 0, label="studio.bench copy")
+        try:
+            for msg in messages:
+                if type(msg).__name__.startswith("Gui") == (part == "gui"):
+                    copy._websock_server.queue_message(msg)
+            if part == "gui":
+                img = np.full((64, 64, 3), 200, np.uint8)
+                copy.scene.add_image("/map/grid", img, 10.0, 10.0, format="png")
+            out[part] = first_picture_pages(f"http://127.0.0.1:{copy.get_port()}", runs=pages)
+        finally:
+            stop_server(copy)
+    return out
+
+
 def _bare_viser_pages(*, environment_map: bool = True, pages: int = 3) -> list[PageOpen]:
     """The floor: a bare viser server whose scene holds one small image at ``/map/grid``
     (viser's own client load, no studio GUI, no big layers), with viser's default
-    environment map or, as the studio, without one."""
+    environment map or, as the studio, without one and without shadows."""
     import viser
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         if not environment_map:
             server.scene.configure_environment_map(None)
+            server.scene.configure_default_lights(enabled=True, cast_shadow=False)
         img = np.full((64, 64, 3), 200, np.uint8)
         server.scene.add_image("/map/grid", img, 10.0, 10.0, format="png")
         return first_picture_pages(f"http://127.0.0.1:{server.get_port()}", runs=pages)
@@ -215,23 +277,35 @@ def _pages_line(what: str, pages: list[PageOpen]) -> str:
         f"{c.texture:.2f} s), {med([p.visible for p in more]):.2f} s median of {len(more)} more "
         f"pages (range {min(p.visible for p in more):.2f}-{max(p.visible for p in more):.2f} s; "
         f"connected {med([p.connected for p in more]):.2f} s, texture "
-        f"{med([p.texture for p in more]):.2f} s); "
+        f"{med([p.texture for p in more]):.2f} s); Chromium CPU until visible "
+        f"{c.cpu:.2f} s fresh, {med([p.cpu for p in more]):.2f} s median warm; "
         f"{pages[0].ws_bytes / 1e3:.0f} kB over the websocket by then"
     )
 
 
 def first_picture_figures(ypath: Path, *, pages: int = 3) -> None:
-    """Print page open -> first map texture for the overview, the full-resolution reference
-    and the bare-viser floor (all in this process, one after the other)."""
+    """Print page open -> map visible for the overview (and the studio's page split into its
+    scene and its GUI), the full-resolution reference and the bare-viser floors (all in this
+    process, one after the other)."""
     for overview in (True, False):
-        started, opened = _first_picture(ypath, overview=overview, pages=pages)
+        started, opened, split = _first_picture(ypath, overview=overview, pages=pages)
         what = "overview + detail" if overview else "full resolution (reference)"
         print(f"studio start ({what}) {started:.2f} s")
         print(_pages_line(what, opened))
+        for part, label in (
+            ("scene", "a copy of the studio's scene alone (no GUI)"),
+            ("gui", "a copy of the studio's GUI alone (one 64 x 64 image as the map)"),
+        ):
+            if part in split:
+                print(_pages_line(label, split[part]))
     floor = _bare_viser_pages(pages=pages)
     print(_pages_line("bare viser page, one 64 x 64 image (floor)", floor))
     floor = _bare_viser_pages(environment_map=False, pages=pages)
-    print(_pages_line("bare viser page without environment map, as the studio (floor)", floor))
+    print(
+        _pages_line(
+            "bare viser page without environment map and shadows, as the studio (floor)", floor
+        )
+    )
 
 
 def layer_figures(grid: OccupancyGrid) -> None:
