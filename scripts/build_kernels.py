@@ -25,6 +25,7 @@ will JIT-compile on first use (as without a build), and the exit status is 0 (1 
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import io
 import json
@@ -41,6 +42,12 @@ from typing import Any
 import numpy as np
 
 os.environ["HYBRID_PLANNER_KERNELS"] = "jit"  # before anything imports planner.kernels
+# The profile compiles every kernel afresh, in a cache of its own: a kernel numba loads from
+# its on-disk cache does not compile the kernels it calls, so they would not be recorded (a
+# rebuild on a warm cache exported 33 signatures where a fresh clone exports 59).
+_PROFILE_CACHE = tempfile.mkdtemp(prefix="aot-profile-numba-")
+os.environ["NUMBA_CACHE_DIR"] = _PROFILE_CACHE
+atexit.register(shutil.rmtree, _PROFILE_CACHE, True)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
