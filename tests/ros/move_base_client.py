@@ -165,17 +165,18 @@ def main() -> int:
     st, text = wait_result(10.0)
     with lock:
         at_cancel = feedback[-1][2:] if feedback else None
+        n_at_cancel = len(feedback)
     time.sleep(3.0)
     with lock:
         fb_after = len(feedback)
     out["cancel"] = {
         "state": st,
         "text": text,
-        "feedback": len(feedback),
+        "feedback": n_at_cancel,
         "frame": feedback[0][1] if feedback else None,
         "moved_from": moved_from,
         "at_cancel": at_cancel,
-        "feedback_after_cancel": fb_after - len(feedback),
+        "feedback_after_cancel": fb_after - n_at_cancel,
     }
     # where the robot is a while after the cancel (make_plan's start is the robot)
     req.goal = target(gx, gy).target_pose
@@ -191,7 +192,11 @@ def main() -> int:
 
     # 4. A goal preempted by a new one; the new one succeeds.
     client.send_goal(target(fx, fy))
-    time.sleep(2.0)
+    # preempt it once it is ACTIVE (a goal still PENDING would be RECALLED, not PREEMPTED)
+    end = time.monotonic() + 30.0
+    while time.monotonic() < end and client.get_state() != GoalStatus.ACTIVE:
+        time.sleep(0.05)
+    time.sleep(1.0)
     first_id = client.gh.comm_state_machine.action_goal.goal_id.id if client.gh else ""
     feedback.clear()
     client.send_goal(target(gx, gy, gyaw), feedback_cb=on_feedback)
@@ -271,7 +276,9 @@ def main() -> int:
 
     sim_conf = dynamic_reconfigure.client.Client("/simulation", timeout=30.0)
     # the per-goal limit: max(time_limit, time_limit_factor x first plan length / v_max)
-    sim_conf.update_configuration({"time_limit": 1.0, "time_limit_factor": 0.5})
+    # (a 3 s floor: the goal's first plan crosses four ROS processes before sim_robot scales
+    # the limit with it; 0.5 x the ~2.7 m plan / 0.25 m/s is still above it)
+    sim_conf.update_configuration({"time_limit": 3.0, "time_limit_factor": 0.5})
     del sim_status[:]
     from rosgraph_msgs.msg import Clock
 

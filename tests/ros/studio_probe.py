@@ -105,16 +105,26 @@ def main() -> int:
             )
 
         out["path_matches"] = bool(_wait(shown_matches, min(30.0, left())))
-        shown = studio.shown_path
+
+        def drawn() -> tuple[Any, Any, bool]:
+            # the segments, then the shown path (the view writes them in the other order): a
+            # replan between the two reads gives a mismatch, and the next try a match
+            seg = np.asarray(studio.scene.path.points)
+            shown = studio.shown_path
+            ok = bool(
+                seg.shape[0] == max(0, shown.shape[0] - 1)
+                and np.allclose(seg[:, 0, :2], shown[:-1], atol=1e-5)
+                and np.allclose(seg[:, 1, :2], shown[1:], atol=1e-5)
+            )
+            return seg, shown, ok
+
+        box: list[Any] = []
+        _wait(lambda: box.append(drawn()) or box[-1][2], min(10.0, left()))
+        seg, shown, ok = box[-1]
         out["shown_path"] = shown.tolist()
-        seg = np.asarray(studio.scene.path.points)
         out["path_segments"] = int(seg.shape[0])
         # the drawn segments are the path's polyline
-        out["segments_match"] = bool(
-            seg.shape[0] == max(0, shown.shape[0] - 1)
-            and np.allclose(seg[:, 0, :2], shown[:-1], atol=1e-5)
-            and np.allclose(seg[:, 1, :2], shown[1:], atol=1e-5)
-        )
+        out["segments_match"] = ok
         with lock:
             out["published_count"] = len(published)
         # /map (latched, from sim_robot) may connect after /global_costmap under load

@@ -219,8 +219,8 @@ def test_simple_goal_topic_and_cancel_all(client_run: dict[str, Any]) -> None:
 
 def test_sim_robot_goal_frames_and_time_limit_per_goal(client_run: dict[str, Any]) -> None:
     """A goal 0.5 m behind the robot in base_link is reached where map says it is; with
-    time_limit 1 s and time_limit_factor 0.5, the next goal times out after the simulator's
-    per-goal, plan-scaled limit max(1 s, 0.5 x its first plan's length / v_max), counted from
+    time_limit 3 s and time_limit_factor 0.5, the next goal times out after the simulator's
+    per-goal, plan-scaled limit max(3 s, 0.5 x its first plan's length / v_max), counted from
     when it was given (issue 13: 1)."""
     fg = client_run["frame_goal"]
     reached = [s for s in fg["status"] if s.startswith("reached")]
@@ -229,14 +229,14 @@ def test_sim_robot_goal_frames_and_time_limit_per_goal(client_run: dict[str, Any
     timeout = [s for s in client_run["goal_timeout"] if s.startswith("timeout")]
     assert timeout and "since the goal" in timeout[-1], client_run["goal_timeout"]
     m = re.search(
-        r"time limit ([\d.]+) s since the goal at t=([\d.]+) s \(max\(time_limit 1 s, "
+        r"time limit ([\d.]+) s since the goal at t=([\d.]+) s \(max\(time_limit 3 s, "
         r"time_limit_factor 0.5 x plan ([\d.]+) m / v_max ([\d.]+) m/s\); t=([\d.]+) s\)",
         timeout[-1],
     )
     assert m, timeout[-1]
     limit, goal_t, length, v_max, t_out = (float(v) for v in m.groups())
     assert length > 1.0  # the robot is ~1.5 m from (2.3, 2.0)
-    assert limit == pytest.approx(max(1.0, 0.5 * length / v_max), abs=2e-3) and limit > 2.0
+    assert limit == pytest.approx(max(3.0, 0.5 * length / v_max), abs=2e-3) and limit > 3.0
     # the goal's clock started after the client published it (sim time, so load cannot
     # stretch it), and the timeout came the limit after that, within one 20 Hz step
     assert goal_t >= client_run["goal_timeout_t0"] - 1e-6

@@ -178,7 +178,8 @@ def test_fake_draws_what_the_topics_carry(fake: tuple[RosStudio, FakeBridge]) ->
     for k in range(10):
         b.publish("odom", OdomView(Pose2D(0.1 * k, 0.0, 0.0), Twist2D(0.2, 0.0), 0.1 * k, "odom"))
         assert _wait(lambda k=k: st.robot_pose is not None and st.robot_pose.x == 0.1 * k)
-    assert len(st.trajectory) == 10
+    # (the view writes the pose, then the marker, then the trajectory point)
+    assert _wait(lambda: len(st.trajectory) == 10)
     assert st.scene.robot.visible
     assert _wait(lambda: st.scene.trajectory.visible)
     # laser hits in the world frame

@@ -57,10 +57,12 @@ def test_drag_gives_waypoints_and_returns_the_click_mode(studio: Studio, wait: A
     wps = specs[0].waypoints
     assert wps[0] == pytest.approx((2.0, 1.0)) and wps[-1] == pytest.approx((3.0, 1.5))
     assert 3 <= len(wps) <= 8  # one every 0.25 m, not every pointer event
-    assert not specs[0].loop and "Moving obstacle added" in studio.messages[-1]
+    assert not specs[0].loop
+    # the message comes from the future's done callback, which runs after result() wakes
+    wait(lambda: "Moving obstacle added" in studio.messages[-1])
 
 
-def test_a_path_through_a_wall_is_refused(studio: Studio) -> None:
+def test_a_path_through_a_wall_is_refused(studio: Studio, wait: Any) -> None:
     studio.clear_obstacles().result(5)
     studio.panels.click_mode.value = "obstacle"
     sc = studio.scenario
@@ -72,7 +74,8 @@ def test_a_path_through_a_wall_is_refused(studio: Studio) -> None:
     assert occ.any()
     fut = drag(studio, [(x0 + (x1 - x0) * i / 20, y) for i in range(21)])
     msg = fut.result(10)
-    assert "crosses a wall" in msg and "Obstacle not added" in studio.messages[-1]
+    assert "crosses a wall" in msg
+    wait(lambda: "Obstacle not added" in studio.messages[-1])
     assert len(studio.runner.latest().obstacles_r) == 0
     assert studio.panels.click_mode.value == "obstacle"  # chosen in the dropdown: it stays
     studio.panels.click_mode.value = "goal"

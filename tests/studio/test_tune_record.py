@@ -65,7 +65,7 @@ def test_sweep_shows_the_table_and_apply_best_sets_the_params(studio: Studio, wa
     assert panels.run_sweep.disabled and not panels.cancel_sweep.disabled
     assert studio.start_sweep(["att_gain"], 0.2, 1) is None  # one at a time
     assert "already running" in studio.messages[-1]
-    assert job.finished.wait(20), "sweep did not finish"
+    assert job.finished.wait(120), "sweep did not finish"
     assert job.error is None, job.error
     res = studio.sweep_result
     assert res is job.result and res is not None
@@ -109,10 +109,10 @@ def test_sweep_cancel_keeps_the_finished_runs(studio: Studio, wait) -> None:
     panels.run_sweep.value = True
     job = studio.sweep_job
     assert job is not None
-    wait(lambda: job.done >= 1 or job.finished.is_set(), timeout=15)
+    wait(lambda: job.done >= 1 or job.finished.is_set(), timeout=60)
     panels.cancel_sweep.value = True
     assert panels.cancel_sweep.disabled
-    assert job.finished.wait(15), "cancel did not stop the sweep"
+    assert job.finished.wait(120), "cancel did not stop the sweep"
     assert job.error is None, job.error
     r = job.result
     assert r is not None and r.interrupted

@@ -114,6 +114,8 @@ class SimRobotNode(ParamNode):
         self.goal_t = 0.0
         #: length (m) of the current goal's first plan (None: no plan yet)
         self.goal_plan_length: float | None = None
+        #: (N, 2) the planner's last path (None: none yet or empty)
+        self._last_path: Any = None
         self.tf: Any = None
         self.map_msg: Any = None
         self.status = ""
@@ -181,6 +183,9 @@ class SimRobotNode(ParamNode):
         self.goal_t = self.t
         self.goal_plan_length = None
         self.reached_reported = False
+        last = self._last_path
+        if last is not None:  # the planner heard the goal first and its plan came first
+            self.goal_plan_length = self._plan_length_for(last, self.goal)
         if self.status in ("reached", "timeout"):
             self._set_status("running", f"new goal ({pose.x:.2f}, {pose.y:.2f})")
 
@@ -189,16 +194,20 @@ class SimRobotNode(ParamNode):
         goal's time limit, as in the simulator; replans do not change it."""
         from planner.ros1.conversions import path_from_msg
 
-        goal = self.goal
-        if goal is None or self.goal_plan_length is not None:
-            return
         path, _yaw = path_from_msg(msg)
-        if path.shape[0] == 0:
+        self._last_path = path if path.shape[0] else None
+        goal = self.goal
+        if goal is None or self.goal_plan_length is not None or path.shape[0] == 0:
             return
+        self.goal_plan_length = self._plan_length_for(path, goal)
+
+    def _plan_length_for(self, path: Any, goal: tuple[float, float]) -> float | None:
+        """The length (m) of ``path`` (N, 2) if it ends at ``goal`` (within the planner's
+        tolerance and two cells), else None (a late path of the previous goal)."""
         tol = self.params.global_planner.tolerance + 2.0 * self.grid.resolution + 0.05
         if math.hypot(float(path[-1, 0]) - goal[0], float(path[-1, 1]) - goal[1]) > tol:
-            return  # a late path of the previous goal
-        self.goal_plan_length = path_length(path)
+            return None
+        return path_length(path)
 
     @property
     def time_limit(self) -> float:
