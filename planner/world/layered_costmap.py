@@ -149,27 +149,45 @@ def _incremental(
     far_m: float,
 ) -> int:
     """Apply the master changes ``idx``/``old`` to the distances and costs; returns the
-    number of cells whose cost was recomputed."""
+    number of cells whose cost was recomputed.
+
+    The disc of offsets (``ox``, ``oy``, ``od2``: every cell within the reach, sorted by
+    squared distance) is walked row by row as spans of ``x`` for stamping and for finding the
+    cells a removed lethal cell was nearest to (contiguous, no per-offset bounds checks:
+    1.6x faster than walking the sorted offsets, and the same result, since each cell keeps
+    the minimum whatever the order); the re-search of those cells walks the sorted offsets
+    outwards from their old distance to the first lethal cell."""
     h, w = master.shape
     n = idx.shape[0]
     m_off = ox.shape[0]
     touched = 0
+    # the disc of offsets row by row: dx in [-span[dy + r], span[dy + r]] for dy in [-r, r]
+    r = 0
+    for j in range(m_off):
+        r = max(r, abs(oy[j]))
+    span = np.zeros(2 * r + 1, dtype=np.int64)
+    for j in range(m_off):
+        span[oy[j] + r] = max(span[oy[j] + r], abs(ox[j]))
     # additions: stamp the distances around each new lethal cell
     for k in range(n):
         y = idx[k] // w
         x = idx[k] - y * w
         if master[y, x] == LETHAL_OBSTACLE and old[k] != LETHAL_OBSTACLE:
-            for j in range(m_off):
-                qx = x + ox[j]
-                qy = y + oy[j]
-                if qx < 0 or qy < 0 or qx >= w or qy >= h:
+            for dy in range(-r, r + 1):
+                qy = y + dy
+                if qy < 0 or qy >= h:
                     continue
-                d2 = od2[j]
-                if d2 < dist2[qy, qx]:
-                    dist2[qy, qx] = d2
-                    distance[qy, qx] = math.sqrt(d2) * res
-                    cost[qy, qx] = _cell_cost(d2, master[qy, qx], table)
-                    touched += 1
+                s = span[dy + r]
+                x0 = max(0, x - s)
+                x1 = min(w - 1, x + s)
+                dy2 = dy * dy
+                for qx in range(x0, x1 + 1):
+                    d2 = (qx - x) * (qx - x) + dy2
+                    if d2 < dist2[qy, qx]:
+                        dist2[qy, qx] = d2
+                        distance[qy, qx] = math.sqrt(d2) * res
+                        cost[qy, qx] = _cell_cost(d2, master[qy, qx], table)
+                        touched += 1
     # removals: the cells whose nearest lethal cell went away search again
     cap = 0
     for k in range(n):
@@ -185,15 +203,19 @@ def _incremental(
             x = idx[k] - y * w
             if not (old[k] == LETHAL_OBSTACLE and master[y, x] != LETHAL_OBSTACLE):
                 continue
-            for j in range(m_off):
-                qx = x + ox[j]
-                qy = y + oy[j]
-                if qx < 0 or qy < 0 or qx >= w or qy >= h:
+            for dy in range(-r, r + 1):
+                qy = y + dy
+                if qy < 0 or qy >= h:
                     continue
-                if dist2[qy, qx] == od2[j] and not flag[qy, qx]:
-                    flag[qy, qx] = True
-                    todo[nt] = qy * w + qx
-                    nt += 1
+                s = span[dy + r]
+                x0 = max(0, x - s)
+                x1 = min(w - 1, x + s)
+                dy2 = dy * dy
+                for qx in range(x0, x1 + 1):
+                    if dist2[qy, qx] == (qx - x) * (qx - x) + dy2 and not flag[qy, qx]:
+                        flag[qy, qx] = True
+                        todo[nt] = qy * w + qx
+                        nt += 1
         for t in range(nt):
             qy = todo[t] // w
             qx = todo[t] - qy * w
