@@ -488,7 +488,7 @@ class Replay:
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         label = f"bag: {Path(name).name}"
-        with self._lock:
+        with self.core.frame_lock, self._lock:
             self._leave_bag_map_locked()
             self.bag, self.bag_label = pb, label
         self.source_dd.options = (CURRENT, PREVIOUS, label)
@@ -523,28 +523,31 @@ class Replay:
             cached = self._bag_cost = (pb, occupancy_to_costmap(c.data))
         return cached[1]
 
+    # Lock order: ``core.frame_lock`` before ``self._lock``, as the render loop takes them
+    # (it holds the frame lock for a whole frame and calls :meth:`frame`). A map switch holds
+    # both, so the shown map and ``_bag_map_shown`` change together.
+
     def _enter_bag_map(self) -> None:
-        with self._lock:
+        with self.core.frame_lock, self._lock:
             pb = self.bag if self._is_bag() else None
             if pb is None or pb.grid is None or self._bag_map_shown:
                 return
             self._bag_map_shown = True
-        scene = self.core.scene
-        if scene is not None:
-            with self.core.frame_lock:
+            scene = self.core.scene
+            if scene is not None:
                 scene.set_map(pb.grid)
 
     def _leave_bag_map_locked(self) -> None:
+        """Back to the live map; the caller holds ``core.frame_lock``, then ``self._lock``."""
         if not self._bag_map_shown:
             return
         self._bag_map_shown = False
         scene = self.core.scene
         if scene is not None:
-            with self.core.frame_lock:
-                scene.set_map(self.core.scenario.map.grid)
+            scene.set_map(self.core.scenario.map.grid)
 
     def _leave_bag_map(self) -> None:
-        with self._lock:
+        with self.core.frame_lock, self._lock:
             self._leave_bag_map_locked()
 
     # ------------------------------------------------------------------ the render loop's frame
