@@ -90,6 +90,15 @@ def _offsets(radius_cells: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
     )
 
 
+def _row_spans(ox: NDArray[np.int64], oy: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The offset disc row by row: (2r + 1,) ``span`` with the row ``dy`` (in [-r, r]) holding
+    ``dx`` in [-span[dy + r], span[dy + r]] (the disc is convex in every row)."""
+    r = int(np.abs(oy).max())
+    span = np.zeros(2 * r + 1, dtype=np.int64)
+    np.maximum.at(span, oy + r, np.abs(ox))
+    return span
+
+
 def cost_table(
     max_d2: int, *, resolution: float, inscribed: float, inflation: float, k: float
 ) -> NDArray[np.uint8]:
@@ -144,6 +153,7 @@ def _incremental(
     oy: NDArray[np.int64],
     od2: NDArray[np.int32],
     first: NDArray[np.int64],
+    span: NDArray[np.int64],
     table: NDArray[np.uint8],
     res: float,
     far_m: float,
@@ -152,7 +162,8 @@ def _incremental(
     number of cells whose cost was recomputed.
 
     The disc of offsets (``ox``, ``oy``, ``od2``: every cell within the reach, sorted by
-    squared distance) is walked row by row as spans of ``x`` for stamping and for finding the
+    squared distance; ``span``: the same disc row by row, :func:`_row_spans`) is walked row by
+    row as spans of ``x`` for stamping and for finding the
     cells a removed lethal cell was nearest to (contiguous, no per-offset bounds checks:
     1.6x faster than walking the sorted offsets, and the same result, since each cell keeps
     the minimum whatever the order); the re-search of those cells walks the sorted offsets
@@ -161,13 +172,7 @@ def _incremental(
     n = idx.shape[0]
     m_off = ox.shape[0]
     touched = 0
-    # the disc of offsets row by row: dx in [-span[dy + r], span[dy + r]] for dy in [-r, r]
-    r = 0
-    for j in range(m_off):
-        r = max(r, abs(oy[j]))
-    span = np.zeros(2 * r + 1, dtype=np.int64)
-    for j in range(m_off):
-        span[oy[j] + r] = max(span[oy[j] + r], abs(ox[j]))
+    r = (span.shape[0] - 1) // 2
     # additions: stamp the distances around each new lethal cell
     for k in range(n):
         y = idx[k] // w
@@ -337,6 +342,7 @@ class LayeredCostmap:
         self.layer = ObstacleLayer(grid.geometry, layer or ObstacleLayerOptions())
         reach = max(self.inflation_radius, self.inscribed_radius) / res
         self._ox, self._oy, self._od2 = _offsets(reach)
+        self._span = _row_spans(self._ox, self._oy)
         #: the first offset at each squared distance (where a search from it starts)
         self._first = np.searchsorted(
             self._od2, np.arange(int(math.floor(reach * reach)) + 1), side="left"
@@ -396,6 +402,7 @@ class LayeredCostmap:
             self._oy,
             self._od2,
             self._first,
+            self._span,
             self._table,
             float(self.geometry.resolution),
             float(self._far_m),
