@@ -118,9 +118,14 @@ def main() -> int:
             )
             return seg, shown, ok
 
-        box: list[Any] = []
-        _wait(lambda: box.append(drawn()) or box[-1][2], min(10.0, left()))
-        seg, shown, ok = box[-1]
+        last: dict[str, Any] = {}
+
+        def drawn_matches() -> bool:
+            last["drawn"] = drawn()
+            return last["drawn"][2]
+
+        _wait(drawn_matches, min(10.0, left()))
+        seg, shown, ok = last["drawn"]
         out["shown_path"] = shown.tolist()
         out["path_segments"] = int(seg.shape[0])
         # the drawn segments are the path's polyline
