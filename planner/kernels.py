@@ -197,6 +197,8 @@ _GLOBALS: dict[str, dict[str, Any]] = {}  # module -> the globals its JIT copies
 _FACTORIES: dict[str, list[Callable[[], dict[str, Any]]]] = {}
 _dirty = True
 _LOCK = threading.RLock()
+#: set by :func:`prefer_jit`: kernels declared from then on take the JIT path too
+_PREFER_JIT = False
 
 
 def registered() -> list[tuple[str, Any, Any]]:
@@ -401,7 +403,10 @@ def _kernel_object(e: _Entry, call: Any) -> Any:
 
 def _jit_public(e: _Entry) -> Any:
     def call(*args: Any, **kwargs: Any) -> Any:
-        return _jit(e)(*args, **kwargs)
+        d = _jit(e)
+        if _PREFER_JIT:  # from now on numba's dispatcher directly, as prefer_jit does
+            type(e.public).__call__ = staticmethod(d)
+        return d(*args, **kwargs)
 
     return _kernel_object(e, call)
 
@@ -440,7 +445,7 @@ def njit(*args: Any, **options: Any) -> Any:
         if MODE == "jit":
             e.dispatcher = e.public = _numba.njit(**options)(fn)
         else:
-            exports = _live_exports(e)
+            exports = [] if _PREFER_JIT else _live_exports(e)
             if exports:
                 e.public = _aot_public(e, exports)
                 _AOT.used.add(e.key)
@@ -484,10 +489,15 @@ def prefer_jit() -> None:
     step costs ~15 % more), so once a process runs for more than a few seconds the
     one-time numba start-up (~0.5 s of CPU) is the cheaper side. Results do not change (the
     AOT and JIT code are the same source; tests compare them bit for bit). No-op in ``jit``
-    mode."""
+    mode.
+
+    Kernels declared later (a module imported after this call, as in a sweep worker that
+    imports the navigation stack when its first task arrives) take the JIT path too."""
+    global _PREFER_JIT
     if MODE == "jit":
         return
     with _LOCK:
+        _PREFER_JIT = True
         for e in list(_ENTRIES):
             if e.key not in _AOT.used or not isinstance(e.public, Kernel):
                 continue

@@ -177,6 +177,30 @@ def test_prefer_jit_switches_every_kernel_and_changes_nothing() -> None:
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=300)
 
 
+@needs_aot
+def test_prefer_jit_also_covers_kernels_declared_after_it() -> None:
+    """A sweep worker calls prefer_jit before its first task imports the navigation stack:
+    the kernels those imports declare must run on numba's dispatcher too, not the AOT path
+    with its per-argument Python checks."""
+    code = (
+        "import sys, numpy as np, planner.kernels as k\n"
+        "assert 'planner.world.geometry' not in sys.modules\n"
+        "k.prefer_jit()\n"
+        "from planner.world.geometry import distance_to_cells as d\n"
+        "assert k.aot_status()['used'] == [], k.aot_status()['used']\n"
+        "assert k.aot_function(d) is None\n"
+        "occ = np.random.default_rng(0).random((40, 40)) < 0.1\n"
+        "got = [d(occ, x * 1.3, 20.5, 5) for x in range(30)]\n"
+        "assert type(d).__call__ is k.dispatcher_of(d)  # the dispatcher itself, no wrapper\n"
+        "assert got == [k.dispatcher_of(d).py_func(occ, x * 1.3, 20.5, 5) for x in range(30)]\n"
+        "from planner.tuning.navbench import make_cases, run_case\n"
+        "run_case(make_cases(['barn'], modes=['mapless'], speeds=[0.5], fixes=[True], worlds=1,"
+        " seed=0)[0])\n"
+        "assert k.aot_status()['used'] == [], k.aot_status()['used']\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=300)
+
+
 @pytest.mark.slow
 @needs_aot
 @pytest.mark.parametrize("scenario", ["house", "dynamic_corridor", "unmapped_box"])
