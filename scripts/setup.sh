@@ -21,3 +21,7 @@ fi
 # Ahead-of-time compile the kernels `hybrid-planner run` needs (faster cold start); on any
 # failure it prints a note and the kernels JIT-compile on first use as before.
 .venv/bin/python scripts/build_kernels.py || echo "note: scripts/build_kernels.py failed; the kernels use numba's JIT"
+# Byte-compile the project's own modules, as pip does for installed packages: an editable
+# install leaves them as source, and where PYTHONDONTWRITEBYTECODE is set (containers, CI)
+# every process would compile all of them again (~0.1 s of a `run` cold start).
+.venv/bin/python -m compileall -q planner studio >/dev/null || echo "note: byte-compiling planner/ and studio/ failed; modules compile at import"
