@@ -45,6 +45,7 @@ from __future__ import annotations
 import importlib.machinery
 import importlib.util
 import json
+import marshal
 import os
 import sys
 import threading
@@ -63,6 +64,8 @@ _ROOT = os.path.dirname(_HERE)
 MANIFEST_PATH = os.path.join(_HERE, AOT_NAME + ".json")
 #: Manifest layout version (scripts/build_kernels.py writes it).
 MANIFEST_FORMAT = 1
+#: the AOT wrappers' code objects (see :func:`wrapper_codes`), written by the build
+WRAPPERS_PATH = os.path.join(_HERE, AOT_NAME + ".code")
 #: njit options an AOT export may have (pycc compiles with numba's default flags).
 AOT_OPTIONS = frozenset({"cache", "inline", "nogil"})
 
@@ -107,6 +110,11 @@ class _Aot:
         self.reason = ""
         self.stale: dict[str, str] = {}  # key -> why its export is not used
         self.used: set[str] = set()
+        #: wrapper source -> its code object, from the build (compiling 52 of them at
+        #: import is ~50 ms of a cold start)
+        self.codes: dict[str, types.CodeType] = {}
+        self.compiled: dict[str, types.CodeType] = {}  # this process's wrappers
+        self.cached = 0  # wrappers taken from ``codes``
 
     def load(self) -> None:
         if os.environ.get(MODE_ENV, "auto") == "jit":
@@ -156,6 +164,43 @@ class _Aot:
             return
         self.module = module
         self.exports = exports
+        self.codes = _read_wrapper_codes(str(man.get("extension", "")))
+
+
+def _read_wrapper_codes(extension: str) -> dict[str, types.CodeType]:
+    """The wrapper code objects saved for this build and this Python ({} if none)."""
+    try:
+        with open(WRAPPERS_PATH, "rb") as f:
+            data = marshal.load(f)
+    except (OSError, EOFError, ValueError, TypeError):
+        return {}
+    if not (
+        isinstance(data, dict)
+        and data.get("magic") == importlib.util.MAGIC_NUMBER
+        and data.get("extension") == extension
+        and isinstance(data.get("codes"), dict)
+    ):
+        return {}
+    return {
+        k: v
+        for k, v in data["codes"].items()
+        if isinstance(k, str) and isinstance(v, types.CodeType)
+    }
+
+
+def wrapper_codes() -> bytes:
+    """The code objects of the AOT wrappers this process built (marshal), for
+    ``scripts/build_kernels.py`` to save next to the extension: a later process execs them
+    instead of compiling each wrapper's generated source. Keyed by that source, so a
+    wrapper whose source differs (another export, a changed kernel) is compiled as before."""
+    extension = os.path.basename(str(getattr(_AOT.module, "__file__", "")))
+    return marshal.dumps(
+        {
+            "magic": importlib.util.MAGIC_NUMBER,
+            "extension": extension,
+            "codes": dict(_AOT.compiled),
+        }
+    )
 
 
 _AOT = _Aot()
@@ -209,13 +254,15 @@ def registered() -> list[tuple[str, Any, Any]]:
 def aot_status() -> dict[str, Any]:
     """What the kernels run on: ``{"mode": "aot" | "jit", "reason": why not AOT (or "") ,
     "exports": live exported kernel keys, "used": keys whose declaration took the compiled
-    code, "stale": {key: why its export is not used}}``."""
+    code, "stale": {key: why its export is not used}, "wrappers_cached": how many of their
+    wrappers came from the build's saved code objects instead of a compile}``."""
     return {
         "mode": MODE,
         "reason": _AOT.reason,
         "exports": sorted(_AOT.exports),
         "used": sorted(_AOT.used),
         "stale": dict(sorted(_AOT.stale.items())),
+        "wrappers_cached": _AOT.cached,
         "numba_loaded": "numba" in sys.modules,
     }
 
@@ -366,7 +413,13 @@ def _aot_public(e: _Entry, exports: list[dict[str, Any]]) -> Any:
         body.append(f"        return _aot{j}({arglist})")
     body.append(f"    return _jit(_e)({arglist})")
     src = "\n".join([*defs, f"def {e.py_func.__name__}({arglist}):", *body]) + "\n"
-    exec(compile(src, f"<aot {e.key}>", "exec"), ns)  # noqa: S102
+    code = _AOT.codes.get(src)
+    if code is None:
+        code = compile(src, f"<aot {e.key}>", "exec")
+    else:
+        _AOT.cached += 1
+    _AOT.compiled[src] = code
+    exec(code, ns)  # noqa: S102
     return _kernel_object(e, ns[e.py_func.__name__])
 
 

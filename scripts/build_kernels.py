@@ -53,7 +53,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from planner import kernels  # noqa: E402
-from planner.fileio import write_text_atomic  # noqa: E402
+from planner.fileio import write_bytes_atomic, write_text_atomic  # noqa: E402
 
 if not Path(kernels.__file__).resolve().is_relative_to(ROOT):
     sys.exit(f"build_kernels.py: planner is imported from {kernels.__file__}, not {ROOT}")
@@ -205,6 +205,36 @@ def _compile(todo: list[dict[str, Any]], out_dir: Path) -> Path:
     return built[0]
 
 
+_WRAPPERS_CODE = """
+import importlib, json, sys
+import planner.kernels as k
+man = json.load(open(k.MANIFEST_PATH, encoding="utf-8"))
+for mod in sorted({ex["key"].split(":")[0] for ex in man["exports"]}):
+    importlib.import_module(mod)
+if k.MODE != "aot" or not k.aot_status()["used"]:
+    sys.exit("the AOT build does not load: " + k.aot_status()["reason"])
+sys.stdout.buffer.write(k.wrapper_codes())
+"""
+
+
+def _save_wrappers() -> int:
+    """Import every module with an export in a fresh process on the new build and save the
+    code objects of its AOT wrappers (``planner/_aot_kernels.code``): a cold start then
+    execs them instead of compiling each one. Returns how many were saved."""
+    import marshal
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k != kernels.MODE_ENV}
+    res = subprocess.run(
+        [sys.executable, "-c", _WRAPPERS_CODE], capture_output=True, env=env, cwd=ROOT
+    )
+    if res.returncode != 0:
+        err = res.stderr.decode(errors="replace").strip().splitlines()
+        raise RuntimeError(err[-1] if err else f"exit {res.returncode}")
+    write_bytes_atomic(kernels.WRAPPERS_PATH, res.stdout)
+    return len(marshal.loads(res.stdout)["codes"])
+
+
 def _up_to_date() -> bool:
     """The manifest matches every planner source file and this numpy."""
     import numpy as np
@@ -262,9 +292,15 @@ def build(scenarios: list[str]) -> dict[str, Any]:
         write_text_atomic(kernels.MANIFEST_PATH, json.dumps(manifest, indent=1) + "\n")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        wrappers = _save_wrappers()
+    except Exception as e:  # noqa: BLE001  (optional: without them a cold start compiles them)
+        print(f"note: could not save the AOT wrappers ({type(e).__name__}: {e})", file=sys.stderr)
+        wrappers = 0
     return {
         "exports": len(todo),
         "kernels": len({ex["key"] for ex in todo}),
+        "wrappers": wrappers,
         "record_s": t1 - t0,
         "compile_s": time.perf_counter() - t1,
     }
@@ -288,6 +324,12 @@ def main(argv: list[str] | None = None) -> int:
         code = "import json, planner.kernels as k; print(json.dumps(k.aot_status(), indent=1))"
         return subprocess.call([sys.executable, "-c", code], env=env, cwd=ROOT)
     if not args.force and _up_to_date():
+        if not Path(kernels.WRAPPERS_PATH).exists():  # a build from before the saved wrappers
+            try:
+                print(f"AOT kernels: up to date; saved {_save_wrappers()} wrappers")
+            except Exception as e:  # noqa: BLE001  (without them a cold start compiles them)
+                print(f"note: could not save the AOT wrappers ({type(e).__name__}: {e})")
+            return 0
         print("AOT kernels: up to date")
         return 0
     try:
@@ -304,7 +346,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"AOT kernels: {info['kernels']} kernels ({info['exports']} signatures) compiled "
         f"into planner/{kernels.AOT_NAME} (profile {info['record_s']:.0f} s, "
-        f"compile {info['compile_s']:.0f} s)"
+        f"compile {info['compile_s']:.0f} s); {info['wrappers']} wrappers saved"
     )
     return 0
 

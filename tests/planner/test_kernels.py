@@ -178,6 +178,55 @@ def test_prefer_jit_switches_every_kernel_and_changes_nothing() -> None:
 
 
 @needs_aot
+def test_the_wrappers_come_from_the_build_and_act_as_compiled_ones() -> None:
+    """The build saved every AOT wrapper's code object: a fresh process running the house
+    compiles none of them, and its results equal the JIT's (the same run on numba)."""
+    if not Path(K.WRAPPERS_PATH).exists():
+        pytest.skip("this build saved no wrappers")
+    code = (
+        "import io, contextlib, json, sys, planner.kernels as k\n"
+        "from planner.cli.main import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+        "    main(['run', 'maps/scenarios/house.yaml'])\n"
+        "st = k.aot_status()\n"
+        "print(json.dumps([st['wrappers_cached'], len(st['used']), out.getvalue()]))\n"
+    )
+    got = {}
+    for mode in ("auto", "jit"):
+        env = dict(os.environ, **{K.MODE_ENV: mode})
+        res = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, cwd=ROOT, env=env, timeout=600
+        )
+        assert res.returncode == 0, res.stderr.decode()[-2000:]
+        got[mode] = json.loads(res.stdout)
+    cached, used, text = got["auto"]
+    assert used > 20 and cached == used
+    assert got["jit"][:2] == [0, 0]
+    assert text == got["jit"][2] and "reached" in text
+
+
+def test_unusable_saved_wrappers_are_ignored(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import importlib.util
+    import marshal
+
+    path = tmp_path / "w.code"
+    monkeypatch.setattr(K, "WRAPPERS_PATH", str(path))
+    assert K._read_wrapper_codes("x.so") == {}  # missing
+    path.write_bytes(b"\x00garbage")
+    assert K._read_wrapper_codes("x.so") == {}
+    good = {"f": compile("def f(): return 1", "<t>", "exec")}
+    for magic, ext in ((b"????", "x.so"), (importlib.util.MAGIC_NUMBER, "other.so")):
+        path.write_bytes(marshal.dumps({"magic": magic, "extension": ext, "codes": good}))
+        assert K._read_wrapper_codes("x.so") == {}  # another Python, another build
+    path.write_bytes(
+        marshal.dumps({"magic": importlib.util.MAGIC_NUMBER, "extension": "x.so", "codes": good})
+    )
+    assert K._read_wrapper_codes("x.so") == good
+
+
+@needs_aot
 def test_prefer_jit_also_covers_kernels_declared_after_it() -> None:
     """A sweep worker calls prefer_jit before its first task imports the navigation stack:
     the kernels those imports declare must run on numba's dispatcher too, not the AOT path
