@@ -317,6 +317,12 @@ def _add_bench_tune(bsub: Any) -> None:
     bt.add_argument("--mode", choices=["known", "mapless"], default="known", help="--nav")
     bt.add_argument("--speed", type=float, default=0.5, help="--nav: speed cap, m/s")
     bt.add_argument("--nav-space", metavar="YAML", help="--nav: the search space (a tune space)")
+    bt.add_argument(
+        "--objective",
+        choices=["lexicographic", "barn"],
+        default="lexicographic",
+        help="--nav: what a trial maximises: success rate then time (default), or BARN's metric",
+    )
     bt.add_argument("--json", metavar="OUT")
     bt.set_defaults(func=main_bench)
 

@@ -208,6 +208,7 @@ def format_nav_report(r: Mapping[str, Any]) -> str:
                 f" ({w['mode']}) to tune on, {w['held_out']} held out, "
                 f"max_speed {w['max_speed']:g} m/s; {r['trials']} trials, {r['runs']} runs in "
                 f"{r['wall_s']:.1f} s; best {r['best']}",
+                f"objective (score): {r.get('objective', 'lexicographic')}",
                 line("tuning suite, defaults", r["tuning_defaults"]),
                 line("held out, defaults    ", r["held_out_defaults"]),
                 line("held out, tuned best  ", r["held_out_best"]),
@@ -247,6 +248,7 @@ def main_bench(args: Any) -> int:
             mode=args.mode,
             max_speed=args.speed,
             space=space,
+            objective=args.objective,
             progress=sys.stderr,
         )
         print(format_nav_report(nav), end="")
@@ -317,6 +319,20 @@ def export_barn_suite(
     return paths
 
 
+def _nav_objective(objective: str, suite_seed: int, indices: range) -> Any:
+    """The tune spec's ``objective`` entry: as named, ``barn`` with the worlds' reference
+    path lengths (the generator's, as ``bench nav`` scores them)."""
+    if objective != "barn":
+        return objective
+    from planner.world.barn import generate_world
+
+    refs = {}
+    for i in indices:
+        w = generate_world(suite_seed, i)
+        refs[w.name] = float(w.ref_length)
+    return {"barn": {"reference_lengths": refs}}
+
+
 def bench_tune_nav(
     *,
     out_dir: str | os.PathLike[str],
@@ -329,13 +345,17 @@ def bench_tune_nav(
     suite_seed: int = 1,
     mode: str = "known",
     space: Mapping[str, Any] | None = None,
+    objective: str = "lexicographic",
     progress: TextIO | None = None,
 ) -> dict[str, Any]:
     """Tune ``space`` (default: the seed's five parameters) on ``tuning_worlds`` BARN worlds
     of ``bench nav``'s generator with suite seed ``suite_seed`` (default 1: training worlds;
     ``bench nav`` tests on suite 0), its speed cap, 1 m goal tolerance and 100 s limit, the
     map ``known`` or ``mapless``; score the best trial and the defaults on
-    ``held_out_worlds`` other worlds of the same training suite."""
+    ``held_out_worlds`` other worlds of the same training suite.
+
+    ``objective``: ``lexicographic`` (success rate, then mean time to goal) or ``barn``
+    (BARN's metric, with each world's reference path length: what ``bench nav`` reports)."""
     from planner.tuning.navbench import GOAL_TOLERANCE, TIME_LIMIT
     from planner.tuning.tune import tune
     from planner.tuning.tune_report import candidate_entries
@@ -345,6 +365,10 @@ def bench_tune_nav(
     n = tuning_worlds + held_out_worlds
     if mode not in ("known", "mapless"):
         raise TuneError(f"bench tune --nav: mode must be known or mapless, got {mode!r}")
+    if objective not in ("lexicographic", "barn"):
+        raise TuneError(
+            f"bench tune --nav: objective must be lexicographic or barn, got {objective!r}"
+        )
     paths = export_barn_suite(
         out / "worlds", suite_seed=suite_seed, indices=range(n), mapless=mode == "mapless"
     )
@@ -362,6 +386,7 @@ def bench_tune_nav(
             "apf_local.lookahead": {"low": 0.4, "high": 1.2},
             "astar_global.weight": {"low": 1.0, "high": 1.5},
         },
+        "objective": _nav_objective(objective, suite_seed, range(n)),
         "seed": seed,
         "startup_trials": max(2, trials // 3),
         "base_params": {
@@ -389,6 +414,7 @@ def bench_tune_nav(
         return {k: e.get(k) for k in keys}
 
     return {
+        "objective": spec.objective.describe(),
         "worlds": {
             "tuning": tuning_worlds,
             "held_out": held_out_worlds,

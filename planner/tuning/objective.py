@@ -13,6 +13,9 @@
   goal) counts as the longest run's simulated time, another undefined metric as 0.
 * **Multi**: (success rate, mean time to goal or the longest run's time when undefined,
   mean minimum clearance or 0 when undefined).
+* **BARN**: the mean over the runs of BARN's metric ``success * OT / clip(T, 2 OT, 8 OT)``
+  (:func:`planner.tuning.navbench.barn_metric`), ``OT`` = the scenario's reference length
+  / 2 m/s, or its run's first plan length / 2 m/s without one; a run with neither scores 0.
 
 Example::
 
@@ -115,6 +118,8 @@ def score(
 ) -> float | tuple[float, ...]:
     """The objective value(s) of a trial's ``rows`` (all of them or the first scenarios'
     for a pruning report); ``runs`` is the trial's full run count (the lexicographic step)."""
+    if objective.kind == "barn":
+        return barn_score(rows, objective, floor=floor)
     entry = trial_summary(rows, floor)
     if objective.kind == "rank":
         return lexicographic(entry, objective.rank_by, runs=runs)
@@ -131,3 +136,20 @@ def score(
     t = _metric(entry, "time_to_goal_mean")
     c = _metric(entry, "min_clearance_mean")
     return (succ, longest if t is None else t, 0.0 if c is None else c)
+
+
+def barn_score(rows: Sequence[Row], objective: Objective, *, floor: float) -> float:
+    """The mean BARN metric of ``rows`` after the clearance floor (0 without rows)."""
+    from planner.tuning.navbench import OT_SPEED, barn_metric
+
+    refs = dict(objective.reference_lengths)
+    total = 0.0
+    kept = apply_floor(rows, floor)
+    for r in kept:
+        length = refs.get(str(r.get("scenario")), r.get("path_length"))
+        if length is None or not math.isfinite(float(length)):
+            continue
+        t = r.get("time_to_goal")
+        total += barn_metric(bool(r.get("success")), None if t is None else float(t),
+                             float(length) / OT_SPEED)  # fmt: skip
+    return total / len(kept) if kept else 0.0

@@ -17,7 +17,8 @@ shares the sweep file's vocabulary (scenario paths relative to the file, ``repea
       stuck_patience: {low: 5, high: 40}                 # an int parameter: integers
       astar_global.heuristic: [euclidean, octile]        # choices (categorical)
       use_lowpass: [true, false]                         # a switch of the fixes
-    objective: lexicographic             # default; or {rank_by: [...]}, {weights: {...}}, multi
+    objective: lexicographic             # default; or {rank_by: [...]}, {weights: {...}},
+                                         # multi, barn or {barn: {reference_lengths: {...}}}
     clearance_floor: 0.02                # m: a run closer to an obstacle counts as failed
     sampler: tpe                         # tpe (default), random or nsga2
     seed: 0                              # the sampler's seed
@@ -36,6 +37,11 @@ Objectives (all computed after the clearance floor, see :mod:`planner.tuning.obj
   (e.g. ``{success_rate: 10, time_to_goal_mean: -0.1, min_clearance_mean: 5}``).
 * ``multi``: three objectives (success rate up, time to goal down, mean minimum clearance
   up); the result is the Pareto front. No pruning (Optuna prunes single objectives only).
+* ``barn``: the BARN Challenge's metric, averaged over the runs: ``success * OT / clip(T,
+  2 OT, 8 OT)`` with ``OT`` = a reference path length / 2 m/s, as ``bench nav`` scores
+  (at most 0.5). ``{barn: {reference_lengths: {scenario name: metres}}}`` gives the
+  reference lengths (``bench tune --nav`` passes its worlds'); a scenario without one
+  takes its run's first plan length (``path_length``).
 
 A range outside a parameter's bounds, an unknown name, an empty suite, a held-out run
 (scenario and seed) that is also a tuning run: :class:`TuneError`, one line.
@@ -139,9 +145,11 @@ class Objective:
     """What a trial maximises: ``kind`` "rank" (lexicographic-like over ``rank_by``),
     "weights" (a weighted sum) or "multi" (:data:`MULTI_OBJECTIVES`)."""
 
-    kind: Literal["rank", "weights", "multi"] = "rank"
+    kind: Literal["rank", "weights", "multi", "barn"] = "rank"
     rank_by: tuple[str, ...] = LEXICOGRAPHIC
     weights: tuple[tuple[str, float], ...] = ()
+    #: ``barn``: (scenario name, reference path length in m); others: their first plan's
+    reference_lengths: tuple[tuple[str, float], ...] = ()
 
     @property
     def directions(self) -> list[str]:
@@ -156,6 +164,13 @@ class Objective:
             )
         if self.kind == "weights":
             return "weighted score: " + " + ".join(f"{w:g} x {m}" for m, w in self.weights)
+        if self.kind == "barn":
+            ref = (
+                f"reference lengths of {len(self.reference_lengths)} scenarios"
+                if self.reference_lengths
+                else "the first plan's length"
+            )
+            return f"BARN metric: mean of success x OT / clip(T, 2 OT, 8 OT), OT from {ref}"
         return "lexicographic-like: " + ", ".join(self.rank_by)
 
 
@@ -307,6 +322,27 @@ def _parse_objective(source: str, raw: Any) -> Objective:
         return Objective()
     if raw == "multi":
         return Objective(kind="multi")
+    if raw == "barn":
+        return Objective(kind="barn")
+    if isinstance(raw, Mapping) and len(raw) == 1 and "barn" in raw:
+        opts = raw["barn"]
+        if opts is None:
+            return Objective(kind="barn")
+        if not isinstance(opts, Mapping) or set(opts) - {"reference_lengths"}:
+            raise _err(source, "objective.barn", "expected {reference_lengths: {name: metres}}")
+        lengths = opts.get("reference_lengths") or {}
+        if not isinstance(lengths, Mapping):
+            raise _err(
+                source, "objective.barn.reference_lengths", "expected a mapping of name: metres"
+            )
+        refs: list[tuple[str, float]] = []
+        for name, v in lengths.items():
+            key = f"objective.barn.reference_lengths.{name}"
+            length = _number(source, key, v)
+            if not (math.isfinite(length) and length > 0):
+                raise _err(source, key, f"expected a length > 0 m, got {v!r}")
+            refs.append((str(name), length))
+        return Objective(kind="barn", reference_lengths=tuple(refs))
     if isinstance(raw, Mapping) and len(raw) == 1 and "rank_by" in raw:
         try:
             return Objective(kind="rank", rank_by=_parse_rank_by(raw["rank_by"], source))
@@ -326,7 +362,8 @@ def _parse_objective(source: str, raw: Any) -> Objective:
     raise _err(
         source,
         "objective",
-        f"expected lexicographic, multi, {{rank_by: [...]}} or {{weights: {{...}}}}, got {raw!r}",
+        "expected lexicographic, multi, barn, {rank_by: [...]}, {weights: {...}} or "
+        f"{{barn: {{reference_lengths: {{...}}}}}}, got {raw!r}",
     )
 
 

@@ -35,6 +35,42 @@ def test_an_unknown_mode_is_a_one_line_error(tmp_path: Path) -> None:
         bench_tune_nav(out_dir=tmp_path, mode="stale", tuning_worlds=1, held_out_worlds=1)
 
 
+def test_an_unknown_objective_is_a_one_line_error(tmp_path: Path) -> None:
+    with pytest.raises(TuneError, match="objective must be lexicographic or barn"):
+        bench_tune_nav(out_dir=tmp_path, objective="fast", tuning_worlds=1, held_out_worlds=1)
+
+
+@pytest.mark.slow
+def test_the_barn_objective_scores_what_bench_nav_reports(tmp_path: Path) -> None:
+    """Two trials on one training world, one held out: the defaults' held-out score is
+    the BARN metric ``bench nav`` gives that world with the same settings."""
+    from planner.tuning.navbench import make_cases, run_case
+
+    r = bench_tune_nav(
+        out_dir=tmp_path,
+        workers=1,
+        trials=2,
+        tuning_worlds=1,
+        held_out_worlds=1,
+        max_speed=2.0,
+        mode="known",
+        objective="barn",
+    )
+    assert "BARN metric" in r["objective"]
+    held = r["held_out_defaults"]
+    assert held["runs"] == 1
+    (case,) = [
+        c
+        for c in make_cases(
+            ["barn"], modes=["known"], speeds=[2.0], fixes=[True], worlds=2, seed=1
+        )  # fmt: skip
+        if c.index == 1
+    ]
+    got = run_case(case)
+    assert got["success"] and held["success_rate"] == 1.0
+    assert held["score"] == pytest.approx(got["metric"], rel=1e-9)
+
+
 def test_a_params_file_goes_under_the_bench_values(tmp_path: Path) -> None:
     from planner.config.yaml_io import overrides_from_file
     from planner.tuning.navbench import bench_params, make_cases

@@ -113,6 +113,9 @@ def test_spec_space_kinds(tmp_path: Path) -> None:
         ({"scenarios": []}, "non-empty list"),
         ({"objective": "fastest"}, "expected lexicographic, multi"),
         ({"objective": {"weights": {"speed": 1.0}}}, "unknown metric"),
+        ({"objective": {"barn": {"reference_lengths": {"a": -2.0}}}}, "expected a length > 0"),
+        ({"objective": {"barn": {"reference_lengths": {"a": "far"}}}}, "reference_lengths.a"),
+        ({"objective": {"barn": {"ot": 3.0}}}, "expected {reference_lengths"),
         ({"sampler": "cmaes"}, "expected one of tpe, random, nsga2"),
         ({"clearance_floor": -0.1}, "clearance_floor"),
         ({"held_out": [str(WALL_GOAL)]}, "is also a tuning run"),
@@ -161,6 +164,36 @@ def test_lexicographic_success_first_then_time_and_the_floor() -> None:
     assert lexicographic(a, keys, runs=10) > lexicographic(b, keys, runs=10)
     multi = score(Objective(kind="multi"), fast_half, floor=0.0, runs=2)
     assert multi == (0.5, 10.0, pytest.approx(0.3))
+
+
+def test_the_barn_objective_is_bench_nav_s_metric() -> None:
+    """success * OT / clip(T, 2 OT, 8 OT), OT = reference length / 2 m/s, averaged over the
+    runs; a failed, timed-out or too-close run scores 0."""
+    from planner.tuning.navbench import barn_metric
+
+    refs = Objective(kind="barn", reference_lengths=(("a", 10.0),))  # OT = 5 s
+    at = {t: score(refs, [_row(True, t, 0.3)], floor=0.05, runs=1) for t in (5, 10, 20, 60)}
+    assert at[5] == at[10] == pytest.approx(0.5)  # at most 0.5: T is clipped at 2 OT
+    assert at[20] == pytest.approx(0.25)
+    assert at[60] == pytest.approx(5.0 / 40.0)  # and at 8 OT
+    rows = [_row(True, 20.0, 0.3), _row(False, None, 0.3), _row(True, 10.0, 0.01)]
+    assert score(refs, rows, floor=0.05, runs=3) == pytest.approx(0.25 / 3)
+    assert score(refs, rows[:1], floor=0.05, runs=1) == barn_metric(True, 20.0, 5.0)
+    # without a reference length: the run's first plan's length
+    plan = Objective(kind="barn")
+    row = dict(_row(True, 20.0, 0.3), path_length=16.0)  # OT = 8 s
+    assert score(plan, [row], floor=0.05, runs=1) == pytest.approx(8.0 / 20.0)
+    assert score(refs, [row], floor=0.05, runs=1) == pytest.approx(0.25)  # the reference wins
+    assert score(plan, [_row(True, 20.0, 0.3)], floor=0.05, runs=1) == 0.0  # no length at all
+
+
+def test_a_barn_objective_is_read_from_the_spec(tmp_path: Path) -> None:
+    spec = load_tune(
+        write_spec(tmp_path, objective={"barn": {"reference_lengths": {"wall_goal": 7.5}}})
+    )
+    assert spec.objective == Objective(kind="barn", reference_lengths=(("wall_goal", 7.5),))
+    assert "BARN metric" in spec.objective.describe()
+    assert load_tune(write_spec(tmp_path, objective="barn")).objective.kind == "barn"
 
 
 # ------------------------------------------------------------------------------ studies
