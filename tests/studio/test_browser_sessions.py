@@ -261,6 +261,9 @@ def test_drag_draws_a_moving_obstacle_and_a_wall_crossing_is_refused(
 ) -> None:
     _tab(page, "Run")
     studio.clear_obstacles().result(5)
+    # the previous test's disc sat where the drag starts: a press on its stale mesh (the
+    # render loop removes it a frame later) would not reach the map and start no drag
+    wait(lambda: page.evaluate("() => !window.__viserMutable.nodeRefFromName['/obstacles']"))
     _choose(page, "click sets", "obstacle")
     wait(lambda: studio._obstacle_drag is not None and studio._obstacle_drag.armed)
     _close_notifications(page)
