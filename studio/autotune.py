@@ -34,7 +34,7 @@ from planner.tuning.spec import describe
 from planner.tuning.study import TrialRecord
 from planner.tuning.tune import TuneResult, tune
 from planner.tuning.tune_report import candidate_entries
-from planner.tuning.tune_spec import spec_around
+from planner.tuning.tune_spec import Objective, spec_around
 from studio.core import StudioCore
 from studio.panels import TUNE_PARAMS
 from studio.param_controls import param_hint
@@ -48,6 +48,12 @@ AUTOTUNE_DEFAULT = ("apf_local.att_gain", "apf_local.rep_gain", "apf_local.rho0"
 TRIALS_MIN, TRIALS_MAX, TRIALS_DEFAULT = 2, 200, 16
 SPREAD_MIN, SPREAD_MAX, SPREAD_DEFAULT = 0.1, 1.0, 0.5
 REPEATS_MAX = 5
+#: The objective menu: label -> what the study maximises.
+OBJECTIVES = {
+    "success, then time": Objective(),
+    "BARN metric": Objective(kind="barn"),
+}
+OBJECTIVE_DEFAULT = "success, then time"
 JOIN_TIMEOUT = 20.0
 
 
@@ -60,6 +66,7 @@ class AutoTuneJob:
     spread: float
     repeats: int
     client: Any = None
+    objective: str = "success, then time"
     out_dir: Path | None = None
     done: int = 0
     best_value: float | None = None
@@ -141,6 +148,14 @@ class AutoTuner:
                 initial_value=2,
                 hint="runs per trial with different seeds (and as many held-out seeds)",
             )
+            ui["objective"] = gui.add_dropdown(
+                "objective",
+                tuple(OBJECTIVES),
+                initial_value=OBJECTIVE_DEFAULT,
+                hint="what a trial maximises: the success rate, then the mean time to goal; "
+                "or BARN's metric, success x OT / clip(T, 2 OT, 8 OT) with OT = the first "
+                "plan's length / 2 m/s (rewards speed, at most 0.5)",
+            )
             ui["start"] = gui.add_button("Auto-tune", icon=viser.Icon.SPARKLES)
             ui["cancel"] = gui.add_button(
                 "Cancel auto-tune",
@@ -197,6 +212,7 @@ class AutoTuner:
             "trials": ui["trials"].value,
             "spread": ui["spread"].value,
             "repeats": ui["repeats"].value,
+            "objective": ui["objective"].value,
         }
 
     def _show(
@@ -231,8 +247,10 @@ class AutoTuner:
         spread: Any = SPREAD_DEFAULT,
         repeats: Any = 2,
         client: Any = None,
+        objective: str = OBJECTIVE_DEFAULT,
     ) -> AutoTuneJob | None:
-        """Start a study in a background thread (returns at once; None if refused)."""
+        """Start a study in a background thread (returns at once; None if refused).
+        ``objective``: a key of :data:`OBJECTIVES`."""
         core = self.core
         if core.closing:
             return None
@@ -247,10 +265,12 @@ class AutoTuner:
             err = f"the spread must be {SPREAD_MIN:g} to {SPREAD_MAX:g}, got {spread!r}"
         elif not (math.isfinite(r) and r == int(r) and 1 <= r <= REPEATS_MAX):
             err = f"repeats must be a whole number 1 to {REPEATS_MAX}, got {repeats!r}"
+        elif objective not in OBJECTIVES:
+            err = f"the objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}"
         if err:
             core.notify(client, "Auto-tune not started", err, error=True)
             return None
-        job = AutoTuneJob(picked, int(n), s, int(r), client)
+        job = AutoTuneJob(picked, int(n), s, int(r), client, objective=str(objective))
         with core.state_lock:
             busy = self.running is not None
             if not busy:
@@ -315,7 +335,7 @@ class AutoTuner:
     def _status(self, job: AutoTuneJob, state: str) -> str:
         elapsed = time.perf_counter() - job.started
         best = (
-            f"; best so far **{job.best_value:.4f}** (trial {job.best_number}: "
+            f"; best so far **{job.best_value:.4f}** ({job.objective}; trial {job.best_number}: "
             f"{html.escape(describe(job.best_values))})"
             if job.best_value is not None
             else ""
@@ -357,6 +377,7 @@ class AutoTuner:
                 spread=job.spread,
                 repeats=job.repeats,
                 held_out_repeats=job.repeats,
+                objective=OBJECTIVES[job.objective],
             )
             job.out_dir = self._out_dir(sc.name)
             job.started = time.perf_counter()

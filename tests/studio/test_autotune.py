@@ -61,8 +61,38 @@ def test_autotune_runs_shows_progress_and_applies_the_best(studio: Studio) -> No
     assert get_value(studio.runner.params, "apf_local.att_gain") == pytest.approx(best)
 
 
+@pytest.mark.slow
+def test_the_barn_objective_scores_trials_by_barn_s_metric(studio: Studio) -> None:
+    """The objective menu's BARN metric: the study maximises success x OT / clip(T, 2 OT,
+    8 OT) with OT from the first plan, and the status names it."""
+    from planner.tuning.navbench import OT_SPEED, barn_metric
+
+    at = studio.autotune
+    at.ui["objective"].value = "BARN metric"
+    try:
+        req = at.request()
+        assert req["objective"] == "BARN metric"
+        job = at.start(["att_gain"], 2, 0.5, 1, objective=req["objective"])
+        assert job is not None and job.finished.wait(120) and job.error is None, job
+    finally:
+        at.ui["objective"].value = "success, then time"
+    res = at.result
+    assert res is not None and res.best is not None
+    assert res.run.spec.objective.kind == "barn"
+    assert "BARN metric" in at.ui["status"].content
+    # trial 0 (the current values) scored the BARN metric of its run (the reference's run,
+    # evaluated again after the study), and the best is at least as good
+    (row,) = res.tuning_rows
+    want = barn_metric(row["success"], row["time_to_goal"], row["path_length"] / OT_SPEED)
+    trial0 = res.run.study.trials[0]
+    assert 0.0 < want <= 0.5 and trial0.values[0] == pytest.approx(want)
+    assert job.best_value is not None and job.best_value >= want
+
+
 def test_refused_requests_say_why(studio: Studio) -> None:
     at = studio.autotune
+    assert at.start(["att_gain"], 4, objective="fastest") is None
+    assert "objective must be one of" in studio.messages[-1]
     assert at.start([], 4) is None
     assert "at least one parameter" in studio.messages[-1]
     assert at.start(["att_gain"], 1000) is None

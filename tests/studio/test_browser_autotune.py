@@ -110,3 +110,39 @@ def test_autotune_from_the_browser(page: Any, studio: Studio) -> None:
     page.wait_for_function(
         "() => document.body.innerText.includes('Applied best trial')", timeout=10_000
     )
+
+
+def test_the_objective_menu_chooses_what_the_study_maximises(page: Any, studio: Studio) -> None:
+    """The user picks "BARN metric" in the objective menu and starts a study: the study
+    maximises BARN's metric and the status on the page says so."""
+    at = studio.autotune
+    for path, handle in at.ui["params"].items():
+        handle.value = path == "apf_local.att_gain"
+    at.ui["trials"].value = 2
+    at.ui["repeats"].value = 1
+    before = at.job
+    page.get_by_role("tab", name="Tune").click(force=True)
+    row = page.locator("label:visible", has_text="objective").first.locator(
+        "xpath=ancestor::div[3]"
+    )
+    row.locator("input:not([type=hidden])").first.click(force=True)
+    page.get_by_role("option", name="BARN metric", exact=True).click(force=True)
+    for _ in range(100):
+        if at.ui["objective"].value == "BARN metric":
+            break
+        page.wait_for_timeout(100)
+    assert at.ui["objective"].value == "BARN metric"
+    page.get_by_role("button", name="Auto-tune", exact=True).dispatch_event("click")
+    for _ in range(300):
+        if at.job is not before and at.job is not None:
+            break
+        page.wait_for_timeout(100)
+    job = at.job
+    assert job is not None and job is not before, "the Auto-tune click started no study"
+    assert job.finished.wait(120) and job.error is None, job.error
+    assert at.result is not None and at.result.run.spec.objective.kind == "barn"
+    page.wait_for_function(
+        "() => document.body.innerText.includes('2 / 2 trials')"
+        " && document.body.innerText.includes('(BARN metric; trial')",
+        timeout=60_000,
+    )
