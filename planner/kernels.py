@@ -42,6 +42,7 @@ Example::
 
 from __future__ import annotations
 
+import hashlib
 import importlib.machinery
 import importlib.util
 import json
@@ -168,11 +169,16 @@ class _Aot:
 
 
 def _read_wrapper_codes(extension: str) -> dict[str, types.CodeType]:
-    """The wrapper code objects saved for this build and this Python ({} if none)."""
+    """The wrapper code objects saved for this build and this Python ({} if none, or if
+    the file is damaged: it starts with the SHA-256 of the rest, checked before loading)."""
     try:
         with open(WRAPPERS_PATH, "rb") as f:
-            data = marshal.load(f)
-    except (OSError, EOFError, ValueError, TypeError):
+            blob = f.read()
+        digest, payload = blob[:32], blob[32:]
+        if len(digest) != 32 or hashlib.sha256(payload).digest() != digest:
+            return {}
+        data = marshal.loads(payload)
+    except Exception:  # noqa: BLE001  (an optional cache: anything wrong means compile)
         return {}
     if not (
         isinstance(data, dict)
@@ -189,18 +195,18 @@ def _read_wrapper_codes(extension: str) -> dict[str, types.CodeType]:
 
 
 def wrapper_codes() -> bytes:
-    """The code objects of the AOT wrappers this process built (marshal), for
+    """The code objects of the AOT wrappers this process built, for
     ``scripts/build_kernels.py`` to save next to the extension: a later process execs them
-    instead of compiling each wrapper's generated source. Keyed by that source, so a
-    wrapper whose source differs (another export, a changed kernel) is compiled as before."""
+    instead of compiling each wrapper's generated source. Keyed by the kernel and that
+    source, so a wrapper whose source differs (another export, a changed kernel) is
+    compiled as before. The bytes are the SHA-256 of the marshal payload, then the payload."""
     extension = os.path.basename(str(getattr(_AOT.module, "__file__", "")))
-    return marshal.dumps(
-        {
-            "magic": importlib.util.MAGIC_NUMBER,
-            "extension": extension,
-            "codes": dict(_AOT.compiled),
-        }
+    with _LOCK:
+        codes = dict(_AOT.compiled)
+    payload = marshal.dumps(
+        {"magic": importlib.util.MAGIC_NUMBER, "extension": extension, "codes": codes}
     )
+    return hashlib.sha256(payload).digest() + payload
 
 
 _AOT = _Aot()
@@ -413,12 +419,13 @@ def _aot_public(e: _Entry, exports: list[dict[str, Any]]) -> Any:
         body.append(f"        return _aot{j}({arglist})")
     body.append(f"    return _jit(_e)({arglist})")
     src = "\n".join([*defs, f"def {e.py_func.__name__}({arglist}):", *body]) + "\n"
-    code = _AOT.codes.get(src)
+    cache_key = f"{e.key}\n{src}"
+    code = _AOT.codes.get(cache_key)
     if code is None:
         code = compile(src, f"<aot {e.key}>", "exec")
     else:
         _AOT.cached += 1
-    _AOT.compiled[src] = code
+    _AOT.compiled[cache_key] = code
     exec(code, ns)  # noqa: S102
     return _kernel_object(e, ns[e.py_func.__name__])
 
@@ -495,18 +502,19 @@ def njit(*args: Any, **options: Any) -> Any:
     def decorate(fn: Any) -> Any:
         global _dirty
         e = _Entry(fn, options)
-        if MODE == "jit":
-            e.dispatcher = e.public = _numba.njit(**options)(fn)
-        else:
-            exports = [] if _PREFER_JIT else _live_exports(e)
-            if exports:
-                e.public = _aot_public(e, exports)
-                _AOT.used.add(e.key)
-            else:
-                e.public = _jit_public(e)
         # under the lock: a lazy import on one thread (the studio's server) may declare
-        # kernels while another (the simulation) builds the JIT copies in _refresh
+        # kernels while another (the simulation) builds the JIT copies in _refresh or
+        # calls prefer_jit (which must see this kernel, or this kernel its flag)
         with _LOCK:
+            if MODE == "jit":
+                e.dispatcher = e.public = _numba.njit(**options)(fn)
+            else:
+                exports = [] if _PREFER_JIT else _live_exports(e)
+                if exports:
+                    e.public = _aot_public(e, exports)
+                    _AOT.used.add(e.key)
+                else:
+                    e.public = _jit_public(e)
             if MODE != "jit":
                 _GLOBALS.setdefault(e.module, {})
                 _dirty = True

@@ -221,6 +221,7 @@ def _save_wrappers() -> int:
     """Import every module with an export in a fresh process on the new build and save the
     code objects of its AOT wrappers (``planner/_aot_kernels.code``): a cold start then
     execs them instead of compiling each one. Returns how many were saved."""
+    import hashlib
     import marshal
     import subprocess
 
@@ -231,8 +232,12 @@ def _save_wrappers() -> int:
     if res.returncode != 0:
         err = res.stderr.decode(errors="replace").strip().splitlines()
         raise RuntimeError(err[-1] if err else f"exit {res.returncode}")
-    write_bytes_atomic(kernels.WRAPPERS_PATH, res.stdout)
-    return len(marshal.loads(res.stdout)["codes"])
+    blob = res.stdout
+    if len(blob) < 32 or hashlib.sha256(blob[32:]).digest() != blob[:32]:
+        raise RuntimeError("the wrapper dump is not what planner.kernels.wrapper_codes writes")
+    n = len(marshal.loads(blob[32:])["codes"])
+    write_bytes_atomic(kernels.WRAPPERS_PATH, blob)
+    return n
 
 
 def _up_to_date() -> bool:

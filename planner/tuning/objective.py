@@ -150,6 +150,7 @@ def barn_score(rows: Sequence[Row], objective: Objective, *, floor: float) -> fl
         if length is None or not math.isfinite(float(length)):
             continue
         t = r.get("time_to_goal")
-        total += barn_metric(bool(r.get("success")), None if t is None else float(t),
-                             float(length) / OT_SPEED)  # fmt: skip
+        if t is None or not math.isfinite(float(t)):
+            continue  # no time to goal: not a success, 0
+        total += barn_metric(bool(r.get("success")), float(t), float(length) / OT_SPEED)
     return total / len(kept) if kept else 0.0

@@ -49,6 +49,7 @@ A range outside a parameter's bounds, an unknown name, an empty suite, a held-ou
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import stat
@@ -66,7 +67,7 @@ from planner.config.params import (
     with_values,
 )
 from planner.errors import ParameterError
-from planner.fileio import load_yaml
+from planner.fileio import load_yaml, short_repr
 from planner.tuning.spec import (
     MAX_SWEEP_BYTES,
     NAME_RE,
@@ -165,8 +166,11 @@ class Objective:
         if self.kind == "weights":
             return "weighted score: " + " + ".join(f"{w:g} x {m}" for m, w in self.weights)
         if self.kind == "barn":
+            # the lengths' digest: a resumed study must not mix scores of other lengths
+            digest = hashlib.sha256(repr(sorted(self.reference_lengths)).encode()).hexdigest()
             ref = (
-                f"reference lengths of {len(self.reference_lengths)} scenarios"
+                f"reference lengths of {len(self.reference_lengths)} scenarios "
+                f"(digest {digest[:8]})"
                 if self.reference_lengths
                 else "the first plan's length"
             )
@@ -252,8 +256,12 @@ def _err(source: str, key: str, problem: str) -> TuneError:
 
 
 def _number(source: str, key: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
-        raise _err(source, key, f"expected a number, got {v!r}")
+    try:
+        ok = not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(float(v))
+    except OverflowError:  # an int beyond float's range
+        ok = False
+    if not ok:
+        raise _err(source, key, f"expected a number, got {short_repr(v)}")
     return float(v)
 
 
@@ -330,7 +338,9 @@ def _parse_objective(source: str, raw: Any) -> Objective:
             return Objective(kind="barn")
         if not isinstance(opts, Mapping) or set(opts) - {"reference_lengths"}:
             raise _err(source, "objective.barn", "expected {reference_lengths: {name: metres}}")
-        lengths = opts.get("reference_lengths") or {}
+        lengths = opts.get("reference_lengths", {})
+        if lengths is None:
+            lengths = {}
         if not isinstance(lengths, Mapping):
             raise _err(
                 source, "objective.barn.reference_lengths", "expected a mapping of name: metres"
@@ -501,6 +511,14 @@ def check_spec(spec: TuneSpec) -> TuneSpec:
     except SweepError as exc:
         raise TuneError(str(exc)) from None
     used = {(r.scenario_path, r.seed) for r in tuning_runs}
+    names = {r.scenario for r in (*tuning_runs, *held_runs)}
+    for name, _ in spec.objective.reference_lengths:
+        if name not in names:
+            hint = did_you_mean(name, sorted(names), n=1)
+            raise TuneError(
+                f"{spec.source}: key 'objective.barn.reference_lengths': no scenario named "
+                f"{name!r} in the suite{hint}"
+            )
     for r in held_runs:
         if (r.scenario_path, r.seed) in used:
             raise TuneError(

@@ -208,22 +208,31 @@ def test_the_wrappers_come_from_the_build_and_act_as_compiled_ones() -> None:
 def test_unusable_saved_wrappers_are_ignored(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    import hashlib
     import importlib.util
     import marshal
+
+    def saved(magic: bytes, ext: str, codes: Any) -> bytes:
+        payload = marshal.dumps({"magic": magic, "extension": ext, "codes": codes})
+        return hashlib.sha256(payload).digest() + payload
 
     path = tmp_path / "w.code"
     monkeypatch.setattr(K, "WRAPPERS_PATH", str(path))
     assert K._read_wrapper_codes("x.so") == {}  # missing
     path.write_bytes(b"\x00garbage")
     assert K._read_wrapper_codes("x.so") == {}
-    good = {"f": compile("def f(): return 1", "<t>", "exec")}
-    for magic, ext in ((b"????", "x.so"), (importlib.util.MAGIC_NUMBER, "other.so")):
-        path.write_bytes(marshal.dumps({"magic": magic, "extension": ext, "codes": good}))
+    good = {"k\nsrc": compile("def f(): return 1", "<t>", "exec")}
+    magic = importlib.util.MAGIC_NUMBER
+    for m, ext in ((b"????", "x.so"), (magic, "other.so")):
+        path.write_bytes(saved(m, ext, good))
         assert K._read_wrapper_codes("x.so") == {}  # another Python, another build
-    path.write_bytes(
-        marshal.dumps({"magic": importlib.util.MAGIC_NUMBER, "extension": "x.so", "codes": good})
-    )
+    blob = saved(magic, "x.so", good)
+    path.write_bytes(blob)
     assert K._read_wrapper_codes("x.so") == good
+    # any damage after the digest (one flipped byte, a cut) is refused before loading
+    for bad in (blob[:40] + bytes([blob[40] ^ 0xFF]) + blob[41:], blob[:-7], blob[32:]):
+        path.write_bytes(bad)
+        assert K._read_wrapper_codes("x.so") == {}
 
 
 @needs_aot

@@ -116,6 +116,9 @@ def test_spec_space_kinds(tmp_path: Path) -> None:
         ({"objective": {"barn": {"reference_lengths": {"a": -2.0}}}}, "expected a length > 0"),
         ({"objective": {"barn": {"reference_lengths": {"a": "far"}}}}, "reference_lengths.a"),
         ({"objective": {"barn": {"ot": 3.0}}}, "expected {reference_lengths"),
+        ({"objective": {"barn": {"reference_lengths": {"a": 10**400}}}}, "expected a number"),
+        ({"objective": {"barn": {"reference_lengths": 0}}}, "expected a mapping"),
+        ({"objective": {"barn": {"reference_lengths": {"wal_goal": 7.0}}}}, "no scenario named"),
         ({"sampler": "cmaes"}, "expected one of tpe, random, nsga2"),
         ({"clearance_floor": -0.1}, "clearance_floor"),
         ({"held_out": [str(WALL_GOAL)]}, "is also a tuning run"),
@@ -185,6 +188,8 @@ def test_the_barn_objective_is_bench_nav_s_metric() -> None:
     assert score(plan, [row], floor=0.05, runs=1) == pytest.approx(8.0 / 20.0)
     assert score(refs, [row], floor=0.05, runs=1) == pytest.approx(0.25)  # the reference wins
     assert score(plan, [_row(True, 20.0, 0.3)], floor=0.05, runs=1) == 0.0  # no length at all
+    nan_time = [_row(True, float("nan"), 0.3), _row(True, 20.0, 0.3)]
+    assert score(refs, nan_time, floor=0.05, runs=2) == pytest.approx(0.25 / 2)
 
 
 def test_a_barn_objective_is_read_from_the_spec(tmp_path: Path) -> None:
