@@ -90,20 +90,22 @@ def test_a_params_file_goes_under_the_bench_values(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_the_shipped_2ms_file_drives_faster_than_the_defaults() -> None:
-    """maps/params/barn_mapless_2ms.yaml, on training-suite worlds it was neither tuned nor
-    held out on (seed 1, worlds 40-43; tuned on 0-19, held out 20-39): every run reaches
-    the goal without a collision, with a clearly better BARN metric than the defaults."""
+@pytest.mark.parametrize(("name", "speed"), [("barn_mapless_2ms", 2.0), ("barn_mapless_1ms", 1.0)])
+def test_a_shipped_speed_file_drives_faster_than_the_defaults(name: str, speed: float) -> None:
+    """maps/params/barn_mapless_{2,1}ms.yaml at their speed caps, on training-suite worlds
+    they were neither tuned nor held out on (seed 1, worlds 40, 42, 43; tuned on 0-19, held
+    out 20-39): every run reaches the goal without a collision, with a clearly better BARN
+    metric than the defaults."""
     from planner.config.yaml_io import overrides_from_file
     from planner.tuning.navbench import NavCase, run_case
 
-    path = Path(__file__).resolve().parents[2] / "maps" / "params" / "barn_mapless_2ms.yaml"
+    path = Path(__file__).resolve().parents[2] / "maps" / "params" / f"{name}.yaml"
     ov = tuple(sorted(overrides_from_file(str(path)).items()))
     assert all(k.startswith("apf_local.") for k, _ in ov)  # controller only, no robot limits
 
     def runs(o: tuple[tuple[str, Any], ...]) -> list[dict[str, Any]]:
         return [
-            run_case(NavCase("barn", "mapless", 2.0, True, i, suite_seed=1, overrides=o))
+            run_case(NavCase("barn", "mapless", speed, True, i, suite_seed=1, overrides=o))
             for i in (40, 42, 43)
         ]
 
