@@ -111,8 +111,8 @@ class _Aot:
         self.reason = ""
         self.stale: dict[str, str] = {}  # key -> why its export is not used
         self.used: set[str] = set()
-        #: wrapper source -> its code object, from the build (compiling 52 of them at
-        #: import is ~50 ms of a cold start)
+        #: "kernel key\nwrapper source" -> its code object, from the build (compiling 52
+        #: of them at import is ~50 ms of a cold start)
         self.codes: dict[str, types.CodeType] = {}
         self.compiled: dict[str, types.CodeType] = {}  # this process's wrappers
         self.cached = 0  # wrappers taken from ``codes``
@@ -170,10 +170,21 @@ class _Aot:
 
 def _read_wrapper_codes(extension: str) -> dict[str, types.CodeType]:
     """The wrapper code objects saved for this build and this Python ({} if none, or if
-    the file is damaged: it starts with the SHA-256 of the rest, checked before loading)."""
+    the file is damaged: see :func:`decode_wrapper_codes`)."""
     try:
         with open(WRAPPERS_PATH, "rb") as f:
             blob = f.read()
+    except OSError:
+        return {}
+    return decode_wrapper_codes(blob, extension)
+
+
+def decode_wrapper_codes(blob: bytes, extension: str) -> dict[str, types.CodeType]:
+    """The code objects in ``blob`` (what :func:`wrapper_codes` writes) when they were saved
+    for the extension file ``extension`` by this Python, else {}: the blob starts with the
+    SHA-256 of the rest, checked before anything is loaded, so a damaged file means
+    "compile as before"."""
+    try:
         digest, payload = blob[:32], blob[32:]
         if len(digest) != 32 or hashlib.sha256(payload).digest() != digest:
             return {}

@@ -221,8 +221,6 @@ def _save_wrappers() -> int:
     """Import every module with an export in a fresh process on the new build and save the
     code objects of its AOT wrappers (``planner/_aot_kernels.code``): a cold start then
     execs them instead of compiling each one. Returns how many were saved."""
-    import hashlib
-    import marshal
     import subprocess
 
     env = {k: v for k, v in os.environ.items() if k != kernels.MODE_ENV}
@@ -232,12 +230,12 @@ def _save_wrappers() -> int:
     if res.returncode != 0:
         err = res.stderr.decode(errors="replace").strip().splitlines()
         raise RuntimeError(err[-1] if err else f"exit {res.returncode}")
-    blob = res.stdout
-    if len(blob) < 32 or hashlib.sha256(blob[32:]).digest() != blob[:32]:
+    extension = str(json.loads(Path(kernels.MANIFEST_PATH).read_text())["extension"])
+    codes = kernels.decode_wrapper_codes(res.stdout, extension)
+    if not codes:
         raise RuntimeError("the wrapper dump is not what planner.kernels.wrapper_codes writes")
-    n = len(marshal.loads(blob[32:])["codes"])
-    write_bytes_atomic(kernels.WRAPPERS_PATH, blob)
-    return n
+    write_bytes_atomic(kernels.WRAPPERS_PATH, res.stdout)
+    return len(codes)
 
 
 def _up_to_date() -> bool:

@@ -348,8 +348,8 @@ def _parse_objective(source: str, raw: Any) -> Objective:
         refs: list[tuple[str, float]] = []
         for name, v in lengths.items():
             key = f"objective.barn.reference_lengths.{name}"
-            length = _number(source, key, v)
-            if not (math.isfinite(length) and length > 0):
+            length = _number(source, key, v)  # finite
+            if length <= 0:
                 raise _err(source, key, f"expected a length > 0 m, got {v!r}")
             refs.append((str(name), length))
         return Objective(kind="barn", reference_lengths=tuple(refs))
