@@ -53,6 +53,8 @@ import math
 import shutil
 import sys
 import tempfile
+import threading
+import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import CancelledError, Future
 from pathlib import Path
@@ -78,6 +80,7 @@ from studio.map_edit import MapEditor
 from studio.obstacle_drag import ObstacleDrag
 from studio.panels import Panels
 from studio.param_history import ParamHistory
+from studio.poster import PosterPage, PosterRenderer
 from studio.recording import BagRecording, Recording, RecordingResult
 from studio.render import RenderLoop
 from studio.replay import Replay, RunHistory
@@ -170,6 +173,9 @@ class Studio(CoreFacade):
         self._started = False
         self._detail: DetailViews | None = None
         self._obstacle_drag: ObstacleDrag | None = None
+        # the page's first picture until viser's client draws the scene (studio.poster)
+        self._page = PosterPage()
+        self._posters = PosterRenderer()
 
     # ------------------------------------------------------------------ settings and state
 
@@ -243,7 +249,9 @@ class Studio(CoreFacade):
             core.export_dir.mkdir(parents=True, exist_ok=True)
         core.tmpdir = Path(tempfile.mkdtemp(prefix="hybrid-planner-studio-"))
         try:
-            server = create_server(core.host, core.requested_port, label="Hybrid Planner Studio")
+            server = create_server(
+                core.host, core.requested_port, label="Hybrid Planner Studio", page=self._page
+            )
         except BaseException:
             self.stop()
             raise
@@ -285,10 +293,45 @@ class Studio(CoreFacade):
 
             runner.start()
             self._render.start()
+            self._page.poster = self._poster
+            threading.Thread(target=self._warm_poster, name="studio-poster", daemon=True).start()
         except BaseException:
             self.stop()
             raise
         return self
+
+    def _poster(self) -> bytes | None:
+        """The poster PNG of the live state (studio.poster; on a server worker thread)."""
+        core = self._core
+        runner, scene = core.runner, core.scene
+        grid = scene.grid if scene is not None else None
+        if runner is None or grid is None or core.stopped:
+            return None
+        params = runner.params
+        version = runner.version  # before the snapshot: a newer picture, never an older one
+        cm = self._render.live_costmap()
+        return self._posters.render(
+            grid,
+            runner.latest(),
+            cost=cm[1] if cm is not None else None,
+            cost_key=cm[0] if cm is not None else None,
+            robot_radius=float(params.robot.robot_radius),
+            goal_tolerance=float(params.local_planner.xy_goal_tolerance),
+            state=(version, id(params)),
+        )
+
+    def _warm_poster(self) -> None:
+        """Draw the first poster once the render loop has the costmap, so that the first page
+        does not wait for the map layer's build."""
+        deadline = time.monotonic() + 10.0
+        while self._render.live_costmap() is None and time.monotonic() < deadline:
+            if self._core.stopped:
+                return
+            time.sleep(0.05)
+        try:
+            self._poster()
+        except Exception:  # the page's own request draws it (or serves no poster)
+            log.debug("poster warm-up failed", exc_info=True)
 
     def stop(self) -> None:
         """Stop the render loop, then the runner (joined), then the server. Idempotent."""

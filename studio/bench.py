@@ -20,7 +20,10 @@ Measures, server side, on a ~1000 x 1000 cell map (5 x 6 tiled houses, 50 x 48 m
   the studio's: its scene messages alone (no GUI) and its GUI messages alone (with one small
   image as the map); per page also the CPU seconds Chromium used until the map was visible
   (all its processes: a figure the machine's load inflates much less than wall time);
-  plus the server-side build + PNG encode time of each layer.
+  plus the server-side build + PNG encode time of each layer. Also when the studio's
+  **poster** (:mod:`studio.poster`: a server-rendered picture of the map in the page itself,
+  shown until viser's scene has the map) was on screen, and what it costs viser's scene: warm
+  pages with and without it, alternated in one browser.
 
 Usage::
 
@@ -30,10 +33,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -88,6 +93,9 @@ FIRST_PICTURE_JS = """
     const now = performance.now();
     const m = window.__viserMutable;
     if (m && marks.connected === undefined) marks.connected = now;
+    // the studio's poster (studio.poster): its PNG decoded and in the page
+    const img = document.getElementById('hp-poster-img');
+    if (marks.poster === undefined && img?.complete && img.naturalWidth > 0) marks.poster = now;
     const node = m?.nodeRefFromName?.['/map/grid'];
     let tex = null;
     node?.traverse?.((o) => { if (o.material?.map?.image?.width > 2) tex = o.material.map; });
@@ -125,6 +133,7 @@ class PageOpen:
     visible: float
     ws_bytes: int
     cpu: float = float("nan")
+    poster: float = float("inf")
 
 
 def chromium_cpu_seconds() -> float:
@@ -145,9 +154,12 @@ def chromium_cpu_seconds() -> float:
     return total
 
 
-def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
+def first_picture_pages(
+    url: str, runs: int = 3, before: Callable[[int], None] | None = None
+) -> list[PageOpen]:
     """Open ``url`` in ``runs`` fresh pages of one headless Chromium (the first page of a
-    browser is cold: its caches and GPU process start with it)."""
+    browser is cold: its caches and GPU process start with it); ``before(i)`` is called
+    before page ``i`` is opened."""
     from playwright.sync_api import sync_playwright
 
     out = []
@@ -163,7 +175,9 @@ def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
             ],
         )
         try:
-            for _ in range(runs):
+            for i in range(runs):
+                if before is not None:
+                    before(i)
                 page = browser.new_page(viewport={"width": 1280, "height": 800})
                 got: list[int] = []
 
@@ -184,6 +198,7 @@ def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
                         visible=float(m["visible"]) / 1e3 if "visible" in m else float("inf"),
                         ws_bytes=nbytes,
                         cpu=cpu,
+                        poster=float(m["poster"]) / 1e3 if "poster" in m else float("inf"),
                     )
                 )
                 page.close()
@@ -192,11 +207,27 @@ def first_picture_pages(url: str, runs: int = 3) -> list[PageOpen]:
     return out
 
 
+def _poster_ab(st: Studio, *, pages: int) -> tuple[list[PageOpen], list[PageOpen]]:
+    """(pages with the poster, pages without it) of ``st``, alternated in one browser after a
+    discarded warm-up page: what the poster costs viser's scene."""
+    page = st._page
+    poster = page.poster
+
+    def before(i: int) -> None:
+        page.poster = poster if i % 2 == 0 else None
+
+    try:
+        opened = first_picture_pages(st.url, runs=1 + 2 * pages, before=before)
+    finally:
+        page.poster = poster
+    return opened[2::2], opened[1::2]
+
+
 def _first_picture(
     ypath: Path, *, overview: bool, pages: int
 ) -> tuple[float, list[PageOpen], dict[str, list[PageOpen]]]:
-    """(studio start s, pages, the split pages of :func:`_split_pages`: only with the
-    overview) with or without the big-map overview."""
+    """(studio start s, pages, the split pages of :func:`_split_pages` and the poster A/B of
+    :func:`_poster_ab`: only with the overview) with or without the big-map overview."""
     from studio import big_map
 
     saved = big_map.OVERVIEW_PX
@@ -210,6 +241,8 @@ def _first_picture(
             st.pause().result(10)
             opened = first_picture_pages(st.url, runs=pages)
             split = _split_pages(st, pages=pages) if overview else {}
+            if overview:
+                split["poster"], split["no poster"] = _poster_ab(st, pages=pages)
             return started, opened, split
         finally:
             st.stop()
@@ -271,8 +304,17 @@ def _pages_line(what: str, pages: list[PageOpen]) -> str:
     def med(xs: list[float]) -> float:
         return statistics.median(xs)
 
+    poster = ""
+    if any(math.isfinite(p.poster) for p in pages):
+        poster = (
+            f"the studio's poster (server-rendered map) shown {c.poster:.2f} s on a fresh "
+            f"browser, {med([p.poster for p in more]):.2f} s median of {len(more)} more pages "
+            f"(range {min(p.poster for p in more):.2f}-{max(p.poster for p in more):.2f} s); "
+            "viser's scene: "
+        )
     return (
-        f"first picture, {what}: page open -> map visible {c.visible:.2f} s on a fresh browser "
+        f"first picture, {what}: {poster}"
+        f"page open -> map visible {c.visible:.2f} s on a fresh browser "
         f"(html {c.html:.2f} s, viser client connected {c.connected:.2f} s, map texture "
         f"{c.texture:.2f} s), {med([p.visible for p in more]):.2f} s median of {len(more)} more "
         f"pages (range {min(p.visible for p in more):.2f}-{max(p.visible for p in more):.2f} s; "
@@ -298,6 +340,19 @@ def first_picture_figures(ypath: Path, *, pages: int = 3) -> None:
         ):
             if part in split:
                 print(_pages_line(label, split[part]))
+        if "poster" in split:
+            on, off = split["poster"], split["no poster"]
+
+            def med(xs: list[PageOpen]) -> float:
+                return statistics.median(p.visible for p in xs)
+
+            print(
+                f"poster A/B ({len(on)} + {len(off)} warm pages alternated, one browser): "
+                f"viser's scene shows the map {med(on):.2f} s with the poster "
+                f"({', '.join(f'{p.visible:.2f}' for p in on)}), {med(off):.2f} s without "
+                f"({', '.join(f'{p.visible:.2f}' for p in off)}); the poster itself "
+                f"{statistics.median(p.poster for p in on):.2f} s median"
+            )
     floor = _bare_viser_pages(pages=pages)
     print(_pages_line("bare viser page, one 64 x 64 image (floor)", floor))
     floor = _bare_viser_pages(environment_map=False, pages=pages)

@@ -357,6 +357,11 @@ class RenderLoop:
         notes = [self.goals.status_note(snap, gen), self.recording.status_note()]
         return [n for n in notes if n is not None]
 
+    def live_costmap(self) -> tuple[Any, NDArray[np.uint8]] | None:
+        """``((generation, costmap_version), cost)`` of the live costmap last drawn, or None
+        (cost (H, W) uint8; never written to)."""
+        return self._costmap
+
     def _compute_field(
         self, snap: Snapshot, gen: int
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:

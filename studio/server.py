@@ -79,10 +79,20 @@ def request_allowed(origin: str | None, host_header: str | None, bind_host: str)
 _serve_lock = threading.Lock()
 
 
+class PageHandler(Protocol):
+    """Answers the HTTP requests it owns, else passes them to viser's handler ``inner``
+    (:class:`studio.poster.PosterPage`)."""
+
+    def respond(
+        self, connection: Any, request: Any, inner: Callable[[Any, Any], Any] | None
+    ) -> Any: ...
+
+
 @contextlib.contextmanager
-def origin_guard(bind_host: str) -> Iterator[None]:
+def origin_guard(bind_host: str, page: PageHandler | None = None) -> Iterator[None]:
     """While viser builds its server, wrap ``websockets.asyncio.server.serve`` so every HTTP
-    and websocket request passes :func:`request_allowed` (403 otherwise)."""
+    and websocket request passes :func:`request_allowed` (403 otherwise); an allowed request
+    goes to ``page`` when given (which passes what it does not own on to viser)."""
     original = websockets.asyncio.server.serve
 
     def guarded_serve(handler: Any, *args: Any, **kwargs: Any) -> Any:
@@ -100,6 +110,8 @@ def origin_guard(bind_host: str) -> Iterator[None]:
             if not allowed:
                 log.warning("refused request from origin %r (Host %r)", origins, hosts)
                 return connection.respond(403, "Forbidden: foreign origin\n")
+            if page is not None:
+                return page.respond(connection, request, inner)
             return inner(connection, request) if inner is not None else None
 
         kwargs["process_request"] = process_request
@@ -158,15 +170,19 @@ def probe_bind(host: str, port: int) -> None:
                 raise OSError(f"cannot listen on {host}:{port}: {what}") from None
 
 
-def create_server(host: str, port: int, *, label: str) -> viser.ViserServer:
+def create_server(
+    host: str, port: int, *, label: str, page: PageHandler | None = None
+) -> viser.ViserServer:
     """The viser server of a studio (simulator or ROS): foreign origins refused
-    (:func:`origin_guard`), no share link, the studio's theme, no shadows, no environment map.
+    (:func:`origin_guard`), no share link, the studio's theme, no shadows, no environment map;
+    ``page`` answers the HTTP requests it owns (the simulator studio's poster,
+    :mod:`studio.poster`).
 
     Raises ValueError for a port outside 0..65535 and OSError when ``host``:``port`` cannot
     be bound (a busy port is refused, never replaced by another one)."""
     port = check_port(port)
     probe_bind(host, port)
-    with origin_guard(host), _quiet_stdout():
+    with origin_guard(host, page), _quiet_stdout():
         server = viser.ViserServer(host=host, port=port, verbose=False)
     if port != 0 and server.get_port() != port:  # taken between the probe and the bind
         got = server.get_port()

@@ -27,6 +27,7 @@ from PIL import Image, ImageDraw
 from planner.errors import HybridPlannerError
 from planner.sim.simulator import Snapshot
 from planner.world.grid import OccupancyGrid
+from studio import big_map as BM
 from studio import layers as L
 
 FORMATS = ("MP4", "GIF")
@@ -66,26 +67,32 @@ class FrameRenderer:
     ) -> None:
         g = grid.geometry
         self.geometry = g
+        if max_side < 2:
+            raise ValueError(f"max_side must be at least 2 px, got {max_side}")
         k = max(1, min(8, max_side // max(g.width, g.height)))
-        base = L.occupancy_rgb(grid.data).astype(np.float64)
+        # a map bigger than a frame: f x f cells per pixel, each pixel keeping its block's most
+        # important cell (studio.big_map: one-cell walls never vanish, as in the scene)
+        f = BM.overview_factor(g.height, g.width, max_px=max_side)
+        data = BM.reduce_occupancy(grid.data, f) if f > 1 else grid.data
+        base = L.occupancy_rgb(data).astype(np.float64)
         if cost is not None and cost.shape == grid.data.shape:
-            ov = L.costmap_rgba(cost).astype(np.float64)
+            ov = L.costmap_rgba(BM.reduce_cost(cost, f) if f > 1 else cost).astype(np.float64)
             a = ov[..., 3:4] / 255.0
             base = base * (1.0 - a) + ov[..., :3] * a
         img = Image.fromarray(np.rint(base).astype(np.uint8)[::-1])  # row 0 at the bottom
-        w, h = g.width * k, g.height * k
-        if max(w, h) > max_side:  # a big map: shrink
-            s = max_side / max(w, h)
-            w, h = max(2, int(w * s)), max(2, int(h * s))
-            img = img.resize((w, h), Image.Resampling.BILINEAR)
+        if f > 1:  # one pixel per block; the last blocks may reach past the map (unknown)
+            w, h = img.size
+            self.px_per_m = 1.0 / (f * g.resolution)
         else:
+            w, h = g.width * k, g.height * k
             img = img.resize((w, h), Image.Resampling.NEAREST)
+            self.px_per_m = k / g.resolution
         # even sizes (H.264 with yuv420p); CAPTION_H is even
-        self.w, self.map_h = w - w % 2, h - h % 2
+        self.w, self.map_h = max(2, w - w % 2), max(2, h - h % 2)
         self.h = self.map_h + CAPTION_H
         self.base = Image.new("RGB", (self.w, self.h), (255, 255, 255))
-        self.base.paste(img.crop((0, 0, self.w, self.map_h)), (0, CAPTION_H))
-        self.px_per_m = self.w / (g.width * g.resolution)
+        # the image's bottom row is the map's row 0: keep it, crop an odd row at the top
+        self.base.paste(img.crop((0, h - self.map_h, self.w, h)), (0, CAPTION_H))
 
     def px(self, x: float, y: float) -> tuple[float, float]:
         g = self.geometry

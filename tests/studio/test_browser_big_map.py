@@ -83,6 +83,90 @@ def test_big_map_overview_then_full_resolution_when_zoomed(studio: Studio, wait:
             browser.close()
 
 
+def screenshot_rgb(page: Any, clip: dict[str, float] | None = None) -> Any:
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    png = page.screenshot(clip=clip) if clip else page.screenshot()
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int64)
+
+
+def test_the_page_shows_the_poster_of_the_map_until_the_scene_draws_it(studio: Studio) -> None:
+    """What a user opening the page sees first: the studio's poster of the 2000 x 2000 map
+    (studio.poster), in the page before viser's client runs; once the scene shows the map
+    the poster is gone and the canvas shows the map itself."""
+    import io
+    import re
+
+    import numpy as np
+    from PIL import Image
+
+    from studio.poster import POSTER_PATH
+
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=LAUNCH_ARGS)
+        try:
+            # the studio's page with viser's client script taken out: the poster alone, as the
+            # user sees it while the client loads
+            page = browser.new_page(viewport={"width": 1024, "height": 680})
+
+            def without_viser(route: Any) -> None:
+                response = route.fetch()
+                html = response.text()
+                assert 'id="hp-poster"' in html  # the poster comes with the studio's page
+                bare = re.sub(r"<script data-p=.*?</script>", "", html, count=1, flags=re.S)
+                assert len(bare) < len(html) - 100_000  # viser's bundle went
+                route.fulfill(response=response, body=bare)
+
+            page.route(studio.url + "/", without_viser)
+            page.goto(studio.url + "/", wait_until="commit")
+            page.wait_for_function(
+                "() => document.getElementById('hp-poster-img')?.complete", timeout=60_000
+            )
+            assert "loading the interactive view" in page.inner_text("#hp-poster-note")
+            box = page.locator("#hp-poster-img").bounding_box()
+            assert box is not None and box["width"] > 300 and box["height"] > 300
+            seen = screenshot_rgb(page, clip=box)
+            png = page.evaluate(
+                "() => fetch(document.getElementById('hp-poster-img').src)"
+                ".then(r => r.arrayBuffer()).then(b => Array.from(new Uint8Array(b)))"
+            )
+            poster = Image.open(io.BytesIO(bytes(png))).convert("RGB")
+            want = np.asarray(poster.resize((64, 64), Image.Resampling.BOX)).astype(np.int64)
+            got = np.asarray(
+                Image.fromarray(seen.astype(np.uint8)).resize((64, 64), Image.Resampling.BOX)
+            ).astype(np.int64)
+            assert np.abs(got - want).mean() < 12  # the screen shows the poster
+            walls = np.asarray(poster).astype(np.int64).sum(axis=2) < 250
+            assert walls.mean() > 0.05  # and the poster shows the map's walls
+            # the studio serves the same picture, drawn from its live state
+            served = page.evaluate(
+                f"() => fetch('{POSTER_PATH}').then(r => r.arrayBuffer())"
+                ".then(b => Array.from(new Uint8Array(b)))"
+            )
+            assert bytes(served) == bytes(png)
+            page.close()
+
+            # a normal page: the poster comes before viser's scene has the map, and goes
+            page = browser.new_page(viewport={"width": 1024, "height": 680})
+            page.goto(studio.url, wait_until="commit")
+            m = page.evaluate(FIRST_PICTURE_JS)
+            print(
+                f"poster {m['poster'] / 1e3:.2f} s, map texture {m['texture'] / 1e3:.2f} s, "
+                f"map visible {m['visible'] / 1e3:.2f} s after the page opened"
+            )
+            assert m["poster"] < m["texture"] <= m["visible"]
+            page.wait_for_function("() => !document.getElementById('hp-poster')", timeout=10_000)
+            rect = page.locator("canvas").first.bounding_box()
+            assert rect is not None
+            canvas = screenshot_rgb(page, clip=rect)
+            assert (canvas.sum(axis=2) < 250).mean() > 0.02  # the scene's map: its walls
+        finally:
+            browser.close()
+
+
 PROJECT_JS = """
 ([name, dx, dy]) => {
   const m = window.__viserMutable;

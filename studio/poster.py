@@ -1,0 +1,235 @@
+"""The page's first picture: a server-rendered image of the map, shown until viser's own
+client has drawn the scene.
+
+viser's client (one 0.8 MB page: a zstd-packed React + three.js bundle) needs 3-5 s on a
+2-core machine with software WebGL before its canvas shows anything, whatever the scene holds
+(``python -m studio.bench --size 2000``: the bare-viser floor). So the studio's page carries,
+in front of that canvas, a **poster**: one PNG of the current state, drawn by the video
+export's renderer (:class:`studio.video.FrameRenderer`: map and costmap with the big-map
+block reduction, path, trajectory, start, goal, robot, laser, caption) and put into the page
+itself (a ``data:`` URL), so that it is there when the HTML is parsed, before viser's bundle
+takes the browser's main thread. It fits the canvas once the canvas exists, says that the
+interactive view is loading, takes no pointer events and fades out once the scene shows the
+map (its texture in the scene, the canvas at full opacity: the same test as
+``studio.bench``'s "map visible"). The same PNG is served at :data:`POSTER_PATH`.
+
+* :func:`inject` puts the poster's markup into viser's page;
+* :class:`PosterPage` answers the two requests (the page with the poster, the poster PNG) for
+  :func:`studio.server.origin_guard`, behind its origin checks, drawing off the event loop;
+* :class:`PosterRenderer` draws the PNG, keeping the map layer of the last map and costmap
+  and the PNG while nothing changed.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import gzip
+import http
+import io
+import logging
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image
+from websockets.datastructures import Headers
+from websockets.http11 import Response
+
+from planner.world.grid import OccupancyGrid
+from studio.video import FrameRenderer
+
+log = logging.getLogger(__name__)
+
+#: Where the page fetches the poster PNG.
+POSTER_PATH = "/hp-poster.png"
+#: Longest side of the poster's map (px): the big-map overview's size.
+POSTER_PX = 1024
+#: A poster not drawn within this is left out (the page is not held back for it; the drawing
+#: goes on and the next page has it).
+RENDER_TIMEOUT_S = 1.0
+
+#: The markup put before ``</body>`` (``{src}``: the poster's ``data:`` URL): the poster over
+#: the whole window, fitted to viser's canvas once it exists, removed once the scene shows the
+#: map (or after 120 s, or when the image cannot be shown).
+POSTER_HTML = (
+    '<div id="hp-poster" style="position:fixed;left:0;top:0;width:100vw;height:100vh;'
+    "z-index:5;background:#ffffff;pointer-events:none;transition:opacity .25s;"
+    'display:flex;align-items:center;justify-content:center;">'
+    '<img id="hp-poster-img" src="{src}" alt="the map" '
+    'style="max-width:100%;max-height:100%;object-fit:contain;" '
+    "onerror=\"document.getElementById('hp-poster').remove()\">"
+    '<div id="hp-poster-note" style="position:absolute;left:10px;bottom:8px;'
+    'font:13px sans-serif;color:#333;background:rgba(255,255,255,.8);padding:2px 6px;">'
+    "loading the interactive view&hellip;</div></div>"
+    "<script>(function(){"
+    "var el=document.getElementById('hp-poster'),t0=performance.now();"
+    "function shown(m){var n=m&&m.nodeRefFromName&&m.nodeRefFromName['/map/grid'],t=false;"
+    "if(n&&n.traverse)n.traverse(function(o){var i=o.material&&o.material.map&&"
+    "o.material.map.image;if(i&&i.width>2)t=true;});"
+    "return t&&m.canvas&&parseFloat(getComputedStyle(m.canvas).opacity)>=0.99;}"
+    "function tick(){if(!el.isConnected)return;var m=window.__viserMutable;"
+    "if(m&&m.canvas){var r=m.canvas.getBoundingClientRect();if(r.width>0&&r.height>0){"
+    "el.style.left=r.left+'px';el.style.top=r.top+'px';el.style.width=r.width+'px';"
+    "el.style.height=r.height+'px';}}"
+    "if(shown(m)||performance.now()-t0>120000){el.style.opacity='0';"
+    "setTimeout(function(){el.remove();},300);return;}"
+    "setTimeout(tick,100);}tick();})();</script>"
+)
+
+
+def poster_html(png: bytes) -> str:
+    """:data:`POSTER_HTML` showing ``png``."""
+    return POSTER_HTML.replace("{src}", "data:image/png;base64," + base64.b64encode(png).decode())
+
+
+def inject(page: str, png: bytes) -> str:
+    """viser's page with the poster of ``png`` (:func:`poster_html`) before its ``</body>``
+    (unchanged without one)."""
+    at = page.rfind("</body>")
+    if at < 0:
+        return page
+    return page[:at] + poster_html(png) + page[at:]
+
+
+def png_bytes(rgb: NDArray[np.uint8]) -> bytes:
+    """(H, W, 3) uint8 -> PNG (fast zlib level: a 1000 x 1000 poster in ~30 ms)."""
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgb)).save(buf, format="PNG", compress_level=1)
+    return buf.getvalue()
+
+
+class PosterRenderer:
+    """Draws posters, keeping the map layer (:class:`studio.video.FrameRenderer`) of the last
+    ``(grid, costmap key)`` -- a new map or costmap costs one layer build (~0.2 s for
+    2000 x 2000 cells), a moved robot only the drawing and the PNG (~40-100 ms) -- and the
+    last PNG while its ``state`` key is the same. Thread-safe."""
+
+    def __init__(self, *, max_side: int = POSTER_PX) -> None:
+        self.max_side = max_side
+        self._lock = threading.Lock()
+        self._key: tuple[int, object] | None = None
+        self._frames: FrameRenderer | None = None
+        self._png: tuple[object, bytes] | None = None
+
+    def render(
+        self,
+        grid: OccupancyGrid,
+        snapshot: Any,
+        *,
+        cost: NDArray[np.uint8] | None = None,
+        cost_key: object = None,
+        robot_radius: float,
+        goal_tolerance: float,
+        state: object = None,
+    ) -> bytes:
+        """The poster of ``snapshot`` (a ``planner.sim.simulator.Snapshot``) on ``grid``
+        with the costmap ``cost`` (H, W) uint8 (or none) as PNG bytes. ``cost_key`` names the
+        costmap's version (same key: the kept layer is reused); ``state`` names the whole
+        drawn state (same key and layer, not None: the kept PNG is returned)."""
+        key = (id(grid), cost_key if cost is not None else None)
+        with self._lock:
+            if self._frames is None or self._key != key:
+                self._frames = FrameRenderer(grid, cost, max_side=self.max_side)
+                self._key = key
+                self._png = None
+            if state is not None and self._png is not None and self._png[0] == state:
+                return self._png[1]
+            png = png_bytes(self._frames.render(snapshot, robot_radius, goal_tolerance))
+            self._png = (state, png) if state is not None else None
+            return png
+
+
+class PosterPage:
+    """Serves the page with the poster and the poster PNG (:meth:`respond`), for the HTTP
+    handler of :func:`studio.server.origin_guard`.
+
+    ``poster`` (set once the studio's scene exists; None: no poster, viser's page as it is)
+    returns the PNG bytes or None; it runs on a worker thread, never on the server's event
+    loop, and is given :data:`RENDER_TIMEOUT_S` (past that, or if it fails, the page is
+    served without a poster)."""
+
+    def __init__(self) -> None:
+        self.poster: Callable[[], bytes | None] | None = None
+        self._viser_page: tuple[bytes, str] | None = None
+
+    def respond(
+        self, connection: Any, request: Any, inner: Callable[[Any, Any], Any] | None
+    ) -> Any:
+        """The response to ``request`` (after the origin checks): for ``/``, viser's page with
+        the poster in it, and at :data:`POSTER_PATH` the poster PNG (both coroutines: drawn
+        off the event loop); anything else as ``inner`` (viser's handler) answers."""
+        path = request.path.partition("?")[0]
+        if self.poster is not None and request.headers.get("Upgrade") != "websocket":
+            if path == POSTER_PATH:
+                return self._poster_response()
+            if path in ("/", "/index.html"):
+                response = inner(connection, request) if inner is not None else None
+                return self._page_response(response)
+        return inner(connection, request) if inner is not None else None
+
+    async def _png(self) -> bytes | None:
+        fn = self.poster
+        if fn is None:
+            return None
+        try:
+            return await asyncio.wait_for(asyncio.to_thread(fn), RENDER_TIMEOUT_S)
+        except Exception as exc:  # no poster then: the page shows viser's own loading
+            log.warning("no poster: %s", exc or type(exc).__name__)
+            return None
+
+    def _html_of(self, body: bytes, gzipped: bool) -> str:
+        """viser's page, decoded (kept: it does not change while the server runs)."""
+        kept = self._viser_page
+        if kept is not None and kept[0] is body:
+            return kept[1]
+        html = (gzip.decompress(body) if gzipped else body).decode("utf-8")
+        self._viser_page = (body, html)
+        return html
+
+    async def _page_response(self, response: Any) -> Any:
+        if not isinstance(response, Response) or response.status_code != 200:
+            return response
+        ctype = response.headers.get("Content-Type", "")
+        if not ctype.startswith("text/html"):
+            return response
+        gzipped = response.headers.get("Content-Encoding") == "gzip"
+        png = await self._png()
+        if not png:
+            return response
+
+        def build() -> bytes:
+            page = inject(self._html_of(bytes(response.body), gzipped), png).encode("utf-8")
+            return gzip.compress(page, compresslevel=1) if gzipped else page
+
+        try:
+            body = await asyncio.to_thread(build)
+        except (OSError, UnicodeDecodeError, EOFError) as exc:
+            log.warning("page served without its poster: %s", exc)
+            return response
+        headers = Headers(
+            [
+                ("Content-Type", ctype),
+                ("Content-Length", str(len(body))),
+                ("Content-Encoding", "gzip" if gzipped else "identity"),
+                ("Cache-Control", "no-store"),
+            ]
+        )
+        return Response(200, "OK", headers, body)
+
+    async def _poster_response(self) -> Response:
+        data = await self._png()
+        if not data:
+            return Response(
+                http.HTTPStatus.NOT_FOUND, "NOT FOUND", Headers([("Content-Length", "0")]), b""
+            )
+        headers = Headers(
+            [
+                ("Content-Type", "image/png"),
+                ("Content-Length", str(len(data))),
+                ("Cache-Control", "no-store"),
+            ]
+        )
+        return Response(200, "OK", headers, data)
