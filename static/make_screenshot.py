@@ -76,6 +76,7 @@ def main(argv: list[str]) -> int:
             page.wait_for_function(
                 "() => !!window.__viserMutable?.nodeRefFromName?.['/robot']", timeout=60_000
             )
+            page.wait_for_function("() => !document.getElementById('hp-poster')", timeout=60_000)
             studio.reset().result(10)
             # replay the (deterministic) run exactly to the chosen step, drawing as it goes
             for _ in range(steps // 20):

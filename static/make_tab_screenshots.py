@@ -55,6 +55,7 @@ def main(argv: list[str]) -> int:
                 "() => !document.body.innerText.includes('Connecting...')", timeout=120_000
             )
             page.wait_for_function("() => !!(window.__hp && window.__hp.ready)", timeout=120_000)
+            page.wait_for_function("() => !document.getElementById('hp-poster')", timeout=120_000)
             time.sleep(2.0)
             page.evaluate(
                 "() => document.querySelectorAll('.mantine-Notification-closeButton')"

@@ -39,6 +39,8 @@ def open_page(url: str) -> Iterator[Any]:
         pg.wait_for_function(
             "() => !!window.__viserMutable?.nodeRefFromName?.['/robot']", timeout=60_000
         )
+        # the studio's poster (studio.poster) is gone once the scene shows the map
+        pg.wait_for_function("() => !document.getElementById('hp-poster')", timeout=60_000)
         pg.wait_for_function("() => !!(window.__hp && window.__hp.ready)", timeout=30_000)
         close_notifications(pg)
         try:

@@ -67,6 +67,8 @@ def page(studio: Studio) -> Iterator[Any]:
         pg.wait_for_function(
             "() => !!window.__viserMutable?.nodeRefFromName?.['/robot']", timeout=60_000
         )
+        # the studio's poster (studio.poster) is gone once the scene shows the map
+        pg.wait_for_function("() => !document.getElementById('hp-poster')", timeout=60_000)
         pg.evaluate(
             "() => document.querySelectorAll('.mantine-Notification-closeButton')"
             ".forEach((b) => b.click())"

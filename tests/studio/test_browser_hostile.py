@@ -74,6 +74,7 @@ def open_page(browser: Any, studio: Studio) -> Any:
     pg.goto(studio.url)
     pg.wait_for_function("() => !document.body.innerText.includes('Connecting...')")
     pg.wait_for_function("() => !!window.__viserMutable?.nodeRefFromName?.['/robot']")
+    pg.wait_for_function("() => !document.getElementById('hp-poster')")  # scene shows the map
     close_notifications(pg)
     return pg
 
