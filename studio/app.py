@@ -301,15 +301,18 @@ class Studio(CoreFacade):
         return self
 
     def _poster(self) -> bytes | None:
-        """The poster PNG of the live state (studio.poster; on a server worker thread)."""
+        """The poster PNG of the live state (studio.poster; on a server worker thread): the
+        live map, costmap and run (a replayed bag's map comes with the scene)."""
         core = self._core
-        runner, scene = core.runner, core.scene
-        grid = scene.grid if scene is not None else None
-        if runner is None or grid is None or core.stopped:
+        runner = core.runner
+        if runner is None or core.scene is None or core.stopped:
             return None
+        grid = core.scenario.map.grid
         params = runner.params
         version = runner.version  # before the snapshot: a newer picture, never an older one
         cm = self._render.live_costmap()
+        if cm is not None and cm[0][0] != core.generation:  # the map before a switch
+            cm = None
         return self._posters.render(
             grid,
             runner.latest(),

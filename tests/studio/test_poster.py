@@ -218,3 +218,32 @@ def test_a_users_map_from_disk_gets_its_poster(tmp_path: Path) -> None:
         assert not (img[int(v), int(u)] == wall).all()
     finally:
         st.stop()
+
+
+def test_after_a_map_switch_the_poster_shows_the_new_map(wait: Any) -> None:
+    st = Studio(port=0)
+    st.start()
+    try:
+        st.pause().result(30)
+        before = poster_of(get(st.url + "/")[2].decode())
+        other = next(e for e in st._core.entries if e.label != st._core.entry.label)
+        assert st.load_entry(other.label)
+        grid = st._core.scenario.map.grid
+
+        def shows_new_map() -> bool:
+            img = Image.open(io.BytesIO(poster_of(get(st.url + "/")[2].decode())))
+            frames = st._posters._frames
+            return (
+                frames is not None
+                and frames.geometry == grid.geometry
+                and img.size
+                == (
+                    frames.w,
+                    frames.h,
+                )
+            )
+
+        wait(shows_new_map, timeout=30)
+        assert poster_of(get(st.url + "/")[2].decode()) != before
+    finally:
+        st.stop()
