@@ -31,6 +31,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,16 +41,14 @@ from planner.control.apf import FieldState, Forces, beam_weights, field_forces, 
 from planner.control.apf_step import guard_geometry
 from planner.control.checkers import GoalChecker
 from planner.control.collision import Prediction, footprint_clearance
+from planner.control.command_step import MODES, apf_command, command_constants
 from planner.control.path_tracker import PathTracker
 from planner.control.pid import HeadingPid
 from planner.control.regulation import RegulationOptions, SpeedLimit, regulated_speed_limit
-from planner.types import LaserScan, Pose2D, Twist2D, wrap_angle
+from planner.types import LaserScan, Pose2D, Twist2D
 from planner.world.footprint import Footprint
 
 _EMPTY_1 = np.zeros(0)
-#: the C library's hypot (numpy's), which the force norm has always used; CPython's
-#: ``math.hypot`` differs from it in the last bit for some inputs
-_c_hypot = np.hypot
 _EMPTY_2 = np.zeros((0, 2))
 
 
@@ -118,6 +117,8 @@ class ApfController:
         #: the smallest planned clearance within two vertices of each path vertex (m)
         self._near_min_arr = _EMPTY_1
         self._field: FieldState | None = None
+        #: the local parameters :attr:`_field` was last made or checked against
+        self._field_local: LocalPlannerParams | None = None
         self.goal: NDArray[np.float64] | None = None
         self.goal_yaw: float | None = None
         #: the last command (None after a reset: the low-pass then starts from the velocity)
@@ -131,6 +132,10 @@ class ApfController:
         #: how far along the path the last target was, m (the lookahead, or less where
         #: ``visible_lookahead`` shortened it)
         self.carrot_distance = local.lookahead
+        #: :func:`command_constants` of (local, robot, regulation), rebuilt when one is
+        #: another object
+        self._consts_key: tuple[object, object, object] = (None, None, None)
+        self._consts: tuple[tuple[Any, ...], tuple[Any, ...]] = ((), ())
 
     def _set_body(self, robot: RobotParams) -> None:
         fp = Footprint.from_params(robot)
@@ -332,12 +337,12 @@ class ApfController:
                 the movers' predicted rims the field repels from).
         """
         lp = self.local
-        if self.goal is None:
+        goal = self.goal
+        if goal is None:
             z = np.zeros(2)
             return Command(Twist2D(), Forces(z, z, z), np.array([pose.x, pose.y]), "idle", 0.0)
         if self.prev is None:
             self.prev = velocity
-        d_goal = math.hypot(self.goal[0] - pose.x, self.goal[1] - pose.y)
         if obstacle_points is None and scan is not None:
             obstacle_points = scan.points_world(pose)
             weights = beam_weights(scan.angle_increment, obstacle_points.shape[0])
@@ -346,72 +351,54 @@ class ApfController:
             inc = beam_increment if beam_increment is not None else 2 * math.pi / 360
             weights = beam_weights(inc, obstacle_points.shape[0])
         sight = obstacle_points if sight_points is None else sight_points
-        if lp.follow_path and self.tracker is not None:
+        o = self.regulation
+        tr = self.tracker
+        following = lp.follow_path and tr is not None
+        if following:
             target, field, forces, nearest = self._path_geometry(
                 pose, t_now, obstacle_points, weights, sight=sight, speed=velocity.v
             )
-            limit = self.speed_limit(pose, target, obstacle_points, d_goal, nearest=nearest)
         else:
             target = self.lookahead_point(pose, t_now, sight, speed=velocity.v)
             field = self.field_state(t_now)
             xy = np.array([pose.x, pose.y])
             forces = field_forces(xy, target, obstacle_points, weights, field)
-            limit = self.speed_limit(pose, target, obstacle_points, d_goal)
-        max_vel_x = min(lp.max_speed, self.robot.max_vel_x)
-        mode = "apf"
-        xy_reached = goal_checker is not None and goal_checker.xy_reached
-        if xy_reached and self.goal_yaw is not None:
-            e = float(wrap_angle(self.goal_yaw - pose.theta))
-            v_t, w_t, mode = 0.0, self._steer(e, dt), "align_yaw"
-        elif lp.final_approach_radius > 0 and d_goal <= lp.final_approach_radius:
-            mode = "final_approach"
-            heading = math.atan2(self.goal[1] - pose.y, self.goal[0] - pose.x)
-            e = float(wrap_angle(heading - pose.theta))
-            w_t = self._steer(e, dt)
-            v_t = (
-                0.0
-                if abs(e) > lp.rotate_in_place_angle
-                else min(max_vel_x, 1.0 * d_goal) * math.cos(e)
+            nearest = (
+                footprint_clearance(
+                    pose, obstacle_points, radius=self.body_radius, polygon=self.body_polygon
+                )
+                if o.use_proximity
+                else math.inf
             )
-            v_t = min(v_t, limit.limit)
-        else:
-            fx, fy = float(forces.total[0]), float(forces.total[1])
-            if lp.use_lowpass:
-                # Fix 4 also filters the force the heading follows: near obstacles the Khatib
-                # field changes steeply with position and laser noise, and an unfiltered
-                # heading target flips from side to side.
-                if self._f_filt is not None:
-                    a = lp.alpha
-                    fx = a * fx + (1.0 - a) * self._f_filt[0]
-                    fy = a * fy + (1.0 - a) * self._f_filt[1]
-                self._f_filt = (fx, fy)
-            fn = float(_c_hypot(fx, fy))
-            if fn < 1e-9:
-                e, v_t, w_t = 0.0, 0.0, 0.0
-            else:
-                e = float(wrap_angle(math.atan2(fy, fx) - pose.theta))
-                w_t = self._steer(e, dt)
-                if abs(e) > lp.rotate_in_place_angle:
-                    v_t, mode = 0.0, "rotate"
-                else:
-                    # the pull at the nominal lookahead (with a speed-scaled lookahead, at
-                    # the lookahead driven, up to the conic distance: a slow start must not
-                    # shorten the lookahead and so weaken the pull that would speed it up)
-                    la = lp.lookahead
-                    if lp.use_velocity_scaled_lookahead_dist:
-                        la = min(self.base_lookahead(velocity.v), lp.att_conic_distance)
-                    nominal = max(lp.att_gain * la, 1e-6)
-                    v_t = max_vel_x * max(0.0, math.cos(e)) * min(1.0, fn / nominal)
-                    v_t = min(v_t, limit.limit)
-        if lp.use_lowpass:
-            a = lp.alpha
-            v_out = a * v_t + (1.0 - a) * self.prev.v
-            w_out = a * w_t + (1.0 - a) * self.prev.w
-        else:
-            v_out, w_out = v_t, w_t
-        twist = Twist2D(float(v_out), float(w_out))
+        total = forces.total
+        filt = self._f_filt
+        pid = self.pid
+        prev = self.prev
+        goal_yaw = self.goal_yaw
+        (v, w, code, e, lim, cs, ps, sa, near, has_filt, filt_x, filt_y, integral,
+         has_pid_prev, pid_prev) = apf_command(
+            float(pose.x), float(pose.y), float(pose.theta), float(velocity.v),
+            float(prev.v), float(prev.w), float(goal[0]), float(goal[1]),
+            goal_yaw is not None, 0.0 if goal_yaw is None else float(goal_yaw),
+            goal_checker is not None and goal_checker.xy_reached,
+            float(total[0]), float(total[1]), float(target[0]), float(target[1]),
+            float(nearest), following,
+            float(tr.length - tr.progress_s) if following else 0.0,  # type: ignore[union-attr]
+            filt is not None, 0.0 if filt is None else float(filt[0]),
+            0.0 if filt is None else float(filt[1]), float(dt),
+            float(pid.kp), float(pid.ki), float(pid.kd), float(pid.limit), float(pid.integral),
+            pid.prev is not None, 0.0 if pid.prev is None else float(pid.prev),
+            *self._constants()[1],
+        )  # fmt: skip
+        if has_filt:
+            self._f_filt = (filt_x, filt_y)
+        pid.integral = integral
+        if has_pid_prev:
+            pid.prev = pid_prev
+        twist = Twist2D(v, w)
         self.prev = twist
-        return Command(twist, forces, target, mode, e, field, limit)
+        limit = SpeedLimit(lim, cs, ps, sa, near)
+        return Command(twist, forces, target, MODES[code], e, field, limit)
 
     def _path_geometry(
         self,
@@ -433,7 +420,8 @@ class ApfController:
         tr = self.tracker
         goal = self.goal
         assert tr is not None and goal is not None
-        code = goal_factor_code(lp.goal_factor)
+        (visible, visible_radius, rho0_lp, rho0_floor, eta, code, alpha_goal, ge_cui_n,
+         att_gain, max_force, body_radius, proximity) = self._constants()[0]  # fmt: skip
         escaping = t_now < self.gain_until
         gain = self.lookahead_gain if escaping else 1.0
         rep_scale = self.escape_rep_scale if escaping else 1.0
@@ -443,54 +431,38 @@ class ApfController:
         out = np.empty((3, 2))
         pts = np.ascontiguousarray(obstacle_points, dtype=np.float64).reshape(-1, 2)
         s, carrot, tx, ty, rho0, nearest = guard_geometry(
-            float(pose.x),
-            float(pose.y),
-            float(pose.theta),
-            tr.path,
-            tr.s,
-            tr.progress_s,
-            tr.length,
-            float(dist),
-            float(max(1.0, 3.0 * dist)),
-            bool(lp.visible_lookahead),
-            float(self.body_radius + lp.collision_margin),
+            float(pose.x), float(pose.y), float(pose.theta),
+            tr.path, tr.s, tr.progress_s, tr.length,
+            float(dist), float(max(1.0, 3.0 * dist)), visible, visible_radius,
             pts,
             pts if sight is None else np.ascontiguousarray(sight, dtype=np.float64).reshape(-1, 2),
             np.ascontiguousarray(weights, dtype=np.float64),
             self._near_min_arr if adaptive else _EMPTY_1,
-            float(lp.rho0),
-            float(self._inscribed + 0.02),
-            float(lp.rep_gain),
-            float(goal[0]),
-            float(goal[1]),
-            code,
-            float(lp.alpha_goal),
-            float(lp.ge_cui_n),
-            float(rep_scale),
-            float(lp.att_gain),
-            float(conic),
-            float(lp.max_force),
-            2.0,
-            float(self.body_radius),
-            self._body_poly,
-            bool(self.regulation.use_proximity),
-            out,
-        )
+            rho0_lp, rho0_floor, eta, float(goal[0]), float(goal[1]), code, alpha_goal,
+            ge_cui_n, float(rep_scale), att_gain, float(conic), max_force, 2.0, body_radius,
+            self._body_poly, proximity, out,
+        )  # fmt: skip
         tr.progress_s = float(s)
         self.carrot_distance = carrot
         field = self._field
+        if field is not None and self._field_local is not lp:
+            # other parameter objects: the field stays only if its parameters are equal
+            if not (
+                field.att_gain == lp.att_gain
+                and field.rep_gain == lp.rep_gain
+                and field.goal_factor == lp.goal_factor
+                and field.alpha_goal == lp.alpha_goal
+                and field.ge_cui_n == lp.ge_cui_n
+                and field.max_force == lp.max_force
+            ):
+                field = None
+        self._field_local = lp
         if not (
             field is not None
             and field.goal is goal
             and field.rho0 == rho0
             and field.conic_distance == conic
             and field.rep_scale == rep_scale
-            and field.att_gain == lp.att_gain
-            and field.rep_gain == lp.rep_gain
-            and field.goal_factor == lp.goal_factor
-            and field.alpha_goal == lp.alpha_goal
-            and field.ge_cui_n == lp.ge_cui_n
-            and field.max_force == lp.max_force
         ):
             # the same field as long as nothing in it changed (it is frozen)
             field = self._field = FieldState(
@@ -506,6 +478,33 @@ class ApfController:
                 max_force=lp.max_force,
             )
         return np.array([tx, ty]), field, Forces(out[0], out[1], out[2]), nearest
+
+    def _constants(self) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
+        """The parameters of the compiled step as its kernels take them (floats, bools):
+        :func:`~planner.control.apf_step.guard_geometry`'s from ``visible`` on (those that
+        do not change within a step: see :meth:`_path_geometry`) and
+        :func:`~planner.control.command_step.command_constants`; built again when the local
+        or robot parameters or the regulation options are other objects."""
+        lp, robot, o = self.local, self.robot, self.regulation
+        key = self._consts_key
+        if key[0] is not lp or key[1] is not robot or key[2] is not o:
+            geometry = (
+                bool(lp.visible_lookahead),
+                float(self.body_radius + lp.collision_margin),
+                float(lp.rho0),
+                float(self._inscribed + 0.02),
+                float(lp.rep_gain),
+                goal_factor_code(lp.goal_factor),
+                float(lp.alpha_goal),
+                float(lp.ge_cui_n),
+                float(lp.att_gain),
+                float(lp.max_force),
+                float(self.body_radius),
+                bool(o.use_proximity),
+            )
+            self._consts = (geometry, command_constants(lp, robot, o))
+            self._consts_key = (lp, robot, o)
+        return self._consts
 
     def speed_limit(
         self,
@@ -558,12 +557,3 @@ class ApfController:
         near = self._near_min_arr
         k = min(max(bisect.bisect_right(tr.s_list, tr.progress_s) - 1, 0), near.shape[0] - 1)
         return min(lp.rho0, max(float(near[k]), self._inscribed + 0.02))
-
-    def _steer(self, e: float, dt: float) -> float:
-        lim = self.robot.max_vel_theta
-        if self.local.use_pid:
-            return self.pid(e, dt)
-        # Without the PID: bang-bang steering at full rate, the naive zig-zag maker.
-        if abs(e) < 1e-3:
-            return 0.0
-        return math.copysign(lim, e)

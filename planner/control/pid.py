@@ -1,5 +1,8 @@
 """The heading PID of the controller (fix 4): wrapped error, clamp, anti-windup.
 
+One step is the compiled :func:`pid_step` (the controller's command kernel,
+:mod:`planner.control.command_step`, calls it too); :class:`HeadingPid` holds its state.
+
 Example::
 
     pid = HeadingPid(kp=2.5, ki=0.0, kd=0.15, limit=2.84)
@@ -8,7 +11,22 @@ Example::
 
 from __future__ import annotations
 
-from planner.types import wrap_angle
+from planner.control.pymath import py_max, py_min, py_wrap_angle
+from planner.kernels import njit
+
+
+@njit(cache=True)
+def pid_step(kp, ki, kd, limit, integral, has_prev, prev, e, dt):
+    """One PID step on the heading error ``e`` (rad) over ``dt`` (s), gains ``kp, ki, kd``
+    and output clamp ``limit`` (rad/s); ``prev`` the last error (ignored unless
+    ``has_prev``). Returns ``(output, new_integral)``: the clamped turn rate (rad/s) and
+    the integral, grown by ``e dt`` only while the unclamped output is within the limit
+    (anti-windup). The next step's ``prev`` is ``e``."""
+    de = 0.0 if not has_prev or dt <= 0.0 else py_wrap_angle(e - prev) / dt
+    out = kp * e + ki * integral + kd * de
+    if abs(out) < limit:
+        integral += e * dt
+    return py_min(py_max(out, -limit), limit), integral
 
 
 class HeadingPid:
@@ -24,9 +42,18 @@ class HeadingPid:
         self.prev = None
 
     def __call__(self, e: float, dt: float) -> float:
-        de = 0.0 if self.prev is None or dt <= 0 else wrap_angle(e - self.prev) / dt
+        prev = self.prev
+        out, integral = pid_step(
+            float(self.kp),
+            float(self.ki),
+            float(self.kd),
+            float(self.limit),
+            float(self.integral),
+            prev is not None,
+            0.0 if prev is None else float(prev),
+            float(e),
+            float(dt),
+        )
         self.prev = e
-        out = self.kp * e + self.ki * self.integral + self.kd * de
-        if abs(out) < self.limit:  # anti-windup: integrate only while not saturated
-            self.integral += e * dt
-        return float(min(max(out, -self.limit), self.limit))
+        self.integral = float(integral)
+        return float(out)

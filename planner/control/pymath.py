@@ -11,6 +11,12 @@ squares to 1.0 with a compensated (two-sum) addition, take the square root of th
 ``tests/planner/test_pymath.py`` checks it equals ``math.hypot`` on 200,000 random
 pairs, zeros, infinities, NaN and subnormals.
 
+The same holds for the small things Python code does with floats: :func:`py_min` and
+:func:`py_max` are the two-argument builtins (``min(a, b)`` is ``b`` only when ``b < a``,
+so ``min(0.0, -0.0)`` is ``0.0`` and a NaN first argument stays), and
+:func:`py_wrap_angle` is :func:`planner.types.wrap_angle` of a float, with Python's float
+modulo (``fmod``, moved to the divisor's sign).
+
 Example::
 
     import math
@@ -97,4 +103,29 @@ def py_hypot(x: float, y: float) -> float:
     return post * (h / scale)
 
 
-__all__ = ["py_hypot"]
+@njit(cache=True, inline="always")
+def py_min(a: float, b: float) -> float:
+    """The builtin ``min(a, b)`` of two floats (``b`` only when ``b < a``)."""
+    return b if b < a else a
+
+
+@njit(cache=True, inline="always")
+def py_max(a: float, b: float) -> float:
+    """The builtin ``max(a, b)`` of two floats (``b`` only when ``b > a``)."""
+    return b if b > a else a
+
+
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def py_wrap_angle(x: float) -> float:
+    """:func:`planner.types.wrap_angle` of a float (rad, to ``(-pi, pi]``; NaN when not
+    finite): ``pi - (pi - x) % 2 pi``, then ``-pi`` to ``pi``."""
+    if not math.isfinite(x):
+        return math.nan
+    r = math.pi - (math.pi - x) % _TWO_PI  # numba's float % is Python's (tested)
+    return r + _TWO_PI if r <= -math.pi else r
+
+
+__all__ = ["py_hypot", "py_max", "py_min", "py_wrap_angle"]

@@ -35,6 +35,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from planner.control.pymath import py_max, py_min
+from planner.kernels import njit
+
 
 @dataclass(frozen=True)
 class RegulationOptions:
@@ -76,6 +79,48 @@ def curvature_to(lookahead_xy: tuple[float, float]) -> float:
     return 0.0 if d2 < 1e-12 else 2.0 * y / d2
 
 
+@njit(cache=True)
+def regulate(
+    max_speed,
+    lx,
+    ly,
+    nearest,
+    remaining,
+    d_goal,
+    use_curvature,
+    min_radius,
+    min_speed,
+    use_proximity,
+    cost_scaling_dist,
+    cost_scaling_gain,
+    use_approach,
+    approach_dist,
+    min_approach_speed,
+):
+    """:func:`regulated_speed_limit` compiled (the same arithmetic, Python's ``min`` /
+    ``max``): the lookahead point ``(lx, ly)`` in the robot frame (m) and
+    :class:`RegulationOptions`' fields in order. Returns ``(limit, curvature_scale,
+    proximity_scale, approach_scale)`` (m/s and factors)."""
+    v = max_speed
+    cs = 1.0
+    ps = 1.0
+    if use_curvature and min_radius > 0:
+        d2 = lx * lx + ly * ly
+        k = abs(0.0 if d2 < 1e-12 else 2.0 * ly / d2)
+        radius = math.inf if k < 1e-9 else 1.0 / k
+        if radius < min_radius:
+            cs = radius / min_radius
+    if use_proximity and cost_scaling_dist > 0 and nearest < cost_scaling_dist:
+        ps = py_min(1.0, cost_scaling_gain * py_max(nearest, 0.0) / cost_scaling_dist)
+    if cs < 1.0 or ps < 1.0:
+        v = py_max(py_min(max_speed * cs, max_speed * ps), py_min(min_speed, max_speed))
+    scale_a = 1.0
+    if use_approach and approach_dist > 0 and remaining < approach_dist:
+        scale_a = py_min(1.0, d_goal / approach_dist)
+        v = py_min(v, py_max(v * scale_a, py_min(min_approach_speed, v)))
+    return v, cs, ps, scale_a
+
+
 def regulated_speed_limit(
     max_speed: float,
     *,
@@ -96,19 +141,21 @@ def regulated_speed_limit(
         options: which scalings apply, and their parameters.
     """
     o = options
-    v = max_speed
-    cs = ps = 1.0
-    if o.use_curvature and o.min_radius > 0:
-        k = abs(curvature_to(lookahead_xy))
-        radius = math.inf if k < 1e-9 else 1.0 / k
-        if radius < o.min_radius:
-            cs = radius / o.min_radius
-    if o.use_proximity and o.cost_scaling_dist > 0 and nearest < o.cost_scaling_dist:
-        ps = min(1.0, o.cost_scaling_gain * max(nearest, 0.0) / o.cost_scaling_dist)
-    if cs < 1.0 or ps < 1.0:
-        v = max(min(max_speed * cs, max_speed * ps), min(o.min_speed, max_speed))
-    scale_a = 1.0
-    if o.use_approach and o.approach_dist > 0 and remaining < o.approach_dist:
-        scale_a = min(1.0, d_goal / o.approach_dist)
-        v = min(v, max(v * scale_a, min(o.min_approach_speed, v)))
-    return SpeedLimit(v, cs, ps, scale_a, nearest)
+    v, cs, ps, scale_a = regulate(
+        float(max_speed),
+        float(lookahead_xy[0]),
+        float(lookahead_xy[1]),
+        float(nearest),
+        float(remaining),
+        float(d_goal),
+        bool(o.use_curvature),
+        float(o.min_radius),
+        float(o.min_speed),
+        bool(o.use_proximity),
+        float(o.cost_scaling_dist),
+        float(o.cost_scaling_gain),
+        bool(o.use_approach),
+        float(o.approach_dist),
+        float(o.min_approach_speed),
+    )
+    return SpeedLimit(float(v), float(cs), float(ps), float(scale_a), nearest)
