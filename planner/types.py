@@ -2,7 +2,8 @@
 
 ``Pose2D`` and ``Twist2D`` are the planar pose and the body-frame velocity command,
 ``LaserScan`` one scan laid out like sensor_msgs/LaserScan (REP 117 ranges); ``wrap_angle``
-wraps angles to ``(-pi, pi]``. Every layer may import this module; it imports nothing of the
+wraps angles to ``(-pi, pi]``; :func:`frozen_of` makes a frozen dataclass's instance on a
+hot path. Every layer may import this module; it imports nothing of the
 project but ``numpy`` and numba.
 
 Example::
@@ -16,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import overload
+from typing import Any, TypeVar, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,6 +25,18 @@ from numpy.typing import NDArray
 from planner.kernels import njit
 
 _TWO_PI = 2.0 * math.pi
+_T = TypeVar("_T")
+
+
+def frozen_of(cls: type[_T], **fields: Any) -> _T:
+    """An instance of the frozen dataclass ``cls`` holding ``fields`` (every field, by
+    name), made without its generated ``__init__``, which sets each field through
+    ``object.__setattr__`` (about 0.15 us a field): for the objects the control loop makes
+    every step. Only for dataclasses without ``__post_init__``, slots or field converters;
+    the result equals ``cls(**fields)``."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
 
 
 @overload

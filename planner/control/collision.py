@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 
 from planner.control.path_tracker import _point_at, _project_progress
 from planner.kernels import njit
-from planner.types import Pose2D, Twist2D
+from planner.types import Pose2D, Twist2D, frozen_of
 
 _EMPTY_1 = np.zeros(0)
 _EMPTY_2 = np.zeros((0, 2))
@@ -599,11 +599,19 @@ class CollisionPredictor:
             _EMPTY_1,
         )
         if code == _FREE:
-            return Prediction(cmd, 1.0, "free", math.inf, trail)
-        return Prediction(
-            Twist2D(float(v_out), float(w_out)),
-            float(scale),
-            _BEHAVIOURS[code],
-            float(t_stop),
-            trail,
+            return frozen_of(
+                Prediction,
+                twist=cmd,
+                scale=1.0,
+                behaviour="free",
+                time_to_collision=math.inf,
+                trail=trail,
+            )
+        return frozen_of(
+            Prediction,
+            twist=Twist2D(float(v_out), float(w_out)),
+            scale=float(scale),
+            behaviour=_BEHAVIOURS[code],
+            time_to_collision=float(t_stop),
+            trail=trail,
         )

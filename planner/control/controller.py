@@ -45,7 +45,7 @@ from planner.control.command_step import MODES, apf_command, command_constants
 from planner.control.path_tracker import PathTracker
 from planner.control.pid import HeadingPid
 from planner.control.regulation import RegulationOptions, SpeedLimit, regulated_speed_limit
-from planner.types import LaserScan, Pose2D, Twist2D
+from planner.types import LaserScan, Pose2D, Twist2D, frozen_of
 from planner.world.footprint import Footprint
 
 _EMPTY_1 = np.zeros(0)
@@ -397,8 +397,26 @@ class ApfController:
             pid.prev = pid_prev
         twist = Twist2D(v, w)
         self.prev = twist
-        limit = SpeedLimit(lim, cs, ps, sa, near)
-        return Command(twist, forces, target, MODES[code], e, field, limit)
+        limit = frozen_of(
+            SpeedLimit,
+            limit=lim,
+            curvature_scale=cs,
+            proximity_scale=ps,
+            approach_scale=sa,
+            nearest=near,
+        )
+        return frozen_of(
+            Command,
+            twist=twist,
+            forces=forces,
+            lookahead_point=target,
+            mode=MODES[code],
+            heading_error=e,
+            field=field,
+            speed_limit=limit,
+            prediction=None,
+            movers=None,
+        )
 
     def _path_geometry(
         self,

@@ -39,7 +39,7 @@ from planner.navigation.clearance import CostmapClearance, StaticClearance
 from planner.navigation.events import EventSink, ignore_events
 from planner.navigation.setup import robot_limits
 from planner.navigation.tracking import ObstacleTracker, TrackerOptions
-from planner.types import LaserScan, Pose2D, Twist2D
+from planner.types import LaserScan, Pose2D, Twist2D, frozen_of
 
 StuckState = Literal["ok", "stuck", "gave_up"]
 
@@ -282,14 +282,15 @@ class LocalNavigator:
         ctrl = self.controller
         tr = ctrl.tracker
         if self.predictor.options.follow_path and tr is not None and lp.follow_path:
-            follow = PathFollow(
-                tr.path,
-                tr.s,
-                tr.progress_s,
-                max(ctrl.carrot_distance, 0.1),
-                lp.heading_kp if lp.use_pid else 1e3,
-                lp.rotate_in_place_angle,
-                lim.max_vel_theta,
+            follow = frozen_of(
+                PathFollow,
+                path=tr.path,
+                s=tr.s,
+                progress=tr.progress_s,
+                lookahead=max(ctrl.carrot_distance, 0.1),
+                kp=lp.heading_kp if lp.use_pid else 1e3,
+                rotate_angle=lp.rotate_in_place_angle,
+                w_max=lim.max_vel_theta,
             )
         pred = self.predictor.check(
             pose,
@@ -313,7 +314,9 @@ class LocalNavigator:
             # the low-pass goes on from what is sent
             self.controller.prev = limited
         # dataclasses.replace without its per-call field introspection (same fields)
-        return Command(**{**cmd.__dict__, "twist": limited, "prediction": pred, "movers": movers})
+        out = frozen_of(Command, **cmd.__dict__)
+        out.__dict__.update(twist=limited, prediction=pred, movers=movers)
+        return out
 
     def goal_reached(self, pose: Pose2D) -> bool:
         """Nav2's goal checker on ``pose`` (stateful: once the position is in, only the yaw
