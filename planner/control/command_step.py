@@ -18,6 +18,7 @@ import math
 from typing import Any
 
 from planner.config.params import LocalPlannerParams, RobotParams
+from planner.control.apf_step import guard_geometry
 from planner.control.pid import pid_step
 from planner.control.pymath import py_hypot, py_max, py_min, py_wrap_angle
 from planner.control.regulation import RegulationOptions, regulate
@@ -67,21 +68,20 @@ def apf_command(
     x,
     y,
     th,
-    speed,
-    prev_v,
-    prev_w,
     gx,
     gy,
-    has_goal_yaw,
-    goal_yaw,
-    xy_reached,
     force_x,
     force_y,
     tx,
     ty,
     nearest,
-    has_remaining,
     remaining,
+    speed,
+    prev_v,
+    prev_w,
+    has_goal_yaw,
+    goal_yaw,
+    xy_reached,
     has_filt,
     filt_x,
     filt_y,
@@ -121,14 +121,18 @@ def apf_command(
     """One command of the controller (see the module doc).
 
     Args:
-        x, y, th: the robot's pose (m, m, rad); ``speed`` its measured forward speed (m/s).
-        prev_v, prev_w: the last command (m/s, rad/s), where the low-pass goes on from.
-        gx, gy, has_goal_yaw, goal_yaw: the goal (m) and its yaw (rad, if it has one).
-        xy_reached: the goal checker has the position (then the yaw is aligned).
+        x, y, th: the robot's pose (m, m, rad); ``gx, gy`` the goal (m).
         force_x, force_y: the total force at the robot; ``tx, ty`` the target (m).
         nearest: the footprint's clearance to the nearest obstacle point (m; inf: none).
-        has_remaining, remaining: the path length left (m) when following a path (else
-            the distance to the goal counts).
+        remaining: the path length left (m) when following a path; NaN when not (the
+            distance to the goal counts).
+
+        The controller's state, in the order of ``ApfController._command_state``:
+
+        speed: the measured forward speed (m/s).
+        prev_v, prev_w: the last command (m/s, rad/s), where the low-pass goes on from.
+        has_goal_yaw, goal_yaw: the goal's yaw (rad), if it has one.
+        xy_reached: the goal checker has the position (then the yaw is aligned).
         has_filt, filt_x, filt_y: the low-passed force so far (``has_filt`` False: none).
         dt: the control period (s).
         kp, ki, kd, pid_limit, integral, has_pid_prev, pid_prev: the heading PID and its
@@ -167,7 +171,7 @@ def apf_command(
         s = math.sin(th)
         dx = tx - x
         dy = ty - y
-        rem = remaining if has_remaining else d_goal
+        rem = d_goal if math.isnan(remaining) else remaining
         limit, cs, ps, sa = regulate(
             top, c * dx + s * dy, -s * dx + c * dy, nearest, py_max(rem, d_goal), d_goal,
             use_curvature, min_radius, min_speed, use_proximity, cost_scaling_dist,
@@ -239,3 +243,106 @@ def apf_command(
         v_out, w_out, mode, e, limit, cs, ps, sa, nearest, has_filt, filt_x, filt_y,
         integral, has_pid_prev, pid_prev,
     )  # fmt: skip
+
+
+@njit(cache=True)
+def guard_step(
+    x,
+    y,
+    th,
+    path,
+    path_s,
+    progress,
+    length,
+    dist,
+    window,
+    visible,
+    visible_radius,
+    pts,
+    sight,
+    weights,
+    near_min,
+    rho0,
+    rho0_floor,
+    eta,
+    gx,
+    gy,
+    goal_code,
+    alpha_goal,
+    ge_cui_n,
+    rep_scale,
+    field_att_gain,
+    conic,
+    max_force,
+    two,
+    body_radius,
+    poly,
+    proximity,
+    out,
+    speed,
+    prev_v,
+    prev_w,
+    has_goal_yaw,
+    goal_yaw,
+    xy_reached,
+    has_filt,
+    filt_x,
+    filt_y,
+    dt,
+    kp,
+    ki,
+    kd,
+    pid_limit,
+    integral,
+    has_pid_prev,
+    pid_prev,
+    final_approach_radius,
+    use_lowpass,
+    alpha,
+    rotate_angle,
+    max_speed,
+    max_vel_x_robot,
+    max_vel_theta,
+    lookahead,
+    scaled_lookahead,
+    lookahead_time,
+    min_lookahead,
+    max_lookahead,
+    conic_distance,
+    att_gain,
+    use_pid,
+    use_curvature,
+    min_radius,
+    min_speed,
+    use_proximity,
+    cost_scaling_dist,
+    cost_scaling_gain,
+    use_approach,
+    approach_dist,
+    min_approach_speed,
+):
+    """The whole step of the path-following controller in one call:
+    :func:`~planner.control.apf_step.guard_geometry` (its arguments first, in its order;
+    ``field_att_gain`` is its ``att_gain``), then :func:`apf_command` on its target, total
+    force and nearest-point clearance, with the path length left past the new progress
+    (the controller's state and parameters after, in :func:`apf_command`'s order).
+
+    Returns:
+        ``(geometry, command)``: :func:`~planner.control.apf_step.guard_geometry`'s tuple
+        and :func:`apf_command`'s (``out`` is filled with the forces).
+    """
+    s, carrot, tx, ty, r0, nearest = guard_geometry(
+        x, y, th, path, path_s, progress, length, dist, window, visible, visible_radius, pts, sight,
+        weights, near_min, rho0, rho0_floor, eta, gx, gy, goal_code, alpha_goal, ge_cui_n,
+        rep_scale, field_att_gain, conic, max_force, two, body_radius, poly, proximity, out,
+    )  # fmt: skip
+    command = apf_command(
+        x, y, th, gx, gy, out[2, 0], out[2, 1], tx, ty, nearest, length - s, speed, prev_v,
+        prev_w, has_goal_yaw, goal_yaw, xy_reached, has_filt, filt_x, filt_y, dt, kp, ki, kd,
+        pid_limit, integral, has_pid_prev, pid_prev, final_approach_radius, use_lowpass, alpha,
+        rotate_angle, max_speed, max_vel_x_robot, max_vel_theta, lookahead, scaled_lookahead,
+        lookahead_time, min_lookahead, max_lookahead, conic_distance, att_gain, use_pid,
+        use_curvature, min_radius, min_speed, use_proximity, cost_scaling_dist, cost_scaling_gain,
+        use_approach, approach_dist, min_approach_speed,
+    )  # fmt: skip
+    return (s, carrot, tx, ty, r0, nearest), command

@@ -41,7 +41,7 @@ from planner.control.apf import FieldState, Forces, beam_weights, field_forces, 
 from planner.control.apf_step import guard_geometry
 from planner.control.checkers import GoalChecker
 from planner.control.collision import Prediction, footprint_clearance
-from planner.control.command_step import MODES, apf_command, command_constants
+from planner.control.command_step import MODES, apf_command, command_constants, guard_step
 from planner.control.path_tracker import PathTracker
 from planner.control.pid import HeadingPid
 from planner.control.regulation import RegulationOptions, SpeedLimit, regulated_speed_limit
@@ -354,9 +354,16 @@ class ApfController:
         o = self.regulation
         tr = self.tracker
         following = lp.follow_path and tr is not None
+        command: tuple[Any, ...] | None = None
         if following:
-            target, field, forces, nearest = self._path_geometry(
-                pose, t_now, obstacle_points, weights, sight=sight, speed=velocity.v
+            target, field, forces, nearest, command = self._path_geometry(
+                pose,
+                t_now,
+                obstacle_points,
+                weights,
+                sight=sight,
+                speed=velocity.v,
+                command=self._command_state(velocity, goal_checker, dt),
             )
         else:
             target = self.lookahead_point(pose, t_now, sight, speed=velocity.v)
@@ -370,26 +377,17 @@ class ApfController:
                 if o.use_proximity
                 else math.inf
             )
-        total = forces.total
-        filt = self._f_filt
-        pid = self.pid
-        prev = self.prev
-        goal_yaw = self.goal_yaw
+        if command is None:
+            total = forces.total
+            command = apf_command(
+                float(pose.x), float(pose.y), float(pose.theta), float(goal[0]), float(goal[1]),
+                float(total[0]), float(total[1]), float(target[0]), float(target[1]),
+                float(nearest), math.nan, *self._command_state(velocity, goal_checker, dt),
+                *self._constants()[1],
+            )  # fmt: skip
         (v, w, code, e, lim, cs, ps, sa, near, has_filt, filt_x, filt_y, integral,
-         has_pid_prev, pid_prev) = apf_command(
-            float(pose.x), float(pose.y), float(pose.theta), float(velocity.v),
-            float(prev.v), float(prev.w), float(goal[0]), float(goal[1]),
-            goal_yaw is not None, 0.0 if goal_yaw is None else float(goal_yaw),
-            goal_checker is not None and goal_checker.xy_reached,
-            float(total[0]), float(total[1]), float(target[0]), float(target[1]),
-            float(nearest), following,
-            float(tr.length - tr.progress_s) if following else 0.0,  # type: ignore[union-attr]
-            filt is not None, 0.0 if filt is None else float(filt[0]),
-            0.0 if filt is None else float(filt[1]), float(dt),
-            float(pid.kp), float(pid.ki), float(pid.kd), float(pid.limit), float(pid.integral),
-            pid.prev is not None, 0.0 if pid.prev is None else float(pid.prev),
-            *self._constants()[1],
-        )  # fmt: skip
+         has_pid_prev, pid_prev) = command  # fmt: skip
+        pid = self.pid
         if has_filt:
             self._f_filt = (filt_x, filt_y)
         pid.integral = integral
@@ -427,13 +425,17 @@ class ApfController:
         *,
         sight: NDArray[np.float64] | None = None,
         speed: float = 0.0,
-    ) -> tuple[NDArray[np.float64], FieldState, Forces, float]:
+        command: tuple[Any, ...] | None = None,
+    ) -> tuple[NDArray[np.float64], FieldState, Forces, float, tuple[Any, ...] | None]:
         """:meth:`lookahead_point` (its line of sight against ``sight`` (S, 2), default
         ``obstacle_points``, at forward speed ``speed``, m/s), :meth:`field_state`, the
         forces at the robot and the footprint's clearance to the nearest of
         ``obstacle_points`` (M, 2; m, for the proximity regulation) while following a path,
         in one compiled call (:func:`~planner.control.apf_step.guard_geometry`; the same
-        results)."""
+        results). With ``command`` (:meth:`_command_state`) the same call goes on to the
+        command (:func:`~planner.control.command_step.guard_step`): its
+        :func:`~planner.control.command_step.apf_command` tuple is the fifth item (None
+        without)."""
         lp = self.local
         tr = self.tracker
         goal = self.goal
@@ -448,7 +450,7 @@ class ApfController:
         adaptive = lp.adaptive_rho0 and self.path_clearance is not None
         out = np.empty((3, 2))
         pts = np.ascontiguousarray(obstacle_points, dtype=np.float64).reshape(-1, 2)
-        s, carrot, tx, ty, rho0, nearest = guard_geometry(
+        args = (
             float(pose.x), float(pose.y), float(pose.theta),
             tr.path, tr.s, tr.progress_s, tr.length,
             float(dist), float(max(1.0, 3.0 * dist)), visible, visible_radius,
@@ -460,6 +462,12 @@ class ApfController:
             ge_cui_n, float(rep_scale), att_gain, float(conic), max_force, 2.0, body_radius,
             self._body_poly, proximity, out,
         )  # fmt: skip
+        result = None
+        if command is None:
+            geometry = guard_geometry(*args)
+        else:
+            geometry, result = guard_step(*args, *command, *self._constants()[1])
+        s, carrot, tx, ty, rho0, nearest = geometry
         tr.progress_s = float(s)
         self.carrot_distance = carrot
         field = self._field
@@ -495,7 +503,29 @@ class ApfController:
                 ge_cui_n=lp.ge_cui_n,
                 max_force=lp.max_force,
             )
-        return np.array([tx, ty]), field, Forces(out[0], out[1], out[2]), nearest
+        return np.array([tx, ty]), field, Forces(out[0], out[1], out[2]), nearest, result
+
+    def _command_state(
+        self, velocity: Twist2D, goal_checker: GoalChecker | None, dt: float
+    ) -> tuple[Any, ...]:
+        """The controller's state :func:`~planner.control.command_step.apf_command` takes
+        (from ``speed`` to ``pid_prev``, in its order): the measured forward speed, the last
+        command, the goal's yaw, whether the goal checker has the position, the low-passed
+        force, the period and the heading PID."""
+        prev = self.prev
+        assert prev is not None
+        filt = self._f_filt
+        pid = self.pid
+        goal_yaw = self.goal_yaw
+        return (
+            float(velocity.v), float(prev.v), float(prev.w),
+            goal_yaw is not None, 0.0 if goal_yaw is None else float(goal_yaw),
+            goal_checker is not None and goal_checker.xy_reached,
+            filt is not None, 0.0 if filt is None else float(filt[0]),
+            0.0 if filt is None else float(filt[1]), float(dt),
+            float(pid.kp), float(pid.ki), float(pid.kd), float(pid.limit), float(pid.integral),
+            pid.prev is not None, 0.0 if pid.prev is None else float(pid.prev),
+        )  # fmt: skip
 
     def _constants(self) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
         """The parameters of the compiled step as its kernels take them (floats, bools):

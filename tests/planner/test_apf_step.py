@@ -8,6 +8,8 @@ point, over random paths, poses, laser points, footprints and field settings.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 
 import numpy as np
@@ -16,12 +18,24 @@ import pytest
 from planner.config.params import Params, with_values
 from planner.control.apf import beam_weights
 from planner.control.collision import footprint_clearance
+from planner.control.command_step import apf_command
 from planner.control.controller import ApfController
-from planner.types import Pose2D
+from planner.types import Pose2D, Twist2D
 
 
 def _bits(a: object) -> bytes:
     return np.asarray(a, dtype=np.float64).tobytes()
+
+
+def _bits_of(a: object) -> object:
+    """A comparable image of a step output: bits of floats and arrays, recursively."""
+    if isinstance(a, tuple):
+        return tuple(_bits_of(x) for x in a)
+    if dataclasses.is_dataclass(a):
+        return tuple(_bits_of(getattr(a, f.name)) for f in dataclasses.fields(a))
+    if isinstance(a, float | np.ndarray):
+        return _bits(a)
+    return a
 
 
 def _controllers(rng: np.random.Generator, goal_factor: str, polygon: bool):  # noqa: ANN202
@@ -73,9 +87,28 @@ def test_path_geometry_equals_the_separate_steps(goal_factor: str, polygon: bool
             # the line of sight against a subset (the laser hits without the movers' rims)
             sight = pts[: int(rng.integers(0, m + 1))] if rng.random() < 0.3 else pts
             speed = float(rng.uniform(0.0, 2.0))
-            target, field, forces, nearest = fast._path_geometry(
+            # the one-call step (geometry and command) on a copy of the controller's state
+            twin = copy.deepcopy(fast)
+            velocity = Twist2D(speed, float(rng.uniform(-1.0, 1.0)))
+            twin.prev = velocity
+            state = twin._command_state(velocity, None, 0.05)
+            step_out = twin._path_geometry(pose, t, pts, w, sight=sight, speed=speed, command=state)
+            target, field, forces, nearest, none = fast._path_geometry(
                 pose, t, pts, w, sight=sight, speed=speed
             )
+            assert none is None
+            assert fast.tracker is not None
+            total = forces.total
+            command = apf_command(
+                pose.x, pose.y, pose.theta, float(fast.goal[0]), float(fast.goal[1]),
+                float(total[0]), float(total[1]), float(target[0]), float(target[1]),
+                nearest, fast.tracker.length - fast.tracker.progress_s, *state,
+                *fast._constants()[1],
+            )  # fmt: skip
+            assert step_out[4] is not None
+            for a, b in zip((*step_out[:4], step_out[4]), (target, field, forces, nearest, command),
+                            strict=True):  # fmt: skip
+                assert _bits_of(a) == _bits_of(b)
             r_target = ref.lookahead_point(pose, t, sight, speed=speed)
             r_field = ref.field_state(t)
             r_forces = ref.forces_at(np.array([pose.x, pose.y]), r_target, pts, w, t_now=t)

@@ -163,7 +163,11 @@ def test_apf_command_equals_the_python_steps_on_random_states() -> None:
     modes = set()
     for _ in range(20000):
         state, consts = _random_case(rng)
-        got = apf_command(*state, *consts)
+        # the kernel takes the geometry's outputs first, then the controller's state
+        # (the path length left is NaN when there is none)
+        remaining = state[17] if state[16] else math.nan
+        got = apf_command(*state[0:3], *state[6:8], *state[11:16], remaining, *state[3:6],
+                          *state[8:11], *state[18:], *consts)  # fmt: skip
         got = (got[0], got[1], MODES[got[2]], *got[3:])
         want = _ref_command(state, consts)
         assert _bits(got) == _bits(want), (state, consts)

@@ -123,8 +123,9 @@ def _check_every_export() -> None:
     # a house run calls a dozen or more exported kernels (the controller and the collision
     # prediction are one call each)
     assert len(calls) >= 12, sorted(calls)
-    # the two fused hot paths really run compiled
-    assert {"planner.control.collision:_predict", "planner.control.apf_step:guard_geometry"} <= set(
+    # the two fused hot paths really run compiled (the controller's step: its geometry and
+    # its command in one call)
+    assert {"planner.control.collision:_predict", "planner.control.command_step:guard_step"} <= set(
         calls
     ), sorted(calls)
     for key, arg_sets in calls.items():
