@@ -9,7 +9,7 @@ export's renderer (:class:`studio.video.FrameRenderer`: map and costmap with the
 block reduction, path, trajectory, start, goal, robot, laser, caption) and put into the page
 itself (a ``data:`` URL), so that it is there when the HTML is parsed, before viser's bundle
 takes the browser's main thread. It fits the canvas once the canvas exists, says that the
-interactive view is loading, takes no pointer events and fades out once the scene shows the
+interactive view is loading, takes no pointer events and goes once the scene shows the
 map (its texture in the scene, the canvas at full opacity: the same test as
 ``studio.bench``'s "map visible"). The same PNG is served at :data:`POSTER_PATH`.
 
@@ -56,7 +56,7 @@ RENDER_TIMEOUT_S = 1.0
 #: map (or after 120 s, or when the image cannot be shown).
 POSTER_HTML = (
     '<div id="hp-poster" style="position:fixed;left:0;top:0;width:100vw;height:100vh;'
-    "z-index:5;background:#ffffff;pointer-events:none;transition:opacity .25s;"
+    "z-index:5;background:#ffffff;pointer-events:none;"
     'display:flex;align-items:center;justify-content:center;">'
     '<img id="hp-poster-img" src="{src}" alt="the map" '
     'style="max-width:100%;max-height:100%;object-fit:contain;" '
@@ -65,17 +65,20 @@ POSTER_HTML = (
     'font:13px sans-serif;color:#333;background:rgba(255,255,255,.8);padding:2px 6px;">'
     "loading the interactive view&hellip;</div></div>"
     "<script>(function(){"
-    "var el=document.getElementById('hp-poster'),t0=performance.now();"
-    "function shown(m){var n=m&&m.nodeRefFromName&&m.nodeRefFromName['/map/grid'],t=false;"
-    "if(n&&n.traverse)n.traverse(function(o){var i=o.material&&o.material.map&&"
-    "o.material.map.image;if(i&&i.width>2)t=true;});"
-    "return t&&m.canvas&&parseFloat(getComputedStyle(m.canvas).opacity)>=0.99;}"
-    "function tick(){if(!el.isConnected)return;var m=window.__viserMutable;"
-    "if(m&&m.canvas){var r=m.canvas.getBoundingClientRect();if(r.width>0&&r.height>0){"
+    "var el=document.getElementById('hp-poster'),t0=performance.now(),seen=null;"
+    # never a forced style or layout: the canvas is measured by a ResizeObserver (after
+    # layout), the opacity read from its inline style (viser's fade-in sets it there)
+    "function fit(c){var r=c.getBoundingClientRect();if(r.width>0&&r.height>0){"
     "el.style.left=r.left+'px';el.style.top=r.top+'px';el.style.width=r.width+'px';"
     "el.style.height=r.height+'px';}}"
-    "if(shown(m)||performance.now()-t0>120000){el.style.opacity='0';"
-    "setTimeout(function(){el.remove();},300);return;}"
+    "function shown(m){var n=m.nodeRefFromName&&m.nodeRefFromName['/map/grid'],t=false;"
+    "if(n&&n.traverse)n.traverse(function(o){var i=o.material&&o.material.map&&"
+    "o.material.map.image;if(i&&i.width>2)t=true;});"
+    "return t&&parseFloat(m.canvas.style.opacity||'1')>=0.99;}"
+    "function tick(){if(!el.isConnected)return;var m=window.__viserMutable,c=m&&m.canvas;"
+    "if(c&&c!==seen&&window.ResizeObserver){seen=c;"
+    "new ResizeObserver(function(){if(el.isConnected)fit(c);}).observe(c);}"
+    "if((c&&shown(m))||performance.now()-t0>120000){el.remove();return;}"
     "setTimeout(tick,100);}tick();})();</script>"
 )
 
@@ -154,6 +157,8 @@ class PosterPage:
     def __init__(self) -> None:
         self.poster: Callable[[], bytes | None] | None = None
         self._viser_page: tuple[bytes, str] | None = None
+        #: the last page built: (viser's body, poster PNG, gzipped) -> its bytes
+        self._built: tuple[bytes, bytes, bool, bytes] | None = None
 
     def respond(
         self, connection: Any, request: Any, inner: Callable[[Any, Any], Any] | None
@@ -201,8 +206,14 @@ class PosterPage:
             return response
 
         def build() -> bytes:
-            page = inject(self._html_of(bytes(response.body), gzipped), png).encode("utf-8")
-            return gzip.compress(page, compresslevel=1) if gzipped else page
+            body = bytes(response.body)
+            kept = self._built
+            if kept is not None and kept[0] is body and kept[1] is png and kept[2] == gzipped:
+                return kept[3]  # nothing changed since the last page: the same bytes
+            page = inject(self._html_of(body, gzipped), png).encode("utf-8")
+            out = gzip.compress(page, compresslevel=1, mtime=0) if gzipped else page
+            self._built = (body, png, gzipped, out)
+            return out
 
         try:
             body = await asyncio.to_thread(build)
@@ -214,7 +225,6 @@ class PosterPage:
                 ("Content-Type", ctype),
                 ("Content-Length", str(len(body))),
                 ("Content-Encoding", "gzip" if gzipped else "identity"),
-                ("Cache-Control", "no-store"),
             ]
         )
         return Response(200, "OK", headers, body)

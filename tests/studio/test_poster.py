@@ -124,6 +124,7 @@ def test_the_studio_serves_its_page_with_the_poster_and_the_poster_png(studio: S
     assert int(headers["Content-Length"]) == len(body)
     html = gzip.decompress(body).decode()
     assert '<div id="root"></div>' in html  # viser's page, with the poster
+    assert get(studio.url + "/", **{"Accept-Encoding": "gzip"})[2] == body  # kept: paused
     png = poster_of(html)
     status, headers, body = get(studio.url + "/index.html")
     assert status == 200 and poster_of(body.decode()) == png  # nothing moved: the same PNG
