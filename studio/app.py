@@ -176,6 +176,7 @@ class Studio(CoreFacade):
         # the page's first picture until viser's client draws the scene (studio.poster)
         self._page = PosterPage()
         self._posters = PosterRenderer()
+        self._warm: threading.Thread | None = None
 
     # ------------------------------------------------------------------ settings and state
 
@@ -294,7 +295,10 @@ class Studio(CoreFacade):
             runner.start()
             self._render.start()
             self._page.poster = self._poster
-            threading.Thread(target=self._warm_poster, name="studio-poster", daemon=True).start()
+            self._warm = threading.Thread(
+                target=self._warm_poster, name="studio-poster-warm", daemon=True
+            )
+            self._warm.start()
         except BaseException:
             self.stop()
             raise
@@ -320,7 +324,7 @@ class Studio(CoreFacade):
             cost_key=cm[0] if cm is not None else None,
             robot_radius=float(params.robot.robot_radius),
             goal_tolerance=float(params.local_planner.xy_goal_tolerance),
-            state=(version, id(params)),
+            state=(version, params.robot.robot_radius, params.local_planner.xy_goal_tolerance),
         )
 
     def _warm_poster(self) -> None:
@@ -331,6 +335,8 @@ class Studio(CoreFacade):
             if self._core.stopped:
                 return
             time.sleep(0.05)
+        if self._core.stopped:
+            return
         try:
             self._poster()
         except Exception:  # the page's own request draws it (or serves no poster)
@@ -342,6 +348,9 @@ class Studio(CoreFacade):
         if core.stopped:
             return
         core.stopped = True
+        self._page.close()  # no more posters; a drawing under way is waited for
+        if self._warm is not None:
+            self._warm.join(timeout=5.0)
         self._render.stop()
         self._tools.stop()
         self._replay.stop()

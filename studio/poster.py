@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import concurrent.futures
 import gzip
 import http
 import io
 import logging
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -106,14 +108,20 @@ def png_bytes(rgb: NDArray[np.uint8]) -> bytes:
 
 class PosterRenderer:
     """Draws posters, keeping the map layer (:class:`studio.video.FrameRenderer`) of the last
-    ``(grid, costmap key)`` -- a new map or costmap costs one layer build (~0.2 s for
-    2000 x 2000 cells), a moved robot only the drawing and the PNG (~40-100 ms) -- and the
-    last PNG while its ``state`` key is the same. Thread-safe."""
+    grid and costmap and the last PNG while its ``state`` key is the same. Thread-safe.
 
-    def __init__(self, *, max_side: int = POSTER_PX) -> None:
+    A new grid costs one layer build (~0.2-0.4 s for 2000 x 2000 cells); a new costmap
+    version on the same grid rebuilds the layer at most every :attr:`layer_every_s` seconds
+    (an obstacle layer changes the costmap all the time; meanwhile the last layer is drawn);
+    a moved robot costs only the drawing and the PNG (~40-100 ms)."""
+
+    def __init__(self, *, max_side: int = POSTER_PX, layer_every_s: float = 2.0) -> None:
         self.max_side = max_side
+        self.layer_every_s = layer_every_s
         self._lock = threading.Lock()
-        self._key: tuple[int, object] | None = None
+        # (grid, costmap key, monotonic time of the build): the grid itself is kept, so its
+        # identity cannot be taken by another grid
+        self._key: tuple[OccupancyGrid, object, float] | None = None
         self._frames: FrameRenderer | None = None
         self._png: tuple[object, bytes] | None = None
 
@@ -130,17 +138,27 @@ class PosterRenderer:
     ) -> bytes:
         """The poster of ``snapshot`` (a ``planner.sim.simulator.Snapshot``) on ``grid``
         with the costmap ``cost`` (H, W) uint8 (or none) as PNG bytes. ``cost_key`` names the
-        costmap's version (same key: the kept layer is reused); ``state`` names the whole
-        drawn state (same key and layer, not None: the kept PNG is returned)."""
-        key = (id(grid), cost_key if cost is not None else None)
+        costmap's version; ``state`` names the whole drawn state (the same state and layer,
+        not None: the kept PNG is returned)."""
+        ck = cost_key if cost is not None else None
         with self._lock:
-            if self._frames is None or self._key != key:
+            now = time.monotonic()
+            kept = self._key
+            stale = (
+                self._frames is None
+                or kept is None
+                or kept[0] is not grid
+                or (kept[1] != ck and now - kept[2] >= self.layer_every_s)
+            )
+            if stale:
                 self._frames = FrameRenderer(grid, cost, max_side=self.max_side)
-                self._key = key
+                self._key = (grid, ck, now)
                 self._png = None
+            frames = self._frames
+            assert frames is not None
             if state is not None and self._png is not None and self._png[0] == state:
                 return self._png[1]
-            png = png_bytes(self._frames.render(snapshot, robot_radius, goal_tolerance))
+            png = png_bytes(frames.render(snapshot, robot_radius, goal_tolerance))
             self._png = (state, png) if state is not None else None
             return png
 
@@ -159,6 +177,16 @@ class PosterPage:
         self._viser_page: tuple[bytes, str] | None = None
         #: the last page built: (viser's body, poster PNG, gzipped) -> its bytes
         self._built: tuple[bytes, bytes, bool, bytes] | None = None
+        # one drawing at a time, on a worker of its own: requests during a drawing share it
+        self._pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="studio-poster")
+        self._inflight: concurrent.futures.Future[bytes | None] | None = None
+        self._inflight_lock = threading.Lock()
+
+    def close(self) -> None:
+        """No more posters; waits for a drawing under way (at most a few tenths of a
+        second)."""
+        self.poster = None
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
     def respond(
         self, connection: Any, request: Any, inner: Callable[[Any, Any], Any] | None
@@ -180,7 +208,14 @@ class PosterPage:
         if fn is None:
             return None
         try:
-            return await asyncio.wait_for(asyncio.to_thread(fn), RENDER_TIMEOUT_S)
+            with self._inflight_lock:
+                fut = self._inflight
+                if fut is None or fut.done():
+                    fut = self._inflight = self._pool.submit(fn)
+            # shielded: a request that gives up does not cancel the drawing others wait for
+            return await asyncio.wait_for(
+                asyncio.shield(asyncio.wrap_future(fut)), RENDER_TIMEOUT_S
+            )
         except Exception as exc:  # no poster then: the page shows viser's own loading
             log.warning("no poster: %s", exc or type(exc).__name__)
             return None
@@ -217,8 +252,8 @@ class PosterPage:
 
         try:
             body = await asyncio.to_thread(build)
-        except (OSError, UnicodeDecodeError, EOFError) as exc:
-            log.warning("page served without its poster: %s", exc)
+        except Exception as exc:  # never a broken page: viser's own, with one line logged
+            log.warning("page served without its poster: %s", exc or type(exc).__name__)
             return response
         headers = Headers(
             [

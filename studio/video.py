@@ -80,24 +80,34 @@ class FrameRenderer:
             a = ov[..., 3:4] / 255.0
             base = base * (1.0 - a) + ov[..., :3] * a
         img = Image.fromarray(np.rint(base).astype(np.uint8)[::-1])  # row 0 at the bottom
-        if f > 1:  # one pixel per block; the last blocks may reach past the map (unknown)
-            w, h = img.size
-            self.px_per_m = 1.0 / (f * g.resolution)
+        if f > 1:  # one pixel per block (the last blocks may reach past the map: unknown)
+            bw, bh = img.size
+            w, h = bw, bh
+            s = max_side / max(w, h)
+            if s >= 1.1:  # back up to the frame's size (nearest: every block stays drawn)
+                w, h = max(1, math.floor(w * s)), max(1, math.floor(h * s))
+                img = img.resize((w, h), Image.Resampling.NEAREST)
+            # pixels per metre along x and y (the rounded sizes differ a little)
+            self._sx = w / (bw * f * g.resolution)
+            self._sy = h / (bh * f * g.resolution)
         else:
             w, h = g.width * k, g.height * k
             img = img.resize((w, h), Image.Resampling.NEAREST)
-            self.px_per_m = k / g.resolution
-        # even sizes (H.264 with yuv420p); CAPTION_H is even
-        self.w, self.map_h = max(2, w - w % 2), max(2, h - h % 2)
+            self._sx = self._sy = k / g.resolution
+        self.px_per_m = min(self._sx, self._sy)
+        # even sizes (H.264 with yuv420p; CAPTION_H is even): an odd side gets one white row
+        # at the top or column at the right, so that no map cell is cut off
+        self.w, self.map_h = w + w % 2, h + h % 2
         self.h = self.map_h + CAPTION_H
         self.base = Image.new("RGB", (self.w, self.h), (255, 255, 255))
-        # the image's bottom row is the map's row 0: keep it, crop an odd row at the top
-        self.base.paste(img.crop((0, h - self.map_h, self.w, h)), (0, CAPTION_H))
+        # the image's bottom row is the map's row 0, at the frame's bottom
+        self.base.paste(img, (0, CAPTION_H + self.map_h - h))
 
     def px(self, x: float, y: float) -> tuple[float, float]:
+        """Frame pixel (u right, v down) of the world point (x, y) [m]."""
         g = self.geometry
-        u = (x - g.origin_x) * self.px_per_m
-        v = CAPTION_H + self.map_h - (y - g.origin_y) * self.px_per_m
+        u = (x - g.origin_x) * self._sx
+        v = CAPTION_H + self.map_h - (y - g.origin_y) * self._sy
         return u, v
 
     def _line(

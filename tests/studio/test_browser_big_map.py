@@ -39,6 +39,15 @@ TEXTURE_WIDTH_JS = """
 """
 
 
+@pytest.fixture(autouse=True)
+def patient_poster(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The page's 1 s deadline for the poster is not what these tests are about (a loaded
+    2-core machine can miss it): the poster waits for its drawing here."""
+    import studio.poster
+
+    monkeypatch.setattr(studio.poster, "RENDER_TIMEOUT_S", 30.0)
+
+
 @pytest.fixture(scope="module")
 def studio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Studio]:
     ypath, _ = save_map(square_map(2000), tmp_path_factory.mktemp("big") / "big.yaml")
@@ -153,6 +162,7 @@ def test_the_page_shows_the_poster_of_the_map_until_the_scene_draws_it(studio: S
             page = browser.new_page(viewport={"width": 1024, "height": 680})
             page.goto(studio.url, wait_until="commit")
             m = page.evaluate(FIRST_PICTURE_JS)
+            assert "poster" in m, f"no poster on the page: {m}"
             print(
                 f"poster {m['poster'] / 1e3:.2f} s, map texture {m['texture'] / 1e3:.2f} s, "
                 f"map visible {m['visible'] / 1e3:.2f} s after the page opened"

@@ -5,10 +5,12 @@ that serves both behind the origin checks."""
 from __future__ import annotations
 
 import base64
+import concurrent.futures
 import gzip
 import io
 import math
 import re
+import time
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
@@ -22,6 +24,7 @@ from PIL import Image
 from planner.world.grid import OccupancyGrid
 from planner.world.maps import save_map
 from studio import layers as L
+from studio import poster as poster_module
 from studio.app import Studio
 from studio.poster import POSTER_PATH, PosterRenderer, inject
 from studio.server import create_server, stop_server
@@ -62,13 +65,14 @@ def one_cell_walls(n: int) -> OccupancyGrid:
 
 
 def test_a_big_map_keeps_its_one_cell_walls_and_its_geometry() -> None:
-    """A 2050 x 2050 map drawn at most 1024 px wide: 3 x 3 cells per pixel, each pixel keeps
-    its block's most important cell (a one-cell wall stays black), and world points land on
-    the pixel of their block (the bottom row is the map's row 0)."""
+    """A 2050 x 2050 map drawn at most 1024 px wide: reduced 3 x 3 cells to a pixel, each
+    pixel keeping its block's most important cell (a one-cell wall stays black), then scaled
+    back up to the frame (nearest); world points land on the pixel of their block (the
+    bottom row is the map's row 0)."""
     grid = one_cell_walls(2050)
     fr = FrameRenderer(grid, max_side=1024)
-    assert fr.w <= 1024 and fr.map_h <= 1024
-    assert fr.px_per_m == pytest.approx(1.0 / (3 * 0.05))
+    assert 1000 <= fr.w <= 1024 and fr.map_h <= 1024
+    assert fr.px_per_m == pytest.approx(1024 / (684 * 3 * 0.05), rel=2e-3)
     img = np.asarray(fr.base)
     wall = L.occupancy_rgb(np.array([[100]]))[0, 0]
     free = L.occupancy_rgb(np.array([[0]]))[0, 0]
@@ -106,7 +110,22 @@ def test_the_poster_draws_the_robot_and_goal_and_keeps_the_map_layer(
     posters.render(sc.map.grid, snap, cost=cost, cost_key=1, robot_radius=0.2, goal_tolerance=0.2)
     assert posters._frames is kept  # same map and costmap: the layer is reused
     posters.render(sc.map.grid, snap, cost=cost, cost_key=2, robot_radius=0.2, goal_tolerance=0.2)
-    assert posters._frames is not kept  # a new costmap version: drawn again
+    assert posters._frames is kept  # a new costmap version within 2 s: the last layer drawn
+    posters.layer_every_s = 0.0
+    posters.render(sc.map.grid, snap, cost=cost, cost_key=3, robot_radius=0.2, goal_tolerance=0.2)
+    assert posters._frames is not kept  # and after that: the layer built again
+    kept = posters._frames
+    other = OccupancyGrid(sc.map.grid.data.copy(), resolution=0.05, origin=(0.0, 0.0, 0.0))
+    posters.layer_every_s = 60.0
+    posters.render(other, snap, cost=None, robot_radius=0.2, goal_tolerance=0.2)
+    assert posters._frames is not kept  # another grid: at once, whatever the rate
+
+
+@pytest.fixture(autouse=True)
+def patient_poster(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A loaded 2-core machine can take longer than the page's 1 s for a drawing: these tests
+    are about what is drawn and served, not about that deadline."""
+    monkeypatch.setattr(poster_module, "RENDER_TIMEOUT_S", 30.0)
 
 
 @pytest.fixture(scope="module")
@@ -182,6 +201,28 @@ def test_a_failing_poster_is_a_404_and_the_page_still_loads(
     finally:
         page.poster = saved
     assert get(studio.url + POSTER_PATH)[0] == 200
+
+
+def test_requests_during_a_drawing_share_it(studio: Studio) -> None:
+    """Four pages opened while a (slow) poster is drawn: one drawing, every page gets it."""
+    page = studio._page
+    saved = page.poster
+    calls: list[float] = []
+
+    def slow() -> bytes | None:
+        calls.append(time.monotonic())
+        time.sleep(1.0)
+        return saved() if saved is not None else None
+
+    page.poster = slow
+    try:
+        with concurrent.futures.ThreadPoolExecutor(4) as pool:
+            got = list(pool.map(lambda _: get(studio.url + POSTER_PATH), range(4)))
+    finally:
+        page.poster = saved
+    assert [g[0] for g in got] == [200] * 4
+    assert len({g[2] for g in got}) == 1
+    assert len(calls) == 1
 
 
 def test_a_server_without_a_poster_serves_viser_page_as_is(tmp_path: Path) -> None:
