@@ -63,8 +63,10 @@ AOT_NAME = "_aot_kernels"
 _HERE = os.path.dirname(os.path.abspath(__file__))
 _ROOT = os.path.dirname(_HERE)
 MANIFEST_PATH = os.path.join(_HERE, AOT_NAME + ".json")
-#: Manifest layout version (scripts/build_kernels.py writes it).
-MANIFEST_FORMAT = 1
+#: Manifest layout version (scripts/build_kernels.py writes it). 2: no export is compiled for
+#: a literal (constant) argument; a format-1 build may hold one that passes for a plain
+#: ``bool`` export and ignores the value passed, so it is not used.
+MANIFEST_FORMAT = 2
 #: the AOT wrappers' code objects (see :func:`wrapper_codes`), written by the build
 WRAPPERS_PATH = os.path.join(_HERE, AOT_NAME + ".code")
 #: njit options an AOT export may have (pycc compiles with numba's default flags).

@@ -10,7 +10,8 @@
    every kernel on numba's JIT (``HYBRID_PLANNER_KERNELS=jit``) and record, for each kernel
    declared with :func:`planner.kernels.njit`, the argument types it was called with. The
    run path is thus the profile: no list of signatures is kept by hand, and one source
-   serves both paths.
+   serves both paths. Signatures with a literal argument (numba's specialisation of a
+   kernel a jitted caller calls with a constant) are left out: no Python call has them.
 2. Compile those (kernel, types) pairs with ``numba.pycc`` (the kernels they call are
    compiled in) into ``planner/_aot_kernels<ext suffix>``, for this machine's CPU.
 3. Write ``planner/_aot_kernels.json``: per export its kernel, argument types, the files of
@@ -122,6 +123,13 @@ def _arg_spec(t: Any) -> list[Any] | None:
     """The manifest's form of a numba argument type, or None when it cannot be exported."""
     from numba.core import types as nt
 
+    if isinstance(t, nt.Literal):
+        # A kernel called from a jitted caller with a constant (``f(x, True)``) gets a
+        # specialisation for that value (``Literal[bool](True)``): its compiled code ignores
+        # the argument. Exported as a plain ``bool`` it would take every Python call, False
+        # included (a ``has_remaining=False`` read as True). A Python call never types an
+        # argument as a literal, so such a signature is never the profile's Python call.
+        return None
     if isinstance(t, nt.Array):
         if not isinstance(t.dtype, nt.Number | nt.Boolean):
             return None
