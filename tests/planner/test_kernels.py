@@ -163,6 +163,227 @@ def test_every_aot_kernel_equals_its_jit_bit_for_bit() -> None:
     assert res.returncode == 0, res.stderr.decode()[-2000:]
 
 
+#: bool arguments that choose which of the arrays passed the kernel reads and writes (the
+#: open list, the jump tables): flipped, the kernel indexes the other one's empty arrays, out
+#: of bounds on both builds. They keep their recorded values, from searches run both ways.
+_LAYOUT_FLAGS = {
+    "planner.planning.grid_search:_search_init": {"radix"},
+    "planner.planning.grid_search:_search_run": {"jps", "radix"},
+}
+_NO = object()
+
+
+def _as_spec(v: Any, spec: list[Any]) -> Any:
+    """A copy of ``v`` of the manifest type ``spec`` (``_NO`` when it has another kind)."""
+    if spec[0] == "array":
+        _, dtype, ndim, layout, readonly, _ = spec
+        if not isinstance(v, np.ndarray) or v.dtype != np.dtype(dtype) or v.ndim != ndim:
+            return _NO
+        a = np.array(v, order="F" if layout == "F" else "C")
+        a.flags.writeable = not readonly
+        return a
+    if spec[1] == "bool":
+        return bool(v) if isinstance(v, bool | np.bool_) else _NO
+    if spec[1] == "int64":
+        return int(v) if isinstance(v, int | np.integer) and not isinstance(v, bool) else _NO
+    if isinstance(v, float | np.floating | int | np.integer) and not isinstance(v, bool):
+        return float(v)
+    return _NO
+
+
+def _callees(py_func: Any, seen: set[str] | None = None) -> set[str]:
+    """Keys of the kernels ``py_func`` calls, transitively."""
+    seen = set() if seen is None else seen
+    names, todo = set(), [py_func.__code__]
+    while todo:
+        c = todo.pop()
+        names |= set(c.co_names)
+        todo += [k for k in c.co_consts if isinstance(k, type(c))]
+    for name in names:
+        v = py_func.__globals__.get(name)
+        if isinstance(v, K.Kernel) and v._entry.key not in seen:
+            seen.add(v._entry.key)
+            _callees(v.py_func, seen)
+    return seen
+
+
+def _record_bool_calls(keys: set[str]) -> dict[str, list[tuple[Any, ...]]]:
+    """Real arguments of the kernels ``keys``: from Python calls in a house run, a few
+    mapless-clutter steps (the obstacle layer) and grid searches with each open list, with
+    and without jump points; then, for kernels only compiled code calls, from the recorded
+    calls of their callers run as plain Python with every kernel replaced by a recorder that runs
+    its Python too. Per kernel, the calls with new bool values, up to 4."""
+    from planner.planning.grid_search import GridSearch
+    from planner.sim.scenario import load_scenario
+
+    calls: dict[str, list[tuple[Any, ...]]] = {}
+
+    def keep(key: str, args: tuple[Any, ...]) -> None:
+        got = calls.setdefault(key, [])
+        flags = [bool(a) for a in args if isinstance(a, bool | np.bool_)]
+        if len(got) < 4 and all(flags != [a for a in g if isinstance(a, bool)] for g in got):
+            got.append(
+                tuple(
+                    _as_spec(a, ["array", str(a.dtype), a.ndim, "A", not a.flags.writeable, True])
+                    if isinstance(a, np.ndarray)
+                    else bool(a)
+                    if isinstance(a, np.bool_)
+                    else copy.deepcopy(a)
+                    for a in args
+                )
+            )
+
+    runs = [(load_scenario(ROOT / "maps" / "scenarios" / f"{n}.yaml"), steps)
+            for n, steps in (("house", 40), ("mapless_clutter", 5))]  # fmt: skip
+    for sc, _ in runs:
+        sc.make_simulator(seed=sc.params.simulation.seed).step()  # imports what it needs
+    codes = {}
+    for key, _, public in K.registered():
+        if K.aot_function(public) is not None:
+            codes[type(public).__call__.__code__] = key
+
+    def prof(frame: Any, event: str, arg: Any) -> None:
+        if event == "call" and frame.f_code in codes:
+            names = frame.f_code.co_varnames[: frame.f_code.co_argcount]
+            keep(codes[frame.f_code], tuple(frame.f_locals[v] for v in names))
+
+    free = np.ones((40, 50))
+    free[10:30, 20] = -1.0
+    sys.setprofile(prof)
+    try:
+        for sc, steps in runs:
+            sim = sc.make_simulator(seed=sc.params.simulation.seed)
+            for _ in range(steps):
+                sim.step()
+        for jps in (True, False):
+            for open_list in ("radix", "binary"):
+                for cut in (False, True):
+                    gs = GridSearch(free.ravel(), width=50, height=40)
+                    gs.search(5 * 50 + 3, 35 * 50 + 45, use_jps=jps, open_list=open_list,
+                              allow_corner_cutting=cut)  # fmt: skip
+    finally:
+        sys.setprofile(None)
+
+    # kernels only compiled code calls: run a recorded caller's Python
+    entries = {key: public for key, _, public in K.registered()}
+    missing = keys - set(calls)
+    patched: list[tuple[dict[str, Any], str, Any]] = []
+
+    def recorder(key: str, public: Any) -> Any:
+        def call(*args: Any) -> Any:
+            if key in missing:
+                keep(key, args)
+            return public.py_func(*args)
+
+        return call
+
+    reach = {key: _callees(entries[key].py_func) for key in calls}  # before the patch
+    shims = {id(p): recorder(k, p) for k, p in entries.items()}
+    for mod in list(sys.modules.values()):
+        if getattr(mod, "__name__", "").startswith("planner."):
+            g = vars(mod)
+            for name, v in list(g.items()):
+                if id(v) in shims and isinstance(v, K.Kernel):
+                    patched.append((g, name, v))
+                    g[name] = shims[id(v)]
+    try:
+        with np.errstate(all="ignore"):
+            for key in sorted(calls):
+                for args in calls[key] if reach[key] & missing else ():
+                    entries[key].py_func(*copy.deepcopy(args))
+    finally:
+        for g, name, v in patched:
+            g[name] = v
+    return {k: v for k, v in calls.items() if k in keys}
+
+
+def _check_bool_arguments() -> None:
+    """Every AOT export with a bool argument, on real recorded arguments with each bool
+    argument True and False (and as recorded), called compiled (the export itself and the
+    kernel's AOT wrapper) and on numba's JIT: the same results and the same arrays after."""
+    import importlib
+
+    for mod in sorted({key.split(":")[0] for key in K._AOT.exports}):
+        importlib.import_module(mod)
+    publics = {key: public for key, _, public in K.registered()}
+    exports = {
+        key: [ex for ex in exs if ["scalar", "bool"] in ex["args"]]
+        for key, exs in K._AOT.exports.items()
+        if key in K._AOT.used
+    }
+    exports = {k: v for k, v in exports.items() if v}
+    assert len(exports) >= 8, sorted(exports)  # the controller, the search, the sensors...
+    calls = _record_bool_calls(set(exports))
+    covered: dict[tuple[str, int], set[bool]] = {}
+    bad = []
+    for key, exs in exports.items():
+        code = publics[key].py_func.__code__
+        params = code.co_varnames[: code.co_argcount]
+        jit = K.dispatcher_of(publics[key])
+        for ex in exs:
+            aot = getattr(K._AOT.module, ex["name"])
+            bools = [i for i, s in enumerate(ex["args"]) if s == ["scalar", "bool"]]
+            for rec in calls.get(key, []):
+                args = [_as_spec(a, s) for a, s in zip(rec, ex["args"], strict=True)]
+                if any(a is _NO for a in args):
+                    continue
+                variants = [args]
+                for i in bools:
+                    if params[i] not in _LAYOUT_FLAGS.get(key, ()):
+                        variants += [[*args[:i], v, *args[i + 1 :]] for v in (True, False)]
+                for var in variants:
+                    copies = [copy.deepcopy(var) for _ in range(3)]
+                    outs = [aot(*copies[0]), publics[key](*copies[1]), jit(*copies[2])]
+                    for i in bools:
+                        covered.setdefault((ex["name"], i), set()).add(var[i])
+                    for side, out, cargs in (("export", outs[0], copies[0]),
+                                             ("wrapper", outs[1], copies[1])):  # fmt: skip
+                        same_args = all(map(_same, cargs, copies[2]))
+                        if not (_same(out, outs[2]) and same_args):
+                            flags = {params[i]: var[i] for i in bools}
+                            bad.append(f"{key} ({ex['name']}, {side}) with {flags}")
+    assert not bad, f"AOT != JIT: {bad[:10]} ({len(bad)} in all)"
+    want = {(ex["name"], i) for exs in exports.values() for ex in exs
+            for i, s in enumerate(ex["args"]) if s == ["scalar", "bool"]}  # fmt: skip
+    short = sorted(f"{name} arg {i}" for name, i in want if covered.get((name, i)) != {True, False})
+    assert not short, f"not compared with both True and False: {short}"
+
+
+@needs_aot
+def test_every_bool_argument_reads_the_same_true_and_false_on_both_paths() -> None:
+    """A kernel's compiled code reads each bool argument as the JIT does, True and False
+    (an export compiled for a constant once read has_remaining=False as True). In a fresh
+    process, as the test above."""
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "import test_kernels; test_kernels._check_bool_arguments()\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, cwd=ROOT, timeout=600)
+    assert res.returncode == 0, res.stderr.decode()[-3000:]
+
+
+def test_the_build_leaves_out_literal_signatures() -> None:
+    """numba compiles a kernel a jitted caller calls with a constant for that value
+    (``Literal[bool](True)``); the build must not export it as a plain bool."""
+    code = (
+        "import sys; sys.path.insert(0, 'scripts')\n"
+        "import numba, build_kernels as b\n"
+        "from numba.core import types as t\n"
+        "@numba.njit\n"
+        "def inner(x, flag):\n"
+        "    return x + 1.0 if flag else x - 1.0\n"
+        "@numba.njit\n"
+        "def outer(x):\n"
+        "    return inner(x, True)\n"
+        "outer(1.0); inner(1.0, False)\n"
+        "specs = [[b._arg_spec(a) for a in sig] for sig in inner.signatures]\n"
+        "assert specs == [[['scalar', 'float64'], None], [['scalar', 'float64'],"
+        " ['scalar', 'bool']]], specs\n"
+        "assert b._arg_spec(t.IntegerLiteral(3)) is None and b._arg_spec(t.int64)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=300)
+
+
 @needs_aot
 def test_prefer_jit_switches_every_kernel_and_changes_nothing() -> None:
     code = (
