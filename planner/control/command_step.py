@@ -34,7 +34,7 @@ def command_constants(
 ) -> tuple[Any, ...]:
     """The parameters :func:`apf_command` takes after the step's state, in its order (as
     the float and bool types it is compiled for)."""
-    lp, o = local, regulation
+    lp = local
     return (
         float(lp.final_approach_radius),
         bool(lp.use_lowpass),
@@ -51,15 +51,7 @@ def command_constants(
         float(lp.att_conic_distance),
         float(lp.att_gain),
         bool(lp.use_pid),
-        bool(o.use_curvature),
-        float(o.min_radius),
-        float(o.min_speed),
-        bool(o.use_proximity),
-        float(o.cost_scaling_dist),
-        float(o.cost_scaling_gain),
-        bool(o.use_approach),
-        float(o.approach_dist),
-        float(o.min_approach_speed),
+        *regulation.kernel_args(),
     )
 
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from planner.control.pymath import py_max, py_min
 from planner.kernels import njit
@@ -52,6 +53,21 @@ class RegulationOptions:
     use_approach: bool = True
     approach_dist: float = 0.6
     min_approach_speed: float = 0.1
+
+    def kernel_args(self) -> tuple[Any, ...]:
+        """The fields in order, as the bool and float types :func:`regulate` (and
+        :func:`planner.control.command_step.apf_command`, last) is compiled for."""
+        return (
+            bool(self.use_curvature),
+            float(self.min_radius),
+            float(self.min_speed),
+            bool(self.use_proximity),
+            float(self.cost_scaling_dist),
+            float(self.cost_scaling_gain),
+            bool(self.use_approach),
+            float(self.approach_dist),
+            float(self.min_approach_speed),
+        )
 
 
 @dataclass(frozen=True)
@@ -140,7 +156,6 @@ def regulated_speed_limit(
         d_goal: straight distance to the goal, m.
         options: which scalings apply, and their parameters.
     """
-    o = options
     v, cs, ps, scale_a = regulate(
         float(max_speed),
         float(lookahead_xy[0]),
@@ -148,14 +163,6 @@ def regulated_speed_limit(
         float(nearest),
         float(remaining),
         float(d_goal),
-        bool(o.use_curvature),
-        float(o.min_radius),
-        float(o.min_speed),
-        bool(o.use_proximity),
-        float(o.cost_scaling_dist),
-        float(o.cost_scaling_gain),
-        bool(o.use_approach),
-        float(o.approach_dist),
-        float(o.min_approach_speed),
+        *options.kernel_args(),
     )
     return SpeedLimit(float(v), float(cs), float(ps), float(scale_a), nearest)
