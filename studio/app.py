@@ -53,8 +53,6 @@ import math
 import shutil
 import sys
 import tempfile
-import threading
-import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import CancelledError, Future
 from pathlib import Path
@@ -80,7 +78,7 @@ from studio.map_edit import MapEditor
 from studio.obstacle_drag import ObstacleDrag
 from studio.panels import Panels
 from studio.param_history import ParamHistory
-from studio.poster import PosterPage, PosterRenderer
+from studio.poster import LivePoster
 from studio.recording import BagRecording, Recording, RecordingResult
 from studio.render import RenderLoop
 from studio.replay import Replay, RunHistory
@@ -174,9 +172,7 @@ class Studio(CoreFacade):
         self._detail: DetailViews | None = None
         self._obstacle_drag: ObstacleDrag | None = None
         # the page's first picture until viser's client draws the scene (studio.poster)
-        self._page = PosterPage()
-        self._posters = PosterRenderer()
-        self._warm: threading.Thread | None = None
+        self._poster = LivePoster(core, self._render)
 
     # ------------------------------------------------------------------ settings and state
 
@@ -251,7 +247,10 @@ class Studio(CoreFacade):
         core.tmpdir = Path(tempfile.mkdtemp(prefix="hybrid-planner-studio-"))
         try:
             server = create_server(
-                core.host, core.requested_port, label="Hybrid Planner Studio", page=self._page
+                core.host,
+                core.requested_port,
+                label="Hybrid Planner Studio",
+                page=self._poster.page,
             )
         except BaseException:
             self.stop()
@@ -294,53 +293,11 @@ class Studio(CoreFacade):
 
             runner.start()
             self._render.start()
-            self._page.poster = self._poster
-            self._warm = threading.Thread(
-                target=self._warm_poster, name="studio-poster-warm", daemon=True
-            )
-            self._warm.start()
+            self._poster.start()
         except BaseException:
             self.stop()
             raise
         return self
-
-    def _poster(self) -> bytes | None:
-        """The poster PNG of the live state (studio.poster; on a server worker thread): the
-        live map, costmap and run (a replayed bag's map comes with the scene)."""
-        core = self._core
-        runner = core.runner
-        if runner is None or core.scene is None or core.stopped:
-            return None
-        grid = core.scenario.map.grid
-        params = runner.params
-        version = runner.version  # before the snapshot: a newer picture, never an older one
-        cm = self._render.live_costmap()
-        if cm is not None and cm[0][0] != core.generation:  # the map before a switch
-            cm = None
-        return self._posters.render(
-            grid,
-            runner.latest(),
-            cost=cm[1] if cm is not None else None,
-            cost_key=cm[0] if cm is not None else None,
-            robot_radius=float(params.robot.robot_radius),
-            goal_tolerance=float(params.local_planner.xy_goal_tolerance),
-            state=(version, params.robot.robot_radius, params.local_planner.xy_goal_tolerance),
-        )
-
-    def _warm_poster(self) -> None:
-        """Draw the first poster once the render loop has the costmap, so that the first page
-        does not wait for the map layer's build."""
-        deadline = time.monotonic() + 10.0
-        while self._render.live_costmap() is None and time.monotonic() < deadline:
-            if self._core.stopped:
-                return
-            time.sleep(0.05)
-        if self._core.stopped:
-            return
-        try:
-            self._poster()
-        except Exception:  # the page's own request draws it (or serves no poster)
-            log.debug("poster warm-up failed", exc_info=True)
 
     def stop(self) -> None:
         """Stop the render loop, then the runner (joined), then the server. Idempotent."""
@@ -348,9 +305,7 @@ class Studio(CoreFacade):
         if core.stopped:
             return
         core.stopped = True
-        self._page.close()  # no more posters; a drawing under way is waited for
-        if self._warm is not None:
-            self._warm.join(timeout=5.0)
+        self._poster.close()
         self._render.stop()
         self._tools.stop()
         self._replay.stop()

@@ -210,7 +210,7 @@ def first_picture_pages(
 def _poster_ab(st: Studio, *, pages: int) -> tuple[list[PageOpen], list[PageOpen]]:
     """(pages with the poster, pages without it) of ``st``, alternated in one browser after a
     discarded warm-up page: what the poster costs viser's scene."""
-    page = st._page
+    page = st._poster.page
     poster = page.poster
 
     def before(i: int) -> None:

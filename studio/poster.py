@@ -17,7 +17,8 @@ map (its texture in the scene, the canvas at full opacity: the same test as
 * :class:`PosterPage` answers the two requests (the page with the poster, the poster PNG) for
   :func:`studio.server.origin_guard`, behind its origin checks, drawing off the event loop;
 * :class:`PosterRenderer` draws the PNG, keeping the map layer of the last map and costmap
-  and the PNG while nothing changed.
+  and the PNG while nothing changed;
+* :class:`LivePoster` serves the simulator studio's live state through both.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +43,10 @@ from websockets.http11 import Response
 
 from planner.world.grid import OccupancyGrid
 from studio.video import FrameRenderer
+
+if TYPE_CHECKING:
+    from studio.core import StudioCore
+    from studio.render import RenderLoop
 
 log = logging.getLogger(__name__)
 
@@ -278,3 +283,67 @@ class PosterPage:
             ]
         )
         return Response(200, "OK", headers, data)
+
+
+class LivePoster:
+    """The simulator studio's poster: :attr:`page` (give it to
+    :func:`studio.server.create_server`) draws the live map, costmap and run with
+    :attr:`renderer` once :meth:`start` was called; :meth:`start` also draws the first
+    poster in the background, once the render loop has the costmap, so that the first page
+    does not wait for the map layer's build."""
+
+    def __init__(self, core: StudioCore, render: RenderLoop) -> None:
+        self.core = core
+        self.render = render
+        self.page = PosterPage()
+        self.renderer = PosterRenderer()
+        self._warm: threading.Thread | None = None
+
+    def png(self) -> bytes | None:
+        """The poster PNG of the live state (on a server worker thread); None before the
+        studio runs or after it stopped."""
+        core = self.core
+        runner = core.runner
+        if runner is None or core.scene is None or core.stopped:
+            return None
+        params = runner.params
+        version = runner.version  # before the snapshot: a newer picture, never an older one
+        cm = self.render.live_costmap()
+        if cm is not None and cm[0][0] != core.generation:  # the map before a switch
+            cm = None
+        radius = float(params.robot.robot_radius)
+        tolerance = float(params.local_planner.xy_goal_tolerance)
+        return self.renderer.render(
+            core.scenario.map.grid,
+            runner.latest(),
+            cost=cm[1] if cm is not None else None,
+            cost_key=cm[0] if cm is not None else None,
+            robot_radius=radius,
+            goal_tolerance=tolerance,
+            state=(version, radius, tolerance),
+        )
+
+    def start(self) -> None:
+        """Serve posters (the studio's runner and scene exist) and draw the first one."""
+        self.page.poster = self.png
+        self._warm = threading.Thread(target=self._first, name="studio-poster-warm", daemon=True)
+        self._warm.start()
+
+    def close(self) -> None:
+        """No more posters; a drawing under way is waited for."""
+        self.page.close()
+        if self._warm is not None:
+            self._warm.join(timeout=5.0)
+
+    def _first(self) -> None:
+        deadline = time.monotonic() + 10.0
+        while self.render.live_costmap() is None and time.monotonic() < deadline:
+            if self.core.stopped:
+                return
+            time.sleep(0.05)
+        if self.core.stopped:
+            return
+        try:
+            self.png()
+        except Exception:  # the page's own request draws it (or serves no poster)
+            log.debug("poster warm-up failed", exc_info=True)

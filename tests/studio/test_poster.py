@@ -155,7 +155,7 @@ def test_the_studio_serves_its_page_with_the_poster_and_the_poster_png(studio: S
     grid = studio.scenario.map.grid
     assert img.size[0] == grid.geometry.width * min(8, 1024 // grid.geometry.width)
     # the robot where the simulator has it
-    frames = studio._posters._frames
+    frames = studio._poster.renderer._frames
     assert frames is not None
     pose = studio.runner.latest().pose
     u, v = frames.px(pose.x, pose.y)
@@ -185,7 +185,7 @@ def test_the_poster_is_behind_the_origin_checks(studio: Studio) -> None:
 def test_a_failing_poster_is_a_404_and_the_page_still_loads(
     studio: Studio, caplog: pytest.LogCaptureFixture
 ) -> None:
-    page = studio._page
+    page = studio._poster.page
     saved = page.poster
 
     def broken() -> bytes:
@@ -205,7 +205,7 @@ def test_a_failing_poster_is_a_404_and_the_page_still_loads(
 
 def test_requests_during_a_drawing_share_it(studio: Studio) -> None:
     """Four pages opened while a (slow) poster is drawn: one drawing, every page gets it."""
-    page = studio._page
+    page = studio._poster.page
     saved = page.poster
     calls: list[float] = []
 
@@ -251,7 +251,7 @@ def test_a_users_map_from_disk_gets_its_poster(tmp_path: Path) -> None:
         status, _, png = get(st.url + POSTER_PATH)
         assert status == 200
         img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
-        frames = st._posters._frames
+        frames = st._poster.renderer._frames
         assert frames is not None
         wall = L.occupancy_rgb(np.array([[100]]))[0, 0]
         u, v = frames.px(5.025, 5.0)
@@ -274,7 +274,7 @@ def test_after_a_map_switch_the_poster_shows_the_new_map(wait: Any) -> None:
 
         def shows_new_map() -> bool:
             img = Image.open(io.BytesIO(poster_of(get(st.url + "/")[2].decode())))
-            frames = st._posters._frames
+            frames = st._poster.renderer._frames
             return (
                 frames is not None
                 and frames.geometry == grid.geometry
