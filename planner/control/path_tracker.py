@@ -35,8 +35,14 @@ def _project_progress(
     window], or ``progress`` if no segment lies there."""
     best_d = math.inf
     best_s = progress
-    for k in range(path.shape[0] - 1):
-        if s[k + 1] < progress - 1e-9:
+    # the segments that end before the window are a prefix (``s`` does not decrease): start
+    # after it (binary search) instead of skipping it one by one
+    lo = progress - 1e-9
+    k0 = 0
+    if lo == lo:  # not NaN (a NaN progress skips nothing)
+        k0 = max(int(np.searchsorted(s, lo, side="left")) - 1, 0)
+    for k in range(k0, path.shape[0] - 1):
+        if s[k + 1] < lo:
             continue
         if s[k] > progress + window:
             break
