@@ -40,7 +40,7 @@ from planner.sim.cell_walk import (
     skip_field,
 )
 from planner.sim.ray_caster import RayCaster, _scan_walls
-from planner.types import LaserScan, Pose2D
+from planner.types import LaserScan, Pose2D, _hits_world
 from planner.world.grid import GridGeometry
 
 __all__ = [
@@ -49,6 +49,7 @@ __all__ = [
     "cast_rays",
     "ray_disc_intersections",
     "simulate_scan",
+    "simulate_scan_hits",
     "skip_field",
 ]
 
@@ -334,6 +335,51 @@ def simulate_scan(
             with its wall segments instead of walking cells, several times faster; the
             ranges are the same within float rounding. Its occupancy is used.
     """
+    scan, _ = _simulate(
+        occupied, geometry, pose, config, obstacles_xy, obstacles_r, rng, stamp,
+        distance_cells, caster, False,
+    )  # fmt: skip
+    return scan
+
+
+def simulate_scan_hits(
+    occupied: NDArray[np.bool_],
+    geometry: GridGeometry,
+    pose: Pose2D,
+    config: LaserConfig,
+    *,
+    obstacles_xy: ArrayLike | None = None,
+    obstacles_r: ArrayLike | None = None,
+    rng: np.random.Generator | None = None,
+    stamp: float = 0.0,
+    distance_cells: NDArray[np.float32] | None = None,
+    caster: RayCaster | None = None,
+) -> tuple[LaserScan, NDArray[np.float64]]:
+    """:func:`simulate_scan` (the same arguments, the same scan and random draws) and its
+    valid hits in the world, ``scan.points_world(config.sensor_pose(pose))`` (M, 2), m, in
+    beam order, from the same compiled call (the simulator's laser: one call per step)."""
+    scan, hits = _simulate(
+        occupied, geometry, pose, config, obstacles_xy, obstacles_r, rng, stamp,
+        distance_cells, caster, True,
+    )  # fmt: skip
+    assert hits is not None
+    return scan, hits
+
+
+def _simulate(
+    occupied: NDArray[np.bool_],
+    geometry: GridGeometry,
+    pose: Pose2D,
+    config: LaserConfig,
+    obstacles_xy: ArrayLike | None,
+    obstacles_r: ArrayLike | None,
+    rng: np.random.Generator | None,
+    stamp: float,
+    distance_cells: NDArray[np.float32] | None,
+    caster: RayCaster | None,
+    with_hits: bool,
+) -> tuple[LaserScan, NDArray[np.float64] | None]:
+    """:func:`simulate_scan`, and with ``with_hits`` its hits in the world."""
     sensor = config.sensor_pose(pose)
     ox = sensor.x
     oy = sensor.y
@@ -379,7 +425,8 @@ def simulate_scan(
         segs, ptr, tile = caster.segments, caster.tile_ptr, caster.TILE
     else:
         segs, ptr, tile = _NO_SEGS, _NO_PTR, 0
-    ranges = _scan_kernel(
+    kernel = _scan_hits_kernel if with_hits else _scan_kernel
+    result = kernel(
         occ,
         dist,
         segs,
@@ -404,8 +451,13 @@ def simulate_scan(
         float(config.range_max),
         float(config.dropout),
     )
+    hits = None
+    if with_hits:
+        ranges, hits = result
+    else:
+        ranges = result
     # the kernel's ranges are a new array: the scan takes it without a copy
-    return LaserScan._of_new_ranges(
+    scan = LaserScan._of_new_ranges(
         config.angle_min,
         k.angle_max_beam,
         k.inc,
@@ -414,3 +466,41 @@ def simulate_scan(
         ranges,
         float(stamp),
     )
+    return scan, hits
+
+
+@njit(cache=True)
+def _scan_hits_kernel(
+    occ: NDArray[np.bool_],
+    dist: NDArray[np.float32],
+    segs: NDArray[np.float64],
+    tile_ptr: NDArray[np.int64],
+    tile: int,
+    gx: float,
+    gy: float,
+    cos_rel: NDArray[np.float64],
+    sin_rel: NDArray[np.float64],
+    theta: float,
+    angle_min: float,
+    inc: float,
+    full: bool,
+    rmax_cells: float,
+    resolution: float,
+    ox: float,
+    oy: float,
+    discs: NDArray[np.float64],
+    rnd: NDArray[np.float64],
+    noise_std: float,
+    range_min: float,
+    range_max: float,
+    dropout: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`_scan_kernel` (the same arguments), then its valid hits (M, 2) in the world
+    from the sensor at ``(ox, oy)``, as :meth:`LaserScan.points_world` computes them."""
+    ranges = _scan_kernel(
+        occ, dist, segs, tile_ptr, tile, gx, gy, cos_rel, sin_rel, theta, angle_min, inc,
+        full, rmax_cells, resolution, ox, oy, discs, rnd, noise_std, range_min, range_max,
+        dropout,
+    )  # fmt: skip
+    hits = _hits_world(ranges, angle_min + theta, inc, range_min, range_max, ox, oy)
+    return ranges, hits

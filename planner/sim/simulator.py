@@ -34,7 +34,7 @@ from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
 from planner.navigation.local_navigator import LocalNavigator
 from planner.navigation.setup import robot_footprint, robot_limits
 from planner.planning.astar import GlobalPlanner, Plan
-from planner.sim.lidar import LaserConfig, RayCaster, simulate_scan
+from planner.sim.lidar import LaserConfig, RayCaster, simulate_scan_hits
 from planner.sim.metrics import RunMetrics, compute_metrics
 from planner.types import LaserScan, Pose2D, Twist2D
 from planner.world.costmap import Costmap
@@ -522,7 +522,7 @@ class Simulator:
         dt = p.local_planner.dt
         pose = self.robot.pose
         obs_xy = self._obstacles_at(self.t)
-        self.scan = simulate_scan(
+        self.scan, hits = simulate_scan_hits(
             self.static.occupied,
             self.world.geometry,
             pose,
@@ -535,7 +535,6 @@ class Simulator:
         )
         self._scan_pose = pose
         sensor = self.laser.sensor_pose(pose)
-        hits = self.scan.points_world(sensor)
         self.nav.observe(self.scan, sensor, pose)
         # ---- plan
         if self.nav.plan is None and self.status == "planning":
