@@ -56,11 +56,15 @@ class StaticClearance:
         """Distance (m) from the point ``xy`` (2,) to the nearest lethal cell (a square):
         exact within ``window`` metres, else a lower bound from the centre-distance field;
         0 outside the map (outside counts as touching a wall)."""
+        p = np.asarray(xy, dtype=np.float64).reshape(2)
+        return self._at_xy(float(p[0]), float(p[1]), window)
+
+    def _at_xy(self, x: float, y: float, window: float) -> float:
+        """:meth:`at` of the point ``(x, y)``, m."""
         geo = self.grid.geometry
         res = geo.resolution
-        p = np.asarray(xy, dtype=np.float64).reshape(2)
-        fx = (float(p[0]) - geo.origin_x) / res
-        fy = (float(p[1]) - geo.origin_y) / res
+        fx = (x - geo.origin_x) / res
+        fy = (y - geo.origin_y) / res
         cx, cy = int(math.floor(fx)), int(math.floor(fy))
         if not (0 <= cx < geo.width and 0 <= cy < geo.height):
             return 0.0
@@ -77,7 +81,7 @@ class StaticClearance:
         centre leaves the map overlaps it by its radius."""
         if not footprint.is_polygon:
             r = footprint.radius
-            return self.at((pose.x, pose.y), r + window) - r
+            return self._at_xy(float(pose.x), float(pose.y), r + window) - r
         geo = self.grid.geometry
         c = polygon_pose_clearance(
             self.occupied,
