@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -536,20 +537,10 @@ class CollisionPredictor:
                 between). The evade behaviour's escape twists are held.
         """
         o = self.options
-        if self._consts[0] is not o:
-            n = max(1, int(math.ceil(o.horizon / o.time_step)))
-            self._consts = (o, n, float(o.time_step), float(o.horizon), float(o.collision_margin),
-                            float(o.slowdown_margin), float(o.slowdown_ratio))  # fmt: skip
-        _, n_steps, time_step, horizon, stop_margin, slow_margin, slow_ratio = self._consts
-        trail = np.empty((n_steps + 1, 3))
         if not o.enabled:
+            trail = np.empty((self.constants()[0] + 1, 3))
             trail[:] = (pose.x, pose.y, pose.theta)
             return Prediction(cmd, 1.0, "off", math.inf, trail)
-        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
-        poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
-        mv = _EMPTY_5 if movers is None else np.ascontiguousarray(movers, dtype=np.float64)
-        dist = _EMPTY_GRID if distance is None else np.ascontiguousarray(distance, dtype=np.float64)
-        map_radius = radius if inscribed is None or polygon is None else inscribed
         if o.follow_path and follow is not None and follow.path.shape[0] >= 2:
             fp = follow
             f_path = np.ascontiguousarray(fp.path, dtype=np.float64)
@@ -557,47 +548,94 @@ class CollisionPredictor:
             f_args = (fp.progress, fp.lookahead, fp.kp, fp.rotate_angle, fp.w_max)
         else:
             f_path, f_s, f_args = _EMPTY_2, _EMPTY_1, (0.0, 0.0, 0.0, 0.0, 0.0)
+        (step, n_steps, horizon, pts, radius_, poly, circ, dist, ox, oy, res, mv, stop_margin,
+         slow_margin, slow_ratio, v_min, v_max, w_lim, scratch, best) = self.step_inputs(
+            points, radius=radius, acc=acc, polygon=polygon, inscribed=inscribed, movers=movers,
+            distance=distance, origin=origin, resolution=resolution, v_range=v_range,
+            w_max=w_max,
+        )  # fmt: skip
+        trail = np.empty((n_steps + 1, 3))
+        code, v_out, w_out, scale, t_stop = _predict(
+            float(pose.x), float(pose.y), float(pose.theta), float(twist.v), float(twist.w),
+            float(cmd.v), float(cmd.w), float(acc[0]), float(acc[1]), float(acc[2]), step,
+            n_steps, horizon, pts, radius_, poly, circ, dist, ox, oy, res, mv, stop_margin,
+            slow_margin, slow_ratio, v_min, v_max, w_lim, trail, scratch, best, f_path, f_s,
+            *f_args, _EMPTY_2, _EMPTY_1,
+        )  # fmt: skip
+        return self.take_result(code, v_out, w_out, scale, t_stop, cmd, trail)
+
+    def constants(self) -> tuple[int, float, float, float, float, float]:
+        """``n_steps`` and the options' floats, for the options last used."""
+        o = self.options
+        if self._consts[0] is not o:
+            n = max(1, int(math.ceil(o.horizon / o.time_step)))
+            self._consts = (o, n, float(o.time_step), float(o.horizon), float(o.collision_margin),
+                            float(o.slowdown_margin), float(o.slowdown_ratio))  # fmt: skip
+        return self._consts[1:]
+
+    def step_inputs(
+        self,
+        points: NDArray[np.float64],
+        *,
+        radius: float,
+        acc: tuple[float, float, float],
+        polygon: NDArray[np.float64] | None = None,
+        inscribed: float | None = None,
+        movers: NDArray[np.float64] | None = None,
+        distance: NDArray[np.float64] | None = None,
+        origin: tuple[float, float] = (0.0, 0.0),
+        resolution: float = 1.0,
+        v_range: tuple[float, float] = (0.0, 0.0),
+        w_max: float = 0.0,
+    ) -> tuple[Any, ...]:
+        """The arguments of the compiled decision from ``step`` to ``best`` (:meth:`check`'s
+        arguments of the same names; the pose, twist, command, trail and path are the
+        step's). The predictor must be on."""
+        n_steps, time_step, horizon, stop_margin, slow_margin, slow_ratio = self.constants()
+        pts, poly, mv, dist, scratch, best = self.step_arrays(
+            points, polygon=polygon, movers=movers, distance=distance
+        )
+        map_radius = radius if inscribed is None or polygon is None else inscribed
+        return (
+            time_step, n_steps, horizon, pts, float(radius), poly, float(map_radius), dist,
+            float(origin[0]), float(origin[1]), float(resolution), mv, stop_margin, slow_margin,
+            slow_ratio, float(v_range[0]), float(v_range[1]), float(w_max), scratch, best,
+        )  # fmt: skip
+
+    def step_arrays(
+        self,
+        points: NDArray[np.float64],
+        *,
+        polygon: NDArray[np.float64] | None,
+        movers: NDArray[np.float64] | None,
+        distance: NDArray[np.float64] | None,
+    ) -> tuple[NDArray[np.float64], ...]:
+        """The compiled decision's arrays ``(pts, poly, movers, dist, scratch, best)`` for
+        :meth:`check`'s arguments of the same names (the scratch trails reused), for
+        :meth:`check` and the local navigator's one-call step
+        (:func:`~planner.navigation.local_step.local_step`)."""
+        n_steps = self.constants()[0]
+        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
+        mv = _EMPTY_5 if movers is None else np.ascontiguousarray(movers, dtype=np.float64)
+        dist = _EMPTY_GRID if distance is None else np.ascontiguousarray(distance, dtype=np.float64)
         if self._scratch.shape[0] != n_steps + 1:
             self._scratch = np.empty((n_steps + 1, 3))
             self._best = np.empty((n_steps + 1, 3))
-        code, v_out, w_out, scale, t_stop = _predict(
-            float(pose.x),
-            float(pose.y),
-            float(pose.theta),
-            float(twist.v),
-            float(twist.w),
-            float(cmd.v),
-            float(cmd.w),
-            float(acc[0]),
-            float(acc[1]),
-            float(acc[2]),
-            time_step,
-            n_steps,
-            horizon,
-            pts,
-            float(radius),
-            poly,
-            float(map_radius),
-            dist,
-            float(origin[0]),
-            float(origin[1]),
-            float(resolution),
-            mv,
-            stop_margin,
-            slow_margin,
-            slow_ratio,
-            float(v_range[0]),
-            float(v_range[1]),
-            float(w_max),
-            trail,
-            self._scratch,
-            self._best,
-            f_path,
-            f_s,
-            *f_args,
-            _EMPTY_2,
-            _EMPTY_1,
-        )
+        return pts, poly, mv, dist, self._scratch, self._best
+
+    @staticmethod
+    def take_result(
+        code: int,
+        v: float,
+        w: float,
+        scale: float,
+        t_contact: float,
+        cmd: Twist2D,
+        trail: NDArray[np.float64],
+    ) -> Prediction:
+        """The :class:`Prediction` of the compiled decision's ``(code, v, w, scale,
+        t_contact)`` on the command ``cmd``, with the sent command's rollout ``trail``."""
         if code == _FREE:
             return frozen_of(
                 Prediction,
@@ -609,9 +647,9 @@ class CollisionPredictor:
             )
         return frozen_of(
             Prediction,
-            twist=Twist2D(float(v_out), float(w_out)),
+            twist=Twist2D(float(v), float(w)),
             scale=float(scale),
             behaviour=_BEHAVIOURS[code],
-            time_to_collision=float(t_stop),
+            time_to_collision=float(t_contact),
             trail=trail,
         )

@@ -136,6 +136,7 @@ class ApfController:
         #: another object
         self._consts_key: tuple[object, object, object] = (None, None, None)
         self._consts: tuple[tuple[Any, ...], tuple[Any, ...]] = ((), ())
+        self._consts_flat: tuple[Any, ...] = ()
 
     def _set_body(self, robot: RobotParams) -> None:
         fp = Footprint.from_params(robot)
@@ -343,14 +344,9 @@ class ApfController:
             return Command(Twist2D(), Forces(z, z, z), np.array([pose.x, pose.y]), "idle", 0.0)
         if self.prev is None:
             self.prev = velocity
-        if obstacle_points is None and scan is not None:
-            obstacle_points = scan.points_world(pose)
-            weights = beam_weights(scan.angle_increment, obstacle_points.shape[0])
-        else:
-            obstacle_points = np.zeros((0, 2)) if obstacle_points is None else obstacle_points
-            inc = beam_increment if beam_increment is not None else 2 * math.pi / 360
-            weights = beam_weights(inc, obstacle_points.shape[0])
-        sight = obstacle_points if sight_points is None else sight_points
+        obstacle_points, weights, sight = self._step_points(
+            pose, scan, obstacle_points, beam_increment, sight_points
+        )
         o = self.regulation
         tr = self.tracker
         following = lp.follow_path and tr is not None
@@ -385,6 +381,93 @@ class ApfController:
                 float(nearest), math.nan, *self._command_state(velocity, goal_checker, dt),
                 *self._constants()[1],
             )  # fmt: skip
+        return self._take_command(command, target, forces, field)
+
+    def step_inputs(
+        self,
+        pose: Pose2D,
+        velocity: Twist2D,
+        *,
+        dt: float,
+        t_now: float,
+        goal_checker: GoalChecker | None,
+        obstacle_points: NDArray[np.float64] | None,
+        beam_increment: float | None,
+        sight_points: NDArray[np.float64] | None,
+    ) -> tuple[tuple[Any, ...], tuple[NDArray[np.float64], ...], float, float] | None:
+        """For a compiled step that goes on from the controller's (the local navigator's
+        :func:`~planner.navigation.local_step.local_step`), what
+        :meth:`compute_velocity_commands` would compute with these arguments (no ``scan``):
+        ``(state, arrays, conic, rep_scale)``, the step's numbers in the order of
+        :data:`~planner.navigation.local_step.STATE` up to ``pid_prev``, its arrays
+        ``(path, path_s, pts, sight, weights, near_min, poly)`` (see
+        :func:`~planner.control.apf_step.guard_geometry`), the conic distance and the
+        repulsion scale; None when the controller is not following a path (no goal, no
+        plan or ``follow_path`` off). :meth:`step_constants` are the parameters; hand the
+        results to :meth:`take_step`."""
+        if self.goal is None or not (self.local.follow_path and self.tracker is not None):
+            return None
+        if self.prev is None:
+            self.prev = velocity
+        pts, weights, sight = self._step_points(
+            pose, None, obstacle_points, beam_increment, sight_points
+        )
+        head, arrays, conic, rep_scale = self._geometry_inputs(
+            pose, t_now, pts, weights, sight=sight, speed=velocity.v
+        )
+        return (*head, *self._command_state(velocity, goal_checker, dt)), arrays, conic, rep_scale
+
+    def step_constants(self) -> tuple[Any, ...]:
+        """The parameters of the compiled step (:meth:`step_inputs`): guard_geometry's
+        from ``visible`` on (see :meth:`_constants`), then :func:`~planner.control.
+        command_step.command_constants`; the same tuple object while the parameters are."""
+        self._constants()
+        return self._consts_flat
+
+    def take_step(
+        self,
+        geometry: tuple[Any, ...],
+        command: tuple[Any, ...],
+        out: NDArray[np.float64],
+        conic: float,
+        rep_scale: float,
+    ) -> Command:
+        """The controller's state after a compiled step of :meth:`step_inputs`' arguments
+        (``geometry`` and ``command`` its two tuples, ``out`` (3, 2) the forces), and the
+        step's :class:`Command`: as :meth:`compute_velocity_commands` leaves them."""
+        target, field, forces, _ = self._take_geometry(geometry, conic, rep_scale, out)
+        return self._take_command(command, target, forces, field)
+
+    def _step_points(
+        self,
+        pose: Pose2D,
+        scan: LaserScan | None,
+        obstacle_points: NDArray[np.float64] | None,
+        beam_increment: float | None,
+        sight_points: NDArray[np.float64] | None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The step's obstacle points (M, 2), their weights (M,) and the line-of-sight
+        points (S, 2) (see :meth:`compute_velocity_commands`)."""
+        if obstacle_points is None and scan is not None:
+            obstacle_points = scan.points_world(pose)
+            weights = beam_weights(scan.angle_increment, obstacle_points.shape[0])
+        else:
+            obstacle_points = _EMPTY_2 if obstacle_points is None else obstacle_points
+            inc = beam_increment if beam_increment is not None else 2 * math.pi / 360
+            weights = beam_weights(inc, obstacle_points.shape[0])
+        sight = obstacle_points if sight_points is None else sight_points
+        return obstacle_points, weights, sight
+
+    def _take_command(
+        self,
+        command: tuple[Any, ...],
+        target: NDArray[np.float64],
+        forces: Forces,
+        field: FieldState | None,
+    ) -> Command:
+        """The controller's state after :func:`~planner.control.command_step.apf_command`'s
+        tuple ``command`` (the force low-pass, the PID, the last command) and the step's
+        :class:`Command`."""
         (v, w, code, e, lim, cs, ps, sa, near, has_filt, filt_x, filt_y, integral,
          has_pid_prev, pid_prev) = command  # fmt: skip
         pid = self.pid
@@ -436,37 +519,98 @@ class ApfController:
         command (:func:`~planner.control.command_step.guard_step`): its
         :func:`~planner.control.command_step.apf_command` tuple is the fifth item (None
         without)."""
+        args, conic, rep_scale = self._geometry_args(pose, t_now, obstacle_points, weights,
+                                                     sight=sight, speed=speed)  # fmt: skip
+        out = np.empty((3, 2))
+        result = None
+        if command is None:
+            geometry = guard_geometry(*args, out)
+        else:
+            geometry, result = guard_step(*args, out, *command, *self._constants()[1])
+        target, field, forces, nearest = self._take_geometry(geometry, conic, rep_scale, out)
+        return target, field, forces, nearest, result
+
+    def _geometry_args(
+        self,
+        pose: Pose2D,
+        t_now: float,
+        obstacle_points: NDArray[np.float64],
+        weights: NDArray[np.float64],
+        *,
+        sight: NDArray[np.float64] | None,
+        speed: float,
+    ) -> tuple[tuple[Any, ...], float, float]:
+        """:func:`~planner.control.apf_step.guard_geometry`'s arguments before ``out`` (see
+        :meth:`_path_geometry`), the conic distance and the repulsion scale of this step."""
+        head, arrays, conic, rep_scale = self._geometry_inputs(
+            pose, t_now, obstacle_points, weights, sight=sight, speed=speed
+        )
+        x, y, th, progress, length, dist, window, gx, gy, rep, cone = head
+        path, path_s, pts, sight_pts, w, near_min, poly = arrays
+        (visible, visible_radius, rho0_lp, rho0_floor, eta, code, alpha_goal, ge_cui_n,
+         att_gain, max_force, body_radius, proximity) = self._constants()[0]  # fmt: skip
+        args = (
+            x, y, th, path, path_s, progress, length, dist, window, visible, visible_radius,
+            pts, sight_pts, w, near_min, rho0_lp, rho0_floor, eta, gx, gy, code, alpha_goal,
+            ge_cui_n, rep, att_gain, cone, max_force, 2.0, body_radius, poly, proximity,
+        )  # fmt: skip
+        return args, conic, rep_scale
+
+    def _geometry_inputs(
+        self,
+        pose: Pose2D,
+        t_now: float,
+        obstacle_points: NDArray[np.float64],
+        weights: NDArray[np.float64],
+        *,
+        sight: NDArray[np.float64] | None,
+        speed: float,
+    ) -> tuple[tuple[float, ...], tuple[NDArray[np.float64], ...], float, float]:
+        """The step's numbers ``(x, y, th, progress, length, dist, window, gx, gy,
+        rep_scale, conic)`` and arrays ``(path, path_s, pts, sight, weights, near_min,
+        poly)`` of :func:`~planner.control.apf_step.guard_geometry`, the conic distance and
+        the repulsion scale (as given to the field)."""
         lp = self.local
         tr = self.tracker
         goal = self.goal
         assert tr is not None and goal is not None
-        (visible, visible_radius, rho0_lp, rho0_floor, eta, code, alpha_goal, ge_cui_n,
-         att_gain, max_force, body_radius, proximity) = self._constants()[0]  # fmt: skip
         escaping = t_now < self.gain_until
         gain = self.lookahead_gain if escaping else 1.0
         rep_scale = self.escape_rep_scale if escaping else 1.0
         dist = self.base_lookahead(speed) * gain
         conic = lp.att_conic_distance * gain
         adaptive = lp.adaptive_rho0 and self.path_clearance is not None
-        out = np.empty((3, 2))
         pts = np.ascontiguousarray(obstacle_points, dtype=np.float64).reshape(-1, 2)
-        args = (
-            float(pose.x), float(pose.y), float(pose.theta),
-            tr.path, tr.s, tr.progress_s, tr.length,
-            float(dist), float(max(1.0, 3.0 * dist)), visible, visible_radius,
+        head = (
+            float(pose.x), float(pose.y), float(pose.theta), tr.progress_s, tr.length,
+            float(dist), float(max(1.0, 3.0 * dist)), float(goal[0]), float(goal[1]),
+            float(rep_scale), float(conic),
+        )  # fmt: skip
+        arrays = (
+            tr.path,
+            tr.s,
             pts,
             pts if sight is None else np.ascontiguousarray(sight, dtype=np.float64).reshape(-1, 2),
             np.ascontiguousarray(weights, dtype=np.float64),
             self._near_min_arr if adaptive else _EMPTY_1,
-            rho0_lp, rho0_floor, eta, float(goal[0]), float(goal[1]), code, alpha_goal,
-            ge_cui_n, float(rep_scale), att_gain, float(conic), max_force, 2.0, body_radius,
-            self._body_poly, proximity, out,
-        )  # fmt: skip
-        result = None
-        if command is None:
-            geometry = guard_geometry(*args)
-        else:
-            geometry, result = guard_step(*args, *command, *self._constants()[1])
+            self._body_poly,
+        )
+        return head, arrays, conic, rep_scale
+
+    def _take_geometry(
+        self,
+        geometry: tuple[Any, ...],
+        conic: float,
+        rep_scale: float,
+        out: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], FieldState, Forces, float]:
+        """The controller's state after the compiled geometry (the progress, the carrot
+        distance, the field, kept while nothing in it changed) and the step's target (2,),
+        field, forces (from ``out`` (3, 2)) and nearest-point clearance."""
+        lp = self.local
+        tr = self.tracker
+        goal = self.goal
+        assert tr is not None and goal is not None
         s, carrot, tx, ty, rho0, nearest = geometry
         tr.progress_s = float(s)
         self.carrot_distance = carrot
@@ -503,7 +647,7 @@ class ApfController:
                 ge_cui_n=lp.ge_cui_n,
                 max_force=lp.max_force,
             )
-        return np.array([tx, ty]), field, Forces(out[0], out[1], out[2]), nearest, result
+        return np.array([tx, ty]), field, Forces(out[0], out[1], out[2]), nearest
 
     def _command_state(
         self, velocity: Twist2D, goal_checker: GoalChecker | None, dt: float
@@ -551,6 +695,7 @@ class ApfController:
                 bool(o.use_proximity),
             )
             self._consts = (geometry, command_constants(lp, robot, o))
+            self._consts_flat = (*self._consts[0], *self._consts[1])
             self._consts_key = (lp, robot, o)
         return self._consts
 

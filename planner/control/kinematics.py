@@ -17,6 +17,7 @@ import numbers
 from dataclasses import dataclass
 
 from planner.errors import ParameterError
+from planner.kernels import njit
 from planner.types import Pose2D, Twist2D, wrap_angle
 
 _TWO_PI = 2.0 * math.pi
@@ -107,7 +108,8 @@ def limit_command(cmd: Twist2D, prev: Twist2D, limits: RobotLimits, dt: float) -
     dt = float(dt)
     if not math.isfinite(dt) or dt < 0:
         raise ValueError(f"dt must be a finite number >= 0, got {dt!r}")
-    # non-finite components read as 0, then clamps written out (this runs twice per step)
+    # non-finite components read as 0, then clamps written out (this runs twice per step;
+    # :func:`limit_twist` is the same arithmetic compiled, for compiled callers)
     isfinite = math.isfinite
     v_prev, w_prev, v, w = float(prev.v), float(prev.w), float(cmd.v), float(cmd.w)
     v_prev = v_prev if isfinite(v_prev) else 0.0
@@ -125,6 +127,44 @@ def limit_command(cmd: Twist2D, prev: Twist2D, limits: RobotLimits, dt: float) -
     v = v_lo if v < v_lo else v_hi if v > v_hi else v
     w = w_lo if w < w_lo else w_hi if w > w_hi else w
     return Twist2D(v=v, w=w)
+
+
+@njit(cache=True)
+def limit_twist(
+    v: float,
+    w: float,
+    v_prev: float,
+    w_prev: float,
+    v_lo: float,
+    v_hi: float,
+    w_hi: float,
+    acc_x: float,
+    decel_x: float,
+    acc_theta: float,
+    dt: float,
+) -> tuple[float, float]:
+    """:func:`limit_command` on plain numbers, operation for operation (compiled, for the
+    local navigator's one-call step; ``tests/planner/test_kinematics.py`` checks the two
+    against each other bit for bit): the command ``(v, w)`` (m/s, rad/s)
+    limited from ``(v_prev, w_prev)`` with the velocity range ``[v_lo, v_hi]``, the turn
+    rate limit ``w_hi`` and the rates ``acc_x``, ``decel_x`` (m/s^2), ``acc_theta``
+    (rad/s^2) over ``dt`` (s, finite and >= 0). Non-finite components read as 0."""
+    v_prev = v_prev if math.isfinite(v_prev) else 0.0
+    w_prev = w_prev if math.isfinite(w_prev) else 0.0
+    v = v if math.isfinite(v) else 0.0
+    w = w if math.isfinite(w) else 0.0
+    w_lo = -w_hi
+    v = v_lo if v < v_lo else v_hi if v > v_hi else v
+    w = w_lo if w < w_lo else w_hi if w > w_hi else w
+    lo = v_prev - decel_x * dt
+    hi = v_prev + acc_x * dt
+    v = lo if v < lo else hi if v > hi else v
+    lo = w_prev - acc_theta * dt
+    hi = w_prev + acc_theta * dt
+    w = lo if w < lo else hi if w > hi else w
+    v = v_lo if v < v_lo else v_hi if v > v_hi else v
+    w = w_lo if w < w_lo else w_hi if w > w_hi else w
+    return v, w
 
 
 def integrate(pose: Pose2D, twist: Twist2D, dt: float) -> Pose2D:

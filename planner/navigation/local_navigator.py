@@ -23,7 +23,7 @@ Example::
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,6 +37,7 @@ from planner.control.path_tracker import PathTracker
 from planner.kernels import njit
 from planner.navigation.clearance import CostmapClearance, StaticClearance
 from planner.navigation.events import EventSink, ignore_events
+from planner.navigation.local_step import CONSTS, FREE, local_step
 from planner.navigation.setup import robot_limits
 from planner.navigation.tracking import ObstacleTracker, TrackerOptions
 from planner.types import LaserScan, Pose2D, Twist2D, frozen_of
@@ -165,6 +166,9 @@ class LocalNavigator:
         self.no_progress_reported = False
         self.goal: NDArray[np.float64] | None = None
         self.goal_yaw: float | None = None
+        #: :meth:`_step_consts`' array and what it was built from
+        self._consts = np.zeros(0)
+        self._consts_key: tuple[object, ...] = (None, None, None, None)
 
     def set_params(self, params: Params) -> None:
         """Apply new parameters from the next step on (filter, PID and checker state kept)."""
@@ -262,26 +266,35 @@ class LocalNavigator:
                     float(self.predictor.options.horizon),
                     _RIM,
                 )
-        cmd = self.controller.compute_velocity_commands(
+        lim = self._limits
+        ctrl = self.controller
+        cl = self.clearance
+        if isinstance(cl, CostmapClearance):
+            cl = cl.static  # the known map; the laser points stand for the obstacle layer
+        predictor = self.predictor
+        sight = None if lp.visible_lookahead_predicted else hits
+        if apf_pts is not None and predictor.options.enabled and 0.0 <= period < math.inf:
+            inputs = ctrl.step_inputs(
+                pose, twist, dt=period, t_now=t, goal_checker=self.goal_checker,
+                obstacle_points=apf_pts, beam_increment=inc, sight_points=sight,
+            )  # fmt: skip
+            if inputs is not None:
+                return self._one_call(inputs, pose, twist, static_pts, movers, cl, period)
+        cmd = ctrl.compute_velocity_commands(
             pose,
             twist,
             None if apf_pts is not None else scan,
             obstacle_points=apf_pts,
             beam_increment=inc,
-            sight_points=None if lp.visible_lookahead_predicted else hits,
+            sight_points=sight,
             dt=period,
             t_now=t,
             goal_checker=self.goal_checker,
         )
-        limited = limit_command(cmd.twist, twist, self._limits, period)
-        lim = self._limits
-        cl = self.clearance
-        if isinstance(cl, CostmapClearance):
-            cl = cl.static  # the known map; the laser points stand for the obstacle layer
+        limited = limit_command(cmd.twist, twist, lim, period)
         follow = None
-        ctrl = self.controller
         tr = ctrl.tracker
-        if self.predictor.options.follow_path and tr is not None and lp.follow_path:
+        if predictor.options.follow_path and tr is not None and lp.follow_path:
             follow = frozen_of(
                 PathFollow,
                 path=tr.path,
@@ -292,31 +305,123 @@ class LocalNavigator:
                 rotate_angle=lp.rotate_in_place_angle,
                 w_max=lim.max_vel_theta,
             )
-        pred = self.predictor.check(
+        pred = predictor.check(
             pose,
             twist,
             limited,
-            np.zeros((0, 2)) if static_pts is None else static_pts,
-            radius=lim.radius,
-            polygon=self.controller.body_polygon,
-            inscribed=self.controller.body_inscribed,
-            acc=(lim.acc_lim_x, lim.decel_lim_x, lim.acc_lim_theta),
-            movers=movers,
-            distance=None if cl is None else cl.distance,
-            origin=(0.0, 0.0) if cl is None else (cl.grid.origin[0], cl.grid.origin[1]),
-            resolution=1.0 if cl is None else cl.grid.resolution,
-            v_range=(lim.min_vel_x, min(lp.max_speed, lim.max_vel_x)),
-            w_max=lim.max_vel_theta,
+            _NO_POINTS if static_pts is None else static_pts,
             follow=follow,
+            **self._predictor_inputs(movers, cl),
         )
         if pred.twist is not limited:
-            limited = limit_command(pred.twist, twist, self._limits, period)
+            limited = limit_command(pred.twist, twist, lim, period)
             # the low-pass goes on from what is sent
-            self.controller.prev = limited
+            ctrl.prev = limited
         # dataclasses.replace without its per-call field introspection (same fields)
         out = frozen_of(Command, **cmd.__dict__)
         out.__dict__.update(twist=limited, prediction=pred, movers=movers)
         return out
+
+    def _predictor_inputs(
+        self, movers: NDArray[np.float64], cl: StaticClearance | CostmapClearance | None
+    ) -> dict[str, Any]:
+        """The collision predictor's keyword arguments of this step but the points and the
+        path: the body, the limits, the movers and the known map's distance field."""
+        lim = self._limits
+        lp = self.params.local_planner
+        ctrl = self.controller
+        return {
+            "radius": lim.radius,
+            "polygon": ctrl.body_polygon,
+            "inscribed": ctrl.body_inscribed,
+            "acc": (lim.acc_lim_x, lim.decel_lim_x, lim.acc_lim_theta),
+            "movers": movers,
+            "distance": None if cl is None else cl.distance,
+            "origin": (0.0, 0.0) if cl is None else (cl.grid.origin[0], cl.grid.origin[1]),
+            "resolution": 1.0 if cl is None else cl.grid.resolution,
+            "v_range": (lim.min_vel_x, min(lp.max_speed, lim.max_vel_x)),
+            "w_max": lim.max_vel_theta,
+        }
+
+    def _one_call(
+        self,
+        inputs: tuple[tuple[Any, ...], tuple[NDArray[np.float64], ...], float, float],
+        pose: Pose2D,
+        twist: Twist2D,
+        static_pts: NDArray[np.float64] | None,
+        movers: NDArray[np.float64],
+        cl: StaticClearance | CostmapClearance | None,
+        period: float,
+    ) -> Command:
+        """:meth:`compute`'s controller step, limits, prediction and limits in one compiled
+        call (:func:`~planner.navigation.local_step.local_step`; the same results)."""
+        ctrl = self.controller
+        predictor = self.predictor
+        head, arrays, conic, rep_scale = inputs
+        grid = None if cl is None else cl.grid
+        state = np.array(
+            (
+                *head,
+                float(twist.w),
+                0.0 if grid is None else float(grid.origin[0]),
+                0.0 if grid is None else float(grid.origin[1]),
+                1.0 if grid is None else float(grid.resolution),
+            ),
+            dtype=np.float64,
+        )
+        p_pts, p_poly, p_mv, p_dist, scratch, best = predictor.step_arrays(
+            _NO_POINTS if static_pts is None else static_pts,
+            polygon=ctrl.body_polygon,
+            movers=movers,
+            distance=None if cl is None else cl.distance,
+        )
+        geometry, command, (lv, lw), (code, pv, pw, scale, t_c), (sv, sw), out, trail = (
+            local_step(state, self._step_consts(), *arrays, p_pts, p_poly, p_dist, p_mv,
+                       scratch, best)
+        )  # fmt: skip
+        cmd = ctrl.take_step(geometry, command, out, conic, rep_scale)
+        limited = Twist2D(lv, lw)
+        pred = predictor.take_result(code, pv, pw, scale, t_c, limited, trail)
+        if code != FREE:
+            limited = Twist2D(sv, sw)
+            # the low-pass goes on from what is sent
+            ctrl.prev = limited
+        out_cmd = frozen_of(Command, **cmd.__dict__)
+        out_cmd.__dict__.update(twist=limited, prediction=pred, movers=movers)
+        return out_cmd
+
+    def _step_consts(self) -> NDArray[np.float64]:
+        """:func:`~planner.navigation.local_step.local_step`'s ``consts`` (57,), built again
+        when the controller's, the limits', the predictor's or the local parameters are
+        other objects."""
+        ctrl = self.controller
+        lp = self.params.local_planner
+        lim = self._limits
+        predictor = self.predictor
+        head = ctrl.step_constants()
+        o = predictor.options
+        key = self._consts_key
+        if key[0] is not head or key[1] is not lim or key[2] is not o or key[3] is not lp:
+            n_steps, time_step, horizon, stop_margin, slow_margin, slow_ratio = (
+                predictor.constants()
+            )
+            polygon = ctrl.body_polygon
+            inscribed = ctrl.body_inscribed
+            map_radius = lim.radius if inscribed is None or polygon is None else inscribed
+            values = (
+                *head,
+                lim.min_vel_x, lim.max_vel_x, lim.max_vel_theta, lim.acc_lim_x,
+                lim.decel_lim_x, lim.acc_lim_theta,
+                time_step, n_steps, horizon, lim.radius, map_radius, stop_margin, slow_margin,
+                slow_ratio, lim.min_vel_x, min(lp.max_speed, lim.max_vel_x), lim.max_vel_theta,
+                bool(o.follow_path and lp.follow_path), lp.heading_kp if lp.use_pid else 1e3,
+                lp.rotate_in_place_angle, lim.max_vel_theta,
+            )  # fmt: skip
+            if len(values) != len(CONSTS):
+                raise AssertionError(f"local_step takes {len(CONSTS)} constants, got {len(values)}")
+            self._consts = np.array([float(v) for v in values], dtype=np.float64)
+            self._consts_key = (head, lim, o, lp)
+        return self._consts
 
     def goal_reached(self, pose: Pose2D) -> bool:
         """Nav2's goal checker on ``pose`` (stateful: once the position is in, only the yaw

@@ -123,10 +123,11 @@ def _check_every_export() -> None:
     # a house run calls a dozen or more exported kernels (the controller and the collision
     # prediction are one call each)
     assert len(calls) >= 12, sorted(calls)
-    # the two fused hot paths really run compiled (the controller's step: its geometry and
-    # its command in one call)
-    assert {"planner.control.collision:_predict", "planner.control.command_step:guard_step"} <= set(
-        calls
+    # the fused hot paths really run compiled: the local navigator's step (the controller's
+    # geometry and command, the limits and the collision prediction in one call) and the
+    # laser with its hits
+    assert {"planner.navigation.local_step:local_step", "planner.sim.lidar:_scan_hits_kernel"} <= (
+        set(calls)
     ), sorted(calls)
     for key, arg_sets in calls.items():
         aot = K.aot_function(publics[key])
