@@ -1,0 +1,72 @@
+"""Instructions per simulator step on a scenario (default: the house), counted by valgrind.
+
+Wall-clock speed on a shared machine moves by 1.7x between its fast and slow states, so a
+change of a few per cent cannot be read from ``hybrid-planner bench sim``. The number of
+machine instructions a step executes does not move with the machine: this script runs the
+scenario under ``valgrind --tool=callgrind`` twice, once with one run and once with
+``1 + repeat`` runs (the first run of each loads the compiled kernels and builds the
+caches), and reports the difference per step, so imports and the first run cancel out. Needs
+valgrind (``apt-get install valgrind``); a run takes about a minute.
+
+Usage::
+
+    .venv/bin/python scripts/step_instructions.py [scenario.yaml] [--repeat 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+_RUNS = """
+import sys
+from planner.sim.scenario import load_scenario
+sc = load_scenario(sys.argv[1])
+for _ in range(int(sys.argv[2])):
+    sim = sc.make_simulator()
+    sim.run()
+print("steps", sim.k)
+"""
+
+
+def _instructions(scenario: Path, runs: int) -> tuple[int, int]:
+    env = dict(os.environ, PYTHONHASHSEED="0")
+    res = subprocess.run(
+        ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null",
+         sys.executable, "-c", _RUNS, str(scenario), str(runs)],
+        capture_output=True, text=True, cwd=ROOT, env=env, check=False,
+    )  # fmt: skip
+    refs = re.search(r"refs:\s+([\d,]+)", res.stderr)
+    steps = re.search(r"steps (\d+)", res.stdout)
+    if res.returncode != 0 or refs is None or steps is None:
+        raise SystemExit(f"step_instructions: valgrind run failed: {res.stderr.strip()[-400:]}")
+    return int(refs.group(1).replace(",", "")), int(steps.group(1))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("scenario", nargs="?", default=str(ROOT / "maps/scenarios/house.yaml"))
+    ap.add_argument("--repeat", type=int, default=2, help="timed runs (default 2)")
+    args = ap.parse_args()
+    if shutil.which("valgrind") is None:
+        raise SystemExit("step_instructions: valgrind is not installed (apt-get install valgrind)")
+    if args.repeat < 1:
+        raise SystemExit("step_instructions: --repeat must be >= 1")
+    scenario = Path(args.scenario)
+    if not scenario.is_file():
+        raise SystemExit(f"step_instructions: no scenario file {scenario}")
+    one, steps = _instructions(scenario, 1)
+    more, _ = _instructions(scenario, 1 + args.repeat)
+    per_step = (more - one) / args.repeat / steps
+    print(f"{scenario.stem}: {per_step:,.0f} instructions per step ({steps} steps a run)")
+
+
+if __name__ == "__main__":
+    main()
