@@ -8,7 +8,8 @@ For each map (a scenario, by default the house; and the house route across a lar
   timed runs of the whole step (sense, plan when needed, control, integrate, check; the
   simulator's construction excluded and timed apart as ``setup_s``);
 - replays the laser alone on the poses of the last run (the simulator's own laser model,
-  ray caster, dynamic obstacles at their times and seeded noise), ``repeat`` times, and the
+  ray caster, prepared once as in the simulator, dynamic obstacles at their times and seeded
+  noise; the scan without its hits), ``repeat`` times, and the
   same scans with the reference cell walk (:func:`planner.sim.cell_walk.cast_rays`'s exact
   traversal, no acceleration) in the same process, so the speed-up is a ratio measured
   side by side.
@@ -31,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from planner.config.params import Params
-from planner.sim.lidar import RayCaster, simulate_scan
+from planner.sim.lidar import PreparedLaser, RayCaster
 from planner.sim.scenario import Scenario, load_scenario
 from planner.sim.simulator import Simulator
 from planner.types import Pose2D
@@ -148,17 +149,14 @@ def _laser_replay(sim: Simulator, *, reference: bool) -> tuple[float, float]:
     obstacles = sim.obstacles
     xy = [obstacles.positions(float(t)) for t in times]
     radii = obstacles.radii
-    occ = sim.static.occupied
-    geo = sim.world.geometry
-    laser = sim.laser
     rng = np.random.default_rng(sim.params.simulation.seed)
     caster: RayCaster | None = None if reference else sim._caster
+    # prepared once, as the simulator's laser is (the scan alone, without its hits)
+    laser = PreparedLaser(sim.static.occupied, sim.world.geometry, sim.laser, caster=caster)
     t0 = time.perf_counter()
     c0 = time.process_time()
     for pose, oxy in zip(poses, xy, strict=True):
-        simulate_scan(
-            occ, geo, pose, laser, obstacles_xy=oxy, obstacles_r=radii, rng=rng, caster=caster
-        )
+        laser.scan(pose, obstacles_xy=oxy, obstacles_r=radii, rng=rng, with_hits=False)
     cpu = time.process_time() - c0
     wall = time.perf_counter() - t0
     n = len(poses)

@@ -48,6 +48,7 @@ __all__ = [
     "RayCaster",
     "cast_rays",
     "ray_disc_intersections",
+    "PreparedLaser",
     "simulate_scan",
     "simulate_scan_hits",
     "skip_field",
@@ -380,127 +381,167 @@ def _simulate(
     with_hits: bool,
 ) -> tuple[LaserScan, NDArray[np.float64] | None]:
     """:func:`simulate_scan`, and with ``with_hits`` its hits in the world."""
-    sensor = config.sensor_pose(pose)
-    ox = sensor.x
-    oy = sensor.y
-    if not (math.isfinite(ox) and math.isfinite(oy) and math.isfinite(sensor.theta)):
-        raise ValueError(f"pose must be finite, got {pose}")
-    occ = occupied
-    if caster is not None:
-        occ = caster.occupied
-    elif occ.dtype != np.bool_ or not occ.flags.c_contiguous:
-        occ = np.ascontiguousarray(occ, dtype=np.bool_)
-    if occ.shape != (geometry.height, geometry.width):
-        raise ValueError(
-            f"occupied has shape {occ.shape}, geometry expects "
-            f"({geometry.height}, {geometry.width})"
+    laser = PreparedLaser(occupied, geometry, config, distance_cells=distance_cells, caster=caster)
+    return laser.scan(
+        pose,
+        obstacles_xy=obstacles_xy,
+        obstacles_r=obstacles_r,
+        rng=rng,
+        stamp=stamp,
+        with_hits=with_hits,
+    )
+
+
+class PreparedLaser:
+    """A laser model on one static map, checked and packed once for many scans (the
+    simulator's laser: :func:`simulate_scan` prepares one per call).
+
+    Args:
+        occupied, geometry, config, distance_cells, caster: as for :func:`simulate_scan`.
+
+    Example::
+
+        laser = PreparedLaser(occ, grid.geometry, LaserConfig(), caster=RayCaster(occ))
+        scan, hits = laser.scan(Pose2D(1.0, 2.0, 0.0), rng=np.random.default_rng(0))
+    """
+
+    def __init__(
+        self,
+        occupied: NDArray[np.bool_],
+        geometry: GridGeometry,
+        config: LaserConfig,
+        *,
+        distance_cells: NDArray[np.float32] | None = None,
+        caster: RayCaster | None = None,
+    ) -> None:
+        occ = occupied
+        if caster is not None:
+            occ = caster.occupied
+        elif occ.dtype != np.bool_ or not occ.flags.c_contiguous:
+            occ = np.ascontiguousarray(occ, dtype=np.bool_)
+        if occ.shape != (geometry.height, geometry.width):
+            raise ValueError(
+                f"occupied has shape {occ.shape}, geometry expects "
+                f"({geometry.height}, {geometry.width})"
+            )
+        dist = _NO_FIELD if distance_cells is None else distance_cells
+        if dist.shape[0] and dist.shape != occ.shape:
+            raise ValueError(f"distance_cells has shape {dist.shape}, expected {occ.shape}")
+        k = config._consts
+        res = float(geometry.resolution)
+        if caster is not None and k.inc > 0.0:
+            segs, ptr, tile = caster.segments, caster.tile_ptr, caster.TILE
+        else:
+            segs, ptr, tile = _NO_SEGS, _NO_PTR, 0
+        #: what it was prepared from (a caller may check it is still the same)
+        self.source = (occupied, geometry, config, distance_cells, caster)
+        self.config = config
+        self._occ, self._dist, self._segs, self._ptr = occ, dist, segs, ptr
+        self._k = k
+        self._origin = (geometry.origin_x, geometry.origin_y)
+        self._res = res
+        self._consts = np.array(
+            [
+                float(tile), float(config.angle_min), float(k.inc), float(k.full),
+                float(config.range_max) / res, res, float(config.noise_std),
+                float(config.range_min), float(config.range_max), float(config.dropout),
+            ],
+            dtype=np.float64,
+        )  # fmt: skip
+
+    def scan(
+        self,
+        pose: Pose2D,
+        *,
+        obstacles_xy: ArrayLike | None = None,
+        obstacles_r: ArrayLike | None = None,
+        rng: np.random.Generator | None = None,
+        stamp: float = 0.0,
+        with_hits: bool = True,
+    ) -> tuple[LaserScan, NDArray[np.float64] | None]:
+        """One scan from the robot at ``pose`` (see :func:`simulate_scan`'s arguments) and,
+        with ``with_hits``, its valid hits in the world (M, 2), m, in beam order: what
+        ``scan.points_world(config.sensor_pose(pose))`` gives, from the same compiled call
+        (None without)."""
+        config = self.config
+        sensor = config.sensor_pose(pose)
+        ox = sensor.x
+        oy = sensor.y
+        if not (math.isfinite(ox) and math.isfinite(oy) and math.isfinite(sensor.theta)):
+            raise ValueError(f"pose must be finite, got {pose}")
+        discs = _NO_DISCS
+        if obstacles_xy is not None:
+            if obstacles_r is None:
+                raise ValueError("obstacles_r is required when obstacles_xy is given")
+            cr = np.asarray(obstacles_r, dtype=np.float64).reshape(-1)
+            if cr.shape[0]:
+                cxy = np.asarray(obstacles_xy, dtype=np.float64).reshape(-1, 2)
+                if cr.shape[0] != cxy.shape[0]:
+                    raise ValueError(f"got {cxy.shape[0]} disc centres but {cr.shape[0]} radii")
+                discs = np.empty((cr.shape[0], 3))
+                discs[:, :2] = cxy
+                discs[:, 2] = cr
+        elif obstacles_r is not None:
+            raise ValueError("obstacles_xy is required when obstacles_r is given")
+        k = self._k
+        n = config.num_beams
+        if rng is None:
+            rnd = _NO_NOISE
+        elif config.dropout > 0.0:
+            rnd = np.concatenate([rng.standard_normal(n), rng.random(n)])
+        else:
+            rnd = rng.standard_normal(n)
+        res = self._res
+        ranges, hits = _scan_packed(
+            self._occ, self._dist, self._segs, self._ptr, k.cos_rel, k.sin_rel, self._consts,
+            (ox - self._origin[0]) / res, (oy - self._origin[1]) / res, sensor.theta, ox, oy,
+            discs, rnd, bool(with_hits),
+        )  # fmt: skip
+        # the kernel's ranges are a new array: the scan takes it without a copy
+        scan = LaserScan._of_new_ranges(
+            config.angle_min,
+            k.angle_max_beam,
+            k.inc,
+            config.range_min,
+            config.range_max,
+            ranges,
+            float(stamp),
         )
-    dist = _NO_FIELD if distance_cells is None else distance_cells
-    if dist.shape[0] and dist.shape != occ.shape:
-        raise ValueError(f"distance_cells has shape {dist.shape}, expected {occ.shape}")
-    discs = _NO_DISCS
-    if obstacles_xy is not None:
-        if obstacles_r is None:
-            raise ValueError("obstacles_r is required when obstacles_xy is given")
-        cr = np.asarray(obstacles_r, dtype=np.float64).reshape(-1)
-        if cr.shape[0]:
-            cxy = np.asarray(obstacles_xy, dtype=np.float64).reshape(-1, 2)
-            if cr.shape[0] != cxy.shape[0]:
-                raise ValueError(f"got {cxy.shape[0]} disc centres but {cr.shape[0]} radii")
-            discs = np.empty((cr.shape[0], 3))
-            discs[:, :2] = cxy
-            discs[:, 2] = cr
-    elif obstacles_r is not None:
-        raise ValueError("obstacles_xy is required when obstacles_r is given")
-    k = config._consts
-    n = config.num_beams
-    if rng is None:
-        rnd = _NO_NOISE
-    elif config.dropout > 0.0:
-        rnd = np.concatenate([rng.standard_normal(n), rng.random(n)])
-    else:
-        rnd = rng.standard_normal(n)
-    res = float(geometry.resolution)
-    if caster is not None and k.inc > 0.0:
-        segs, ptr, tile = caster.segments, caster.tile_ptr, caster.TILE
-    else:
-        segs, ptr, tile = _NO_SEGS, _NO_PTR, 0
-    kernel = _scan_hits_kernel if with_hits else _scan_kernel
-    result = kernel(
-        occ,
-        dist,
-        segs,
-        ptr,
-        tile,
-        (ox - geometry.origin_x) / res,
-        (oy - geometry.origin_y) / res,
-        k.cos_rel,
-        k.sin_rel,
-        sensor.theta,
-        config.angle_min,
-        k.inc,
-        k.full,
-        float(config.range_max) / res,
-        res,
-        ox,
-        oy,
-        discs,
-        rnd,
-        float(config.noise_std),
-        float(config.range_min),
-        float(config.range_max),
-        float(config.dropout),
-    )
-    hits = None
-    if with_hits:
-        ranges, hits = result
-    else:
-        ranges = result
-    # the kernel's ranges are a new array: the scan takes it without a copy
-    scan = LaserScan._of_new_ranges(
-        config.angle_min,
-        k.angle_max_beam,
-        k.inc,
-        config.range_min,
-        config.range_max,
-        ranges,
-        float(stamp),
-    )
-    return scan, hits
+        return scan, (hits if with_hits else None)
 
 
 @njit(cache=True)
-def _scan_hits_kernel(
+def _scan_packed(
     occ: NDArray[np.bool_],
     dist: NDArray[np.float32],
     segs: NDArray[np.float64],
     tile_ptr: NDArray[np.int64],
-    tile: int,
-    gx: float,
-    gy: float,
     cos_rel: NDArray[np.float64],
     sin_rel: NDArray[np.float64],
+    consts: NDArray[np.float64],
+    gx: float,
+    gy: float,
     theta: float,
-    angle_min: float,
-    inc: float,
-    full: bool,
-    rmax_cells: float,
-    resolution: float,
     ox: float,
     oy: float,
     discs: NDArray[np.float64],
     rnd: NDArray[np.float64],
-    noise_std: float,
-    range_min: float,
-    range_max: float,
-    dropout: float,
+    with_hits: bool,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`_scan_kernel` (the same arguments), then its valid hits (M, 2) in the world
-    from the sensor at ``(ox, oy)``, as :meth:`LaserScan.points_world` computes them."""
+    """:func:`_scan_kernel` with the model's numbers in ``consts`` (``tile, angle_min, inc,
+    full, rmax_cells, resolution, noise_std, range_min, range_max, dropout``; see
+    :class:`PreparedLaser`), then with ``with_hits`` its valid hits (M, 2) in the world from
+    the sensor at ``(ox, oy)``, as :meth:`LaserScan.points_world` computes them (else an
+    empty (0, 2))."""
+    c = consts
+    angle_min = c[1]
+    inc = c[2]
+    range_min = c[7]
+    range_max = c[8]
     ranges = _scan_kernel(
-        occ, dist, segs, tile_ptr, tile, gx, gy, cos_rel, sin_rel, theta, angle_min, inc,
-        full, rmax_cells, resolution, ox, oy, discs, rnd, noise_std, range_min, range_max,
-        dropout,
+        occ, dist, segs, tile_ptr, int(c[0]), gx, gy, cos_rel, sin_rel, theta, angle_min, inc,
+        c[3] != 0.0, c[4], c[5], ox, oy, discs, rnd, c[6], range_min, range_max, c[9],
     )  # fmt: skip
-    hits = _hits_world(ranges, angle_min + theta, inc, range_min, range_max, ox, oy)
-    return ranges, hits
+    if with_hits:
+        return ranges, _hits_world(ranges, angle_min + theta, inc, range_min, range_max, ox, oy)
+    return ranges, np.zeros((0, 2))

@@ -34,7 +34,7 @@ from planner.navigation.global_navigator import GlobalNavigator, PlanOutcome
 from planner.navigation.local_navigator import LocalNavigator
 from planner.navigation.setup import robot_footprint, robot_limits
 from planner.planning.astar import GlobalPlanner, Plan
-from planner.sim.lidar import LaserConfig, RayCaster, simulate_scan_hits
+from planner.sim.lidar import LaserConfig, PreparedLaser, RayCaster
 from planner.sim.metrics import RunMetrics, compute_metrics
 from planner.types import LaserScan, Pose2D, Twist2D
 from planner.world.costmap import Costmap
@@ -252,6 +252,7 @@ class Simulator:
         map's clearance (what the controller knows, ``adaptive_rho0``)."""
         threshold = self.params.costmap.lethal_threshold
         self.static, self._caster = _world_truth(self.world, threshold)
+        self._laser: PreparedLaser | None = None  # the laser on it, prepared at the next scan
         self.known = (
             self.static
             if self.world is self.grid
@@ -522,17 +523,14 @@ class Simulator:
         dt = p.local_planner.dt
         pose = self.robot.pose
         obs_xy = self._obstacles_at(self.t)
-        self.scan, hits = simulate_scan_hits(
-            self.static.occupied,
-            self.world.geometry,
+        self.scan, hits = self._prepared_laser().scan(
             pose,
-            self.laser,
             obstacles_xy=obs_xy,
             obstacles_r=self.obstacles.radii,
             rng=self.rng,
             stamp=self.t,
-            caster=self._caster,
         )
+        assert hits is not None
         self._scan_pose = pose
         sensor = self.laser.sensor_pose(pose)
         self.nav.observe(self.scan, sensor, pose)
@@ -590,6 +588,19 @@ class Simulator:
                 f"time limit {limit:.0f} s for this goal reached; not reached, "
                 f"{self.goal_distance:.2f} m short",
             )
+
+    def _prepared_laser(self) -> PreparedLaser:
+        """The laser on the world (prepared again when the world, its caster or the laser
+        model is another object)."""
+        laser = self._laser
+        occ = self.static.occupied
+        geo = self.world.geometry
+        if laser is not None:
+            src = laser.source
+            if src[0] is occ and src[1] is geo and src[2] is self.laser and src[4] is self._caster:
+                return laser
+        laser = self._laser = PreparedLaser(occ, geo, self.laser, caster=self._caster)
+        return laser
 
     def _collision_cause(self, xy: NDArray[np.float64]) -> str:
         """``"static"`` when the contact is with the map; with a moving obstacle

@@ -18,7 +18,13 @@ from planner.control.kinematics import RobotLimits, limit_command, limit_twist
 from planner.navigation.clearance import StaticClearance
 from planner.navigation.local_navigator import LocalNavigator
 from planner.navigation.local_step import CONSTS, STATE
-from planner.sim.lidar import LaserConfig, RayCaster, simulate_scan, simulate_scan_hits
+from planner.sim.lidar import (
+    LaserConfig,
+    PreparedLaser,
+    RayCaster,
+    simulate_scan,
+    simulate_scan_hits,
+)
 from planner.types import Pose2D, Twist2D
 from planner.world.grid import OccupancyGrid
 
@@ -187,3 +193,34 @@ def test_the_simulators_laser_gives_the_scan_and_its_hits() -> None:
         )
         assert _bits(scan) == _bits(ref)
         assert _bits(hits) == _bits(ref.points_world(cfg.sensor_pose(pose)))
+
+
+def test_a_prepared_laser_scans_as_simulate_scan_does() -> None:
+    """One PreparedLaser, many poses and obstacle sets (one RNG through them all): every scan
+    and its hits are simulate_scan's and points_world's, and without hits the same scan."""
+    rng = np.random.default_rng(9)
+    grid = _room(rng)
+    occ = grid.data >= 65
+    cfg = LaserConfig(noise_std=0.01, dropout=0.05)
+    laser = PreparedLaser(occ, grid.geometry, cfg, caster=RayCaster(occ))
+    r1, r2 = np.random.default_rng(1), np.random.default_rng(1)
+    for k in range(30):
+        pose = Pose2D(float(rng.uniform(0.3, 3.7)), float(rng.uniform(0.3, 2.7)), 0.7 * k)
+        xy = rng.uniform(0.0, 4.0, size=(k % 3, 2))
+        radii = np.full(k % 3, 0.1)
+        ref = simulate_scan(
+            occ, grid.geometry, pose, cfg, obstacles_xy=xy, obstacles_r=radii, rng=r1,
+            caster=laser.source[4], stamp=0.1 * k,
+        )  # fmt: skip
+        scan, hits = laser.scan(
+            pose, obstacles_xy=xy, obstacles_r=radii, rng=r2, stamp=0.1 * k, with_hits=k % 2 == 0
+        )
+        assert _bits(scan) == _bits(ref), k
+        if k % 2 == 0:
+            assert _bits(hits) == _bits(ref.points_world(cfg.sensor_pose(pose))), k
+        else:
+            assert hits is None
+    with pytest.raises(ValueError, match="pose must be finite"):
+        laser.scan(Pose2D(math.nan, 0.0, 0.0))
+    with pytest.raises(ValueError, match="occupied has shape"):
+        PreparedLaser(occ[:-1], grid.geometry, cfg)
