@@ -489,6 +489,9 @@ class CollisionPredictor:
         # the kernel's scratch trails (its braking and bisection rollouts), reused
         self._scratch = np.empty((0, 3))
         self._best = np.empty((0, 3))
+        #: the last distance field given and its float64 C-contiguous form
+        self._dist_in: NDArray[np.float64] | None = None
+        self._dist = _EMPTY_GRID
         #: (options, n_steps and the options' floats) for the options last used
         self._consts: tuple[PredictionOptions | None, int, float, float, float, float, float] = (
             None, 1, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -618,7 +621,14 @@ class CollisionPredictor:
         pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
         poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
         mv = _EMPTY_5 if movers is None else np.ascontiguousarray(movers, dtype=np.float64)
-        dist = _EMPTY_GRID if distance is None else np.ascontiguousarray(distance, dtype=np.float64)
+        if distance is None:
+            dist = _EMPTY_GRID
+        elif distance is self._dist_in:
+            dist = self._dist  # the map's field again (the same object each step)
+        else:
+            dist = np.ascontiguousarray(distance, dtype=np.float64)
+            if dist is distance or dist.base is distance:  # not a copy: kept for the next step
+                self._dist_in, self._dist = distance, dist
         if self._scratch.shape[0] != n_steps + 1:
             self._scratch = np.empty((n_steps + 1, 3))
             self._best = np.empty((n_steps + 1, 3))

@@ -37,7 +37,7 @@ from planner.control.path_tracker import PathTracker
 from planner.kernels import njit
 from planner.navigation.clearance import CostmapClearance, StaticClearance
 from planner.navigation.events import EventSink, ignore_events
-from planner.navigation.local_step import CONSTS, FREE, local_step
+from planner.navigation.local_step import CONSTS, FREE, STATE, local_step
 from planner.navigation.setup import robot_limits
 from planner.navigation.tracking import ObstacleTracker, TrackerOptions
 from planner.types import LaserScan, Pose2D, Twist2D, frozen_of
@@ -169,6 +169,8 @@ class LocalNavigator:
         #: :meth:`_step_consts`' array and what it was built from
         self._consts = np.zeros(0)
         self._consts_key: tuple[object, ...] = (None, None, None, None)
+        #: :func:`~planner.navigation.local_step.local_step`'s ``state``, filled each step
+        self._state = np.zeros(len(STATE))
 
     def set_params(self, params: Params) -> None:
         """Apply new parameters from the next step on (filter, PID and checker state kept)."""
@@ -359,15 +361,14 @@ class LocalNavigator:
         predictor = self.predictor
         head, arrays, conic, rep_scale = inputs
         grid = None if cl is None else cl.grid
-        state = np.array(
-            (
-                *head,
-                float(twist.w),
-                0.0 if grid is None else float(grid.origin[0]),
-                0.0 if grid is None else float(grid.origin[1]),
-                1.0 if grid is None else float(grid.resolution),
-            ),
-            dtype=np.float64,
+        # one array, filled each step (the compiled call's argument check sees the same one)
+        state = self._state
+        state[:] = (
+            *head,
+            float(twist.w),
+            0.0 if grid is None else float(grid.origin[0]),
+            0.0 if grid is None else float(grid.origin[1]),
+            1.0 if grid is None else float(grid.resolution),
         )
         p_pts, p_poly, p_mv, p_dist, scratch, best = predictor.step_arrays(
             _NO_POINTS if static_pts is None else static_pts,

@@ -352,6 +352,9 @@ def _correct(
 
 
 _NO_ORDER = np.zeros(0, dtype=np.int64)
+#: the movers when nothing is tracked (one array, so the compiled callers' argument checks
+#: see the same object)
+_NO_MOVERS = np.zeros((0, 5))
 
 
 class ObstacleTracker:
@@ -425,7 +428,7 @@ class ObstacleTracker:
         n_c = cl.centres.shape[0]
         if n_c == 0 and self._n == 0:  # nothing tracked and nothing to track (the usual case)
             self.moving_mask = np.zeros(cl.labels.shape[0], dtype=bool)
-            return np.zeros((0, 5))
+            return _NO_MOVERS
         n, preds, d = _predict(self._state, self._n, t, float(o.track_timeout), cl.centres)
         if n + n_c > self._state.shape[0]:
             grown = np.zeros((max(2 * self._state.shape[0], n + n_c), 8))
