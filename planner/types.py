@@ -175,10 +175,14 @@ class LaserScan:
         """
         sx = pose.x + offset_x * math.cos(pose.theta)
         sy = pose.y + offset_x * math.sin(pose.theta)
+        cos_rel, sin_rel = beam_directions(
+            float(self.angle_min), float(self.angle_increment), int(self.ranges.shape[0])
+        )
         out: NDArray[np.float64] = _hits_world(
             self.ranges,
-            float(self.angle_min + pose.theta),
-            float(self.angle_increment),
+            cos_rel,
+            sin_rel,
+            float(pose.theta),
             float(self.range_min),
             float(self.range_max),
             sx,
@@ -187,24 +191,53 @@ class LaserScan:
         return out
 
 
+#: :func:`beam_directions` of the last few beam layouts
+_DIRECTIONS: dict[tuple[float, float, int], tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+
+
+def beam_directions(
+    angle_min: float, angle_increment: float, n: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(cos, sin)`` (N,) of the beam angles ``angle_min + i angle_increment`` (rad), read-only
+    and kept for the last few layouts: a hit is the sensor's position plus its range along
+    the beam's direction rotated by the sensor's heading, the direction the simulated laser
+    casts the beam along (:class:`planner.sim.lidar.LaserConfig`'s tables are these)."""
+    key = (angle_min, angle_increment, n)
+    table = _DIRECTIONS.get(key)
+    if table is None:
+        a = angle_min + np.arange(n, dtype=np.float64) * angle_increment
+        c, s = np.cos(a), np.sin(a)
+        c.setflags(write=False)
+        s.setflags(write=False)
+        if len(_DIRECTIONS) >= 8:
+            _DIRECTIONS.pop(next(iter(_DIRECTIONS)))
+        table = _DIRECTIONS[key] = (c, s)
+    return table
+
+
 @njit(cache=True)
 def _hits_world(
     ranges: NDArray[np.float64],
-    a0: float,
-    inc: float,
+    cos_rel: NDArray[np.float64],
+    sin_rel: NDArray[np.float64],
+    theta: float,
     rmin: float,
     rmax: float,
     sx: float,
     sy: float,
 ) -> NDArray[np.float64]:
+    """The valid hits (M, 2) of ``ranges`` (N,) from the sensor at ``(sx, sy)`` heading
+    ``theta``: each beam's direction ``(cos_rel, sin_rel)`` (N,) rotated by the heading, as
+    the simulated laser casts it."""
     n = ranges.shape[0]
+    ct = math.cos(theta)
+    st = math.sin(theta)
     out = np.empty((n, 2), dtype=np.float64)
     m = 0
     for i in range(n):
         r = ranges[i]
         if math.isfinite(r) and r >= rmin and r < rmax:
-            a = a0 + i * inc
-            out[m, 0] = sx + r * math.cos(a)
-            out[m, 1] = sy + r * math.sin(a)
+            out[m, 0] = sx + r * (ct * cos_rel[i] - st * sin_rel[i])
+            out[m, 1] = sy + r * (st * cos_rel[i] + ct * sin_rel[i])
             m += 1
     return out[:m].copy()

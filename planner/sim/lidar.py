@@ -40,7 +40,7 @@ from planner.sim.cell_walk import (
     skip_field,
 )
 from planner.sim.ray_caster import RayCaster, _scan_walls
-from planner.types import LaserScan, Pose2D, _hits_world
+from planner.types import LaserScan, Pose2D, _hits_world, beam_directions
 from planner.world.grid import GridGeometry
 
 __all__ = [
@@ -172,11 +172,10 @@ class LaserConfig:
     def _consts(self) -> _ScanConsts:
         """What every scan with this model needs, computed once (the config is frozen)."""
         a = self.angles()
-        c = np.cos(a)
-        s = np.sin(a)
-        for arr in (a, c, s):
-            arr.setflags(write=False)
+        a.setflags(write=False)
         inc = self.angle_increment
+        # the beam directions every hit is computed along (LaserScan.points_world's too)
+        c, s = beam_directions(float(self.angle_min), float(inc), int(self.num_beams))
         return _ScanConsts(
             angles=a,
             cos_rel=c,
@@ -401,6 +400,7 @@ class PreparedLaser:
 
     Example::
 
+        occ = grid.occupied_mask()
         laser = PreparedLaser(occ, grid.geometry, LaserConfig(), caster=RayCaster(occ))
         scan, hits = laser.scan(Pose2D(1.0, 2.0, 0.0), rng=np.random.default_rng(0))
     """
@@ -543,5 +543,5 @@ def _scan_packed(
         c[3] != 0.0, c[4], c[5], ox, oy, discs, rnd, c[6], range_min, range_max, c[9],
     )  # fmt: skip
     if with_hits:
-        return ranges, _hits_world(ranges, angle_min + theta, inc, range_min, range_max, ox, oy)
+        return ranges, _hits_world(ranges, cos_rel, sin_rel, theta, range_min, range_max, ox, oy)
     return ranges, np.zeros((0, 2))

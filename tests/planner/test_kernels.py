@@ -126,7 +126,7 @@ def _check_every_export() -> None:
     # the fused hot paths really run compiled: the local navigator's step (the controller's
     # geometry and command, the limits and the collision prediction in one call) and the
     # laser with its hits
-    assert {"planner.navigation.local_step:local_step", "planner.sim.lidar:_scan_hits_kernel"} <= (
+    assert {"planner.navigation.local_step:local_step", "planner.sim.lidar:_scan_packed"} <= (
         set(calls)
     ), sorted(calls)
     for key, arg_sets in calls.items():
