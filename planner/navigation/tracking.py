@@ -90,6 +90,13 @@ class Clusters:
 _SQ_MARGIN = 1e-9
 
 
+@njit(cache=True, inline="always")
+def _rot(first, k, m):
+    """``(first + k) % m`` for ``0 <= first, k < m`` without an integer division."""
+    i = first + k
+    return i - m if i >= m else i
+
+
 @njit(cache=True)
 def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
     """Compiled clustering (see :func:`cluster_points`): labels (M,), centres (C, 2), radii.
@@ -130,8 +137,9 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
     # start right after a break, so a cluster across the scan's end is contiguous
     first = -1
     for i in range(m):
-        if brk(i, (i + 1) % m):
-            first = (i + 1) % m
+        j = i + 1 if i + 1 < m else 0
+        if brk(i, j):
+            first = j
             break
     if first < 0:
         return labels, centres[:0], radii[:0]
@@ -139,20 +147,20 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
     k = 0
     while k < m:
         a = k
-        while k + 1 < m and not brk((first + k) % m, (first + k + 1) % m):
+        while k + 1 < m and not brk(_rot(first, k, m), _rot(first, k + 1, m)):
             k += 1
         b = k  # the cluster is rotated indices a..b
         k += 1
         n = b - a + 1
         if n < 2:
             continue
-        i0 = (first + a) % m
-        i1 = (first + b) % m
+        i0 = _rot(first, a, m)
+        i1 = _rot(first, b, m)
         q_max = 0.0
         cx = 0.0
         cy = 0.0
         for q in range(a, b + 1):
-            i = (first + q) % m
+            i = _rot(first, q, m)
             ax = pts[i, 0] - pts[i0, 0]
             ay = pts[i, 1] - pts[i0, 1]
             bx = pts[i, 0] - pts[i1, 0]
@@ -165,7 +173,7 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
         on_map = 0
         if dist.shape[0] > 0:
             for q in range(a, b + 1):
-                i = (first + q) % m
+                i = _rot(first, q, m)
                 ix = int(math.floor((pts[i, 0] - ox) / res))
                 iy = int(math.floor((pts[i, 1] - oy) / res))
                 if 0 <= ix < dist.shape[1] and 0 <= iy < dist.shape[0]:
@@ -179,7 +187,7 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
         span = 0.0
         cut = q_max * lo_m
         for q in range(a, b + 1):
-            i = (first + q) % m
+            i = _rot(first, q, m)
             ax = pts[i, 0] - pts[i0, 0]
             ay = pts[i, 1] - pts[i0, 1]
             if ax * ax + ay * ay >= cut:
@@ -201,7 +209,7 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
             cx += push * dx / dn
             cy += push * dy / dn
         for q in range(a, b + 1):
-            labels[(first + q) % m] = n_c
+            labels[_rot(first, q, m)] = n_c
         centres[n_c, 0] = cx
         centres[n_c, 1] = cy
         radii[n_c] = r
