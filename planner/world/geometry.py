@@ -31,6 +31,15 @@ def any_point_near_polyline(
     x1 += radius
     y0 -= radius
     y1 += radius
+    # each segment's box grown by the radius (and 1e-9 m, far above the rounding of the exact
+    # test): a point outside it is not within the radius of that segment
+    grow = radius + 1e-9
+    boxes = np.empty((max(k - 1, 0), 4))
+    for j in range(k - 1):
+        boxes[j, 0] = min(poly[j, 0], poly[j + 1, 0]) - grow
+        boxes[j, 1] = max(poly[j, 0], poly[j + 1, 0]) + grow
+        boxes[j, 2] = min(poly[j, 1], poly[j + 1, 1]) - grow
+        boxes[j, 3] = max(poly[j, 1], poly[j + 1, 1]) + grow
     for i in range(points.shape[0]):
         px = points[i, 0]
         py = points[i, 1]
@@ -41,6 +50,8 @@ def any_point_near_polyline(
                 return True
             continue
         for j in range(k - 1):
+            if px < boxes[j, 0] or px > boxes[j, 1] or py < boxes[j, 2] or py > boxes[j, 3]:
+                continue
             ax = poly[j, 0]
             ay = poly[j, 1]
             bx = poly[j + 1, 0] - ax
