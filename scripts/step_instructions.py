@@ -37,7 +37,8 @@ print("steps", sim.k)
 
 
 def _instructions(scenario: Path, runs: int) -> tuple[int, int]:
-    env = dict(os.environ, PYTHONHASHSEED="0")
+    # one hash seed; one BLAS thread (an idle OpenBLAS worker polls, counted by the clock)
+    env = dict(os.environ, PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1")
     res = subprocess.run(
         ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null",
          sys.executable, "-c", _RUNS, str(scenario), str(runs)],
