@@ -380,6 +380,9 @@ def _simulate(
     with_hits: bool,
 ) -> tuple[LaserScan, NDArray[np.float64] | None]:
     """:func:`simulate_scan`, and with ``with_hits`` its hits in the world."""
+    sensor = config.sensor_pose(pose)
+    if not (math.isfinite(sensor.x) and math.isfinite(sensor.y) and math.isfinite(sensor.theta)):
+        raise ValueError(f"pose must be finite, got {pose}")  # checked first, as it always was
     laser = PreparedLaser(occupied, geometry, config, distance_cells=distance_cells, caster=caster)
     return laser.scan(
         pose,

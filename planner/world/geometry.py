@@ -33,7 +33,7 @@ def any_point_near_polyline(
     y1 += radius
     # each segment's box grown by the radius (and 1e-9 m, far above the rounding of the exact
     # test): a point outside it is not within the radius of that segment
-    grow = radius + 1e-9
+    grow = abs(radius) + 1e-9  # the exact test accepts |radius| (it compares squares)
     boxes = np.empty((max(k - 1, 0), 4))
     for j in range(k - 1):
         boxes[j, 0] = min(poly[j, 0], poly[j + 1, 0]) - grow

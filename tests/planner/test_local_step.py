@@ -224,3 +224,47 @@ def test_a_prepared_laser_scans_as_simulate_scan_does() -> None:
         laser.scan(Pose2D(math.nan, 0.0, 0.0))
     with pytest.raises(ValueError, match="occupied has shape"):
         PreparedLaser(occ[:-1], grid.geometry, cfg)
+
+
+def test_the_polyline_test_keeps_its_answers() -> None:
+    """The per-segment boxes skip only what the exact test rejects: random points near
+    random polylines, radii of both signs (the test compares squares), against a
+    brute-force copy of the exact test."""
+    from planner.world.geometry import any_point_near_polyline
+
+    def exact(points: np.ndarray, poly: np.ndarray, radius: float) -> bool:
+        r2 = radius * radius
+        x0, x1 = poly[:, 0].min() - radius, poly[:, 0].max() + radius
+        y0, y1 = poly[:, 1].min() - radius, poly[:, 1].max() + radius
+        for px, py in points:
+            if px < x0 or px > x1 or py < y0 or py > y1:
+                continue
+            if len(poly) == 1:
+                if (px - poly[0, 0]) ** 2 + (py - poly[0, 1]) ** 2 <= r2:
+                    return True
+                continue
+            for (ax, ay), (qx, qy) in zip(poly[:-1], poly[1:], strict=True):
+                bx, by = qx - ax, qy - ay
+                l2 = bx * bx + by * by
+                t = 0.0 if l2 <= 0.0 else ((px - ax) * bx + (py - ay) * by) / l2
+                t = min(max(t, 0.0), 1.0)
+                if (px - (ax + t * bx)) ** 2 + (py - (ay + t * by)) ** 2 <= r2:
+                    return True
+        return False
+
+    rng = np.random.default_rng(21)
+    for _ in range(400):
+        poly = np.cumsum(rng.normal(size=(int(rng.integers(1, 6)), 2)), axis=0)
+        pts = poly.mean(axis=0) + rng.normal(scale=2.0, size=(int(rng.integers(0, 20)), 2))
+        radius = float(rng.uniform(-0.6, 0.6))
+        assert any_point_near_polyline(pts, poly, radius) == exact(pts, poly, radius)
+    corner = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    assert any_point_near_polyline(np.array([[9.5, 5.0]]), corner, -0.5)
+
+
+def test_a_bad_pose_is_named_before_a_bad_grid() -> None:
+    grid = _room(np.random.default_rng(0))
+    with pytest.raises(ValueError, match="pose must be finite"):
+        simulate_scan(
+            (grid.data >= 65)[:-1], grid.geometry, Pose2D(math.nan, 0.0, 0.0), LaserConfig()
+        )
