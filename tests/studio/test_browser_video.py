@@ -46,8 +46,19 @@ def page(studio: Studio) -> Iterator[Any]:
 
 
 def _choose(page: Any, current: str, option: str) -> None:
-    page.locator(f"input[value='{current}']").first.click()
-    page.get_by_role("option", name=option).click()
+    """Open the dropdown showing ``current`` and pick ``option``; a menu that did not open
+    (the click landed during a re-render on a loaded machine) is opened again."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    opt = page.get_by_role("option", name=option)
+    for _ in range(3):
+        page.locator(f"input[value='{current}']").first.click()
+        try:
+            opt.wait_for(state="visible", timeout=10_000)
+            break
+        except PlaywrightTimeout:
+            page.keyboard.press("Escape")
+    opt.click()
 
 
 def _robot_px(studio: Studio, frame: np.ndarray) -> tuple[int, int]:
