@@ -374,9 +374,12 @@ _NP_SCALARS: dict[str, tuple[type, ...]] = {
 _PY_SCALAR = {"float64": "float", "int64": "int", "bool": "bool"}
 
 
-def _arg_check(p: str, spec: list[Any], ns: dict[str, Any], tag: str, defs: list[str]) -> str:
+def _arg_check(
+    p: str, spec: list[Any], ns: dict[str, Any], tag: str, defs: list[str], same: list[str]
+) -> str:
     """A Python expression that is true when argument ``p`` has the type ``spec`` (helper
-    definitions it needs are appended to ``defs``, constants set in ``ns``)."""
+    definitions it needs are appended to ``defs``, constants set in ``ns``; ``same``: the
+    earlier arguments of the same type, checked before it)."""
     if spec[0] == "array":
         _, dtype, ndim, layout, readonly, aligned = spec
         ns[f"_dt{tag}"] = np.dtype(dtype)
@@ -399,9 +402,12 @@ def _arg_check(p: str, spec: list[Any], ns: dict[str, Any], tag: str, defs: list
             f"        return True\n"
             f"    return False\n"
         )
+        # an array passed again in this call (the same points twice, say) passes when it is
+        # one of the earlier arguments of its type, which passed before it
+        again = "".join(f"{p} is {q} or " for q in same)
         return (
             f"(({p} is _k{tag} and {p}.ndim == {int(ndim)} and {p}.dtype is _kd{tag}) "
-            f"or _full{tag}({p}))"
+            f"or {again}_full{tag}({p}))"
         )
     kinds = _NP_SCALARS.get(spec[1]) or (getattr(np, spec[1]),)
     ns[f"_st{tag}"] = kinds
@@ -425,9 +431,11 @@ def _aot_public(e: _Entry, exports: list[dict[str, Any]]) -> Any:
             continue
         ns[f"_aot{j}"] = fn
         conds = [
-            _arg_check(p, spec, ns, f"{j}_{i}", defs)
+            _arg_check(p, spec, ns, f"{j}_{i}", defs, [
+                q for q, s in zip(params[:i], ex["args"][:i], strict=True) if s == spec
+            ])
             for i, (p, spec) in enumerate(zip(params, ex["args"], strict=True))
-        ]
+        ]  # fmt: skip
         body.append(f"    if {' and '.join(conds) or 'True'}:")
         body.append(f"        return _aot{j}({arglist})")
     body.append(f"    return _jit(_e)({arglist})")

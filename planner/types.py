@@ -68,7 +68,7 @@ def wrap_angle(a: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
     return np.where(out <= -np.pi, out + _TWO_PI, out)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Pose2D:
     """A planar pose: position ``(x, y)`` in metres and heading ``theta`` in radians."""
 
@@ -76,17 +76,30 @@ class Pose2D:
     y: float
     theta: float
 
+    def __init__(self, x: float, y: float, theta: float) -> None:
+        # what the frozen dataclass's own __init__ sets, without its object.__setattr__
+        # call per field (the control loop makes several poses a step)
+        d = self.__dict__
+        d["x"] = x
+        d["y"] = y
+        d["theta"] = theta
+
     def as_array(self) -> NDArray[np.float64]:
         """The pose as a (3,) float64 array ``[x, y, theta]``."""
         return np.array([self.x, self.y, self.theta], dtype=np.float64)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Twist2D:
     """A body-frame velocity command: forward speed ``v`` (m/s) and yaw rate ``w`` (rad/s)."""
 
     v: float = 0.0
     w: float = 0.0
+
+    def __init__(self, v: float = 0.0, w: float = 0.0) -> None:
+        d = self.__dict__  # as Pose2D's
+        d["v"] = v
+        d["w"] = w
 
 
 @dataclass(frozen=True, eq=False)

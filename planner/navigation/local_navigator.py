@@ -281,6 +281,8 @@ class LocalNavigator:
                 obstacle_points=apf_pts, beam_increment=inc, sight_points=sight,
             )  # fmt: skip
             if inputs is not None:
+                if static_pts is apf_pts:  # no movers: the controller's points (one array)
+                    static_pts = inputs[1][2]
                 return self._one_call(inputs, pose, twist, static_pts, movers, cl, period)
         cmd = ctrl.compute_velocity_commands(
             pose,
@@ -387,9 +389,9 @@ class LocalNavigator:
             limited = Twist2D(sv, sw)
             # the low-pass goes on from what is sent
             ctrl.prev = limited
-        out_cmd = frozen_of(Command, **cmd.__dict__)
-        out_cmd.__dict__.update(twist=limited, prediction=pred, movers=movers)
-        return out_cmd
+        # take_step's command is a new object nobody else holds: completed in place
+        cmd.__dict__.update(twist=limited, prediction=pred, movers=movers)
+        return cmd
 
     def _step_consts(self) -> NDArray[np.float64]:
         """:func:`~planner.navigation.local_step.local_step`'s ``consts`` (57,), built again
