@@ -203,6 +203,48 @@ def integrate(pose: Pose2D, twist: Twist2D, dt: float) -> Pose2D:
     return Pose2D(pose.x + dx, pose.y + dy, wrap_angle(th_new))
 
 
+@njit(cache=True)
+def drive_step(
+    v: float,
+    w: float,
+    v_prev: float,
+    w_prev: float,
+    v_lo: float,
+    v_hi: float,
+    w_hi: float,
+    acc_x: float,
+    decel_x: float,
+    acc_theta: float,
+    dt: float,
+    x: float,
+    y: float,
+    th: float,
+) -> tuple[float, float, float, float, float]:
+    """:func:`limit_command` then :func:`integrate` on plain numbers, operation for
+    operation (compiled, for :meth:`DiffDriveRobot.step`; ``tests/planner/test_robot.py``
+    checks it against the two bit for bit): the command ``(v, w)`` limited from the twist
+    ``(v_prev, w_prev)`` (see :func:`limit_twist`'s arguments) and the pose ``(x, y, th)``
+    (m, m, rad) after it for ``dt`` s. Returns ``(v, w, x, y, theta)``, theta wrapped to
+    ``(-pi, pi]`` (NaN for a non-finite heading)."""
+    v, w = limit_twist(v, w, v_prev, w_prev, v_lo, v_hi, w_hi, acc_x, decel_x, acc_theta, dt)
+    if abs(w) < STRAIGHT_W_EPS:
+        dx = v * dt * math.cos(th)
+        dy = v * dt * math.sin(th)
+    else:
+        half = 0.5 * w * dt
+        k = v * dt * (math.sin(half) / half) if half != 0.0 else v * dt
+        mid = th + half
+        dx = k * math.cos(mid)
+        dy = k * math.sin(mid)
+    th_new = th + w * dt
+    if not math.isfinite(th_new):
+        th_new = math.nan
+    else:
+        r = math.pi - (math.pi - th_new) % _TWO_PI
+        th_new = r + _TWO_PI if r <= -math.pi else r
+    return v, w, x + dx, y + dy, th_new
+
+
 class DiffDriveRobot:
     """A simulated differential-drive robot with mutable state.
 
@@ -220,14 +262,36 @@ class DiffDriveRobot:
         twist: Twist2D | None = None,
     ) -> None:
         self.limits: RobotLimits = limits if limits is not None else RobotLimits()
+        self._limits_of: RobotLimits | None = None  # what _lim was read from
+        self._lim: tuple[float, ...] = ()
         self.pose: Pose2D = pose if pose is not None else Pose2D(0.0, 0.0, 0.0)
         self.twist: Twist2D = twist if twist is not None else Twist2D()
 
     def step(self, cmd: Twist2D, dt: float) -> Pose2D:
-        """Apply ``cmd`` (after :func:`limit_command`) for ``dt`` seconds; return the new pose."""
-        self.twist = limit_command(cmd, self.twist, self.limits, dt)
-        self.pose = integrate(self.pose, self.twist, dt)
-        return self.pose
+        """Apply ``cmd`` (after :func:`limit_command`) for ``dt`` seconds; return the new pose.
+
+        Raises:
+            ValueError: if ``dt`` is negative or not finite.
+        """
+        dt = float(dt)
+        if not math.isfinite(dt) or dt < 0:
+            raise ValueError(f"dt must be a finite number >= 0, got {dt!r}")
+        lim = self.limits
+        if self._limits_of is not lim:
+            self._limits_of = lim
+            self._lim = (
+                float(lim.min_vel_x), float(lim.max_vel_x), float(lim.max_vel_theta),
+                float(lim.acc_lim_x), float(lim.decel_lim_x), float(lim.acc_lim_theta),
+            )  # fmt: skip
+        tw = self.twist
+        pose = self.pose
+        v, w, x, y, th = drive_step(
+            float(cmd.v), float(cmd.w), float(tw.v), float(tw.w), *self._lim, dt,
+            float(pose.x), float(pose.y), float(pose.theta),
+        )  # fmt: skip
+        self.twist = Twist2D(v, w)
+        self.pose = pose = Pose2D(x, y, th)
+        return pose
 
     def reset(self, pose: Pose2D, *, twist: Twist2D | None = None) -> None:
         """Teleport to ``pose`` and set the twist (default: at rest)."""

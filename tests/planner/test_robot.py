@@ -281,3 +281,57 @@ def test_robot_reset() -> None:
 
 def test_pose_as_array() -> None:
     np.testing.assert_array_equal(Pose2D(1.0, 2.0, 3.0).as_array(), [1.0, 2.0, 3.0])
+
+
+# --- the compiled step -----------------------------------------------------------------------
+
+
+def _bits(values: tuple[float, ...]) -> tuple[str, ...]:
+    return tuple(float(v).hex() if v == v else "nan" for v in values)
+
+
+def test_robot_step_is_limit_command_then_integrate_bit_for_bit() -> None:
+    """DiffDriveRobot.step (one compiled call) gives what limit_command then integrate give,
+    bit for bit: random limits, commands, twists and poses with NaN, inf, signed zeros,
+    straight and near-straight turn rates, headings far outside (-pi, pi] and dt 0."""
+    rng = np.random.default_rng(11)
+    special = [math.nan, math.inf, -math.inf, 0.0, -0.0, 1e-12, -1e-10]
+    kinds = {"straight": 0, "arc": 0}
+    for _ in range(4000):
+        lim = RobotLimits(
+            min_vel_x=-float(rng.uniform(0.0, 0.5)),
+            max_vel_x=float(rng.uniform(0.0, 2.0)),
+            max_vel_theta=float(rng.uniform(0.0, 3.0)),
+            acc_lim_x=float(rng.uniform(0.1, 3.0)),
+            decel_lim_x=float(rng.uniform(0.1, 3.0)),
+            acc_lim_theta=float(rng.uniform(0.1, 5.0)),
+        )
+        vals = [
+            float(rng.choice(special)) if rng.random() < 0.1 else float(rng.normal(scale=2.0))
+            for _ in range(4)
+        ]
+        th = float(rng.choice([rng.uniform(-40.0, 40.0), math.pi, -math.pi, math.nan]))
+        pose = Pose2D(float(rng.normal(scale=5.0)), float(rng.normal(scale=5.0)), th)
+        dt = float(rng.choice([0.0, 0.05, float(rng.uniform(0.0, 0.5))]))
+        twist = limit_command(Twist2D(vals[0], vals[1]), Twist2D(vals[2], vals[3]), lim, dt)
+        want = integrate(pose, twist, dt)
+        kinds["straight" if abs(twist.w) < 1e-9 else "arc"] += 1
+        robot = DiffDriveRobot(pose, limits=lim, twist=Twist2D(vals[2], vals[3]))
+        got = robot.step(Twist2D(vals[0], vals[1]), dt)
+        assert robot.pose is got
+        assert _bits((robot.twist.v, robot.twist.w, got.x, got.y, got.theta)) == _bits(
+            (twist.v, twist.w, want.x, want.y, want.theta)
+        ), (vals, pose, dt)
+    assert min(kinds.values()) > 100, kinds
+
+
+def test_robot_step_rejects_a_bad_period_and_follows_new_limits() -> None:
+    robot = DiffDriveRobot(Pose2D(0.0, 0.0, 0.0), limits=FREE)
+    for dt in (-0.1, math.nan, math.inf):
+        with pytest.raises(ValueError, match="dt must be a finite number >= 0"):
+            robot.step(Twist2D(1.0, 0.0), dt)
+    robot.step(Twist2D(1.0, 0.0), 0.1)
+    assert robot.twist.v == 1.0
+    robot.limits = RobotLimits(max_vel_x=0.3)  # another limits object: read again
+    robot.step(Twist2D(1.0, 0.0), 0.1)
+    assert robot.twist.v == 0.3
