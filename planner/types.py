@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar, overload
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from planner.kernels import njit
 
@@ -37,6 +37,21 @@ def frozen_of(cls: type[_T], **fields: Any) -> _T:
     obj = object.__new__(cls)
     obj.__dict__.update(fields)
     return obj
+
+
+def as_points(points: ArrayLike) -> NDArray[np.float64]:
+    """``points`` as a C-contiguous (M, 2) float64 array: the array itself when it already
+    is one (the same object, so a compiled kernel's argument check sees it again), else a
+    converted copy or view."""
+    if (
+        type(points) is np.ndarray
+        and points.ndim == 2
+        and points.shape[1] == 2
+        and points.dtype == np.float64
+        and points.flags.c_contiguous
+    ):
+        return points
+    return np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
 
 
 @overload

@@ -188,13 +188,26 @@ def repulsive_force_at(
     raise ValueError(f"goal_factor must be 'off', 'exp' or 'ge_cui', got {goal_factor!r}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Forces:
     """Force components at the robot (world frame, (2,) each; (..., 2) for a whole field)."""
 
     attractive: NDArray[np.float64]
     repulsive: NDArray[np.float64]
     total: NDArray[np.float64]
+
+    def __init__(
+        self,
+        attractive: NDArray[np.float64],
+        repulsive: NDArray[np.float64],
+        total: NDArray[np.float64],
+    ) -> None:
+        # what the frozen dataclass's own __init__ sets, without its object.__setattr__
+        # call per field (the controller makes one a step)
+        d = self.__dict__
+        d["attractive"] = attractive
+        d["repulsive"] = repulsive
+        d["total"] = total
 
 
 @dataclass(frozen=True)

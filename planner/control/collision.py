@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 
 from planner.control.path_tracker import _point_at, _project_progress
 from planner.kernels import njit
-from planner.types import Pose2D, Twist2D, frozen_of
+from planner.types import Pose2D, Twist2D, as_points, frozen_of
 
 _EMPTY_1 = np.zeros(0)
 _EMPTY_2 = np.zeros((0, 2))
@@ -618,15 +618,7 @@ class CollisionPredictor:
         :meth:`check` and the local navigator's one-call step
         (:func:`~planner.navigation.local_step.local_step`)."""
         n_steps = self.constants()[0]
-        pts = points  # as it is when it already is a (M, 2) C float64 array (one object)
-        if not (
-            type(pts) is np.ndarray
-            and pts.ndim == 2
-            and pts.shape[1] == 2
-            and pts.dtype == np.float64
-            and pts.flags.c_contiguous
-        ):
-            pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        pts = as_points(points)
         poly = _EMPTY_2 if polygon is None else np.ascontiguousarray(polygon, dtype=np.float64)
         mv = _EMPTY_5 if movers is None else np.ascontiguousarray(movers, dtype=np.float64)
         if distance is None:

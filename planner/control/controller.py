@@ -45,7 +45,7 @@ from planner.control.command_step import MODES, apf_command, command_constants, 
 from planner.control.path_tracker import PathTracker
 from planner.control.pid import HeadingPid
 from planner.control.regulation import RegulationOptions, SpeedLimit, regulated_speed_limit
-from planner.types import LaserScan, Pose2D, Twist2D, frozen_of
+from planner.types import LaserScan, Pose2D, Twist2D, as_points, frozen_of
 from planner.world.footprint import Footprint
 
 _EMPTY_1 = np.zeros(0)
@@ -580,7 +580,7 @@ class ApfController:
         dist = self.base_lookahead(speed) * gain
         conic = lp.att_conic_distance * gain
         adaptive = lp.adaptive_rho0 and self.path_clearance is not None
-        pts = np.ascontiguousarray(obstacle_points, dtype=np.float64).reshape(-1, 2)
+        pts = as_points(obstacle_points)
         head = (
             float(pose.x), float(pose.y), float(pose.theta), tr.progress_s, tr.length,
             float(dist), float(max(1.0, 3.0 * dist)), float(goal[0]), float(goal[1]),

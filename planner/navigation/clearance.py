@@ -27,12 +27,43 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner.kernels import njit
 from planner.types import Pose2D
 from planner.world.costmap import Costmap
 from planner.world.edt import distance_to_features
 from planner.world.footprint import Footprint, polygon_pose_clearance
 from planner.world.geometry import distance_to_cells
 from planner.world.grid import OccupancyGrid
+
+
+@njit(cache=True)
+def _clearance_at_point(
+    occupied: NDArray[np.bool_],
+    distance: NDArray[np.float64],
+    ox: float,
+    oy: float,
+    res: float,
+    x: float,
+    y: float,
+    window: float,
+) -> float:
+    """:meth:`StaticClearance.at` of the point ``(x, y)`` (m) on the lethal cells
+    ``occupied`` (H, W) and their centre-distance field ``distance`` (H, W), m, of a grid at
+    ``(ox, oy)`` with cells of ``res`` m: the exact distance to the nearest lethal square
+    within ``window`` m, else a lower bound; 0 outside the map or for a non-finite point."""
+    fx = (x - ox) / res
+    fy = (y - oy) / res
+    h, w = occupied.shape
+    if not (0.0 <= fx < w and 0.0 <= fy < h):  # also False for NaN
+        return 0.0
+    cx = int(math.floor(fx))
+    cy = int(math.floor(fy))
+    r = int(math.ceil(window / res)) + 1
+    d = distance_to_cells(occupied, fx, fy, r) * res
+    if d <= window:
+        return d
+    e = distance[cy, cx] - res
+    return e if e > window else window  # max(window, e), as Python's max picks
 
 
 class StaticClearance:
@@ -60,19 +91,12 @@ class StaticClearance:
         return self._at_xy(float(p[0]), float(p[1]), window)
 
     def _at_xy(self, x: float, y: float, window: float) -> float:
-        """:meth:`at` of the point ``(x, y)``, m."""
+        """:meth:`at` of the point ``(x, y)``, m (0 for a non-finite point)."""
         geo = self.grid.geometry
-        res = geo.resolution
-        fx = (x - geo.origin_x) / res
-        fy = (y - geo.origin_y) / res
-        cx, cy = int(math.floor(fx)), int(math.floor(fy))
-        if not (0 <= cx < geo.width and 0 <= cy < geo.height):
-            return 0.0
-        r = int(math.ceil(window / res)) + 1
-        d = float(distance_to_cells(self.occupied, fx, fy, r)) * res
-        if d <= window:
-            return d
-        return max(window, float(self.distance[cy, cx]) - res)
+        return _clearance_at_point(
+            self.occupied, self.distance, geo.origin_x, geo.origin_y, geo.resolution,
+            float(x), float(y), float(window),
+        )  # fmt: skip
 
     def of_footprint(self, footprint: Footprint, pose: Pose2D, window: float = 0.5) -> float:
         """Clearance (m) of the unpadded body ``footprint`` at ``pose`` to the lethal cells:

@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 
 from planner.control.pymath import py_hypot
 from planner.kernels import njit
+from planner.types import as_points
 
 _ALPHA = 0.4
 _BETA = 0.1
@@ -235,7 +236,7 @@ def cluster_points(
     ``static_distance`` (H, W) optionally is the known map's distance field (m from each
     cell to its nearest lethal cell; grid ``origin`` and ``resolution`` in m): clusters with
     most of their hits within 0.1 m of a lethal cell are the map and are left out."""
-    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    pts = as_points(points)
     dist = _NO_MAP if static_distance is None else static_distance
     labels, centres, radii = _clusters(
         pts,
@@ -363,6 +364,19 @@ _NO_ORDER = np.zeros(0, dtype=np.int64)
 #: the movers when nothing is tracked (one array, so the compiled callers' argument checks
 #: see the same object)
 _NO_MOVERS = np.zeros((0, 5))
+#: read-only all-False masks by length (the moving mask when nothing is tracked)
+_NO_MOVING: dict[int, NDArray[np.bool_]] = {}
+
+
+def _no_moving(n: int) -> NDArray[np.bool_]:
+    """A read-only (n,) all-False mask, the same object for the same ``n``."""
+    mask = _NO_MOVING.get(n)
+    if mask is None:
+        if len(_NO_MOVING) >= 64:
+            _NO_MOVING.clear()
+        mask = _NO_MOVING[n] = np.zeros(n, dtype=bool)
+        mask.setflags(write=False)
+    return mask
 
 
 class ObstacleTracker:
@@ -435,7 +449,7 @@ class ObstacleTracker:
         self._last_t = t
         n_c = cl.centres.shape[0]
         if n_c == 0 and self._n == 0:  # nothing tracked and nothing to track (the usual case)
-            self.moving_mask = np.zeros(cl.labels.shape[0], dtype=bool)
+            self.moving_mask = _no_moving(cl.labels.shape[0])
             return _NO_MOVERS
         n, preds, d = _predict(self._state, self._n, t, float(o.track_timeout), cl.centres)
         if n + n_c > self._state.shape[0]:

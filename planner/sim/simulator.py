@@ -480,6 +480,8 @@ class Simulator:
         """(K, 2) the moving obstacles' positions at ``t`` (s), m: the last answer again for
         the same obstacles and time (a step's collision check and the next step's scan ask
         for the same instant). Callers only read it."""
+        if not len(self.obstacles):
+            return _NO_XY  # none (the usual static world): no array to build per step
         last = self._obstacles_last
         if last is None or last[0] is not self.obstacles or last[1] != t:
             last = self._obstacles_last = (self.obstacles, t, self.obstacles.positions(t))
@@ -695,6 +697,10 @@ class Simulator:
 #: lethal threshold and a hash of its cells (so a grid edited in place is not served stale).
 _TRUTH_CACHE: dict[tuple[object, ...], tuple[StaticClearance, RayCaster]] = {}
 _TRUTH_CACHE_SIZE = 4
+
+#: the (0, 2) positions of no moving obstacles (read-only: callers only read them)
+_NO_XY = np.zeros((0, 2))
+_NO_XY.setflags(write=False)
 
 
 def _world_truth(world: OccupancyGrid, threshold: int) -> tuple[StaticClearance, RayCaster]:

@@ -16,6 +16,7 @@ from planner.navigation.local_navigator import LocalNavigator
 from planner.navigation.observed import observed_grid
 from planner.navigation.replan import ReplanPolicy, path_blocked
 from planner.types import LaserScan, Pose2D, Twist2D
+from planner.world.geometry import distance_to_cells
 from planner.world.grid import OccupancyGrid
 
 RES = 0.05
@@ -141,6 +142,45 @@ def test_static_clearance_is_the_distance_to_the_nearest_lethal_square() -> None
         else:
             assert 0.6 <= got <= brute + 1e-9  # a lower bound beyond the window
     assert sc.at((-5.0, -5.0), window=0.6) == 0.0  # outside the map touches a wall
+
+
+def _clearance_reference(sc: StaticClearance, x: float, y: float, window: float) -> float:
+    """StaticClearance.at as it was written in Python before it was compiled."""
+    geo = sc.grid.geometry
+    res = geo.resolution
+    fx = (x - geo.origin_x) / res
+    fy = (y - geo.origin_y) / res
+    cx, cy = int(math.floor(fx)), int(math.floor(fy))
+    if not (0 <= cx < geo.width and 0 <= cy < geo.height):
+        return 0.0
+    r = int(math.ceil(window / res)) + 1
+    d = float(distance_to_cells(sc.occupied, fx, fy, r)) * res
+    if d <= window:
+        return d
+    return max(window, float(sc.distance[cy, cx]) - res)
+
+
+def test_the_compiled_clearance_is_the_python_one_bit_for_bit() -> None:
+    """Random maps, points in, on the edge of and outside the map, and windows; a
+    non-finite point reads 0 (outside the map) instead of raising."""
+    rng = np.random.default_rng(8)
+    for _ in range(30):
+        h, w = int(rng.integers(5, 40)), int(rng.integers(5, 40))
+        data = np.where(rng.random((h, w)) < rng.uniform(0.0, 0.2), 100, 0).astype(np.int8)
+        res = float(rng.choice([0.05, 0.1, 0.25]))
+        grid = OccupancyGrid(data, resolution=res, origin=(float(rng.normal()), 0.5, 0.0))
+        sc = StaticClearance(grid, lethal_threshold=65)
+        ox, oy = grid.geometry.origin_x, grid.geometry.origin_y
+        for _ in range(40):
+            x = ox + float(rng.uniform(-0.2, 1.2)) * w * res
+            y = oy + float(rng.uniform(-0.2, 1.2)) * h * res
+            if rng.random() < 0.1:  # exactly on a cell boundary or the map's edge
+                x = ox + int(rng.integers(0, w + 1)) * res
+            window = float(rng.uniform(0.0, 1.0))
+            got = sc.at((x, y), window)
+            assert got == _clearance_reference(sc, x, y, window), (x, y, window)
+        for bad in ((math.nan, 1.0), (1.0, math.inf), (-math.inf, math.nan)):
+            assert sc.at(bad, 0.5) == 0.0
 
 
 def test_clearance_along_a_path_is_the_centre_distance_less_half_a_cell() -> None:
