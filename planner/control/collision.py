@@ -166,11 +166,27 @@ def _cells_distance(dist, fx, fy, r):
     cx = int(math.floor(fx))
     cy = int(math.floor(fy))
     best = 1e300
-    for iy in range(max(0, cy - r), min(h, cy + r + 1)):
+    x0 = max(0, cx - r)
+    x1 = min(w, cx + r + 1)
+    # rows from the point's own outwards, and in each only the columns that can be nearer
+    # than ``best``: the same minimum, as in
+    # :func:`~planner.world.geometry.distance_to_cells`
+    for k in range(2 * r + 1):
+        off = (k + 1) // 2
+        if off - 1.0 > best + 1e-6:
+            break
+        iy = cy + off if k % 2 == 1 else cy - off
+        if iy < 0 or iy >= h:
+            continue
         ddy = max(abs(fy - (iy + 0.5)) - 0.5, 0.0)
         if ddy >= best:
             continue
-        for ix in range(max(0, cx - r), min(w, cx + r + 1)):
+        lo = x0
+        hi = x1
+        if best < r + 2.0:
+            lo = max(x0, int(math.floor(fx - 1.0 - best - 1e-6)))
+            hi = min(x1, int(math.floor(fx + best + 1e-6)) + 1)
+        for ix in range(lo, hi):
             if dist[iy, ix] <= 0.0:
                 ddx = max(abs(fx - (ix + 0.5)) - 0.5, 0.0)
                 d = math.sqrt(ddx * ddx + ddy * ddy)

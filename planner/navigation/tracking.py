@@ -158,8 +158,6 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
         i0 = _rot(first, a, m)
         i1 = _rot(first, b, m)
         q_max = 0.0
-        cx = 0.0
-        cy = 0.0
         for q in range(a, b + 1):
             i = _rot(first, q, m)
             ax = pts[i, 0] - pts[i0, 0]
@@ -167,10 +165,16 @@ def _clusters(pts, sx, sy, tol, max_size, dist, ox, oy, res):
             bx = pts[i, 0] - pts[i1, 0]
             by = pts[i, 1] - pts[i1, 1]
             q_max = max(q_max, ax * ax + ay * ay, bx * bx + by * by)
+            if q_max > max2:
+                break  # wider than max_size for sure (a wall, often at the first hit)
+        if q_max > max2:
+            continue  # the map test and the rest are not needed
+        cx = 0.0
+        cy = 0.0
+        for q in range(a, b + 1):
+            i = _rot(first, q, m)
             cx += pts[i, 0]
             cy += pts[i, 1]
-        if q_max > max2:
-            continue  # wider than max_size for sure (a wall): the map test is not needed
         on_map = 0
         if dist.shape[0] > 0:
             for q in range(a, b + 1):

@@ -74,11 +74,28 @@ def distance_to_cells(occupied: NDArray[np.bool_], fx: float, fy: float, r: int)
     cx = int(math.floor(fx))
     cy = int(math.floor(fy))
     best = math.inf
-    for iy in range(max(0, cy - r), min(h, cy + r + 1)):
+    x0 = max(0, cx - r)
+    x1 = min(w, cx + r + 1)
+    # rows from the point's own outwards (0, +1, -1, +2, ...), so that ``best`` is small
+    # early; a row ``off`` away is at least ``off - 1`` cells from the point, and a cell at
+    # least as far as ``best`` in x cannot be nearer: skipping those (with a 1e-6 cell
+    # margin for rounding) leaves the minimum of the same distances
+    for k in range(2 * r + 1):
+        off = (k + 1) // 2
+        if off - 1.0 > best + 1e-6:
+            break
+        iy = cy + off if k % 2 == 1 else cy - off
+        if iy < 0 or iy >= h:
+            continue
         ddy = max(abs(fy - (iy + 0.5)) - 0.5, 0.0)
         if ddy >= best:
             continue
-        for ix in range(max(0, cx - r), min(w, cx + r + 1)):
+        lo = x0
+        hi = x1
+        if best < r + 2.0:
+            lo = max(x0, int(math.floor(fx - 1.0 - best - 1e-6)))
+            hi = min(x1, int(math.floor(fx + best + 1e-6)) + 1)
+        for ix in range(lo, hi):
             if occupied[iy, ix]:
                 ddx = max(abs(fx - (ix + 0.5)) - 0.5, 0.0)
                 d = math.sqrt(ddx * ddx + ddy * ddy)
