@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 
 from planner.control.path_tracker import _point_at, _project_progress
 from planner.kernels import njit
-from planner.types import Pose2D, Twist2D, as_points, frozen_of
+from planner.types import Pose2D, Twist2D, as_points
 
 _EMPTY_1 = np.zeros(0)
 _EMPTY_2 = np.zeros((0, 2))
@@ -95,7 +95,7 @@ class PathFollow:
     w_max: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Prediction:
     """What the predictor decided for one command.
 
@@ -113,6 +113,23 @@ class Prediction:
     behaviour: str
     time_to_collision: float
     trail: NDArray[np.float64]
+
+    def __init__(
+        self,
+        twist: Twist2D,
+        scale: float,
+        behaviour: str,
+        time_to_collision: float,
+        trail: NDArray[np.float64],
+    ) -> None:
+        # the frozen dataclass's fields, set without object.__setattr__ (one a step;
+        # tests/planner/test_frozen_of.py checks this matches the fields)
+        d = self.__dict__
+        d["twist"] = twist
+        d["scale"] = scale
+        d["behaviour"] = behaviour
+        d["time_to_collision"] = time_to_collision
+        d["trail"] = trail
 
 
 @njit(cache=True)
@@ -663,19 +680,11 @@ class CollisionPredictor:
         """The :class:`Prediction` of the compiled decision's ``(code, v, w, scale,
         t_contact)`` on the command ``cmd``, with the sent command's rollout ``trail``."""
         if code == _FREE:
-            return frozen_of(
-                Prediction,
-                twist=cmd,
-                scale=1.0,
-                behaviour="free",
-                time_to_collision=math.inf,
-                trail=trail,
-            )
-        return frozen_of(
-            Prediction,
-            twist=Twist2D(float(v), float(w)),
-            scale=float(scale),
-            behaviour=_BEHAVIOURS[code],
-            time_to_collision=float(t_contact),
-            trail=trail,
+            return Prediction(cmd, 1.0, "free", math.inf, trail)
+        return Prediction(
+            Twist2D(float(v), float(w)),
+            float(scale),
+            _BEHAVIOURS[code],
+            float(t_contact),
+            trail,
         )

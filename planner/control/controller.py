@@ -45,14 +45,14 @@ from planner.control.command_step import MODES, apf_command, command_constants, 
 from planner.control.path_tracker import PathTracker
 from planner.control.pid import HeadingPid
 from planner.control.regulation import RegulationOptions, SpeedLimit, regulated_speed_limit
-from planner.types import LaserScan, Pose2D, Twist2D, as_points, frozen_of
+from planner.types import LaserScan, Pose2D, Twist2D, as_points
 from planner.world.footprint import Footprint
 
 _EMPTY_1 = np.zeros(0)
 _EMPTY_2 = np.zeros((0, 2))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Command:
     """One control output: the twist, the forces behind it and what the controller did.
 
@@ -77,6 +77,31 @@ class Command:
     speed_limit: SpeedLimit | None = None
     prediction: Prediction | None = None
     movers: NDArray[np.float64] | None = None
+
+    def __init__(
+        self,
+        twist: Twist2D,
+        forces: Forces,
+        lookahead_point: NDArray[np.float64],
+        mode: str,
+        heading_error: float,
+        field: FieldState | None = None,
+        speed_limit: SpeedLimit | None = None,
+        prediction: Prediction | None = None,
+        movers: NDArray[np.float64] | None = None,
+    ) -> None:
+        # the frozen dataclass's fields, set without object.__setattr__ (one a step;
+        # tests/planner/test_frozen_of.py checks this matches the fields)
+        d = self.__dict__
+        d["twist"] = twist
+        d["forces"] = forces
+        d["lookahead_point"] = lookahead_point
+        d["mode"] = mode
+        d["heading_error"] = heading_error
+        d["field"] = field
+        d["speed_limit"] = speed_limit
+        d["prediction"] = prediction
+        d["movers"] = movers
 
 
 def regulation_options(local: LocalPlannerParams) -> RegulationOptions:
@@ -478,25 +503,8 @@ class ApfController:
             pid.prev = pid_prev
         twist = Twist2D(v, w)
         self.prev = twist
-        limit = frozen_of(
-            SpeedLimit,
-            limit=lim,
-            curvature_scale=cs,
-            proximity_scale=ps,
-            approach_scale=sa,
-            nearest=near,
-        )
-        return frozen_of(
-            Command,
-            twist=twist,
-            forces=forces,
-            lookahead_point=target,
-            mode=MODES[code],
-            heading_error=e,
-            field=field,
-            speed_limit=limit,
-            prediction=None,
-            movers=None,
+        return Command(
+            twist, forces, target, MODES[code], e, field, SpeedLimit(lim, cs, ps, sa, near)
         )
 
     def _path_geometry(

@@ -70,7 +70,7 @@ class RegulationOptions:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class SpeedLimit:
     """A regulated speed limit and its parts.
 
@@ -85,6 +85,23 @@ class SpeedLimit:
     proximity_scale: float = 1.0
     approach_scale: float = 1.0
     nearest: float = math.inf
+
+    def __init__(
+        self,
+        limit: float,
+        curvature_scale: float = 1.0,
+        proximity_scale: float = 1.0,
+        approach_scale: float = 1.0,
+        nearest: float = math.inf,
+    ) -> None:
+        # the frozen dataclass's fields, set without object.__setattr__ (one a step;
+        # tests/planner/test_frozen_of.py checks this matches the fields)
+        d = self.__dict__
+        d["limit"] = limit
+        d["curvature_scale"] = curvature_scale
+        d["proximity_scale"] = proximity_scale
+        d["approach_scale"] = approach_scale
+        d["nearest"] = nearest
 
 
 def curvature_to(lookahead_xy: tuple[float, float]) -> float:

@@ -443,6 +443,8 @@ class PreparedLaser:
         self._k = k
         self._origin = (geometry.origin_x, geometry.origin_y)
         self._res = res
+        n = int(config.num_beams)
+        self._rnd = np.empty(2 * n if config.dropout > 0.0 else n)
         self._consts = np.array(
             [
                 float(tile), float(config.angle_min), float(k.inc), float(k.full),
@@ -490,10 +492,15 @@ class PreparedLaser:
         n = config.num_beams
         if rng is None:
             rnd = _NO_NOISE
-        elif config.dropout > 0.0:
-            rnd = np.concatenate([rng.standard_normal(n), rng.random(n)])
         else:
-            rnd = rng.standard_normal(n)
+            # drawn into one buffer, the same object each scan (the kernel only reads it
+            # during the call): the noise, then with dropout the uniforms, as before
+            rnd = self._rnd
+            if config.dropout > 0.0:
+                rng.standard_normal(out=rnd[:n])
+                rng.random(out=rnd[n:])
+            else:
+                rng.standard_normal(out=rnd)
         res = self._res
         ranges, hits = _scan_packed(
             self._occ, self._dist, self._segs, self._ptr, k.cos_rel, k.sin_rel, self._consts,

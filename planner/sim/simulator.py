@@ -505,7 +505,7 @@ class Simulator:
     def run(self, *, max_steps: int | None = None) -> RunMetrics:
         """Step until a terminal status (or ``max_steps``); returns the metrics."""
         n = 0
-        while not self.done and (max_steps is None or n < max_steps):
+        while self.status not in TERMINAL and (max_steps is None or n < max_steps):
             self.step()
             n += 1
         return self.metrics()
