@@ -23,6 +23,7 @@ Example::
 from __future__ import annotations
 
 import math
+import struct
 from typing import Any, Literal
 
 import numpy as np
@@ -46,6 +47,8 @@ StuckState = Literal["ok", "stuck", "gave_up"]
 
 _EMPTY_MOVERS = np.zeros((0, 5))
 _NO_POINTS = np.zeros((0, 2))
+#: packs the (32,) float64 state of the one-call step into its memory, in :data:`STATE` order
+_PACK_STATE = struct.Struct(f"={len(STATE)}d")
 #: points on the rim of each moving obstacle's predicted disc, for the repulsion
 _RIM = np.stack(
     [
@@ -171,6 +174,7 @@ class LocalNavigator:
         self._consts_key: tuple[object, ...] = (None, None, None, None)
         #: :func:`~planner.navigation.local_step.local_step`'s ``state``, filled each step
         self._state = np.zeros(len(STATE))
+        self._state_bytes = memoryview(self._state).cast("B")  # what _PACK_STATE fills
 
     def set_params(self, params: Params) -> None:
         """Apply new parameters from the next step on (filter, PID and checker state kept)."""
@@ -365,7 +369,11 @@ class LocalNavigator:
         grid = None if cl is None else cl.grid
         # one array, filled each step (the compiled call's argument check sees the same one)
         state = self._state
-        state[:] = (
+        # packed straight into its memory: what ``state[:] = (...)`` stores, in a third of
+        # the time (each value converted as float() does)
+        _PACK_STATE.pack_into(
+            self._state_bytes,
+            0,
             *head,
             float(twist.w),
             0.0 if grid is None else float(grid.origin[0]),
