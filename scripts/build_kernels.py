@@ -199,6 +199,12 @@ def _compile(todo: list[dict[str, Any]], out_dir: Path) -> Path:
         pycc_compiler.compile_extra = compile_extra
 
     cc = CC(kernels.AOT_NAME)
+    # numpy's headers before the interpreter's: Debian's python3.11 include directory holds
+    # a numpy/ link to the system numpy's (1.x) headers, which would shadow the venv's
+    # numpy and give an extension that does not import ("numpy.core.multiarray failed")
+    toolchain = cc._toolchain
+    py_dirs = toolchain.get_python_include_dirs
+    toolchain.get_python_include_dirs = lambda: [np.get_include(), *py_dirs()]
     cc.output_dir = str(out_dir)
     cc.target_cpu = llvm.get_host_cpu_name()
     cc.verbose = False
