@@ -22,7 +22,9 @@ reported too: on a shared machine wall time also counts the waits for a core.
 
 from __future__ import annotations
 
+import platform
 import statistics
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -348,5 +350,12 @@ def run_sim_bench(
         "control_hz": 1.0 / sc.params.local_planner.dt,
         "laser_beams": sc.params.laser.num_beams,
         "repeat": repeat,
+        "python": interpreter(),
         "results": [r.to_dict() for r in results],
     }
+
+
+def interpreter() -> dict[str, str]:
+    """The interpreter the figures are of: its version and executable (the Python between
+    the kernels runs at its speed: builds of one version differ by ~10 % on the whole step)."""
+    return {"version": platform.python_version(), "executable": sys.executable}

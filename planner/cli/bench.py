@@ -216,6 +216,8 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
         f"control loop {result['control_hz']:g} Hz, laser {result['laser_beams']} beams, "
         f"{result['repeat']} timed runs per map: median [min - max], one process, one thread"
     )
+    py = result["python"]
+    print(f"Python {py['version']} ({py['executable']})")
     for r in result["results"]:
         w = r["whole_step"]
         las = r["laser"]

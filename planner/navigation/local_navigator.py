@@ -174,7 +174,7 @@ class LocalNavigator:
         self._consts_key: tuple[object, ...] = (None, None, None, None)
         #: :func:`~planner.navigation.local_step.local_step`'s ``state``, filled each step
         self._state = np.zeros(len(STATE))
-        self._state_bytes = memoryview(self._state).cast("B")  # what _PACK_STATE fills
+        self._state_bytes = self._state.data.cast("B")  # what _PACK_STATE fills
 
     def set_params(self, params: Params) -> None:
         """Apply new parameters from the next step on (filter, PID and checker state kept)."""

@@ -4,6 +4,7 @@ errors."""
 from __future__ import annotations
 
 import json
+import platform
 import subprocess
 import sys
 from pathlib import Path
@@ -246,6 +247,8 @@ def test_bench_sim(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert data["steps_per_second"] > 0
     assert data["real_time_factor"] > 0
     assert data["control_hz"] == pytest.approx(20.0)
+    # the interpreter the figures are of
+    assert data["python"] == {"version": platform.python_version(), "executable": sys.executable}
     assert len(data["results"]) == 1
     r = data["results"][0]
     assert r["name"] == "wall_goal" and r["status"] == "reached"
@@ -267,6 +270,7 @@ def test_bench_sim(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert laser["speedup_vs_reference"] == pytest.approx(laser["scans_per_second"]["median"] / ref)
     out = capsys.readouterr().out
     assert "steps/s" in out and "scans/s" in out and "the cell walk" in out
+    assert f"Python {platform.python_version()} ({sys.executable})" in out
     # the presets and overrides of run apply
     js2 = tmp_path / "b2.json"
     argv = ["bench", "sim", WALL_GOAL, "--no-large", "--repeat", "1", "--sensor", "ust_10"]
