@@ -10,7 +10,11 @@ valgrind (``apt-get install valgrind``); a run takes about a minute.
 
 Usage::
 
-    .venv/bin/python scripts/step_instructions.py [scenario.yaml] [--repeat 2]
+    .venv/bin/python scripts/step_instructions.py [scenario.yaml] [--repeat 2] [--jit]
+
+The kernels run as ``hybrid-planner run`` runs them (the ahead-of-time build, its argument
+checks in Python); ``--jit`` runs them on numba's dispatchers instead, as ``bench sim`` and
+the sweep workers do (:func:`planner.kernels.prefer_jit`).
 """
 
 from __future__ import annotations
@@ -27,7 +31,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 _RUNS = """
 import sys
+import planner.kernels
 from planner.sim.scenario import load_scenario
+if sys.argv[3] == "jit":
+    planner.kernels.prefer_jit()
 sc = load_scenario(sys.argv[1])
 for _ in range(int(sys.argv[2])):
     sim = sc.make_simulator()
@@ -36,12 +43,12 @@ print("steps", sim.k)
 """
 
 
-def _instructions(scenario: Path, runs: int) -> tuple[int, int]:
+def _instructions(scenario: Path, runs: int, mode: str) -> tuple[int, int]:
     # one hash seed; one BLAS thread (an idle OpenBLAS worker polls, counted by the clock)
     env = dict(os.environ, PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1")
     res = subprocess.run(
         ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null",
-         sys.executable, "-c", _RUNS, str(scenario), str(runs)],
+         sys.executable, "-c", _RUNS, str(scenario), str(runs), mode],
         capture_output=True, text=True, cwd=ROOT, env=env, check=False,
     )  # fmt: skip
     refs = re.search(r"refs:\s+([\d,]+)", res.stderr)
@@ -55,6 +62,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenario", nargs="?", default=str(ROOT / "maps/scenarios/house.yaml"))
     ap.add_argument("--repeat", type=int, default=2, help="timed runs (default 2)")
+    ap.add_argument(
+        "--jit", action="store_true", help="the kernels on numba's dispatchers (as bench sim)"
+    )
     args = ap.parse_args()
     if shutil.which("valgrind") is None:
         raise SystemExit("step_instructions: valgrind is not installed (apt-get install valgrind)")
@@ -63,10 +73,14 @@ def main() -> None:
     scenario = Path(args.scenario)
     if not scenario.is_file():
         raise SystemExit(f"step_instructions: no scenario file {scenario}")
-    one, steps = _instructions(scenario, 1)
-    more, _ = _instructions(scenario, 1 + args.repeat)
+    mode = "jit" if args.jit else "aot"
+    one, steps = _instructions(scenario, 1, mode)
+    more, _ = _instructions(scenario, 1 + args.repeat, mode)
     per_step = (more - one) / args.repeat / steps
-    print(f"{scenario.stem}: {per_step:,.0f} instructions per step ({steps} steps a run)")
+    print(
+        f"{scenario.stem}: {per_step:,.0f} instructions per step ({steps} steps a run, "
+        f"kernels {'on the JIT' if args.jit else 'ahead of time'})"
+    )
 
 
 if __name__ == "__main__":

@@ -507,6 +507,15 @@ def test_status_names_the_mode() -> None:
     assert (st["mode"] == "jit") == bool(st["reason"])
 
 
+def _fresh_wrapper(kernel: Any) -> Any:
+    """A new AOT wrapper of ``kernel`` (its argument checks, then the compiled code or the
+    JIT), whatever an earlier test did to the kernel (``prefer_jit`` replaces its call)."""
+    e = K._BY_ID[id(kernel)]
+    exports = K._live_exports(e)
+    assert exports, e.key
+    return K._aot_public(e, exports)
+
+
 @needs_aot
 def test_an_array_passed_twice_is_checked_once_and_only_against_its_own_type() -> None:
     """A wrapper lets an array through without its full check when it is an earlier
@@ -515,7 +524,7 @@ def test_an_array_passed_twice_is_checked_once_and_only_against_its_own_type() -
     from planner.control.path_tracker import _points_near_ahead
     from planner.world.geometry import any_point_near_polyline
 
-    assert K.aot_function(any_point_near_polyline) is not None
+    near = _fresh_wrapper(any_point_near_polyline)
     jit = K.dispatcher_of(any_point_near_polyline)
     rng = np.random.default_rng(5)
     for _ in range(40):
@@ -523,13 +532,13 @@ def test_an_array_passed_twice_is_checked_once_and_only_against_its_own_type() -
         wide = rng.uniform(0.0, 4.0, size=(int(rng.integers(2, 9)), 4))
         line = wide[:, ::2]  # (K, 2) float64 but not C-contiguous
         r = float(rng.uniform(0.0, 0.6))
-        assert any_point_near_polyline(pts, pts, r) == jit(pts, pts, r)
+        assert near(pts, pts, r) == jit(pts, pts, r)
         # after the same array twice, another one of the same shape but another layout
-        assert any_point_near_polyline(pts, line, r) == jit(pts, np.ascontiguousarray(line), r)
+        assert near(pts, line, r) == jit(pts, np.ascontiguousarray(line), r)
     path = np.cumsum(rng.uniform(0.1, 0.5, size=(6, 2)), axis=0)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
-    assert K.aot_function(_points_near_ahead) is not None
-    _points_near_ahead(path, s, 0.0, 1.0, path, 0.2)  # path twice, both as (K, 2): compiled
+    ahead = _fresh_wrapper(_points_near_ahead)
+    ahead(path, s, 0.0, 1.0, path, 0.2)  # path twice, both as (K, 2): compiled
     with pytest.raises(Exception, match="(?i)typ|ndim|dimension"):
         # the (K, 2) path where the (K,) arc lengths go: not let through as the path is
-        _points_near_ahead(path, path, 0.0, 1.0, path, 0.2)
+        ahead(path, path, 0.0, 1.0, path, 0.2)
