@@ -31,8 +31,9 @@ def _project_progress(
     x: float,
     y: float,
 ) -> float:
-    """Arc length of the nearest point to (x, y) on the path within [progress, progress +
-    window], or ``progress`` if no segment lies there."""
+    """Arc length of the nearest point to (x, y) on the path (L, 2) within [progress,
+    progress + window], or ``progress`` if no segment lies there; ``s`` (L,) is the path's
+    cumulative arc length (m)."""
     best_d = math.inf
     best_s = progress
     # the segments that end before the window are a prefix (``s`` does not decrease): start
@@ -41,6 +42,11 @@ def _project_progress(
     k0 = 0
     if lo == lo:  # not NaN (a NaN progress skips nothing)
         k0 = max(int(np.searchsorted(s, lo, side="left")) - 1, 0)
+    # a segment whose start is ``sqrt(q)`` from the point is at least ``sqrt(q) - seg`` away
+    # (``seg`` its length, the arc length ``s`` gives): once that exceeds the best distance so
+    # far by a margin far above rounding (1e-9 relative), its distance cannot be smaller, so
+    # it is skipped unmeasured; the result is the one of measuring every segment
+    best_r = math.inf
     for k in range(k0, path.shape[0] - 1):
         if s[k + 1] < lo:
             continue
@@ -48,6 +54,14 @@ def _project_progress(
             break
         ax = path[k, 0]
         ay = path[k, 1]
+        ex = x - ax
+        ey = y - ay
+        if best_d < math.inf:
+            seg = s[k + 1] - s[k]
+            reach = best_r + seg
+            reach2 = reach * reach * (1.0 + 1e-9) + 1e-18
+            if ex * ex + ey * ey > reach2:
+                continue
         bx = path[k + 1, 0] - ax
         by = path[k + 1, 1] - ay
         l2 = max(bx * bx + by * by, 1e-18)
@@ -63,6 +77,7 @@ def _project_progress(
         d = dx * dx + dy * dy
         if d < best_d:
             best_d = d
+            best_r = math.sqrt(d)
             best_s = s[k] + t * (s[k + 1] - s[k])
     return max(progress, best_s)
 
