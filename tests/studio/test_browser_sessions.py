@@ -23,6 +23,7 @@ from planner.sim.session import load_session
 from studio import layers as L
 from studio.app import Studio
 from tests.studio.browser_page import screen_of
+from tests.studio.conftest import wait_until
 
 sync_api = pytest.importorskip("playwright.sync_api")
 CHROMIUM = Path("/usr/bin/chromium")
@@ -121,6 +122,27 @@ def _status(page: Any) -> str:
 
 def _notified(page: Any, text: str) -> bool:
     return page.locator(".mantine-Notification-root", has_text=text).count() > 0
+
+
+def _drag_until(
+    page: Any, a: tuple[float, float], b: tuple[float, float], steps: int, done: Any
+) -> None:
+    """Drag the mouse from ``a`` to ``b`` in ``steps`` moves until ``done()``: a drag whose
+    press did not reach the map (a re-render under load; it failed once in CI) is made
+    again, up to three times, 10 s apart."""
+    for attempt in range(3):
+        page.mouse.move(*a)
+        page.mouse.down()
+        for i in range(1, steps + 1):
+            page.mouse.move(a[0] + (b[0] - a[0]) * i / steps, a[1] + (b[1] - a[1]) * i / steps)
+            page.wait_for_timeout(60)
+        page.mouse.up()
+        try:
+            wait_until(done, 10.0, 0.2)
+            return
+        except AssertionError:
+            if attempt == 2:
+                raise
 
 
 def _canvas_pixels(page: Any) -> np.ndarray:
@@ -272,13 +294,8 @@ def test_drag_draws_a_moving_obstacle_and_a_wall_crossing_is_refused(
     s = studio.runner.latest().start
     a = screen_of(page, s.x + 0.4, s.y)
     b = screen_of(page, s.x + 1.2, s.y)
-    page.mouse.move(*a)
-    page.mouse.down()
-    for i in range(1, 11):
-        page.mouse.move(a[0] + (b[0] - a[0]) * i / 10, a[1] + (b[1] - a[1]) * i / 10)
-        page.wait_for_timeout(60)
-    page.mouse.up()
-    wait(lambda: len(studio.runner.latest().obstacles_r) == 1, timeout=20)
+    _drag_until(page, a, b, 10, lambda: len(studio.runner.latest().obstacles_r) >= 1)
+    assert len(studio.runner.latest().obstacles_r) == 1
     wait(lambda: _notified(page, "Moving obstacle added"))
     wps = studio.runner.call(lambda sim: sim.obstacles.specs[0].waypoints).result(5)
     assert len(wps) >= 2 and wps[-1][0] - wps[0][0] > 0.4
@@ -286,13 +303,7 @@ def test_drag_draws_a_moving_obstacle_and_a_wall_crossing_is_refused(
     g = studio.scenario.map.grid.geometry
     a = screen_of(page, g.origin_x + 0.2, s.y)
     b = screen_of(page, g.origin_x + g.size_m[0] - 0.2, s.y)
-    page.mouse.move(*a)
-    page.mouse.down()
-    for i in range(1, 16):
-        page.mouse.move(a[0] + (b[0] - a[0]) * i / 15, a[1] + (b[1] - a[1]) * i / 15)
-        page.wait_for_timeout(60)
-    page.mouse.up()
-    wait(lambda: _notified(page, "crosses a wall"), timeout=20)
+    _drag_until(page, a, b, 15, lambda: _notified(page, "crosses a wall"))
     assert len(studio.runner.latest().obstacles_r) == 1
     _choose(page, "click sets", "goal")
     wait(lambda: not studio._obstacle_drag.armed)
