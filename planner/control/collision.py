@@ -51,6 +51,7 @@ from numpy.typing import NDArray
 from planner.control.path_tracker import _point_at, _project_progress
 from planner.kernels import njit
 from planner.types import Pose2D, Twist2D, as_points
+from planner.world.geometry import nearest_lethal_square
 
 _EMPTY_1 = np.zeros(0)
 _EMPTY_2 = np.zeros((0, 2))
@@ -178,38 +179,8 @@ _EXACT_BELOW = 0.3
 @njit(cache=True)
 def _cells_distance(dist, fx, fy, r):
     """Exact distance (cells) from the continuous grid point (fx, fy) to the nearest lethal
-    cell (``dist == 0``) taken as a square, within ``r`` cells (a large value if none)."""
-    h, w = dist.shape
-    cx = int(math.floor(fx))
-    cy = int(math.floor(fy))
-    best = 1e300
-    x0 = max(0, cx - r)
-    x1 = min(w, cx + r + 1)
-    # rows from the point's own outwards, and in each only the columns that can be nearer
-    # than ``best``: the same minimum, as in
-    # :func:`~planner.world.geometry.distance_to_cells`
-    for k in range(2 * r + 1):
-        off = (k + 1) // 2
-        if off - 1.0 > best + 1e-6:
-            break
-        iy = cy + off if k % 2 == 1 else cy - off
-        if iy < 0 or iy >= h:
-            continue
-        ddy = max(abs(fy - (iy + 0.5)) - 0.5, 0.0)
-        if ddy >= best:
-            continue
-        lo = x0
-        hi = x1
-        if best < r + 2.0:
-            lo = max(x0, int(math.floor(fx - 1.0 - best - 1e-6)))
-            hi = min(x1, int(math.floor(fx + best + 1e-6)) + 1)
-        for ix in range(lo, hi):
-            if dist[iy, ix] <= 0.0:
-                ddx = max(abs(fx - (ix + 0.5)) - 0.5, 0.0)
-                d = math.sqrt(ddx * ddx + ddy * ddy)
-                if d < best:
-                    best = d
-    return best
+    cell (``dist <= 0``) taken as a square, within ``r`` cells (a large value if none)."""
+    return nearest_lethal_square(dist, fx, fy, r, True, 1e300)
 
 
 @njit(cache=True)

@@ -598,9 +598,7 @@ class ApfController:
             tr.path,
             tr.s,
             pts,
-            pts
-            if sight is None or sight is obstacle_points
-            else np.ascontiguousarray(sight, dtype=np.float64).reshape(-1, 2),
+            pts if sight is None or sight is obstacle_points else as_points(sight),
             np.ascontiguousarray(weights, dtype=np.float64),
             self._near_min_arr if adaptive else _EMPTY_1,
             self._body_poly,

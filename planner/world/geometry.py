@@ -70,10 +70,21 @@ def any_point_near_polyline(
 def distance_to_cells(occupied: NDArray[np.bool_], fx: float, fy: float, r: int) -> float:
     """Exact distance (cells) from continuous grid point (fx, fy) to the nearest occupied cell
     square within ``r`` cells (``inf`` if none there)."""
-    h, w = occupied.shape
+    return nearest_lethal_square(occupied, fx, fy, r, False, math.inf)
+
+
+@nb.njit(cache=True)
+def nearest_lethal_square(
+    cells: NDArray[np.generic], fx: float, fy: float, r: int, zero_is_lethal: bool, none: float
+) -> float:
+    """Exact distance (cells) from continuous grid point (fx, fy) to the nearest lethal cell
+    taken as a square, within ``r`` cells (``none`` if none there). A cell of ``cells``
+    (H, W) is lethal when it is nonzero (an occupancy mask), or with ``zero_is_lethal`` when
+    it is ``<= 0`` (a distance field: the collision predictor's)."""
+    h, w = cells.shape
     cx = int(math.floor(fx))
     cy = int(math.floor(fy))
-    best = math.inf
+    best = none
     x0 = max(0, cx - r)
     x1 = min(w, cx + r + 1)
     # rows from the point's own outwards (0, +1, -1, +2, ...), so that ``best`` is small
@@ -96,7 +107,8 @@ def distance_to_cells(occupied: NDArray[np.bool_], fx: float, fy: float, r: int)
             lo = max(x0, int(math.floor(fx - 1.0 - best - 1e-6)))
             hi = min(x1, int(math.floor(fx + best + 1e-6)) + 1)
         for ix in range(lo, hi):
-            if occupied[iy, ix]:
+            lethal = cells[iy, ix] <= 0.0 if zero_is_lethal else cells[iy, ix] != 0
+            if lethal:
                 ddx = max(abs(fx - (ix + 0.5)) - 0.5, 0.0)
                 d = math.sqrt(ddx * ddx + ddy * ddy)
                 if d < best:
