@@ -45,6 +45,31 @@ def thin(points: list[tuple[float, float]], n: int = MAX_WAYPOINTS) -> list[tupl
     return [points[i] for i in idx]
 
 
+def on_ground(event: Any) -> tuple[float, float] | None:
+    """The map point (world m) under the pointer of a drag ``event``.
+
+    viser gives the pointer on a plane through the grab point facing the camera
+    (``end_position``): the map plane itself only while the camera looks straight down. The
+    point under the pointer is where the camera's ray through ``end_position`` meets the
+    map's plane (the height of ``start_position``, the grab point on the map). None when
+    the ray does not reach the plane (a pointer at or above the horizon); without a camera
+    (no client) ``end_position`` as it is.
+    """
+    ex, ey, ez = (float(v) for v in event.end_position)
+    grab = getattr(event, "start_position", None)
+    z0 = ez if grab is None else float(grab[2])
+    client = getattr(event, "client", None)
+    if client is None or abs(ez - z0) < 1e-9:
+        return ex, ey
+    cx, cy, cz = (float(v) for v in client.camera.position)
+    if abs(ez - cz) < 1e-12:
+        return None
+    t = (z0 - cz) / (ez - cz)
+    if not (t > 0.0 and math.isfinite(t)):
+        return None
+    return cx + t * (ex - cx), cy + t * (ey - cy)
+
+
 class ObstacleDrag:
     """Click-drag waypoints for moving obstacles (see the module doc)."""
 
@@ -77,7 +102,11 @@ class ObstacleDrag:
                 else:
                     node.remove_drag_callback(self._on_drag)
 
-    def _on_drag(self, event: Any) -> None:
+    async def _on_drag(self, event: Any) -> None:
+        # async on purpose: viser awaits an async drag callback on its event loop, in the
+        # order the browser sent start / update / end; a plain function goes to its thread
+        # pool, where under load an "end" could run before its "start" and the drag was lost.
+        # Nothing here awaits or blocks (the obstacle is added on the simulation thread).
         if self.core.closing:
             return
         phase = getattr(event, "phase", "update")
@@ -87,13 +116,17 @@ class ObstacleDrag:
                 self.points = [(float(x), float(y))]
             self._draw()
             return
-        x, y = float(event.end_position[0]), float(event.end_position[1])
+        ground = on_ground(event)
+        if ground is None and phase != "end":
+            return
         with self._lock:
             if not self.points:
                 return
-            px, py = self.points[-1]
-            if math.hypot(x - px, y - py) >= WAYPOINT_SPACING or phase == "end":
-                if math.hypot(x - px, y - py) > 1e-6:
+            if ground is not None:
+                x, y = ground
+                px, py = self.points[-1]
+                far = math.hypot(x - px, y - py)
+                if (far >= WAYPOINT_SPACING or phase == "end") and far > 1e-6:
                     self.points.append((x, y))
             pts = list(self.points)
         self._draw()

@@ -20,9 +20,11 @@ import pytest
 import yaml
 
 from planner.sim.session import load_session
+from planner.world.polyline_check import first_blocked
 from studio import layers as L
 from studio.app import Studio
-from tests.studio.browser_page import screen_of
+from studio.clients import fit_camera
+from tests.studio.browser_page import notification_texts, screen_of
 from tests.studio.conftest import wait_until
 
 sync_api = pytest.importorskip("playwright.sync_api")
@@ -94,10 +96,20 @@ def _tab(page: Any, name: str) -> None:
 
 
 def _choose(page: Any, label: str, option: str) -> None:
-    """Pick ``option`` in the dropdown labelled ``label`` as a user does."""
+    """Pick ``option`` in the dropdown labelled ``label`` as a user does: a dropdown that did
+    not open (the click came while the panel re-rendered; it failed once) is opened again."""
     row = page.locator("label:visible", has_text=label).first.locator("xpath=ancestor::div[3]")
-    row.locator("input:not([type=hidden])").first.click(force=True)
-    page.get_by_role("option", name=option, exact=True).click(force=True)
+    opt = page.get_by_role("option", name=option, exact=True)
+    for attempt in range(3):
+        row.locator("input:not([type=hidden])").first.click(force=True)
+        try:
+            opt.wait_for(state="visible", timeout=15_000)
+            break
+        except sync_api.TimeoutError:
+            if attempt == 2:
+                raise
+            page.keyboard.press("Escape")
+    opt.click(force=True)
 
 
 def _number_box(page: Any, label: str) -> Any:
@@ -124,13 +136,42 @@ def _notified(page: Any, text: str) -> bool:
     return page.locator(".mantine-Notification-root", has_text=text).count() > 0
 
 
+def _on_canvas(page: Any, p: tuple[float, float]) -> bool:
+    """Whether the client pixel ``p`` is the scene's canvas (not a panel over it)."""
+    js = f"() => document.elementFromPoint({p[0]}, {p[1]})?.tagName === 'CANVAS'"
+    return bool(page.evaluate(js))
+
+
+def _top_down(page: Any, studio: Studio) -> None:
+    """The studio's own top-down camera on the map, settled (two reads 0.3 s apart agree)."""
+    g = studio.scenario.map.grid.geometry
+    assert studio.server is not None
+    fit_camera(studio.server, g)
+    probe = (g.origin_x + 0.5 * g.size_m[0], g.origin_y + 0.5 * g.size_m[1])
+
+    def settled() -> bool:
+        p = screen_of(page, *probe)
+        page.wait_for_timeout(300)
+        q = screen_of(page, *probe)
+        return abs(p[0] - q[0]) + abs(p[1] - q[1]) < 0.5
+
+    wait_until(settled, 20.0, 0.1)
+
+
 def _drag_until(
-    page: Any, a: tuple[float, float], b: tuple[float, float], steps: int, done: Any
+    page: Any,
+    studio: Studio,
+    pa: tuple[float, float],
+    pb: tuple[float, float],
+    steps: int,
+    done: Any,
 ) -> None:
-    """Drag the mouse from ``a`` to ``b`` in ``steps`` moves until ``done()``: a drag whose
-    press did not reach the map (a re-render under load; it failed once in CI) is made
-    again, up to three times, 10 s apart."""
+    """Drag the mouse from the map point ``pa`` to ``pb`` (world m) in ``steps`` moves until
+    ``done()``. A drag whose press did not reach the map (it failed in CI) moved the camera
+    instead: each try first puts the top-down camera back, up to three tries, 10 s apart."""
     for attempt in range(3):
+        _top_down(page, studio)
+        a, b = screen_of(page, *pa), screen_of(page, *pb)
         page.mouse.move(*a)
         page.mouse.down()
         for i in range(1, steps + 1):
@@ -140,9 +181,17 @@ def _drag_until(
         try:
             wait_until(done, 10.0, 0.2)
             return
-        except AssertionError:
+        except AssertionError as exc:
             if attempt == 2:
-                raise
+                cams = [
+                    (c.camera.position, c.camera.look_at)
+                    for c in studio.server.get_clients().values()
+                ]
+                raise AssertionError(
+                    f"{exc} after 3 drags {pa} -> {pb} (pixels {a} -> {b}); the studio said "
+                    f"{list(studio.messages)[-3:]}; cameras {cams}; "
+                    f"the page shows {notification_texts(page)!r}"
+                ) from None
 
 
 def _canvas_pixels(page: Any) -> np.ndarray:
@@ -292,18 +341,25 @@ def test_drag_draws_a_moving_obstacle_and_a_wall_crossing_is_refused(
     wait(lambda: studio._obstacle_drag is not None and studio._obstacle_drag.armed)
     _close_notifications(page)
     s = studio.runner.latest().start
-    a = screen_of(page, s.x + 0.4, s.y)
-    b = screen_of(page, s.x + 1.2, s.y)
-    _drag_until(page, a, b, 10, lambda: len(studio.runner.latest().obstacles_r) >= 1)
+    line = [(s.x + 0.4, s.y), (s.x + 1.2, s.y)]
+    _drag_until(page, studio, *line, 10, lambda: len(studio.runner.latest().obstacles_r) >= 1)
     assert len(studio.runner.latest().obstacles_r) == 1
     wait(lambda: _notified(page, "Moving obstacle added"))
     wps = studio.runner.call(lambda sim: sim.obstacles.specs[0].waypoints).result(5)
     assert len(wps) >= 2 and wps[-1][0] - wps[0][0] > 0.4
-    # across the whole map: through walls, refused
+    # across the map: through walls, refused. The line is the part of the map's width on
+    # the uncovered canvas: the camera's framing varies (the map's left edge was once off
+    # screen) and its far side lies under the control panel, where a release lands on a
+    # panel button ("Clear obstacles"), not on the canvas
     g = studio.scenario.map.grid.geometry
-    a = screen_of(page, g.origin_x + 0.2, s.y)
-    b = screen_of(page, g.origin_x + g.size_m[0] - 0.2, s.y)
-    _drag_until(page, a, b, 15, lambda: _notified(page, "crosses a wall"))
+    _top_down(page, studio)
+    xs = np.arange(g.origin_x + 0.2, g.origin_x + g.size_m[0] - 0.2, 0.1)
+    seen = [float(x) for x in xs if _on_canvas(page, screen_of(page, float(x), s.y))]
+    line = [(seen[0], s.y), (seen[-1], s.y)]
+    assert studio.runner.call(
+        lambda sim: first_blocked(sim.static.occupied, sim.world.geometry, line)
+    ).result(5), f"{line} crosses no wall"
+    _drag_until(page, studio, *line, 15, lambda: _notified(page, "crosses a wall"))
     assert len(studio.runner.latest().obstacles_r) == 1
     _choose(page, "click sets", "goal")
     wait(lambda: not studio._obstacle_drag.armed)
