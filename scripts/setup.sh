@@ -6,11 +6,55 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 extras="${1:-}"
 if [ ! -x .venv/bin/python ]; then
-    # The interpreter: $PYTHON if set, else python3 on PATH. Builds of one version differ: on
-    # this machine Debian's /usr/bin/python3 runs the simulator's step ~8-10 % faster than the
-    # pyenv build on PATH (PYTHON=/usr/bin/python3 chooses it; not the default while a studio
-    # browser test flakes with it in CI, see the README).
-    PY="${PYTHON:-python3}"
+    # The interpreter: $PYTHON if set, else the fastest CPython >= 3.11 that can make a venv
+    # with pip, of python3 on PATH and Debian's /usr/bin/python3. Interpreters of one version
+    # differ: a pyenv build without --enable-optimizations runs the control loop's Python
+    # (calls, attribute reads, small objects) ~1.6x slower than Debian's, and the whole
+    # simulator step ~10 % slower. Each candidate times a short loop of that kind (best of 5).
+    PY="${PYTHON:-}"
+    if [ -z "$PY" ]; then
+        PY="$(
+            for cand in python3 /usr/bin/python3; do
+                command -v "$cand" >/dev/null 2>&1 || continue
+                "$cand" - 2>/dev/null <<'PYEOF' || true
+import sys
+import time
+
+if sys.implementation.name != "cpython" or sys.version_info < (3, 11):
+    raise SystemExit(1)
+import ensurepip  # noqa: F401  (the venv needs pip)
+import venv  # noqa: F401
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class P:
+    x: float
+    y: float
+
+
+def f(a, b, *, c=1.0):
+    return a * b + c
+
+
+def loop():
+    t = time.perf_counter()
+    s = 0.0
+    for i in range(20000):
+        p = P(float(i), 2.0)
+        s += f(p.x, p.y, c=0.5)
+        d = {"a": i, "b": s}
+        s += d["a"] * 1e-9
+    return time.perf_counter() - t
+
+
+print(f"{min(loop() for _ in range(5)):.6f} {sys.executable}")
+PYEOF
+            done | sort -n | head -n 1 | cut -d' ' -f2-
+        )"
+        [ -n "$PY" ] || PY=python3
+        echo "setup: Python $("$PY" -c 'import sys; print(sys.version.split()[0])') ($PY), the fastest found"
+    fi
     "$PY" -m venv .venv
     .venv/bin/python -m pip install --quiet --upgrade pip
 fi
