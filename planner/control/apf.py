@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 import planner.kernels as nb
 from planner.control.pymath import py_hypot
+from planner.types import as_points
 
 GoalFactor = Literal["off", "exp", "ge_cui"]
 
@@ -166,7 +167,7 @@ def repulsive_force_at(
 ) -> NDArray[np.float64]:
     """:func:`repulsive_force` at one position (2,), compiled: the controller's hot path."""
     qq = np.asarray(q, dtype=np.float64)
-    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    pts = as_points(points)
     if pts.shape[0] == 0 or eta == 0.0:
         return np.zeros(2)
     fx, fy, s2 = _repulsion_sums(
@@ -362,7 +363,7 @@ def field_forces(
             float(q[1]),
             float(t[0]),
             float(t[1]),
-            np.ascontiguousarray(obstacles, dtype=np.float64).reshape(-1, 2),
+            as_points(obstacles),
             np.ascontiguousarray(weights, dtype=np.float64),
             float(field.rep_gain),
             float(field.rho0),

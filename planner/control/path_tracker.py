@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import planner.kernels as nb
+from planner.types import as_points
 from planner.world.geometry import any_point_near_polyline
 
 
@@ -184,7 +185,7 @@ class PathTracker:
     """Progress along a path and the lookahead point; the progress only moves forward."""
 
     def __init__(self, path: NDArray[np.float64]) -> None:
-        p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
+        p = as_points(path)
         if p.shape[0] == 0:
             raise ValueError("path must have at least one point")
         if p.shape[0] == 1:
@@ -228,7 +229,7 @@ class PathTracker:
         s1 = min(self.length, s0 + distance)
         if s1 - s0 <= step:
             return s1
-        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        pts = as_points(points)
         return float(
             _visible_s(self.path, self.s, s0, s1, float(xy[0]), float(xy[1]), pts, radius, step)
         )

@@ -398,6 +398,10 @@ class PreparedLaser:
     """A laser model on one static map, checked and packed once for many scans (the
     simulator's laser: :func:`simulate_scan` prepares one per call).
 
+    One scan at a time: the object keeps one noise buffer that a scan fills and its
+    compiled call reads, so two threads must not scan with the same object at once (the
+    simulator scans from its own thread only).
+
     Args:
         occupied, geometry, config, distance_cells, caster: as for :func:`simulate_scan`.
 

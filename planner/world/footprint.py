@@ -56,7 +56,7 @@ from planner.config.polygon import (
 )
 from planner.config.sections import RobotParams
 from planner.errors import ParameterError
-from planner.types import Pose2D
+from planner.types import Pose2D, as_points
 from planner.world.geometry import distance_to_cells
 from planner.world.grid import GridGeometry
 
@@ -221,7 +221,7 @@ class Footprint:
     ) -> float:
         """Signed clearance (m) of the unpadded body at ``pose`` to discs ``centres`` (K, 2)
         of ``radii`` (K,); ``inf`` for none."""
-        c = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 2)
+        c = as_points(centres)
         r = np.ascontiguousarray(radii, dtype=np.float64).reshape(-1)
         if c.shape[0] == 0:
             return math.inf
@@ -233,7 +233,7 @@ class Footprint:
     def clearance_to_points(self, pose: Pose2D, points: NDArray[np.float64]) -> float:
         """Signed clearance (m) of the unpadded body at ``pose`` to ``points`` (M, 2) (laser
         hits): negative if a point lies inside; ``inf`` for none."""
-        p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        p = as_points(points)
         if p.shape[0] == 0:
             return math.inf
         return self.clearance_to_discs(pose, p, np.zeros(p.shape[0]))
