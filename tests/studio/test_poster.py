@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from planner.world.costmap import LETHAL_OBSTACLE
 from planner.world.grid import OccupancyGrid
 from planner.world.maps import save_map
 from studio import layers as L
@@ -29,6 +30,7 @@ from studio.app import Studio
 from studio.poster import POSTER_PATH, PosterRenderer, inject
 from studio.server import create_server, stop_server
 from studio.video import CAPTION_H, FrameRenderer
+from tests.studio.conftest import wait_until
 
 
 def get(url: str, **headers: str) -> tuple[int, dict[str, str], bytes]:
@@ -248,12 +250,19 @@ def test_a_users_map_from_disk_gets_its_poster(tmp_path: Path) -> None:
     st.start()
     try:
         st.pause().result(30)
+        # the poster draws the costmap once the render loop has it: waited for, so the
+        # picture is the one a page gets from then on (before, it raced the first costmap)
+        wait_until(lambda: st._poster.render.live_costmap() is not None, 30.0, 0.05)
         status, _, png = get(st.url + POSTER_PATH)
         assert status == 200
         img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
         frames = st._poster.renderer._frames
         assert frames is not None
-        wall = L.occupancy_rgb(np.array([[100]]))[0, 0]
+        # the wall cell under the costmap's translucent lethal overlay, composited as drawn
+        occ = L.occupancy_rgb(np.array([[100]]))[0, 0].astype(np.float64)
+        over = L.costmap_rgba(np.array([[LETHAL_OBSTACLE]], np.uint8))[0, 0].astype(np.float64)
+        a = over[3] / 255.0
+        wall = np.rint(occ * (1.0 - a) + over[:3] * a).astype(np.uint8)
         u, v = frames.px(5.025, 5.0)
         assert (img[int(v), int(u)] == wall).all()
         u, v = frames.px(5.025, 12.5)  # above the wall's end: no wall drawn
