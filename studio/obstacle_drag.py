@@ -53,7 +53,7 @@ def on_ground(event: Any) -> tuple[float, float] | None:
     point under the pointer is where the camera's ray through ``end_position`` meets the
     map's plane (the height of ``start_position``, the grab point on the map). None when
     the ray does not reach the plane (a pointer at or above the horizon); without a camera
-    (no client) ``end_position`` as it is.
+    (no client, or one that has not sent its camera yet) ``end_position`` as it is.
     """
     ex, ey, ez = (float(v) for v in event.end_position)
     grab = getattr(event, "start_position", None)
@@ -61,7 +61,10 @@ def on_ground(event: Any) -> tuple[float, float] | None:
     client = getattr(event, "client", None)
     if client is None or abs(ez - z0) < 1e-9:
         return ex, ey
-    cx, cy, cz = (float(v) for v in client.camera.position)
+    try:
+        cx, cy, cz = (float(v) for v in client.camera.position)
+    except (AssertionError, AttributeError, TypeError, ValueError):
+        return ex, ey  # the client has not sent its camera yet (viser asserts on the read)
     if abs(ez - cz) < 1e-12:
         return None
     t = (z0 - cz) / (ez - cz)

@@ -128,6 +128,17 @@ def test_a_tilted_camera_draws_where_the_pointer_is_on_the_map() -> None:
         client=SimpleNamespace(camera=SimpleNamespace(position=(0.0, 0.0, 2.0))),
     )
     assert on_ground(up) is None
+    # a client whose camera viser does not know yet (its read asserts): the pointer as given
+    unknown = SimpleNamespace(
+        start_position=(0.0, 0.0, 0.0), end_position=(5.0, 1.0, 0.3), client=_NoCamera()
+    )
+    assert on_ground(unknown) == (5.0, 1.0)
+
+
+class _NoCamera:
+    @property
+    def camera(self) -> Any:
+        raise AssertionError  # viser's CameraHandle.position before the first camera message
 
 
 def test_a_drag_under_a_tilted_camera_gives_the_map_points(studio: Studio) -> None:
