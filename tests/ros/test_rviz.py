@@ -130,6 +130,20 @@ def rviz_run(ros_graph: Any) -> Any:
     return r
 
 
+def _painted(r: Any, timeout: float = 90.0) -> None:
+    """Wait until RViz has painted its render panel: a mapped window not yet drawn reads
+    black (a whole screen of it, once in CI under load, while the robot already moved)."""
+
+    def panel() -> bool:
+        try:
+            find_view(read_xwd(r.fb))
+        except AssertionError:
+            return False
+        return True
+
+    assert _wait(panel, timeout, 0.5), f"RViz painted no render panel\n{r.log()[-3000:]}"
+
+
 def _robot_moving(r: Any) -> bool:
     odom = r.probe().get("odom")
     return bool(odom) and abs(odom[4]) > 0.1
@@ -138,6 +152,7 @@ def _robot_moving(r: Any) -> bool:
 def test_screenshot_shows_map_path_and_robot(rviz_run: Any) -> None:
     r = rviz_run
     assert _wait(lambda: _robot_moving(r), 60.0), f"robot not moving\n{r.log()[-3000:]}"
+    _painted(r)
     time.sleep(2.0)  # a few frames with the path, the laser and the forces
     before = r.probe()["odom"]
     img = read_xwd(r.fb)
@@ -199,6 +214,7 @@ def test_screenshot_shows_map_path_and_robot(rviz_run: Any) -> None:
 def test_2d_nav_goal_tool_sends_the_robot_to_the_click(rviz_run: Any) -> None:
     r = rviz_run
     assert _wait(lambda: _robot_moving(r), 60.0), f"robot not moving\n{r.log()[-3000:]}"
+    _painted(r)
     view = find_view(read_xwd(r.fb))
     # Focus the render panel (a click on the background margin), pick the tool with its
     # shortcut, then click-drag from the goal point to the east (yaw 0).
